@@ -1,0 +1,1 @@
+//! dnmpc's model DSL.

@@ -1,0 +1,2 @@
+//! Generated models.
+#![no_std]
