@@ -1,0 +1,206 @@
+//! The `dnmpc` command line.
+//!
+//! Subcommands are the variants of [`Commands`]; adding one means a variant,
+//! its `Args` struct (in its own module) and one arm in [`dispatch`].
+//!
+//! Exit status: 0 on success, 2 on bad input (one line on stderr naming the
+//! field or `file:line` and what is allowed; nothing written), 1 on any
+//! other failure.
+
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::controller;
+use crate::error::Error;
+use crate::output::write_run;
+use crate::scenario::Scenario;
+use crate::settings::Settings;
+use crate::sim::{simulate, Run};
+
+/// dnmpc: allocation-free nonlinear MPC solvers and the quadrotor they fly.
+#[derive(Debug, Parser)]
+#[command(name = "dnmpc", version, about, long_about = None)]
+pub struct Cli {
+    /// The subcommand; none prints this help.
+    #[command(subcommand)]
+    pub command: Option<Commands>,
+}
+
+/// The subcommands.
+#[derive(Debug, Subcommand)]
+pub enum Commands {
+    /// Fly one controller through one scenario and write a run folder.
+    Run(RunArgs),
+    /// Show the configuration.
+    Config(ConfigArgs),
+}
+
+/// Configuration sources shared by the subcommands.
+#[derive(Debug, Args, Clone, Default)]
+pub struct ConfigSource {
+    /// TOML configuration file (see `dnmpc config --print`).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override one setting, dotted key, e.g. `--set quadrotor.m=0.7`; repeatable, applied after --config.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ConfigSource {
+    /// The validated settings of these sources.
+    pub fn load(&self) -> Result<Settings, Error> {
+        Settings::load(self.config.as_deref(), &self.set)
+    }
+}
+
+/// Arguments of `dnmpc run`.
+#[derive(Debug, Args)]
+pub struct RunArgs {
+    /// Controller: pid (the MPC configurations come with their own issue).
+    #[arg(long, value_name = "NAME")]
+    pub controller: String,
+    /// Scenario: step, infinity, rectangles or trajectory (with --trajectory).
+    #[arg(long, value_name = "NAME")]
+    pub scenario: String,
+    /// Trajectory CSV (`t,x,y,z[,psi]`) for `--scenario trajectory`; same as --set scenario.trajectory.file=FILE.
+    #[arg(long, value_name = "FILE")]
+    pub trajectory: Option<PathBuf>,
+    /// Run folder to write (replaced if it exists); default runs/CONTROLLER-SCENARIO.
+    #[arg(long, value_name = "DIR")]
+    pub out: Option<PathBuf>,
+    /// Configuration.
+    #[command(flatten)]
+    pub source: ConfigSource,
+}
+
+/// Arguments of `dnmpc config`.
+#[derive(Debug, Args)]
+pub struct ConfigArgs {
+    /// Print the configuration as commented TOML (the defaults, or the
+    /// effective settings with --config/--set).
+    #[arg(long)]
+    pub print: bool,
+    /// Configuration.
+    #[command(flatten)]
+    pub source: ConfigSource,
+}
+
+/// Entry point of the binary.
+pub fn main() -> ExitCode {
+    let cli = match Cli::try_parse() {
+        Ok(c) => c,
+        Err(e) => {
+            let _ = e.print();
+            return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
+        }
+    };
+    match dispatch(cli) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            if let Some(user) = e.downcast_ref::<Error>() {
+                eprintln!("error: {user}");
+                ExitCode::from(2)
+            } else {
+                eprintln!("error: {}", format!("{e:#}").replace('\n', " "));
+                ExitCode::from(1)
+            }
+        }
+    }
+}
+
+/// Runs a parsed command line.
+pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        None => {
+            use clap::CommandFactory;
+            Cli::command().print_help()?;
+            println!();
+            Ok(())
+        }
+        Some(Commands::Run(args)) => run(args),
+        Some(Commands::Config(args)) => config(args),
+    }
+}
+
+fn config(args: ConfigArgs) -> anyhow::Result<()> {
+    let settings = args.source.load()?;
+    // `--print` is the only action for now; without it, print as well
+    let _ = args.print;
+    print!("{}", settings.to_commented_toml());
+    Ok(())
+}
+
+/// `dnmpc run`: validates everything before writing anything.
+pub fn run(args: RunArgs) -> anyhow::Result<()> {
+    let mut source = args.source.clone();
+    if let Some(t) = &args.trajectory {
+        source.set.push(format!(
+            "scenario.trajectory.file={}",
+            toml_string(&t.to_string_lossy())
+        ));
+    }
+    let settings = source.load()?;
+    let mut ctrl = controller::build(&args.controller, &settings)?;
+    let scenario = Scenario::from_name(&args.scenario, &settings)?;
+    let out = args.out.clone().unwrap_or_else(|| {
+        PathBuf::from("runs").join(format!("{}-{}", args.controller, args.scenario))
+    });
+    let run = simulate(&settings, ctrl.as_mut(), &scenario);
+    write_run(&out, &run, &settings)?;
+    print_table(&run, &settings);
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn toml_string(s: &str) -> String {
+    toml::Value::String(s.to_string()).to_string()
+}
+
+/// Prints the short result table of a run.
+pub fn print_table(run: &Run, settings: &Settings) {
+    let m = &run.metrics;
+    let h = &m.health;
+    println!(
+        "dnmpc {} | controller {} | scenario {} | {:.2} s, {} steps of {} ms",
+        crate::VERSION,
+        run.controller,
+        run.scenario,
+        m.simulated_time,
+        m.samples,
+        run.period * 1e3
+    );
+    println!(
+        "  RMSE x, y, z, 3-D (m)   {:.4}  {:.4}  {:.4}  {:.4}",
+        m.rmse.x, m.rmse.y, m.rmse.z, m.rmse.xyz
+    );
+    let s = &m.solve_time;
+    println!(
+        "  solve time (ms)         mean {:.4}  median {:.4}  p99 {:.4}  max {:.4}  total {:.2} ({} solves)",
+        s.mean_ms, s.median_ms, s.p99_ms, s.max_ms, s.total_ms, s.count
+    );
+    println!(
+        "  max tilt (rad)          {:.4} (bound {}) {}",
+        h.max_tilt,
+        settings.constraints.max_tilt,
+        if h.within_tilt_bound {
+            "ok"
+        } else {
+            "EXCEEDED"
+        }
+    );
+    println!("  max |psi| (rad)         {:.4}", h.max_abs_psi);
+    println!("  rotor clipping (steps)  {}", h.rotor_clipped_steps);
+    println!("  failed solves           {}", h.failed_solves);
+    println!(
+        "  diverged                {}",
+        if h.diverged { "YES" } else { "no" }
+    );
+    if let Some(si) = &m.stepinfo {
+        println!(
+            "  stepinfo x: rise {:.4} s, settling {:.4} s, overshoot {:.4} %, peak {:.4} m at {:.4} s",
+            si.rise_time, si.settling_time, si.overshoot, si.peak, si.peak_time
+        );
+    }
+}

@@ -1,0 +1,253 @@
+//! Metrics: MATLAB-exact `stepinfo` for sampled data, RMSE, solve-time
+//! statistics and health counters.
+
+use serde::Serialize;
+
+/// Step-response characteristics, as MATLAB's `stepinfo(y, t, yfinal,
+/// yinit)` defines them for sampled data. NaN (JSON `null`) where undefined
+/// (no step, not settled, never risen).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(rename_all = "PascalCase")]
+pub struct StepInfo {
+    /// Time from 10 % to 90 % of `yfinal - yinit`, each crossing interpolated
+    /// linearly between samples (s).
+    pub rise_time: f64,
+    /// First time after which `|y - yfinal| <= ST max|y - yfinal|` (s).
+    pub transient_time: f64,
+    /// First time after which `|y - yfinal| <= ST |yfinal - yinit|` (s).
+    pub settling_time: f64,
+    /// Minimum of `y` once it has risen (from the 90 % crossing on).
+    pub settling_min: f64,
+    /// Maximum of `y` once it has risen.
+    pub settling_max: f64,
+    /// `100 (max y - yfinal) / |yfinal - yinit|` for a rising step, >= 0 (%).
+    pub overshoot: f64,
+    /// `100 (yinit - min y) / |yfinal - yinit|` for a rising step, >= 0 (%).
+    pub undershoot: f64,
+    /// Peak `max |y - yinit|`.
+    pub peak: f64,
+    /// Time of the (first) peak (s).
+    pub peak_time: f64,
+}
+
+/// `stepinfo(y, t, yfinal, yinit, 'SettlingTimeThreshold', st)` with the
+/// default rise-time limits 10 % and 90 %.
+pub fn stepinfo(t: &[f64], y: &[f64], yfinal: f64, yinit: f64, st: f64) -> StepInfo {
+    let nan = f64::NAN;
+    let mut info = StepInfo {
+        rise_time: nan,
+        transient_time: nan,
+        settling_time: nan,
+        settling_min: nan,
+        settling_max: nan,
+        overshoot: nan,
+        undershoot: nan,
+        peak: nan,
+        peak_time: nan,
+    };
+    let n = t.len().min(y.len());
+    if n == 0 || !yfinal.is_finite() || y[..n].iter().any(|v| !v.is_finite()) {
+        return info;
+    }
+    let (t, y) = (&t[..n], &y[..n]);
+    // peak
+    let mut ipk = 0;
+    for i in 0..n {
+        if (y[i] - yinit).abs() > (y[ipk] - yinit).abs() {
+            ipk = i;
+        }
+    }
+    info.peak = (y[ipk] - yinit).abs();
+    info.peak_time = t[ipk];
+    let dy = yfinal - yinit;
+    // settling and transient times
+    let err: Vec<f64> = y.iter().map(|v| (v - yfinal).abs()).collect();
+    let emax = err.iter().cloned().fold(0.0, f64::max);
+    info.transient_time = settle(t, y, yfinal, st * emax);
+    if dy == 0.0 {
+        return info;
+    }
+    info.settling_time = settle(t, y, yfinal, st * dy.abs());
+    let s = dy.signum();
+    let ymax = y.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let ymin = y.iter().cloned().fold(f64::INFINITY, f64::min);
+    let (hi, lo) = if s > 0.0 { (ymax, ymin) } else { (ymin, ymax) };
+    info.overshoot = (100.0 * s * (hi - yfinal) / dy.abs()).max(0.0);
+    info.undershoot = (100.0 * s * (yinit - lo) / dy.abs()).max(0.0);
+    // rise time: first reaching of 90 %, last time below 10 % before it
+    let y_low = yinit + 0.1 * dy;
+    let y_high = yinit + 0.9 * dy;
+    let Some(ih) = (0..n).find(|&i| s * (y[i] - y_high) >= 0.0) else {
+        return info;
+    };
+    let t_high = if ih == 0 {
+        t[0]
+    } else {
+        cross(t[ih - 1], y[ih - 1], t[ih], y[ih], y_high)
+    };
+    let t_low = match (0..ih).rev().find(|&i| s * (y[i] - y_low) < 0.0) {
+        Some(il) => cross(t[il], y[il], t[il + 1], y[il + 1], y_low),
+        None => t[0],
+    };
+    info.rise_time = t_high - t_low;
+    let after = &y[ih..];
+    info.settling_min = after.iter().cloned().fold(f64::INFINITY, f64::min);
+    info.settling_max = after.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    info
+}
+
+/// Linear interpolation of the time where the segment crosses `level`.
+fn cross(t0: f64, y0: f64, t1: f64, y1: f64, level: f64) -> f64 {
+    if y1 == y0 {
+        t1
+    } else {
+        t0 + (level - y0) / (y1 - y0) * (t1 - t0)
+    }
+}
+
+/// First time after which `|y - yfinal| <= tol` for good: the crossing of
+/// the band after the last sample outside it, interpolated linearly; NaN if
+/// the last sample is outside.
+fn settle(t: &[f64], y: &[f64], yfinal: f64, tol: f64) -> f64 {
+    let n = t.len();
+    match (0..n).rev().find(|&i| (y[i] - yfinal).abs() > tol) {
+        None => t[0],
+        Some(i) if i + 1 == n => f64::NAN,
+        Some(i) => {
+            let level = if y[i] > yfinal {
+                yfinal + tol
+            } else {
+                yfinal - tol
+            };
+            cross(t[i], y[i], t[i + 1], y[i + 1], level)
+        }
+    }
+}
+
+/// Root-mean-square tracking errors (m) over the control samples.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Rmse {
+    /// RMSE in x.
+    pub x: f64,
+    /// RMSE in y.
+    pub y: f64,
+    /// RMSE in z.
+    pub z: f64,
+    /// 3-D RMSE, `sqrt(mean(|p - r|^2))`.
+    pub xyz: f64,
+}
+
+/// RMSE of positions against references, per axis and in 3-D.
+pub fn rmse(position: &[[f64; 3]], reference: &[[f64; 3]]) -> Rmse {
+    let n = position.len().min(reference.len());
+    if n == 0 {
+        return Rmse::default();
+    }
+    let mut s = [0.0; 3];
+    for (p, r) in position.iter().zip(reference) {
+        for k in 0..3 {
+            s[k] += (p[k] - r[k]).powi(2);
+        }
+    }
+    let nf = n as f64;
+    Rmse {
+        x: (s[0] / nf).sqrt(),
+        y: (s[1] / nf).sqrt(),
+        z: (s[2] / nf).sqrt(),
+        xyz: ((s[0] + s[1] + s[2]) / nf).sqrt(),
+    }
+}
+
+/// Statistics of per-step solve times, in milliseconds.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct TimeStats {
+    /// Number of solves.
+    pub count: usize,
+    /// Total (ms).
+    pub total_ms: f64,
+    /// Mean per solve (ms).
+    pub mean_ms: f64,
+    /// Median (ms).
+    pub median_ms: f64,
+    /// 99th percentile, linear interpolation between order statistics (ms).
+    pub p99_ms: f64,
+    /// Maximum (ms).
+    pub max_ms: f64,
+}
+
+/// Statistics of a list of times in seconds.
+pub fn time_stats(seconds: &[f64]) -> TimeStats {
+    if seconds.is_empty() {
+        return TimeStats::default();
+    }
+    let mut v: Vec<f64> = seconds.iter().map(|s| s * 1e3).collect();
+    v.sort_by(f64::total_cmp);
+    let total: f64 = v.iter().sum();
+    TimeStats {
+        count: v.len(),
+        total_ms: total,
+        mean_ms: total / v.len() as f64,
+        median_ms: percentile(&v, 50.0),
+        p99_ms: percentile(&v, 99.0),
+        max_ms: v[v.len() - 1],
+    }
+}
+
+/// Percentile `p` (0..100) of sorted data, linear interpolation (numpy's
+/// default).
+pub fn percentile(sorted: &[f64], p: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let pos = p / 100.0 * (n - 1) as f64;
+    let i = pos.floor() as usize;
+    let f = pos - i as f64;
+    if i + 1 < n {
+        sorted[i] + f * (sorted[i + 1] - sorted[i])
+    } else {
+        sorted[n - 1]
+    }
+}
+
+/// Health counters of a run.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Default)]
+pub struct Health {
+    /// Control steps in which a rotor speed was clipped to `[0, w_max]`.
+    pub rotor_clipped_steps: u64,
+    /// Maximum of `max(|phi|, |theta|)` over the run (rad).
+    pub max_tilt: f64,
+    /// Whether `max_tilt` stayed within `constraints.max_tilt` (plus 1e-6).
+    pub within_tilt_bound: bool,
+    /// Maximum `|psi|` (rad).
+    pub max_abs_psi: f64,
+    /// Whether the run diverged (non-finite state or position error beyond
+    /// `sim.divergence_distance`) and was stopped.
+    pub diverged: bool,
+    /// Steps whose solver did not report `solved` (or `closed-form`).
+    pub failed_solves: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn percentile_linear() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(percentile(&v, 50.0), 2.5);
+        assert_eq!(percentile(&v, 100.0), 4.0);
+        let s = time_stats(&[0.001, 0.003]);
+        assert!((s.mean_ms - 2.0).abs() < 1e-12 && s.count == 2);
+    }
+
+    #[test]
+    fn settle_interpolates() {
+        let t = [0.0, 1.0, 2.0, 3.0];
+        let y = [0.0, 0.5, 0.99, 1.0];
+        let i = stepinfo(&t, &y, 1.0, 0.0, 0.02);
+        // leaves the band between t=1 (0.5) and t=2 (0.99): crossing 0.98
+        assert!((i.settling_time - (1.0 + 0.48 / 0.49)).abs() < 1e-12);
+        assert!((i.rise_time - ((1.0 + 0.4 / 0.49) - 0.2)).abs() < 1e-12);
+    }
+}

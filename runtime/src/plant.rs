@@ -1,0 +1,217 @@
+//! The quadrotor plant, written by hand from the paper (independent of the
+//! DSL and of the generated prediction models, so that it cross-checks them):
+//! the allocation (5) and its inverse, rotor-speed saturation, the full
+//! dynamics (4) with gyroscopic term and drag, and RK4 integration.
+
+use nalgebra::{Matrix4, Vector4};
+
+use crate::settings::{Derived, GyroscopicSign, Settings};
+use crate::state::{wrench::Wrench, State, NX, P, PHI, PSI, Q, R, THETA, U, V, W};
+
+/// The allocation matrix of equation (5): `[T, Mphi, Mtheta, Mpsi]^T =
+/// A [w1^2, w2^2, w3^2, w4^2]^T`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Allocation {
+    /// The matrix `A` of (5).
+    pub matrix: Matrix4<f64>,
+    /// Its inverse.
+    pub inverse: Matrix4<f64>,
+}
+
+impl Allocation {
+    /// Builds (5) from the lift constant `b`, the drag constant `d` and the
+    /// arm length `l`.
+    pub fn new(b: f64, d: f64, l: f64) -> Allocation {
+        #[rustfmt::skip]
+        let matrix = Matrix4::new(
+            b,      b,      b,     b,
+            0.0,    -l * b, 0.0,   l * b,
+            -l * b, 0.0,    l * b, 0.0,
+            -d,     d,      -d,    d,
+        );
+        let inverse = matrix
+            .try_inverse()
+            .expect("the allocation matrix (5) is invertible for b, d, l > 0");
+        Allocation { matrix, inverse }
+    }
+
+    /// The wrench of squared rotor speeds, equation (5).
+    pub fn wrench(&self, w_squared: [f64; 4]) -> Wrench {
+        let v = self.matrix * Vector4::from(w_squared);
+        [v[0], v[1], v[2], v[3]]
+    }
+
+    /// The squared rotor speeds that produce `wrench` (inverse of (5)),
+    /// before any saturation.
+    pub fn squared_speeds(&self, wrench: Wrench) -> [f64; 4] {
+        let v = self.inverse * Vector4::from(wrench);
+        [v[0], v[1], v[2], v[3]]
+    }
+}
+
+/// The plant: parameters, allocation, saturation and the current state.
+#[derive(Debug, Clone)]
+pub struct Plant {
+    /// Mass `m` (kg).
+    pub m: f64,
+    /// Gravity `g` (m/s^2).
+    pub g: f64,
+    /// Linear drag `[Ax, Ay, Az]` (N s/m).
+    pub drag: [f64; 3],
+    /// Rotational drag `Ar` (N m s/rad).
+    pub ar: f64,
+    /// Rotor inertia `Jr` (kg m^2).
+    pub jr: f64,
+    /// Inertia `[Ixx, Iyy, Izz]` (kg m^2).
+    pub inertia: [f64; 3],
+    /// Sign of the gyroscopic term in the Q row: +1 standard, -1 printed.
+    pub gyro_q_sign: f64,
+    /// RK4 step (s).
+    pub dt: f64,
+    /// Derived constants.
+    pub derived: Derived,
+    /// The allocation (5).
+    pub allocation: Allocation,
+    /// Number of [`Plant::rotor_speeds`] calls that clipped a rotor.
+    pub clipped_steps: u64,
+}
+
+impl Plant {
+    /// The plant of the settings (Table 1, SPEC options).
+    pub fn new(s: &Settings) -> Plant {
+        let q = &s.quadrotor;
+        let derived = s.derived();
+        Plant {
+            m: q.m,
+            g: q.g,
+            drag: [q.ax, q.ay, q.az],
+            ar: q.ar,
+            jr: q.jr,
+            inertia: [q.ixx, q.iyy, q.izz],
+            gyro_q_sign: match s.plant.gyroscopic_sign {
+                GyroscopicSign::Standard => 1.0,
+                GyroscopicSign::Printed => -1.0,
+            },
+            dt: s.plant.dt,
+            allocation: Allocation::new(derived.b, derived.d, q.l),
+            derived,
+            clipped_steps: 0,
+        }
+    }
+
+    /// Rotor speeds for a commanded wrench: inverse allocation, `w_i^2`
+    /// clipped to `[0, w_max^2]`, square root. Counts the call in
+    /// [`Plant::clipped_steps`] when any rotor clipped.
+    pub fn rotor_speeds(&mut self, wrench: Wrench) -> [f64; 4] {
+        let w2max = self.derived.w_max * self.derived.w_max;
+        let tol = 1e-9 * w2max;
+        let mut clipped = false;
+        let mut w = [0.0; 4];
+        for (wi, s) in w.iter_mut().zip(self.allocation.squared_speeds(wrench)) {
+            let s = if s.is_nan() { 0.0 } else { s };
+            if s < -tol || s > w2max + tol {
+                clipped = true;
+            }
+            *wi = s.clamp(0.0, w2max).sqrt();
+        }
+        if clipped {
+            self.clipped_steps += 1;
+        }
+        w
+    }
+
+    /// The full dynamics (4) with the paper's angle kinematics
+    /// `d(phi)/dt = P`, `d(theta)/dt = Q`, `d(psi)/dt = R` (15), for rotor
+    /// speeds `w` (rad/s). Returns `dx/dt` in the state order.
+    pub fn derivative(&self, x: &State, w: &[f64; 4]) -> State {
+        let wsq = [w[0] * w[0], w[1] * w[1], w[2] * w[2], w[3] * w[3]];
+        let [t, mphi, mtheta, mpsi] = self.allocation.wrench(wsq);
+        // w_T = -w1 + w2 - w3 + w4 (gyroscopic term of (4))
+        let w_t = -w[0] + w[1] - w[2] + w[3];
+        let (sphi, cphi) = x[PHI].sin_cos();
+        let (sth, cth) = x[THETA].sin_cos();
+        let (spsi, cpsi) = x[PSI].sin_cos();
+        let [ixx, iyy, izz] = self.inertia;
+        let (pp, qq, rr) = (x[P], x[Q], x[R]);
+        let mut dx = [0.0; NX];
+        dx[0] = x[U];
+        dx[1] = x[V];
+        dx[2] = x[W];
+        dx[U] = (sphi * spsi + cphi * sth * cpsi) * t / self.m - self.drag[0] / self.m * x[U];
+        dx[V] = (-sphi * cpsi + cphi * sth * spsi) * t / self.m - self.drag[1] / self.m * x[V];
+        dx[W] = -self.g + cphi * cth * t / self.m - self.drag[2] / self.m * x[W];
+        dx[PHI] = pp;
+        dx[THETA] = qq;
+        dx[PSI] = rr;
+        dx[P] = ((iyy - izz) * qq * rr - self.jr * w_t * qq + mphi - self.ar * pp) / ixx;
+        dx[Q] = ((izz - ixx) * pp * rr + self.gyro_q_sign * self.jr * w_t * pp + mtheta
+            - self.ar * qq)
+            / iyy;
+        dx[R] = ((ixx - iyy) * pp * qq + mpsi - self.ar * rr) / izz;
+        dx
+    }
+
+    /// One classical RK4 step of length `h` with the rotor speeds held.
+    pub fn rk4_step(&self, x: &State, w: &[f64; 4], h: f64) -> State {
+        let add = |a: &State, k: &State, s: f64| -> State {
+            let mut o = *a;
+            for i in 0..NX {
+                o[i] += s * k[i];
+            }
+            o
+        };
+        let k1 = self.derivative(x, w);
+        let k2 = self.derivative(&add(x, &k1, h / 2.0), w);
+        let k3 = self.derivative(&add(x, &k2, h / 2.0), w);
+        let k4 = self.derivative(&add(x, &k3, h), w);
+        let mut o = *x;
+        for i in 0..NX {
+            o[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        o
+    }
+
+    /// Integrates over `duration` with RK4 steps of [`Plant::dt`] (the last
+    /// step shortened if needed), rotor speeds held.
+    pub fn advance(&self, x: &State, w: &[f64; 4], duration: f64) -> State {
+        let n = (duration / self.dt - 1e-9).ceil().max(1.0) as usize;
+        let h = duration / n as f64;
+        let mut s = *x;
+        for _ in 0..n {
+            s = self.rk4_step(&s, w, h);
+        }
+        s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_abs_diff_eq;
+
+    #[test]
+    fn hover_is_an_equilibrium() {
+        let s = Settings::default();
+        let mut plant = Plant::new(&s);
+        let d = plant.derived;
+        let w = plant.rotor_speeds([d.hover_thrust, 0.0, 0.0, 0.0]);
+        for wi in w {
+            assert_abs_diff_eq!(wi, d.hover_rotor_speed, epsilon = 1e-9);
+        }
+        let x = crate::state::at_rest([1.0, -2.0, 4.0], 0.3);
+        let dx = plant.derivative(&x, &w);
+        for v in dx {
+            assert_abs_diff_eq!(v, 0.0, epsilon = 1e-12);
+        }
+        assert_eq!(plant.clipped_steps, 0);
+    }
+
+    #[test]
+    fn saturation_counts() {
+        let mut plant = Plant::new(&Settings::default());
+        plant.rotor_speeds([100.0, 0.0, 0.0, 0.0]);
+        plant.rotor_speeds([-1.0, 0.0, 0.0, 0.0]);
+        plant.rotor_speeds([6.0, 0.0, 0.0, 0.0]);
+        assert_eq!(plant.clipped_steps, 2);
+    }
+}
