@@ -1,0 +1,1708 @@
+// ===========================================================================
+// dnmpc condensed SQP solver: the model-independent part of every generated
+// module (`dsl/templates/solver.rs`, pasted verbatim after the model code).
+//
+// It relies on the generated items of the same module: `NX`, `NU`, `NY`, `N`,
+// `NSP`, `NSB`, `OUTPUT_INDEX`, `BOUNDED_STATES`, `A_CONSTANT`, `B_CONSTANT`,
+// `Params`, `discrete`, `discrete_jacobians`, `ocp_data` and `math::sqrt`.
+// `core` only, no heap, no `unsafe`, no panics on user data.
+//
+// Problem (no factor 1/2, the k = 0 stage term included):
+//
+//   min  J = sum_{k=0}^{N-1} [ (y_k - r_k)' Q (y_k - r_k) + (u_k - u_ref)' R (u_k - u_ref) ]
+//            + (y_N - r_N)' P (y_N - r_N) + sum_k sum_i [ c1_i s_ki + c2_i s_ki^2 ]
+//   s.t. x_0 = x0,  x_{k+1} = F(x_k, u_k, sp_k),  u_lb <= u_k <= u_ub,
+//        x_lb_i - s_ki <= x_k[BOUNDED_STATES[i]] <= x_ub_i + s_ki   (k >= first_bounded_stage),
+//        s_ki >= 0 (soft bound) or s_ki = 0 (hard bound),   y_k = x_k[OUTPUT_INDEX].
+//
+// Method: single-shooting SQP with the Gauss-Newton Hessian. Each iteration
+// (1) simulates x(u) and linearises: A_k = dF/dx, B_k = dF/du along (x_k, u_k);
+// (2) condenses: the sensitivities S_{k,j} = dx_k/du_j = A_{k-1} ... A_{j+1} B_j
+//     are propagated stage by stage, but only their output rows (G_k = S_k[OUTPUT_INDEX])
+//     and bounded rows (C_k = S_k[BOUNDED_STATES]) are stored;
+// (3) forms the dense QP in the increments du (NV = N NU variables) and the slacks s
+//       min 1/2 du' H du + g' du + sum (c1 s + c2 s^2)
+//       s.t. u_lb - u <= du <= u_ub - u,
+//            x_lb - xbar_k - s <= C_k du <= x_ub - xbar_k + s,  s >= 0,
+//     H = 2 (sum_k G_k' W_k G_k + blockdiag(R)),  g = 2 (sum_k G_k' W_k (ybar_k - r_k) + R (u - u_ref)),
+//     W_k = Q (k < N), P (k = N); g is the exact gradient of J (least squares);
+// (4) solves it with a dual active-set method (DAQP style, see `qp_solve`);
+// (5) globalises with a backtracking line search on the exact merit function
+//       phi(u) = J(u) + sum_soft [c1 v+ + c2 (v+)^2] + mu sum_hard v+,
+//     v+ = bound violation of x(u) (soft slacks eliminated: s = v+ is optimal),
+//     mu >= 2 max |lambda_hard| (exact L1 penalty);
+// (6) stops when the KKT residuals at the new iterate, with the exact gradient
+//     and the QP multipliers, are below the tolerances.
+// Real-time mode: one SQP iteration per solve with a full step (acados RTI).
+// ===========================================================================
+
+/// Number of QP variables besides the slacks: the input increments, `NV = N * NU`.
+pub const NV: usize = N * NU;
+/// Number of state-bound rows: one per stage `k = 0..=N` and bounded component `i`,
+/// row index `k * NSB + i` (rows of stages before `first_bounded_stage` are disabled).
+pub const NRB: usize = NSB * (N + 1);
+/// Output rows of the condensed sensitivities, row index `k * NY + i`.
+const NOUT: usize = NY * (N + 1);
+/// One-sided QP constraints: box upper (NV), box lower (NV), row upper (NRB),
+/// row lower (NRB), slack nonnegativity (NRB).
+const NCON: usize = 2 * NV + 3 * NRB;
+/// Largest linearly independent working set: the number of QP variables.
+const NACT: usize = NV + NRB;
+/// Packed unit lower triangle of the working set's Gram matrix.
+const NLDL: usize = NACT * (NACT + 1) / 2;
+/// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
+pub const SLACK_C2_MIN: f64 = 1e-8;
+
+/// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OcpData {
+    /// Stage output weights, diagonal of Q.
+    pub q: [f64; NY],
+    /// Terminal output weights, diagonal of P.
+    pub p_term: [f64; NY],
+    /// Input weights, diagonal of R.
+    pub r: [f64; NU],
+    /// Input reference of the input cost `(u - u_ref)' R (u - u_ref)`.
+    pub u_ref: [f64; NU],
+    /// Input lower bounds.
+    pub u_lb: [f64; NU],
+    /// Input upper bounds.
+    pub u_ub: [f64; NU],
+    /// Lower bounds of the states `BOUNDED_STATES`.
+    pub x_lb: [f64; NSB],
+    /// Upper bounds of the states `BOUNDED_STATES`.
+    pub x_ub: [f64; NSB],
+    /// Soft (slack with penalty) or hard bound, per bounded state.
+    pub soft: [bool; NSB],
+    /// Linear slack penalty c1 (per stage and component).
+    pub soft_l1: [f64; NSB],
+    /// Quadratic slack penalty c2 (floored at `SLACK_C2_MIN` in the QP).
+    pub soft_l2: [f64; NSB],
+    /// State bounds hold for `k = first_bounded_stage ..= N`.
+    pub first_bounded_stage: usize,
+}
+
+/// Solve mode.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Iterate until the KKT residuals are below the tolerances.
+    Converged,
+    /// Exactly one SQP iteration (full step) per solve, as acados' RTI.
+    RealTime,
+}
+
+/// Solver options.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Options {
+    /// Converged or real-time iteration.
+    pub mode: Mode,
+    /// SQP iteration limit (Converged mode).
+    pub max_sqp_iterations: usize,
+    /// Active-set iteration limit per QP.
+    pub max_qp_iterations: usize,
+    /// Tolerance on the stationarity residual (infinity norm).
+    pub tol_stationarity: f64,
+    /// Tolerance on the bound violations.
+    pub tol_feasibility: f64,
+    /// Tolerance on the complementarity products.
+    pub tol_complementarity: f64,
+    /// Backtracking steps of the line search before the smallest step is taken.
+    pub max_line_search: usize,
+    /// Start each solve from the previous solution shifted by one stage, and the
+    /// QP from the shifted working set.
+    pub warm_start: bool,
+}
+
+impl Default for Options {
+    fn default() -> Self {
+        Options {
+            mode: Mode::Converged,
+            max_sqp_iterations: 50,
+            max_qp_iterations: 1000,
+            tol_stationarity: 1e-8,
+            tol_feasibility: 1e-8,
+            tol_complementarity: 1e-8,
+            max_line_search: 30,
+            warm_start: true,
+        }
+    }
+}
+
+/// Outcome of a solve.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Status {
+    /// KKT residuals below the tolerances.
+    Converged,
+    /// SQP or QP iteration limit reached (always, unless converged, in RealTime mode).
+    MaxIterations,
+    /// A QP with hard bounds has no feasible point (or the bounds are inconsistent).
+    Infeasible,
+    /// Non-finite input or data, or a failed factorisation.
+    NumericalFailure,
+}
+
+/// What a solve returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SolveReport {
+    /// Outcome.
+    pub status: Status,
+    /// Number of QPs solved.
+    pub sqp_iterations: usize,
+    /// Active-set iterations, summed over the QPs.
+    pub qp_iterations: usize,
+    /// Objective at the returned iterate: tracking cost J plus slack penalties.
+    pub cost: f64,
+    /// The slack penalty part of `cost`.
+    pub slack_penalty: f64,
+    /// max |dJ/du + sum lambda dc/du| (and of the slack rows).
+    pub stationarity: f64,
+    /// Largest violation of an input bound or a hard state bound.
+    pub primal_feasibility: f64,
+    /// Largest negative multiplier (0 for the active-set QP).
+    pub dual_feasibility: f64,
+    /// Largest |multiplier x constraint slack|.
+    pub complementarity: f64,
+}
+
+impl SolveReport {
+    fn failed(status: Status) -> Self {
+        SolveReport {
+            status,
+            sqp_iterations: 0,
+            qp_iterations: 0,
+            cost: f64::NAN,
+            slack_penalty: f64::NAN,
+            stationarity: f64::NAN,
+            primal_feasibility: f64::NAN,
+            dual_feasibility: f64::NAN,
+            complementarity: f64::NAN,
+        }
+    }
+}
+
+/// The condensed QP of the current linearisation point, for testing and for
+/// external QP solvers (e.g. Clarabel):
+///
+///   min 1/2 du' h du + g' du + sum_{r soft, enabled} (slack_l1[r] s_r + slack_l2[r] s_r^2)
+///   s.t. du_lb <= du <= du_ub,
+///        for enabled rows r: row_lb[r] - s_r <= rows[r] du <= row_ub[r] + s_r,
+///        s_r >= 0 for soft rows, s_r = 0 for hard rows.
+///
+/// `du`, `slack` hold the solution of the last QP solved. After a `RealTime`
+/// solve the data are exactly that QP's; after a `Converged` solve the data are
+/// relinearised at the returned iterate (where the next QP would start).
+#[derive(Clone, Copy, Debug)]
+pub struct CondensedQp<'a> {
+    /// Full symmetric Hessian (factor 1/2 convention), NV x NV.
+    pub h: &'a [[f64; NV]; NV],
+    /// Linear term.
+    pub g: &'a [f64; NV],
+    /// Lower bounds of the increments.
+    pub du_lb: &'a [f64; NV],
+    /// Upper bounds of the increments.
+    pub du_ub: &'a [f64; NV],
+    /// State-bound rows (row `k * NSB + i`).
+    pub rows: &'a [[f64; NV]; NRB],
+    /// Row lower bounds (`x_lb - xbar`).
+    pub row_lb: &'a [f64; NRB],
+    /// Row upper bounds (`x_ub - xbar`).
+    pub row_ub: &'a [f64; NRB],
+    /// Whether a row belongs to the problem (stage >= first_bounded_stage).
+    pub row_enabled: &'a [bool; NRB],
+    /// Whether a row has a slack.
+    pub row_soft: &'a [bool; NRB],
+    /// Linear slack penalty c1 per row.
+    pub slack_l1: &'a [f64; NRB],
+    /// Quadratic slack penalty c2 per row (Hessian 2 c2).
+    pub slack_l2: &'a [f64; NRB],
+    /// Solution of the last QP: increments.
+    pub du: &'a [f64; NV],
+    /// Solution of the last QP: slacks (0 for hard rows).
+    pub slack: &'a [f64; NRB],
+    /// Objective of the last QP at its solution.
+    pub objective: f64,
+}
+
+/// Internal QP outcome.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum QpStatus {
+    Optimal,
+    MaxIterations,
+    Infeasible,
+    Numerical,
+}
+
+/// Constraint kinds of the one-sided QP constraints n' z <= b, z = (du, s).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Kind {
+    /// du_v <= ub_v - u_v (sigma = +1) or -du_v <= u_v - lb_v (sigma = -1).
+    Box,
+    /// c_r du - s_r <= ub - xbar (sigma = +1) or -c_r du - s_r <= xbar - lb (sigma = -1).
+    Row,
+    /// -s_r <= 0.
+    Slack,
+}
+
+/// Decode a constraint id into (kind, index, sigma).
+#[inline]
+fn con_info(id: usize) -> (Kind, usize, f64) {
+    if id < NV {
+        (Kind::Box, id, 1.0)
+    } else if id < 2 * NV {
+        (Kind::Box, id - NV, -1.0)
+    } else if id < 2 * NV + NRB {
+        (Kind::Row, id - 2 * NV, 1.0)
+    } else if id < 2 * NV + 2 * NRB {
+        (Kind::Row, id - 2 * NV - NRB, -1.0)
+    } else {
+        (Kind::Slack, id - 2 * NV - 2 * NRB, 1.0)
+    }
+}
+
+/// Position of (r, c), c <= r, in a packed row-major lower triangle.
+#[inline]
+fn lidx(r: usize, c: usize) -> usize {
+    r * (r + 1) / 2 + c
+}
+
+#[inline]
+fn fabs(x: f64) -> f64 {
+    if x < 0.0 {
+        -x
+    } else {
+        x
+    }
+}
+
+#[inline]
+fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline]
+fn fmin(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
+#[allow(clippy::needless_range_loop)]
+fn rollout(
+    p: &Params,
+    x0: &[f64; NX],
+    u: &[[f64; NU]; N],
+    stage: &[[f64; NSP]; N],
+    xs: &mut [[f64; NX]; N + 1],
+) -> bool {
+    xs[0] = *x0;
+    for k in 0..N {
+        xs[k + 1] = discrete(&xs[k], &u[k], &stage[k], p);
+    }
+    xs.iter().all(|x| x.iter().all(|v| v.is_finite()))
+}
+
+/// Violation v+ = max(0, x - ub, lb - x) of a bounded state.
+#[inline]
+fn violation(x: f64, lb: f64, ub: f64) -> f64 {
+    fmax(0.0, fmax(x - ub, lb - x))
+}
+
+/// Objective parts along a trajectory: (J, soft penalty sum c1 v+ + c2 v+^2,
+/// hard violation sum v+, largest hard violation).
+#[allow(clippy::needless_range_loop)]
+fn trajectory_cost(
+    d: &OcpData,
+    xs: &[[f64; NX]; N + 1],
+    us: &[[f64; NU]; N],
+    reference: &[[f64; NY]; N + 1],
+) -> (f64, f64, f64, f64) {
+    let mut j = 0.0;
+    for k in 0..=N {
+        for i in 0..NY {
+            let e = xs[k][OUTPUT_INDEX[i]] - reference[k][i];
+            let w = if k < N { d.q[i] } else { d.p_term[i] };
+            j += w * e * e;
+        }
+        if k < N {
+            for i in 0..NU {
+                let e = us[k][i] - d.u_ref[i];
+                j += d.r[i] * e * e;
+            }
+        }
+    }
+    let mut soft = 0.0;
+    let mut hard = 0.0;
+    let mut hard_max: f64 = 0.0;
+    for k in d.first_bounded_stage..=N {
+        for i in 0..NSB {
+            let v = violation(xs[k][BOUNDED_STATES[i]], d.x_lb[i], d.x_ub[i]);
+            if d.soft[i] {
+                soft += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
+            } else {
+                hard += v;
+                hard_max = fmax(hard_max, v);
+            }
+        }
+    }
+    (j, soft, hard, hard_max)
+}
+
+/// The solver: all workspace in fixed-size arrays (see `core::mem::size_of::<Solver>()`;
+/// for large models construct it on a thread with a large stack or in a `static`).
+pub struct Solver {
+    params: Params,
+    data: OcpData,
+    opts: Options,
+    // --- iterate ---
+    u: [[f64; NU]; N],
+    x: [[f64; NX]; N + 1],
+    slack: [[f64; NSB]; N + 1],
+    lam_u: [[f64; NU]; N],
+    lam_x: [[f64; NSB]; N + 1],
+    ut: [[f64; NU]; N],
+    xt: [[f64; NX]; N + 1],
+    guess: [[f64; NU]; N],
+    has_guess: bool,
+    has_solution: bool,
+    // --- linearisation and condensing ---
+    ja: [[[f64; NX]; NX]; N],
+    jb: [[[f64; NU]; NX]; N],
+    gy: [[f64; NV]; NOUT],
+    cb: [[f64; NV]; NRB],
+    hess: [[f64; NV]; NV],
+    chol: [[f64; NV]; NV],
+    grad: [f64; NV],
+    lin_ready: bool,
+    factor_ok: bool,
+    // --- transformed constraint normals m = L^{-1} n (lazily computed) ---
+    rinv: [[f64; NV]; NV],
+    rinv_ok: [bool; NV],
+    mrow: [[f64; NV]; NRB],
+    mrow_ok: [bool; NRB],
+    // --- QP data ---
+    du_lb: [f64; NV],
+    du_ub: [f64; NV],
+    row_lb: [f64; NRB],
+    row_ub: [f64; NRB],
+    row_on: [bool; NRB],
+    row_soft: [bool; NRB],
+    c1r: [f64; NRB],
+    c2r: [f64; NRB],
+    zu_unc: [f64; NV],
+    zs_unc: [f64; NRB],
+    dz: [f64; NV],
+    ds: [f64; NRB],
+    lam_con: [f64; NCON],
+    qp_obj: f64,
+    // --- working set and LDL' of its Gram matrix ---
+    w_id: [usize; NACT],
+    w_d: [f64; NACT],
+    w_lam: [f64; NACT],
+    w_lst: [f64; NACT],
+    w_len: usize,
+    in_w: [bool; NCON],
+    ldl_l: [f64; NLDL],
+    ldl_d: [f64; NACT],
+    // --- work vectors ---
+    work_v: [f64; NV],
+    work_s: [f64; NRB],
+    work_a: [f64; NACT],
+    work_p: [f64; NACT],
+}
+
+#[allow(clippy::needless_range_loop)]
+impl Solver {
+    /// A solver for the OCP data generated from `params` (`ocp_data(&params)`).
+    pub fn new(params: Params, options: Options) -> Self {
+        let data = ocp_data(&params);
+        Self::with_data(params, data, options)
+    }
+
+    /// A solver with user-supplied OCP data (e.g. soft bounds made hard).
+    pub fn with_data(params: Params, data: OcpData, options: Options) -> Self {
+        let mut s = Solver {
+            params,
+            data,
+            opts: options,
+            u: [[0.0; NU]; N],
+            x: [[0.0; NX]; N + 1],
+            slack: [[0.0; NSB]; N + 1],
+            lam_u: [[0.0; NU]; N],
+            lam_x: [[0.0; NSB]; N + 1],
+            ut: [[0.0; NU]; N],
+            xt: [[0.0; NX]; N + 1],
+            guess: [[0.0; NU]; N],
+            has_guess: false,
+            has_solution: false,
+            ja: [[[0.0; NX]; NX]; N],
+            jb: [[[0.0; NU]; NX]; N],
+            gy: [[0.0; NV]; NOUT],
+            cb: [[0.0; NV]; NRB],
+            hess: [[0.0; NV]; NV],
+            chol: [[0.0; NV]; NV],
+            grad: [0.0; NV],
+            lin_ready: false,
+            factor_ok: false,
+            rinv: [[0.0; NV]; NV],
+            rinv_ok: [false; NV],
+            mrow: [[0.0; NV]; NRB],
+            mrow_ok: [false; NRB],
+            du_lb: [0.0; NV],
+            du_ub: [0.0; NV],
+            row_lb: [0.0; NRB],
+            row_ub: [0.0; NRB],
+            row_on: [false; NRB],
+            row_soft: [false; NRB],
+            c1r: [0.0; NRB],
+            c2r: [0.0; NRB],
+            zu_unc: [0.0; NV],
+            zs_unc: [0.0; NRB],
+            dz: [0.0; NV],
+            ds: [0.0; NRB],
+            lam_con: [0.0; NCON],
+            qp_obj: 0.0,
+            w_id: [0; NACT],
+            w_d: [0.0; NACT],
+            w_lam: [0.0; NACT],
+            w_lst: [0.0; NACT],
+            w_len: 0,
+            in_w: [false; NCON],
+            ldl_l: [0.0; NLDL],
+            ldl_d: [0.0; NACT],
+            work_v: [0.0; NV],
+            work_s: [0.0; NRB],
+            work_a: [0.0; NACT],
+            work_p: [0.0; NACT],
+        };
+        s.prepare_constant();
+        s
+    }
+
+    /// For a linear model (A_CONSTANT && B_CONSTANT) the sensitivities, the
+    /// condensed Hessian and its Cholesky factor do not depend on the iterate:
+    /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
+    fn prepare_constant(&mut self) {
+        self.lin_ready = false;
+        self.factor_ok = false;
+        if A_CONSTANT && B_CONSTANT {
+            let x0 = [0.0; NX];
+            let u0 = [0.0; NU];
+            let sp0 = [0.0; NSP];
+            for k in 0..N {
+                let _ = discrete_jacobians(
+                    &x0,
+                    &u0,
+                    &sp0,
+                    &self.params,
+                    &mut self.ja[k],
+                    &mut self.jb[k],
+                );
+            }
+            self.condense_and_factor();
+            self.lin_ready = self.factor_ok;
+        }
+    }
+
+    /// Replace the OCP data (weights, bounds); recomputes what depends on them.
+    pub fn set_data(&mut self, data: OcpData) {
+        self.data = data;
+        self.prepare_constant();
+    }
+
+    /// Replace the options.
+    pub fn set_options(&mut self, options: Options) {
+        self.opts = options;
+    }
+
+    /// The OCP data in use.
+    pub fn data(&self) -> &OcpData {
+        &self.data
+    }
+
+    /// The options in use.
+    pub fn options(&self) -> &Options {
+        &self.opts
+    }
+
+    /// Optimal inputs u_0 .. u_{N-1} of the last solve.
+    pub fn inputs(&self) -> &[[f64; NU]; N] {
+        &self.u
+    }
+
+    /// Predicted states x_0 .. x_N of the last solve.
+    pub fn states(&self) -> &[[f64; NX]; N + 1] {
+        &self.x
+    }
+
+    /// Slacks s_k of the bounded states (0 for hard bounds and unbounded stages).
+    pub fn slacks(&self) -> &[[f64; NSB]; N + 1] {
+        &self.slack
+    }
+
+    /// Signed multipliers of the input bounds (positive: upper bound active,
+    /// negative: lower bound active; CasADi's convention).
+    pub fn input_multipliers(&self) -> &[[f64; NU]; N] {
+        &self.lam_u
+    }
+
+    /// Signed multipliers of the state bounds (positive: upper, negative: lower).
+    pub fn state_bound_multipliers(&self) -> &[[f64; NSB]; N + 1] {
+        &self.lam_x
+    }
+
+    /// Initial guess of the inputs for the next solve (replaces the warm start once).
+    pub fn set_initial_guess(&mut self, u: &[[f64; NU]; N]) {
+        self.guess = *u;
+        self.has_guess = true;
+        self.has_solution = false;
+    }
+
+    /// Forget the previous solution, the working set and any initial guess.
+    pub fn reset(&mut self) {
+        self.has_guess = false;
+        self.has_solution = false;
+        self.clear_working_set();
+    }
+
+    /// Number of constraints in the QP working set (for tests and diagnostics).
+    pub fn working_set_size(&self) -> usize {
+        self.w_len
+    }
+
+    /// The condensed QP (see `CondensedQp`).
+    pub fn condensed_qp(&self) -> CondensedQp<'_> {
+        CondensedQp {
+            h: &self.hess,
+            g: &self.grad,
+            du_lb: &self.du_lb,
+            du_ub: &self.du_ub,
+            rows: &self.cb,
+            row_lb: &self.row_lb,
+            row_ub: &self.row_ub,
+            row_enabled: &self.row_on,
+            row_soft: &self.row_soft,
+            slack_l1: &self.c1r,
+            slack_l2: &self.c2r,
+            du: &self.dz,
+            slack: &self.ds,
+            objective: self.qp_obj,
+        }
+    }
+
+    fn clear_working_set(&mut self) {
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.in_w[id] = false;
+            }
+        }
+        self.w_len = 0;
+    }
+
+    fn data_is_valid(&self) -> bool {
+        let d = &self.data;
+        let fin = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let not_nan = |v: &[f64]| v.iter().all(|x| !x.is_nan());
+        fin(&d.q)
+            && fin(&d.p_term)
+            && fin(&d.r)
+            && fin(&d.u_ref)
+            && not_nan(&d.u_lb)
+            && not_nan(&d.u_ub)
+            && not_nan(&d.x_lb)
+            && not_nan(&d.x_ub)
+            && fin(&d.soft_l1)
+            && fin(&d.soft_l2)
+    }
+
+    /// Shift the previous solution by one stage (last input repeated) and the
+    /// working set with it: constraint (stage k) -> (stage k - 1), stage-0
+    /// constraints and rows that fall before `first_bounded_stage` dropped.
+    fn shift(&mut self) {
+        for k in 0..N - 1 {
+            self.u[k] = self.u[k + 1];
+        }
+        let first = self.data.first_bounded_stage;
+        let mut n = 0;
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.in_w[id] = false;
+            }
+            let (kind, idx, _) = con_info(id);
+            let new_id = match kind {
+                Kind::Box => {
+                    if idx >= NU {
+                        Some(id - NU)
+                    } else {
+                        None
+                    }
+                }
+                Kind::Row | Kind::Slack => {
+                    if NSB > 0 && idx >= NSB && idx / NSB > first {
+                        Some(id - NSB)
+                    } else {
+                        None
+                    }
+                }
+            };
+            if let Some(nid) = new_id {
+                if nid < NCON && !self.in_w[nid] {
+                    self.w_id[n] = nid;
+                    self.in_w[nid] = true;
+                    n += 1;
+                }
+            }
+        }
+        self.w_len = n;
+    }
+
+    /// Solve the OCP from `x0` with the output reference `r_0 .. r_N` and the
+    /// stage parameters `sp_0 .. sp_{N-1}`.
+    pub fn solve(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+    ) -> SolveReport {
+        // --- 0. validate the inputs and data: any NaN is a numerical failure ---
+        let finite_in = x0.iter().all(|v| v.is_finite())
+            && reference.iter().all(|r| r.iter().all(|v| v.is_finite()))
+            && stage.iter().all(|r| r.iter().all(|v| v.is_finite()));
+        if !finite_in || !self.data_is_valid() {
+            self.has_solution = false;
+            self.clear_working_set();
+            return SolveReport::failed(Status::NumericalFailure);
+        }
+        for i in 0..NU {
+            if self.data.u_lb[i] > self.data.u_ub[i] {
+                return SolveReport::failed(Status::Infeasible);
+            }
+        }
+        for i in 0..NSB {
+            if self.data.x_lb[i] > self.data.x_ub[i] {
+                return SolveReport::failed(Status::Infeasible);
+            }
+        }
+        if A_CONSTANT && B_CONSTANT && !self.lin_ready {
+            return SolveReport::failed(Status::NumericalFailure);
+        }
+
+        // --- 1. initial guess: shifted solution, user guess, or u_ref ---
+        if self.has_guess {
+            self.u = self.guess;
+            self.has_guess = false;
+            if !self.opts.warm_start {
+                self.clear_working_set();
+            }
+        } else if self.has_solution && self.opts.warm_start {
+            self.shift();
+        } else {
+            self.clear_working_set();
+            for k in 0..N {
+                self.u[k] = self.data.u_ref;
+            }
+        }
+        // Project into the input box (the SQP keeps every iterate inside it).
+        for k in 0..N {
+            for i in 0..NU {
+                let v = self.u[k][i];
+                let v = if v.is_finite() { v } else { self.data.u_ref[i] };
+                self.u[k][i] = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+            }
+        }
+        self.has_solution = false;
+
+        // --- 2. linearise at the initial iterate ---
+        if !self.linearize(x0, reference, stage) {
+            self.clear_working_set();
+            return SolveReport::failed(Status::NumericalFailure);
+        }
+
+        let realtime = self.opts.mode == Mode::RealTime;
+        let max_it = if realtime {
+            1
+        } else {
+            self.opts.max_sqp_iterations.max(1)
+        };
+        let mut mu: f64 = 0.0;
+        let mut qp_total = 0;
+        let mut report = SolveReport::failed(Status::MaxIterations);
+        for it in 0..max_it {
+            // --- 3. condensed QP at the current iterate and its solution ---
+            self.build_qp_bounds();
+            let (qs, qit) = self.qp_solve();
+            qp_total += qit;
+            match qs {
+                QpStatus::Optimal => {}
+                QpStatus::Infeasible | QpStatus::MaxIterations | QpStatus::Numerical => {
+                    let st = match qs {
+                        QpStatus::Infeasible => Status::Infeasible,
+                        QpStatus::MaxIterations => Status::MaxIterations,
+                        _ => Status::NumericalFailure,
+                    };
+                    self.clear_working_set();
+                    let mut r = self.finish_report(st, reference);
+                    r.sqp_iterations = it + 1;
+                    r.qp_iterations = qp_total;
+                    return r;
+                }
+            }
+
+            // --- 4. step length ---
+            let alpha = if realtime {
+                1.0
+            } else {
+                self.line_search(x0, reference, stage, &mut mu)
+            };
+            for k in 0..N {
+                for i in 0..NU {
+                    let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                    self.u[k][i] = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+                }
+            }
+
+            // --- 5. new iterate: relinearise (Converged) or just simulate (RealTime) ---
+            if realtime {
+                if !rollout(&self.params, x0, &self.u, stage, &mut self.x) {
+                    self.clear_working_set();
+                    return SolveReport::failed(Status::NumericalFailure);
+                }
+            } else if !self.linearize(x0, reference, stage) {
+                self.clear_working_set();
+                return SolveReport::failed(Status::NumericalFailure);
+            }
+            let (stat, prim, comp) = self.kkt_residuals(realtime);
+            report = self.finish_report(Status::MaxIterations, reference);
+            report.sqp_iterations = it + 1;
+            report.qp_iterations = qp_total;
+            report.stationarity = stat;
+            report.primal_feasibility = prim;
+            report.dual_feasibility = 0.0;
+            report.complementarity = comp;
+            if !(stat.is_finite() && report.cost.is_finite()) {
+                self.clear_working_set();
+                report.status = Status::NumericalFailure;
+                return report;
+            }
+            if stat <= self.opts.tol_stationarity
+                && prim <= self.opts.tol_feasibility
+                && comp <= self.opts.tol_complementarity
+            {
+                report.status = Status::Converged;
+                break;
+            }
+        }
+        self.has_solution = true;
+        report
+    }
+
+    /// Cost, slacks and signed multipliers of the current iterate.
+    fn finish_report(&mut self, status: Status, reference: &[[f64; NY]; N + 1]) -> SolveReport {
+        let (j, soft, _, hard_max) = trajectory_cost(&self.data, &self.x, &self.u, reference);
+        let first = self.data.first_bounded_stage;
+        for k in 0..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                self.slack[k][i] = if k >= first && self.data.soft[i] {
+                    violation(
+                        self.x[k][BOUNDED_STATES[i]],
+                        self.data.x_lb[i],
+                        self.data.x_ub[i],
+                    )
+                } else {
+                    0.0
+                };
+                self.lam_x[k][i] = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+            }
+        }
+        for k in 0..N {
+            for i in 0..NU {
+                let v = k * NU + i;
+                self.lam_u[k][i] = self.lam_con[v] - self.lam_con[NV + v];
+            }
+        }
+        SolveReport {
+            status,
+            sqp_iterations: 0,
+            qp_iterations: 0,
+            cost: j + soft,
+            slack_penalty: soft,
+            stationarity: f64::NAN,
+            primal_feasibility: hard_max,
+            dual_feasibility: 0.0,
+            complementarity: f64::NAN,
+        }
+    }
+
+    /// KKT residuals of the NLP at the current iterate with the QP multipliers:
+    ///   stationarity  || grad J(u) + sum_v (lbu_v - lbl_v) e_v + sum_r (lru_r - lrl_r) c_r ||_inf
+    ///                 and, per soft row, | c1 + 2 c2 s_r - lru_r - lrl_r - ls_r |,
+    ///   feasibility   input box and hard state-bound violations,
+    ///   complementarity  max lambda_i * slack_i(u)  (slack of each one-sided constraint).
+    /// In RealTime mode the gradient and rows are those of the linearisation point.
+    fn kkt_residuals(&self, _realtime: bool) -> (f64, f64, f64) {
+        let d = &self.data;
+        let first = d.first_bounded_stage;
+        let mut stat: f64 = 0.0;
+        for v in 0..NV {
+            let mut s = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
+            for r in 0..NRB {
+                let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                if l != 0.0 {
+                    s += l * self.cb[r][v];
+                }
+            }
+            stat = fmax(stat, fabs(s));
+        }
+        let mut prim: f64 = 0.0;
+        let mut comp: f64 = 0.0;
+        for k in 0..N {
+            for i in 0..NU {
+                let v = k * NU + i;
+                let uu = self.u[k][i];
+                prim = fmax(prim, fmax(uu - d.u_ub[i], d.u_lb[i] - uu));
+                let lu = self.lam_con[v];
+                if lu != 0.0 {
+                    comp = fmax(comp, fabs(lu * (d.u_ub[i] - uu)));
+                }
+                let ll = self.lam_con[NV + v];
+                if ll != 0.0 {
+                    comp = fmax(comp, fabs(ll * (uu - d.u_lb[i])));
+                }
+            }
+        }
+        for k in first..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let xv = self.x[k][BOUNDED_STATES[i]];
+                let lru = self.lam_con[2 * NV + r];
+                let lrl = self.lam_con[2 * NV + NRB + r];
+                let s = if d.soft[i] {
+                    let s = violation(xv, d.x_lb[i], d.x_ub[i]);
+                    let ls = self.lam_con[2 * NV + 2 * NRB + r];
+                    let c2 = fmax(d.soft_l2[i], SLACK_C2_MIN);
+                    stat = fmax(stat, fabs(d.soft_l1[i] + 2.0 * c2 * s - lru - lrl - ls));
+                    if ls != 0.0 {
+                        comp = fmax(comp, fabs(ls * s));
+                    }
+                    s
+                } else {
+                    prim = fmax(prim, violation(xv, d.x_lb[i], d.x_ub[i]));
+                    0.0
+                };
+                if lru != 0.0 {
+                    comp = fmax(comp, fabs(lru * (d.x_ub[i] + s - xv)));
+                }
+                if lrl != 0.0 {
+                    comp = fmax(comp, fabs(lrl * (xv - d.x_lb[i] + s)));
+                }
+            }
+        }
+        (stat, prim, comp)
+    }
+
+    /// Backtracking line search on the merit function
+    ///   phi(u) = J(u) + sum_soft (c1 v+ + c2 v+^2) + mu sum_hard v+,
+    /// Armijo condition phi(u + a du) <= phi(u) - 1e-4 a pred with the model decrease
+    ///   pred = -(g' du + 1/2 du' H du) + [soft/hard penalty of the linearised
+    ///          violations at du=0] - [the same at du],
+    /// which is >= 0 for the QP step once mu >= max lambda_hard.
+    fn line_search(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+        mu: &mut f64,
+    ) -> f64 {
+        let d = self.data;
+        let first = d.first_bounded_stage;
+        // Penalty parameter of the hard bounds.
+        let mut lmax: f64 = 0.0;
+        for k in first..=N {
+            for i in 0..NSB {
+                if !d.soft[i] {
+                    let r = k * NSB + i;
+                    lmax = fmax(lmax, self.lam_con[2 * NV + r]);
+                    lmax = fmax(lmax, self.lam_con[2 * NV + NRB + r]);
+                }
+            }
+        }
+        *mu = fmax(*mu, 2.0 * lmax);
+        // Model decrease.
+        let mut lin = 0.0;
+        for v in 0..NV {
+            let mut hv = 0.0;
+            for w in 0..NV {
+                hv += self.hess[v][w] * self.dz[w];
+            }
+            lin += self.grad[v] * self.dz[v] + 0.5 * self.dz[v] * hv;
+        }
+        let mut pen0 = 0.0;
+        let mut pen1 = 0.0;
+        for k in first..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let xv = self.x[k][BOUNDED_STATES[i]];
+                let mut xl = xv;
+                for v in 0..k * NU {
+                    xl += self.cb[r][v] * self.dz[v];
+                }
+                let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
+                let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
+                if d.soft[i] {
+                    pen0 += d.soft_l1[i] * v0 + d.soft_l2[i] * v0 * v0;
+                    pen1 += d.soft_l1[i] * v1 + d.soft_l2[i] * v1 * v1;
+                } else {
+                    pen0 += *mu * v0;
+                    pen1 += *mu * v1;
+                }
+            }
+        }
+        let pred = -lin + pen0 - pen1;
+        let (j0, s0, h0, _) = trajectory_cost(&d, &self.x, &self.u, reference);
+        let phi0 = j0 + s0 + *mu * h0;
+        // Near a solution the decrease is at round-off level: take the full step.
+        if pred.is_nan() || pred <= 1e-12 * (1.0 + fabs(phi0)) {
+            return 1.0;
+        }
+        let mut alpha = 1.0;
+        for _ in 0..self.opts.max_line_search.max(1) {
+            for k in 0..N {
+                for i in 0..NU {
+                    let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                    self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
+                }
+            }
+            if rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
+                let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference);
+                let phi1 = j1 + s1 + *mu * h1;
+                if phi1 <= phi0 - 1e-4 * alpha * pred {
+                    return alpha;
+                }
+            }
+            alpha *= 0.5;
+        }
+        alpha
+    }
+
+    /// Simulate, linearise and condense at the current inputs. Returns false on
+    /// non-finite values or a failed factorisation.
+    fn linearize(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+    ) -> bool {
+        if A_CONSTANT && B_CONSTANT && self.lin_ready {
+            if !rollout(&self.params, x0, &self.u, stage, &mut self.x) {
+                return false;
+            }
+        } else {
+            self.x[0] = *x0;
+            for k in 0..N {
+                self.x[k + 1] = discrete_jacobians(
+                    &self.x[k],
+                    &self.u[k],
+                    &stage[k],
+                    &self.params,
+                    &mut self.ja[k],
+                    &mut self.jb[k],
+                );
+            }
+            let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
+                && self
+                    .ja
+                    .iter()
+                    .all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())))
+                && self
+                    .jb
+                    .iter()
+                    .all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())));
+            if !fin {
+                return false;
+            }
+            self.condense_and_factor();
+            if !self.factor_ok {
+                return false;
+            }
+        }
+        self.gradient(reference);
+        self.grad.iter().all(|v| v.is_finite())
+    }
+
+    /// Sensitivities, Hessian and its Cholesky factor from the stored Jacobians.
+    ///
+    /// Sensitivities: for each input stage j, S = B_j, then for k = j+1..N
+    ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S.
+    /// Hessian (lower triangle, then mirrored):
+    ///   H = 2 sum_{k=1}^{N} sum_i w_ki g_ki g_ki' + 2 blockdiag(R),
+    /// g_ki the output row k*NY+i, nonzero only in its first k NU columns.
+    /// Cholesky H = L L'; the lazily transformed normals are invalidated.
+    fn condense_and_factor(&mut self) {
+        for row in self.gy.iter_mut() {
+            *row = [0.0; NV];
+        }
+        for row in self.cb.iter_mut() {
+            *row = [0.0; NV];
+        }
+        for j in 0..N {
+            let mut s = self.jb[j];
+            for k in (j + 1)..=N {
+                for i in 0..NY {
+                    let src = &s[OUTPUT_INDEX[i]];
+                    for c in 0..NU {
+                        self.gy[k * NY + i][j * NU + c] = src[c];
+                    }
+                }
+                for i in 0..NSB {
+                    let src = &s[BOUNDED_STATES[i]];
+                    for c in 0..NU {
+                        self.cb[k * NSB + i][j * NU + c] = src[c];
+                    }
+                }
+                if k < N {
+                    let a = &self.ja[k];
+                    let mut t = [[0.0; NU]; NX];
+                    for r in 0..NX {
+                        for m in 0..NX {
+                            let arm = a[r][m];
+                            if arm != 0.0 {
+                                for c in 0..NU {
+                                    t[r][c] += arm * s[m][c];
+                                }
+                            }
+                        }
+                    }
+                    s = t;
+                }
+            }
+        }
+        for row in self.hess.iter_mut() {
+            *row = [0.0; NV];
+        }
+        for k in 1..=N {
+            let ncol = k * NU;
+            for i in 0..NY {
+                let w = 2.0
+                    * if k < N {
+                        self.data.q[i]
+                    } else {
+                        self.data.p_term[i]
+                    };
+                if w == 0.0 {
+                    continue;
+                }
+                let row = &self.gy[k * NY + i];
+                for a in 0..ncol {
+                    let t = w * row[a];
+                    if t == 0.0 {
+                        continue;
+                    }
+                    let ha = &mut self.hess[a];
+                    for b in 0..=a {
+                        ha[b] += t * row[b];
+                    }
+                }
+            }
+        }
+        for v in 0..NV {
+            self.hess[v][v] += 2.0 * self.data.r[v % NU];
+        }
+        for a in 0..NV {
+            for b in 0..a {
+                self.hess[b][a] = self.hess[a][b];
+            }
+        }
+        // Cholesky H = L L' (L lower, stored in `chol`).
+        self.factor_ok = false;
+        for j in 0..NV {
+            let mut s = self.hess[j][j];
+            for t in 0..j {
+                s -= self.chol[j][t] * self.chol[j][t];
+            }
+            if s.is_nan() || s <= 0.0 || !s.is_finite() {
+                return;
+            }
+            let ljj = math::sqrt(s);
+            self.chol[j][j] = ljj;
+            for i in (j + 1)..NV {
+                let mut s = self.hess[i][j];
+                for t in 0..j {
+                    s -= self.chol[i][t] * self.chol[j][t];
+                }
+                self.chol[i][j] = s / ljj;
+            }
+        }
+        self.factor_ok = true;
+        self.rinv_ok = [false; NV];
+        self.mrow_ok = [false; NRB];
+    }
+
+    /// Exact gradient of J at the current iterate (condensed):
+    ///   g = 2 sum_{k=1}^{N} sum_i w_ki (y_ki - r_ki) g_ki + 2 R (u - u_ref).
+    fn gradient(&mut self, reference: &[[f64; NY]; N + 1]) {
+        self.grad = [0.0; NV];
+        for k in 1..=N {
+            for i in 0..NY {
+                let w = if k < N {
+                    self.data.q[i]
+                } else {
+                    self.data.p_term[i]
+                };
+                let e = self.x[k][OUTPUT_INDEX[i]] - reference[k][i];
+                let t = 2.0 * w * e;
+                if t == 0.0 {
+                    continue;
+                }
+                let row = &self.gy[k * NY + i];
+                for a in 0..k * NU {
+                    self.grad[a] += t * row[a];
+                }
+            }
+        }
+        for k in 0..N {
+            for i in 0..NU {
+                self.grad[k * NU + i] += 2.0 * self.data.r[i] * (self.u[k][i] - self.data.u_ref[i]);
+            }
+        }
+    }
+
+    /// QP bounds at the current iterate: du in [u_lb - u, u_ub - u]; rows
+    /// x_lb - xbar <= C du (+/- s) <= x_ub - xbar for k >= first_bounded_stage.
+    fn build_qp_bounds(&mut self) {
+        for k in 0..N {
+            for i in 0..NU {
+                let v = k * NU + i;
+                self.du_lb[v] = self.data.u_lb[i] - self.u[k][i];
+                self.du_ub[v] = self.data.u_ub[i] - self.u[k][i];
+            }
+        }
+        for k in 0..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let xv = self.x[k][BOUNDED_STATES[i]];
+                self.row_on[r] = k >= self.data.first_bounded_stage;
+                self.row_soft[r] = self.row_on[r] && self.data.soft[i];
+                self.row_lb[r] = self.data.x_lb[i] - xv;
+                self.row_ub[r] = self.data.x_ub[i] - xv;
+                self.c1r[r] = self.data.soft_l1[i];
+                self.c2r[r] = fmax(self.data.soft_l2[i], SLACK_C2_MIN);
+            }
+        }
+    }
+
+    // ----------------------------------------------------------------------
+    // Dual active-set QP solver (DAQP style).
+    //
+    // QP in z = (du, s): min 1/2 z' Hz z + f' z  s.t. n_i' z <= b_i (one-sided),
+    // Hz = blockdiag(H, 2 c2 I), f = (g, c1). With Hz = Rz' Rz (Rz = blockdiag(L',
+    // sqrt(2 c2) I)) and v = Rz (z - z_unc), z_unc = -Hz^{-1} f, the QP becomes the
+    // least-distance problem
+    //     min 1/2 ||v||^2  s.t.  m_i' v <= d_i,  m_i = Rz^{-T} n_i,  d_i = b_i - n_i' z_unc,
+    // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda.
+    // The working set W keeps an LDL' factor of its Gram matrix M_W M_W'.
+    //   * if M_W M_W' lambda* = -d_W has lambda* >= 0: lambda = lambda*, primal
+    //     v = -M_W' lambda, z = z_unc + Rz^{-1} v; add the most violated constraint
+    //     (slack b_i - n_i' z most negative), or stop when none is violated;
+    //     a linearly dependent constraint j (zero pivot) gives the direction
+    //     p = (-L^{-T} l, 1) with M_W' p = 0: step lambda += t p until a multiplier
+    //     hits zero and remove it; no blocking component means the QP is infeasible;
+    //   * else step lambda += a (lambda* - lambda) to the first zero and remove it.
+    // Normals: box v: n = sigma e_v -> m = sigma L^{-1} e_v; row r: n = (sigma c_r,
+    // -e_r [soft]) -> m = (sigma L^{-1} c_r, -e_r / sqrt(2 c2)); slack r: n = -e_r ->
+    // m = -e_r / sqrt(2 c2). The u-parts L^{-1} e_v, L^{-1} c_r are computed lazily
+    // and cached until the Hessian changes (never, for linear models).
+    // Hot start: the working set of the previous QP (shifted between solves) with
+    // lambda = 0, refactored from scratch, dependent members dropped.
+    // ----------------------------------------------------------------------
+
+    /// Compute the cached u-part of m for a constraint, if needed.
+    fn ensure_m(&mut self, id: usize) {
+        let (kind, idx, _) = con_info(id);
+        match kind {
+            Kind::Box => {
+                if !self.rinv_ok[idx] {
+                    // y = L^{-1} e_idx: zero before idx.
+                    let mut y = [0.0; NV];
+                    for j in idx..NV {
+                        let mut s = if j == idx { 1.0 } else { 0.0 };
+                        for t in idx..j {
+                            s -= self.chol[j][t] * y[t];
+                        }
+                        y[j] = s / self.chol[j][j];
+                    }
+                    self.rinv[idx] = y;
+                    self.rinv_ok[idx] = true;
+                }
+            }
+            Kind::Row => {
+                if !self.mrow_ok[idx] {
+                    let mut y = [0.0; NV];
+                    for j in 0..NV {
+                        let mut s = self.cb[idx][j];
+                        for t in 0..j {
+                            s -= self.chol[j][t] * y[t];
+                        }
+                        y[j] = s / self.chol[j][j];
+                    }
+                    self.mrow[idx] = y;
+                    self.mrow_ok[idx] = true;
+                }
+            }
+            Kind::Slack => {}
+        }
+    }
+
+    /// Slack index and 1/(2 c2) of a constraint's slack part, if any.
+    #[inline]
+    fn slack_part(&self, id: usize) -> Option<usize> {
+        let (kind, idx, _) = con_info(id);
+        match kind {
+            Kind::Box => None,
+            Kind::Row => {
+                if self.row_soft[idx] {
+                    Some(idx)
+                } else {
+                    None
+                }
+            }
+            Kind::Slack => Some(idx),
+        }
+    }
+
+    /// Gram entry m_a' m_b (both u-parts cached).
+    fn gram(&self, a: usize, b: usize) -> f64 {
+        let (ka, ia, sa) = con_info(a);
+        let (kb, ib, sb) = con_info(b);
+        let mut g = 0.0;
+        match (ka, kb) {
+            (Kind::Box, Kind::Box) => {
+                let st = if ia > ib { ia } else { ib };
+                let (x, y) = (&self.rinv[ia], &self.rinv[ib]);
+                for j in st..NV {
+                    g += x[j] * y[j];
+                }
+                g *= sa * sb;
+            }
+            (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
+                let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
+                let (x, y) = (&self.rinv[bi], &self.mrow[ri]);
+                for j in bi..NV {
+                    g += x[j] * y[j];
+                }
+                g *= sa * sb;
+            }
+            (Kind::Row, Kind::Row) => {
+                let (x, y) = (&self.mrow[ia], &self.mrow[ib]);
+                for j in 0..NV {
+                    g += x[j] * y[j];
+                }
+                g *= sa * sb;
+            }
+            _ => {}
+        }
+        if let (Some(p), Some(q)) = (self.slack_part(a), self.slack_part(b)) {
+            if p == q {
+                g += 1.0 / (2.0 * self.c2r[p]);
+            }
+        }
+        g
+    }
+
+    /// Slack b_i - n_i' z of constraint `id` at z = (zu, zs).
+    fn con_slack(&self, id: usize, zu: &[f64; NV], zs: &[f64; NRB]) -> f64 {
+        let (kind, idx, sigma) = con_info(id);
+        match kind {
+            Kind::Box => {
+                if sigma > 0.0 {
+                    self.du_ub[idx] - zu[idx]
+                } else {
+                    zu[idx] - self.du_lb[idx]
+                }
+            }
+            Kind::Row => {
+                let mut cz = 0.0;
+                let row = &self.cb[idx];
+                for j in 0..NV {
+                    cz += row[j] * zu[j];
+                }
+                let s = if self.row_soft[idx] { zs[idx] } else { 0.0 };
+                if sigma > 0.0 {
+                    self.row_ub[idx] - cz + s
+                } else {
+                    cz + s - self.row_lb[idx]
+                }
+            }
+            Kind::Slack => zs[idx],
+        }
+    }
+
+    /// Whether constraint `id` is part of the current QP.
+    fn con_enabled(&self, id: usize) -> bool {
+        let (kind, idx, _) = con_info(id);
+        match kind {
+            Kind::Box => true,
+            Kind::Row => self.row_on[idx],
+            Kind::Slack => self.row_soft[idx],
+        }
+    }
+
+    /// Append `id` to the LDL' factor: l = D^{-1} L^{-1} G_{W,id},
+    /// d_new = G_{id,id} - l' D l. Returns false (factor unchanged, l left in
+    /// `work_a`) if the pivot is (numerically) zero.
+    fn ldl_append(&mut self, id: usize) -> bool {
+        self.ensure_m(id);
+        let m = self.w_len;
+        if m >= NACT {
+            return false;
+        }
+        for p in 0..m {
+            self.work_a[p] = self.gram(self.w_id[p], id);
+        }
+        let gjj = self.gram(id, id);
+        // Forward substitution with the unit lower L: y = L^{-1} col.
+        for p in 0..m {
+            let mut s = self.work_a[p];
+            let base = lidx(p, 0);
+            for c in 0..p {
+                s -= self.ldl_l[base + c] * self.work_a[c];
+            }
+            self.work_a[p] = s;
+        }
+        let mut dnew = gjj;
+        for p in 0..m {
+            let y = self.work_a[p];
+            let l = y / self.ldl_d[p];
+            dnew -= y * l;
+            self.work_a[p] = l;
+        }
+        if dnew.is_nan() || dnew <= 1e-12 * gjj || !dnew.is_finite() {
+            return false;
+        }
+        let base = lidx(m, 0);
+        for p in 0..m {
+            self.ldl_l[base + p] = self.work_a[p];
+        }
+        self.ldl_l[base + m] = 1.0;
+        self.ldl_d[m] = dnew;
+        self.w_id[m] = id;
+        self.w_lam[m] = 0.0;
+        self.w_lst[m] = 0.0;
+        self.in_w[id] = true;
+        self.w_len = m + 1;
+        true
+    }
+
+    /// Remove position q from the working set: rank-one update of the trailing
+    /// block (L22 D2 L22' + D_q l l', l = L[q+1.., q]), then compaction.
+    fn ldl_remove(&mut self, q: usize) {
+        let m = self.w_len;
+        if q >= m {
+            return;
+        }
+        for r in (q + 1)..m {
+            self.work_p[r] = self.ldl_l[lidx(r, q)];
+        }
+        let mut alpha = self.ldl_d[q];
+        for j in (q + 1)..m {
+            let pj = self.work_p[j];
+            let dj = self.ldl_d[j];
+            let dn = dj + alpha * pj * pj;
+            let beta = pj * alpha / dn;
+            alpha = dj * alpha / dn;
+            self.ldl_d[j] = dn;
+            for r in (j + 1)..m {
+                self.work_p[r] -= pj * self.ldl_l[lidx(r, j)];
+                self.ldl_l[lidx(r, j)] += beta * self.work_p[r];
+            }
+        }
+        // Compaction: row r > q becomes row r - 1 without column q.
+        for r in (q + 1)..m {
+            for c in 0..=r {
+                if c == q {
+                    continue;
+                }
+                let nc = if c < q { c } else { c - 1 };
+                self.ldl_l[lidx(r - 1, nc)] = self.ldl_l[lidx(r, c)];
+            }
+        }
+        let id = self.w_id[q];
+        if id < NCON {
+            self.in_w[id] = false;
+        }
+        for p in q..(m - 1) {
+            self.ldl_d[p] = self.ldl_d[p + 1];
+            self.w_id[p] = self.w_id[p + 1];
+            self.w_d[p] = self.w_d[p + 1];
+            self.w_lam[p] = self.w_lam[p + 1];
+            self.w_lst[p] = self.w_lst[p + 1];
+        }
+        self.w_len = m - 1;
+    }
+
+    /// Primal point z = z_unc + Rz^{-1} v, v = -M_W' lambda, into (dz, ds).
+    fn primal_from_lambda(&mut self) {
+        self.work_v = [0.0; NV];
+        for r in 0..NRB {
+            self.work_s[r] = 0.0;
+        }
+        for p in 0..self.w_len {
+            let lam = self.w_lam[p];
+            if lam == 0.0 {
+                continue;
+            }
+            let id = self.w_id[p];
+            let (kind, idx, sigma) = con_info(id);
+            match kind {
+                Kind::Box => {
+                    let row = &self.rinv[idx];
+                    for j in idx..NV {
+                        self.work_v[j] -= lam * sigma * row[j];
+                    }
+                }
+                Kind::Row => {
+                    let row = &self.mrow[idx];
+                    for j in 0..NV {
+                        self.work_v[j] -= lam * sigma * row[j];
+                    }
+                }
+                Kind::Slack => {}
+            }
+            if let Some(sr) = self.slack_part(id) {
+                self.work_s[sr] += lam;
+            }
+        }
+        // Back substitution L' y = v.
+        for j in (0..NV).rev() {
+            let mut s = self.work_v[j];
+            for t in (j + 1)..NV {
+                s -= self.chol[t][j] * self.dz[t];
+            }
+            self.dz[j] = s / self.chol[j][j];
+        }
+        for j in 0..NV {
+            self.dz[j] += self.zu_unc[j];
+        }
+        // Slack: 2 c2 s + c1 - sum lambda = 0  =>  s = (sum lambda - c1) / (2 c2).
+        for r in 0..NRB {
+            self.ds[r] = if self.row_soft[r] {
+                self.zs_unc[r] + self.work_s[r] / (2.0 * self.c2r[r])
+            } else {
+                0.0
+            };
+        }
+    }
+
+    /// Solve the condensed QP; returns (status, active-set iterations).
+    fn qp_solve(&mut self) -> (QpStatus, usize) {
+        // Unconstrained minimiser z_unc = -Hz^{-1} f.
+        for j in 0..NV {
+            let mut s = -self.grad[j];
+            for t in 0..j {
+                s -= self.chol[j][t] * self.work_v[t];
+            }
+            self.work_v[j] = s / self.chol[j][j];
+        }
+        for j in (0..NV).rev() {
+            let mut s = self.work_v[j];
+            for t in (j + 1)..NV {
+                s -= self.chol[t][j] * self.zu_unc[t];
+            }
+            self.zu_unc[j] = s / self.chol[j][j];
+        }
+        for r in 0..NRB {
+            self.zs_unc[r] = if self.row_soft[r] {
+                -self.c1r[r] / (2.0 * self.c2r[r])
+            } else {
+                0.0
+            };
+        }
+        self.lam_con = [0.0; NCON];
+
+        // Hot start: refactor the previous working set, lambda = 0.
+        let old = self.w_len;
+        self.w_len = 0;
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.in_w[id] = false;
+            }
+        }
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
+                continue;
+            }
+            // `w_id[p]` with p >= w_len is not overwritten before it is read.
+            if self.ldl_append(id) {
+                let q = self.w_len - 1;
+                self.w_d[q] = self.con_slack(id, &self.zu_unc, &self.zs_unc);
+            }
+        }
+
+        let max_it = self.opts.max_qp_iterations.max(1);
+        let mut it = 0;
+        loop {
+            it += 1;
+            if it > max_it {
+                return (QpStatus::MaxIterations, it - 1);
+            }
+            let m = self.w_len;
+            // lambda* from (L D L') lambda* = -d_W.
+            for p in 0..m {
+                let mut s = -self.w_d[p];
+                let base = lidx(p, 0);
+                for c in 0..p {
+                    s -= self.ldl_l[base + c] * self.w_lst[c];
+                }
+                self.w_lst[p] = s;
+            }
+            for p in 0..m {
+                self.w_lst[p] /= self.ldl_d[p];
+            }
+            for p in (0..m).rev() {
+                let mut s = self.w_lst[p];
+                for r in (p + 1)..m {
+                    s -= self.ldl_l[lidx(r, p)] * self.w_lst[r];
+                }
+                self.w_lst[p] = s;
+            }
+            let mut scale: f64 = 1.0;
+            for p in 0..m {
+                scale = fmax(scale, fabs(self.w_lst[p]));
+            }
+            if !scale.is_finite() {
+                return (QpStatus::Numerical, it);
+            }
+            let eps_d = 1e-14 * scale;
+            let mut dual_ok = true;
+            for p in 0..m {
+                if self.w_lst[p] < -eps_d {
+                    dual_ok = false;
+                }
+            }
+            if dual_ok {
+                for p in 0..m {
+                    self.w_lam[p] = fmax(self.w_lst[p], 0.0);
+                }
+                self.primal_from_lambda();
+                // Most violated constraint outside W.
+                let mut best = usize::MAX;
+                let mut best_val = 0.0;
+                for id in 0..NCON {
+                    if self.in_w[id] || !self.con_enabled(id) {
+                        continue;
+                    }
+                    let sl = self.con_slack(id, &self.dz, &self.ds);
+                    if sl.is_nan() {
+                        return (QpStatus::Numerical, it);
+                    }
+                    let tol = 1e-11;
+                    if sl < -tol && sl < best_val {
+                        best_val = sl;
+                        best = id;
+                    }
+                }
+                if best == usize::MAX {
+                    self.store_qp_solution();
+                    return (QpStatus::Optimal, it);
+                }
+                if self.ldl_append(best) {
+                    let q = self.w_len - 1;
+                    self.w_d[q] = self.con_slack(best, &self.zu_unc, &self.zs_unc);
+                } else {
+                    // Dependent: p_W = -L^{-T} l (l in work_a), p_best = 1.
+                    for p in (0..m).rev() {
+                        let mut s = -self.work_a[p];
+                        for r in (p + 1)..m {
+                            s -= self.ldl_l[lidx(r, p)] * self.work_p[r];
+                        }
+                        self.work_p[p] = s;
+                    }
+                    let mut t = f64::INFINITY;
+                    let mut blk = usize::MAX;
+                    for p in 0..m {
+                        let pp = self.work_p[p];
+                        if pp < -1e-14 {
+                            let tt = self.w_lam[p] / -pp;
+                            if tt < t {
+                                t = tt;
+                                blk = p;
+                            }
+                        }
+                    }
+                    if blk == usize::MAX {
+                        return (QpStatus::Infeasible, it);
+                    }
+                    for p in 0..m {
+                        self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
+                    }
+                    self.w_lam[blk] = 0.0;
+                    // Keep the stepped multipliers across the removal.
+                    self.ldl_remove(blk);
+                    if !self.ldl_append(best) {
+                        return (QpStatus::Numerical, it);
+                    }
+                    let q = self.w_len - 1;
+                    self.w_d[q] = self.con_slack(best, &self.zu_unc, &self.zs_unc);
+                    self.w_lam[q] = t;
+                }
+            } else {
+                // Step towards lambda* until the first multiplier reaches zero.
+                let mut a = 1.0;
+                let mut blk = usize::MAX;
+                for p in 0..m {
+                    let ls = self.w_lst[p];
+                    if ls < -eps_d {
+                        let l = self.w_lam[p];
+                        let aa = l / (l - ls);
+                        if aa < a || blk == usize::MAX {
+                            a = aa;
+                            blk = p;
+                        }
+                    }
+                }
+                for p in 0..m {
+                    let l = self.w_lam[p];
+                    self.w_lam[p] = fmax(l + a * (self.w_lst[p] - l), 0.0);
+                }
+                if blk < m {
+                    self.ldl_remove(blk);
+                }
+            }
+        }
+    }
+
+    /// Multipliers per constraint and the QP objective at (dz, ds).
+    fn store_qp_solution(&mut self) {
+        self.lam_con = [0.0; NCON];
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.lam_con[id] = self.w_lam[p];
+            }
+        }
+        let mut obj = 0.0;
+        for v in 0..NV {
+            let mut hv = 0.0;
+            for w in 0..NV {
+                hv += self.hess[v][w] * self.dz[w];
+            }
+            obj += 0.5 * self.dz[v] * hv + self.grad[v] * self.dz[v];
+        }
+        for r in 0..NRB {
+            if self.row_soft[r] {
+                obj += self.c1r[r] * self.ds[r] + self.c2r[r] * self.ds[r] * self.ds[r];
+            }
+        }
+        self.qp_obj = obj;
+    }
+}

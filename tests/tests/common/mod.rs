@@ -1,0 +1,310 @@
+//! Hand-written model modules that satisfy the generated-module contract
+//! (ARCHITECTURE.md), each followed by the solver template, plus helpers
+//! shared by the solver tests.
+#![allow(dead_code)]
+
+/// Model parameters of the paper (Table 1) that the agents use.
+pub const G: f64 = 9.806;
+pub const MASS: f64 = 0.65;
+pub const IXX: f64 = 7.5e-3;
+pub const TS: f64 = 0.05;
+
+/// Z agent (16a-b): x = (z, W), u = T, linear.
+pub mod z_agent {
+    pub mod math {
+        include!("../../../dsl/templates/math.rs");
+    }
+    pub const NX: usize = 2;
+    pub const NU: usize = 1;
+    pub const NY: usize = 1;
+    pub const N: usize = 40;
+    pub const NSP: usize = 0;
+    pub const NSB: usize = 0;
+    pub const OUTPUT_INDEX: [usize; NY] = [0];
+    pub const BOUNDED_STATES: [usize; NSB] = [];
+    pub const A_CONSTANT: bool = true;
+    pub const B_CONSTANT: bool = true;
+    #[derive(Clone, Copy, Debug)]
+    pub struct Params {
+        pub g: f64,
+        pub m: f64,
+        pub az: f64,
+        pub ts: f64,
+    }
+    impl Default for Params {
+        fn default() -> Self {
+            Params {
+                g: super::G,
+                m: super::MASS,
+                az: 1e-14,
+                ts: super::TS,
+            }
+        }
+    }
+    pub fn discrete(x: &[f64; NX], u: &[f64; NU], _sp: &[f64; NSP], p: &Params) -> [f64; NX] {
+        [
+            x[0] + p.ts * x[1],
+            x[1] + p.ts * (-p.g + (u[0] - p.az * x[1]) / p.m),
+        ]
+    }
+    pub fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX] {
+        *a = [[1.0, p.ts], [0.0, 1.0 - p.ts * p.az / p.m]];
+        *b = [[0.0], [p.ts / p.m]];
+        discrete(x, u, sp, p)
+    }
+    pub fn ocp_data(_p: &Params) -> OcpData {
+        OcpData {
+            q: [10.0],
+            p_term: [10.0],
+            r: [0.09],
+            u_ref: [0.0],
+            u_lb: [3.18695],
+            u_ub: [9.56085],
+            x_lb: [],
+            x_ub: [],
+            soft: [],
+            soft_l1: [],
+            soft_l2: [],
+            first_bounded_stage: 2,
+        }
+    }
+    include!("../../../dsl/templates/solver.rs");
+}
+
+/// X agent (16c-d): x = (x, U), u = theta, stage parameter T_k; nonlinear in theta.
+pub mod x_agent {
+    pub mod math {
+        include!("../../../dsl/templates/math.rs");
+    }
+    pub const NX: usize = 2;
+    pub const NU: usize = 1;
+    pub const NY: usize = 1;
+    pub const N: usize = 40;
+    pub const NSP: usize = 1;
+    pub const NSB: usize = 0;
+    pub const OUTPUT_INDEX: [usize; NY] = [0];
+    pub const BOUNDED_STATES: [usize; NSB] = [];
+    pub const A_CONSTANT: bool = true;
+    pub const B_CONSTANT: bool = false;
+    #[derive(Clone, Copy, Debug)]
+    pub struct Params {
+        pub m: f64,
+        pub ax: f64,
+        pub ts: f64,
+    }
+    impl Default for Params {
+        fn default() -> Self {
+            Params {
+                m: super::MASS,
+                ax: 1e-14,
+                ts: super::TS,
+            }
+        }
+    }
+    pub fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Params) -> [f64; NX] {
+        [
+            x[0] + p.ts * x[1],
+            x[1] + p.ts * (u[0].sin() * sp[0] - p.ax * x[1]) / p.m,
+        ]
+    }
+    pub fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX] {
+        *a = [[1.0, p.ts], [0.0, 1.0 - p.ts * p.ax / p.m]];
+        *b = [[0.0], [p.ts * u[0].cos() * sp[0] / p.m]];
+        discrete(x, u, sp, p)
+    }
+    pub fn ocp_data(_p: &Params) -> OcpData {
+        OcpData {
+            q: [35.0],
+            p_term: [35.0],
+            r: [50.0],
+            u_ref: [0.0],
+            u_lb: [-0.2618],
+            u_ub: [0.2618],
+            x_lb: [],
+            x_ub: [],
+            soft: [],
+            soft_l1: [],
+            soft_l2: [],
+            first_bounded_stage: 2,
+        }
+    }
+    include!("../../../dsl/templates/solver.rs");
+}
+
+/// Roll agent (16g-h): x = (phi, P), u = Mphi, soft bound |phi| <= 0.2618 from stage 2.
+pub mod roll_agent {
+    pub mod math {
+        include!("../../../dsl/templates/math.rs");
+    }
+    pub const NX: usize = 2;
+    pub const NU: usize = 1;
+    pub const NY: usize = 1;
+    pub const N: usize = 40;
+    pub const NSP: usize = 0;
+    pub const NSB: usize = 1;
+    pub const OUTPUT_INDEX: [usize; NY] = [0];
+    pub const BOUNDED_STATES: [usize; NSB] = [0];
+    pub const A_CONSTANT: bool = true;
+    pub const B_CONSTANT: bool = true;
+    #[derive(Clone, Copy, Debug)]
+    pub struct Params {
+        pub ixx: f64,
+        pub ar: f64,
+        pub ts: f64,
+    }
+    impl Default for Params {
+        fn default() -> Self {
+            Params {
+                ixx: super::IXX,
+                ar: 1e-14,
+                ts: super::TS,
+            }
+        }
+    }
+    pub fn discrete(x: &[f64; NX], u: &[f64; NU], _sp: &[f64; NSP], p: &Params) -> [f64; NX] {
+        [
+            x[0] + p.ts * x[1],
+            x[1] + p.ts * (u[0] / p.ixx - p.ar * x[1]),
+        ]
+    }
+    pub fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX] {
+        *a = [[1.0, p.ts], [0.0, 1.0 - p.ts * p.ar]];
+        *b = [[0.0], [p.ts / p.ixx]];
+        discrete(x, u, sp, p)
+    }
+    pub fn ocp_data(_p: &Params) -> OcpData {
+        OcpData {
+            q: [200.0],
+            p_term: [200.0],
+            r: [20.0],
+            u_ref: [0.0],
+            u_lb: [-0.295749],
+            u_ub: [0.295749],
+            x_lb: [-0.2618],
+            x_ub: [0.2618],
+            soft: [true],
+            soft_l1: [1e4],
+            soft_l2: [1e4],
+            first_bounded_stage: 2,
+        }
+    }
+    include!("../../../dsl/templates/solver.rs");
+}
+
+/// A small nonlinear model with two inputs and a soft state bound:
+/// p+ = p + Ts v, v+ = v + Ts (f cos(d / 2) + d - 0.1 v^3), |v| <= 1 soft.
+pub mod nl2 {
+    pub mod math {
+        include!("../../../dsl/templates/math.rs");
+    }
+    pub const NX: usize = 2;
+    pub const NU: usize = 2;
+    pub const NY: usize = 1;
+    pub const N: usize = 20;
+    pub const NSP: usize = 0;
+    pub const NSB: usize = 1;
+    pub const OUTPUT_INDEX: [usize; NY] = [0];
+    pub const BOUNDED_STATES: [usize; NSB] = [1];
+    pub const A_CONSTANT: bool = false;
+    pub const B_CONSTANT: bool = false;
+    #[derive(Clone, Copy, Debug)]
+    pub struct Params {
+        pub ts: f64,
+    }
+    impl Default for Params {
+        fn default() -> Self {
+            Params { ts: 0.1 }
+        }
+    }
+    pub fn discrete(x: &[f64; NX], u: &[f64; NU], _sp: &[f64; NSP], p: &Params) -> [f64; NX] {
+        [
+            x[0] + p.ts * x[1],
+            x[1] + p.ts * (u[0] * (0.5 * u[1]).cos() + u[1] - 0.1 * x[1] * x[1] * x[1]),
+        ]
+    }
+    pub fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX] {
+        *a = [[1.0, p.ts], [0.0, 1.0 - p.ts * 0.3 * x[1] * x[1]]];
+        *b = [
+            [0.0, 0.0],
+            [
+                p.ts * (0.5 * u[1]).cos(),
+                p.ts * (-0.5 * u[0] * (0.5 * u[1]).sin() + 1.0),
+            ],
+        ];
+        discrete(x, u, sp, p)
+    }
+    pub fn ocp_data(_p: &Params) -> OcpData {
+        OcpData {
+            q: [10.0],
+            p_term: [20.0],
+            r: [0.1, 0.5],
+            u_ref: [0.0, 0.0],
+            u_lb: [-2.0, -0.5],
+            u_ub: [2.0, 0.5],
+            x_lb: [-1.0],
+            x_ub: [1.0],
+            soft: [true],
+            soft_l1: [100.0],
+            soft_l2: [100.0],
+            first_bounded_stage: 1,
+        }
+    }
+    include!("../../../dsl/templates/solver.rs");
+}
+
+/// Deterministic pseudo-random numbers (xorshift64*), no dependency.
+pub struct Rng(pub u64);
+
+impl Rng {
+    pub fn next_u64(&mut self) -> u64 {
+        let mut x = self.0;
+        x ^= x >> 12;
+        x ^= x << 25;
+        x ^= x >> 27;
+        self.0 = x;
+        x.wrapping_mul(0x2545_f491_4f6c_dd1d)
+    }
+    /// Uniform in [lo, hi).
+    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
+        let f = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
+        lo + (hi - lo) * f
+    }
+}
+
+/// Run `f` on a thread with a 256 MB stack (the solvers are large structs).
+pub fn with_big_stack<F: FnOnce() + Send + 'static>(f: F) {
+    std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(f)
+        .expect("spawn")
+        .join()
+        .expect("test thread panicked");
+}

@@ -1,0 +1,320 @@
+//! The generated condensed QP, solved by the solver's dual active-set method,
+//! against Clarabel on random instances: same optimum to 1e-7 relative.
+mod common;
+
+use clarabel::algebra::CscMatrix;
+use clarabel::solver::{
+    DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
+};
+use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent, Rng};
+
+/// A condensed QP copied out of a solver (model independent).
+struct Qp {
+    h: Vec<Vec<f64>>,
+    g: Vec<f64>,
+    du_lb: Vec<f64>,
+    du_ub: Vec<f64>,
+    rows: Vec<Vec<f64>>,
+    row_lb: Vec<f64>,
+    row_ub: Vec<f64>,
+    enabled: Vec<bool>,
+    soft: Vec<bool>,
+    c1: Vec<f64>,
+    c2: Vec<f64>,
+    objective: f64,
+    du: Vec<f64>,
+}
+
+macro_rules! copy_qp {
+    ($qp:expr) => {{
+        let q = $qp;
+        Qp {
+            h: q.h.iter().map(|r| r.to_vec()).collect(),
+            g: q.g.to_vec(),
+            du_lb: q.du_lb.to_vec(),
+            du_ub: q.du_ub.to_vec(),
+            rows: q.rows.iter().map(|r| r.to_vec()).collect(),
+            row_lb: q.row_lb.to_vec(),
+            row_ub: q.row_ub.to_vec(),
+            enabled: q.row_enabled.to_vec(),
+            soft: q.row_soft.to_vec(),
+            c1: q.slack_l1.to_vec(),
+            c2: q.slack_l2.to_vec(),
+            objective: q.objective,
+            du: q.du.to_vec(),
+        }
+    }};
+}
+
+/// Dense column-major data to CSC; `upper` keeps only the upper triangle.
+fn csc(m: usize, n: usize, a: &dyn Fn(usize, usize) -> f64, upper: bool) -> CscMatrix<f64> {
+    let mut colptr = vec![0];
+    let mut rowval = vec![];
+    let mut nzval = vec![];
+    for j in 0..n {
+        for i in 0..m {
+            if upper && i > j {
+                continue;
+            }
+            let v = a(i, j);
+            if v != 0.0 {
+                rowval.push(i);
+                nzval.push(v);
+            }
+        }
+        colptr.push(rowval.len());
+    }
+    CscMatrix::new(m, n, colptr, rowval, nzval)
+}
+
+/// Solve the QP with Clarabel: Some(objective) or None if infeasible.
+fn clarabel_solve(qp: &Qp) -> Option<(f64, Vec<f64>)> {
+    let nv = qp.g.len();
+    let slack_rows: Vec<usize> = (0..qp.soft.len()).filter(|&r| qp.soft[r]).collect();
+    let ns = slack_rows.len();
+    let n = nv + ns;
+    // Objective 1/2 z' P z + q' z, z = (du, s).
+    let pm = |i: usize, j: usize| -> f64 {
+        if i < nv && j < nv {
+            qp.h[i][j]
+        } else if i == j {
+            2.0 * qp.c2[slack_rows[i - nv]]
+        } else {
+            0.0
+        }
+    };
+    let p = csc(n, n, &pm, true);
+    let mut q = qp.g.clone();
+    for &r in &slack_rows {
+        q.push(qp.c1[r]);
+    }
+    // Constraints A z + s = b, s >= 0, one row per finite one-sided bound.
+    let mut arows: Vec<Vec<f64>> = vec![];
+    let mut b = vec![];
+    for v in 0..nv {
+        if qp.du_ub[v].is_finite() {
+            let mut row = vec![0.0; n];
+            row[v] = 1.0;
+            arows.push(row);
+            b.push(qp.du_ub[v]);
+        }
+        if qp.du_lb[v].is_finite() {
+            let mut row = vec![0.0; n];
+            row[v] = -1.0;
+            arows.push(row);
+            b.push(-qp.du_lb[v]);
+        }
+    }
+    for r in 0..qp.rows.len() {
+        if !qp.enabled[r] {
+            continue;
+        }
+        let si = slack_rows.iter().position(|&x| x == r);
+        for (sign, bound) in [(1.0, qp.row_ub[r]), (-1.0, -qp.row_lb[r])] {
+            if !bound.is_finite() {
+                continue;
+            }
+            let mut row: Vec<f64> = qp.rows[r].iter().map(|c| sign * c).collect();
+            row.resize(n, 0.0);
+            if let Some(si) = si {
+                row[nv + si] = -1.0;
+            }
+            arows.push(row);
+            b.push(bound);
+        }
+        if let Some(si) = si {
+            let mut row = vec![0.0; n];
+            row[nv + si] = -1.0;
+            arows.push(row);
+            b.push(0.0);
+        }
+    }
+    let m = arows.len();
+    let am = |i: usize, j: usize| arows[i][j];
+    let a = csc(m, n, &am, false);
+    let settings = DefaultSettingsBuilder::default()
+        .verbose(false)
+        .tol_gap_abs(1e-12)
+        .tol_gap_rel(1e-12)
+        .tol_feas(1e-12)
+        .max_iter(400)
+        .build()
+        .expect("settings");
+    let mut solver = DefaultSolver::new(&p, &q, &a, &b, &[NonnegativeConeT(m)], settings);
+    solver.solve();
+    match solver.solution.status {
+        SolverStatus::Solved | SolverStatus::AlmostSolved => {
+            Some((solver.solution.obj_val, solver.solution.x[..nv].to_vec()))
+        }
+        SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible => None,
+        s => panic!("Clarabel status {s:?}"),
+    }
+}
+
+/// Compare one QP; returns whether it was feasible.
+fn compare(label: &str, qp: &Qp, ours_infeasible: bool) -> bool {
+    let cl = clarabel_solve(qp);
+    match cl {
+        None => {
+            assert!(ours_infeasible, "{label}: Clarabel infeasible, ours not");
+            false
+        }
+        Some((obj, du)) => {
+            assert!(
+                !ours_infeasible,
+                "{label}: ours infeasible, Clarabel solved"
+            );
+            let gap = (qp.objective - obj).abs() / obj.abs().max(1.0);
+            let dmax = qp
+                .du
+                .iter()
+                .zip(&du)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                gap <= 1e-7,
+                "{label}: objective {} vs Clarabel {} (rel {gap:e}), max |du diff| {dmax:e}",
+                qp.objective,
+                obj
+            );
+            true
+        }
+    }
+}
+
+macro_rules! random_qps {
+    ($m:ident, $name:expr, $seed:expr, $count:expr, $make:expr) => {{
+        use $m::*;
+        let mut rng = Rng($seed);
+        let mut feasible = 0;
+        let mut active = 0;
+        for inst in 0..$count {
+            let (mut data, x0, reference, stage): (
+                OcpData,
+                [f64; NX],
+                [[f64; NY]; N + 1],
+                [[f64; NSP]; N],
+            ) = $make(&mut rng);
+            let _ = &mut data;
+            let options = Options {
+                mode: Mode::RealTime,
+                ..Options::default()
+            };
+            let mut s = Solver::with_data(Params::default(), data, options);
+            let mut guess = [[0.0; NU]; N];
+            for k in 0..N {
+                for i in 0..NU {
+                    guess[k][i] = rng.uniform(data.u_lb[i], data.u_ub[i]);
+                }
+            }
+            s.set_initial_guess(&guess);
+            let rep = s.solve(&x0, &reference, &stage);
+            assert!(
+                matches!(
+                    rep.status,
+                    Status::Converged | Status::MaxIterations | Status::Infeasible
+                ),
+                "{rep:?}"
+            );
+            let qp = copy_qp!(s.condensed_qp());
+            if compare(
+                &format!("{} #{inst}", $name),
+                &qp,
+                rep.status == Status::Infeasible,
+            ) {
+                feasible += 1;
+                active += usize::from(s.working_set_size() > 0);
+            }
+        }
+        println!(
+            "{}: {feasible}/{} feasible QPs matched Clarabel, {active} with active constraints",
+            $name, $count
+        );
+        assert!(feasible > 0);
+    }};
+}
+
+#[test]
+fn z_agent_qp_matches_clarabel() {
+    with_big_stack(|| {
+        random_qps!(z_agent, "Z", 11, 30, |rng: &mut Rng| {
+            let mut d = ocp_data(&Params::default());
+            d.q[0] = rng.uniform(1.0, 100.0);
+            d.p_term[0] = rng.uniform(1.0, 100.0);
+            d.r[0] = rng.uniform(0.01, 1.0);
+            let x0 = [rng.uniform(0.0, 8.0), rng.uniform(-3.0, 3.0)];
+            let mut r = [[0.0]; N + 1];
+            let level = rng.uniform(0.0, 8.0);
+            for (k, rk) in r.iter_mut().enumerate() {
+                rk[0] = level + rng.uniform(-1.0, 1.0) * (k as f64 * 0.1).sin();
+            }
+            (d, x0, r, [[]; N])
+        });
+    });
+}
+
+#[test]
+fn x_agent_qp_matches_clarabel() {
+    with_big_stack(|| {
+        random_qps!(x_agent, "X", 12, 30, |rng: &mut Rng| {
+            let d = ocp_data(&Params::default());
+            let x0 = [rng.uniform(-3.0, 3.0), rng.uniform(-2.0, 2.0)];
+            let mut r = [[0.0]; N + 1];
+            let level = rng.uniform(-6.0, 6.0);
+            for rk in r.iter_mut() {
+                rk[0] = level;
+            }
+            let mut sp = [[0.0]; N];
+            for t in sp.iter_mut() {
+                t[0] = rng.uniform(4.0, 9.0);
+            }
+            (d, x0, r, sp)
+        });
+    });
+}
+
+#[test]
+fn roll_agent_qp_matches_clarabel() {
+    with_big_stack(|| {
+        random_qps!(roll_agent, "roll soft", 13, 30, |rng: &mut Rng| {
+            let mut d = ocp_data(&Params::default());
+            d.soft_l1[0] = rng.uniform(10.0, 1e4);
+            d.soft_l2[0] = rng.uniform(10.0, 1e4);
+            let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.0, 1.0)];
+            let mut r = [[0.0]; N + 1];
+            let level = rng.uniform(-0.6, 0.6);
+            for rk in r.iter_mut() {
+                rk[0] = level;
+            }
+            (d, x0, r, [[]; N])
+        });
+        random_qps!(roll_agent, "roll hard", 14, 30, |rng: &mut Rng| {
+            let mut d = ocp_data(&Params::default());
+            d.soft = [false];
+            d.first_bounded_stage = 1 + (rng.next_u64() % 2) as usize;
+            let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.5, 1.5)];
+            let mut r = [[0.0]; N + 1];
+            let level = rng.uniform(-0.6, 0.6);
+            for rk in r.iter_mut() {
+                rk[0] = level;
+            }
+            (d, x0, r, [[]; N])
+        });
+    });
+}
+
+#[test]
+fn nl2_qp_matches_clarabel() {
+    with_big_stack(|| {
+        random_qps!(nl2, "nl2", 15, 30, |rng: &mut Rng| {
+            let d = ocp_data(&Params::default());
+            let x0 = [rng.uniform(-1.0, 1.0), rng.uniform(-1.2, 1.2)];
+            let mut r = [[0.0]; N + 1];
+            let level = rng.uniform(-2.0, 2.0);
+            for rk in r.iter_mut() {
+                rk[0] = level;
+            }
+            (d, x0, r, [[]; N])
+        });
+    });
+}
