@@ -615,7 +615,7 @@ impl Settings {
             let value = parse_value(raw.trim());
             set_path(&mut tree, key, value)?;
         }
-        let s = from_tree(&tree, "")?;
+        let s = from_tree(&tree, "settings")?;
         s.validate()?;
         Ok(s)
     }
@@ -777,7 +777,7 @@ impl Settings {
                 ),
             ));
         }
-        if !(c.max_tilt < std::f64::consts::FRAC_PI_2) {
+        if c.max_tilt >= std::f64::consts::FRAC_PI_2 {
             return Err(Error::invalid(
                 "constraints.max_tilt",
                 format!("got {}; allowed: (0, pi/2) rad", c.max_tilt),
@@ -1012,22 +1012,25 @@ fn set_path(tree: &mut Value, key: &str, value: Value) -> Result<()> {
     Ok(())
 }
 
-/// Deserialises the tree; an error (an unknown enum name) is attributed to
-/// the leaf that fails on its own.
+/// Deserialises the tree; an error (an unknown enum name, a negative count)
+/// is attributed to the leaf that fails on its own.
 fn from_tree(tree: &Value, hint: &str) -> Result<Settings> {
     match tree.clone().try_into::<Settings>() {
         Ok(s) => Ok(s),
         Err(e) => {
-            let reason = e.message().replace('\n', " ");
-            // find the enum-valued leaf that differs from its default
+            let reason = e
+                .message()
+                .replace('\n', " ")
+                .replace("expected u32", "allowed: an integer >= 0");
+            // find the leaf that fails on its own (an unknown name, an out-of-range integer)
             let default = Value::try_from(Settings::default()).expect("defaults serialise");
-            let key = find_bad_enum(tree, &default, "").unwrap_or_else(|| hint.to_string());
+            let key = find_bad_leaf(tree, &default, "").unwrap_or_else(|| hint.to_string());
             Err(Error::invalid(key, reason.trim().to_string()))
         }
     }
 }
 
-fn find_bad_enum(tree: &Value, default: &Value, prefix: &str) -> Option<String> {
+fn find_bad_leaf(tree: &Value, default: &Value, prefix: &str) -> Option<String> {
     let (Value::Table(t), Value::Table(d)) = (tree, default) else {
         return None;
     };
@@ -1035,11 +1038,11 @@ fn find_bad_enum(tree: &Value, default: &Value, prefix: &str) -> Option<String> 
         let p = join(prefix, k);
         match (v, d.get(k)) {
             (Value::Table(_), Some(dv)) => {
-                if let Some(found) = find_bad_enum(v, dv, &p) {
+                if let Some(found) = find_bad_leaf(v, dv, &p) {
                     return Some(found);
                 }
             }
-            (Value::String(s), Some(Value::String(ds))) if s != ds => {
+            (v, Some(dv)) if v != dv => {
                 // try this single change on the defaults
                 let mut probe = default_root();
                 if set_path(&mut probe, &p, v.clone()).is_ok()
