@@ -184,11 +184,12 @@ impl Controller for CascadedPid {
         let e_psi = wrap_angle(psi_d - x[PSI]);
         let mpsi = self.izz * (self.cfg.yaw_kp * e_psi - self.cfg.yaw_kd * x[R]);
         let wrench = self.derived.clamp_to_box([thrust, mphi, mtheta, mpsi]);
+        let elapsed = start.elapsed();
         ControlOutput {
             wrench,
             solve: Some(SolveInfo {
-                time: start.elapsed(),
-                critical_path: start.elapsed(),
+                time: elapsed,
+                critical_path: elapsed,
                 iterations: 0,
                 status: SolveStatus::ClosedForm,
             }),

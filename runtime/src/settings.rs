@@ -283,12 +283,15 @@ impl Default for PidBaseline {
             position_period: 0.05,
             pos_kp_xy: 1.0,
             vel_kp_xy: 3.0,
-            vel_ki_xy: 0.2,
-            vel_max_xy: 2.0,
-            pos_kp_z: 1.5,
+            // the paper plant has no disturbance to reject (drag ~ 0): the
+            // horizontal integrator is off, as it only winds up while the
+            // tilt command saturates
+            vel_ki_xy: 0.0,
+            vel_max_xy: 3.0,
+            pos_kp_z: 2.0,
             vel_kp_z: 4.0,
-            vel_ki_z: 0.5,
-            vel_max_z: 2.0,
+            vel_ki_z: 0.2,
+            vel_max_z: 3.0,
             integral_limit: 2.0,
             max_tilt_command: 0.25,
             yaw_kp: 16.0,
