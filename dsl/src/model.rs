@@ -1,0 +1,240 @@
+//! The model IR: what a declaration says, checked and resolved.
+//!
+//! [`crate::parse`] turns the macro's tokens into an [`Ocp`]; every name in it
+//! has been resolved, so the emitter never meets an unknown symbol.
+
+use proc_macro2::Span;
+
+/// A scalar expression as written in the DSL, before it enters the symbolic
+/// pool. Symbols are resolved names (states, inputs, parameters).
+#[derive(Clone, Debug)]
+pub enum Ast {
+    /// A numeric literal.
+    Num(f64),
+    /// A declared symbol, with where it was written.
+    Sym(String, Span),
+    /// `a + b`, `a - b`, `a * b`, `a / b`.
+    Bin(BinOp, Box<Ast>, Box<Ast>),
+    /// `-a`.
+    Neg(Box<Ast>),
+    /// `sin(a)`, `cos(a)`, `tan(a)`, `sqrt(a)`, `exp(a)`.
+    Call(Func, Box<Ast>),
+    /// `powi(a, n)`: an integer power.
+    Powi(Box<Ast>, i32),
+}
+
+/// A binary operator of the DSL.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BinOp {
+    /// Addition.
+    Add,
+    /// Subtraction.
+    Sub,
+    /// Multiplication.
+    Mul,
+    /// Division.
+    Div,
+}
+
+/// An elementary function the DSL offers.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Func {
+    /// Sine.
+    Sin,
+    /// Cosine.
+    Cos,
+    /// Tangent.
+    Tan,
+    /// Square root.
+    Sqrt,
+    /// Exponential.
+    Exp,
+}
+
+impl Func {
+    /// The DSL (and `math` module) name of the function.
+    pub fn name(self) -> &'static str {
+        match self {
+            Func::Sin => "sin",
+            Func::Cos => "cos",
+            Func::Tan => "tan",
+            Func::Sqrt => "sqrt",
+            Func::Exp => "exp",
+        }
+    }
+
+    /// Looks a function up by its DSL name.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "tan" => Func::Tan,
+            "sqrt" => Func::Sqrt,
+            "exp" => Func::Exp,
+            _ => return None,
+        })
+    }
+}
+
+/// How the continuous dynamics become the prediction model.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Discretization {
+    /// `x_{k+1} = x_k + h f(x_k, u_k)`, as the paper prints (15) and (16).
+    Euler,
+    /// One classical Runge–Kutta step of length h with the input held.
+    Rk4,
+}
+
+/// One equation `d(state)/dt = rhs`.
+#[derive(Clone, Debug)]
+pub struct Equation {
+    /// Index of the state in [`Ocp::states`].
+    pub state: usize,
+    /// The right-hand side.
+    pub rhs: Ast,
+    /// The doc comments written above the equation (its equation number, say).
+    pub doc: Vec<String>,
+}
+
+/// Box bounds on one input.
+#[derive(Clone, Debug)]
+pub struct InputBound {
+    /// Index of the input in [`Ocp::inputs`].
+    pub input: usize,
+    /// Lower bound, an expression of set-up parameters.
+    pub lower: Ast,
+    /// Upper bound.
+    pub upper: Ast,
+}
+
+/// Box bounds on one state component, hard or soft.
+#[derive(Clone, Debug)]
+pub struct StateBound {
+    /// Index of the state in [`Ocp::states`].
+    pub state: usize,
+    /// Lower bound, an expression of set-up parameters.
+    pub lower: Ast,
+    /// Upper bound.
+    pub upper: Ast,
+    /// `Some((c1, c2))` for a soft bound with penalty `c1 s + c2 s^2` on the
+    /// slack `s >= 0`; `None` for a hard bound.
+    pub soft: Option<(Ast, Ast)>,
+}
+
+/// The least-squares cost: `sum_k ||y_k - r_k||_Q^2 + ||u_k - u_ref||_R^2`
+/// plus the terminal `||y_N - r_N||_P^2` (the paper's (13)).
+#[derive(Clone, Debug)]
+pub struct Cost {
+    /// Diagonal of Q, one entry per output.
+    pub q: Vec<Ast>,
+    /// Diagonal of R, one entry per input.
+    pub r: Vec<Ast>,
+    /// Diagonal of P, one entry per output.
+    pub p: Vec<Ast>,
+    /// The input reference, one entry per input (0 when not given).
+    pub u_ref: Vec<Ast>,
+}
+
+/// A checked optimal-control-problem declaration.
+#[derive(Clone, Debug)]
+pub struct Ocp {
+    /// The declared name, a Rust type name (`ZAgent`).
+    pub name: String,
+    /// The module name derived from it (`z_agent`).
+    pub module: String,
+    /// Doc comments written above the declaration.
+    pub doc: Vec<String>,
+    /// State names, in order.
+    pub states: Vec<String>,
+    /// Input names, in order.
+    pub inputs: Vec<String>,
+    /// Set-up parameter names (values come from the user's configuration).
+    pub params: Vec<String>,
+    /// Per-stage parameter names (known sequences over the horizon).
+    pub stage_params: Vec<String>,
+    /// One equation per state, in state order.
+    pub dynamics: Vec<Equation>,
+    /// The discretisation.
+    pub discretization: Discretization,
+    /// Its step, an expression of set-up parameters.
+    pub step: Ast,
+    /// The horizon N, at least 1.
+    pub horizon: usize,
+    /// Indices of the output states.
+    pub outputs: Vec<usize>,
+    /// The cost.
+    pub cost: Cost,
+    /// Input bounds (inputs not listed are unbounded).
+    pub input_bounds: Vec<InputBound>,
+    /// State bounds, in the order written.
+    pub state_bounds: Vec<StateBound>,
+    /// The first stage at which the state bounds hold, when the declaration
+    /// fixes it (`from k`); otherwise the generator takes the first stage at
+    /// which the bounded states depend on an input.
+    pub bounded_from: Option<usize>,
+}
+
+/// Converts a Rust type name (`CnmpcF`, `ZAgent`) to a module name
+/// (`cnmpc_f`, `z_agent`).
+pub fn snake_case(name: &str) -> String {
+    let mut out = String::new();
+    for (i, c) in name.chars().enumerate() {
+        if c.is_ascii_uppercase() {
+            if i > 0 {
+                out.push('_');
+            }
+            out.push(c.to_ascii_lowercase());
+        } else {
+            out.push(c);
+        }
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::snake_case;
+
+    #[test]
+    fn snake_case_of_type_names() {
+        assert_eq!(snake_case("ZAgent"), "z_agent");
+        assert_eq!(snake_case("CnmpcF"), "cnmpc_f");
+        assert_eq!(snake_case("MpcPid"), "mpc_pid");
+        assert_eq!(snake_case("CartPole"), "cart_pole");
+    }
+}
+
+/// Writes an expression as readable infix maths, for doc comments
+/// (`-g + (T - Az*W)/m`).
+pub fn infix(ast: &Ast) -> String {
+    fn prec(a: &Ast) -> u8 {
+        match a {
+            Ast::Bin(BinOp::Add | BinOp::Sub, ..) => 1,
+            Ast::Bin(BinOp::Mul | BinOp::Div, ..) => 2,
+            Ast::Neg(_) => 3,
+            Ast::Num(v) if *v < 0.0 => 3,
+            _ => 4,
+        }
+    }
+    fn wrap(a: &Ast, min: u8) -> String {
+        let s = infix(a);
+        if prec(a) < min {
+            format!("({s})")
+        } else {
+            s
+        }
+    }
+    match ast {
+        Ast::Num(v) => format!("{v}"),
+        Ast::Sym(name, _) => name.clone(),
+        Ast::Neg(a) => format!("-{}", wrap(a, 3)),
+        Ast::Call(f, a) => format!("{}({})", f.name(), infix(a)),
+        Ast::Powi(a, n) => format!("{}^{n}", wrap(a, 4)),
+        Ast::Bin(op, a, b) => match op {
+            BinOp::Add => format!("{} + {}", wrap(a, 1), wrap(b, 1)),
+            BinOp::Sub => format!("{} - {}", wrap(a, 1), wrap(b, 2)),
+            BinOp::Mul => format!("{}*{}", wrap(a, 2), wrap(b, 3)),
+            BinOp::Div => format!("{}/{}", wrap(a, 2), wrap(b, 3)),
+        },
+    }
+}

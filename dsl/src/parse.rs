@@ -1,0 +1,893 @@
+//! Parsing a declaration with syn, and checking it.
+//!
+//! The grammar (every field is `key: value`, separated by commas):
+//!
+//! ```text
+//! /// doc comments (optional)
+//! name: ZAgent,
+//! states: [z, W],
+//! inputs: [T],
+//! params: [g, m, Az, ts, qz, pz, rt, t_min, t_max],   // set-up values
+//! stage_params: [thrust],                             // optional: known sequences
+//! dynamics: {
+//!     /// (16b)
+//!     d(z)/dt = W;
+//!     d(W)/dt = -g + (T - Az * W) / m;
+//! },
+//! discretization: euler(ts),                          // or rk4(ts)
+//! horizon: 40,
+//! outputs: [z],
+//! cost: { q: [qz], r: [rt], p: [pz], u_ref: [0.0] },  // u_ref optional
+//! bounds: {                                           // optional
+//!     T: [t_min, t_max],
+//!     phi: soft [-tilt, tilt] penalty(c1, c2) from 2, // soft state bound
+//! },
+//! ```
+//!
+//! Expressions use `+ - * /`, parentheses, numbers, declared names, the
+//! functions `sin cos tan sqrt exp` and integer powers `powi(a, n)` (or
+//! `a.powi(n)`). Weights, bounds and the step may use set-up parameters only.
+
+use std::collections::HashMap;
+
+use proc_macro2::{Span, TokenStream};
+use syn::parse::{Parse, ParseStream};
+use syn::punctuated::Punctuated;
+use syn::spanned::Spanned;
+use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
+
+use crate::model::{
+    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, InputBound, Ocp, StateBound,
+};
+
+/// Names the generated code uses itself; a declaration may not take them.
+const RESERVED: &[&str] = &[
+    "state", "input", "stage", "params", "jac_x", "jac_u", "math", "Params", "Solver", "OcpData",
+    "NX", "NU", "NY", "N", "NP", "NSP", "NSB", "d", "dt",
+];
+
+/// Parses and checks a declaration from the macro's tokens.
+pub fn parse_tokens(tokens: TokenStream) -> syn::Result<Ocp> {
+    let raw: RawDecl = syn::parse2(tokens)?;
+    raw.check()
+}
+
+/// Parses and checks a declaration from source text (a `.ocp` file).
+pub fn parse_str(source: &str) -> syn::Result<Ocp> {
+    let tokens: TokenStream = source.parse().map_err(|e: proc_macro2::LexError| {
+        syn::Error::new(e.span(), format!("cannot read the declaration: {e}"))
+    })?;
+    parse_tokens(tokens)
+}
+
+/// A name list entry with where it was written.
+#[derive(Clone)]
+struct Name {
+    text: String,
+    span: Span,
+}
+
+impl From<Ident> for Name {
+    fn from(id: Ident) -> Self {
+        Name {
+            text: id.to_string(),
+            span: id.span(),
+        }
+    }
+}
+
+struct RawEquation {
+    doc: Vec<String>,
+    state: Name,
+    rhs: Expr,
+}
+
+enum RawBound {
+    Box {
+        target: Name,
+        lower: Expr,
+        upper: Expr,
+        soft: Option<(Expr, Expr)>,
+        from: Option<(usize, Span)>,
+    },
+}
+
+#[derive(Default)]
+struct RawDecl {
+    doc: Vec<String>,
+    name: Option<Name>,
+    states: Option<Vec<Name>>,
+    inputs: Option<Vec<Name>>,
+    params: Vec<Name>,
+    stage_params: Vec<Name>,
+    dynamics: Option<(Vec<RawEquation>, Span)>,
+    discretization: Option<(Discretization, Expr)>,
+    horizon: Option<(usize, Span)>,
+    outputs: Option<Vec<Name>>,
+    cost: Option<(HashMap<String, (Vec<Expr>, Span)>, Span)>,
+    bounds: Vec<RawBound>,
+}
+
+fn docs_of(attrs: &[Attribute]) -> syn::Result<Vec<String>> {
+    let mut out = Vec::new();
+    for attr in attrs {
+        if !attr.path().is_ident("doc") {
+            return Err(syn::Error::new(
+                attr.span(),
+                "only doc comments (`/// ...`) may stand here",
+            ));
+        }
+        if let syn::Meta::NameValue(nv) = &attr.meta {
+            if let Expr::Lit(syn::ExprLit {
+                lit: syn::Lit::Str(s),
+                ..
+            }) = &nv.value
+            {
+                out.push(s.value().trim().to_string());
+            }
+        }
+    }
+    Ok(out)
+}
+
+fn parse_name_list(input: ParseStream) -> syn::Result<Vec<Name>> {
+    let content;
+    bracketed!(content in input);
+    let names = Punctuated::<Ident, Token![,]>::parse_terminated(&content)?;
+    Ok(names.into_iter().map(Name::from).collect())
+}
+
+fn parse_expr_list(input: ParseStream) -> syn::Result<(Vec<Expr>, Span)> {
+    let content;
+    let bracket = bracketed!(content in input);
+    let exprs = Punctuated::<Expr, Token![,]>::parse_terminated(&content)?;
+    Ok((exprs.into_iter().collect(), bracket.span.join()))
+}
+
+fn parse_equations(input: ParseStream) -> syn::Result<(Vec<RawEquation>, Span)> {
+    let content;
+    let brace = syn::braced!(content in input);
+    let mut eqs = Vec::new();
+    while !content.is_empty() {
+        let doc = docs_of(&content.call(Attribute::parse_outer)?)?;
+        let d: Ident = content.parse()?;
+        if d != "d" {
+            return Err(syn::Error::new(
+                d.span(),
+                "an equation reads `d(state)/dt = expression;`",
+            ));
+        }
+        let inner;
+        parenthesized!(inner in content);
+        let state: Ident = inner.parse()?;
+        if !inner.is_empty() {
+            return Err(inner.error("expected one state name inside `d(...)`"));
+        }
+        content.parse::<Token![/]>()?;
+        let dt: Ident = content.parse()?;
+        if dt != "dt" {
+            return Err(syn::Error::new(dt.span(), "expected `dt` in `d(state)/dt`"));
+        }
+        content.parse::<Token![=]>()?;
+        let rhs: Expr = content.parse()?;
+        content.parse::<Token![;]>()?;
+        eqs.push(RawEquation {
+            doc,
+            state: state.into(),
+            rhs,
+        });
+    }
+    Ok((eqs, brace.span.join()))
+}
+
+fn parse_cost(input: ParseStream) -> syn::Result<(HashMap<String, (Vec<Expr>, Span)>, Span)> {
+    let content;
+    let brace = syn::braced!(content in input);
+    let mut map: HashMap<String, (Vec<Expr>, Span)> = HashMap::new();
+    while !content.is_empty() {
+        let key: Ident = content.parse()?;
+        content.parse::<Token![:]>()?;
+        let list = parse_expr_list(&content)?;
+        let k = key.to_string();
+        if !matches!(k.as_str(), "q" | "r" | "p" | "u_ref") {
+            return Err(syn::Error::new(
+                key.span(),
+                format!("unknown cost entry `{k}`; expected `q`, `r`, `p` or `u_ref`"),
+            ));
+        }
+        if map.insert(k.clone(), list).is_some() {
+            return Err(syn::Error::new(
+                key.span(),
+                format!("duplicate cost entry `{k}`"),
+            ));
+        }
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok((map, brace.span.join()))
+}
+
+fn parse_bounds(input: ParseStream) -> syn::Result<Vec<RawBound>> {
+    let content;
+    syn::braced!(content in input);
+    let mut out = Vec::new();
+    while !content.is_empty() {
+        let target: Ident = content.parse()?;
+        content.parse::<Token![:]>()?;
+        let mut soft_kw = false;
+        if content.peek(Ident) {
+            let kw: Ident = content.parse()?;
+            if kw != "soft" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "expected `[lower, upper]` or `soft [lower, upper] penalty(c1, c2)`",
+                ));
+            }
+            soft_kw = true;
+        }
+        let (list, span) = parse_expr_list(&content)?;
+        if list.len() != 2 {
+            return Err(syn::Error::new(
+                span,
+                "a bound is `[lower, upper]`: two expressions",
+            ));
+        }
+        let mut it = list.into_iter();
+        let (lower, upper) = match (it.next(), it.next()) {
+            (Some(l), Some(u)) => (l, u),
+            _ => return Err(syn::Error::new(span, "a bound needs two expressions")),
+        };
+        let mut soft = None;
+        if soft_kw {
+            let kw: Ident = content.parse()?;
+            if kw != "penalty" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "a soft bound is followed by `penalty(c1, c2)`: the slack costs c1 s + c2 s^2",
+                ));
+            }
+            let inner;
+            let paren = parenthesized!(inner in content);
+            let pen = Punctuated::<Expr, Token![,]>::parse_terminated(&inner)?;
+            let pen: Vec<Expr> = pen.into_iter().collect();
+            if pen.len() != 2 {
+                return Err(syn::Error::new(
+                    paren.span.join(),
+                    "`penalty(c1, c2)` takes two expressions",
+                ));
+            }
+            let mut it = pen.into_iter();
+            if let (Some(a), Some(b)) = (it.next(), it.next()) {
+                soft = Some((a, b));
+            }
+        }
+        let mut from = None;
+        if content.peek(Ident) {
+            let kw: Ident = content.parse()?;
+            if kw != "from" {
+                return Err(syn::Error::new(kw.span(), "expected `from STAGE` or `,`"));
+            }
+            let lit: LitInt = content.parse()?;
+            from = Some((lit.base10_parse::<usize>()?, lit.span()));
+        }
+        out.push(RawBound::Box {
+            target: target.into(),
+            lower,
+            upper,
+            soft,
+            from,
+        });
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok(out)
+}
+
+impl Parse for RawDecl {
+    fn parse(input: ParseStream) -> syn::Result<Self> {
+        let mut decl = RawDecl {
+            doc: docs_of(&input.call(Attribute::parse_inner)?)?,
+            ..RawDecl::default()
+        };
+        decl.doc
+            .extend(docs_of(&input.call(Attribute::parse_outer)?)?);
+        let mut seen: HashMap<String, Span> = HashMap::new();
+        while !input.is_empty() {
+            let key: Ident = input.parse()?;
+            let k = key.to_string();
+            if seen.insert(k.clone(), key.span()).is_some() {
+                return Err(syn::Error::new(
+                    key.span(),
+                    format!("duplicate field `{k}`"),
+                ));
+            }
+            input.parse::<Token![:]>()?;
+            match k.as_str() {
+                "name" => decl.name = Some(input.parse::<Ident>()?.into()),
+                "states" => decl.states = Some(parse_name_list(input)?),
+                "inputs" => decl.inputs = Some(parse_name_list(input)?),
+                "params" => decl.params = parse_name_list(input)?,
+                "stage_params" => decl.stage_params = parse_name_list(input)?,
+                "dynamics" => decl.dynamics = Some(parse_equations(input)?),
+                "discretization" => {
+                    let method: Ident = input.parse()?;
+                    let disc = match method.to_string().as_str() {
+                        "euler" => Discretization::Euler,
+                        "rk4" => Discretization::Rk4,
+                        other => {
+                            return Err(syn::Error::new(
+                                method.span(),
+                                format!(
+                                    "unknown discretization `{other}`; expected `euler(step)` or `rk4(step)`"
+                                ),
+                            ))
+                        }
+                    };
+                    let inner;
+                    parenthesized!(inner in input);
+                    let step: Expr = inner.parse()?;
+                    decl.discretization = Some((disc, step));
+                }
+                "horizon" => {
+                    let lit: LitInt = input.parse()?;
+                    let n = lit.base10_parse::<usize>()?;
+                    if n == 0 {
+                        return Err(syn::Error::new(
+                            lit.span(),
+                            "the horizon must be at least 1 stage",
+                        ));
+                    }
+                    decl.horizon = Some((n, lit.span()));
+                }
+                "outputs" => decl.outputs = Some(parse_name_list(input)?),
+                "cost" => decl.cost = Some(parse_cost(input)?),
+                "bounds" => decl.bounds = parse_bounds(input)?,
+                other => {
+                    return Err(syn::Error::new(
+                        key.span(),
+                        format!(
+                            "unknown field `{other}`; expected one of name, states, inputs, params, \
+                             stage_params, dynamics, discretization, horizon, outputs, cost, bounds"
+                        ),
+                    ))
+                }
+            }
+            if input.is_empty() {
+                break;
+            }
+            input.parse::<Token![,]>()?;
+        }
+        Ok(decl)
+    }
+}
+
+/// What a name was declared as.
+#[derive(Clone, Copy, PartialEq, Eq, Debug)]
+enum Kind {
+    State,
+    Input,
+    Param,
+    StageParam,
+}
+
+impl Kind {
+    fn describe(self) -> &'static str {
+        match self {
+            Kind::State => "a state",
+            Kind::Input => "an input",
+            Kind::Param => "a parameter",
+            Kind::StageParam => "a stage parameter",
+        }
+    }
+}
+
+/// The symbols an expression may use.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Scope {
+    /// Dynamics: everything.
+    Dynamics,
+    /// Weights, bounds, the step: set-up parameters only.
+    SetUp,
+}
+
+struct Symbols {
+    kinds: HashMap<String, (Kind, usize)>,
+}
+
+impl Symbols {
+    fn lower(&self, expr: &Expr, scope: Scope) -> syn::Result<Ast> {
+        Ok(match expr {
+            Expr::Lit(lit) => match &lit.lit {
+                syn::Lit::Int(i) => Ast::Num(i.base10_parse::<f64>()?),
+                syn::Lit::Float(f) => Ast::Num(f.base10_parse::<f64>()?),
+                other => {
+                    return Err(syn::Error::new(
+                        other.span(),
+                        "expected a number, a name or an arithmetic expression",
+                    ))
+                }
+            },
+            Expr::Path(path) => {
+                let Some(id) = path.path.get_ident() else {
+                    return Err(syn::Error::new(path.span(), "expected a declared name"));
+                };
+                let name = id.to_string();
+                match self.kinds.get(&name) {
+                    None => {
+                        return Err(syn::Error::new(
+                            id.span(),
+                            format!(
+                                "undeclared symbol `{name}`: declare it in `states`, `inputs`, \
+                                 `params` or `stage_params`"
+                            ),
+                        ))
+                    }
+                    Some((kind, _)) if scope == Scope::SetUp && *kind != Kind::Param => {
+                        return Err(syn::Error::new(
+                            id.span(),
+                            format!(
+                                "`{name}` is {}: weights, bounds and the step may use only \
+                                 set-up parameters (`params`) and numbers",
+                                kind.describe()
+                            ),
+                        ))
+                    }
+                    Some(_) => Ast::Sym(name, id.span()),
+                }
+            }
+            Expr::Paren(p) => self.lower(&p.expr, scope)?,
+            Expr::Group(g) => self.lower(&g.expr, scope)?,
+            Expr::Unary(u) => match u.op {
+                syn::UnOp::Neg(_) => Ast::Neg(Box::new(self.lower(&u.expr, scope)?)),
+                _ => return Err(syn::Error::new(u.span(), "only `-` is a unary operator here")),
+            },
+            Expr::Binary(b) => {
+                let op = match b.op {
+                    syn::BinOp::Add(_) => BinOp::Add,
+                    syn::BinOp::Sub(_) => BinOp::Sub,
+                    syn::BinOp::Mul(_) => BinOp::Mul,
+                    syn::BinOp::Div(_) => BinOp::Div,
+                    _ => {
+                        return Err(syn::Error::new(
+                            b.op.span(),
+                            "unsupported operator: the DSL has `+ - * /`; write integer powers as `powi(a, n)`",
+                        ))
+                    }
+                };
+                Ast::Bin(
+                    op,
+                    Box::new(self.lower(&b.left, scope)?),
+                    Box::new(self.lower(&b.right, scope)?),
+                )
+            }
+            Expr::Call(call) => {
+                let Expr::Path(fpath) = &*call.func else {
+                    return Err(syn::Error::new(call.func.span(), "expected a function name"));
+                };
+                let Some(fid) = fpath.path.get_ident() else {
+                    return Err(syn::Error::new(fpath.span(), "expected a function name"));
+                };
+                let fname = fid.to_string();
+                let args: Vec<&Expr> = call.args.iter().collect();
+                if fname == "powi" {
+                    if args.len() != 2 {
+                        return Err(syn::Error::new(call.span(), "`powi(a, n)` takes two arguments"));
+                    }
+                    let n = integer_exponent(args[1])?;
+                    Ast::Powi(Box::new(self.lower(args[0], scope)?), n)
+                } else if let Some(f) = Func::from_name(&fname) {
+                    if args.len() != 1 {
+                        return Err(syn::Error::new(
+                            call.span(),
+                            format!("`{fname}` takes one argument"),
+                        ));
+                    }
+                    Ast::Call(f, Box::new(self.lower(args[0], scope)?))
+                } else {
+                    return Err(syn::Error::new(
+                        fid.span(),
+                        format!("unknown function `{fname}`; the DSL has sin, cos, tan, sqrt, exp and powi"),
+                    ));
+                }
+            }
+            Expr::MethodCall(mc) => {
+                let fname = mc.method.to_string();
+                let recv = self.lower(&mc.receiver, scope)?;
+                if fname == "powi" {
+                    if mc.args.len() != 1 {
+                        return Err(syn::Error::new(mc.span(), "`a.powi(n)` takes one argument"));
+                    }
+                    let n = integer_exponent(&mc.args[0])?;
+                    Ast::Powi(Box::new(recv), n)
+                } else if let Some(f) = Func::from_name(&fname) {
+                    if !mc.args.is_empty() {
+                        return Err(syn::Error::new(mc.span(), format!("`a.{fname}()` takes no argument")));
+                    }
+                    Ast::Call(f, Box::new(recv))
+                } else {
+                    return Err(syn::Error::new(
+                        mc.method.span(),
+                        format!("unknown function `{fname}`; the DSL has sin, cos, tan, sqrt, exp and powi"),
+                    ));
+                }
+            }
+            other => {
+                return Err(syn::Error::new(
+                    other.span(),
+                    "unsupported expression: the DSL has numbers, names, `+ - * /`, parentheses and functions",
+                ))
+            }
+        })
+    }
+}
+
+fn integer_exponent(expr: &Expr) -> syn::Result<i32> {
+    match expr {
+        Expr::Lit(syn::ExprLit {
+            lit: syn::Lit::Int(i),
+            ..
+        }) => i.base10_parse::<i32>(),
+        Expr::Unary(u) if matches!(u.op, syn::UnOp::Neg(_)) => Ok(-integer_exponent(&u.expr)?),
+        Expr::Paren(p) => integer_exponent(&p.expr),
+        other => Err(syn::Error::new(
+            other.span(),
+            "the exponent of `powi` must be an integer literal",
+        )),
+    }
+}
+
+fn required<T>(value: Option<T>, field: &str) -> syn::Result<T> {
+    value.ok_or_else(|| {
+        syn::Error::new(
+            Span::call_site(),
+            format!("missing field `{field}` in the declaration"),
+        )
+    })
+}
+
+impl RawDecl {
+    fn check(self) -> syn::Result<Ocp> {
+        let name = required(self.name, "name")?;
+        let states = required(self.states, "states")?;
+        let inputs = required(self.inputs, "inputs")?;
+        let (equations, dyn_span) = required(self.dynamics, "dynamics")?;
+        let (discretization, step) = required(self.discretization, "discretization")?;
+        let (horizon, _) = required(self.horizon, "horizon")?;
+        let outputs = required(self.outputs, "outputs")?;
+        let (cost, cost_span) = required(self.cost, "cost")?;
+
+        if !name.text.starts_with(|c: char| c.is_ascii_uppercase()) {
+            return Err(syn::Error::new(
+                name.span,
+                "the name is a Rust type name in UpperCamelCase, e.g. `ZAgent`",
+            ));
+        }
+        if states.is_empty() {
+            return Err(syn::Error::new(Span::call_site(), "declare at least one state"));
+        }
+        if inputs.is_empty() {
+            return Err(syn::Error::new(Span::call_site(), "declare at least one input"));
+        }
+
+        // Every name once, none reserved.
+        let mut kinds: HashMap<String, (Kind, usize)> = HashMap::new();
+        for (kind, list) in [
+            (Kind::State, &states),
+            (Kind::Input, &inputs),
+            (Kind::Param, &self.params),
+            (Kind::StageParam, &self.stage_params),
+        ] {
+            for (i, n) in list.iter().enumerate() {
+                if RESERVED.contains(&n.text.as_str()) || is_temp_name(&n.text) {
+                    return Err(syn::Error::new(
+                        n.span,
+                        format!("`{}` is reserved by the generated code; choose another name", n.text),
+                    ));
+                }
+                if let Some((prev, _)) = kinds.get(&n.text) {
+                    return Err(syn::Error::new(
+                        n.span,
+                        format!(
+                            "duplicate name `{}`: already declared as {}",
+                            n.text,
+                            prev.describe()
+                        ),
+                    ));
+                }
+                kinds.insert(n.text.clone(), (kind, i));
+            }
+        }
+        let symbols = Symbols { kinds };
+
+        // One derivative per state.
+        let mut rhs: Vec<Option<Equation>> = vec![None; states.len()];
+        for eq in &equations {
+            match symbols.kinds.get(&eq.state.text) {
+                Some((Kind::State, i)) => {
+                    if rhs[*i].is_some() {
+                        return Err(syn::Error::new(
+                            eq.state.span,
+                            format!("second derivative given for state `{}`", eq.state.text),
+                        ));
+                    }
+                    rhs[*i] = Some(Equation {
+                        state: *i,
+                        rhs: symbols.lower(&eq.rhs, Scope::Dynamics)?,
+                        doc: eq.doc.clone(),
+                    });
+                }
+                Some((kind, _)) => {
+                    return Err(syn::Error::new(
+                        eq.state.span,
+                        format!(
+                            "`{}` is {}, not a state: only states have derivatives",
+                            eq.state.text,
+                            kind.describe()
+                        ),
+                    ))
+                }
+                None => {
+                    return Err(syn::Error::new(
+                        eq.state.span,
+                        format!("undeclared symbol `{}`: it is not a state", eq.state.text),
+                    ))
+                }
+            }
+        }
+        let mut dynamics = Vec::new();
+        for (i, eq) in rhs.into_iter().enumerate() {
+            match eq {
+                Some(eq) => dynamics.push(eq),
+                None => {
+                    let span = states[i].span;
+                    let _ = dyn_span;
+                    return Err(syn::Error::new(
+                        span,
+                        format!(
+                            "state `{0}` has no derivative: add `d({0})/dt = ...;` to `dynamics`",
+                            states[i].text
+                        ),
+                    ));
+                }
+            }
+        }
+
+        let step = symbols.lower(&step, Scope::SetUp)?;
+
+        let mut output_index = Vec::new();
+        for o in &outputs {
+            match symbols.kinds.get(&o.text) {
+                Some((Kind::State, i)) => {
+                    if output_index.contains(i) {
+                        return Err(syn::Error::new(o.span, format!("output `{}` listed twice", o.text)));
+                    }
+                    output_index.push(*i)
+                }
+                Some((kind, _)) => {
+                    return Err(syn::Error::new(
+                        o.span,
+                        format!("output `{}` is {}; outputs are states", o.text, kind.describe()),
+                    ))
+                }
+                None => {
+                    return Err(syn::Error::new(
+                        o.span,
+                        format!("undeclared symbol `{}`: outputs are declared states", o.text),
+                    ))
+                }
+            }
+        }
+        if output_index.is_empty() {
+            return Err(syn::Error::new(Span::call_site(), "declare at least one output"));
+        }
+
+        let lower_list = |key: &str, len: usize, what: &str| -> syn::Result<Option<Vec<Ast>>> {
+            match cost.get(key) {
+                None => Ok(None),
+                Some((exprs, span)) => {
+                    if exprs.len() != len {
+                        return Err(syn::Error::new(
+                            *span,
+                            format!(
+                                "`{key}` has {} entries; it needs one per {what} ({len})",
+                                exprs.len()
+                            ),
+                        ));
+                    }
+                    exprs
+                        .iter()
+                        .map(|e| symbols.lower(e, Scope::SetUp))
+                        .collect::<syn::Result<Vec<_>>>()
+                        .map(Some)
+                }
+            }
+        };
+        let missing = |key: &str| {
+            syn::Error::new(cost_span, format!("the cost needs `{key}: [...]`"))
+        };
+        let ny = output_index.len();
+        let nu = inputs.len();
+        let cost = Cost {
+            q: lower_list("q", ny, "output")?.ok_or_else(|| missing("q"))?,
+            r: lower_list("r", nu, "input")?.ok_or_else(|| missing("r"))?,
+            p: lower_list("p", ny, "output")?.ok_or_else(|| missing("p"))?,
+            u_ref: lower_list("u_ref", nu, "input")?.unwrap_or_else(|| vec![Ast::Num(0.0); nu]),
+        };
+
+        let mut input_bounds: Vec<InputBound> = Vec::new();
+        let mut state_bounds: Vec<StateBound> = Vec::new();
+        let mut bounded_from: Option<usize> = None;
+        for RawBound::Box {
+            target,
+            lower,
+            upper,
+            soft,
+            from,
+        } in &self.bounds
+        {
+            let lower = symbols.lower(lower, Scope::SetUp)?;
+            let upper = symbols.lower(upper, Scope::SetUp)?;
+            match symbols.kinds.get(&target.text) {
+                Some((Kind::Input, i)) => {
+                    if soft.is_some() || from.is_some() {
+                        return Err(syn::Error::new(
+                            target.span,
+                            "input bounds are hard boxes: `soft` and `from` apply to state bounds",
+                        ));
+                    }
+                    if input_bounds.iter().any(|b| b.input == *i) {
+                        return Err(syn::Error::new(
+                            target.span,
+                            format!("second bound on `{}`", target.text),
+                        ));
+                    }
+                    input_bounds.push(InputBound {
+                        input: *i,
+                        lower,
+                        upper,
+                    });
+                }
+                Some((Kind::State, i)) => {
+                    if state_bounds.iter().any(|b| b.state == *i) {
+                        return Err(syn::Error::new(
+                            target.span,
+                            format!("second bound on `{}`", target.text),
+                        ));
+                    }
+                    if let Some((k, span)) = from {
+                        if *k == 0 || *k > horizon {
+                            return Err(syn::Error::new(
+                                *span,
+                                format!("`from` takes a stage in 1..={horizon} (x_0 is measured)"),
+                            ));
+                        }
+                        if bounded_from.is_some_and(|b| b != *k) {
+                            return Err(syn::Error::new(
+                                *span,
+                                "all state bounds start at the same stage",
+                            ));
+                        }
+                        bounded_from = Some(*k);
+                    }
+                    let soft = match soft {
+                        None => None,
+                        Some((a, b)) => Some((
+                            symbols.lower(a, Scope::SetUp)?,
+                            symbols.lower(b, Scope::SetUp)?,
+                        )),
+                    };
+                    state_bounds.push(StateBound {
+                        state: *i,
+                        lower,
+                        upper,
+                        soft,
+                    });
+                }
+                Some((kind, _)) => {
+                    return Err(syn::Error::new(
+                        target.span,
+                        format!(
+                            "bound on `{}`, which is {}: bounds apply to states and inputs",
+                            target.text,
+                            kind.describe()
+                        ),
+                    ))
+                }
+                None => {
+                    return Err(syn::Error::new(
+                        target.span,
+                        format!(
+                            "bound on unknown variable `{}`: bounds apply to declared states and inputs",
+                            target.text
+                        ),
+                    ))
+                }
+            }
+        }
+        input_bounds.sort_by_key(|b| b.input);
+
+        let texts = |v: &[Name]| v.iter().map(|n| n.text.clone()).collect::<Vec<_>>();
+        Ok(Ocp {
+            module: snake_case(&name.text),
+            name: name.text,
+            doc: self.doc,
+            states: texts(&states),
+            inputs: texts(&inputs),
+            params: texts(&self.params),
+            stage_params: texts(&self.stage_params),
+            dynamics,
+            discretization,
+            step,
+            horizon,
+            outputs: output_index,
+            cost,
+            input_bounds,
+            state_bounds,
+            bounded_from,
+        })
+    }
+}
+
+/// Names of the form `tmpN` are the generator's temporaries.
+fn is_temp_name(name: &str) -> bool {
+    name.strip_prefix("tmp")
+        .is_some_and(|rest| !rest.is_empty() && rest.bytes().all(|b| b.is_ascii_digit()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_str;
+
+    const Z: &str = r#"
+        /// The Z agent.
+        name: ZAgent,
+        states: [z, W],
+        inputs: [T],
+        params: [g, m, Az, ts, qz, pz, rt, t_min, t_max],
+        dynamics: {
+            d(z)/dt = W;
+            /// (16b)
+            d(W)/dt = -g + (T - Az * W) / m;
+        },
+        discretization: euler(ts),
+        horizon: 40,
+        outputs: [z],
+        cost: { q: [qz], r: [rt], p: [pz] },
+        bounds: { T: [t_min, t_max] },
+    "#;
+
+    #[test]
+    fn parses_the_z_agent() {
+        let ocp = parse_str(Z).expect("parses");
+        assert_eq!(ocp.name, "ZAgent");
+        assert_eq!(ocp.module, "z_agent");
+        assert_eq!(ocp.states, ["z", "W"]);
+        assert_eq!(ocp.dynamics.len(), 2);
+        assert_eq!(ocp.dynamics[1].doc, ["(16b)"]);
+        assert_eq!(ocp.horizon, 40);
+        assert_eq!(ocp.outputs, [0]);
+        assert_eq!(ocp.input_bounds.len(), 1);
+        assert_eq!(ocp.doc, ["The Z agent."]);
+    }
+
+    fn error_of(src: &str) -> String {
+        match parse_str(src) {
+            Ok(_) => panic!("expected an error"),
+            Err(e) => e.to_string(),
+        }
+    }
+
+    #[test]
+    fn reports_each_mistake() {
+        assert!(error_of(&Z.replace("(T - Az * W)", "(T - Ay * W)")).contains("undeclared symbol `Ay`"));
+        assert!(error_of(&Z.replace("d(z)/dt = W;", "")).contains("state `z` has no derivative"));
+        assert!(error_of(&Z.replace("params: [g,", "params: [g, g,")).contains("duplicate name `g`"));
+        assert!(error_of(&Z.replace("T: [t_min", "Tx: [t_min")).contains("bound on unknown variable `Tx`"));
+        assert!(error_of(&Z.replace("horizon: 40", "horizon: 0")).contains("at least 1"));
+        assert!(error_of(&Z.replace("q: [qz]", "q: [W]")).contains("set-up parameters"));
+    }
+}

@@ -1,0 +1,9 @@
+//! Each DSL mistake is a compile error pointing at the offending span.
+//! The expected messages live beside the cases in `tests/ui/*.stderr`
+//! (regenerate them with `TRYBUILD=overwrite cargo test -p dnmpc-tests --test compile_fail`).
+
+#[test]
+fn dsl_mistakes_are_compile_errors() {
+    let t = trybuild::TestCases::new();
+    t.compile_fail("ui/*.rs");
+}
