@@ -35,6 +35,10 @@ pub enum Commands {
     Run(RunArgs),
     /// Show the configuration.
     Config(ConfigArgs),
+    /// Render `generated/` from its DSL declarations (what the `ocp!` macro expands to).
+    Codegen(crate::codegen::CodegenArgs),
+    /// Open-loop optimal control problems: `dnmpc ocp solve FILE.json`.
+    Ocp(crate::ocp::OcpArgs),
 }
 
 /// Configuration sources shared by the subcommands.
@@ -80,7 +84,7 @@ pub struct RunArgs {
 pub struct ConfigArgs {
     /// Print the configuration as commented TOML (the defaults, or the
     /// effective settings with --config/--set).
-    #[arg(long)]
+    #[arg(long, required = true)]
     pub print: bool,
     /// Configuration.
     #[command(flatten)]
@@ -121,14 +125,16 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Commands::Run(args)) => run(args),
         Some(Commands::Config(args)) => config(args),
+        Some(Commands::Codegen(args)) => crate::codegen::run(args),
+        Some(Commands::Ocp(args)) => crate::ocp::run(args),
     }
 }
 
 fn config(args: ConfigArgs) -> anyhow::Result<()> {
     let settings = args.source.load()?;
-    // `--print` is the only action for now; without it, print as well
-    let _ = args.print;
-    print!("{}", settings.to_commented_toml());
+    if args.print {
+        print!("{}", settings.to_commented_toml());
+    }
     Ok(())
 }
 

@@ -41,6 +41,24 @@ impl Allocation {
         [v[0], v[1], v[2], v[3]]
     }
 
+    /// The exact per-rotor input set (`constraints.input_set = "per-rotor"`)
+    /// as linear constraints on the wrench:
+    /// `0 <= rows[i] . [T, Mphi, Mtheta, Mpsi] <= w_max^2`, `rows` being the
+    /// inverse of (5).
+    pub fn per_rotor_constraints(&self, w_max: f64) -> PerRotorSet {
+        let mut rows = [[0.0; 4]; 4];
+        for (i, row) in rows.iter_mut().enumerate() {
+            for (j, v) in row.iter_mut().enumerate() {
+                *v = self.inverse[(i, j)];
+            }
+        }
+        PerRotorSet {
+            rows,
+            lower: [0.0; 4],
+            upper: [w_max * w_max; 4],
+        }
+    }
+
     /// The squared rotor speeds that produce `wrench` (inverse of (5)),
     /// before any saturation.
     pub fn squared_speeds(&self, wrench: Wrench) -> [f64; 4] {
@@ -49,7 +67,20 @@ impl Allocation {
     }
 }
 
-/// The plant: parameters, allocation, saturation and the current state.
+/// The per-rotor input set `lower <= rows u <= upper` on the wrench `u`
+/// (`w_i^2` in `[0, w_max^2]`), linear in `(T, Mphi, Mtheta, Mpsi)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PerRotorSet {
+    /// Row `i` maps the wrench to `w_i^2` (inverse of (5)).
+    pub rows: [[f64; 4]; 4],
+    /// Lower bounds of `w_i^2` (0).
+    pub lower: [f64; 4],
+    /// Upper bounds of `w_i^2` (`w_max^2`).
+    pub upper: [f64; 4],
+}
+
+/// The plant: parameters, allocation (5), saturation counter and the
+/// dynamics (4); the state itself is passed in and returned.
 #[derive(Debug, Clone)]
 pub struct Plant {
     /// Mass `m` (kg).
@@ -204,6 +235,27 @@ mod tests {
             assert_abs_diff_eq!(v, 0.0, epsilon = 1e-12);
         }
         assert_eq!(plant.clipped_steps, 0);
+    }
+
+    #[test]
+    fn per_rotor_set_contains_the_rotor_feasible_box() {
+        let plant = Plant::new(&Settings::default());
+        let d = plant.derived;
+        let set = plant.allocation.per_rotor_constraints(d.w_max);
+        // every corner of the default box is realisable by the rotors
+        for k in 0..16 {
+            let u: [f64; 4] = std::array::from_fn(|i| {
+                if k >> i & 1 == 1 {
+                    d.input_max[i]
+                } else {
+                    d.input_min[i]
+                }
+            });
+            for (row, (lo, hi)) in set.rows.iter().zip(set.lower.iter().zip(&set.upper)) {
+                let v: f64 = row.iter().zip(&u).map(|(a, b)| a * b).sum();
+                assert!(*lo - 1e-9 <= v && v <= *hi + 1e-9, "corner {u:?}: {v}");
+            }
+        }
     }
 
     #[test]

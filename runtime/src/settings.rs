@@ -596,7 +596,7 @@ impl Settings {
             let file: toml::Table = text.parse().map_err(|e: toml::de::Error| {
                 let line = e
                     .span()
-                    .map(|s| text[..s.start.min(text.len())].lines().count().max(1))
+                    .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
                     .unwrap_or(1);
                 let reason = e.message().replace('\n', " ");
                 Error::FileLine {

@@ -14,9 +14,8 @@ fn hover_is_an_equilibrium_zero_acceleration_at_hover_thrust() {
     let w = plant.rotor_speeds([d.hover_thrust, 0.0, 0.0, 0.0]);
     let x = at_rest([0.0, 0.0, 4.0], 0.0);
     let dx = plant.derivative(&x, &w);
-    for (i, v) in dx.iter().enumerate() {
-        assert_abs_diff_eq!(*v, 0.0, epsilon = 1e-12);
-        let _ = i;
+    for v in dx {
+        assert_abs_diff_eq!(v, 0.0, epsilon = 1e-12);
     }
     // and it stays there for a second of RK4
     let x1 = plant.advance(&x, &w, 1.0);
