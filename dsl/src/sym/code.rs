@@ -20,6 +20,10 @@ pub struct Code {
 /// expression is at most `max_line - OUTPUT_MARGIN` characters long.
 pub const OUTPUT_MARGIN: usize = 28;
 
+/// rustfmt's `fn_call_width`: the widest argument list it keeps on one line
+/// for a call with two arguments, or whose argument is a call or a negation.
+const CALL_WIDTH: usize = 60;
+
 /// Operator precedence levels, loosest first.
 const ADD: u8 = 1;
 const MUL: u8 = 2;
@@ -158,12 +162,33 @@ impl Emitter<'_> {
         }
     }
 
-    /// Renders `n` and, while its text is longer than `budget`, binds its
-    /// longest inlined operand to a temp (fitting that one in turn).
+    /// Whether `n` is a call whose arguments rustfmt would put on lines of
+    /// their own: its heuristic `fn_call_width` (60) applies to calls with
+    /// two arguments (`math::powi`) and to calls whose one argument is a call
+    /// or a unary minus; other arguments may run to the line's end.
+    fn call_too_wide(&self, n: Id) -> bool {
+        let (arg, extra) = match self.pool.node(n) {
+            Node::Call(_, a) => (a, 0),
+            Node::Powi(a, k) if !repeats_base(k) && k != -1 => (a, 2 + k.to_string().len()),
+            _ => return false,
+        };
+        let (text, _) = self.operand(arg);
+        let nested = self.temp[arg.index()].is_none()
+            && match self.pool.node(arg) {
+                Node::Call(..) | Node::Neg(_) => true,
+                Node::Powi(_, k) => !repeats_base(k) && k != -1,
+                _ => false,
+            };
+        (extra > 0 || nested) && text.len() + extra > CALL_WIDTH
+    }
+
+    /// Renders `n` and, while its text is longer than `budget` (or it is a
+    /// call rustfmt would break), binds its longest inlined operand to a
+    /// temp (fitting that one in turn).
     fn fit(&mut self, n: Id, budget: usize, temp_budget: usize) {
         loop {
             self.text[n.index()] = self.render(n);
-            if self.text[n.index()].0.len() <= budget {
+            if self.text[n.index()].0.len() <= budget && !self.call_too_wide(n) {
                 return;
             }
             let longest = self
@@ -190,6 +215,9 @@ impl Emitter<'_> {
 ///   `max_line - OUTPUT_MARGIN`; longer expressions are split by binding their
 ///   longest operands to temps (an expression with no operand left to split,
 ///   such as a very long symbol name, may exceed the bound).
+/// - Calls are split the same way where rustfmt would break their arguments
+///   over several lines (`math::powi(a, n)` with arguments wider than 60
+///   characters, `math::sin(math::cos(..))` likewise).
 /// - The text is what rustfmt prints for such expressions: spaces around
 ///   binary operators, unary minus as `-x`, calls as `math::sin(x)`,
 ///   parentheses only where precedence or the order of evaluation requires

@@ -36,7 +36,7 @@ mod code;
 #[cfg(test)]
 mod tests;
 
-pub use code::{emit, to_infix, Code};
+pub use code::{emit, to_infix, Code, OUTPUT_MARGIN};
 
 /// The name of a node in a [`Pool`]. Ids grow with creation: a node's
 /// operands have smaller ids than the node.

@@ -502,6 +502,9 @@ fn emitted_lines_stay_short() {
         for e in &code.outputs {
             assert!(e.len() <= max_line - OUTPUT_MARGIN, "{e}");
         }
+        if max_line == 100 {
+            assert_rustfmt_keeps(&as_function("f", &code));
+        }
         check_round_trip(&p, &outs, &code, &|s: &str| {
             s.rsplit('_').next().unwrap().parse::<f64>().unwrap() * 0.1
         });
@@ -727,4 +730,66 @@ fn literals_parse_back() {
         assert!(s.contains('.') || s.contains('e'), "{s}");
         assert_eq!(s.parse::<f64>().unwrap(), v);
     }
+}
+
+/// The lines of a function body printing `code` (temps at 8 spaces).
+fn as_function(name: &str, code: &Code) -> String {
+    let mut src = format!("fn {name}() {{\n    {{\n");
+    for (t, e) in &code.temps {
+        src.push_str(&format!("        let {t} = {e};\n"));
+    }
+    for (i, e) in code.outputs.iter().enumerate() {
+        src.push_str(&format!("        out[{i}] = {e};\n"));
+    }
+    src.push_str("    }\n}\n");
+    src
+}
+
+/// Checks that rustfmt (if installed) leaves `src` unchanged.
+fn assert_rustfmt_keeps(src: &str) {
+    use std::io::Write;
+    use std::process::{Command, Stdio};
+    let rustfmt = std::env::var("RUSTFMT").unwrap_or_else(|_| "rustfmt".into());
+    let child = Command::new(rustfmt)
+        .args(["--edition", "2021", "--emit", "stdout", "--quiet"])
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .spawn();
+    let Ok(mut child) = child else {
+        eprintln!("rustfmt is not installed: skipped");
+        return;
+    };
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(src.as_bytes())
+        .unwrap();
+    let out = child.wait_with_output().unwrap();
+    assert!(out.status.success());
+    let formatted = String::from_utf8(out.stdout).unwrap();
+    for (a, b) in src.lines().zip(formatted.lines()) {
+        assert_eq!(a, b, "rustfmt changes the emitted code");
+    }
+    assert_eq!(src, formatted);
+}
+
+#[test]
+fn emitted_code_is_left_unchanged_by_rustfmt() {
+    let mut rng = Rng(21);
+    let mut src = String::new();
+    for round in 0..150 {
+        let mut p = Pool::new();
+        let depth = 5 + (round % 4) as u32;
+        let es: Vec<Id> = (0..3)
+            .map(|_| random_expr(&mut p, &mut rng, depth))
+            .collect();
+        let mut outs = es.clone();
+        for &e in &es {
+            outs.push(p.diff(e, "x"));
+        }
+        let code = emit(&p, &outs, &|s: &str| format!("state.{s}"), "tmp", 100);
+        src.push_str(&as_function(&format!("f{round}"), &code));
+    }
+    assert_rustfmt_keeps(&src);
 }
