@@ -147,6 +147,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("{}-{}", args.controller, args.scenario))
     });
+    crate::output::check_out_dir(&out)?;
     let run = simulate(&settings, ctrl.as_mut(), &scenario);
     write_run(&out, &run, &settings)?;
     print_table(&run, &settings);

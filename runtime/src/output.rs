@@ -42,9 +42,43 @@ pub fn trace_header() -> Vec<String> {
     h
 }
 
-/// Writes the run folder `dir` (replacing an existing one) atomically: all
-/// files go to a temporary sibling folder that is renamed at the end.
+/// The files of a run folder.
+pub const RUN_FILES: [&str; 2] = ["summary.json", "trace.csv"];
+
+/// Checks that `dir` may be written: it does not exist, or it is a
+/// directory holding nothing but the files of an earlier run (which is then
+/// replaced). Anything else is refused, so that `--out .` or `--out ~`
+/// never deletes unrelated files.
+pub fn check_out_dir(dir: &Path) -> Result<()> {
+    if !dir.exists() {
+        return Ok(());
+    }
+    let refuse = |why: &str| Error::InvalidValue {
+        key: "--out".into(),
+        reason: format!(
+            "{} {why}; allowed: a new folder or an earlier run folder (only {})",
+            dir.display(),
+            RUN_FILES.join(", ")
+        ),
+    };
+    if !dir.is_dir() {
+        return Err(refuse("exists and is not a folder"));
+    }
+    let entries = std::fs::read_dir(dir).map_err(|e| Error::io(dir, &e))?;
+    for e in entries {
+        let e = e.map_err(|e| Error::io(dir, &e))?;
+        let name = e.file_name();
+        if !RUN_FILES.iter().any(|f| name == *f) {
+            return Err(refuse("holds other files"));
+        }
+    }
+    Ok(())
+}
+
+/// Writes the run folder `dir` (replacing an earlier run there) atomically:
+/// all files go to a temporary sibling folder that is renamed at the end.
 pub fn write_run(dir: &Path, run: &Run, settings: &Settings) -> Result<()> {
+    check_out_dir(dir)?;
     let parent = match dir.parent() {
         Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
         _ => PathBuf::from("."),

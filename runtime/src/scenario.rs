@@ -127,6 +127,15 @@ impl Scenario {
                 } else {
                     traj.t[traj.t.len() - 1]
                 };
+                if duration > crate::settings::MAX_DURATION {
+                    return Err(Error::invalid(
+                        "scenario.trajectory.duration",
+                        format!(
+                            "the file ends at t = {duration}; allowed: at most {} s (set a shorter duration)",
+                            crate::settings::MAX_DURATION
+                        ),
+                    ));
+                }
                 if duration <= 0.0 {
                     return Err(Error::invalid(
                         "scenario.trajectory.duration",

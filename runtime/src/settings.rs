@@ -19,6 +19,9 @@ use toml::Value;
 
 use crate::error::{Error, Result};
 
+/// Longest scenario accepted (s): one hour of simulated flight.
+pub const MAX_DURATION: f64 = 3600.0;
+
 /// The complete configuration.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
@@ -719,6 +722,52 @@ impl Settings {
             ("scenario.rectangles.z", self.scenario.rectangles.z),
         ] {
             finite(k, v)?;
+        }
+        for (k, v) in [
+            ("scenario.step.duration", self.scenario.step.duration),
+            (
+                "scenario.infinity.duration",
+                self.scenario.infinity.duration,
+            ),
+            (
+                "scenario.rectangles.duration",
+                self.scenario.rectangles.duration,
+            ),
+            (
+                "scenario.trajectory.duration",
+                self.scenario.trajectory.duration,
+            ),
+        ] {
+            if v > MAX_DURATION {
+                return Err(Error::invalid(
+                    k,
+                    format!("got {v}; allowed: at most {MAX_DURATION} s"),
+                ));
+            }
+        }
+        if !(1e-6..=0.1).contains(&self.plant.dt) {
+            return Err(Error::invalid(
+                "plant.dt",
+                format!("got {}; allowed: 1e-6 to 0.1 s", self.plant.dt),
+            ));
+        }
+        if self.sim.settling_threshold >= 1.0 {
+            return Err(Error::invalid(
+                "sim.settling_threshold",
+                format!("got {}; allowed: (0, 1)", self.sim.settling_threshold),
+            ));
+        }
+        if self.mpc.horizon > 10_000 {
+            return Err(Error::invalid(
+                "mpc.horizon",
+                format!("got {}; allowed: 1 to 10000 stages", self.mpc.horizon),
+            ));
+        }
+        if self.scenario.rectangles.count > 1000 {
+            return Err(Error::invalid(
+                "scenario.rectangles.count",
+                format!("got {}; allowed: 1 to 1000", self.scenario.rectangles.count),
+            ));
         }
         if self.mpc.horizon == 0 {
             return Err(Error::invalid(

@@ -435,3 +435,50 @@ fn bad_trajectory_files() {
         &names,
     );
 }
+
+#[test]
+fn out_never_replaces_a_folder_that_is_not_a_run() {
+    let d = scratch("out");
+    std::fs::write(d.join("precious.txt"), "keep me").unwrap();
+    bad(
+        &["--out", "."],
+        &["--out", "other files"],
+        &d,
+        &["precious.txt"],
+    );
+    assert!(d.join("precious.txt").exists());
+    // an earlier run folder is replaced
+    for _ in 0..2 {
+        let o = dnmpc(
+            &run_with(&["--out", "r", "--set", "scenario.step.duration=0.5"])
+                .iter()
+                .map(String::as_str)
+                .collect::<Vec<_>>(),
+            &d,
+        );
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+}
+
+#[test]
+fn bad_sizes_are_refused_not_allocated() {
+    let d = scratch("sizes");
+    bad(
+        &["--set", "scenario.step.duration=1e12"],
+        &["scenario.step.duration", "at most"],
+        &d,
+        &[],
+    );
+    bad(
+        &["--set", "scenario.rectangles.count=100000000"],
+        &["scenario.rectangles.count"],
+        &d,
+        &[],
+    );
+    bad(
+        &["--set", "mpc.horizon=99999999999"],
+        &["mpc.horizon"],
+        &d,
+        &[],
+    );
+}
