@@ -21,7 +21,7 @@ use crate::sim::{simulate, Run};
 
 /// dnmpc: allocation-free nonlinear MPC solvers and the quadrotor they fly.
 #[derive(Debug, Parser)]
-#[command(name = "dnmpc", version, about, long_about = None)]
+#[command(name = "dnmpc", version)]
 pub struct Cli {
     /// The subcommand; none prints this help.
     #[command(subcommand)]
@@ -67,7 +67,7 @@ pub struct RunArgs {
     /// Trajectory CSV (`t,x,y,z[,psi]`) for `--scenario trajectory`; same as --set scenario.trajectory.file=FILE.
     #[arg(long, value_name = "FILE")]
     pub trajectory: Option<PathBuf>,
-    /// Run folder to write (replaced if it exists); default runs/CONTROLLER-SCENARIO.
+    /// Run folder to write, new or an earlier run folder (replaced); default runs/CONTROLLER-SCENARIO.
     #[arg(long, value_name = "DIR")]
     pub out: Option<PathBuf>,
     /// Configuration.
