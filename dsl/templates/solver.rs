@@ -44,8 +44,8 @@ pub const NRB: usize = NSB * (N + 1);
 /// Output rows of the condensed sensitivities, row index `k * NY + i`.
 const NOUT: usize = NY * (N + 1);
 /// One-sided QP constraints: box upper (NV), box lower (NV), row upper (NRB),
-/// row lower (NRB), slack nonnegativity (NRB).
-const NCON: usize = 2 * NV + 3 * NRB;
+/// row lower (NRB); the slacks' nonnegativity is handled in the dual (see `qp_solve`).
+const NCON: usize = 2 * NV + 2 * NRB;
 /// Largest linearly independent working set: the number of QP variables.
 const NACT: usize = NV + NRB;
 /// Packed unit lower triangle of the working set's Gram matrix.
@@ -232,19 +232,26 @@ enum QpStatus {
     Numerical,
 }
 
-/// Constraint kinds of the one-sided QP constraints n' z <= b, z = (du, s).
+/// Constraint kinds of the one-sided QP constraints n' du <= b (+ s).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Kind {
     /// du_v <= ub_v - u_v (sigma = +1) or -du_v <= u_v - lb_v (sigma = -1).
     Box,
     /// c_r du - s_r <= ub - xbar (sigma = +1) or -c_r du - s_r <= xbar - lb (sigma = -1).
     Row,
-    /// -s_r <= 0.
-    Slack,
 }
 
 /// Decode a constraint id into (kind, index, sigma).
 #[inline]
+#[allow(
+    clippy::needless_range_loop,
+    clippy::reversed_empty_ranges,
+    clippy::absurd_extreme_comparisons,
+    clippy::modulo_one,
+    clippy::unnecessary_min_or_max,
+    clippy::identity_op,
+    clippy::erasing_op
+)]
 fn con_info(id: usize) -> (Kind, usize, f64) {
     if id < NV {
         (Kind::Box, id, 1.0)
@@ -252,10 +259,8 @@ fn con_info(id: usize) -> (Kind, usize, f64) {
         (Kind::Box, id - NV, -1.0)
     } else if id < 2 * NV + NRB {
         (Kind::Row, id - 2 * NV, 1.0)
-    } else if id < 2 * NV + 2 * NRB {
-        (Kind::Row, id - 2 * NV - NRB, -1.0)
     } else {
-        (Kind::Slack, id - 2 * NV - 2 * NRB, 1.0)
+        (Kind::Row, id - 2 * NV - NRB, -1.0)
     }
 }
 
@@ -293,7 +298,15 @@ fn fmin(a: f64, b: f64) -> f64 {
 }
 
 /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
-#[allow(clippy::needless_range_loop)]
+#[allow(
+    clippy::needless_range_loop,
+    clippy::reversed_empty_ranges,
+    clippy::absurd_extreme_comparisons,
+    clippy::modulo_one,
+    clippy::unnecessary_min_or_max,
+    clippy::identity_op,
+    clippy::erasing_op
+)]
 fn rollout(
     p: &Params,
     x0: &[f64; NX],
@@ -316,7 +329,15 @@ fn violation(x: f64, lb: f64, ub: f64) -> f64 {
 
 /// Objective parts along a trajectory: (J, soft penalty sum c1 v+ + c2 v+^2,
 /// hard violation sum v+, largest hard violation).
-#[allow(clippy::needless_range_loop)]
+#[allow(
+    clippy::needless_range_loop,
+    clippy::reversed_empty_ranges,
+    clippy::absurd_extreme_comparisons,
+    clippy::modulo_one,
+    clippy::unnecessary_min_or_max,
+    clippy::identity_op,
+    clippy::erasing_op
+)]
 fn trajectory_cost(
     d: &OcpData,
     xs: &[[f64; NX]; N + 1],
@@ -396,13 +417,14 @@ pub struct Solver {
     c1r: [f64; NRB],
     c2r: [f64; NRB],
     zu_unc: [f64; NV],
-    zs_unc: [f64; NRB],
     dz: [f64; NV],
     ds: [f64; NRB],
     lam_con: [f64; NCON],
+    lam_slack: [f64; NRB],
     qp_obj: f64,
     // --- working set and LDL' of its Gram matrix ---
     w_id: [usize; NACT],
+    w_soft: [bool; NACT],
     w_d: [f64; NACT],
     w_lam: [f64; NACT],
     w_lst: [f64; NACT],
@@ -412,12 +434,19 @@ pub struct Solver {
     ldl_d: [f64; NACT],
     // --- work vectors ---
     work_v: [f64; NV],
-    work_s: [f64; NRB],
     work_a: [f64; NACT],
     work_p: [f64; NACT],
 }
 
-#[allow(clippy::needless_range_loop)]
+#[allow(
+    clippy::needless_range_loop,
+    clippy::reversed_empty_ranges,
+    clippy::absurd_extreme_comparisons,
+    clippy::modulo_one,
+    clippy::unnecessary_min_or_max,
+    clippy::identity_op,
+    clippy::erasing_op
+)]
 impl Solver {
     /// A solver for the OCP data generated from `params` (`ocp_data(&params)`).
     pub fn new(params: Params, options: Options) -> Self {
@@ -463,12 +492,13 @@ impl Solver {
             c1r: [0.0; NRB],
             c2r: [0.0; NRB],
             zu_unc: [0.0; NV],
-            zs_unc: [0.0; NRB],
             dz: [0.0; NV],
             ds: [0.0; NRB],
             lam_con: [0.0; NCON],
+            lam_slack: [0.0; NRB],
             qp_obj: 0.0,
             w_id: [0; NACT],
+            w_soft: [false; NACT],
             w_d: [0.0; NACT],
             w_lam: [0.0; NACT],
             w_lst: [0.0; NACT],
@@ -477,7 +507,6 @@ impl Solver {
             ldl_l: [0.0; NLDL],
             ldl_d: [0.0; NACT],
             work_v: [0.0; NV],
-            work_s: [0.0; NRB],
             work_a: [0.0; NACT],
             work_p: [0.0; NACT],
         };
@@ -645,7 +674,7 @@ impl Solver {
                         None
                     }
                 }
-                Kind::Row | Kind::Slack => {
+                Kind::Row => {
                     if NSB > 0 && idx >= NSB && idx / NSB > first {
                         Some(id - NSB)
                     } else {
@@ -887,7 +916,7 @@ impl Solver {
                 let lrl = self.lam_con[2 * NV + NRB + r];
                 let s = if d.soft[i] {
                     let s = violation(xv, d.x_lb[i], d.x_ub[i]);
-                    let ls = self.lam_con[2 * NV + 2 * NRB + r];
+                    let ls = self.lam_slack[r];
                     let c2 = fmax(d.soft_l2[i], SLACK_C2_MIN);
                     stat = fmax(stat, fabs(d.soft_l1[i] + 2.0 * c2 * s - lru - lrl - ls));
                     if ls != 0.0 {
@@ -1200,31 +1229,38 @@ impl Solver {
     }
 
     // ----------------------------------------------------------------------
-    // Dual active-set QP solver (DAQP style).
+    // Dual active-set QP solver (DAQP style) with soft rows handled in the dual.
     //
-    // QP in z = (du, s): min 1/2 z' Hz z + f' z  s.t. n_i' z <= b_i (one-sided),
-    // Hz = blockdiag(H, 2 c2 I), f = (g, c1). With Hz = Rz' Rz (Rz = blockdiag(L',
-    // sqrt(2 c2) I)) and v = Rz (z - z_unc), z_unc = -Hz^{-1} f, the QP becomes the
-    // least-distance problem
-    //     min 1/2 ||v||^2  s.t.  m_i' v <= d_i,  m_i = Rz^{-T} n_i,  d_i = b_i - n_i' z_unc,
-    // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda.
-    // The working set W keeps an LDL' factor of its Gram matrix M_W M_W'.
-    //   * if M_W M_W' lambda* = -d_W has lambda* >= 0: lambda = lambda*, primal
-    //     v = -M_W' lambda, z = z_unc + Rz^{-1} v; add the most violated constraint
-    //     (slack b_i - n_i' z most negative), or stop when none is violated;
-    //     a linearly dependent constraint j (zero pivot) gives the direction
-    //     p = (-L^{-T} l, 1) with M_W' p = 0: step lambda += t p until a multiplier
-    //     hits zero and remove it; no blocking component means the QP is infeasible;
-    //   * else step lambda += a (lambda* - lambda) to the first zero and remove it.
-    // Normals: box v: n = sigma e_v -> m = sigma L^{-1} e_v; row r: n = (sigma c_r,
-    // -e_r [soft]) -> m = (sigma L^{-1} c_r, -e_r / sqrt(2 c2)); slack r: n = -e_r ->
-    // m = -e_r / sqrt(2 c2). The u-parts L^{-1} e_v, L^{-1} c_r are computed lazily
-    // and cached until the Hessian changes (never, for linear models).
-    // Hot start: the working set of the previous QP (shifted between solves) with
-    // lambda = 0, refactored from scratch, dependent members dropped.
+    // QP in du: min 1/2 du' H du + g' du + sum_r (c1 s_r + c2 s_r^2) subject to
+    // the one-sided constraints n_i' du <= b_i (+ s_r for the soft rows), s >= 0.
+    // With H = L L', v = L' (du - du_unc), du_unc = -H^{-1} g, it becomes the
+    // least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
+    //     m_i = L^{-1} n_i,   d_i = b_i - n_i' du_unc,
+    // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda
+    //                 + sum_soft gamma_r^2 (lambda_r - c1_r)_+^2 / 2 (gamma_r^2 = 1/(2 c2_r))
+    // (the slacks eliminated: min_{s >= 0} c1 s + c2 s^2 - lambda s). A soft row in
+    // the working set W is in "hard mode" while lambda_r <= c1_r (s_r = 0, the
+    // multiplier of s_r >= 0 is c1_r - lambda_r) and in "soft mode" beyond
+    // (s_r = gamma_r^2 (lambda_r - c1_r) > 0: Gram diagonal + gamma_r^2, d_r - c1_r gamma_r^2).
+    // Every iteration solves (L_W D_W L_W') lambda* = -d_W for the current modes:
+    //   * lambda* dual feasible (>= 0, <= c1 in hard mode, >= c1 in soft mode):
+    //     lambda = lambda*, primal du = du_unc + L^{-T} v, v = -M_W' lambda; add the
+    //     most violated constraint (slack b_i - n_i' du (+ s) most negative) or stop;
+    //     a linearly dependent one (zero pivot) gives p = (-L^{-T} l, 1), M_W' p = 0:
+    //     lambda += t p until a multiplier reaches zero (removed); no such
+    //     component means the QP is infeasible;
+    //   * else lambda += a (lambda* - lambda) up to the first breakpoint: a
+    //     multiplier reaching 0 (constraint removed) or a soft row's reaching c1
+    //     (mode switched: removed and re-appended with the other mode).
+    // Normals: box v: m = sigma L^{-1} e_v; row r: m = sigma L^{-1} c_r. They are
+    // computed lazily and cached until the Hessian changes (never, for linear
+    // models). The LDL' factor is updated by appending (forward substitution)
+    // and by removing (rank-one update of the trailing block), O(|W|^2) each.
+    // Hot start: the previous working set (shifted between solves), lambda = 0,
+    // hard modes, refactored from scratch, dependent members dropped.
     // ----------------------------------------------------------------------
 
-    /// Compute the cached u-part of m for a constraint, if needed.
+    /// Compute the cached m = L^{-1} n (u-part, sigma = +1) of a constraint.
     fn ensure_m(&mut self, id: usize) {
         let (kind, idx, _) = con_info(id);
         match kind {
@@ -1245,9 +1281,11 @@ impl Solver {
             }
             Kind::Row => {
                 if !self.mrow_ok[idx] {
+                    // c_r is zero beyond the inputs that precede its stage.
+                    let ncol = (idx / NSB.max(1)) * NU;
                     let mut y = [0.0; NV];
                     for j in 0..NV {
-                        let mut s = self.cb[idx][j];
+                        let mut s = if j < ncol { self.cb[idx][j] } else { 0.0 };
                         for t in 0..j {
                             s -= self.chol[j][t] * y[t];
                         }
@@ -1257,28 +1295,10 @@ impl Solver {
                     self.mrow_ok[idx] = true;
                 }
             }
-            Kind::Slack => {}
         }
     }
 
-    /// Slack index and 1/(2 c2) of a constraint's slack part, if any.
-    #[inline]
-    fn slack_part(&self, id: usize) -> Option<usize> {
-        let (kind, idx, _) = con_info(id);
-        match kind {
-            Kind::Box => None,
-            Kind::Row => {
-                if self.row_soft[idx] {
-                    Some(idx)
-                } else {
-                    None
-                }
-            }
-            Kind::Slack => Some(idx),
-        }
-    }
-
-    /// Gram entry m_a' m_b (both u-parts cached).
+    /// Gram entry m_a' m_b of two different constraints (u-parts cached).
     fn gram(&self, a: usize, b: usize) -> f64 {
         let (ka, ia, sa) = con_info(a);
         let (kb, ib, sb) = con_info(b);
@@ -1290,7 +1310,6 @@ impl Solver {
                 for j in st..NV {
                     g += x[j] * y[j];
                 }
-                g *= sa * sb;
             }
             (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
@@ -1298,50 +1317,62 @@ impl Solver {
                 for j in bi..NV {
                     g += x[j] * y[j];
                 }
-                g *= sa * sb;
             }
             (Kind::Row, Kind::Row) => {
                 let (x, y) = (&self.mrow[ia], &self.mrow[ib]);
                 for j in 0..NV {
                     g += x[j] * y[j];
                 }
-                g *= sa * sb;
-            }
-            _ => {}
-        }
-        if let (Some(p), Some(q)) = (self.slack_part(a), self.slack_part(b)) {
-            if p == q {
-                g += 1.0 / (2.0 * self.c2r[p]);
             }
         }
-        g
+        g * sa * sb
     }
 
-    /// Slack b_i - n_i' z of constraint `id` at z = (zu, zs).
-    fn con_slack(&self, id: usize, zu: &[f64; NV], zs: &[f64; NRB]) -> f64 {
+    /// Soft row index of a constraint, if it is a row of a soft bound.
+    #[inline]
+    fn soft_row(&self, id: usize) -> Option<usize> {
+        let (kind, idx, _) = con_info(id);
+        if kind == Kind::Row && self.row_soft[idx] {
+            Some(idx)
+        } else {
+            None
+        }
+    }
+
+    /// Slack b_i - n_i' du (+ s_r for soft rows) of constraint `id`.
+    fn con_slack(&self, id: usize, du: &[f64; NV], s: &[f64; NRB]) -> f64 {
         let (kind, idx, sigma) = con_info(id);
         match kind {
             Kind::Box => {
                 if sigma > 0.0 {
-                    self.du_ub[idx] - zu[idx]
+                    self.du_ub[idx] - du[idx]
                 } else {
-                    zu[idx] - self.du_lb[idx]
+                    du[idx] - self.du_lb[idx]
                 }
             }
             Kind::Row => {
+                let ncol = (idx / NSB.max(1)) * NU;
                 let mut cz = 0.0;
                 let row = &self.cb[idx];
-                for j in 0..NV {
-                    cz += row[j] * zu[j];
+                for j in 0..ncol {
+                    cz += row[j] * du[j];
                 }
-                let s = if self.row_soft[idx] { zs[idx] } else { 0.0 };
+                let s = if self.row_soft[idx] { s[idx] } else { 0.0 };
                 if sigma > 0.0 {
                     self.row_ub[idx] - cz + s
                 } else {
                     cz + s - self.row_lb[idx]
                 }
             }
-            Kind::Slack => zs[idx],
+        }
+    }
+
+    /// Least-distance right-hand side d = b - n' du_unc, minus c1 gamma^2 in soft mode.
+    fn con_d(&self, id: usize, soft: bool) -> f64 {
+        let d = self.con_slack(id, &self.zu_unc, &[0.0; NRB]);
+        match self.soft_row(id) {
+            Some(r) if soft => d - self.c1r[r] / (2.0 * self.c2r[r]),
+            _ => d,
         }
     }
 
@@ -1351,14 +1382,13 @@ impl Solver {
         match kind {
             Kind::Box => true,
             Kind::Row => self.row_on[idx],
-            Kind::Slack => self.row_soft[idx],
         }
     }
 
-    /// Append `id` to the LDL' factor: l = D^{-1} L^{-1} G_{W,id},
+    /// Append `id` (mode `soft`) to the LDL' factor: l = D^{-1} L^{-1} G_{W,id},
     /// d_new = G_{id,id} - l' D l. Returns false (factor unchanged, l left in
     /// `work_a`) if the pivot is (numerically) zero.
-    fn ldl_append(&mut self, id: usize) -> bool {
+    fn ldl_append(&mut self, id: usize, soft: bool) -> bool {
         self.ensure_m(id);
         let m = self.w_len;
         if m >= NACT {
@@ -1367,24 +1397,45 @@ impl Solver {
         for p in 0..m {
             self.work_a[p] = self.gram(self.w_id[p], id);
         }
-        let gjj = self.gram(id, id);
-        // Forward substitution with the unit lower L: y = L^{-1} col.
-        for p in 0..m {
-            let mut s = self.work_a[p];
-            let base = lidx(p, 0);
-            for c in 0..p {
-                s -= self.ldl_l[base + c] * self.work_a[c];
+        let (kind, idx, _) = con_info(id);
+        let mut gjj = match kind {
+            Kind::Box => {
+                let x = &self.rinv[idx];
+                let mut g = 0.0;
+                for j in idx..NV {
+                    g += x[j] * x[j];
+                }
+                g
             }
-            self.work_a[p] = s;
+            Kind::Row => {
+                let x = &self.mrow[idx];
+                let mut g = 0.0;
+                for j in 0..NV {
+                    g += x[j] * x[j];
+                }
+                g
+            }
+        };
+        let gu = gjj;
+        if let (true, Some(r)) = (soft, self.soft_row(id)) {
+            gjj += 1.0 / (2.0 * self.c2r[r]);
         }
+        // Forward substitution with the unit lower L, column oriented to skip
+        // zeros: y = L^{-1} col; then l = D^{-1} y, d_new = gjj - sum y_p l_p.
         let mut dnew = gjj;
-        for p in 0..m {
-            let y = self.work_a[p];
-            let l = y / self.ldl_d[p];
+        for c in 0..m {
+            let y = self.work_a[c];
+            if y == 0.0 {
+                continue;
+            }
+            for p in (c + 1)..m {
+                self.work_a[p] -= self.ldl_l[lidx(p, c)] * y;
+            }
+            let l = y / self.ldl_d[c];
             dnew -= y * l;
-            self.work_a[p] = l;
+            self.work_a[c] = l;
         }
-        if dnew.is_nan() || dnew <= 1e-12 * gjj || !dnew.is_finite() {
+        if dnew.is_nan() || dnew <= 1e-12 * gu.max(1e-300) || !dnew.is_finite() {
             return false;
         }
         let base = lidx(m, 0);
@@ -1394,10 +1445,12 @@ impl Solver {
         self.ldl_l[base + m] = 1.0;
         self.ldl_d[m] = dnew;
         self.w_id[m] = id;
+        self.w_soft[m] = soft;
         self.w_lam[m] = 0.0;
         self.w_lst[m] = 0.0;
         self.in_w[id] = true;
         self.w_len = m + 1;
+        self.w_d[m] = self.con_d(id, soft);
         true
     }
 
@@ -1414,6 +1467,9 @@ impl Solver {
         let mut alpha = self.ldl_d[q];
         for j in (q + 1)..m {
             let pj = self.work_p[j];
+            if pj == 0.0 {
+                continue;
+            }
             let dj = self.ldl_d[j];
             let dn = dj + alpha * pj * pj;
             let beta = pj * alpha / dn;
@@ -1441,6 +1497,7 @@ impl Solver {
         for p in q..(m - 1) {
             self.ldl_d[p] = self.ldl_d[p + 1];
             self.w_id[p] = self.w_id[p + 1];
+            self.w_soft[p] = self.w_soft[p + 1];
             self.w_d[p] = self.w_d[p + 1];
             self.w_lam[p] = self.w_lam[p + 1];
             self.w_lst[p] = self.w_lst[p + 1];
@@ -1448,36 +1505,37 @@ impl Solver {
         self.w_len = m - 1;
     }
 
-    /// Primal point z = z_unc + Rz^{-1} v, v = -M_W' lambda, into (dz, ds).
+    /// Primal point du = du_unc + L^{-T} v, v = -M_W' lambda, into `dz`; slacks
+    /// s_r = gamma_r^2 (lambda_r - c1_r) of soft-mode rows into `ds`.
     fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
-        for r in 0..NRB {
-            self.work_s[r] = 0.0;
-        }
+        self.ds = [0.0; NRB];
         for p in 0..self.w_len {
             let lam = self.w_lam[p];
+            let id = self.w_id[p];
+            if self.w_soft[p] {
+                if let Some(r) = self.soft_row(id) {
+                    self.ds[r] = fmax(0.0, (lam - self.c1r[r]) / (2.0 * self.c2r[r]));
+                }
+            }
             if lam == 0.0 {
                 continue;
             }
-            let id = self.w_id[p];
             let (kind, idx, sigma) = con_info(id);
+            let ls = lam * sigma;
             match kind {
                 Kind::Box => {
                     let row = &self.rinv[idx];
                     for j in idx..NV {
-                        self.work_v[j] -= lam * sigma * row[j];
+                        self.work_v[j] -= ls * row[j];
                     }
                 }
                 Kind::Row => {
                     let row = &self.mrow[idx];
                     for j in 0..NV {
-                        self.work_v[j] -= lam * sigma * row[j];
+                        self.work_v[j] -= ls * row[j];
                     }
                 }
-                Kind::Slack => {}
-            }
-            if let Some(sr) = self.slack_part(id) {
-                self.work_s[sr] += lam;
             }
         }
         // Back substitution L' y = v.
@@ -1491,19 +1549,11 @@ impl Solver {
         for j in 0..NV {
             self.dz[j] += self.zu_unc[j];
         }
-        // Slack: 2 c2 s + c1 - sum lambda = 0  =>  s = (sum lambda - c1) / (2 c2).
-        for r in 0..NRB {
-            self.ds[r] = if self.row_soft[r] {
-                self.zs_unc[r] + self.work_s[r] / (2.0 * self.c2r[r])
-            } else {
-                0.0
-            };
-        }
     }
 
     /// Solve the condensed QP; returns (status, active-set iterations).
     fn qp_solve(&mut self) -> (QpStatus, usize) {
-        // Unconstrained minimiser z_unc = -Hz^{-1} f.
+        // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
         for j in 0..NV {
             let mut s = -self.grad[j];
             for t in 0..j {
@@ -1518,16 +1568,10 @@ impl Solver {
             }
             self.zu_unc[j] = s / self.chol[j][j];
         }
-        for r in 0..NRB {
-            self.zs_unc[r] = if self.row_soft[r] {
-                -self.c1r[r] / (2.0 * self.c2r[r])
-            } else {
-                0.0
-            };
-        }
         self.lam_con = [0.0; NCON];
+        self.lam_slack = [0.0; NRB];
 
-        // Hot start: refactor the previous working set, lambda = 0.
+        // Hot start: refactor the previous working set, lambda = 0, hard modes.
         let old = self.w_len;
         self.w_len = 0;
         for p in 0..old {
@@ -1537,15 +1581,19 @@ impl Solver {
             }
         }
         for p in 0..old {
+            // `w_id[p]` with p >= w_len is not overwritten before it is read.
             let id = self.w_id[p];
             if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
                 continue;
             }
-            // `w_id[p]` with p >= w_len is not overwritten before it is read.
-            if self.ldl_append(id) {
-                let q = self.w_len - 1;
-                self.w_d[q] = self.con_slack(id, &self.zu_unc, &self.zs_unc);
+            if let (Kind::Row, _, s) = con_info(id) {
+                // Never both sides of one row.
+                let other = if s > 0.0 { id + NRB } else { id - NRB };
+                if other < NCON && self.in_w[other] {
+                    continue;
+                }
             }
+            let _ = self.ldl_append(id, false);
         }
 
         let max_it = self.opts.max_qp_iterations.max(1);
@@ -1558,12 +1606,16 @@ impl Solver {
             let m = self.w_len;
             // lambda* from (L D L') lambda* = -d_W.
             for p in 0..m {
-                let mut s = -self.w_d[p];
-                let base = lidx(p, 0);
-                for c in 0..p {
-                    s -= self.ldl_l[base + c] * self.w_lst[c];
+                self.w_lst[p] = -self.w_d[p];
+            }
+            for c in 0..m {
+                let y = self.w_lst[c];
+                if y == 0.0 {
+                    continue;
                 }
-                self.w_lst[p] = s;
+                for p in (c + 1)..m {
+                    self.w_lst[p] -= self.ldl_l[lidx(p, c)] * y;
+                }
             }
             for p in 0..m {
                 self.w_lst[p] /= self.ldl_d[p];
@@ -1583,13 +1635,46 @@ impl Solver {
                 return (QpStatus::Numerical, it);
             }
             let eps_d = 1e-14 * scale;
-            let mut dual_ok = true;
+            // Dual feasibility of lambda* and, if violated, the first breakpoint
+            // along lambda + a (lambda* - lambda).
+            let mut a_min = f64::INFINITY;
+            let mut blk = usize::MAX;
             for p in 0..m {
-                if self.w_lst[p] < -eps_d {
-                    dual_ok = false;
+                let ls = self.w_lst[p];
+                let l = self.w_lam[p];
+                let c1 = match self.soft_row(self.w_id[p]) {
+                    Some(r) => Some(self.c1r[r]),
+                    None => None,
+                };
+                let mut consider = |a: f64| {
+                    let a = fmin(fmax(a, 0.0), 1.0);
+                    if a < a_min {
+                        a_min = a;
+                        blk = p;
+                    }
+                };
+                match (c1, self.w_soft[p]) {
+                    (Some(c1), true) => {
+                        // Soft mode needs lambda >= c1.
+                        if ls < c1 - eps_d {
+                            consider((l - c1) / (l - ls));
+                        }
+                    }
+                    (Some(c1), false) => {
+                        if ls < -eps_d {
+                            consider(l / (l - ls));
+                        } else if ls > c1 + eps_d {
+                            consider((c1 - l) / (ls - l));
+                        }
+                    }
+                    (None, _) => {
+                        if ls < -eps_d {
+                            consider(l / (l - ls));
+                        }
+                    }
                 }
             }
-            if dual_ok {
+            if blk == usize::MAX {
                 for p in 0..m {
                     self.w_lam[p] = fmax(self.w_lst[p], 0.0);
                 }
@@ -1605,8 +1690,14 @@ impl Solver {
                     if sl.is_nan() {
                         return (QpStatus::Numerical, it);
                     }
-                    let tol = 1e-11;
-                    if sl < -tol && sl < best_val {
+                    if sl < -1e-11 && sl < best_val {
+                        let (kind, _, s) = con_info(id);
+                        if kind == Kind::Row {
+                            let other = if s > 0.0 { id + NRB } else { id - NRB };
+                            if self.in_w[other] {
+                                continue;
+                            }
+                        }
                         best_val = sl;
                         best = id;
                     }
@@ -1615,10 +1706,7 @@ impl Solver {
                     self.store_qp_solution();
                     return (QpStatus::Optimal, it);
                 }
-                if self.ldl_append(best) {
-                    let q = self.w_len - 1;
-                    self.w_d[q] = self.con_slack(best, &self.zu_unc, &self.zs_unc);
-                } else {
+                if !self.ldl_append(best, false) {
                     // Dependent: p_W = -L^{-T} l (l in work_a), p_best = 1.
                     for p in (0..m).rev() {
                         let mut s = -self.work_a[p];
@@ -1639,6 +1727,22 @@ impl Solver {
                             }
                         }
                     }
+                    // A soft row's multiplier reaches its breakpoint c1 at t = c1:
+                    // there it switches to soft mode, which is never singular.
+                    let soft_c1 = match self.soft_row(best) {
+                        Some(r) => self.c1r[r],
+                        None => f64::INFINITY,
+                    };
+                    if soft_c1.is_finite() && soft_c1 <= t {
+                        for p in 0..m {
+                            self.w_lam[p] = fmax(self.w_lam[p] + soft_c1 * self.work_p[p], 0.0);
+                        }
+                        if !self.ldl_append(best, true) {
+                            return (QpStatus::Numerical, it);
+                        }
+                        self.w_lam[self.w_len - 1] = soft_c1;
+                        continue;
+                    }
                     if blk == usize::MAX {
                         return (QpStatus::Infeasible, it);
                     }
@@ -1646,36 +1750,78 @@ impl Solver {
                         self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
                     }
                     self.w_lam[blk] = 0.0;
-                    // Keep the stepped multipliers across the removal.
                     self.ldl_remove(blk);
-                    if !self.ldl_append(best) {
+                    if !self.ldl_append(best, false) {
                         return (QpStatus::Numerical, it);
                     }
-                    let q = self.w_len - 1;
-                    self.w_d[q] = self.con_slack(best, &self.zu_unc, &self.zs_unc);
-                    self.w_lam[q] = t;
+                    self.w_lam[self.w_len - 1] = t;
                 }
             } else {
-                // Step towards lambda* until the first multiplier reaches zero.
-                let mut a = 1.0;
-                let mut blk = usize::MAX;
-                for p in 0..m {
-                    let ls = self.w_lst[p];
-                    if ls < -eps_d {
-                        let l = self.w_lam[p];
-                        let aa = l / (l - ls);
-                        if aa < a || blk == usize::MAX {
-                            a = aa;
-                            blk = p;
-                        }
-                    }
-                }
+                // Step to the breakpoint, then remove or switch the mode of `blk`.
+                let a = a_min;
                 for p in 0..m {
                     let l = self.w_lam[p];
                     self.w_lam[p] = fmax(l + a * (self.w_lst[p] - l), 0.0);
                 }
-                if blk < m {
-                    self.ldl_remove(blk);
+                let id = self.w_id[blk];
+                let soft = self.w_soft[blk];
+                let lam = self.w_lam[blk];
+                let to_zero = match self.soft_row(id) {
+                    Some(r) => !soft && self.w_lst[blk] < self.c1r[r],
+                    None => true,
+                };
+                self.ldl_remove(blk);
+                if !to_zero {
+                    // Mode switch at lambda = c1: re-append with the other mode.
+                    let c1 = match self.soft_row(id) {
+                        Some(r) => self.c1r[r],
+                        None => lam,
+                    };
+                    if self.ldl_append(id, !soft) {
+                        let q = self.w_len - 1;
+                        self.w_lam[q] = c1;
+                    } else if !soft {
+                        // Soft mode is never singular.
+                        return (QpStatus::Numerical, it);
+                    } else {
+                        // Back to hard mode, but the row's normal depends on W:
+                        // p = (-L^{-T} l, 1) has M' p = 0, and moving along -p
+                        // (lambda_row = c1 - t) keeps the primal point. Stop where
+                        // a multiplier reaches zero: the row's (it leaves W) or
+                        // another's (removed, then the row is appended).
+                        let m2 = self.w_len;
+                        for p in (0..m2).rev() {
+                            let mut s = -self.work_a[p];
+                            for r in (p + 1)..m2 {
+                                s -= self.ldl_l[lidx(r, p)] * self.work_p[r];
+                            }
+                            self.work_p[p] = s;
+                        }
+                        let mut t = c1;
+                        let mut blk2 = usize::MAX;
+                        for p in 0..m2 {
+                            let pp = self.work_p[p];
+                            if pp > 1e-14 {
+                                let tt = self.w_lam[p] / pp;
+                                if tt < t {
+                                    t = tt;
+                                    blk2 = p;
+                                }
+                            }
+                        }
+                        for p in 0..m2 {
+                            self.w_lam[p] = fmax(self.w_lam[p] - t * self.work_p[p], 0.0);
+                        }
+                        if blk2 < m2 {
+                            self.w_lam[blk2] = 0.0;
+                            self.ldl_remove(blk2);
+                            if !self.ldl_append(id, false) {
+                                return (QpStatus::Numerical, it);
+                            }
+                            let q = self.w_len - 1;
+                            self.w_lam[q] = fmax(c1 - t, 0.0);
+                        }
+                    }
                 }
             }
         }
@@ -1684,10 +1830,22 @@ impl Solver {
     /// Multipliers per constraint and the QP objective at (dz, ds).
     fn store_qp_solution(&mut self) {
         self.lam_con = [0.0; NCON];
+        // Slack nonnegativity multipliers: c1 for rows outside W, c1 - lambda in
+        // hard mode, 0 in soft mode.
+        for r in 0..NRB {
+            self.lam_slack[r] = if self.row_soft[r] { self.c1r[r] } else { 0.0 };
+        }
         for p in 0..self.w_len {
             let id = self.w_id[p];
             if id < NCON {
                 self.lam_con[id] = self.w_lam[p];
+                if let Some(r) = self.soft_row(id) {
+                    self.lam_slack[r] = if self.w_soft[p] {
+                        0.0
+                    } else {
+                        fmax(0.0, self.c1r[r] - self.w_lam[p])
+                    };
+                }
             }
         }
         let mut obj = 0.0;

@@ -1,5 +1,6 @@
 //! The generated condensed QP, solved by the solver's dual active-set method,
 //! against Clarabel on random instances: same optimum to 1e-7 relative.
+#![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
 use clarabel::algebra::CscMatrix;

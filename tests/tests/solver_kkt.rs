@@ -1,58 +1,360 @@
 //! Converged NLP solutions of the hand-written models satisfy the KKT
-//! conditions; warm start; failures are statuses, never panics.
+//! conditions (checked independently, by an adjoint recursion over the model's
+//! own Jacobians), closed-loop runs converge at every step, warm start reduces
+//! the QP iterations, and failures are statuses, never panics.
+#![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
-use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent, Rng};
+use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent};
+
+/// Independent KKT check of a converged solution (adjoint gradient, the
+/// solver's signed multipliers): returns (stationarity, feasibility,
+/// complementarity).
+macro_rules! kkt_check {
+    ($m:ident, $solver:expr, $x0:expr, $reference:expr, $stage:expr) => {{
+        use $m::*;
+        let s: &Solver = $solver;
+        let d = *s.data();
+        let (u, x) = (s.inputs(), s.states());
+        let (mu, nu, sl) = (
+            s.input_multipliers(),
+            s.state_bound_multipliers(),
+            s.slacks(),
+        );
+        let reference: &[[f64; NY]; N + 1] = $reference;
+        let stage: &[[f64; NSP]; N] = $stage;
+        let first = d.first_bounded_stage;
+        let (mut stat, mut feas, mut comp) = (0.0f64, 0.0f64, 0.0f64);
+        // Trajectory consistency.
+        let mut xs = *x;
+        xs[0] = *$x0;
+        for k in 0..N {
+            xs[k + 1] = discrete(&xs[k], &u[k], &stage[k], &Params::default());
+        }
+        for k in 0..=N {
+            for i in 0..NX {
+                feas = feas.max((xs[k][i] - x[k][i]).abs());
+            }
+        }
+        // Adjoint: lam_N = dl_N/dx + nu_N e_b; lam_k = dl_k/dx + nu_k e_b + A_k' lam_{k+1};
+        // dL/du_k = 2 R (u_k - u_ref) + B_k' lam_{k+1} + mu_k.
+        let mut lam = [0.0; NX];
+        for k in (0..=N).rev() {
+            let mut nl = [0.0; NX];
+            if k < N {
+                let mut a = [[0.0; NX]; NX];
+                let mut b = [[0.0; NU]; NX];
+                let _ =
+                    discrete_jacobians(&x[k], &u[k], &stage[k], &Params::default(), &mut a, &mut b);
+                for j in 0..NU {
+                    let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
+                    for i in 0..NX {
+                        g += b[i][j] * lam[i];
+                    }
+                    stat = stat.max(g.abs());
+                    feas = feas.max(u[k][j] - d.u_ub[j]).max(d.u_lb[j] - u[k][j]);
+                    if mu[k][j] > 0.0 {
+                        comp = comp.max((mu[k][j] * (d.u_ub[j] - u[k][j])).abs());
+                    } else if mu[k][j] < 0.0 {
+                        comp = comp.max((mu[k][j] * (u[k][j] - d.u_lb[j])).abs());
+                    }
+                }
+                for j in 0..NX {
+                    for i in 0..NX {
+                        nl[j] += a[i][j] * lam[i];
+                    }
+                }
+            }
+            for i in 0..NY {
+                let w = if k < N { d.q[i] } else { d.p_term[i] };
+                nl[OUTPUT_INDEX[i]] += 2.0 * w * (x[k][OUTPUT_INDEX[i]] - reference[k][i]);
+            }
+            for i in 0..NSB {
+                let v = nu[k][i];
+                if k < first {
+                    assert_eq!(v, 0.0);
+                    continue;
+                }
+                nl[BOUNDED_STATES[i]] += v;
+                let xv = x[k][BOUNDED_STATES[i]];
+                let s = sl[k][i];
+                if d.soft[i] {
+                    // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
+                    let c = d.soft_l1[i] + 2.0 * d.soft_l2[i] * s;
+                    stat = stat.max((v.abs() - c).max(0.0));
+                    if s > 1e-9 {
+                        stat = stat.max((v.abs() - c).abs());
+                    }
+                    feas = feas.max(-s);
+                }
+                feas = feas.max(xv - d.x_ub[i] - s).max(d.x_lb[i] - s - xv);
+                if v > 0.0 {
+                    comp = comp.max((v * (d.x_ub[i] + s - xv)).abs());
+                } else if v < 0.0 {
+                    comp = comp.max((v * (xv - d.x_lb[i] + s)).abs());
+                }
+            }
+            lam = nl;
+        }
+        (stat, feas, comp)
+    }};
+}
+
+/// Closed loop on the model itself: `steps` warm-started solves, each
+/// converged and KKT-checked; returns the total QP iterations.
+macro_rules! closed_loop {
+    ($m:ident, $data:expr, $options:expr, $x0:expr, $refn:expr, $stagefn:expr, $steps:expr) => {{
+        use $m::*;
+        let mut solver = Solver::with_data(Params::default(), $data, $options);
+        let mut x: [f64; NX] = $x0;
+        let mut qp = 0;
+        let mut sqp = 0;
+        let mut worst = (0.0f64, 0.0f64, 0.0f64);
+        for t in 0..$steps {
+            let mut reference = [[0.0; NY]; N + 1];
+            let mut stage = [[0.0; NSP]; N];
+            for k in 0..=N {
+                reference[k] = $refn(t + k);
+            }
+            for k in 0..N {
+                stage[k] = $stagefn(t + k);
+            }
+            let rep = solver.solve(&x, &reference, &stage);
+            assert_eq!(rep.status, Status::Converged, "step {t}: {rep:?}");
+            let (st, fe, co) = kkt_check!($m, &solver, &x, &reference, &stage);
+            assert!(st <= 1e-8 && fe <= 1e-8 && co <= 1e-8, "step {t}: KKT {st:e} {fe:e} {co:e}, {rep:?}");
+            worst = (worst.0.max(st), worst.1.max(fe), worst.2.max(co));
+            qp += rep.qp_iterations;
+            sqp += rep.sqp_iterations;
+            x = discrete(&x, &solver.inputs()[0], &stage[0], &Params::default());
+        }
+        println!(
+            "{}: {} steps, {sqp} SQP / {qp} QP iterations, worst KKT (independent) {:.1e} {:.1e} {:.1e}",
+            stringify!($m),
+            $steps,
+            worst.0,
+            worst.1,
+            worst.2
+        );
+        qp
+    }};
+}
+
+fn opts(warm: bool) -> z_agent::Options {
+    z_agent::Options {
+        warm_start: warm,
+        ..Default::default()
+    }
+}
 
 #[test]
-fn z_agent_converges() {
+fn z_agent_closed_loop_kkt() {
     with_big_stack(|| {
-        use z_agent::*;
-        let mut s = Solver::new(Params::default(), Options::default());
-        let reference = [[5.0]; N + 1];
-        let rep = s.solve(&[4.0, 0.0], &reference, &[[]; N]);
-        println!("{rep:?} size {}", core::mem::size_of::<Solver>());
-        assert_eq!(rep.status, Status::Converged);
-        assert!(rep.stationarity <= 1e-8 && rep.complementarity <= 1e-8);
+        let d = z_agent::ocp_data(&z_agent::Params::default());
+        let warm = closed_loop!(
+            z_agent,
+            d,
+            opts(true),
+            [0.0, 0.0],
+            |t: usize| [if t < 60 { 4.0 } else { 1.0 }],
+            |_t| [],
+            120
+        );
+        let cold = closed_loop!(
+            z_agent,
+            d,
+            opts(false),
+            [0.0, 0.0],
+            |t: usize| [if t < 60 { 4.0 } else { 1.0 }],
+            |_t| [],
+            120
+        );
+        println!("Z: QP iterations warm {warm}, cold {cold}");
+        assert!(warm < cold);
     });
 }
 
 #[test]
-fn x_agent_converges() {
+fn x_agent_closed_loop_kkt() {
+    with_big_stack(|| {
+        use x_agent::*;
+        let d = ocp_data(&Params::default());
+        let o = |w: bool| Options {
+            warm_start: w,
+            ..Default::default()
+        };
+        let r = |t: usize| {
+            [
+                4.0 * (2.0 * std::f64::consts::PI * t as f64 * 0.05 / 20.0).sin()
+                    + if t > 30 { 3.0 } else { 0.0 },
+            ]
+        };
+        let thrust = |t: usize| [6.3739 + 2.0 * (t as f64 * 0.1).sin()];
+        let warm = closed_loop!(x_agent, d, o(true), [0.0, 0.0], r, thrust, 120);
+        let cold = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 120);
+        println!("X: QP iterations warm {warm}, cold {cold}");
+        assert!(warm < cold);
+    });
+}
+
+#[test]
+fn roll_agent_closed_loop_kkt() {
+    with_big_stack(|| {
+        use roll_agent::*;
+        let soft = ocp_data(&Params::default());
+        let mut hard = soft;
+        hard.soft = [false];
+        let o = |w: bool| Options {
+            warm_start: w,
+            ..Default::default()
+        };
+        let r = |t: usize| [if t % 80 < 40 { 0.5 } else { -0.4 }];
+        let warm = closed_loop!(roll_agent, soft, o(true), [0.0, 0.0], r, |_t| [], 120);
+        let cold = closed_loop!(roll_agent, soft, o(false), [0.0, 0.0], r, |_t| [], 120);
+        println!("roll soft: QP iterations warm {warm}, cold {cold}");
+        assert!(warm < cold);
+        let warm = closed_loop!(roll_agent, hard, o(true), [0.0, 0.0], r, |_t| [], 120);
+        let cold = closed_loop!(roll_agent, hard, o(false), [0.0, 0.0], r, |_t| [], 120);
+        println!("roll hard: QP iterations warm {warm}, cold {cold}");
+        assert!(warm < cold);
+    });
+}
+
+#[test]
+fn nl2_closed_loop_kkt() {
+    with_big_stack(|| {
+        use nl2::*;
+        let d = ocp_data(&Params::default());
+        let o = |w: bool| Options {
+            warm_start: w,
+            ..Default::default()
+        };
+        let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
+        let warm = closed_loop!(nl2, d, o(true), [0.0, 0.0], r, |_t| [], 100);
+        let cold = closed_loop!(nl2, d, o(false), [0.0, 0.0], r, |_t| [], 100);
+        println!("nl2: QP iterations warm {warm}, cold {cold}");
+        assert!(warm < cold);
+    });
+}
+
+#[test]
+fn infeasible_hard_bound_is_a_status() {
+    with_big_stack(|| {
+        use roll_agent::*;
+        let mut d = ocp_data(&Params::default());
+        d.soft = [false];
+        d.first_bounded_stage = 1;
+        let mut s = Solver::with_data(Params::default(), d, Options::default());
+        // phi_1 = phi_0 + Ts P_0 = 0.30 > 0.2618 whatever the input.
+        let rep = s.solve(&[0.25, 1.0], &[[0.0]; N + 1], &[[]; N]);
+        assert_eq!(rep.status, Status::Infeasible, "{rep:?}");
+        // The soft version of the same problem is feasible.
+        let mut s2 = Solver::new(Params::default(), Options::default());
+        let mut d2 = *s2.data();
+        d2.first_bounded_stage = 1;
+        s2.set_data(d2);
+        let rep = s2.solve(&[0.25, 1.0], &[[0.0]; N + 1], &[[]; N]);
+        assert_eq!(rep.status, Status::Converged, "{rep:?}");
+        assert!(s2.slacks()[1][0] > 0.03);
+        // Inconsistent input bounds.
+        let mut d3 = d;
+        d3.u_lb = [1.0];
+        d3.u_ub = [-1.0];
+        let mut s3 = Solver::with_data(Params::default(), d3, Options::default());
+        assert_eq!(
+            s3.solve(&[0.0, 0.0], &[[0.0]; N + 1], &[[]; N]).status,
+            Status::Infeasible
+        );
+        // And the solver recovers on a feasible problem.
+        let rep = s.solve(&[0.0, 0.0], &[[0.1]; N + 1], &[[]; N]);
+        assert_eq!(rep.status, Status::Converged, "{rep:?}");
+    });
+}
+
+#[test]
+fn nan_inputs_are_numerical_failures() {
     with_big_stack(|| {
         use x_agent::*;
         let mut s = Solver::new(Params::default(), Options::default());
-        let reference = [[5.0]; N + 1];
-        let rep = s.solve(&[0.0, 0.0], &reference, &[[6.3739]; N]);
-        println!("{rep:?}");
-        assert_eq!(rep.status, Status::Converged);
-    });
-}
-
-#[test]
-fn roll_agent_converges() {
-    with_big_stack(|| {
-        use roll_agent::*;
-        let mut s = Solver::new(Params::default(), Options::default());
-        let reference = [[0.5]; N + 1];
-        let rep = s.solve(&[0.0, 0.0], &reference, &[[]; N]);
-        println!(
-            "{rep:?} slacks max {:?}",
-            s.slacks().iter().map(|v| v[0]).fold(0.0, f64::max)
+        let r = [[1.0]; N + 1];
+        let sp = [[6.0]; N];
+        assert_eq!(
+            s.solve(&[f64::NAN, 0.0], &r, &sp).status,
+            Status::NumericalFailure
         );
-        assert_eq!(rep.status, Status::Converged);
+        let mut rn = r;
+        rn[7][0] = f64::NAN;
+        assert_eq!(
+            s.solve(&[0.0, 0.0], &rn, &sp).status,
+            Status::NumericalFailure
+        );
+        let mut spn = sp;
+        spn[3][0] = f64::INFINITY;
+        assert_eq!(
+            s.solve(&[0.0, 0.0], &r, &spn).status,
+            Status::NumericalFailure
+        );
+        let mut d = *s.data();
+        d.q[0] = f64::NAN;
+        let mut s2 = Solver::with_data(Params::default(), d, Options::default());
+        assert_eq!(
+            s2.solve(&[0.0, 0.0], &r, &sp).status,
+            Status::NumericalFailure
+        );
+        // A model that produces NaN (zero mass) is a failure, not a panic.
+        let mut s3 = Solver::new(
+            Params {
+                m: 0.0,
+                ..Params::default()
+            },
+            Options::default(),
+        );
+        assert_eq!(
+            s3.solve(&[0.0, 0.0], &r, &sp).status,
+            Status::NumericalFailure
+        );
+        // Recovers afterwards.
+        assert_eq!(s.solve(&[0.0, 0.0], &r, &sp).status, Status::Converged);
     });
 }
 
 #[test]
-fn nl2_converges() {
+fn real_time_mode_is_one_iteration() {
     with_big_stack(|| {
-        use nl2::*;
-        let mut s = Solver::new(Params::default(), Options::default());
-        let reference = [[3.0]; N + 1];
-        let rep = s.solve(&[0.0, 0.0], &reference, &[[]; N]);
-        println!("{rep:?}");
-        assert_eq!(rep.status, Status::Converged);
-        let _ = Rng(1);
+        use x_agent::*;
+        let o = Options {
+            mode: Mode::RealTime,
+            ..Default::default()
+        };
+        let mut s = Solver::new(Params::default(), o);
+        let mut x = [0.0, 0.0];
+        let r = [[2.0]; N + 1];
+        let sp = [[6.3739]; N];
+        let mut last = f64::INFINITY;
+        for _ in 0..200 {
+            let rep = s.solve(&x, &r, &sp);
+            assert_eq!(rep.sqp_iterations, 1);
+            assert!(matches!(
+                rep.status,
+                Status::Converged | Status::MaxIterations
+            ));
+            last = rep.stationarity;
+            x = discrete(&x, &s.inputs()[0], &sp[0], &Params::default());
+        }
+        // RTI along a settled closed loop: the one iteration is nearly optimal.
+        println!("RTI: last stationarity {last:e}, x {x:?}");
+        assert!(last < 1e-3, "{last}");
+        assert!((x[0] - 2.0).abs() < 0.05, "{x:?}");
     });
+}
+
+#[test]
+fn solver_sizes() {
+    println!(
+        "size_of Solver: Z {} B, X {} B, roll {} B, nl2 {} B",
+        core::mem::size_of::<z_agent::Solver>(),
+        core::mem::size_of::<x_agent::Solver>(),
+        core::mem::size_of::<roll_agent::Solver>(),
+        core::mem::size_of::<nl2::Solver>()
+    );
 }

@@ -1,0 +1,122 @@
+//! Nothing allocates after set-up: a counting global allocator sees zero
+//! allocations during 100 closed-loop solves of every hand-written model.
+#![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
+mod common;
+
+use common::{nl2, roll_agent, x_agent, z_agent};
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+macro_rules! count_closed_loop {
+    ($m:ident, $mode:expr, $refn:expr, $stagefn:expr) => {{
+        use $m::*;
+        let options = Options {
+            mode: $mode,
+            ..Options::default()
+        };
+        let mut solver = Solver::new(Params::default(), options);
+        let mut x = [0.0; NX];
+        let mut reference = [[0.0; NY]; N + 1];
+        let mut stage = [[0.0; NSP]; N];
+        let mut converged = 0usize;
+        let before = ALLOCS.load(Ordering::SeqCst);
+        for t in 0..100usize {
+            for k in 0..=N {
+                reference[k] = $refn(t + k);
+            }
+            for k in 0..N {
+                stage[k] = $stagefn(t + k);
+            }
+            let rep = solver.solve(&x, &reference, &stage);
+            converged += usize::from(rep.status == Status::Converged);
+            x = discrete(&x, &solver.inputs()[0], &stage[0], &Params::default());
+        }
+        let after = ALLOCS.load(Ordering::SeqCst);
+        (after - before, converged)
+    }};
+}
+
+#[test]
+fn no_allocation_in_closed_loop() {
+    // The solvers are large: run on a thread with a big stack (spawned before counting).
+    std::thread::Builder::new()
+        .stack_size(256 << 20)
+        .spawn(|| {
+            let mut results = [(0usize, 0usize); 8];
+            for (i, mode) in [z_agent::Mode::Converged, z_agent::Mode::RealTime]
+                .into_iter()
+                .enumerate()
+            {
+                let xm = if i == 0 {
+                    x_agent::Mode::Converged
+                } else {
+                    x_agent::Mode::RealTime
+                };
+                let rm = if i == 0 {
+                    roll_agent::Mode::Converged
+                } else {
+                    roll_agent::Mode::RealTime
+                };
+                let nm = if i == 0 {
+                    nl2::Mode::Converged
+                } else {
+                    nl2::Mode::RealTime
+                };
+                results[4 * i] = count_closed_loop!(
+                    z_agent,
+                    mode,
+                    |t: usize| [if t < 50 { 4.0 } else { 2.0 }],
+                    |_t| []
+                );
+                results[4 * i + 1] = count_closed_loop!(
+                    x_agent,
+                    xm,
+                    |t: usize| [(t as f64 * 0.05).sin() * 3.0],
+                    |_t| [6.3739]
+                );
+                results[4 * i + 2] = count_closed_loop!(
+                    roll_agent,
+                    rm,
+                    |t: usize| [if t % 60 < 30 { 0.5 } else { -0.5 }],
+                    |_t| []
+                );
+                results[4 * i + 3] = count_closed_loop!(
+                    nl2,
+                    nm,
+                    |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }],
+                    |_t| []
+                );
+            }
+            for (i, (allocs, conv)) in results.iter().enumerate() {
+                println!("run {i}: {allocs} allocations, {conv}/100 converged");
+                assert_eq!(*allocs, 0, "run {i} allocated");
+                if i < 4 {
+                    assert_eq!(*conv, 100, "run {i}");
+                }
+            }
+        })
+        .expect("spawn")
+        .join()
+        .expect("test thread panicked");
+}

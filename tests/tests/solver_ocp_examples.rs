@@ -1,0 +1,179 @@
+//! The hand-written agent solvers reach Ipopt's optima stored in
+//! `shared/ocp-examples` (Z, X, roll): relative cost gap <= 1e-6, every bound
+//! held to 1e-8.
+#![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
+mod common;
+
+use common::{roll_agent, with_big_stack, x_agent, z_agent};
+use serde_json::Value;
+use std::path::PathBuf;
+
+fn load(name: &str) -> Option<Value> {
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/ocp-examples");
+    let path = dir.join(format!("{name}.json"));
+    if !path.exists() {
+        println!("skipping: {} not found", path.display());
+        return None;
+    }
+    let text = std::fs::read_to_string(&path).expect("read instance file");
+    Some(serde_json::from_str(&text).expect("parse instance file"))
+}
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().expect("number")
+}
+
+fn vecf(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(f).collect()
+}
+
+/// Bounds, weights and first bounded stage of a file (one input, one output;
+/// state bounds hard, on `index`).
+struct FileOcp {
+    q: f64,
+    p: f64,
+    r: f64,
+    u_ref: f64,
+    u_lb: f64,
+    u_ub: f64,
+    x_lb: f64,
+    x_ub: f64,
+    ts: f64,
+    params: Value,
+}
+
+fn file_ocp(doc: &Value) -> FileOcp {
+    let m = &doc["model"];
+    assert_eq!(m["N"].as_u64(), Some(40));
+    assert_eq!(
+        m["state_bounds"]["stages"]
+            .as_str()
+            .map(|s| s.starts_with("k = 1..N")),
+        Some(true)
+    );
+    FileOcp {
+        q: vecf(&m["Q"])[0],
+        p: vecf(&m["P"])[0],
+        r: vecf(&m["R"])[0],
+        u_ref: vecf(&m["u_ref"])[0],
+        u_lb: vecf(&m["u_lb"])[0],
+        u_ub: vecf(&m["u_ub"])[0],
+        x_lb: f(&m["state_bounds"]["lb"]),
+        x_ub: f(&m["state_bounds"]["ub"]),
+        ts: f(&m["Ts"]),
+        params: m["params"].clone(),
+    }
+}
+
+macro_rules! check_file {
+    ($m:ident, $name:expr, $params:expr, $stage:expr) => {{
+        use $m::*;
+        let Some(doc) = load($name) else { return };
+        let fo = file_ocp(&doc);
+        let params: Params = $params(&fo);
+        let mut data = ocp_data(&params);
+        data.q = [fo.q];
+        data.p_term = [fo.p];
+        data.r = [fo.r];
+        data.u_ref = [fo.u_ref];
+        data.u_lb = [fo.u_lb];
+        data.u_ub = [fo.u_ub];
+        for i in 0..NSB {
+            data.x_lb[i] = fo.x_lb;
+            data.x_ub[i] = fo.x_ub;
+            data.soft[i] = false;
+        }
+        data.first_bounded_stage = 1;
+        let mut solver = Solver::with_data(params, data, Options::default());
+        for inst in doc["instances"].as_array().expect("instances") {
+            let id = inst["id"].as_u64().unwrap_or(0);
+            let x0v = vecf(&inst["x0"]);
+            let mut x0 = [0.0; NX];
+            x0.copy_from_slice(&x0v);
+            let mut reference = [[0.0; NY]; N + 1];
+            for (k, r) in inst["ref"].as_array().expect("ref").iter().enumerate() {
+                reference[k].copy_from_slice(&vecf(r));
+            }
+            let stage: [[f64; NSP]; N] = $stage(inst);
+            let j_star = f(&inst["solution"]["cost"]);
+            solver.reset();
+            let t = std::time::Instant::now();
+            let rep = solver.solve(&x0, &reference, &stage);
+            let dt = t.elapsed();
+            assert_eq!(rep.status, Status::Converged, "{} #{id}: {rep:?}", $name);
+            let gap = (rep.cost - j_star) / j_star;
+            let mut worst: f64 = 0.0;
+            for u in solver.inputs() {
+                worst = worst.max(u[0] - fo.u_ub).max(fo.u_lb - u[0]);
+            }
+            for x in &solver.states()[1..] {
+                for &b in BOUNDED_STATES.iter() {
+                    worst = worst.max(x[b] - fo.x_ub).max(fo.x_lb - x[b]);
+                }
+            }
+            println!(
+                "{} #{id}: J = {:.12}, J* = {:.12}, gap {gap:+.3e}, worst bound violation {worst:.1e}, \
+                 {} SQP / {} QP iterations, {:?} (debug build, cold)",
+                $name, rep.cost, j_star, rep.sqp_iterations, rep.qp_iterations, dt
+            );
+            assert!(gap <= 1e-6, "{} #{id}: gap {gap:e}", $name);
+            assert!(worst <= 1e-8, "{} #{id}: bound violation {worst:e}", $name);
+        }
+    }};
+}
+
+#[test]
+fn z_instances_reach_ipopt_optimum() {
+    with_big_stack(|| {
+        check_file!(
+            z_agent,
+            "Z",
+            |fo: &FileOcp| z_agent::Params {
+                g: f(&fo.params["g"]),
+                m: f(&fo.params["m"]),
+                az: f(&fo.params["Az"]),
+                ts: fo.ts,
+            },
+            |_inst: &Value| [[]; z_agent::N]
+        );
+    });
+}
+
+#[test]
+fn x_instances_reach_ipopt_optimum() {
+    with_big_stack(|| {
+        check_file!(
+            x_agent,
+            "X",
+            |fo: &FileOcp| x_agent::Params {
+                m: f(&fo.params["m"]),
+                ax: f(&fo.params["Ax"]),
+                ts: fo.ts,
+            },
+            |inst: &Value| {
+                let t = vecf(&inst["thrust"]);
+                let mut sp = [[0.0; 1]; x_agent::N];
+                for (k, s) in sp.iter_mut().enumerate() {
+                    s[0] = t[k];
+                }
+                sp
+            }
+        );
+    });
+}
+
+#[test]
+fn roll_instances_reach_ipopt_optimum() {
+    with_big_stack(|| {
+        check_file!(
+            roll_agent,
+            "roll",
+            |fo: &FileOcp| roll_agent::Params {
+                ixx: f(&fo.params["Ixx"]),
+                ar: f(&fo.params["Ar"]),
+                ts: fo.ts,
+            },
+            |_inst: &Value| [[]; roll_agent::N]
+        );
+    });
+}
