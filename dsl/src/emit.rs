@@ -225,8 +225,15 @@ fn bindings(ocp: &Ocp, used: &BTreeSet<String>, with_inputs: bool) -> Vec<String
         .map(String::as_str)
         .collect();
     if !params.is_empty() {
-        let rest = if params.len() < ocp.params.len() { ", .." } else { "" };
-        out.push(format!("let Params {{ {}{rest} }} = *params;", params.join(", ")));
+        let rest = if params.len() < ocp.params.len() {
+            ", .."
+        } else {
+            ""
+        };
+        out.push(format!(
+            "let Params {{ {}{rest} }} = *params;",
+            params.join(", ")
+        ));
     }
     out
 }
@@ -308,7 +315,13 @@ fn jacobians_body(ocp: &Ocp, s: &Symbolic) -> String {
 
 fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
     let mut pool = Pool::new();
-    let inf = |lower: bool| if lower { "f64::NEG_INFINITY" } else { "f64::INFINITY" };
+    let inf = |lower: bool| {
+        if lower {
+            "f64::NEG_INFINITY"
+        } else {
+            "f64::INFINITY"
+        }
+    };
     // Collect every expression, then emit them together.
     let mut ids = Vec::new();
     let mut push = |pool: &mut Pool, a: &Ast| {
@@ -465,14 +478,8 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     );
     ctx.insert("bounded_from_declared", &ocp.bounded_from.is_some());
     ctx.insert("first_bounded_stage", &first_stage);
-    ctx.insert(
-        "a_constant",
-        &constant(&s.pool, &s.jac_x, &ocp.params),
-    );
-    ctx.insert(
-        "b_constant",
-        &constant(&s.pool, &s.jac_u, &ocp.params),
-    );
+    ctx.insert("a_constant", &constant(&s.pool, &s.jac_x, &ocp.params));
+    ctx.insert("b_constant", &constant(&s.pool, &s.jac_u, &ocp.params));
     ctx.insert(
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),

@@ -44,6 +44,7 @@ pub fn expand(tokens: TokenStream) -> syn::Result<TokenStream> {
     let module = syn::Ident::new(&ocp.module, proc_macro2::Span::call_site());
     let name = syn::Ident::new(&ocp.name, proc_macro2::Span::call_site());
     Ok(quote::quote! {
+        #[allow(dead_code)]
         pub mod #module { #body }
         pub use #module::#name;
     })
@@ -108,7 +109,11 @@ pub fn rustfmt(text: &str) -> Result<String, FileError> {
         .stdout(Stdio::piped())
         .stderr(Stdio::piped())
         .spawn()
-        .map_err(|e| FileError::Format(format!("cannot start rustfmt ({e}); install it with `rustup component add rustfmt`")))?;
+        .map_err(|e| {
+            FileError::Format(format!(
+                "cannot start rustfmt ({e}); install it with `rustup component add rustfmt`"
+            ))
+        })?;
     child
         .stdin
         .take()
@@ -119,7 +124,9 @@ pub fn rustfmt(text: &str) -> Result<String, FileError> {
         .wait_with_output()
         .map_err(|e| FileError::Format(e.to_string()))?;
     if !out.status.success() {
-        return Err(FileError::Format(String::from_utf8_lossy(&out.stderr).into_owned()));
+        return Err(FileError::Format(
+            String::from_utf8_lossy(&out.stderr).into_owned(),
+        ));
     }
     String::from_utf8(out.stdout).map_err(|e| FileError::Format(e.to_string()))
 }
@@ -161,8 +168,7 @@ pub fn render_tree(
     for path in files {
         let source =
             std::fs::read_to_string(&path).map_err(|e| format!("{}: {e}", path.display()))?;
-        let (ocp, text) =
-            generate_file(&source).map_err(|e| format!("{}:{e}", path.display()))?;
+        let (ocp, text) = generate_file(&source).map_err(|e| format!("{}:{e}", path.display()))?;
         out.push((
             std::path::PathBuf::from("src").join(format!("{}.rs", ocp.module)),
             text,

@@ -191,19 +191,6 @@ pub fn snake_case(name: &str) -> String {
     out
 }
 
-#[cfg(test)]
-mod tests {
-    use super::snake_case;
-
-    #[test]
-    fn snake_case_of_type_names() {
-        assert_eq!(snake_case("ZAgent"), "z_agent");
-        assert_eq!(snake_case("CnmpcF"), "cnmpc_f");
-        assert_eq!(snake_case("MpcPid"), "mpc_pid");
-        assert_eq!(snake_case("CartPole"), "cart_pole");
-    }
-}
-
 /// Writes an expression as readable infix maths, for doc comments
 /// (`-g + (T - Az*W)/m`).
 pub fn infix(ast: &Ast) -> String {
@@ -236,5 +223,18 @@ pub fn infix(ast: &Ast) -> String {
             BinOp::Mul => format!("{}*{}", wrap(a, 2), wrap(b, 3)),
             BinOp::Div => format!("{}/{}", wrap(a, 2), wrap(b, 3)),
         },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::snake_case;
+
+    #[test]
+    fn snake_case_of_type_names() {
+        assert_eq!(snake_case("ZAgent"), "z_agent");
+        assert_eq!(snake_case("CnmpcF"), "cnmpc_f");
+        assert_eq!(snake_case("MpcPid"), "mpc_pid");
+        assert_eq!(snake_case("CartPole"), "cart_pole");
     }
 }

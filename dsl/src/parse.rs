@@ -92,6 +92,9 @@ enum RawBound {
     },
 }
 
+/// The cost entries by key (`q`, `r`, `p`, `u_ref`), each with its span.
+type CostEntries = HashMap<String, (Vec<Expr>, Span)>;
+
 #[derive(Default)]
 struct RawDecl {
     doc: Vec<String>,
@@ -104,7 +107,7 @@ struct RawDecl {
     discretization: Option<(Discretization, Expr)>,
     horizon: Option<(usize, Span)>,
     outputs: Option<Vec<Name>>,
-    cost: Option<(HashMap<String, (Vec<Expr>, Span)>, Span)>,
+    cost: Option<(CostEntries, Span)>,
     bounds: Vec<RawBound>,
 }
 
@@ -180,10 +183,10 @@ fn parse_equations(input: ParseStream) -> syn::Result<(Vec<RawEquation>, Span)> 
     Ok((eqs, brace.span.join()))
 }
 
-fn parse_cost(input: ParseStream) -> syn::Result<(HashMap<String, (Vec<Expr>, Span)>, Span)> {
+fn parse_cost(input: ParseStream) -> syn::Result<(CostEntries, Span)> {
     let content;
     let brace = syn::braced!(content in input);
-    let mut map: HashMap<String, (Vec<Expr>, Span)> = HashMap::new();
+    let mut map: CostEntries = HashMap::new();
     while !content.is_empty() {
         let key: Ident = content.parse()?;
         content.parse::<Token![:]>()?;
@@ -567,10 +570,16 @@ impl RawDecl {
             ));
         }
         if states.is_empty() {
-            return Err(syn::Error::new(Span::call_site(), "declare at least one state"));
+            return Err(syn::Error::new(
+                Span::call_site(),
+                "declare at least one state",
+            ));
         }
         if inputs.is_empty() {
-            return Err(syn::Error::new(Span::call_site(), "declare at least one input"));
+            return Err(syn::Error::new(
+                Span::call_site(),
+                "declare at least one input",
+            ));
         }
 
         // Every name once, none reserved.
@@ -585,7 +594,10 @@ impl RawDecl {
                 if RESERVED.contains(&n.text.as_str()) || is_temp_name(&n.text) {
                     return Err(syn::Error::new(
                         n.span,
-                        format!("`{}` is reserved by the generated code; choose another name", n.text),
+                        format!(
+                            "`{}` is reserved by the generated code; choose another name",
+                            n.text
+                        ),
                     ));
                 }
                 if let Some((prev, _)) = kinds.get(&n.text) {
@@ -663,26 +675,39 @@ impl RawDecl {
             match symbols.kinds.get(&o.text) {
                 Some((Kind::State, i)) => {
                     if output_index.contains(i) {
-                        return Err(syn::Error::new(o.span, format!("output `{}` listed twice", o.text)));
+                        return Err(syn::Error::new(
+                            o.span,
+                            format!("output `{}` listed twice", o.text),
+                        ));
                     }
                     output_index.push(*i)
                 }
                 Some((kind, _)) => {
                     return Err(syn::Error::new(
                         o.span,
-                        format!("output `{}` is {}; outputs are states", o.text, kind.describe()),
+                        format!(
+                            "output `{}` is {}; outputs are states",
+                            o.text,
+                            kind.describe()
+                        ),
                     ))
                 }
                 None => {
                     return Err(syn::Error::new(
                         o.span,
-                        format!("undeclared symbol `{}`: outputs are declared states", o.text),
+                        format!(
+                            "undeclared symbol `{}`: outputs are declared states",
+                            o.text
+                        ),
                     ))
                 }
             }
         }
         if output_index.is_empty() {
-            return Err(syn::Error::new(Span::call_site(), "declare at least one output"));
+            return Err(syn::Error::new(
+                Span::call_site(),
+                "declare at least one output",
+            ));
         }
 
         let lower_list = |key: &str, len: usize, what: &str| -> syn::Result<Option<Vec<Ast>>> {
@@ -706,9 +731,8 @@ impl RawDecl {
                 }
             }
         };
-        let missing = |key: &str| {
-            syn::Error::new(cost_span, format!("the cost needs `{key}: [...]`"))
-        };
+        let missing =
+            |key: &str| syn::Error::new(cost_span, format!("the cost needs `{key}: [...]`"));
         let ny = output_index.len();
         let nu = inputs.len();
         let cost = Cost {
@@ -883,10 +907,15 @@ mod tests {
 
     #[test]
     fn reports_each_mistake() {
-        assert!(error_of(&Z.replace("(T - Az * W)", "(T - Ay * W)")).contains("undeclared symbol `Ay`"));
+        assert!(
+            error_of(&Z.replace("(T - Az * W)", "(T - Ay * W)")).contains("undeclared symbol `Ay`")
+        );
         assert!(error_of(&Z.replace("d(z)/dt = W;", "")).contains("state `z` has no derivative"));
-        assert!(error_of(&Z.replace("params: [g,", "params: [g, g,")).contains("duplicate name `g`"));
-        assert!(error_of(&Z.replace("T: [t_min", "Tx: [t_min")).contains("bound on unknown variable `Tx`"));
+        assert!(
+            error_of(&Z.replace("params: [g,", "params: [g, g,")).contains("duplicate name `g`")
+        );
+        assert!(error_of(&Z.replace("T: [t_min", "Tx: [t_min"))
+            .contains("bound on unknown variable `Tx`"));
         assert!(error_of(&Z.replace("horizon: 40", "horizon: 0")).contains("at least 1"));
         assert!(error_of(&Z.replace("q: [qz]", "q: [W]")).contains("set-up parameters"));
     }

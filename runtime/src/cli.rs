@@ -35,6 +35,10 @@ pub enum Commands {
     Run(RunArgs),
     /// Show the configuration.
     Config(ConfigArgs),
+    /// Render `generated/` from its DSL declarations (what the `ocp!` macro expands to).
+    Codegen(crate::codegen::CodegenArgs),
+    /// Open-loop optimal control problems: `dnmpc ocp solve FILE.json`.
+    Ocp(crate::ocp::OcpArgs),
 }
 
 /// Configuration sources shared by the subcommands.
@@ -121,6 +125,8 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         }
         Some(Commands::Run(args)) => run(args),
         Some(Commands::Config(args)) => config(args),
+        Some(Commands::Codegen(args)) => crate::codegen::run(args),
+        Some(Commands::Ocp(args)) => crate::ocp::run(args),
     }
 }
 

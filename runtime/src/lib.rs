@@ -18,9 +18,11 @@
 #![warn(missing_docs)]
 
 pub mod cli;
+pub mod codegen;
 pub mod controller;
 pub mod error;
 pub mod metrics;
+pub mod ocp;
 pub mod output;
 pub mod pid;
 pub mod plant;

@@ -52,7 +52,8 @@ fn f(x: [f64; 4], force: f64, p: &cart_pole::Params) -> [f64; 4] {
     let (st, ct) = th.sin_cos();
     let den = p.mc + p.mp * st * st;
     let acc = (force + p.mp * st * (p.l * om * om - p.g * ct)) / den;
-    let alpha = (-force * ct - p.mp * p.l * om * om * ct * st + (p.mc + p.mp) * p.g * st) / (p.l * den);
+    let alpha =
+        (-force * ct - p.mp * p.l * om * om * ct * st + (p.mc + p.mp) * p.g * st) / (p.l * den);
     [v, om, acc, alpha]
 }
 
@@ -76,7 +77,12 @@ fn points(n: usize) -> Vec<([f64; 4], f64)> {
         (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
     };
     (0..n)
-        .map(|_| ([next(), 3.0 * next(), 2.0 * next(), 4.0 * next()], 10.0 * next()))
+        .map(|_| {
+            (
+                [next(), 3.0 * next(), 2.0 * next(), 4.0 * next()],
+                10.0 * next(),
+            )
+        })
         .collect()
 }
 
@@ -88,7 +94,7 @@ fn sizes_and_names() {
     assert_eq!(cart_pole::N, 30);
     assert_eq!(cart_pole::STATE_NAMES, ["s", "theta", "v", "omega"]);
     assert_eq!(cart_pole::BOUNDED_STATES, [0]);
-    assert!(!cart_pole::A_CONSTANT);
+    const { assert!(!cart_pole::A_CONSTANT) };
 }
 
 #[test]

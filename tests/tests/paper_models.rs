@@ -2,7 +2,9 @@
 //! evaluations of (4), (15) and (16), and their Jacobians against central
 //! finite differences of the generated dynamics.
 
-use dnmpc_generated::{cnmpc_f, cnmpc_r, mpc_pid, pitch_agent, roll_agent, x_agent, y_agent, z_agent};
+use dnmpc_generated::{
+    cnmpc_f, cnmpc_r, mpc_pid, pitch_agent, roll_agent, x_agent, y_agent, z_agent,
+};
 
 const G: f64 = 9.806;
 const M: f64 = 0.65;
@@ -53,7 +55,12 @@ macro_rules! check_jacobians {
             let f = $m::discrete_jacobians(&x, &u, &sp, &p, &mut a, &mut b);
             assert_eq!(f, $m::discrete(&x, &u, &sp, &p));
             for j in 0..$m::NX + $m::NU {
-                let h = 1e-6 * if j < $m::NX { x[j].abs().max(1.0) } else { u[j - $m::NX].abs().max(1.0) };
+                let h = 1e-6
+                    * if j < $m::NX {
+                        x[j].abs().max(1.0)
+                    } else {
+                        u[j - $m::NX].abs().max(1.0)
+                    };
                 let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
                 if j < $m::NX {
                     xp[j] += h;
@@ -66,7 +73,11 @@ macro_rules! check_jacobians {
                 let fm = $m::discrete(&xm, &um, &sp, &p);
                 for i in 0..$m::NX {
                     let fd = (fp[i] - fm[i]) / (2.0 * h);
-                    let exact = if j < $m::NX { a[i][j] } else { b[i][j - $m::NX] };
+                    let exact = if j < $m::NX {
+                        a[i][j]
+                    } else {
+                        b[i][j - $m::NX]
+                    };
                     assert!(
                         (fd - exact).abs() <= 1e-6 * exact.abs().max(1.0),
                         "{}: dF{i}/dv{j}: exact {exact}, central differences {fd}",
@@ -79,41 +90,156 @@ macro_rules! check_jacobians {
 }
 
 fn z_params() -> z_agent::Params {
-    z_agent::Params { g: G, m: M, Az: DRAG, ts: TS, q_z: 10.0, p_z: 10.0, r_T: 0.09, T_ref: 0.0, T_min: 0.0, T_max: 12.0 }
+    z_agent::Params {
+        g: G,
+        m: M,
+        Az: DRAG,
+        ts: TS,
+        q_z: 10.0,
+        p_z: 10.0,
+        r_T: 0.09,
+        T_ref: 0.0,
+        T_min: 0.0,
+        T_max: 12.0,
+    }
 }
 fn x_params() -> x_agent::Params {
-    x_agent::Params { m: M, Ax: DRAG, ts: TS, q_x: 35.0, p_x: 35.0, r_theta: 50.0, theta_max: 0.2618 }
+    x_agent::Params {
+        m: M,
+        Ax: DRAG,
+        ts: TS,
+        q_x: 35.0,
+        p_x: 35.0,
+        r_theta: 50.0,
+        theta_max: 0.2618,
+    }
 }
 fn y_params() -> y_agent::Params {
-    y_agent::Params { m: M, Ay: DRAG, ts: TS, q_y: 35.0, p_y: 35.0, r_phi: 50.0, phi_max: 0.2618 }
+    y_agent::Params {
+        m: M,
+        Ay: DRAG,
+        ts: TS,
+        q_y: 35.0,
+        p_y: 35.0,
+        r_phi: 50.0,
+        phi_max: 0.2618,
+    }
 }
 fn roll_params() -> roll_agent::Params {
-    roll_agent::Params { Ixx: IXX, Ar: DRAG, ts: TS, q_phi: 200.0, p_phi: 200.0, r_M: 20.0, M_max: 0.3, tilt_max: 0.2618, c1: 1e4, c2: 1e4 }
+    roll_agent::Params {
+        Ixx: IXX,
+        Ar: DRAG,
+        ts: TS,
+        q_phi: 200.0,
+        p_phi: 200.0,
+        r_M: 20.0,
+        M_max: 0.3,
+        tilt_max: 0.2618,
+        c1: 1e4,
+        c2: 1e4,
+    }
 }
 fn pitch_params() -> pitch_agent::Params {
-    pitch_agent::Params { Iyy: IYY, Ar: DRAG, ts: TS, q_theta: 200.0, p_theta: 200.0, r_M: 20.0, M_max: 0.3, tilt_max: 0.2618, c1: 1e4, c2: 1e4 }
+    pitch_agent::Params {
+        Iyy: IYY,
+        Ar: DRAG,
+        ts: TS,
+        q_theta: 200.0,
+        p_theta: 200.0,
+        r_M: 20.0,
+        M_max: 0.3,
+        tilt_max: 0.2618,
+        c1: 1e4,
+        c2: 1e4,
+    }
 }
 fn r_params() -> cnmpc_r::Params {
     cnmpc_r::Params {
-        g: G, m: M, Ax: DRAG, Ay: 0.8 * DRAG, Az: 1.1 * DRAG, Ar: 0.5 * DRAG, Ixx: IXX, Iyy: IYY, ts: TS,
-        q_x: 5.0, q_y: 5.0, q_z: 80.0, p_x: 5.0, p_y: 5.0, p_z: 80.0, r_T: 0.1, r_Mphi: 7.0, r_Mtheta: 7.0,
-        T_ref: 0.0, T_min: 3.0, T_max: 9.5, M_max: 0.3, tilt_max: 0.2618, c1: 1e4, c2: 1e4,
+        g: G,
+        m: M,
+        Ax: DRAG,
+        Ay: 0.8 * DRAG,
+        Az: 1.1 * DRAG,
+        Ar: 0.5 * DRAG,
+        Ixx: IXX,
+        Iyy: IYY,
+        ts: TS,
+        q_x: 5.0,
+        q_y: 5.0,
+        q_z: 80.0,
+        p_x: 5.0,
+        p_y: 5.0,
+        p_z: 80.0,
+        r_T: 0.1,
+        r_Mphi: 7.0,
+        r_Mtheta: 7.0,
+        T_ref: 0.0,
+        T_min: 3.0,
+        T_max: 9.5,
+        M_max: 0.3,
+        tilt_max: 0.2618,
+        c1: 1e4,
+        c2: 1e4,
     }
 }
 fn f_params(gyro_q: f64) -> cnmpc_f::Params {
     cnmpc_f::Params {
-        g: G, m: M, Ax: DRAG, Ay: 0.8 * DRAG, Az: 1.1 * DRAG, Ar: 0.5 * DRAG, Jr: JR, Ixx: IXX, Iyy: IYY, Izz: IZZ,
-        gyro_p: -1.0, gyro_q, ts: TS,
-        q_x: 15.0, q_y: 15.0, q_z: 150.0, q_psi: 0.0, p_x: 15.0, p_y: 15.0, p_z: 150.0, p_psi: 0.0,
-        r_T: 0.5, r_Mphi: 8.0, r_Mtheta: 8.0, r_Mpsi: 0.01, T_ref: 0.0,
-        T_min: 3.0, T_max: 9.5, M_max: 0.3, Mpsi_max: 0.04, tilt_max: 0.2618, c1: 1e4, c2: 1e4,
+        g: G,
+        m: M,
+        Ax: DRAG,
+        Ay: 0.8 * DRAG,
+        Az: 1.1 * DRAG,
+        Ar: 0.5 * DRAG,
+        Jr: JR,
+        Ixx: IXX,
+        Iyy: IYY,
+        Izz: IZZ,
+        gyro_p: -1.0,
+        gyro_q,
+        ts: TS,
+        q_x: 15.0,
+        q_y: 15.0,
+        q_z: 150.0,
+        q_psi: 0.0,
+        p_x: 15.0,
+        p_y: 15.0,
+        p_z: 150.0,
+        p_psi: 0.0,
+        r_T: 0.5,
+        r_Mphi: 8.0,
+        r_Mtheta: 8.0,
+        r_Mpsi: 0.01,
+        T_ref: 0.0,
+        T_min: 3.0,
+        T_max: 9.5,
+        M_max: 0.3,
+        Mpsi_max: 0.04,
+        tilt_max: 0.2618,
+        c1: 1e4,
+        c2: 1e4,
     }
 }
 fn pid_params() -> mpc_pid::Params {
     mpc_pid::Params {
-        g: G, m: M, Ax: DRAG, Ay: 0.8 * DRAG, Az: 1.1 * DRAG, ts: TS,
-        q_x: 10.0, q_y: 10.0, q_z: 10.0, p_x: 10.0, p_y: 10.0, p_z: 10.0, r_T: 0.09, r_phi: 0.09, r_theta: 0.09,
-        T_ref: 0.0, T_min: 3.0, T_max: 9.5, tilt_max: 0.2618,
+        g: G,
+        m: M,
+        Ax: DRAG,
+        Ay: 0.8 * DRAG,
+        Az: 1.1 * DRAG,
+        ts: TS,
+        q_x: 10.0,
+        q_y: 10.0,
+        q_z: 10.0,
+        p_x: 10.0,
+        p_y: 10.0,
+        p_z: 10.0,
+        r_T: 0.09,
+        r_phi: 0.09,
+        r_theta: 0.09,
+        T_ref: 0.0,
+        T_min: 3.0,
+        T_max: 9.5,
+        tilt_max: 0.2618,
     }
 }
 
@@ -125,22 +251,47 @@ fn agents_match_equations_16() {
         let [z, w]: [f64; 2] = rng.array(3.0);
         let t = 6.0 + 3.0 * rng.next();
         let got = z_agent::discrete(&[z, w], &[t], &[], &z_params());
-        close(&got, &euler([z, w], [w, -G + (t - DRAG * w) / M]), 1e-12, "Z (16b)");
+        close(
+            &got,
+            &euler([z, w], [w, -G + (t - DRAG * w) / M]),
+            1e-12,
+            "Z (16b)",
+        );
 
         let [x, u]: [f64; 2] = rng.array(3.0);
         let th = 0.3 * rng.next();
         let got = x_agent::discrete(&[x, u], &[th], &[t], &x_params());
-        close(&got, &euler([x, u], [u, (th.sin() * t - DRAG * u) / M]), 1e-12, "X (16d)");
+        close(
+            &got,
+            &euler([x, u], [u, (th.sin() * t - DRAG * u) / M]),
+            1e-12,
+            "X (16d)",
+        );
 
         let got = y_agent::discrete(&[x, u], &[th], &[t], &y_params());
-        close(&got, &euler([x, u], [u, (-th.sin() * t - DRAG * u) / M]), 1e-12, "Y (16f)");
+        close(
+            &got,
+            &euler([x, u], [u, (-th.sin() * t - DRAG * u) / M]),
+            1e-12,
+            "Y (16f)",
+        );
 
         let [phi, pr]: [f64; 2] = rng.array(0.5);
         let mm = 0.3 * rng.next();
         let got = roll_agent::discrete(&[phi, pr], &[mm], &[], &roll_params());
-        close(&got, &euler([phi, pr], [pr, mm / IXX - DRAG * pr]), 1e-12, "roll (16h)");
+        close(
+            &got,
+            &euler([phi, pr], [pr, mm / IXX - DRAG * pr]),
+            1e-12,
+            "roll (16h)",
+        );
         let got = pitch_agent::discrete(&[phi, pr], &[mm], &[], &pitch_params());
-        close(&got, &euler([phi, pr], [pr, mm / IYY - DRAG * pr]), 1e-12, "pitch (16j)");
+        close(
+            &got,
+            &euler([phi, pr], [pr, mm / IYY - DRAG * pr]),
+            1e-12,
+            "pitch (16j)",
+        );
     }
 }
 
@@ -166,7 +317,12 @@ fn reduced_model_matches_equation_15() {
             q,
             u[2] / IYY - p.Ar * q,
         ];
-        close(&cnmpc_r::discrete(&s, &u, &[], &p), &euler(s, f), 1e-12, "CNMPC-R (15)");
+        close(
+            &cnmpc_r::discrete(&s, &u, &[], &p),
+            &euler(s, f),
+            1e-12,
+            "CNMPC-R (15)",
+        );
     }
 }
 
@@ -200,11 +356,26 @@ fn full_model_matches_equation_4() {
         let p = f_params(gyro_q);
         for _ in 0..200 {
             let s: [f64; 12] = rng.array(1.0);
-            let u = [6.0 + 3.0 * rng.next(), 0.3 * rng.next(), 0.3 * rng.next(), 0.04 * rng.next()];
+            let u = [
+                6.0 + 3.0 * rng.next(),
+                0.3 * rng.next(),
+                0.3 * rng.next(),
+                0.04 * rng.next(),
+            ];
             let wt = 20.0 * rng.next();
             let got = cnmpc_f::discrete(&s, &u, &[wt], &p);
-            close(&got, &euler(s, full_rhs(s, u, wt, &p)), 1e-12, "CNMPC-F (4)");
-            close(&cnmpc_f::continuous(&s, &u, &[wt], &p), &full_rhs(s, u, wt, &p), 1e-12, "f (4)");
+            close(
+                &got,
+                &euler(s, full_rhs(s, u, wt, &p)),
+                1e-12,
+                "CNMPC-F (4)",
+            );
+            close(
+                &cnmpc_f::continuous(&s, &u, &[wt], &p),
+                &full_rhs(s, u, wt, &p),
+                1e-12,
+                "f (4)",
+            );
         }
     }
 }
@@ -225,7 +396,12 @@ fn translational_model_matches_equation_15() {
             w,
             -G + (u[0] - p.Az * w) / M,
         ];
-        close(&mpc_pid::discrete(&s, &u, &[], &p), &euler(s, f), 1e-12, "MPC-PID (15)");
+        close(
+            &mpc_pid::discrete(&s, &u, &[], &p),
+            &euler(s, f),
+            1e-12,
+            "MPC-PID (15)",
+        );
     }
 }
 
@@ -244,11 +420,13 @@ fn jacobians_match_central_differences() {
 
 #[test]
 fn linear_agents_have_constant_jacobians() {
-    assert!(z_agent::A_CONSTANT && z_agent::B_CONSTANT);
-    assert!(roll_agent::A_CONSTANT && roll_agent::B_CONSTANT);
-    assert!(pitch_agent::A_CONSTANT && pitch_agent::B_CONSTANT);
-    assert!(x_agent::A_CONSTANT && !x_agent::B_CONSTANT);
-    assert!(!cnmpc_f::A_CONSTANT && !cnmpc_f::B_CONSTANT);
+    const {
+        assert!(z_agent::A_CONSTANT && z_agent::B_CONSTANT);
+        assert!(roll_agent::A_CONSTANT && roll_agent::B_CONSTANT);
+        assert!(pitch_agent::A_CONSTANT && pitch_agent::B_CONSTANT);
+        assert!(x_agent::A_CONSTANT && !x_agent::B_CONSTANT);
+        assert!(!cnmpc_f::A_CONSTANT && !cnmpc_f::B_CONSTANT);
+    };
 }
 
 #[test]

@@ -1,0 +1,362 @@
+//! The generated solvers behind one object-safe interface.
+//!
+//! Each generated module of `dnmpc-generated` has its own fixed-size types;
+//! [`OcpSolver`] hides them behind flat slices so that the runtime (the `ocp
+//! solve` command, the MPC controllers) can hold any of them. Set-up
+//! allocates (the boxed solver); solving does not: the adapter copies the
+//! slices into fixed arrays it owns.
+
+use dnmpc_generated as g;
+
+/// Sizes and names of a generated problem.
+#[derive(Clone, Copy, Debug)]
+pub struct ModelInfo {
+    /// The declared name (`ZAgent`).
+    pub name: &'static str,
+    /// States.
+    pub nx: usize,
+    /// Inputs.
+    pub nu: usize,
+    /// Outputs.
+    pub ny: usize,
+    /// Horizon.
+    pub n: usize,
+    /// Per-stage parameters.
+    pub nsp: usize,
+    /// Bounded state components.
+    pub nsb: usize,
+    /// State names.
+    pub states: &'static [&'static str],
+    /// Input names.
+    pub inputs: &'static [&'static str],
+    /// Set-up parameter names.
+    pub params: &'static [&'static str],
+    /// Output state indices.
+    pub outputs: &'static [usize],
+    /// Bounded state indices.
+    pub bounded: &'static [usize],
+    /// First stage of the state bounds by default.
+    pub first_bounded_stage: usize,
+}
+
+/// Weights and bounds as flat vectors (the generated `OcpData`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Data {
+    /// Diagonal of Q (one per output).
+    pub q: Vec<f64>,
+    /// Diagonal of P (one per output).
+    pub p_term: Vec<f64>,
+    /// Diagonal of R (one per input).
+    pub r: Vec<f64>,
+    /// Input reference.
+    pub u_ref: Vec<f64>,
+    /// Input lower bounds.
+    pub u_lb: Vec<f64>,
+    /// Input upper bounds.
+    pub u_ub: Vec<f64>,
+    /// State lower bounds (one per bounded component).
+    pub x_lb: Vec<f64>,
+    /// State upper bounds.
+    pub x_ub: Vec<f64>,
+    /// Soft or hard, per bounded component.
+    pub soft: Vec<bool>,
+    /// Linear slack penalty.
+    pub soft_l1: Vec<f64>,
+    /// Quadratic slack penalty.
+    pub soft_l2: Vec<f64>,
+    /// First stage of the state bounds.
+    pub first_bounded_stage: usize,
+}
+
+/// Outcome of a solve, model-independent.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// KKT residuals below the tolerances.
+    Converged,
+    /// Iteration limit (always in real-time mode).
+    MaxIterations,
+    /// No feasible point.
+    Infeasible,
+    /// Non-finite data or a failed factorisation.
+    NumericalFailure,
+}
+
+/// What a solve reports, model-independent.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Report {
+    /// Outcome.
+    pub status: Status,
+    /// SQP iterations.
+    pub sqp_iterations: usize,
+    /// Active-set iterations over all QPs.
+    pub qp_iterations: usize,
+    /// Objective (tracking cost plus slack penalties).
+    pub cost: f64,
+    /// Stationarity residual.
+    pub stationarity: f64,
+    /// Primal feasibility residual.
+    pub primal_feasibility: f64,
+    /// Complementarity residual.
+    pub complementarity: f64,
+}
+
+/// Converged or real-time iteration.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Mode {
+    /// Iterate to KKT residuals below 1e-8.
+    Converged,
+    /// One SQP iteration per solve (RTI).
+    RealTime,
+}
+
+/// A generated solver behind slices. Reference and stage slices are
+/// row-major: `reference[k * ny + i]`, `stage[k * nsp + i]`.
+pub trait OcpSolver: Send {
+    /// Sizes and names.
+    fn info(&self) -> ModelInfo;
+    /// The current weights and bounds.
+    fn data(&self) -> Data;
+    /// Replaces weights and bounds; `Err` names the field of the wrong length.
+    fn set_data(&mut self, data: &Data) -> Result<(), String>;
+    /// Chooses converged or real-time iteration.
+    fn set_mode(&mut self, mode: Mode);
+    /// Solves from `x0` (`nx`), reference `(n + 1) * ny`, stage `n * nsp`.
+    /// Slices of the wrong length are a `NumericalFailure`, not a panic.
+    fn solve(&mut self, x0: &[f64], reference: &[f64], stage: &[f64]) -> Report;
+    /// Optimal inputs, `n * nu`, row-major.
+    fn inputs(&self) -> &[f64];
+    /// Predicted states, `(n + 1) * nx`, row-major.
+    fn states(&self) -> &[f64];
+    /// Sets the initial guess of the next solve (`n * nu`).
+    fn set_initial_guess(&mut self, u: &[f64]);
+    /// Forgets the previous solution (no warm start).
+    fn reset(&mut self);
+    /// One forward-Euler (or declared) step of the prediction model.
+    fn discrete(&self, x: &[f64], u: &[f64], stage: &[f64], out: &mut [f64]);
+}
+
+/// Builds a generated module's `Params` from a lookup by parameter name;
+/// names the lookup does not know are an error.
+pub type ParamLookup<'a> = &'a dyn Fn(&str) -> Option<f64>;
+
+fn copy_into(dst: &mut [f64], src: &[f64]) -> bool {
+    if dst.len() != src.len() {
+        return false;
+    }
+    dst.copy_from_slice(src);
+    true
+}
+
+macro_rules! generated_solver {
+    ($adapter:ident, $module:ident) => {
+        /// Adapter of the generated module of the same name.
+        pub struct $adapter {
+            solver: g::$module::Solver,
+            params: g::$module::Params,
+            x0: [f64; g::$module::NX],
+            reference: [[f64; g::$module::NY]; g::$module::N + 1],
+            stage: [[f64; g::$module::NSP]; g::$module::N],
+        }
+
+        impl $adapter {
+            /// Builds the solver; the parameters come from `lookup` by name.
+            pub fn new(lookup: ParamLookup<'_>) -> Result<Box<Self>, String> {
+                let mut values = [0.0; g::$module::NP];
+                for (v, name) in values.iter_mut().zip(g::$module::PARAM_NAMES) {
+                    *v = lookup(name).ok_or_else(|| {
+                        format!("{}: no value for parameter `{name}`", stringify!($module))
+                    })?;
+                }
+                let params = g::$module::Params::from_slice(&values)
+                    .ok_or_else(|| "parameter count".to_string())?;
+                Ok(Box::new($adapter {
+                    solver: g::$module::Solver::new(params, g::$module::Options::default()),
+                    params,
+                    x0: [0.0; g::$module::NX],
+                    reference: [[0.0; g::$module::NY]; g::$module::N + 1],
+                    stage: [[0.0; g::$module::NSP]; g::$module::N],
+                }))
+            }
+        }
+
+        impl OcpSolver for $adapter {
+            fn info(&self) -> ModelInfo {
+                ModelInfo {
+                    name: stringify!($adapter),
+                    nx: g::$module::NX,
+                    nu: g::$module::NU,
+                    ny: g::$module::NY,
+                    n: g::$module::N,
+                    nsp: g::$module::NSP,
+                    nsb: g::$module::NSB,
+                    states: &g::$module::STATE_NAMES,
+                    inputs: &g::$module::INPUT_NAMES,
+                    params: &g::$module::PARAM_NAMES,
+                    outputs: &g::$module::OUTPUT_INDEX,
+                    bounded: &g::$module::BOUNDED_STATES,
+                    first_bounded_stage: g::$module::FIRST_BOUNDED_STAGE,
+                }
+            }
+
+            fn data(&self) -> Data {
+                let d = self.solver.data();
+                Data {
+                    q: d.q.to_vec(),
+                    p_term: d.p_term.to_vec(),
+                    r: d.r.to_vec(),
+                    u_ref: d.u_ref.to_vec(),
+                    u_lb: d.u_lb.to_vec(),
+                    u_ub: d.u_ub.to_vec(),
+                    x_lb: d.x_lb.to_vec(),
+                    x_ub: d.x_ub.to_vec(),
+                    soft: d.soft.to_vec(),
+                    soft_l1: d.soft_l1.to_vec(),
+                    soft_l2: d.soft_l2.to_vec(),
+                    first_bounded_stage: d.first_bounded_stage,
+                }
+            }
+
+            fn set_data(&mut self, data: &Data) -> Result<(), String> {
+                let mut d = *self.solver.data();
+                let fields: [(&str, &mut [f64], &[f64]); 10] = [
+                    ("q", &mut d.q, &data.q),
+                    ("p_term", &mut d.p_term, &data.p_term),
+                    ("r", &mut d.r, &data.r),
+                    ("u_ref", &mut d.u_ref, &data.u_ref),
+                    ("u_lb", &mut d.u_lb, &data.u_lb),
+                    ("u_ub", &mut d.u_ub, &data.u_ub),
+                    ("x_lb", &mut d.x_lb, &data.x_lb),
+                    ("x_ub", &mut d.x_ub, &data.x_ub),
+                    ("soft_l1", &mut d.soft_l1, &data.soft_l1),
+                    ("soft_l2", &mut d.soft_l2, &data.soft_l2),
+                ];
+                for (name, dst, src) in fields {
+                    if !copy_into(dst, src) {
+                        return Err(format!(
+                            "{}: `{name}` has {} entries, expected {}",
+                            stringify!($adapter),
+                            src.len(),
+                            dst.len()
+                        ));
+                    }
+                }
+                if data.soft.len() != d.soft.len() {
+                    return Err(format!(
+                        "{}: `soft` has the wrong length",
+                        stringify!($adapter)
+                    ));
+                }
+                d.soft.copy_from_slice(&data.soft);
+                d.first_bounded_stage = data.first_bounded_stage;
+                self.solver.set_data(d);
+                Ok(())
+            }
+
+            fn set_mode(&mut self, mode: Mode) {
+                let mut o = *self.solver.options();
+                o.mode = match mode {
+                    Mode::Converged => g::$module::Mode::Converged,
+                    Mode::RealTime => g::$module::Mode::RealTime,
+                };
+                self.solver.set_options(o);
+            }
+
+            fn solve(&mut self, x0: &[f64], reference: &[f64], stage: &[f64]) -> Report {
+                let ok = copy_into(&mut self.x0, x0)
+                    && copy_into(self.reference.as_flattened_mut(), reference)
+                    && copy_into(self.stage.as_flattened_mut(), stage);
+                if !ok {
+                    return Report {
+                        status: Status::NumericalFailure,
+                        sqp_iterations: 0,
+                        qp_iterations: 0,
+                        cost: f64::NAN,
+                        stationarity: f64::NAN,
+                        primal_feasibility: f64::NAN,
+                        complementarity: f64::NAN,
+                    };
+                }
+                let r = self.solver.solve(&self.x0, &self.reference, &self.stage);
+                Report {
+                    status: match r.status {
+                        g::$module::Status::Converged => Status::Converged,
+                        g::$module::Status::MaxIterations => Status::MaxIterations,
+                        g::$module::Status::Infeasible => Status::Infeasible,
+                        g::$module::Status::NumericalFailure => Status::NumericalFailure,
+                    },
+                    sqp_iterations: r.sqp_iterations,
+                    qp_iterations: r.qp_iterations,
+                    cost: r.cost,
+                    stationarity: r.stationarity,
+                    primal_feasibility: r.primal_feasibility,
+                    complementarity: r.complementarity,
+                }
+            }
+
+            fn inputs(&self) -> &[f64] {
+                self.solver.inputs().as_flattened()
+            }
+
+            fn states(&self) -> &[f64] {
+                self.solver.states().as_flattened()
+            }
+
+            fn set_initial_guess(&mut self, u: &[f64]) {
+                let mut guess = [[0.0; g::$module::NU]; g::$module::N];
+                if copy_into(guess.as_flattened_mut(), u) {
+                    self.solver.set_initial_guess(&guess);
+                }
+            }
+
+            fn reset(&mut self) {
+                self.solver.reset();
+            }
+
+            fn discrete(&self, x: &[f64], u: &[f64], stage: &[f64], out: &mut [f64]) {
+                let (Ok(x), Ok(u), Ok(s)) = (
+                    <&[f64; g::$module::NX]>::try_from(x),
+                    <&[f64; g::$module::NU]>::try_from(u),
+                    <&[f64; g::$module::NSP]>::try_from(stage),
+                ) else {
+                    out.fill(f64::NAN);
+                    return;
+                };
+                let next = g::$module::discrete(x, u, s, &self.params);
+                for (o, v) in out.iter_mut().zip(next) {
+                    *o = v;
+                }
+            }
+        }
+    };
+}
+
+generated_solver!(ZAgent, z_agent);
+generated_solver!(XAgent, x_agent);
+generated_solver!(YAgent, y_agent);
+generated_solver!(RollAgent, roll_agent);
+generated_solver!(PitchAgent, pitch_agent);
+generated_solver!(CnmpcR, cnmpc_r);
+generated_solver!(CnmpcF, cnmpc_f);
+generated_solver!(MpcPid, mpc_pid);
+
+/// Builds the generated solver of a problem type by its name in the OCP
+/// instance files (`Z`, `X`, `Y`, `roll`, `pitch`, `CNMPC-R`, `CNMPC-F`) or
+/// its declared name (`ZAgent`, ...).
+pub fn by_name(name: &str, lookup: ParamLookup<'_>) -> Result<Box<dyn OcpSolver>, String> {
+    Ok(match name {
+        "Z" | "ZAgent" => ZAgent::new(lookup)?,
+        "X" | "XAgent" => XAgent::new(lookup)?,
+        "Y" | "YAgent" => YAgent::new(lookup)?,
+        "roll" | "RollAgent" => RollAgent::new(lookup)?,
+        "pitch" | "PitchAgent" => PitchAgent::new(lookup)?,
+        "CNMPC-R" | "CnmpcR" => CnmpcR::new(lookup)?,
+        "CNMPC-F" | "CnmpcF" => CnmpcF::new(lookup)?,
+        "MPC-PID" | "MpcPid" => MpcPid::new(lookup)?,
+        other => {
+            return Err(format!(
+                "unknown problem type `{other}`; expected Z, X, Y, roll, pitch, CNMPC-R, CNMPC-F or MPC-PID"
+            ))
+        }
+    })
+}
