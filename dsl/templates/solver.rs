@@ -111,6 +111,12 @@ pub struct Options {
     /// Start each solve from the previous solution shifted by one stage, and the
     /// QP from the shifted working set.
     pub warm_start: bool,
+    /// Within a solve, keep the Gauss-Newton Hessian (and its factor) of the
+    /// previous SQP iteration when that iteration's step was small:
+    /// max |a du| <= hessian_reuse_step * max(1, max |u|). The gradient, the
+    /// constraint rows and the KKT test stay exact, so the solution is the same;
+    /// only the (already fast) local convergence is slightly slower. 0 disables.
+    pub hessian_reuse_step: f64,
 }
 
 impl Default for Options {
@@ -124,6 +130,7 @@ impl Default for Options {
             tol_complementarity: 1e-8,
             max_line_search: 30,
             warm_start: true,
+            hessian_reuse_step: 1e-3,
         }
     }
 }
@@ -189,8 +196,9 @@ impl SolveReport {
 ///        s_r >= 0 for soft rows, s_r = 0 for hard rows.
 ///
 /// `du`, `slack` hold the solution of the last QP solved. After a `RealTime`
-/// solve the data are exactly that QP's; after a `Converged` solve the data are
-/// relinearised at the returned iterate (where the next QP would start).
+/// solve the data are exactly that QP's; after a `Converged` solve `g` and the
+/// rows are relinearised at the returned iterate (for the KKT test) while `h`
+/// is still the last QP's.
 #[derive(Clone, Copy, Debug)]
 pub struct CondensedQp<'a> {
     /// Full symmetric Hessian (factor 1/2 convention), NV x NV.
@@ -297,6 +305,79 @@ fn fmin(a: f64, b: f64) -> f64 {
     }
 }
 
+/// Dot product a' b with four partial sums (independent lanes the compiler
+/// can vectorise; the order of summation differs from a plain loop).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
+}
+
+/// y <- y + alpha x (over the common length).
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Weighted dot product sum_i a_i b_i w_i (four partial sums).
+#[inline]
+fn dotw(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let cw = w.chunks_exact(4);
+    let (ra, rb, rw) = (ca.remainder(), cb.remainder(), cw.remainder());
+    let mut s = [0.0; 4];
+    for ((x, y), z) in ca.zip(cb).zip(cw) {
+        s[0] += x[0] * y[0] * z[0];
+        s[1] += x[1] * y[1] * z[1];
+        s[2] += x[2] * y[2] * z[2];
+        s[3] += x[3] * y[3] * z[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for ((x, y), z) in ra.iter().zip(rb).zip(rw) {
+        t += x * y * z;
+    }
+    t
+}
+
+/// y <- U^{-T} y for the unit upper triangular U (row-major, strict upper part
+/// used): forward substitution by axpys with the rows of U, from index `start`
+/// (y is zero before it).
+#[inline]
+fn ut_solve(u: &[[f64; NV]; NV], y: &mut [f64; NV], start: usize) {
+    for j in start..NV {
+        let yj = y[j];
+        if yj != 0.0 {
+            let (_, tail) = y.split_at_mut(j + 1);
+            axpy(-yj, &u[j][j + 1..], tail);
+        }
+    }
+}
+
+/// z <- U^{-1} z: back substitution by dot products with the rows of U.
+#[inline]
+fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV]) {
+    for j in (0..NV).rev() {
+        let s = dot(&u[j][j + 1..], &z[j + 1..]);
+        z[j] -= s;
+    }
+}
+
 /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
 #[allow(
     clippy::needless_range_loop,
@@ -396,13 +477,16 @@ pub struct Solver {
     ja: [[[f64; NX]; NX]; N],
     jb: [[[f64; NU]; NX]; N],
     gy: [[f64; NV]; NOUT],
+    sx: [[[f64; NV]; NX]; 2],
     cb: [[f64; NV]; NRB],
     hess: [[f64; NV]; NV],
-    chol: [[f64; NV]; NV],
+    fac: [[f64; NV]; NV],
+    dinv: [f64; NV],
     grad: [f64; NV],
     lin_ready: bool,
+    factor_stale: bool,
     factor_ok: bool,
-    // --- transformed constraint normals m = L^{-1} n (lazily computed) ---
+    // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
     rinv: [[f64; NV]; NV],
     rinv_ok: [bool; NV],
     mrow: [[f64; NV]; NRB],
@@ -473,11 +557,14 @@ impl Solver {
             ja: [[[0.0; NX]; NX]; N],
             jb: [[[0.0; NU]; NX]; N],
             gy: [[0.0; NV]; NOUT],
+            sx: [[[0.0; NV]; NX]; 2],
             cb: [[0.0; NV]; NRB],
             hess: [[0.0; NV]; NV],
-            chol: [[0.0; NV]; NV],
+            fac: [[0.0; NV]; NV],
+            dinv: [0.0; NV],
             grad: [0.0; NV],
             lin_ready: false,
+            factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
             rinv_ok: [false; NV],
@@ -534,7 +621,8 @@ impl Solver {
                     &mut self.jb[k],
                 );
             }
-            self.condense_and_factor();
+            self.condense();
+            self.factor();
             self.lin_ready = self.factor_ok;
         }
     }
@@ -762,10 +850,21 @@ impl Solver {
             self.opts.max_sqp_iterations.max(1)
         };
         let mut mu: f64 = 0.0;
+        let mut small_step = false;
         let mut qp_total = 0;
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
+            if self.factor_stale && !(it > 0 && small_step) {
+                self.factor();
+            }
+            if !self.factor_ok {
+                self.clear_working_set();
+                let mut r = self.finish_report(Status::NumericalFailure, reference);
+                r.sqp_iterations = it;
+                r.qp_iterations = qp_total;
+                return r;
+            }
             self.build_qp_bounds();
             let (qs, qit) = self.qp_solve();
             qp_total += qit;
@@ -791,12 +890,18 @@ impl Solver {
             } else {
                 self.line_search(x0, reference, stage, &mut mu)
             };
+            let mut step: f64 = 0.0;
+            let mut umax: f64 = 1.0;
             for k in 0..N {
                 for i in 0..NU {
                     let v = self.u[k][i] + alpha * self.dz[k * NU + i];
-                    self.u[k][i] = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+                    let v = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+                    step = fmax(step, fabs(v - self.u[k][i]));
+                    umax = fmax(umax, fabs(v));
+                    self.u[k][i] = v;
                 }
             }
+            small_step = step <= self.opts.hessian_reuse_step * umax;
 
             // --- 5. new iterate: relinearise (Converged) or just simulate (RealTime) ---
             if realtime {
@@ -880,16 +985,19 @@ impl Solver {
     fn kkt_residuals(&self, _realtime: bool) -> (f64, f64, f64) {
         let d = &self.data;
         let first = d.first_bounded_stage;
+        let mut st = [0.0; NV];
+        for v in 0..NV {
+            st[v] = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
+        }
+        for r in 0..NRB {
+            let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+            if l != 0.0 {
+                axpy(l, &self.cb[r], &mut st);
+            }
+        }
         let mut stat: f64 = 0.0;
         for v in 0..NV {
-            let mut s = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
-            for r in 0..NRB {
-                let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
-                if l != 0.0 {
-                    s += l * self.cb[r][v];
-                }
-            }
-            stat = fmax(stat, fabs(s));
+            stat = fmax(stat, fabs(st[v]));
         }
         let mut prim: f64 = 0.0;
         let mut comp: f64 = 0.0;
@@ -968,10 +1076,7 @@ impl Solver {
         // Model decrease.
         let mut lin = 0.0;
         for v in 0..NV {
-            let mut hv = 0.0;
-            for w in 0..NV {
-                hv += self.hess[v][w] * self.dz[w];
-            }
+            let hv = dot(&self.hess[v], &self.dz);
             lin += self.grad[v] * self.dz[v] + 0.5 * self.dz[v] * hv;
         }
         let mut pen0 = 0.0;
@@ -980,10 +1085,7 @@ impl Solver {
             for i in 0..NSB {
                 let r = k * NSB + i;
                 let xv = self.x[k][BOUNDED_STATES[i]];
-                let mut xl = xv;
-                for v in 0..k * NU {
-                    xl += self.cb[r][v] * self.dz[v];
-                }
+                let xl = xv + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
                 let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
                 let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
                 if d.soft[i] {
@@ -1058,62 +1160,71 @@ impl Solver {
             if !fin {
                 return false;
             }
-            self.condense_and_factor();
-            if !self.factor_ok {
-                return false;
-            }
+            self.condense();
         }
         self.gradient(reference);
         self.grad.iter().all(|v| v.is_finite())
     }
 
-    /// Sensitivities, Hessian and its Cholesky factor from the stored Jacobians.
-    ///
-    /// Sensitivities: for each input stage j, S = B_j, then for k = j+1..N
+    /// Sensitivities from the stored Jacobians: for each input stage j, S = B_j,
+    /// then for k = j+1..N
     ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S.
-    /// Hessian (lower triangle, then mirrored):
-    ///   H = 2 sum_{k=1}^{N} sum_i w_ki g_ki g_ki' + 2 blockdiag(R),
-    /// g_ki the output row k*NY+i, nonzero only in its first k NU columns.
-    /// Cholesky H = L L'; the lazily transformed normals are invalidated.
-    fn condense_and_factor(&mut self) {
-        for row in self.gy.iter_mut() {
-            *row = [0.0; NV];
+    /// The Hessian is formed later, only if another QP is solved (`factor`): the
+    /// last linearisation of a converged solve serves only the KKT test.
+    fn condense(&mut self) {
+        // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
+        // columns), double-buffered: X_0 = 0,
+        //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
+        // row by row as axpys over the nonzeros of A_k; only its output rows (G)
+        // and bounded rows (C) are kept.
+        self.sx = [[[0.0; NV]; NX]; 2];
+        for i in 0..NY {
+            self.gy[i] = [0.0; NV];
         }
-        for row in self.cb.iter_mut() {
-            *row = [0.0; NV];
+        for i in 0..NSB {
+            self.cb[i] = [0.0; NV];
         }
-        for j in 0..N {
-            let mut s = self.jb[j];
-            for k in (j + 1)..=N {
-                for i in 0..NY {
-                    let src = &s[OUTPUT_INDEX[i]];
-                    for c in 0..NU {
-                        self.gy[k * NY + i][j * NU + c] = src[c];
+        let mut cur = 0;
+        for k in 0..N {
+            let ncol = k * NU;
+            let (s0, s1) = self.sx.split_at_mut(1);
+            let (src, dst) = if cur == 0 {
+                (&s0[0], &mut s1[0])
+            } else {
+                (&s1[0], &mut s0[0])
+            };
+            let a = &self.ja[k];
+            for r in 0..NX {
+                let drow = &mut dst[r];
+                for c in drow[..ncol].iter_mut() {
+                    *c = 0.0;
+                }
+                for m in 0..NX {
+                    let arm = a[r][m];
+                    if arm != 0.0 {
+                        axpy(arm, &src[m][..ncol], &mut drow[..ncol]);
                     }
                 }
-                for i in 0..NSB {
-                    let src = &s[BOUNDED_STATES[i]];
-                    for c in 0..NU {
-                        self.cb[k * NSB + i][j * NU + c] = src[c];
-                    }
-                }
-                if k < N {
-                    let a = &self.ja[k];
-                    let mut t = [[0.0; NU]; NX];
-                    for r in 0..NX {
-                        for m in 0..NX {
-                            let arm = a[r][m];
-                            if arm != 0.0 {
-                                for c in 0..NU {
-                                    t[r][c] += arm * s[m][c];
-                                }
-                            }
-                        }
-                    }
-                    s = t;
-                }
+                drow[ncol..ncol + NU].copy_from_slice(&self.jb[k][r]);
+            }
+            cur = 1 - cur;
+            for i in 0..NY {
+                self.gy[(k + 1) * NY + i] = self.sx[cur][OUTPUT_INDEX[i]];
+            }
+            for i in 0..NSB {
+                self.cb[(k + 1) * NSB + i] = self.sx[cur][BOUNDED_STATES[i]];
             }
         }
+        self.factor_stale = true;
+        self.mrow_ok = [false; NRB];
+    }
+
+    /// Hessian (lower triangle, then mirrored)
+    ///   H = 2 sum_{k=1}^{N} sum_i w_ki g_ki g_ki' + 2 blockdiag(R),
+    /// g_ki the output row k*NY+i, nonzero only in its first k NU columns, and
+    /// its factor H = U' D U; the lazily transformed normals are invalidated.
+    fn factor(&mut self) {
+        self.factor_stale = false;
         for row in self.hess.iter_mut() {
             *row = [0.0; NV];
         }
@@ -1135,10 +1246,7 @@ impl Solver {
                     if t == 0.0 {
                         continue;
                     }
-                    let ha = &mut self.hess[a];
-                    for b in 0..=a {
-                        ha[b] += t * row[b];
-                    }
+                    axpy(t, &row[..=a], &mut self.hess[a][..=a]);
                 }
             }
         }
@@ -1150,24 +1258,30 @@ impl Solver {
                 self.hess[b][a] = self.hess[a][b];
             }
         }
-        // Cholesky H = L L' (L lower, stored in `chol`).
+        // Square-root-free factor H = U' D U (U unit upper, stored in the strict
+        // upper part of `fac`; 1/D in `dinv`), right-looking by rows so that
+        // every update is a contiguous axpy:
+        //   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k >= i > j),  U_jk = A_jk / d_j.
         self.factor_ok = false;
+        self.fac = self.hess;
         for j in 0..NV {
-            let mut s = self.hess[j][j];
-            for t in 0..j {
-                s -= self.chol[j][t] * self.chol[j][t];
-            }
-            if s.is_nan() || s <= 0.0 || !s.is_finite() {
+            let dj = self.fac[j][j];
+            if dj.is_nan() || dj <= 0.0 || !dj.is_finite() {
                 return;
             }
-            let ljj = math::sqrt(s);
-            self.chol[j][j] = ljj;
-            for i in (j + 1)..NV {
-                let mut s = self.hess[i][j];
-                for t in 0..j {
-                    s -= self.chol[i][t] * self.chol[j][t];
+            let inv = 1.0 / dj;
+            self.dinv[j] = inv;
+            let (top, bottom) = self.fac.split_at_mut(j + 1);
+            let rowj = &top[j];
+            for (off, rowi) in bottom.iter_mut().enumerate() {
+                let i = j + 1 + off;
+                let f = rowj[i];
+                if f != 0.0 {
+                    axpy(-f * inv, &rowj[i..], &mut rowi[i..]);
                 }
-                self.chol[i][j] = s / ljj;
+            }
+            for v in self.fac[j][j + 1..].iter_mut() {
+                *v *= inv;
             }
         }
         self.factor_ok = true;
@@ -1191,10 +1305,7 @@ impl Solver {
                 if t == 0.0 {
                     continue;
                 }
-                let row = &self.gy[k * NY + i];
-                for a in 0..k * NU {
-                    self.grad[a] += t * row[a];
-                }
+                axpy(t, &self.gy[k * NY + i][..k * NU], &mut self.grad[..k * NU]);
             }
         }
         for k in 0..N {
@@ -1233,9 +1344,9 @@ impl Solver {
     //
     // QP in du: min 1/2 du' H du + g' du + sum_r (c1 s_r + c2 s_r^2) subject to
     // the one-sided constraints n_i' du <= b_i (+ s_r for the soft rows), s >= 0.
-    // With H = L L', v = L' (du - du_unc), du_unc = -H^{-1} g, it becomes the
-    // least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
-    //     m_i = L^{-1} n_i,   d_i = b_i - n_i' du_unc,
+    // With H = U' D U = R' R (R = D^(1/2) U), v = R (du - du_unc), du_unc = -H^{-1} g,
+    // it becomes the least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
+    //     m_i = R^{-T} n_i = D^(-1/2) y_i,  y_i = U^{-T} n_i,   d_i = b_i - n_i' du_unc,
     // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda
     //                 + sum_soft gamma_r^2 (lambda_r - c1_r)_+^2 / 2 (gamma_r^2 = 1/(2 c2_r))
     // (the slacks eliminated: min_{s >= 0} c1 s + c2 s^2 - lambda s). A soft row in
@@ -1244,7 +1355,7 @@ impl Solver {
     // (s_r = gamma_r^2 (lambda_r - c1_r) > 0: Gram diagonal + gamma_r^2, d_r - c1_r gamma_r^2).
     // Every iteration solves (L_W D_W L_W') lambda* = -d_W for the current modes:
     //   * lambda* dual feasible (>= 0, <= c1 in hard mode, >= c1 in soft mode):
-    //     lambda = lambda*, primal du = du_unc + L^{-T} v, v = -M_W' lambda; add the
+    //     lambda = lambda*, primal du = du_unc - U^{-1} D^{-1} sum_W lambda_i y_i; add the
     //     most violated constraint (slack b_i - n_i' du (+ s) most negative) or stop;
     //     a linearly dependent one (zero pivot) gives p = (-L^{-T} l, 1), M_W' p = 0:
     //     lambda += t p until a multiplier reaches zero (removed); no such
@@ -1252,29 +1363,24 @@ impl Solver {
     //   * else lambda += a (lambda* - lambda) up to the first breakpoint: a
     //     multiplier reaching 0 (constraint removed) or a soft row's reaching c1
     //     (mode switched: removed and re-appended with the other mode).
-    // Normals: box v: m = sigma L^{-1} e_v; row r: m = sigma L^{-1} c_r. They are
-    // computed lazily and cached until the Hessian changes (never, for linear
-    // models). The LDL' factor is updated by appending (forward substitution)
+    // Normals: box v: y = sigma U^{-T} e_v; row r: y = sigma U^{-T} c_r; Gram entries
+    // m_a' m_b = y_a' D^{-1} y_b (no square roots anywhere). The y are computed
+    // lazily and cached until the Hessian changes (never, for linear models). The LDL' factor is updated by appending (forward substitution)
     // and by removing (rank-one update of the trailing block), O(|W|^2) each.
     // Hot start: the previous working set (shifted between solves), lambda = 0,
     // hard modes, refactored from scratch, dependent members dropped.
     // ----------------------------------------------------------------------
 
-    /// Compute the cached m = L^{-1} n (u-part, sigma = +1) of a constraint.
+    /// Compute the cached y = U^{-T} n (sigma = +1) of a constraint.
     fn ensure_m(&mut self, id: usize) {
         let (kind, idx, _) = con_info(id);
         match kind {
             Kind::Box => {
                 if !self.rinv_ok[idx] {
-                    // y = L^{-1} e_idx: zero before idx.
+                    // y = U^{-T} e_idx: zero before idx.
                     let mut y = [0.0; NV];
-                    for j in idx..NV {
-                        let mut s = if j == idx { 1.0 } else { 0.0 };
-                        for t in idx..j {
-                            s -= self.chol[j][t] * y[t];
-                        }
-                        y[j] = s / self.chol[j][j];
-                    }
+                    y[idx] = 1.0;
+                    ut_solve(&self.fac, &mut y, idx);
                     self.rinv[idx] = y;
                     self.rinv_ok[idx] = true;
                 }
@@ -1284,13 +1390,8 @@ impl Solver {
                     // c_r is zero beyond the inputs that precede its stage.
                     let ncol = (idx / NSB.max(1)) * NU;
                     let mut y = [0.0; NV];
-                    for j in 0..NV {
-                        let mut s = if j < ncol { self.cb[idx][j] } else { 0.0 };
-                        for t in 0..j {
-                            s -= self.chol[j][t] * y[t];
-                        }
-                        y[j] = s / self.chol[j][j];
-                    }
+                    y[..ncol].copy_from_slice(&self.cb[idx][..ncol]);
+                    ut_solve(&self.fac, &mut y, 0);
                     self.mrow[idx] = y;
                     self.mrow_ok[idx] = true;
                 }
@@ -1302,29 +1403,17 @@ impl Solver {
     fn gram(&self, a: usize, b: usize) -> f64 {
         let (ka, ia, sa) = con_info(a);
         let (kb, ib, sb) = con_info(b);
-        let mut g = 0.0;
-        match (ka, kb) {
+        let g = match (ka, kb) {
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
-                let (x, y) = (&self.rinv[ia], &self.rinv[ib]);
-                for j in st..NV {
-                    g += x[j] * y[j];
-                }
+                dotw(&self.rinv[ia][st..], &self.rinv[ib][st..], &self.dinv[st..])
             }
             (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
-                let (x, y) = (&self.rinv[bi], &self.mrow[ri]);
-                for j in bi..NV {
-                    g += x[j] * y[j];
-                }
+                dotw(&self.rinv[bi][bi..], &self.mrow[ri][bi..], &self.dinv[bi..])
             }
-            (Kind::Row, Kind::Row) => {
-                let (x, y) = (&self.mrow[ia], &self.mrow[ib]);
-                for j in 0..NV {
-                    g += x[j] * y[j];
-                }
-            }
-        }
+            (Kind::Row, Kind::Row) => dotw(&self.mrow[ia], &self.mrow[ib], &self.dinv),
+        };
         g * sa * sb
     }
 
@@ -1352,11 +1441,7 @@ impl Solver {
             }
             Kind::Row => {
                 let ncol = (idx / NSB.max(1)) * NU;
-                let mut cz = 0.0;
-                let row = &self.cb[idx];
-                for j in 0..ncol {
-                    cz += row[j] * du[j];
-                }
+                let cz = dot(&self.cb[idx][..ncol], &du[..ncol]);
                 let s = if self.row_soft[idx] { s[idx] } else { 0.0 };
                 if sigma > 0.0 {
                     self.row_ub[idx] - cz + s
@@ -1399,22 +1484,12 @@ impl Solver {
         }
         let (kind, idx, _) = con_info(id);
         let mut gjj = match kind {
-            Kind::Box => {
-                let x = &self.rinv[idx];
-                let mut g = 0.0;
-                for j in idx..NV {
-                    g += x[j] * x[j];
-                }
-                g
-            }
-            Kind::Row => {
-                let x = &self.mrow[idx];
-                let mut g = 0.0;
-                for j in 0..NV {
-                    g += x[j] * x[j];
-                }
-                g
-            }
+            Kind::Box => dotw(
+                &self.rinv[idx][idx..],
+                &self.rinv[idx][idx..],
+                &self.dinv[idx..],
+            ),
+            Kind::Row => dotw(&self.mrow[idx], &self.mrow[idx], &self.dinv),
         };
         let gu = gjj;
         if let (true, Some(r)) = (soft, self.soft_row(id)) {
@@ -1505,7 +1580,7 @@ impl Solver {
         self.w_len = m - 1;
     }
 
-    /// Primal point du = du_unc + L^{-T} v, v = -M_W' lambda, into `dz`; slacks
+    /// Primal point du = du_unc - U^{-1} D^{-1} sum_W lambda sigma y into `dz`; slacks
     /// s_r = gamma_r^2 (lambda_r - c1_r) of soft-mode rows into `ds`.
     fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
@@ -1526,28 +1601,21 @@ impl Solver {
             match kind {
                 Kind::Box => {
                     let row = &self.rinv[idx];
-                    for j in idx..NV {
-                        self.work_v[j] -= ls * row[j];
-                    }
+                    axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
                 }
                 Kind::Row => {
                     let row = &self.mrow[idx];
-                    for j in 0..NV {
-                        self.work_v[j] -= ls * row[j];
-                    }
+                    axpy(-ls, row, &mut self.work_v);
                 }
             }
         }
-        // Back substitution L' y = v.
-        for j in (0..NV).rev() {
-            let mut s = self.work_v[j];
-            for t in (j + 1)..NV {
-                s -= self.chol[t][j] * self.dz[t];
-            }
-            self.dz[j] = s / self.chol[j][j];
-        }
+        // du = du_unc + U^{-1} D^{-1} w, w = -sum lambda sigma U^{-T} n (in work_v).
         for j in 0..NV {
-            self.dz[j] += self.zu_unc[j];
+            self.work_v[j] *= self.dinv[j];
+        }
+        u_solve(&self.fac, &mut self.work_v);
+        for j in 0..NV {
+            self.dz[j] = self.zu_unc[j] + self.work_v[j];
         }
     }
 
@@ -1555,19 +1623,13 @@ impl Solver {
     fn qp_solve(&mut self) -> (QpStatus, usize) {
         // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
         for j in 0..NV {
-            let mut s = -self.grad[j];
-            for t in 0..j {
-                s -= self.chol[j][t] * self.work_v[t];
-            }
-            self.work_v[j] = s / self.chol[j][j];
+            self.zu_unc[j] = -self.grad[j];
         }
-        for j in (0..NV).rev() {
-            let mut s = self.work_v[j];
-            for t in (j + 1)..NV {
-                s -= self.chol[t][j] * self.zu_unc[t];
-            }
-            self.zu_unc[j] = s / self.chol[j][j];
+        ut_solve(&self.fac, &mut self.zu_unc, 0);
+        for j in 0..NV {
+            self.zu_unc[j] *= self.dinv[j];
         }
+        u_solve(&self.fac, &mut self.zu_unc);
         self.lam_con = [0.0; NCON];
         self.lam_slack = [0.0; NRB];
 
@@ -1850,10 +1912,7 @@ impl Solver {
         }
         let mut obj = 0.0;
         for v in 0..NV {
-            let mut hv = 0.0;
-            for w in 0..NV {
-                hv += self.hess[v][w] * self.dz[w];
-            }
+            let hv = dot(&self.hess[v], &self.dz);
             obj += 0.5 * self.dz[v] * hv + self.grad[v] * self.dz[v];
         }
         for r in 0..NRB {

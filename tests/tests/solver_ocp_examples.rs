@@ -1,10 +1,10 @@
-//! The hand-written agent solvers reach Ipopt's optima stored in
-//! `shared/ocp-examples` (Z, X, roll): relative cost gap <= 1e-6, every bound
-//! held to 1e-8.
+//! The hand-written solvers reach Ipopt's optima stored in
+//! `shared/ocp-examples` (Z, X, roll, CNMPC-R): relative cost gap <= 1e-6,
+//! every bound held to 1e-8.
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
-use common::{roll_agent, with_big_stack, x_agent, z_agent};
+use common::{cnmpc_r, roll_agent, with_big_stack, x_agent, z_agent};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -30,12 +30,12 @@ fn vecf(v: &Value) -> Vec<f64> {
 /// Bounds, weights and first bounded stage of a file (one input, one output;
 /// state bounds hard, on `index`).
 struct FileOcp {
-    q: f64,
-    p: f64,
-    r: f64,
-    u_ref: f64,
-    u_lb: f64,
-    u_ub: f64,
+    q: Vec<f64>,
+    p: Vec<f64>,
+    r: Vec<f64>,
+    u_ref: Vec<f64>,
+    u_lb: Vec<f64>,
+    u_ub: Vec<f64>,
     x_lb: f64,
     x_ub: f64,
     ts: f64,
@@ -52,12 +52,12 @@ fn file_ocp(doc: &Value) -> FileOcp {
         Some(true)
     );
     FileOcp {
-        q: vecf(&m["Q"])[0],
-        p: vecf(&m["P"])[0],
-        r: vecf(&m["R"])[0],
-        u_ref: vecf(&m["u_ref"])[0],
-        u_lb: vecf(&m["u_lb"])[0],
-        u_ub: vecf(&m["u_ub"])[0],
+        q: vecf(&m["Q"]),
+        p: vecf(&m["P"]),
+        r: vecf(&m["R"]),
+        u_ref: vecf(&m["u_ref"]),
+        u_lb: vecf(&m["u_lb"]),
+        u_ub: vecf(&m["u_ub"]),
         x_lb: f(&m["state_bounds"]["lb"]),
         x_ub: f(&m["state_bounds"]["ub"]),
         ts: f(&m["Ts"]),
@@ -72,12 +72,19 @@ macro_rules! check_file {
         let fo = file_ocp(&doc);
         let params: Params = $params(&fo);
         let mut data = ocp_data(&params);
-        data.q = [fo.q];
-        data.p_term = [fo.p];
-        data.r = [fo.r];
-        data.u_ref = [fo.u_ref];
-        data.u_lb = [fo.u_lb];
-        data.u_ub = [fo.u_ub];
+        data.q.copy_from_slice(&fo.q);
+        data.p_term.copy_from_slice(&fo.p);
+        data.r.copy_from_slice(&fo.r);
+        data.u_ref.copy_from_slice(&fo.u_ref);
+        data.u_lb.copy_from_slice(&fo.u_lb);
+        data.u_ub.copy_from_slice(&fo.u_ub);
+        let idx: Vec<usize> = doc["model"]["state_bounds"]["index"]
+            .as_array()
+            .expect("index")
+            .iter()
+            .map(|v| v.as_u64().expect("index") as usize)
+            .collect();
+        assert_eq!(idx, BOUNDED_STATES.to_vec());
         for i in 0..NSB {
             data.x_lb[i] = fo.x_lb;
             data.x_ub[i] = fo.x_ub;
@@ -104,7 +111,9 @@ macro_rules! check_file {
             let gap = (rep.cost - j_star) / j_star;
             let mut worst: f64 = 0.0;
             for u in solver.inputs() {
-                worst = worst.max(u[0] - fo.u_ub).max(fo.u_lb - u[0]);
+                for i in 0..NU {
+                    worst = worst.max(u[i] - fo.u_ub[i]).max(fo.u_lb[i] - u[i]);
+                }
             }
             for x in &solver.states()[1..] {
                 for &b in BOUNDED_STATES.iter() {
@@ -174,6 +183,28 @@ fn roll_instances_reach_ipopt_optimum() {
                 ts: fo.ts,
             },
             |_inst: &Value| [[]; roll_agent::N]
+        );
+    });
+}
+
+#[test]
+fn cnmpc_r_instances_reach_ipopt_optimum() {
+    with_big_stack(|| {
+        check_file!(
+            cnmpc_r,
+            "CNMPC-R",
+            |fo: &FileOcp| cnmpc_r::Params {
+                g: f(&fo.params["g"]),
+                m: f(&fo.params["m"]),
+                ax: f(&fo.params["Ax"]),
+                ay: f(&fo.params["Ay"]),
+                az: f(&fo.params["Az"]),
+                ar: f(&fo.params["Ar"]),
+                ixx: f(&fo.params["Ixx"]),
+                iyy: f(&fo.params["Iyy"]),
+                ts: fo.ts,
+            },
+            |_inst: &Value| [[]; cnmpc_r::N]
         );
     });
 }

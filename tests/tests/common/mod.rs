@@ -280,6 +280,118 @@ pub mod nl2 {
     include!("../../../dsl/templates/solver.rs");
 }
 
+/// CNMPC-R prediction model (15): x = (x U y V z W phi P theta Q), u = (T Mphi Mtheta),
+/// outputs (x, y, z), soft tilt bounds on phi and theta from stage 2 (SPEC defaults).
+pub mod cnmpc_r {
+    pub mod math {
+        include!("../../../dsl/templates/math.rs");
+    }
+    pub const NX: usize = 10;
+    pub const NU: usize = 3;
+    pub const NY: usize = 3;
+    pub const N: usize = 40;
+    pub const NSP: usize = 0;
+    pub const NSB: usize = 2;
+    pub const OUTPUT_INDEX: [usize; NY] = [0, 2, 4];
+    pub const BOUNDED_STATES: [usize; NSB] = [6, 8];
+    pub const A_CONSTANT: bool = false;
+    pub const B_CONSTANT: bool = false;
+    #[derive(Clone, Copy, Debug)]
+    pub struct Params {
+        pub g: f64,
+        pub m: f64,
+        pub ax: f64,
+        pub ay: f64,
+        pub az: f64,
+        pub ar: f64,
+        pub ixx: f64,
+        pub iyy: f64,
+        pub ts: f64,
+    }
+    impl Default for Params {
+        fn default() -> Self {
+            Params {
+                g: super::G,
+                m: super::MASS,
+                ax: 1e-14,
+                ay: 1e-14,
+                az: 1e-14,
+                ar: 1e-14,
+                ixx: super::IXX,
+                iyy: super::IXX,
+                ts: super::TS,
+            }
+        }
+    }
+    pub fn discrete(x: &[f64; NX], u: &[f64; NU], _sp: &[f64; NSP], p: &Params) -> [f64; NX] {
+        let (t, mphi, mtheta) = (u[0], u[1], u[2]);
+        let h = p.ts;
+        [
+            x[0] + h * x[1],
+            x[1] + h * (x[8].sin() * t - p.ax * x[1]) / p.m,
+            x[2] + h * x[3],
+            x[3] + h * (-x[6].sin() * t - p.ay * x[3]) / p.m,
+            x[4] + h * x[5],
+            x[5] + h * (-p.g + (t - p.az * x[5]) / p.m),
+            x[6] + h * x[7],
+            x[7] + h * (mphi / p.ixx - p.ar * x[7]),
+            x[8] + h * x[9],
+            x[9] + h * (mtheta / p.iyy - p.ar * x[9]),
+        ]
+    }
+    pub fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX] {
+        let h = p.ts;
+        let t = u[0];
+        *a = [[0.0; NX]; NX];
+        *b = [[0.0; NU]; NX];
+        for (i, row) in a.iter_mut().enumerate() {
+            row[i] = 1.0;
+        }
+        a[0][1] = h;
+        a[1][1] = 1.0 - h * p.ax / p.m;
+        a[1][8] = h * x[8].cos() * t / p.m;
+        a[2][3] = h;
+        a[3][3] = 1.0 - h * p.ay / p.m;
+        a[3][6] = -h * x[6].cos() * t / p.m;
+        a[4][5] = h;
+        a[5][5] = 1.0 - h * p.az / p.m;
+        a[6][7] = h;
+        a[7][7] = 1.0 - h * p.ar;
+        a[8][9] = h;
+        a[9][9] = 1.0 - h * p.ar;
+        b[1][0] = h * x[8].sin() / p.m;
+        b[3][0] = -h * x[6].sin() / p.m;
+        b[5][0] = h / p.m;
+        b[7][1] = h / p.ixx;
+        b[9][2] = h / p.iyy;
+        discrete(x, u, sp, p)
+    }
+    pub fn ocp_data(_p: &Params) -> OcpData {
+        OcpData {
+            q: [5.0, 5.0, 80.0],
+            p_term: [5.0, 5.0, 80.0],
+            r: [0.1, 7.0, 7.0],
+            u_ref: [0.0; NU],
+            u_lb: [3.18695, -0.295749, -0.295749],
+            u_ub: [9.56085, 0.295749, 0.295749],
+            x_lb: [-0.2618; NSB],
+            x_ub: [0.2618; NSB],
+            soft: [true; NSB],
+            soft_l1: [1e4; NSB],
+            soft_l2: [1e4; NSB],
+            first_bounded_stage: 2,
+        }
+    }
+    include!("../../../dsl/templates/solver.rs");
+}
+
 /// Deterministic pseudo-random numbers (xorshift64*), no dependency.
 pub struct Rng(pub u64);
 
