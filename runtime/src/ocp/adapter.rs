@@ -8,6 +8,8 @@
 
 use dnmpc_generated as g;
 
+use super::clarabel_qp::DenseQp;
+
 /// Sizes and names of a generated problem.
 #[derive(Clone, Copy, Debug)]
 pub struct ModelInfo {
@@ -134,6 +136,9 @@ pub trait OcpSolver: Send {
     fn reset(&mut self);
     /// One forward-Euler (or declared) step of the prediction model.
     fn discrete(&self, x: &[f64], u: &[f64], stage: &[f64], out: &mut [f64]);
+    /// The condensed QP of the last linearisation (for Clarabel), with the
+    /// generated QP solver's solution `du` and objective.
+    fn condensed_qp(&self) -> (DenseQp, Vec<f64>, f64);
 }
 
 /// Builds a generated module's `Params` from a lookup by parameter name;
@@ -326,6 +331,24 @@ macro_rules! generated_solver {
                 for (o, v) in out.iter_mut().zip(next) {
                     *o = v;
                 }
+            }
+
+            fn condensed_qp(&self) -> (DenseQp, Vec<f64>, f64) {
+                let q = self.solver.condensed_qp();
+                let qp = DenseQp {
+                    h: q.h.as_flattened().to_vec(),
+                    g: q.g.to_vec(),
+                    du_lb: q.du_lb.to_vec(),
+                    du_ub: q.du_ub.to_vec(),
+                    rows: q.rows.iter().map(|r| r.to_vec()).collect(),
+                    row_lb: q.row_lb.to_vec(),
+                    row_ub: q.row_ub.to_vec(),
+                    row_enabled: q.row_enabled.to_vec(),
+                    row_soft: q.row_soft.to_vec(),
+                    slack_l1: q.slack_l1.to_vec(),
+                    slack_l2: q.slack_l2.to_vec(),
+                };
+                (qp, q.du.to_vec(), q.objective)
             }
         }
     };

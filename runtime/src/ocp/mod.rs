@@ -1,7 +1,9 @@
 //! Open-loop optimal control problems: the generated solvers behind one
-//! interface ([`adapter`]) and the `dnmpc ocp solve` command ([`solve`]).
+//! interface ([`adapter`]), Clarabel as the reference QP solver
+//! ([`clarabel_qp`]) and the `dnmpc ocp solve` command ([`solve`]).
 
 pub mod adapter;
+pub mod clarabel_qp;
 pub mod solve;
 
 use std::path::PathBuf;

@@ -1,0 +1,105 @@
+//! The condensed QPs of the generated solvers (the paper's eight models),
+//! solved by their generated dual active-set method, against Clarabel:
+//! the same optimum. After a real-time solve (one SQP iteration) the
+//! solver's condensed QP is exactly the QP it solved, with its solution.
+
+use dnmpc_runtime::ocp::adapter::{self, Mode};
+use dnmpc_runtime::ocp::clarabel_qp::ClarabelQp;
+
+fn spec(name: &str) -> Option<f64> {
+    Some(match name {
+        "g" => 9.806,
+        "m" => 0.65,
+        "Ax" | "Ay" | "Az" | "Ar" => 1e-14,
+        "Jr" => 4e-4,
+        "Ixx" | "Iyy" => 7.5e-3,
+        "Izz" => 1.3e-2,
+        "ts" => 0.05,
+        "gyro_p" => -1.0,
+        "gyro_q" => 1.0,
+        "T_min" => 3.18695,
+        "T_max" => 9.56085,
+        "M_max" => 0.295749,
+        "Mpsi_max" => 0.04172,
+        "tilt_max" | "theta_max" | "phi_max" => 0.2618,
+        "c1" | "c2" => 1e4,
+        "T_ref" => 0.0,
+        n if n.starts_with("q_") || n.starts_with("p_") => 10.0,
+        n if n.starts_with("r_") => 0.5,
+        _ => return None,
+    })
+}
+
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 ^= self.0 << 13;
+        self.0 ^= self.0 >> 7;
+        self.0 ^= self.0 << 17;
+        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    }
+}
+
+#[test]
+fn generated_qps_match_clarabel() {
+    let mut rng = Rng(42);
+    for model in [
+        "Z", "X", "Y", "roll", "pitch", "CNMPC-R", "CNMPC-F", "MPC-PID",
+    ] {
+        let handle = std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn({
+                let seeds: Vec<f64> = (0..400).map(|_| rng.next()).collect();
+                move || {
+                    let mut solver = adapter::by_name(model, &spec).expect("solver");
+                    solver.set_mode(Mode::RealTime);
+                    let info = solver.info();
+                    let mut s = seeds.into_iter().cycle();
+                    let mut compared = 0;
+                    for _ in 0..4 {
+                        solver.reset();
+                        // A state away from the reference, angles near the tilt bound,
+                        // so that bounds become active.
+                        let x0: Vec<f64> = (0..info.nx)
+                            .map(|i| {
+                                let v = s.next().unwrap();
+                                match info.states[i] {
+                                    "phi" | "theta" => 0.2 * v,
+                                    "P" | "Q" | "R" => 0.5 * v,
+                                    _ => 3.0 * v,
+                                }
+                            })
+                            .collect();
+                        let reference: Vec<f64> = (0..(info.n + 1) * info.ny)
+                            .map(|_| 2.0 * s.next().unwrap())
+                            .collect();
+                        let stage = vec![6.0; info.n * info.nsp];
+                        let report = solver.solve(&x0, &reference, &stage);
+                        let (qp, du, objective) = solver.condensed_qp();
+                        let cl = ClarabelQp::new(&qp).solve();
+                        assert!(cl.solved, "{model}: Clarabel did not solve the QP");
+                        let rel = (objective - cl.objective).abs() / cl.objective.abs().max(1.0);
+                        assert!(
+                            rel <= 1e-9,
+                            "{model}: QP objective {objective} vs Clarabel {} ({report:?})",
+                            cl.objective
+                        );
+                        let scale = du.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                        let dmax = du
+                            .iter()
+                            .zip(&cl.du)
+                            .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                        eprintln!("{model}: objective rel. gap {rel:.1e}, max |du - du_clarabel| {dmax:.1e} (scale {scale:.1e})");
+                        // The centralised problems are ill-conditioned along the
+                        // moment inputs (their effect on position is integrated
+                        // three times): the optimum agrees to 1e-3 there.
+                        assert!(dmax <= 1e-3 * scale, "{model}: |du - du_clarabel| = {dmax}");
+                        compared += 1;
+                    }
+                    compared
+                }
+            })
+            .expect("thread");
+        assert_eq!(handle.join().expect("no panic"), 4);
+    }
+}
