@@ -114,12 +114,16 @@ impl RateDivider {
 }
 
 /// Names accepted by [`build`].
-pub const CONTROLLER_NAMES: &[&str] = &["pid"];
+pub const CONTROLLER_NAMES: &[&str] = &["pid", "cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
 
 /// The controller called `name`, configured from `settings`.
 pub fn build(name: &str, settings: &Settings) -> Result<Box<dyn Controller>> {
     match name {
         "pid" => Ok(Box::new(crate::pid::CascadedPid::new(settings))),
+        "cnmpc-f" => Ok(Box::new(crate::controllers::CnmpcF::new(settings)?)),
+        "cnmpc-r" => Ok(Box::new(crate::controllers::CnmpcR::new(settings)?)),
+        "dnmpc" => Ok(Box::new(crate::controllers::Dnmpc::new(settings)?)),
+        "mpc-pid" => Ok(Box::new(crate::controllers::MpcPid::new(settings)?)),
         _ => Err(Error::UnknownController {
             name: name.to_string(),
             allowed: CONTROLLER_NAMES.join(", "),

@@ -20,6 +20,7 @@
 pub mod cli;
 pub mod codegen;
 pub mod controller;
+pub mod controllers;
 pub mod error;
 pub mod metrics;
 pub mod ocp;

@@ -42,6 +42,14 @@ pub struct Settings {
     pub scenario: Scenarios,
     /// Simulation-loop options.
     pub sim: Sim,
+    /// CNMPC-F: the centralised MPC on the full model (4) (Table 2).
+    pub cnmpc_f: CnmpcFSettings,
+    /// CNMPC-R: the centralised MPC on the reduced model (15) (Table 2).
+    pub cnmpc_r: CnmpcRSettings,
+    /// DNMPC: the five agents of (16) (Table 2, Figure 3).
+    pub dnmpc: DnmpcSettings,
+    /// MPC-PID: the MPC on the translational rows of (15) over the attitude PID.
+    pub mpc_pid: MpcPidSettings,
 }
 
 /// Table 1 of the paper, plus the thrust-to-weight ratio that fixes `w_max`.
@@ -171,6 +179,20 @@ pub struct Constraints {
     pub slack_c1: f64,
     /// Quadratic penalty `c2` of the soft tilt bound.
     pub slack_c2: f64,
+    /// Where the tilt is a state of an MPC (CNMPC-F, CNMPC-R, roll and pitch
+    /// agents): soft (slack with penalty `c1 s + c2 s^2`) or hard bound.
+    pub tilt_bound: TiltBound,
+}
+
+/// Soft or hard tilt bound on the MPCs whose state holds the angles.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum TiltBound {
+    /// A slack `s_k >= 0` with penalty `c1 s_k + c2 s_k^2` (SPEC default).
+    #[default]
+    Soft,
+    /// A hard state bound (may make the OCP infeasible after an overshoot).
+    Hard,
 }
 
 impl Default for Constraints {
@@ -184,6 +206,7 @@ impl Default for Constraints {
             max_tilt: 0.2618,
             slack_c1: 1e4,
             slack_c2: 1e4,
+            tilt_bound: TiltBound::Soft,
         }
     }
 }
@@ -196,6 +219,15 @@ pub struct Mpc {
     pub horizon: u32,
     /// Sampling time `Ts` (s).
     pub ts: f64,
+    /// Form of the input term of the cost (13).
+    pub cost: CostForm,
+    /// Discretisation of the prediction models.
+    pub discretization: Discretization,
+    /// Converged or real-time (one SQP iteration) solves.
+    pub solver_mode: SolverMode,
+    /// First stage `k` of the state (tilt) bounds; 0 = the generated
+    /// model's `FIRST_BOUNDED_STAGE` (2 under forward Euler).
+    pub tilt_first_stage: u32,
 }
 
 impl Default for Mpc {
@@ -203,6 +235,177 @@ impl Default for Mpc {
         Mpc {
             horizon: 40,
             ts: 0.05,
+            cost: CostForm::Paper,
+            discretization: Discretization::Euler,
+            solver_mode: SolverMode::Converged,
+            tilt_first_stage: 0,
+        }
+    }
+}
+
+/// The input term of the cost (13).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum CostForm {
+    /// `||u_k||^2_R`, the absolute input as the paper penalises it
+    /// (`u_ref = 0`).
+    #[default]
+    Paper,
+    /// `||u_k - u_ref||^2_R` with `u_ref` the hover thrust `m g` for `T`
+    /// (0 for moments and angles).
+    Deviation,
+}
+
+/// Discretisation of the prediction models (SPEC "Discretisation").
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Discretization {
+    /// Forward Euler, as (15)/(16) are printed (default).
+    #[default]
+    Euler,
+    /// One RK4 step under zero-order hold (needs RK4 declarations of the
+    /// generated models, not generated yet: rejected by the MPCs).
+    Rk4,
+}
+
+/// How far each MPC solve iterates.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum SolverMode {
+    /// SQP to KKT residuals below 1e-8 (default).
+    #[default]
+    Converged,
+    /// One SQP iteration per solve (real-time iteration).
+    RealTime,
+}
+
+/// Sign convention of the gyroscopic term in CNMPC-F's prediction model.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum GyroscopicModel {
+    /// The plant's reading, `plant.gyroscopic_sign` (default).
+    #[default]
+    Plant,
+    /// `-Jr wT Q` in the P row, `+Jr wT P` in the Q row.
+    Standard,
+    /// As printed in (4): a minus in both rows.
+    Printed,
+}
+
+/// CNMPC-F's weights (Table 2, our reading) and options.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CnmpcFSettings {
+    /// Stage weights `Q` on `(x, y, z)`, cost (13).
+    pub q: [f64; 3],
+    /// Terminal weights `P` on `(x, y, z)`.
+    pub p: [f64; 3],
+    /// Input weights `R` on `(T, Mphi, Mtheta, Mpsi)`.
+    pub r: [f64; 4],
+    /// Yaw weight on `psi` in `Q` and `P` (0 as printed: no yaw control).
+    pub q_psi: f64,
+    /// Sign convention of the gyroscopic term of the prediction model.
+    pub gyroscopic_sign: GyroscopicModel,
+}
+
+impl Default for CnmpcFSettings {
+    fn default() -> Self {
+        CnmpcFSettings {
+            q: [15.0, 15.0, 150.0],
+            p: [15.0, 15.0, 150.0],
+            r: [0.5, 8.0, 8.0, 0.01],
+            q_psi: 0.0,
+            gyroscopic_sign: GyroscopicModel::Plant,
+        }
+    }
+}
+
+/// CNMPC-R's weights (Table 2, our reading).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CnmpcRSettings {
+    /// Stage weights `Q` on `(x, y, z)`, cost (13).
+    pub q: [f64; 3],
+    /// Terminal weights `P` on `(x, y, z)`.
+    pub p: [f64; 3],
+    /// Input weights `R` on `(T, Mphi, Mtheta)`.
+    pub r: [f64; 3],
+}
+
+impl Default for CnmpcRSettings {
+    fn default() -> Self {
+        CnmpcRSettings {
+            q: [5.0, 5.0, 80.0],
+            p: [5.0, 5.0, 80.0],
+            r: [0.1, 7.0, 7.0],
+        }
+    }
+}
+
+/// DNMPC's agent weights (Table 2, our reading) and threading.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DnmpcSettings {
+    /// Z agent (16a)-(16b): `[Q, P, R]` on `z` and `T`.
+    pub z: [f64; 3],
+    /// X agent (16c)-(16d): `[Q, P, R]` on `x` and `theta`.
+    pub x: [f64; 3],
+    /// Y agent (16e)-(16f): `[Q, P, R]` on `y` and `phi`.
+    pub y: [f64; 3],
+    /// Roll agent (16g)-(16h): `[Q, P, R]` on `phi` and `Mphi`.
+    pub roll: [f64; 3],
+    /// Pitch agent (16i)-(16j): `[Q, P, R]` on `theta` and `Mtheta`.
+    pub pitch: [f64; 3],
+    /// Run Y and roll on a second, persistent worker thread while X and
+    /// pitch run on the caller's (bit-identical results).
+    pub threads: bool,
+}
+
+impl Default for DnmpcSettings {
+    fn default() -> Self {
+        DnmpcSettings {
+            z: [10.0, 10.0, 0.09],
+            x: [35.0, 35.0, 50.0],
+            y: [35.0, 35.0, 50.0],
+            roll: [200.0, 200.0, 20.0],
+            pitch: [200.0, 200.0, 20.0],
+            threads: true,
+        }
+    }
+}
+
+/// Which attitude-PID gains MPC-PID flies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum PidGainsChoice {
+    /// The `[attitude_pid]` section (default 400, 0.1, 36).
+    #[default]
+    Tuned,
+    /// The paper's printed 25, 0.1, 15 (unstable in this cascade, SPEC).
+    Printed,
+}
+
+/// MPC-PID's weights (Table 2, our reading) and its attitude PID.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct MpcPidSettings {
+    /// Stage weights `Q` on `(x, y, z)`, cost (13).
+    pub q: [f64; 3],
+    /// Terminal weights `P` on `(x, y, z)`.
+    pub p: [f64; 3],
+    /// Input weights `R` on `(T, phi_d, theta_d)`.
+    pub r: [f64; 3],
+    /// Attitude PID gains: `tuned` (`[attitude_pid]`) or `printed`.
+    pub pid_gains: PidGainsChoice,
+}
+
+impl Default for MpcPidSettings {
+    fn default() -> Self {
+        MpcPidSettings {
+            q: [10.0, 10.0, 10.0],
+            p: [10.0, 10.0, 10.0],
+            r: [0.09, 0.09, 0.09],
+            pid_gains: PidGainsChoice::Tuned,
         }
     }
 }
@@ -468,6 +671,33 @@ pub const FIELD_DOCS: &[(&str, &str)] = &[
     ("mpc", "Common to every MPC configuration (section 5)."),
     ("mpc.horizon", "prediction horizon N (stages), cost (13); >= 1"),
     ("mpc.ts", "sampling time Ts (s); a multiple of plant.dt"),
+    ("mpc.cost", "input term of cost (13): \"paper\" (||u||^2_R, u_ref = 0) or \"deviation\" (||u - u_ref||^2_R, u_ref = m g for T)"),
+    ("mpc.discretization", "prediction models (15)/(16): \"euler\" (as printed) or \"rk4\" (not generated yet: rejected by the MPC controllers)"),
+    ("mpc.solver_mode", "\"converged\" (SQP to KKT residuals 1e-8) or \"real-time\" (one SQP iteration per solve)"),
+    ("mpc.tilt_first_stage", "first stage k of the tilt state bounds (-); 0 = the generated default (2 under Euler: phi_1 does not depend on any input); <= N"),
+    ("constraints.tilt_bound", "tilt bound where the angle is an MPC state (CNMPC-F, CNMPC-R, roll and pitch agents): \"soft\" (slack, penalty c1 s + c2 s^2) or \"hard\""),
+    ("cnmpc_f", "CNMPC-F: centralised NMPC on the full model (4), inputs T, Mphi, Mtheta, Mpsi; cost (13), weights of Table 2 (our reading). wT of the gyroscopic term is held over the horizon at the value of the rotor speeds applied last step (the last command through the inverse allocation (5) and the plant's clipping)."),
+    ("cnmpc_f.q", "stage weights Q on [x, y, z] (1/m^2), cost (13); >= 0"),
+    ("cnmpc_f.p", "terminal weights P on [x, y, z] (1/m^2), cost (13); >= 0"),
+    ("cnmpc_f.r", "input weights R on [T, Mphi, Mtheta, Mpsi] (1/N^2, 1/(N m)^2), cost (13); > 0"),
+    ("cnmpc_f.q_psi", "yaw weight on psi in Q and P (1/rad^2), cost (13); 0 as printed (no yaw control); >= 0"),
+    ("cnmpc_f.gyroscopic_sign", "gyroscopic term of the prediction model (4): \"plant\" (as plant.gyroscopic_sign), \"standard\" (gyro_p = -1, gyro_q = +1) or \"printed\" (-1, -1)"),
+    ("cnmpc_r", "CNMPC-R: centralised NMPC on the reduced model (15), state x U y V z W phi P theta Q, inputs T, Mphi, Mtheta (Mpsi = 0); cost (13), Table 2 (our reading)."),
+    ("cnmpc_r.q", "stage weights Q on [x, y, z] (1/m^2), cost (13); >= 0"),
+    ("cnmpc_r.p", "terminal weights P on [x, y, z] (1/m^2), cost (13); >= 0"),
+    ("cnmpc_r.r", "input weights R on [T, Mphi, Mtheta] (1/N^2, 1/(N m)^2), cost (13); > 0"),
+    ("dnmpc", "DNMPC: five agents (16), Figure 3: Z first, its thrust plan T_0..T_{N-1} is the stage parameter of X and Y; X's theta plan and Y's phi plan are the references of pitch and roll (Mpsi = 0). Each agent [Q, P, R] of cost (13), Table 2 (our reading)."),
+    ("dnmpc.z", "Z agent (16a)-(16b): [Q, P, R] on z (1/m^2) and T (1/N^2); Q, P >= 0, R > 0"),
+    ("dnmpc.x", "X agent (16c)-(16d): [Q, P, R] on x (1/m^2) and theta (1/rad^2); Q, P >= 0, R > 0"),
+    ("dnmpc.y", "Y agent (16e)-(16f): [Q, P, R] on y (1/m^2) and phi (1/rad^2); Q, P >= 0, R > 0"),
+    ("dnmpc.roll", "roll agent (16g)-(16h): [Q, P, R] on phi (1/rad^2) and Mphi (1/(N m)^2); Q, P >= 0, R > 0"),
+    ("dnmpc.pitch", "pitch agent (16i)-(16j): [Q, P, R] on theta (1/rad^2) and Mtheta (1/(N m)^2); Q, P >= 0, R > 0"),
+    ("dnmpc.threads", "true: Y and roll run on one persistent worker thread beside X and pitch (bit-identical to false, sequential)"),
+    ("mpc_pid", "MPC-PID: NMPC at mpc.ts on the translational rows of (15), inputs T, phi_d, theta_d (hard tilt bound), over the attitude PID at attitude_pid.period (Mpsi = 0); Table 2 (our reading)."),
+    ("mpc_pid.q", "stage weights Q on [x, y, z] (1/m^2), cost (13); >= 0"),
+    ("mpc_pid.p", "terminal weights P on [x, y, z] (1/m^2), cost (13); >= 0"),
+    ("mpc_pid.r", "input weights R on [T, phi_d, theta_d] (1/N^2, 1/rad^2), cost (13); > 0"),
+    ("mpc_pid.pid_gains", "attitude PID gains: \"tuned\" (the [attitude_pid] section, default 400, 0.1, 36) or \"printed\" (the paper's 25, 0.1, 15: unstable in this cascade, SPEC)"),
     ("attitude_pid", "Attitude PID, M = I (KP e + KI int e + KD de/dt), derivative on the measured rate; printed gains 25, 0.1, 15 are unstable (SPEC)."),
     ("attitude_pid.kp", "proportional gain KP (1/s^2)"),
     ("attitude_pid.ki", "integral gain KI (1/s^3)"),
@@ -849,6 +1079,56 @@ impl Settings {
             "attitude_pid.period",
             self.attitude_pid.period,
         )?;
+        self.validate_mpc_weights()?;
+        if self.mpc.tilt_first_stage > self.mpc.horizon {
+            return Err(Error::invalid(
+                "mpc.tilt_first_stage",
+                format!(
+                    "got {}; allowed: 0 (the generated default) to mpc.horizon = {}",
+                    self.mpc.tilt_first_stage, self.mpc.horizon
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The weights of the MPC sections: `Q`, `P` finite and `>= 0`, `R`
+    /// finite and `> 0` (the condensed Hessian of (13) must be positive
+    /// definite).
+    fn validate_mpc_weights(&self) -> Result<()> {
+        let weights = |key: &str, v: &[f64], r_from: usize| -> Result<()> {
+            for (i, w) in v.iter().enumerate() {
+                if i >= r_from {
+                    positive(&format!("{key}[{i}]"), *w)?;
+                } else {
+                    non_negative(&format!("{key}[{i}]"), *w)?;
+                }
+            }
+            Ok(())
+        };
+        let f = &self.cnmpc_f;
+        weights("cnmpc_f.q", &f.q, 3)?;
+        weights("cnmpc_f.p", &f.p, 3)?;
+        weights("cnmpc_f.r", &f.r, 0)?;
+        non_negative("cnmpc_f.q_psi", f.q_psi)?;
+        let r = &self.cnmpc_r;
+        weights("cnmpc_r.q", &r.q, 3)?;
+        weights("cnmpc_r.p", &r.p, 3)?;
+        weights("cnmpc_r.r", &r.r, 0)?;
+        let d = &self.dnmpc;
+        for (key, v) in [
+            ("dnmpc.z", &d.z),
+            ("dnmpc.x", &d.x),
+            ("dnmpc.y", &d.y),
+            ("dnmpc.roll", &d.roll),
+            ("dnmpc.pitch", &d.pitch),
+        ] {
+            weights(key, v, 2)?;
+        }
+        let m = &self.mpc_pid;
+        weights("mpc_pid.q", &m.q, 3)?;
+        weights("mpc_pid.p", &m.p, 3)?;
+        weights("mpc_pid.r", &m.r, 0)?;
         Ok(())
     }
 

@@ -1,0 +1,164 @@
+//! CNMPC-F: one centralised NMPC on the full dynamics (4) (12 states;
+//! inputs `T, Mphi, Mtheta, Mpsi`), cost (13) with Table 2's weights (our
+//! reading, `[cnmpc_f]`).
+//!
+//! The gyroscopic term needs `wT = -w1 + w2 - w3 + w4`, which the model
+//! holds over the horizon at its measured value (SPEC: our choice). The
+//! [`Controller`] interface does not pass the rotor speeds, so the
+//! controller recomputes the speeds the plant applied over the last
+//! interval from its own last command, through the inverse of the
+//! allocation (5) and the plant's clipping `w_i^2 in [0, w_max^2]` (the
+//! same arithmetic as [`crate::plant::Plant::rotor_speeds`]); at reset the
+//! command is the hover wrench, `wT = 0`.
+
+use dnmpc_generated::cnmpc_f as g;
+
+use super::common::{fill_reference, mpc_agent, on_big_stack, MpcSetup, N};
+use crate::controller::{ControlOutput, Controller, SolveInfo};
+use crate::error::Result;
+use crate::pid::wrap_angle;
+use crate::plant::Allocation;
+use crate::scenario::{RefSample, Reference};
+use crate::settings::{GyroscopicModel, GyroscopicSign, Settings};
+use crate::state::{wrench::Wrench, State, PSI};
+
+mpc_agent!(
+    /// The generated CNMPC-F solver (model (4)) with its fallback plan.
+    CnmpcFAgent,
+    cnmpc_f
+);
+
+/// The CNMPC-F controller (`--controller cnmpc-f`).
+pub struct CnmpcF {
+    agent: Box<CnmpcFAgent>,
+    setup: MpcSetup,
+    allocation: Allocation,
+    last_wrench: Wrench,
+    preview: [RefSample; N + 1],
+    reference: [[f64; g::NY]; N + 1],
+    stage: [[f64; g::NSP]; N],
+}
+
+impl CnmpcF {
+    /// CNMPC-F configured from `[cnmpc_f]`, `[mpc]`, `[constraints]` and
+    /// the quadrotor's parameters.
+    pub fn new(s: &Settings) -> Result<CnmpcF> {
+        let setup = MpcSetup::new(s)?;
+        let q = &s.quadrotor;
+        let c = &s.cnmpc_f;
+        let printed = match c.gyroscopic_sign {
+            GyroscopicModel::Plant => s.plant.gyroscopic_sign == GyroscopicSign::Printed,
+            GyroscopicModel::Standard => false,
+            GyroscopicModel::Printed => true,
+        };
+        let (t_min, t_max) = setup.thrust_bounds();
+        let params = g::Params {
+            g: q.g,
+            m: q.m,
+            Ax: q.ax,
+            Ay: q.ay,
+            Az: q.az,
+            Ar: q.ar,
+            Jr: q.jr,
+            Ixx: q.ixx,
+            Iyy: q.iyy,
+            Izz: q.izz,
+            gyro_p: -1.0,
+            gyro_q: if printed { -1.0 } else { 1.0 },
+            ts: setup.ts,
+            q_x: c.q[0],
+            q_y: c.q[1],
+            q_z: c.q[2],
+            q_psi: c.q_psi,
+            p_x: c.p[0],
+            p_y: c.p[1],
+            p_z: c.p[2],
+            p_psi: c.q_psi,
+            r_T: c.r[0],
+            r_Mphi: c.r[1],
+            r_Mtheta: c.r[2],
+            r_Mpsi: c.r[3],
+            T_ref: setup.t_ref,
+            T_min: t_min,
+            T_max: t_max,
+            M_max: setup.moment_max(),
+            Mpsi_max: setup.yaw_moment_max(),
+            tilt_max: setup.tilt_max,
+            c1: setup.c1,
+            c2: setup.c2,
+        };
+        let hover = [setup.derived.hover_thrust, 0.0, 0.0, 0.0];
+        let agent = on_big_stack(move || CnmpcFAgent::new(params, &setup, hover));
+        Ok(CnmpcF {
+            agent,
+            setup,
+            allocation: Allocation::new(setup.derived.b, setup.derived.d, q.l),
+            last_wrench: hover,
+            preview: [RefSample::default(); N + 1],
+            reference: [[0.0; g::NY]; N + 1],
+            stage: [[0.0; g::NSP]; N],
+        })
+    }
+
+    /// `wT = -w1 + w2 - w3 + w4` (rad/s) of the rotor speeds the plant
+    /// applied for the last command (inverse allocation (5), clipping).
+    fn measured_wt(&self) -> f64 {
+        let w2max = self.setup.derived.w_max * self.setup.derived.w_max;
+        let w = self.allocation.squared_speeds(self.last_wrench).map(|s| {
+            if s.is_nan() {
+                0.0
+            } else {
+                s.clamp(0.0, w2max).sqrt()
+            }
+        });
+        -w[0] + w[1] - w[2] + w[3]
+    }
+}
+
+impl Controller for CnmpcF {
+    fn name(&self) -> &str {
+        "cnmpc-f"
+    }
+
+    fn period(&self) -> f64 {
+        self.setup.ts
+    }
+
+    fn reset(&mut self, _t0: f64, _state: &State) {
+        self.agent.reset();
+        self.last_wrench = [self.setup.derived.hover_thrust, 0.0, 0.0, 0.0];
+    }
+
+    fn step(&mut self, t: f64, x: &State, reference: &dyn Reference) -> ControlOutput {
+        reference.preview(t, self.setup.ts, &mut self.preview);
+        // the yaw reference unwrapped next to the measured heading, so that a
+        // yaw weight turns the short way
+        let psi = x[PSI];
+        let preview = &self.preview;
+        fill_reference(&mut self.reference, |k| {
+            let r = &preview[k];
+            [
+                r.position[0],
+                r.position[1],
+                r.position[2],
+                psi + wrap_angle(r.psi - psi),
+            ]
+        });
+        let wt = self.measured_wt();
+        for s in self.stage.iter_mut() {
+            *s = [wt];
+        }
+        let out = self.agent.solve(x, &self.reference, &self.stage);
+        let wrench = self.setup.derived.clamp_to_box(self.agent.plan()[0]);
+        self.last_wrench = wrench;
+        ControlOutput {
+            wrench,
+            solve: Some(SolveInfo {
+                time: out.time,
+                critical_path: out.time,
+                iterations: out.iterations,
+                status: out.status,
+            }),
+        }
+    }
+}

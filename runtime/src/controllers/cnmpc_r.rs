@@ -1,0 +1,111 @@
+//! CNMPC-R: one centralised NMPC on the reduced, decoupled model (15)
+//! (state `x U y V z W phi P theta Q`; inputs `T, Mphi, Mtheta`; no yaw
+//! control, `Mpsi = 0`, assumption 7), cost (13) with Table 2's weights
+//! (our reading, `[cnmpc_r]`).
+
+use dnmpc_generated::cnmpc_r as g;
+
+use super::common::{fill_reference, mpc_agent, on_big_stack, MpcSetup, N};
+use crate::controller::{ControlOutput, Controller, SolveInfo};
+use crate::error::Result;
+use crate::scenario::{RefSample, Reference};
+use crate::settings::Settings;
+use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
+
+mpc_agent!(
+    /// The generated CNMPC-R solver (model (15)) with its fallback plan.
+    CnmpcRAgent,
+    cnmpc_r
+);
+
+/// The CNMPC-R controller (`--controller cnmpc-r`).
+pub struct CnmpcR {
+    agent: Box<CnmpcRAgent>,
+    setup: MpcSetup,
+    preview: [RefSample; N + 1],
+    reference: [[f64; g::NY]; N + 1],
+    stage: [[f64; g::NSP]; N],
+}
+
+impl CnmpcR {
+    /// CNMPC-R configured from `[cnmpc_r]`, `[mpc]`, `[constraints]` and the
+    /// quadrotor's parameters.
+    pub fn new(s: &Settings) -> Result<CnmpcR> {
+        let setup = MpcSetup::new(s)?;
+        let q = &s.quadrotor;
+        let c = &s.cnmpc_r;
+        let (t_min, t_max) = setup.thrust_bounds();
+        let params = g::Params {
+            g: q.g,
+            m: q.m,
+            Ax: q.ax,
+            Ay: q.ay,
+            Az: q.az,
+            Ar: q.ar,
+            Ixx: q.ixx,
+            Iyy: q.iyy,
+            ts: setup.ts,
+            q_x: c.q[0],
+            q_y: c.q[1],
+            q_z: c.q[2],
+            p_x: c.p[0],
+            p_y: c.p[1],
+            p_z: c.p[2],
+            r_T: c.r[0],
+            r_Mphi: c.r[1],
+            r_Mtheta: c.r[2],
+            T_ref: setup.t_ref,
+            T_min: t_min,
+            T_max: t_max,
+            M_max: setup.moment_max(),
+            tilt_max: setup.tilt_max,
+            c1: setup.c1,
+            c2: setup.c2,
+        };
+        let hover = [setup.derived.hover_thrust, 0.0, 0.0];
+        let agent = on_big_stack(move || CnmpcRAgent::new(params, &setup, hover));
+        Ok(CnmpcR {
+            agent,
+            setup,
+            preview: [RefSample::default(); N + 1],
+            reference: [[0.0; g::NY]; N + 1],
+            stage: [[0.0; g::NSP]; N],
+        })
+    }
+}
+
+impl Controller for CnmpcR {
+    fn name(&self) -> &str {
+        "cnmpc-r"
+    }
+
+    fn period(&self) -> f64 {
+        self.setup.ts
+    }
+
+    fn reset(&mut self, _t0: f64, _state: &State) {
+        self.agent.reset();
+    }
+
+    fn step(&mut self, t: f64, x: &State, reference: &dyn Reference) -> ControlOutput {
+        reference.preview(t, self.setup.ts, &mut self.preview);
+        let preview = &self.preview;
+        fill_reference(&mut self.reference, |k| preview[k].position);
+        // the state of (15), in its order
+        let x0 = [
+            x[X], x[U], x[Y], x[V], x[Z], x[W], x[PHI], x[P], x[THETA], x[Q],
+        ];
+        let out = self.agent.solve(&x0, &self.reference, &self.stage);
+        let u = self.agent.plan()[0];
+        let wrench = self.setup.derived.clamp_to_box([u[0], u[1], u[2], 0.0]);
+        ControlOutput {
+            wrench,
+            solve: Some(SolveInfo {
+                time: out.time,
+                critical_path: out.time,
+                iterations: out.iterations,
+                status: out.status,
+            }),
+        }
+    }
+}

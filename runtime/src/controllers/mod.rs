@@ -1,0 +1,27 @@
+//! The paper's four MPC configurations (section 5, Table 2) on the
+//! generated solvers: [`cnmpc_f::CnmpcF`] (full model (4)),
+//! [`cnmpc_r::CnmpcR`] (reduced model (15)), [`dnmpc::Dnmpc`] (the five
+//! agents of (16), Figure 3) and [`mpc_pid::MpcPid`] (MPC on the
+//! translational rows of (15) over the attitude PID).
+//!
+//! Each is configured from its settings section (`[cnmpc_f]`, `[cnmpc_r]`,
+//! `[dnmpc]`, `[mpc_pid]`: the weights of Table 2 in SPEC.md's reading) and
+//! the shared `[mpc]` (horizon, `Ts`, cost form, discretisation, solver
+//! mode, first bounded stage) and `[constraints]` (input set, tilt bound,
+//! soft or hard, `c1`, `c2`) sections; [`common::MpcSetup`] reads those and
+//! rejects what the generated solvers do not support. Every MPC sees the
+//! reference preview `r_k = ref(t + k Ts)`, `k = 0..N`, and the measured
+//! full state, of which it takes its model's components. Solving allocates
+//! nothing: the solvers are boxed at set-up and every buffer is a fixed
+//! array.
+
+pub mod cnmpc_f;
+pub mod cnmpc_r;
+pub mod common;
+pub mod dnmpc;
+pub mod mpc_pid;
+
+pub use cnmpc_f::CnmpcF;
+pub use cnmpc_r::CnmpcR;
+pub use dnmpc::Dnmpc;
+pub use mpc_pid::MpcPid;

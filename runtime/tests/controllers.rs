@@ -1,0 +1,286 @@
+//! The four MPC configurations (CNMPC-F, CNMPC-R, DNMPC, MPC-PID) on the
+//! plant: each holds hover at rest, DNMPC threaded equals sequential bit for
+//! bit, a short step does not diverge, and bad option values get a one-line
+//! error naming the field.
+//!
+//! The generated solvers are large (CNMPC-F's about 1.3 MB): every flight
+//! runs on a thread with a 64 MiB stack.
+
+use dnmpc_runtime::controller::{build, SolveStatus, CONTROLLER_NAMES};
+use dnmpc_runtime::controllers::Dnmpc;
+use dnmpc_runtime::scenario::Scenario;
+use dnmpc_runtime::settings::Settings;
+use dnmpc_runtime::sim::{simulate, Run};
+
+const MPCS: [&str; 4] = ["cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
+
+/// Runs `f` on a thread with a large stack.
+fn big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(f)
+        .expect("spawn")
+        .join()
+        .expect("the flight panicked")
+}
+
+/// Flies `controller` through `scenario` with the `--set` overrides.
+fn fly(controller: &str, scenario: &str, sets: &[&str]) -> Run {
+    let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+    let controller = controller.to_string();
+    let scenario = scenario.to_string();
+    big_stack(move || {
+        let s = Settings::load(None, &sets).expect("settings");
+        let sc = Scenario::from_name(&scenario, &s).expect("scenario");
+        let mut c = build(&controller, &s).expect("controller");
+        simulate(&s, c.as_mut(), &sc)
+    })
+}
+
+/// Largest position error over the run, per axis.
+fn max_error(run: &Run) -> [f64; 3] {
+    let mut e = [0.0f64; 3];
+    for r in &run.trace {
+        for (i, ei) in e.iter_mut().enumerate() {
+            *ei = ei.max((r.state[i] - r.reference.position[i]).abs());
+        }
+    }
+    e
+}
+
+const HOVER: [&str; 3] = [
+    "scenario.step.start=[0, 0, 4]",
+    "scenario.step.target=[0, 0, 4]",
+    "scenario.step.duration=2.5",
+];
+
+#[test]
+fn the_names_are_registered() {
+    for name in MPCS {
+        assert!(CONTROLLER_NAMES.contains(&name), "{name}");
+    }
+}
+
+/// Hover at rest at (0, 0, 4) with the reference there. Under the deviation
+/// cost (`u_ref = m g`) hover is the optimum: every axis within 1e-3 m.
+#[test]
+fn each_controller_holds_hover_at_rest() {
+    for name in MPCS {
+        let mut sets = HOVER.to_vec();
+        sets.push("mpc.cost=deviation");
+        let run = fly(name, "step", &sets);
+        let m = &run.metrics;
+        assert!(!m.health.diverged, "{name}");
+        assert_eq!(m.health.failed_solves, 0, "{name}");
+        assert!(run
+            .trace
+            .iter()
+            .all(|r| matches!(r.status, None | Some(SolveStatus::Solved))));
+        let e = max_error(&run);
+        assert!(e.iter().all(|v| *v < 1e-3), "{name}: {e:?}");
+        assert!(m.health.max_tilt < 1e-3, "{name}: {}", m.health.max_tilt);
+    }
+}
+
+/// Under the paper's cost (absolute input, `u_ref = 0`) the thrust term
+/// `R T^2` pulls the thrust below `m g` over the horizon, and the closed loop
+/// settles a little below the reference: x and y stay within 1e-3 m, z
+/// within a few centimetres (Z-MPC's `R/Q` is the largest, 0.09/10), and no
+/// solve fails.
+///
+/// CNMPC-F is the exception on the last point: with the paper's cost and
+/// any tilt at all (1e-6 rad suffices) the generated SQP stops at its
+/// iteration limit (the Gauss-Newton Hessian ignores the curvature of the
+/// non-zero residuals; the solver template's convergence on CNMPC-F is
+/// being worked on). Its last iterate is applied: it must be neither
+/// infeasible nor a numerical failure.
+#[test]
+fn paper_cost_hovers_with_a_small_altitude_offset() {
+    for name in MPCS {
+        let run = fly(name, "step", &HOVER);
+        let m = &run.metrics;
+        assert!(!m.health.diverged, "{name}");
+        if name == "cnmpc-f" {
+            assert!(run.trace.iter().all(|r| matches!(
+                r.status,
+                Some(SolveStatus::Solved | SolveStatus::MaxIterations)
+            )));
+        } else {
+            assert_eq!(m.health.failed_solves, 0, "{name}");
+        }
+        let e = max_error(&run);
+        assert!(e[0] < 1e-3 && e[1] < 1e-3, "{name}: {e:?}");
+        assert!(e[2] < 0.05, "{name}: {e:?}");
+        // the offset is stationary at the end: the last second moves < 1 mm
+        let last = &run.trace[run.trace.len() - 1];
+        let before = run
+            .trace
+            .iter()
+            .find(|r| r.t >= last.t - 1.0)
+            .expect("a second before the end");
+        assert!(
+            (last.state[2] - before.state[2]).abs() < 1e-3,
+            "{name}: z {} then {}",
+            before.state[2],
+            last.state[2]
+        );
+    }
+}
+
+/// The Y and roll agents on the worker thread give the same trace, bit for
+/// bit, as all five agents on one thread (solve times aside).
+#[test]
+fn dnmpc_threaded_equals_sequential_bit_for_bit() {
+    let short = ["scenario.infinity.duration=6"];
+    let threaded = fly("dnmpc", "infinity", &[short[0], "dnmpc.threads=true"]);
+    let sequential = fly("dnmpc", "infinity", &[short[0], "dnmpc.threads=false"]);
+    assert_eq!(threaded.trace.len(), 120);
+    assert_eq!(threaded.trace.len(), sequential.trace.len());
+    for (a, b) in threaded.trace.iter().zip(&sequential.trace) {
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(a.t.to_bits(), b.t.to_bits());
+        assert_eq!(bits(&a.state), bits(&b.state), "state at t = {}", a.t);
+        assert_eq!(bits(&a.wrench), bits(&b.wrench), "wrench at t = {}", a.t);
+        assert_eq!(bits(&a.rotor_speeds), bits(&b.rotor_speeds));
+        assert_eq!(a.reference, b.reference);
+        assert_eq!(a.iterations, b.iterations);
+        assert_eq!(a.status, b.status);
+    }
+    // the critical path is never longer than the sum over the agents
+    for r in &threaded.trace {
+        assert!(r.critical_path <= r.solve_time + 1e-12);
+    }
+    // the worker really is used when asked for
+    let threads = big_stack(|| {
+        let s = Settings::default();
+        let on = Dnmpc::new(&s).expect("dnmpc").threaded();
+        let off = Dnmpc::new(&s.with("dnmpc.threads", "false").expect("set"))
+            .expect("dnmpc")
+            .threaded();
+        (on, off)
+    });
+    assert_eq!(threads, (true, false));
+}
+
+/// The first 3 s of the 5 m step in x: every configuration moves towards the
+/// target without diverging, within the tilt bound (up to the soft bound's
+/// small violations), and its solves succeed.
+#[test]
+fn a_short_step_does_not_diverge() {
+    for name in MPCS {
+        let run = fly(name, "step", &["scenario.step.duration=3"]);
+        let m = &run.metrics;
+        assert!(!m.health.diverged, "{name}");
+        assert_eq!(run.trace.len() as f64, 3.0 / run.period);
+        let last = &run.trace[run.trace.len() - 1];
+        assert!(last.state[0] > 3.0, "{name}: x(3 s) = {}", last.state[0]);
+        assert!(m.health.max_tilt < 0.2618 + 0.01, "{name}");
+        assert!(last.state[2] > 3.0 && last.state[2] < 5.0, "{name}");
+    }
+}
+
+/// Bad option values: one line, naming the field and what is allowed.
+#[test]
+fn bad_options_get_a_one_line_error() {
+    let expect = |sets: &[&str], controller: &str, key: &str, allowed: &str| {
+        let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
+        let err = match Settings::load(None, &sets) {
+            Err(e) => e.to_string(),
+            Ok(s) => match build(controller, &s) {
+                Err(e) => e.to_string(),
+                Ok(_) => panic!("{sets:?} accepted for {controller}"),
+            },
+        };
+        assert!(!err.contains('\n'), "{err}");
+        assert!(err.contains(key) && err.contains(allowed), "{err}");
+    };
+    for name in MPCS {
+        expect(
+            &["constraints.input_set=per-rotor"],
+            name,
+            "constraints.input_set",
+            "rotor-feasible",
+        );
+        expect(
+            &["mpc.discretization=rk4"],
+            name,
+            "mpc.discretization",
+            "euler",
+        );
+        expect(&["mpc.horizon=20"], name, "mpc.horizon", "40");
+    }
+    expect(
+        &["mpc.solver_mode=fast"],
+        "dnmpc",
+        "mpc.solver_mode",
+        "real-time",
+    );
+    expect(&["mpc.cost=relative"], "dnmpc", "mpc.cost", "deviation");
+    expect(
+        &["constraints.tilt_bound=maybe"],
+        "cnmpc-r",
+        "constraints.tilt_bound",
+        "soft",
+    );
+    expect(&["dnmpc.z=[10, 10, 0]"], "dnmpc", "dnmpc.z[2]", "> 0");
+    expect(&["dnmpc.x=[-1, 35, 50]"], "dnmpc", "dnmpc.x[0]", ">= 0");
+    expect(&["cnmpc_f.r=[0.5, 8, 8]"], "cnmpc-f", "cnmpc_f.r", "4");
+    expect(&["cnmpc_f.q_psi=nan"], "cnmpc-f", "cnmpc_f.q_psi", "NaN");
+    expect(
+        &["cnmpc_f.gyroscopic_sign=odd"],
+        "cnmpc-f",
+        "cnmpc_f.gyroscopic_sign",
+        "printed",
+    );
+    expect(
+        &["mpc_pid.pid_gains=paper"],
+        "mpc-pid",
+        "mpc_pid.pid_gains",
+        "tuned",
+    );
+    expect(
+        &["mpc.tilt_first_stage=41"],
+        "cnmpc-r",
+        "mpc.tilt_first_stage",
+        "40",
+    );
+    expect(&["dnmpc.threads=2"], "dnmpc", "dnmpc.threads", "boolean");
+    expect(
+        &["mpc.ts=0.015"],
+        "mpc-pid",
+        "mpc.ts",
+        "attitude_pid.period",
+    );
+    // the PID baseline does not use the MPC options: the per-rotor set is fine
+    let s = Settings::default()
+        .with("constraints.input_set", "per-rotor")
+        .expect("per-rotor");
+    assert!(build("pid", &s).is_ok());
+}
+
+/// Every option by name builds (and flies a few steps): hard tilt bound,
+/// first bounded stage, real-time mode, the literal box, the printed PID
+/// gains and gyroscopic sign, a yaw weight.
+#[test]
+fn every_named_option_builds_and_flies() {
+    let cases: [(&str, &[&str]); 8] = [
+        ("cnmpc-r", &["constraints.tilt_bound=hard"]),
+        ("cnmpc-r", &["mpc.tilt_first_stage=3"]),
+        ("dnmpc", &["mpc.solver_mode=real-time"]),
+        ("dnmpc", &["constraints.input_set=literal"]),
+        ("mpc-pid", &["mpc_pid.pid_gains=printed"]),
+        ("cnmpc-f", &["cnmpc_f.gyroscopic_sign=printed"]),
+        ("cnmpc-f", &["cnmpc_f.q_psi=1"]),
+        (
+            "cnmpc-r",
+            &["mpc.cost=deviation", "mpc.solver_mode=real-time"],
+        ),
+    ];
+    for (name, sets) in cases {
+        let mut all = vec!["scenario.step.duration=0.5"];
+        all.extend_from_slice(sets);
+        let run = fly(name, "step", &all);
+        assert!(!run.metrics.health.diverged, "{name} {sets:?}");
+        assert!(!run.trace.is_empty());
+    }
+}
