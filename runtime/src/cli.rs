@@ -23,7 +23,7 @@ use crate::sim::{simulate, Run};
 #[derive(Debug, Parser)]
 #[command(name = "dnmpc", version)]
 pub struct Cli {
-    /// The subcommand; none prints this help.
+    /// The subcommand; none runs `dnmpc compare --out results`.
     #[command(subcommand)]
     pub command: Option<Commands>,
 }
@@ -39,6 +39,8 @@ pub enum Commands {
     Codegen(crate::codegen::CodegenArgs),
     /// Open-loop optimal control problems: `dnmpc ocp solve FILE.json`.
     Ocp(crate::ocp::OcpArgs),
+    /// The paper's experiment: every configuration through every scenario, a results folder with report.md/html.
+    Compare(crate::compare::CompareArgs),
 }
 
 /// Configuration sources shared by the subcommands.
@@ -117,16 +119,12 @@ pub fn main() -> ExitCode {
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => {
-            use clap::CommandFactory;
-            Cli::command().print_help()?;
-            println!();
-            Ok(())
-        }
+        None => crate::compare::run(crate::compare::CompareArgs::default_run()),
         Some(Commands::Run(args)) => run(args),
         Some(Commands::Config(args)) => config(args),
         Some(Commands::Codegen(args)) => crate::codegen::run(args),
         Some(Commands::Ocp(args)) => crate::ocp::run(args),
+        Some(Commands::Compare(args)) => crate::compare::run(args),
     }
 }
 

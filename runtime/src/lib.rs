@@ -19,6 +19,7 @@
 
 pub mod cli;
 pub mod codegen;
+pub mod compare;
 pub mod controller;
 pub mod controllers;
 pub mod error;
@@ -27,6 +28,7 @@ pub mod ocp;
 pub mod output;
 pub mod pid;
 pub mod plant;
+pub mod report;
 pub mod scenario;
 pub mod settings;
 pub mod sim;

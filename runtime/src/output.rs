@@ -101,7 +101,9 @@ pub fn write_run(dir: &Path, run: &Run, settings: &Settings) -> Result<()> {
     result
 }
 
-fn write_files(tmp: &Path, run: &Run, settings: &Settings) -> Result<()> {
+/// Writes a run's `summary.json` and `trace.csv` into the folder `tmp`
+/// (created, or emptied first), without the rename of [`write_run`].
+pub fn write_files(tmp: &Path, run: &Run, settings: &Settings) -> Result<()> {
     if tmp.exists() {
         std::fs::remove_dir_all(tmp).map_err(|e| Error::io(tmp, &e))?;
     }
