@@ -6,11 +6,54 @@
 //! The generated solvers are large (CNMPC-F's about 1.3 MB): every flight
 //! runs on a thread with a 64 MiB stack.
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
 use dnmpc_runtime::controller::{build, SolveStatus, CONTROLLER_NAMES};
 use dnmpc_runtime::controllers::Dnmpc;
+use dnmpc_runtime::plant::Plant;
 use dnmpc_runtime::scenario::Scenario;
 use dnmpc_runtime::settings::Settings;
 use dnmpc_runtime::sim::{simulate, Run};
+use dnmpc_runtime::state::{at_rest, X};
+
+/// Counts the allocations of the current thread (other tests run in
+/// parallel on their own threads).
+struct CountingAllocator;
+
+thread_local! {
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
+}
+
+fn count_one() {
+    let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+}
+
+// SAFETY: forwards every call to the system allocator unchanged.
+unsafe impl GlobalAlloc for CountingAllocator {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        System.alloc(layout)
+    }
+    unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+        count_one();
+        System.alloc_zeroed(layout)
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        count_one();
+        System.realloc(ptr, layout, new_size)
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        System.dealloc(ptr, layout)
+    }
+}
+
+#[global_allocator]
+static GLOBAL: CountingAllocator = CountingAllocator;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
 
 const MPCS: [&str; 4] = ["cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
 
@@ -282,5 +325,83 @@ fn every_named_option_builds_and_flies() {
         let run = fly(name, "step", &all);
         assert!(!run.metrics.health.diverged, "{name} {sets:?}");
         assert!(!run.trace.is_empty());
+    }
+}
+
+/// A control step allocates nothing (on the calling thread; DNMPC's worker
+/// runs the same agent code): the solvers are boxed at set-up, the preview
+/// and every plan are fixed arrays, the channels are bounded.
+#[test]
+fn a_control_step_allocates_nothing() {
+    for name in MPCS {
+        let counted = big_stack(move || {
+            let s = Settings::default();
+            let sc = Scenario::from_name("infinity", &s).expect("scenario");
+            let mut c = build(name, &s).expect("controller");
+            let mut plant = Plant::new(&s);
+            let mut x = at_rest([0.0, 0.0, 3.5], 0.0);
+            c.reset(0.0, &x);
+            let period = c.period();
+            let mut count = 0;
+            for k in 0..30 {
+                let before = allocations();
+                let out = c.step(k as f64 * period, &x, &sc);
+                if k >= 5 {
+                    count += allocations() - before;
+                }
+                let w = plant.rotor_speeds(out.wrench);
+                x = plant.advance(&x, &w, period);
+            }
+            count
+        });
+        assert_eq!(counted, 0, "{name} allocated in step");
+    }
+}
+
+/// A failed solve is a status, not a panic: from a non-finite state every
+/// configuration reports a numerical error and applies its previous plan
+/// shifted by one stage (finite, inside the input box).
+#[test]
+fn a_failed_solve_applies_the_shifted_plan() {
+    for name in MPCS {
+        big_stack(move || {
+            let s = Settings::default();
+            let sc = Scenario::from_name("step", &s).expect("scenario");
+            let mut c = build(name, &s).expect("controller");
+            let x = at_rest([0.0, 0.0, 4.0], 0.0);
+            c.reset(0.0, &x);
+            let period = c.period();
+            // (CNMPC-F's SQP may stop at its iteration limit, see above)
+            let usable =
+                |st: SolveStatus| matches!(st, SolveStatus::Solved | SolveStatus::MaxIterations);
+            let first = c.step(0.0, &x, &sc);
+            assert!(usable(first.solve.expect("a solve").status), "{name}");
+            let mut bad = x;
+            bad[X] = f64::NAN;
+            // the next step that runs an optimisation
+            let mut k = 1;
+            let out = loop {
+                let out = c.step(k as f64 * period, &bad, &sc);
+                if out.solve.is_some() {
+                    break out;
+                }
+                k += 1;
+            };
+            assert_eq!(
+                out.solve.expect("a solve").status,
+                SolveStatus::NumericalError,
+                "{name}"
+            );
+            let d = s.derived();
+            for (i, v) in out.wrench.iter().enumerate() {
+                assert!(v.is_finite(), "{name}: {:?}", out.wrench);
+                assert!(*v >= d.input_min[i] && *v <= d.input_max[i], "{name}");
+            }
+            // and it recovers once the measurement is finite again
+            let again = c.step((k + 1) as f64 * period, &x, &sc);
+            if let Some(info) = again.solve {
+                assert!(usable(info.status), "{name}");
+            }
+        });
     }
 }
