@@ -116,7 +116,16 @@ pub struct Options {
     /// max |a du| <= hessian_reuse_step * max(1, max |u|). The gradient, the
     /// constraint rows and the KKT test stay exact, so the solution is the same;
     /// only the (already fast) local convergence is slightly slower. 0 disables.
+    /// Not applied with `exact_hessian` (that Hessian moves with the multipliers).
     pub hessian_reuse_step: f64,
+    /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
+    ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
+    /// z = (x_k, u_k), S~_k = dz_k/du, mu the adjoint of the dynamics (output
+    /// residuals and state-bound multipliers of the last QP); W_k by central
+    /// differences of `discrete_jacobians`; where H is not positive definite the
+    /// iteration falls back to Gauss-Newton. For large-residual nonlinear problems
+    /// (CNMPC-F), where Gauss-Newton converges only linearly; more work per iteration.
+    pub exact_hessian: bool,
 }
 
 impl Default for Options {
@@ -131,6 +140,7 @@ impl Default for Options {
             max_line_search: 30,
             warm_start: true,
             hessian_reuse_step: 1e-3,
+            exact_hessian: false,
         }
     }
 }
@@ -378,6 +388,78 @@ fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV]) {
     }
 }
 
+/// Dimension of a stage's (x, u).
+const NZ: usize = NX + NU;
+
+/// Replace the symmetric matrix `w` by its positive part V max(L, 0) V'
+/// (eigen-decomposition by cyclic Jacobi rotations:
+/// theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)),
+/// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J).
+#[allow(clippy::needless_range_loop)]
+fn positive_part(w: &mut [[f64; NZ]; NZ]) {
+    let mut a = *w;
+    let mut v = [[0.0; NZ]; NZ];
+    for i in 0..NZ {
+        v[i][i] = 1.0;
+    }
+    for _sweep in 0..50 {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for p in 0..NZ {
+            diag += a[p][p] * a[p][p];
+            for q in (p + 1)..NZ {
+                off += a[p][q] * a[p][q];
+            }
+        }
+        if off <= 1e-30 * diag || off == 0.0 {
+            break;
+        }
+        for p in 0..NZ {
+            for q in (p + 1)..NZ {
+                let apq = a[p][q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+                let t = if theta >= 0.0 {
+                    1.0 / (theta + math::sqrt(theta * theta + 1.0))
+                } else {
+                    -1.0 / (-theta + math::sqrt(theta * theta + 1.0))
+                };
+                let c = 1.0 / math::sqrt(t * t + 1.0);
+                let sn = t * c;
+                for k in 0..NZ {
+                    let (akp, akq) = (a[k][p], a[k][q]);
+                    a[k][p] = c * akp - sn * akq;
+                    a[k][q] = sn * akp + c * akq;
+                }
+                for k in 0..NZ {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - sn * aqk;
+                    a[q][k] = sn * apk + c * aqk;
+                }
+                for k in 0..NZ {
+                    let (vkp, vkq) = (v[k][p], v[k][q]);
+                    v[k][p] = c * vkp - sn * vkq;
+                    v[k][q] = sn * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    for i in 0..NZ {
+        for j in 0..NZ {
+            let mut x = 0.0;
+            for e in 0..NZ {
+                let l = a[e][e];
+                if l > 0.0 {
+                    x += v[i][e] * l * v[j][e];
+                }
+            }
+            w[i][j] = x;
+        }
+    }
+}
+
 /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
 #[allow(
     clippy::needless_range_loop,
@@ -480,6 +562,9 @@ pub struct Solver {
     sx: [[[f64; NV]; NX]; 2],
     cb: [[f64; NV]; NRB],
     hess: [[f64; NV]; NV],
+    h2: [[f64; NV]; NV],
+    wk: [[[f64; NX + NU]; NX + NU]; N],
+    tw: [[f64; NV]; NX + NU],
     fac: [[f64; NV]; NV],
     dinv: [f64; NV],
     grad: [f64; NV],
@@ -560,6 +645,9 @@ impl Solver {
             sx: [[[0.0; NV]; NX]; 2],
             cb: [[0.0; NV]; NRB],
             hess: [[0.0; NV]; NV],
+            h2: [[0.0; NV]; NV],
+            wk: [[[0.0; NX + NU]; NX + NU]; N],
+            tw: [[0.0; NV]; NX + NU],
             fac: [[0.0; NV]; NV],
             dinv: [0.0; NV],
             grad: [0.0; NV],
@@ -855,7 +943,7 @@ impl Solver {
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
-            if self.factor_stale && !(it > 0 && small_step) {
+            if self.factor_stale && !(it > 0 && small_step && !self.opts.exact_hessian) {
                 self.factor();
             }
             if !self.factor_ok {
@@ -1124,6 +1212,96 @@ impl Solver {
         alpha
     }
 
+    /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
+    /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
+    ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
+    /// (nu the signed state-bound multipliers of the last QP), and
+    ///   W_k e_j = ([A_k B_k]'(z_k + h e_j) - [A_k B_k]'(z_k - h e_j)) mu_{k+1} / (2 h),
+    /// symmetrised, h = 1e-5 (1 + |z_j|).
+    fn second_order_terms(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
+        let d = self.data;
+        let first = d.first_bounded_stage;
+        let mut mu = [0.0; NX];
+        for i in 0..NY {
+            let o = OUTPUT_INDEX[i];
+            mu[o] += 2.0 * d.p_term[i] * (self.x[N][o] - reference[N][i]);
+        }
+        if N >= first {
+            for i in 0..NSB {
+                let r = N * NSB + i;
+                mu[BOUNDED_STATES[i]] += self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+            }
+        }
+        for k in (0..N).rev() {
+            let (xk, uk) = (self.x[k], self.u[k]);
+            let mut w = [[0.0; NX + NU]; NX + NU];
+            for j in 0..NX + NU {
+                let zj = if j < NX { xk[j] } else { uk[j - NX] };
+                let h = 1e-5 * (1.0 + fabs(zj));
+                let (mut xp, mut up, mut xm, mut um) = (xk, uk, xk, uk);
+                if j < NX {
+                    xp[j] += h;
+                    xm[j] -= h;
+                } else {
+                    up[j - NX] += h;
+                    um[j - NX] -= h;
+                }
+                let mut ap = [[0.0; NX]; NX];
+                let mut bp = [[0.0; NU]; NX];
+                let mut am = [[0.0; NX]; NX];
+                let mut bm = [[0.0; NU]; NX];
+                let _ = discrete_jacobians(&xp, &up, &stage[k], &self.params, &mut ap, &mut bp);
+                let _ = discrete_jacobians(&xm, &um, &stage[k], &self.params, &mut am, &mut bm);
+                let inv = 0.5 / h;
+                for i in 0..NX {
+                    let mi = mu[i] * inv;
+                    if mi == 0.0 {
+                        continue;
+                    }
+                    for c in 0..NX {
+                        w[c][j] += (ap[i][c] - am[i][c]) * mi;
+                    }
+                    for c in 0..NU {
+                        w[NX + c][j] += (bp[i][c] - bm[i][c]) * mi;
+                    }
+                }
+            }
+            for a in 0..NX + NU {
+                for b in 0..a {
+                    let v = 0.5 * (w[a][b] + w[b][a]);
+                    w[a][b] = v;
+                    w[b][a] = v;
+                }
+            }
+            // Convexify per stage: keep the positive part of W_k, so that
+            // H_GN + sum S~' W_k+ S~ is positive definite (acados' "project").
+            positive_part(&mut w);
+            self.wk[k] = w;
+            // mu_k from mu_{k+1}.
+            let mut nm = [0.0; NX];
+            for i in 0..NX {
+                let m = mu[i];
+                if m != 0.0 {
+                    for j in 0..NX {
+                        nm[j] += self.ja[k][i][j] * m;
+                    }
+                }
+            }
+            for i in 0..NY {
+                let o = OUTPUT_INDEX[i];
+                nm[o] += 2.0 * d.q[i] * (self.x[k][o] - reference[k][i]);
+            }
+            if k >= first {
+                for i in 0..NSB {
+                    let r = k * NSB + i;
+                    nm[BOUNDED_STATES[i]] +=
+                        self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                }
+            }
+            mu = nm;
+        }
+    }
+
     /// Simulate, linearise and condense at the current inputs. Returns false on
     /// non-finite values or a failed factorisation.
     fn linearize(
@@ -1160,6 +1338,9 @@ impl Solver {
             if !fin {
                 return false;
             }
+            if self.opts.exact_hessian {
+                self.second_order_terms(reference, stage);
+            }
             self.condense();
         }
         self.gradient(reference);
@@ -1178,6 +1359,10 @@ impl Solver {
         // row by row as axpys over the nonzeros of A_k; only its output rows (G)
         // and bounded rows (C) are kept.
         self.sx = [[[0.0; NV]; NX]; 2];
+        let exact = self.opts.exact_hessian;
+        if exact {
+            self.h2 = [[0.0; NV]; NV];
+        }
         for i in 0..NY {
             self.gy[i] = [0.0; NV];
         }
@@ -1193,6 +1378,38 @@ impl Solver {
             } else {
                 (&s1[0], &mut s0[0])
             };
+            if exact {
+                // h2 += S~_k' W_k S~_k, S~_k = [S_k; E_k] (E_k selects u_k): T = W_k S~_k,
+                // then row by row axpys over the nonzeros of S~_k.
+                let nc = ncol + NU;
+                let w = &self.wk[k];
+                for r in 0..NX + NU {
+                    let t = &mut self.tw[r];
+                    for c in t[..nc].iter_mut() {
+                        *c = 0.0;
+                    }
+                    for m in 0..NX {
+                        let wrm = w[r][m];
+                        if wrm != 0.0 {
+                            axpy(wrm, &src[m][..ncol], &mut t[..ncol]);
+                        }
+                    }
+                    for c in 0..NU {
+                        t[ncol + c] += w[r][NX + c];
+                    }
+                }
+                for r in 0..NX {
+                    for a in 0..ncol {
+                        let sra = src[r][a];
+                        if sra != 0.0 {
+                            axpy(sra, &self.tw[r][..nc], &mut self.h2[a][..nc]);
+                        }
+                    }
+                }
+                for c in 0..NU {
+                    axpy(1.0, &self.tw[NX + c][..nc], &mut self.h2[ncol + c][..nc]);
+                }
+            }
             let a = &self.ja[k];
             for r in 0..NX {
                 let drow = &mut dst[r];
@@ -1258,6 +1475,28 @@ impl Solver {
                 self.hess[b][a] = self.hess[a][b];
             }
         }
+        self.rinv_ok = [false; NV];
+        self.mrow_ok = [false; NRB];
+        if !self.opts.exact_hessian || (A_CONSTANT && B_CONSTANT) {
+            let _ = self.ldl_factor();
+            return;
+        }
+        // Exact Hessian H_GN + h2 where it is positive definite; elsewhere (far
+        // from a solution, where the second-order term is indefinite) Gauss-Newton.
+        for a in 0..NV {
+            axpy(1.0, &self.h2[a], &mut self.hess[a]);
+        }
+        if self.ldl_factor() {
+            return;
+        }
+        for a in 0..NV {
+            axpy(-1.0, &self.h2[a], &mut self.hess[a]);
+        }
+        let _ = self.ldl_factor();
+    }
+
+    /// Factor the current `hess`; sets and returns `factor_ok`.
+    fn ldl_factor(&mut self) -> bool {
         // Square-root-free factor H = U' D U (U unit upper, stored in the strict
         // upper part of `fac`; 1/D in `dinv`), right-looking by rows so that
         // every update is a contiguous axpy:
@@ -1266,8 +1505,8 @@ impl Solver {
         self.fac = self.hess;
         for j in 0..NV {
             let dj = self.fac[j][j];
-            if dj.is_nan() || dj <= 0.0 || !dj.is_finite() {
-                return;
+            if dj.is_nan() || dj <= 1e-13 * fabs(self.hess[j][j]) || !dj.is_finite() {
+                return false;
             }
             let inv = 1.0 / dj;
             self.dinv[j] = inv;
@@ -1285,8 +1524,7 @@ impl Solver {
             }
         }
         self.factor_ok = true;
-        self.rinv_ok = [false; NV];
-        self.mrow_ok = [false; NRB];
+        true
     }
 
     /// Exact gradient of J at the current iterate (condensed):

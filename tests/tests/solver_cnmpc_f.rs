@@ -1,0 +1,290 @@
+//! CNMPC-F (12 states, 4 inputs): the paper's full model declared with the
+//! `ocp!` macro (the same declaration as `generated/models/cnmpc_f.ocp`), so
+//! that it runs the current solver template. Its ocp-examples reach Ipopt's
+//! optimum; an ignored test times it along a closed-loop run:
+//!   cargo test -p dnmpc-tests --release --test solver_cnmpc_f -- --ignored --nocapture
+#![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
+mod common;
+
+use common::with_big_stack;
+use serde_json::Value;
+use std::path::PathBuf;
+
+/// The expansion (its token spans all point into this file) trips clippy's
+/// `possible_missing_comma` on the model's unary minus signs.
+#[allow(clippy::possible_missing_comma)]
+mod model {
+    dnmpc_codegen_macro::ocp! {
+    /// CNMPC-F's prediction model: the full dynamics (4) with drag and the
+    /// gyroscopic term, angle kinematics as in (15). The gyroscopic rotor speed
+    /// sum `wT = -w1 + w2 - w3 + w4` is a stage parameter (held at its measured
+    /// value over the horizon); `gyro_p`, `gyro_q` are the signs of the
+    /// gyroscopic terms (standard: -1 and +1; as printed: -1 and -1).
+    /// The yaw angle is an output with weight `q_psi` (0 in the paper).
+    name: CnmpcF,
+    states: [x, y, z, U, V, W, phi, theta, psi, P, Q, R],
+    inputs: [T, Mphi, Mtheta, Mpsi],
+    params: [
+        g, m, Ax, Ay, Az, Ar, Jr, Ixx, Iyy, Izz, gyro_p, gyro_q, ts,
+        q_x, q_y, q_z, q_psi, p_x, p_y, p_z, p_psi, r_T, r_Mphi, r_Mtheta, r_Mpsi, T_ref,
+        T_min, T_max, M_max, Mpsi_max, tilt_max, c1, c2,
+    ],
+    stage_params: [wT],
+    dynamics: {
+        /// (15)
+        d(x)/dt = U;
+        /// (15)
+        d(y)/dt = V;
+        /// (15)
+        d(z)/dt = W;
+        /// (4)
+        d(U)/dt = (sin(phi) * sin(psi) + cos(phi) * sin(theta) * cos(psi)) * T / m - Ax * U / m;
+        /// (4)
+        d(V)/dt = (-sin(phi) * cos(psi) + cos(phi) * sin(theta) * sin(psi)) * T / m - Ay * V / m;
+        /// (4)
+        d(W)/dt = -g + cos(phi) * cos(theta) * T / m - Az * W / m;
+        /// (15)
+        d(phi)/dt = P;
+        /// (15)
+        d(theta)/dt = Q;
+        /// (15)
+        d(psi)/dt = R;
+        /// (4)
+        d(P)/dt = ((Iyy - Izz) * Q * R + gyro_p * Jr * wT * Q + Mphi - Ar * P) / Ixx;
+        /// (4)
+        d(Q)/dt = ((Izz - Ixx) * P * R + gyro_q * Jr * wT * P + Mtheta - Ar * Q) / Iyy;
+        /// (4)
+        d(R)/dt = ((Ixx - Iyy) * P * Q + Mpsi - Ar * R) / Izz;
+    },
+    discretization: euler(ts),
+    horizon: 40,
+    outputs: [x, y, z, psi],
+    cost: {
+        q: [q_x, q_y, q_z, q_psi],
+        r: [r_T, r_Mphi, r_Mtheta, r_Mpsi],
+        p: [p_x, p_y, p_z, p_psi],
+        u_ref: [T_ref, 0.0, 0.0, 0.0],
+    },
+    bounds: {
+        T: [T_min, T_max],
+        Mphi: [-M_max, M_max],
+        Mtheta: [-M_max, M_max],
+        Mpsi: [-Mpsi_max, Mpsi_max],
+        phi: soft [-tilt_max, tilt_max] penalty(c1, c2),
+        theta: soft [-tilt_max, tilt_max] penalty(c1, c2),
+    },
+    }
+}
+
+use model::cnmpc_f::*;
+
+fn f(v: &Value) -> f64 {
+    v.as_f64().expect("number")
+}
+
+fn vecf(v: &Value) -> Vec<f64> {
+    v.as_array().expect("array").iter().map(f).collect()
+}
+
+/// The SPEC defaults (Table 1, Table 2, default input box, soft tilt bound).
+fn spec_params() -> Params {
+    Params {
+        g: 9.806,
+        m: 0.65,
+        Ax: 1e-14,
+        Ay: 1e-14,
+        Az: 1e-14,
+        Ar: 1e-14,
+        Jr: 4e-4,
+        Ixx: 7.5e-3,
+        Iyy: 7.5e-3,
+        Izz: 1.3e-2,
+        gyro_p: -1.0,
+        gyro_q: 1.0,
+        ts: 0.05,
+        q_x: 15.0,
+        q_y: 15.0,
+        q_z: 150.0,
+        q_psi: 0.0,
+        p_x: 15.0,
+        p_y: 15.0,
+        p_z: 150.0,
+        p_psi: 0.0,
+        r_T: 0.5,
+        r_Mphi: 8.0,
+        r_Mtheta: 8.0,
+        r_Mpsi: 0.01,
+        T_ref: 0.0,
+        T_min: 3.18695,
+        T_max: 9.56085,
+        M_max: 0.295749,
+        Mpsi_max: 0.041720,
+        tilt_max: 0.2618,
+        c1: 1e4,
+        c2: 1e4,
+    }
+}
+
+#[test]
+fn cnmpc_f_instances_reach_ipopt_optimum() {
+    with_big_stack(|| {
+        let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/ocp-examples");
+        let path = dir.join("CNMPC-F.json");
+        if !path.exists() {
+            println!("skipping: {} not found", path.display());
+            return;
+        }
+        let doc: Value =
+            serde_json::from_str(&std::fs::read_to_string(&path).expect("read")).expect("parse");
+        let m = &doc["model"];
+        let pj = &m["params"];
+        let (q, pt, r) = (vecf(&m["Q"]), vecf(&m["P"]), vecf(&m["R"]));
+        let (u_lb, u_ub, u_ref) = (vecf(&m["u_lb"]), vecf(&m["u_ub"]), vecf(&m["u_ref"]));
+        let params = Params {
+            g: f(&pj["g"]),
+            m: f(&pj["m"]),
+            Ax: f(&pj["Ax"]),
+            Ay: f(&pj["Ay"]),
+            Az: f(&pj["Az"]),
+            Ar: f(&pj["Ar"]),
+            Jr: f(&pj["Jr"]),
+            Ixx: f(&pj["Ixx"]),
+            Iyy: f(&pj["Iyy"]),
+            Izz: f(&pj["Izz"]),
+            gyro_p: f(&pj["gyro_sign_p"]),
+            gyro_q: f(&pj["gyro_sign_q"]),
+            ts: f(&m["Ts"]),
+            ..spec_params()
+        };
+        let mut data = ocp_data(&params);
+        data.q[..3].copy_from_slice(&q[..3]);
+        data.p_term[..3].copy_from_slice(&pt[..3]);
+        data.q[3] = 0.0;
+        data.p_term[3] = 0.0;
+        data.r.copy_from_slice(&r);
+        data.u_ref.copy_from_slice(&u_ref);
+        data.u_lb.copy_from_slice(&u_lb);
+        data.u_ub.copy_from_slice(&u_ub);
+        data.x_lb = [f(&m["state_bounds"]["lb"]); NSB];
+        data.x_ub = [f(&m["state_bounds"]["ub"]); NSB];
+        data.soft = [false; NSB];
+        data.first_bounded_stage = 1;
+        // CNMPC-F is a large-residual problem: Gauss-Newton converges only
+        // linearly, so the exact (per-stage convexified) Hessian is used.
+        let options = Options {
+            exact_hessian: true,
+            max_sqp_iterations: 200,
+            ..Options::default()
+        };
+        let mut solver = Solver::with_data(params, data, options);
+        for inst in doc["instances"].as_array().expect("instances") {
+            let id = inst["id"].as_u64().unwrap_or(0);
+            let mut x0 = [0.0; NX];
+            x0.copy_from_slice(&vecf(&inst["x0"]));
+            let mut reference = [[0.0; NY]; N + 1];
+            for (k, rk) in inst["ref"].as_array().expect("ref").iter().enumerate() {
+                let v = vecf(rk);
+                reference[k][..3].copy_from_slice(&v[..3]);
+            }
+            let stage = [[f(&inst["wT"])]; N];
+            let j_star = f(&inst["solution"]["cost"]);
+            // Initial guess: hover thrust, zero moments.
+            solver.reset();
+            solver.set_initial_guess(&[[params.m * params.g, 0.0, 0.0, 0.0]; N]);
+            let t = std::time::Instant::now();
+            let rep = solver.solve(&x0, &reference, &stage);
+            let dt = t.elapsed();
+            assert_eq!(rep.status, Status::Converged, "#{id}: {rep:?}");
+            let gap = (rep.cost - j_star) / j_star;
+            let mut worst: f64 = 0.0;
+            for u in solver.inputs() {
+                for i in 0..NU {
+                    worst = worst.max(u[i] - u_ub[i]).max(u_lb[i] - u[i]);
+                }
+            }
+            for x in &solver.states()[1..] {
+                for (i, &b) in BOUNDED_STATES.iter().enumerate() {
+                    worst = worst.max(x[b] - data.x_ub[i]).max(data.x_lb[i] - x[b]);
+                }
+            }
+            println!(
+                "CNMPC-F #{id}: J = {:.12}, J* = {j_star:.12}, gap {gap:+.3e}, worst bound violation \
+                 {worst:.1e}, {} SQP / {} QP iterations, {dt:?}",
+                rep.cost, rep.sqp_iterations, rep.qp_iterations
+            );
+            assert!(gap <= 1e-6, "#{id}: gap {gap:e}");
+            assert!(worst <= 1e-8, "#{id}: bound violation {worst:e}");
+        }
+    });
+}
+
+fn stats(label: &str, mut t: Vec<f64>, sqp: usize, qp: usize, steps: usize) {
+    t.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
+    let n = t.len();
+    println!(
+        "{label:<28} median {:9.2} us  p99 {:9.2} us  max {:9.2} us  ({n} solves, mean {:.2} SQP / {:.2} QP it.)",
+        t[n / 2],
+        t[(n * 99) / 100],
+        t[n - 1],
+        sqp as f64 / steps as f64,
+        qp as f64 / steps as f64
+    );
+}
+
+#[test]
+#[ignore]
+fn cnmpc_f_closed_loop_solve_times() {
+    with_big_stack(|| {
+        println!(
+            "size_of::<cnmpc_f::Solver>() = {} B",
+            core::mem::size_of::<Solver>()
+        );
+        for mode in [Mode::Converged, Mode::RealTime] {
+            let p = spec_params();
+            let options = Options {
+                mode,
+                exact_hessian: true,
+                ..Options::default()
+            };
+            let mut solver = Solver::new(p, options);
+            solver.set_initial_guess(&[[p.m * p.g, 0.0, 0.0, 0.0]; N]);
+            let mut x = [0.0; NX];
+            x[2] = 0.0;
+            let steps = 400;
+            let (mut times, mut sqp, mut qp, mut bad) = (vec![], 0, 0, 0);
+            let stage = [[0.0]; N];
+            for t in 0..steps {
+                let mut reference = [[0.0; NY]; N + 1];
+                for k in 0..=N {
+                    let tt = (t + k) as f64 * p.ts;
+                    reference[k] = [
+                        4.0 * (2.0 * std::f64::consts::PI * tt / 20.0).sin(),
+                        2.0 * (4.0 * std::f64::consts::PI * tt / 20.0).sin(),
+                        4.0,
+                        0.0,
+                    ];
+                }
+                let t0 = std::time::Instant::now();
+                let rep = solver.solve(&x, &reference, &stage);
+                let dt = t0.elapsed().as_secs_f64() * 1e6;
+                if t >= 5 {
+                    times.push(dt);
+                }
+                sqp += rep.sqp_iterations;
+                qp += rep.qp_iterations;
+                if mode == Mode::Converged && rep.status != Status::Converged {
+                    bad += 1;
+                }
+                x = discrete(&x, &solver.inputs()[0], &stage[0], &p);
+            }
+            stats(
+                &format!("CNMPC-F (12x4, N=40) {mode:?}"),
+                times,
+                sqp,
+                qp,
+                steps,
+            );
+            println!("  {bad} of {steps} solves did not converge (known gap)");
+        }
+    });
+}
