@@ -26,7 +26,11 @@
 //            x_lb - xbar_k - s <= C_k du <= x_ub - xbar_k + s,  s >= 0,
 //     H = 2 (sum_k G_k' W_k G_k + blockdiag(R)),  g = 2 (sum_k G_k' W_k (ybar_k - r_k) + R (u - u_ref)),
 //     W_k = Q (k < N), P (k = N); g is the exact gradient of J (least squares);
-// (4) solves it with a dual active-set method (DAQP style, see `qp_solve`);
+// (4) factors H = U' D U (square-root free) and solves the QP with a dual
+//     active-set method in the style of DAQP (least-distance dual, LDL' of the
+//     working set's Gram matrix updated by appends and rank-one removals, hot
+//     start from the previous working set; soft bounds handled in the dual, see
+//     `qp_solve`);
 // (5) globalises with a backtracking line search on the exact merit function
 //       phi(u) = J(u) + sum_soft [c1 v+ + c2 (v+)^2] + mu sum_hard v+,
 //     v+ = bound violation of x(u) (soft slacks eliminated: s = v+ is optimal),
@@ -34,6 +38,22 @@
 // (6) stops when the KKT residuals at the new iterate, with the exact gradient
 //     and the QP multipliers, are below the tolerances.
 // Real-time mode: one SQP iteration per solve with a full step (acados RTI).
+// What does not change is reused: for linear models (A_CONSTANT && B_CONSTANT)
+// the sensitivities, H, its factor and the transformed constraint normals are
+// computed once in `new`; the Hessian is formed only for QPs that are solved
+// (the last linearisation of a solve serves only the KKT test) and, in
+// Gauss-Newton mode, kept after small steps (`Options::hessian_reuse_step`).
+// `Options::exact_hessian` adds the second-order term of the dynamics (needed
+// by large-residual problems such as CNMPC-F, see `second_order_terms`).
+// Every failure is a `Status`: non-finite inputs, data or model values and a
+// failed factorisation are `NumericalFailure`, an infeasible QP `Infeasible`.
+// Memory: everything lives in `Solver` (fixed arrays); its size is dominated by
+// a few NV x NV matrices (H, its factor, the cached transformed box normals and,
+// for the exact Hessian, the second-order term): with N = 40 about 86 KB for a
+// 2x1 agent (138 KB with a bounded state), 1.1 MB for 10x3 (CNMPC-R) and 1.7 MB
+// for 12x4 (CNMPC-F) (`core::mem::size_of::<Solver>()`).
+// Construct large ones where the stack allows (a thread with a big stack, a
+// `static`, or a `Box` in a hosted program).
 // ===========================================================================
 
 /// Number of QP variables besides the slacks: the input increments, `NV = N * NU`.

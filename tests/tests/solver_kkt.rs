@@ -351,10 +351,11 @@ fn real_time_mode_is_one_iteration() {
 #[test]
 fn solver_sizes() {
     println!(
-        "size_of Solver: Z {} B, X {} B, roll {} B, nl2 {} B",
+        "size_of Solver: Z {} B, X {} B, roll {} B, nl2 {} B, CNMPC-R {} B",
         core::mem::size_of::<z_agent::Solver>(),
         core::mem::size_of::<x_agent::Solver>(),
         core::mem::size_of::<roll_agent::Solver>(),
-        core::mem::size_of::<nl2::Solver>()
+        core::mem::size_of::<nl2::Solver>(),
+        core::mem::size_of::<common::cnmpc_r::Solver>()
     );
 }
