@@ -242,6 +242,36 @@ impl RunResult {
     }
 }
 
+impl RunResult {
+    /// Failed solves by kind: `(max-iterations, infeasible, numerical error)`.
+    pub fn failures_by_kind(&self) -> (u64, u64, u64) {
+        use crate::controller::SolveStatus as S;
+        let mut out = (0, 0, 0);
+        for r in &self.run.trace {
+            match r.status {
+                Some(S::MaxIterations) => out.0 += 1,
+                Some(S::Infeasible) => out.1 += 1,
+                Some(S::NumericalError) => out.2 += 1,
+                _ => {}
+            }
+        }
+        out
+    }
+
+    /// Maximum `|w_T|`, `w_T = -w1 + w2 - w3 + w4` (rad/s), the rotor-speed
+    /// imbalance of the gyroscopic term.
+    pub fn max_abs_wt(&self) -> f64 {
+        self.run
+            .trace
+            .iter()
+            .map(|r| {
+                let w = r.rotor_speeds;
+                (-w[0] + w[1] - w[2] + w[3]).abs()
+            })
+            .fold(0.0, f64::max)
+    }
+}
+
 /// A finished comparison.
 #[derive(Debug, Clone)]
 pub struct Comparison {
@@ -380,6 +410,18 @@ fn uses_two_threads(config: &str, settings: &Settings) -> bool {
         .unwrap_or(false)
 }
 
+/// A rough relative cost per simulated second of each configuration, only
+/// to start the longest runs first (it orders the work, never the results).
+fn relative_cost(config: &str) -> f64 {
+    match config {
+        "cnmpc-f" => 40.0,
+        "cnmpc-r" | "mpc-pid" => 3.0,
+        "dnmpc" => 1.0,
+        "pid" => 0.1,
+        _ => 5.0,
+    }
+}
+
 fn fly(plan: &Plan, c: usize, s: usize) -> anyhow::Result<RunResult> {
     let config = &plan.configs[c];
     let scenario_name = &plan.scenarios[s];
@@ -427,14 +469,12 @@ pub fn execute(plan: &Plan, progress: bool) -> anyhow::Result<Comparison> {
             shared.push(i);
         }
     }
-    shared.sort_by(|a, b| {
-        durations[b % ns]
-            .total_cmp(&durations[a % ns])
-            .then(a.cmp(b))
-    });
+    let cost = |i: usize| durations[i % ns] * relative_cost(&plan.configs[i / ns]);
+    shared.sort_by(|&a, &b| cost(b).total_cmp(&cost(a)).then(a.cmp(&b)));
     let bar = progress_bar(n as u64, progress);
     let slots: Vec<Mutex<Option<anyhow::Result<RunResult>>>> =
         (0..n).map(|_| Mutex::new(None)).collect();
+    let running: Mutex<Vec<String>> = Mutex::new(Vec::new());
     let start = Instant::now();
     let pool = |order: &[usize], threads: usize| {
         let next = AtomicUsize::new(0);
@@ -444,9 +484,19 @@ pub fn execute(plan: &Plan, progress: bool) -> anyhow::Result<Comparison> {
                     let j = next.fetch_add(1, Ordering::SeqCst);
                     let Some(&i) = order.get(j) else { break };
                     let (c, s) = (i / ns, i % ns);
-                    bar.set_message(format!("{}-{}", plan.configs[c], plan.scenarios[s]));
-                    let r = fly(plan, c, s);
-                    *slots[i].lock().expect("slot lock") = Some(r);
+                    let name = run_folder(&plan.configs[c], &plan.scenarios[s]);
+                    {
+                        let mut r = running.lock().expect("running lock");
+                        r.push(name.clone());
+                        bar.set_message(r.join(", "));
+                    }
+                    let result = fly(plan, c, s);
+                    *slots[i].lock().expect("slot lock") = Some(result);
+                    {
+                        let mut r = running.lock().expect("running lock");
+                        r.retain(|x| *x != name);
+                        bar.set_message(r.join(", "));
+                    }
                     bar.inc(1);
                 });
             }

@@ -191,6 +191,59 @@ fn compare_writes_a_complete_results_folder() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
+/// trace.csv without the measured times (columns solve_time_s and
+/// critical_path_s).
+fn untimed_trace(p: &Path) -> String {
+    let text = read(p);
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    let skip: Vec<usize> = ["solve_time_s", "critical_path_s"]
+        .iter()
+        .map(|n| header.iter().position(|h| h == n).unwrap())
+        .collect();
+    text.lines()
+        .map(|l| {
+            l.split(',')
+                .enumerate()
+                .filter(|(i, _)| !skip.contains(i))
+                .map(|(_, f)| f)
+                .collect::<Vec<_>>()
+                .join(",")
+        })
+        .collect::<Vec<_>>()
+        .join("\n")
+}
+
+#[test]
+fn results_do_not_depend_on_the_number_of_threads() {
+    let dir = scratch("jobs");
+    let configs = configs();
+    for jobs in ["1", "2"] {
+        let out = dnmpc(&[
+            "compare",
+            "--out",
+            dir.join(format!("j{jobs}")).to_str().unwrap(),
+            "--configs",
+            &configs,
+            "--duration-scale",
+            SCALE,
+            "--jobs",
+            jobs,
+        ]);
+        ok(&out);
+    }
+    for c in configs.split(',').chain([BASELINE]) {
+        for s in ["step", "infinity", "rectangles"] {
+            let run = format!("{c}-{s}");
+            assert_eq!(
+                untimed_trace(&dir.join("j1").join(&run).join("trace.csv")),
+                untimed_trace(&dir.join("j2").join(&run).join("trace.csv")),
+                "{run}: --jobs 1 and --jobs 2 differ"
+            );
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
 #[test]
 fn compare_refuses_foreign_folders_and_bad_input() {
     let dir = scratch("refuse");

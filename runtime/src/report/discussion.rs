@@ -457,7 +457,7 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
     let i = &cmp.plan.settings.scenario.infinity;
     let r = &cmp.plan.settings.scenario.rectangles;
     doc.p(format!(
-        "Why the RMSE differ: the paper prints neither trajectory. dnmpc's readings are the infinity shape x = {} sin(2 pi t / {}), y = {} sin(4 pi t / {}) at z = {} m, and {} rectangles of {} m x {} m side by side along +x, each corner a piecewise-constant reference held {} s; both start at rest at ({}, {}, {}) with the z reference at {} m from t = 0. A sharper or slower trajectory, another start, or a reference the paper may have smoothed, all move the RMSE; the corners of the rectangles are steps, so their RMSE is dominated by the transit between corners, which every configuration has to fly (the paper's four x RMSE lie within 10 % of each other).",
+        "Why the RMSE differ: the paper prints neither trajectory. dnmpc's readings are the infinity shape x = {} sin(2 pi t / {}), y = {} sin(4 pi t / {}) at z = {} m, and {} rectangles of {} m x {} m side by side along +x, each corner a piecewise-constant reference held {} s; both start at rest at ({}, {}, {}) with the z reference at {} m from t = 0. A sharper or slower trajectory, another start, or a reference the paper may have smoothed, all move the RMSE. The corners of the rectangles are steps of the reference{}",
         num(i.ax, 2),
         num(i.period, 2),
         num(i.ay, 2),
@@ -470,8 +470,54 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
         num(i.start[0], 1),
         num(i.start[1], 1),
         num(i.start[2], 1),
-        num(i.z, 1)
+        num(i.z, 1),
+        transit_note(cmp, pc)
     ));
+}
+
+/// What the rectangles' RMSE is made of: the share of the squared x-y
+/// error in the first half of each corner's hold (the transit to it).
+fn transit_note(cmp: &Comparison, pc: &[&str]) -> String {
+    let r = &cmp.plan.settings.scenario.rectangles;
+    let hold = r.duration / (4.0 * r.count as f64);
+    let shares: Vec<String> = pc
+        .iter()
+        .filter_map(|c| {
+            let run = run(cmp, c, "rectangles")?;
+            let (mut early, mut all) = (0.0, 0.0);
+            for row in &run.run.trace {
+                let e = (row.state[crate::state::X] - row.reference.position[0]).powi(2)
+                    + (row.state[crate::state::Y] - row.reference.position[1]).powi(2);
+                all += e;
+                if (row.t % hold) < 0.5 * hold {
+                    early += e;
+                }
+            }
+            (all > 0.0).then(|| format!("{} {} %", display_name(c), num(100.0 * early / all, 0)))
+        })
+        .collect();
+    let px: Vec<f64> = pc
+        .iter()
+        .filter_map(|c| paper::rectangles(c).map(|p| p.rmse_xy[0]))
+        .collect();
+    let spread = if px.len() >= 2 {
+        let lo = px.iter().cloned().fold(f64::INFINITY, f64::min);
+        let hi = px.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+        format!(
+            "; the paper's x RMSE of the four configurations differ by {} % at most",
+            num(100.0 * (hi - lo) / lo, 0)
+        )
+    } else {
+        String::new()
+    };
+    if shares.is_empty() {
+        format!(" (every configuration has to fly the same transits){spread}.")
+    } else {
+        format!(
+            ": the share of the squared x-y error accrued in the first half of each corner's hold, the transit every configuration has to fly, is {}{spread}.",
+            shares.join(", ")
+        )
+    }
 }
 
 fn step(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
@@ -528,7 +574,7 @@ fn step(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
             num(d.overshoot, 4)
         ));
     }
-    items.push("Peak time: on responses with practically no overshoot the peak is the highest of a few values within 1e-4 m of the target, so its time (4 to 7 s in the paper) says little about speed and may differ arbitrarily.".into());
+    items.push("Peak time: in the paper the overshoot is at most 0.32 % and three of the four peaks lie within 1e-4 m of the target, after the settling time; such a peak time marks where a practically flat response is highest, not how fast it is, so it is comparable only where a response clearly overshoots.".into());
     doc.list(items);
     let st = &cmp.plan.settings.scenario.step;
     doc.p(format!(
@@ -565,7 +611,7 @@ fn heading(doc: &mut Doc, cmp: &Comparison) {
     let q_psi = setting(&cmp.plan.settings, "cnmpc_f.q_psi").unwrap_or_else(|| "0".into());
     doc.h(2, "5. CNMPC-F's heading");
     doc.p(format!(
-        "Max |psi| of CNMPC-F: {}. Its weights Q, P act on x, y, z only (yaw weight `cnmpc_f.q_psi = {q_psi}`), so the optimiser is free to yaw: it turns to tilt along the body diagonal, where the per-angle bounds allow more tilt. The paper does not report the heading.",
+        "Max |psi| of CNMPC-F: {}. Its weights Q, P act on x, y, z only (yaw weight `cnmpc_f.q_psi = {q_psi}`), so the optimiser is free to yaw; SPEC.md's explanation is that it turns to tilt along the body diagonal, where the per-angle bounds allow more tilt. The paper does not report the heading.",
         psi.join(", ")
     ));
 }
@@ -620,7 +666,7 @@ fn readings(doc: &mut Doc, cmp: &Comparison) {
             sig(c.slack_c2)
         ),
         format!(
-            "Attitude PID of MPC-PID: `{}` gains; the tuned ones are KP = {}, KI = {}, KD = {} (natural frequency 20 rad/s, damping 0.9). The printed 25, 0.1, 15 put the attitude loop's slow pole (the slow root of s^2 + KD s + KP) at -1.9 rad/s, slower than the outer MPC that assumes the angles follow at once: the cascade oscillates with growing amplitude.",
+            "Attitude PID of MPC-PID: `{}` gains; the tuned ones are KP = {}, KI = {}, KD = {} (natural frequency 20 rad/s, damping 0.9). The printed 25, 0.1, 15 put the attitude loop's slow pole (the slow root of s^2 + KD s + KP) at -1.9 rad/s, slower than the outer MPC that assumes the angles follow at once; in SPEC.md's reference run that cascade oscillates with growing amplitude (`--profile literal` flies it).",
             get("mpc_pid.pid_gains", "tuned"),
             s.attitude_pid.kp,
             s.attitude_pid.ki,
@@ -664,7 +710,6 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
     let mut rows = Vec::new();
     let mut clip_runs = 0;
     let mut drift_runs = 0;
-    let mut div_runs = 0;
     let mut decoupled_fail = Vec::new();
     for c in &mpc {
         for s in &p.scenarios {
@@ -676,14 +721,12 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
             if h.max_abs_psi > 0.5 {
                 drift_runs += 1;
             }
-            if h.diverged {
-                div_runs += 1;
-                if *c != "cnmpc-f" && h.rotor_clipped_steps > 0 {
-                    decoupled_fail.push(format!("{} / {s}", display_name(c)));
-                }
+            if h.diverged && *c != "cnmpc-f" && h.rotor_clipped_steps > 0 {
+                decoupled_fail.push(format!("{} / {s}", display_name(c)));
             }
+            let (mi, inf, ne) = r.failures_by_kind();
             rows.push(format!(
-                "{} / {s}: rotors clipped in {} of {} steps, max |psi| {} rad, {} failed solves, {}.",
+                "{} / {s}: rotors clipped in {} of {} steps, max |psi| {} rad, {} failed solves (infeasible {inf}, iteration limit {mi}, numerical {ne}), {}.",
                 display_name(c),
                 h.rotor_clipped_steps,
                 r.run.metrics.samples,
@@ -755,12 +798,26 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
         .iter()
         .any(|s| s == "plant.gyroscopic_sign=printed")
     {
-        items.push("Printed gyroscopic sign: a minus in both rows of (4), which is not the rigid-body form; it acts through Jr wT, small while the rotors are balanced and large once clipping unbalances them, so its effect is mixed with the input box's here.".into());
+        let wt = mpc
+            .iter()
+            .flat_map(|c| p.scenarios.iter().filter_map(move |s| run(cmp, c, s)))
+            .map(|r| r.max_abs_wt())
+            .fold(0.0, f64::max);
+        items.push(format!(
+            "Printed gyroscopic sign: a minus in both rows of (4), not the rigid-body form. It acts through Jr wT with wT = -w1 + w2 - w3 + w4, which reaches {} rad/s here (max over the MPC runs; Jr wT = {} N m s).",
+            sig(wt),
+            sig(cmp.plan.settings.quadrotor.jr * wt)
+        ));
+    }
+    if p.profile_sets.len() > 1 {
+        items.push(format!(
+            "The {} overrides act together in these runs, so this section cannot say which one caused a failure; to separate them, fly one at a time, e.g. `dnmpc compare --set constraints.input_set=literal`.",
+            p.profile_sets.len()
+        ));
     }
     for s in &p.profile_skipped {
         items.push(format!("Not applied: `{}` ({}).", s.set, s.reason));
     }
-    let _ = div_runs;
     doc.list(items);
 }
 

@@ -185,6 +185,11 @@ pub fn xy_paths(cmp: &Comparison, scenario: &str) -> Res<Figure> {
                     dx.push(row.state[X]);
                     dy.push(row.state[Y]);
                 }
+                // the start belongs to the flight as much as the reference
+                if let Some(first) = r.run.trace.first() {
+                    rx.push(first.state[X]);
+                    ry.push(first.state[Y]);
+                }
             }
         }
         let xr = robust_range(&rx, &dx, 1.0);
@@ -274,6 +279,7 @@ pub fn xyz_time(cmp: &Comparison, scenario: &str) -> Res<Figure> {
             for c in configs {
                 if let Some(r) = cmp.get(c, scenario) {
                     reference.extend(r.run.trace.iter().map(|row| row.reference.position[axis]));
+                    reference.extend(r.run.trace.first().map(|row| row.state[idx]));
                     data.extend(r.run.trace.iter().map(|row| row.state[idx]));
                 }
             }

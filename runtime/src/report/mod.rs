@@ -306,6 +306,12 @@ fn table4(cmp: &Comparison, scenario: &str) -> Table {
         t.rows.push(row);
     }
     t.notes = diverged_notes(cmp, scenario);
+    if cmp.plan.jobs > 1 {
+        t.notes.push(format!(
+            "The runs were flown up to {} at a time on this machine's cores (DNMPC with its own worker thread alone), so the times include some contention; `--jobs 1` gives the cleanest timings.",
+            cmp.plan.jobs
+        ));
+    }
     t.notes.push(
         "n.p.: not printed by the paper. Solve time: the wall time of the optimisation in each control step that ran one (for DNMPC the sum over its five agents; the critical path is the longest chain when groups run in parallel); \"total\" and \"mean\" are what the paper's Table 4 reports (its mean is the total over 800 solves). The paper timed MATLAB + CasADi + Ipopt on its machine, dnmpc the generated Rust solvers on this one. The PID baseline runs a closed-form law; its \"solve time\" is the time of that law."
             .into(),
