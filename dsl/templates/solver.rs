@@ -881,6 +881,7 @@ impl Solver {
             if let Some(nid) = new_id {
                 if nid < NCON && !self.in_w[nid] {
                     self.w_id[n] = nid;
+                    self.w_soft[n] = self.w_soft[p];
                     self.in_w[nid] = true;
                     n += 1;
                 }
@@ -1623,10 +1624,11 @@ impl Solver {
     //     (mode switched: removed and re-appended with the other mode).
     // Normals: box v: y = sigma U^{-T} e_v; row r: y = sigma U^{-T} c_r; Gram entries
     // m_a' m_b = y_a' D^{-1} y_b (no square roots anywhere). The y are computed
-    // lazily and cached until the Hessian changes (never, for linear models). The LDL' factor is updated by appending (forward substitution)
-    // and by removing (rank-one update of the trailing block), O(|W|^2) each.
-    // Hot start: the previous working set (shifted between solves), lambda = 0,
-    // hard modes, refactored from scratch, dependent members dropped.
+    // lazily and cached until the Hessian changes (never, for linear models).
+    // The LDL' factor is updated by appending (forward substitution) and by
+    // removing (rank-one update of the trailing block), O(|W|^2) each.
+    // Hot start: the previous working set (shifted between solves) with its modes,
+    // lambda = 0 (hard) or c1 (soft), refactored from scratch, dependent members dropped.
     // ----------------------------------------------------------------------
 
     /// Compute the cached y = U^{-T} n (sigma = +1) of a constraint.
@@ -1891,7 +1893,9 @@ impl Solver {
         self.lam_con = [0.0; NCON];
         self.lam_slack = [0.0; NRB];
 
-        // Hot start: refactor the previous working set, lambda = 0, hard modes.
+        // Hot start: refactor the previous working set with its modes; the dual
+        // start lambda = 0 (hard mode) or c1 (soft mode, on its breakpoint) is
+        // dual feasible.
         let old = self.w_len;
         self.w_len = 0;
         for p in 0..old {
@@ -1901,8 +1905,9 @@ impl Solver {
             }
         }
         for p in 0..old {
-            // `w_id[p]` with p >= w_len is not overwritten before it is read.
+            // `w_id[p]`, `w_soft[p]` with p >= w_len are not overwritten before they are read.
             let id = self.w_id[p];
+            let was_soft = self.w_soft[p];
             if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
                 continue;
             }
@@ -1913,7 +1918,17 @@ impl Solver {
                     continue;
                 }
             }
-            let _ = self.ldl_append(id, false);
+            match self.soft_row(id) {
+                Some(r) if was_soft => {
+                    if self.ldl_append(id, true) {
+                        let q = self.w_len - 1;
+                        self.w_lam[q] = self.c1r[r];
+                    }
+                }
+                _ => {
+                    let _ = self.ldl_append(id, false);
+                }
+            }
         }
 
         let max_it = self.opts.max_qp_iterations.max(1);

@@ -243,7 +243,8 @@ fn cnmpc_f_closed_loop_solve_times() {
             let p = spec_params();
             let options = Options {
                 mode,
-                exact_hessian: true,
+                // Real-time iterations keep Gauss-Newton (one cheap iteration per step).
+                exact_hessian: mode == Mode::Converged,
                 ..Options::default()
             };
             let mut solver = Solver::new(p, options);
