@@ -669,7 +669,7 @@ pub const FIELD_DOCS: &[(&str, &str)] = &[
     ("constraints.slack_c1", "linear penalty c1 of the soft tilt bound (-)"),
     ("constraints.slack_c2", "quadratic penalty c2 of the soft tilt bound (-)"),
     ("mpc", "Common to every MPC configuration (section 5)."),
-    ("mpc.horizon", "prediction horizon N (stages), cost (13); >= 1"),
+    ("mpc.horizon", "prediction horizon N (stages), cost (13); >= 1; the MPC controllers need the generated solvers' N = 40"),
     ("mpc.ts", "sampling time Ts (s); a multiple of plant.dt"),
     ("mpc.cost", "input term of cost (13): \"paper\" (||u||^2_R, u_ref = 0) or \"deviation\" (||u - u_ref||^2_R, u_ref = m g for T)"),
     ("mpc.discretization", "prediction models (15)/(16): \"euler\" (as printed) or \"rk4\" (not generated yet: rejected by the MPC controllers)"),
