@@ -159,7 +159,7 @@ impl Default for Options {
             tol_complementarity: 1e-8,
             max_line_search: 30,
             warm_start: true,
-            hessian_reuse_step: 1e-3,
+            hessian_reuse_step: 3e-2,
             exact_hessian: false,
         }
     }

@@ -122,7 +122,7 @@ macro_rules! check_file {
             }
             println!(
                 "{} #{id}: J = {:.12}, J* = {:.12}, gap {gap:+.3e}, worst bound violation {worst:.1e}, \
-                 {} SQP / {} QP iterations, {:?} (debug build, cold)",
+                 {} SQP / {} QP iterations, {:?} (cold start)",
                 $name, rep.cost, j_star, rep.sqp_iterations, rep.qp_iterations, dt
             );
             assert!(gap <= 1e-6, "{} #{id}: gap {gap:e}", $name);

@@ -24,10 +24,13 @@ fn stats(label: &str, mut t: Vec<f64>, iters: (usize, usize)) {
 macro_rules! timed_loop {
     ($m:ident, $label:expr, $mode:expr, $steps:expr, $x0:expr, $refn:expr, $stagefn:expr) => {{
         use $m::*;
-        let options = Options {
+        let mut options = Options {
             mode: $mode,
             ..Options::default()
         };
+        if let Some(r) = std::env::var("REUSE").ok().and_then(|v| v.parse().ok()) {
+            options.hessian_reuse_step = r;
+        }
         let mut solver = Solver::new(Params::default(), options);
         let mut x: [f64; NX] = $x0;
         let mut times = Vec::with_capacity($steps);
