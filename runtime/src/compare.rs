@@ -685,7 +685,7 @@ pub fn write_results(dir: &Path, cmp: &Comparison) -> anyhow::Result<()> {
         .file_name()
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_else(|| DEFAULT_OUT.into());
-    let tmp = parent.join(format!(".{name}.tmp-{}", std::process::id()));
+    let tmp = parent.join(format!(".{name}-{}.tmp", std::process::id()));
     let result = write_into(&tmp, cmp).and_then(|()| {
         if dir.exists() {
             std::fs::remove_dir_all(dir).map_err(|e| Error::io(dir, &e))?;

@@ -172,8 +172,12 @@ fn compare_writes_a_complete_results_folder() {
     assert!(html.starts_with("<!DOCTYPE html>"));
     assert!(html.matches("<svg").count() >= 7, "figures inline");
     assert!(!html.contains("http"), "report.html names a URL");
-    for bad in ["<img", "<script", "<link", "src=", "href="] {
+    for bad in ["<img", "<script", "<link", "<iframe", "src=", "url("] {
         assert!(!html.contains(bad), "report.html contains {bad}");
+    }
+    // links only within the page
+    for (i, _) in html.match_indices("href=") {
+        assert!(html[i..].starts_with("href=\"#"), "{}", &html[i..i + 40]);
     }
 
     // a second run replaces the earlier results folder

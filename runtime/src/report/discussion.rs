@@ -185,7 +185,7 @@ fn health(doc: &mut Doc, cmp: &Comparison) {
                 ));
             }
             if !h.within_tilt_bound {
-                tilt.push(format!("{name} ({:.1} deg)", h.max_tilt.to_degrees()));
+                tilt.push(format!("{name} ({:.2} deg)", h.max_tilt.to_degrees()));
             }
             if h.rotor_clipped_steps > 0 {
                 clip.push(format!(
@@ -505,19 +505,77 @@ fn transit_note(cmp: &Comparison, pc: &[&str]) -> String {
         let hi = px.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
         format!(
             "; the paper's x RMSE of the four configurations differ by {} % at most",
-            num(100.0 * (hi - lo) / lo, 0)
+            num(100.0 * (hi - lo) / lo, 1)
         )
     } else {
         String::new()
     };
-    if shares.is_empty() {
+    let mut out = if shares.is_empty() {
         format!(" (every configuration has to fly the same transits){spread}.")
     } else {
         format!(
             ": the share of the squared x-y error accrued in the first half of each corner's hold, the transit every configuration has to fly, is {}{spread}.",
             shares.join(", ")
         )
+    };
+    out.push_str(&preview_note(cmp, pc, hold));
+    out
+}
+
+/// The MPCs see the corners coming (`r_k = ref(t + k Ts)`); where they are
+/// at the first switch, and the PID baseline (no preview) against the
+/// paper's x RMSE.
+fn preview_note(cmp: &Comparison, pc: &[&str], hold: f64) -> String {
+    let start = cmp.plan.settings.scenario.rectangles.start[0];
+    let at_switch: Vec<String> = pc
+        .iter()
+        .filter_map(|c| {
+            let r = run(cmp, c, "rectangles")?;
+            let row = r.run.trace.iter().rev().find(|row| row.t <= hold)?;
+            Some(format!(
+                "{} {} m",
+                display_name(c),
+                num(row.state[crate::state::X] - start, 2)
+            ))
+        })
+        .collect();
+    if at_switch.is_empty() {
+        return String::new();
     }
+    let horizon = cmp.plan.settings.mpc.horizon as f64 * cmp.plan.settings.mpc.ts;
+    let mut s = format!(
+        " The MPCs see each corner coming over their {} s horizon (r_k = ref(t + k Ts)); by the first switch of the reference (t = {} s) they have already moved x by {}.",
+        sig(horizon),
+        sig(hold),
+        at_switch.join(", ")
+    );
+    if let Some(b) = cmp.plan.baseline.as_deref() {
+        if let Some(rb) = run(cmp, b, "rectangles") {
+            let px: Vec<f64> = pc
+                .iter()
+                .filter_map(|c| paper::rectangles(c).map(|p| p.rmse_xy[0]))
+                .collect();
+            if !px.is_empty() {
+                let lo = px.iter().cloned().fold(f64::INFINITY, f64::min);
+                let hi = px.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+                let x = rb.run.metrics.rmse.x;
+                let near = x >= 0.85 * lo && x <= 1.15 * hi;
+                s.push_str(&format!(
+                    " The PID baseline, which sees only the current corner, has an x RMSE of {} m, {} the paper's {}-{} m{}",
+                    num(x, 3),
+                    if near { "close to" } else { "unlike" },
+                    num(lo, 3),
+                    num(hi, 3),
+                    if near {
+                        "; the paper does not say whether its MPCs previewed the reference, and a reference held constant over the horizon would be one explanation of the gap between its RMSE and dnmpc's."
+                    } else {
+                        "."
+                    }
+                ));
+            }
+        }
+    }
+    s
 }
 
 fn step(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {

@@ -130,6 +130,25 @@ impl Doc {
         out.push_str(CSS);
         out.push_str("</head>\n<body>\n");
         out.push_str(&format!("<h1>{}</h1>\n", inline(&self.title)));
+        let toc: Vec<&String> = self
+            .blocks
+            .iter()
+            .filter_map(|b| match b {
+                Block::Heading(1, t) => Some(t),
+                _ => None,
+            })
+            .collect();
+        if toc.len() > 1 {
+            out.push_str("<nav><ul>\n");
+            for t in toc {
+                out.push_str(&format!(
+                    "<li><a href=\"#{}\">{}</a></li>\n",
+                    slug(t),
+                    inline(t)
+                ));
+            }
+            out.push_str("</ul></nav>\n");
+        }
         for b in &self.blocks {
             match b {
                 Block::Heading(l, t) => {
