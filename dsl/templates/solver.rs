@@ -44,7 +44,9 @@
 // (the last linearisation of a solve serves only the KKT test) and, in
 // Gauss-Newton mode, kept after small steps (`Options::hessian_reuse_step`).
 // `Options::exact_hessian` adds the second-order term of the dynamics (needed
-// by large-residual problems such as CNMPC-F, see `second_order_terms`).
+// by large-residual problems such as CNMPC-F, see `second_order_terms`); by
+// default a solve switches to it when Gauss-Newton has not converged after
+// `Options::exact_hessian_after` iterations.
 // Every failure is a `Status`: non-finite inputs, data or model values and a
 // failed factorisation are `NumericalFailure`, an infeasible QP `Infeasible`.
 // Memory: everything lives in `Solver` (fixed arrays); its size is dominated by
@@ -146,6 +148,11 @@ pub struct Options {
     /// iteration falls back to Gauss-Newton. For large-residual nonlinear problems
     /// (CNMPC-F), where Gauss-Newton converges only linearly; more work per iteration.
     pub exact_hessian: bool,
+    /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
+    /// iteration on, when Gauss-Newton has not converged by then: linear models
+    /// and small-residual problems never get there, CNMPC-F does. `usize::MAX`
+    /// disables the switch.
+    pub exact_hessian_after: usize,
 }
 
 impl Default for Options {
@@ -161,6 +168,7 @@ impl Default for Options {
             warm_start: true,
             hessian_reuse_step: 3e-2,
             exact_hessian: false,
+            exact_hessian_after: 10,
         }
     }
 }
@@ -589,6 +597,7 @@ pub struct Solver {
     dinv: [f64; NV],
     grad: [f64; NV],
     lin_ready: bool,
+    exact_now: bool,
     factor_stale: bool,
     factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
@@ -672,6 +681,7 @@ impl Solver {
             dinv: [0.0; NV],
             grad: [0.0; NV],
             lin_ready: false,
+            exact_now: false,
             factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
@@ -947,6 +957,7 @@ impl Solver {
         self.has_solution = false;
 
         // --- 2. linearise at the initial iterate ---
+        self.exact_now = self.opts.exact_hessian || self.opts.exact_hessian_after == 0;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
             return SolveReport::failed(Status::NumericalFailure);
@@ -964,7 +975,7 @@ impl Solver {
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
-            if self.factor_stale && !(it > 0 && small_step && !self.opts.exact_hessian) {
+            if self.factor_stale && !(it > 0 && small_step && !self.exact_now) {
                 self.factor();
             }
             if !self.factor_ok {
@@ -1018,9 +1029,13 @@ impl Solver {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
                 }
-            } else if !self.linearize(x0, reference, stage) {
-                self.clear_working_set();
-                return SolveReport::failed(Status::NumericalFailure);
+            } else {
+                // The linearisation prepares QP it + 1.
+                self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                if !self.linearize(x0, reference, stage) {
+                    self.clear_working_set();
+                    return SolveReport::failed(Status::NumericalFailure);
+                }
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
             report = self.finish_report(Status::MaxIterations, reference);
@@ -1359,7 +1374,7 @@ impl Solver {
             if !fin {
                 return false;
             }
-            if self.opts.exact_hessian {
+            if self.exact_now {
                 self.second_order_terms(reference, stage);
             }
             self.condense();
@@ -1380,7 +1395,7 @@ impl Solver {
         // row by row as axpys over the nonzeros of A_k; only its output rows (G)
         // and bounded rows (C) are kept.
         self.sx = [[[0.0; NV]; NX]; 2];
-        let exact = self.opts.exact_hessian;
+        let exact = self.exact_now;
         if exact {
             self.h2 = [[0.0; NV]; NV];
         }
@@ -1498,7 +1513,7 @@ impl Solver {
         }
         self.rinv_ok = [false; NV];
         self.mrow_ok = [false; NRB];
-        if !self.opts.exact_hessian || (A_CONSTANT && B_CONSTANT) {
+        if !self.exact_now || (A_CONSTANT && B_CONSTANT) {
             let _ = self.ldl_factor();
             return;
         }

@@ -11,16 +11,28 @@ struct Counting;
 
 static ALLOCS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    /// Count only the allocations of the thread that runs the solvers (the test
+    /// harness's own threads may allocate at any time).
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+fn count() {
+    if COUNTING.with(|c| c.get()) {
+        ALLOCS.fetch_add(1, Ordering::SeqCst);
+    }
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
         unsafe { System.dealloc(ptr, layout) }
     }
     unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
-        ALLOCS.fetch_add(1, Ordering::SeqCst);
+        count();
         unsafe { System.realloc(ptr, layout, new_size) }
     }
 }
@@ -40,6 +52,7 @@ macro_rules! count_closed_loop {
         let mut reference = [[0.0; NY]; N + 1];
         let mut stage = [[0.0; NSP]; N];
         let mut converged = 0usize;
+        COUNTING.with(|c| c.set(true));
         let before = ALLOCS.load(Ordering::SeqCst);
         for t in 0..100usize {
             for k in 0..=N {
@@ -53,6 +66,7 @@ macro_rules! count_closed_loop {
             x = discrete(&x, &solver.inputs()[0], &stage[0], &Params::default());
         }
         let after = ALLOCS.load(Ordering::SeqCst);
+        COUNTING.with(|c| c.set(false));
         (after - before, converged)
     }};
 }
@@ -63,6 +77,15 @@ fn no_allocation_in_closed_loop() {
     std::thread::Builder::new()
         .stack_size(256 << 20)
         .spawn(|| {
+            // The counter sees this thread's allocations.
+            COUNTING.with(|c| c.set(true));
+            let probe = ALLOCS.load(Ordering::SeqCst);
+            drop(std::hint::black_box(vec![1u8; 16]));
+            assert!(
+                ALLOCS.load(Ordering::SeqCst) > probe,
+                "counting allocator inactive"
+            );
+            COUNTING.with(|c| c.set(false));
             let mut results = [(0usize, 0usize); 8];
             for (i, mode) in [z_agent::Mode::Converged, z_agent::Mode::RealTime]
                 .into_iter()

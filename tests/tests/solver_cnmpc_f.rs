@@ -170,9 +170,9 @@ fn cnmpc_f_instances_reach_ipopt_optimum() {
         data.soft = [false; NSB];
         data.first_bounded_stage = 1;
         // CNMPC-F is a large-residual problem: Gauss-Newton converges only
-        // linearly, so the exact (per-stage convexified) Hessian is used.
+        // linearly, and the solver switches to the exact (per-stage
+        // convexified) Hessian after `exact_hessian_after` iterations.
         let options = Options {
-            exact_hessian: true,
             max_sqp_iterations: 200,
             ..Options::default()
         };
@@ -241,9 +241,11 @@ fn cnmpc_f_closed_loop_solve_times() {
         );
         for mode in [Mode::Converged, Mode::RealTime] {
             let p = spec_params();
+            // Converged: the exact Hessian from the first iteration (faster here
+            // than the default switch after 10 Gauss-Newton iterations);
+            // real-time iterations keep Gauss-Newton.
             let options = Options {
                 mode,
-                // Real-time iterations keep Gauss-Newton (one cheap iteration per step).
                 exact_hessian: mode == Mode::Converged,
                 ..Options::default()
             };
