@@ -425,25 +425,40 @@ const NZ: usize = NX + NU;
 /// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J).
 #[allow(clippy::needless_range_loop)]
 fn positive_part(w: &mut [[f64; NZ]; NZ]) {
-    let mut a = *w;
-    let mut v = [[0.0; NZ]; NZ];
+    // Only the rows/columns with a nonzero entry take part (the second
+    // derivatives of a model couple few of its variables).
+    let mut idx = [0usize; NZ];
+    let mut n = 0;
     for i in 0..NZ {
+        if w[i].iter().any(|&x| x != 0.0) {
+            idx[n] = i;
+            n += 1;
+        }
+    }
+    let mut a = [[0.0; NZ]; NZ];
+    for p in 0..n {
+        for q in 0..n {
+            a[p][q] = w[idx[p]][idx[q]];
+        }
+    }
+    let mut v = [[0.0; NZ]; NZ];
+    for i in 0..n {
         v[i][i] = 1.0;
     }
     for _sweep in 0..50 {
         let mut off = 0.0;
         let mut diag = 0.0;
-        for p in 0..NZ {
+        for p in 0..n {
             diag += a[p][p] * a[p][p];
-            for q in (p + 1)..NZ {
+            for q in (p + 1)..n {
                 off += a[p][q] * a[p][q];
             }
         }
         if off <= 1e-30 * diag || off == 0.0 {
             break;
         }
-        for p in 0..NZ {
-            for q in (p + 1)..NZ {
+        for p in 0..n {
+            for q in (p + 1)..n {
                 let apq = a[p][q];
                 if apq == 0.0 {
                     continue;
@@ -456,17 +471,17 @@ fn positive_part(w: &mut [[f64; NZ]; NZ]) {
                 };
                 let c = 1.0 / math::sqrt(t * t + 1.0);
                 let sn = t * c;
-                for k in 0..NZ {
+                for k in 0..n {
                     let (akp, akq) = (a[k][p], a[k][q]);
                     a[k][p] = c * akp - sn * akq;
                     a[k][q] = sn * akp + c * akq;
                 }
-                for k in 0..NZ {
+                for k in 0..n {
                     let (apk, aqk) = (a[p][k], a[q][k]);
                     a[p][k] = c * apk - sn * aqk;
                     a[q][k] = sn * apk + c * aqk;
                 }
-                for k in 0..NZ {
+                for k in 0..n {
                     let (vkp, vkq) = (v[k][p], v[k][q]);
                     v[k][p] = c * vkp - sn * vkq;
                     v[k][q] = sn * vkp + c * vkq;
@@ -474,16 +489,16 @@ fn positive_part(w: &mut [[f64; NZ]; NZ]) {
             }
         }
     }
-    for i in 0..NZ {
-        for j in 0..NZ {
+    for i in 0..n {
+        for j in 0..n {
             let mut x = 0.0;
-            for e in 0..NZ {
+            for e in 0..n {
                 let l = a[e][e];
                 if l > 0.0 {
                     x += v[i][e] * l * v[j][e];
                 }
             }
-            w[i][j] = x;
+            w[idx[i]][idx[j]] = x;
         }
     }
 }
@@ -592,6 +607,7 @@ pub struct Solver {
     hess: [[f64; NV]; NV],
     h2: [[f64; NV]; NV],
     wk: [[[f64; NX + NU]; NX + NU]; N],
+    wnz: [[bool; NX + NU]; N],
     tw: [[f64; NV]; NX + NU],
     fac: [[f64; NV]; NV],
     dinv: [f64; NV],
@@ -676,6 +692,7 @@ impl Solver {
             hess: [[0.0; NV]; NV],
             h2: [[0.0; NV]; NV],
             wk: [[[0.0; NX + NU]; NX + NU]; N],
+            wnz: [[false; NX + NU]; N],
             tw: [[0.0; NV]; NX + NU],
             fac: [[0.0; NV]; NV],
             dinv: [0.0; NV],
@@ -1312,6 +1329,9 @@ impl Solver {
             // Convexify per stage: keep the positive part of W_k, so that
             // H_GN + sum S~' W_k+ S~ is positive definite (acados' "project").
             positive_part(&mut w);
+            for r in 0..NX + NU {
+                self.wnz[k][r] = w[r].iter().any(|&x| x != 0.0);
+            }
             self.wk[k] = w;
             // mu_k from mu_{k+1}.
             let mut nm = [0.0; NX];
@@ -1419,7 +1439,11 @@ impl Solver {
                 // then row by row axpys over the nonzeros of S~_k.
                 let nc = ncol + NU;
                 let w = &self.wk[k];
+                let nz = &self.wnz[k];
                 for r in 0..NX + NU {
+                    if !nz[r] {
+                        continue;
+                    }
                     let t = &mut self.tw[r];
                     for c in t[..nc].iter_mut() {
                         *c = 0.0;
@@ -1435,6 +1459,9 @@ impl Solver {
                     }
                 }
                 for r in 0..NX {
+                    if !nz[r] {
+                        continue;
+                    }
                     for a in 0..ncol {
                         let sra = src[r][a];
                         if sra != 0.0 {
@@ -1443,7 +1470,9 @@ impl Solver {
                     }
                 }
                 for c in 0..NU {
-                    axpy(1.0, &self.tw[NX + c][..nc], &mut self.h2[ncol + c][..nc]);
+                    if nz[NX + c] {
+                        axpy(1.0, &self.tw[NX + c][..nc], &mut self.h2[ncol + c][..nc]);
+                    }
                 }
             }
             let a = &self.ja[k];
