@@ -78,6 +78,15 @@ struct Symbolic {
     jac_x: Vec<Vec<Id>>,
     /// `jac_u[i][j]`, row-major.
     jac_u: Vec<Vec<Id>>,
+    /// Upper triangle of `d^2 (adj' F) / dz^2`, `z = (x, u)`: `(a, b, entry)`
+    /// for the entries that are not identically zero.
+    hessian: Vec<(usize, usize, Id)>,
+}
+
+/// Name of the adjoint symbol `i` in the second-order term (reserved: the
+/// parser refuses user names of this form).
+pub fn adjoint_name(i: usize) -> String {
+    format!("adj_{i}")
 }
 
 fn symbolic(ocp: &Ocp) -> Symbolic {
@@ -143,12 +152,32 @@ fn symbolic(ocp: &Ocp) -> Symbolic {
         .iter()
         .map(|&f| ocp.inputs.iter().map(|s| pool.diff(f, s)).collect())
         .collect();
+    // The second-order term of the Lagrangian: L = sum_i adj_i F_i,
+    // W_ab = d^2 L / dz_a dz_b over z = (x, u), exact.
+    let mut lagrangian = pool.num(0.0);
+    for (i, &f) in discrete.iter().enumerate() {
+        let adj = pool.sym(&adjoint_name(i));
+        let term = pool.mul(adj, f);
+        lagrangian = pool.add(lagrangian, term);
+    }
+    let vars: Vec<&String> = ocp.states.iter().chain(&ocp.inputs).collect();
+    let mut hessian = Vec::new();
+    for (a, va) in vars.iter().enumerate() {
+        let da = pool.diff(lagrangian, va);
+        for (b, vb) in vars.iter().enumerate().skip(a) {
+            let e = pool.diff(da, vb);
+            if pool.as_num(e) != Some(0.0) {
+                hessian.push((a, b, e));
+            }
+        }
+    }
     Symbolic {
         pool,
         continuous,
         discrete,
         jac_x,
         jac_u,
+        hessian,
     }
 }
 
@@ -310,6 +339,32 @@ fn jacobians_body(ocp: &Ocp, s: &Symbolic) -> String {
         }
     }
     lines.push(format!("[{}]", f.join(", ")));
+    indent(&lines.join("\n"), 4)
+}
+
+fn hessian_body(ocp: &Ocp, s: &Symbolic) -> String {
+    let ids: Vec<Id> = s.hessian.iter().map(|&(_, _, e)| e).collect();
+    let (mut lines, exprs) = code(ocp, &s.pool, &ids, true);
+    let used = used_symbols(&s.pool, &ids);
+    silence_unused(ocp, &mut lines, &used, true);
+    let nx = ocp.states.len();
+    let adj: Vec<String> = (0..nx).map(adjoint_name).collect();
+    if adj.iter().any(|a| used.contains(a)) {
+        let pats: Vec<&str> = adj
+            .iter()
+            .map(|a| if used.contains(a) { a.as_str() } else { "_" })
+            .collect();
+        lines.insert(0, format!("let [{}] = *adjoint;", pats.join(", ")));
+    } else {
+        lines.insert(0, "let _ = adjoint;".into());
+    }
+    lines.push("*lag_hess = [[0.0; NX + NU]; NX + NU];".into());
+    for (&(a, b, _), e) in s.hessian.iter().zip(&exprs) {
+        lines.push(format!("lag_hess[{a}][{b}] = {e};"));
+        if a != b {
+            lines.push(format!("lag_hess[{b}][{a}] = lag_hess[{a}][{b}];"));
+        }
+    }
     indent(&lines.join("\n"), 4)
 }
 
@@ -487,6 +542,8 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("continuous_body", &array_body(ocp, &s.pool, &s.continuous));
     ctx.insert("discrete_body", &array_body(ocp, &s.pool, &s.discrete));
     ctx.insert("jacobians_body", &jacobians_body(ocp, &s));
+    ctx.insert("hessian_body", &hessian_body(ocp, &s));
+    ctx.insert("hessian_entries", &s.hessian.len());
     ctx.insert(
         "output_body",
         &join(&mut ocp.outputs.iter().map(|i| format!("state[{i}]"))),

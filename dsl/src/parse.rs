@@ -43,7 +43,7 @@ use crate::model::{
 /// Names the generated code uses itself; a declaration may not take them.
 const RESERVED: &[&str] = &[
     "state", "input", "stage", "params", "jac_x", "jac_u", "math", "Params", "Solver", "OcpData",
-    "NX", "NU", "NY", "N", "NP", "NSP", "NSB", "d", "dt",
+    "NX", "NU", "NY", "N", "NP", "NSP", "NSB", "d", "dt", "adjoint", "lag_hess",
 ];
 
 /// Parses and checks a declaration from the macro's tokens.
@@ -591,7 +591,10 @@ impl RawDecl {
             (Kind::StageParam, &self.stage_params),
         ] {
             for (i, n) in list.iter().enumerate() {
-                if RESERVED.contains(&n.text.as_str()) || is_temp_name(&n.text) {
+                if RESERVED.contains(&n.text.as_str())
+                    || is_temp_name(&n.text)
+                    || n.text.starts_with("adj_")
+                {
                     return Err(syn::Error::new(
                         n.span,
                         format!(

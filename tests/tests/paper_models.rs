@@ -89,6 +89,62 @@ macro_rules! check_jacobians {
     }};
 }
 
+/// Checks `discrete_hessian` (sum_i adj_i d^2 F_i / dz^2) against central
+/// differences of `adj' dF/dz` from `discrete_jacobians`.
+macro_rules! check_hessian {
+    ($m:ident, $params:expr, $rng:expr, $xs:expr, $us:expr, $sps:expr) => {{
+        let p = $params;
+        const NZ: usize = $m::NX + $m::NU;
+        for _ in 0..30 {
+            let x: [f64; $m::NX] = $rng.array($xs);
+            let u: [f64; $m::NU] = $rng.array($us);
+            let sp: [f64; $m::NSP] = $rng.array($sps);
+            let adj: [f64; $m::NX] = $rng.array(1.0);
+            let mut w = [[0.0; NZ]; NZ];
+            $m::discrete_hessian(&x, &u, &sp, &p, &adj, &mut w);
+            // g(z) = adj' dF/dz
+            let grad = |x: &[f64; $m::NX], u: &[f64; $m::NU]| -> [f64; NZ] {
+                let mut a = [[0.0; $m::NX]; $m::NX];
+                let mut b = [[0.0; $m::NU]; $m::NX];
+                $m::discrete_jacobians(x, u, &sp, &p, &mut a, &mut b);
+                core::array::from_fn(|j| {
+                    (0..$m::NX)
+                        .map(|i| {
+                            adj[i]
+                                * if j < $m::NX {
+                                    a[i][j]
+                                } else {
+                                    b[i][j - $m::NX]
+                                }
+                        })
+                        .sum()
+                })
+            };
+            for j in 0..NZ {
+                let h = 1e-6;
+                let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
+                if j < $m::NX {
+                    xp[j] += h;
+                    xm[j] -= h;
+                } else {
+                    up[j - $m::NX] += h;
+                    um[j - $m::NX] -= h;
+                }
+                let (gp, gm) = (grad(&xp, &up), grad(&xm, &um));
+                for a in 0..NZ {
+                    let fd = (gp[a] - gm[a]) / (2.0 * h);
+                    assert!(
+                        (fd - w[a][j]).abs() <= 1e-6 * w[a][j].abs().max(1.0),
+                        "{}: d2L/dz{a}dz{j}: exact {}, central differences {fd}",
+                        stringify!($m),
+                        w[a][j]
+                    );
+                }
+            }
+        }
+    }};
+}
+
 fn z_params() -> z_agent::Params {
     z_agent::Params {
         g: G,
@@ -416,6 +472,18 @@ fn jacobians_match_central_differences() {
     check_jacobians!(cnmpc_r, r_params(), rng, 0.5, 0.3, 1.0);
     check_jacobians!(cnmpc_f, f_params(1.0), rng, 1.0, 0.3, 20.0);
     check_jacobians!(mpc_pid, pid_params(), rng, 2.0, 0.3, 1.0);
+}
+
+#[test]
+fn second_order_terms_match_central_differences() {
+    let mut rng = Rng(23);
+    check_hessian!(z_agent, z_params(), rng, 3.0, 8.0, 1.0);
+    check_hessian!(x_agent, x_params(), rng, 3.0, 0.3, 8.0);
+    check_hessian!(y_agent, y_params(), rng, 3.0, 0.3, 8.0);
+    check_hessian!(roll_agent, roll_params(), rng, 0.5, 0.3, 1.0);
+    check_hessian!(cnmpc_r, r_params(), rng, 0.5, 0.3, 1.0);
+    check_hessian!(cnmpc_f, f_params(1.0), rng, 1.0, 0.3, 20.0);
+    check_hessian!(mpc_pid, pid_params(), rng, 2.0, 0.3, 1.0);
 }
 
 #[test]
