@@ -441,6 +441,27 @@ fn positive_part(w: &mut [[f64; NZ]; NZ]) {
             a[p][q] = w[idx[p]][idx[q]];
         }
     }
+    // Already positive semidefinite (LDL' with positive pivots): nothing to do.
+    {
+        let mut f = a;
+        let mut psd = true;
+        for j in 0..n {
+            let d = f[j][j];
+            if d.is_nan() || d <= 1e-12 * fabs(a[j][j]) || d <= 0.0 {
+                psd = false;
+                break;
+            }
+            for i in (j + 1)..n {
+                let l = f[i][j] / d;
+                for k in (j + 1)..=i {
+                    f[i][k] -= l * f[k][j];
+                }
+            }
+        }
+        if psd {
+            return;
+        }
+    }
     let mut v = [[0.0; NZ]; NZ];
     for i in 0..n {
         v[i][i] = 1.0;
