@@ -4,7 +4,8 @@
 //
 // It relies on the generated items of the same module: `NX`, `NU`, `NY`, `N`,
 // `NSP`, `NSB`, `OUTPUT_INDEX`, `BOUNDED_STATES`, `A_CONSTANT`, `B_CONSTANT`,
-// `Params`, `discrete`, `discrete_jacobians`, `ocp_data` and `math::sqrt`.
+// `Params`, `discrete`, `discrete_jacobians`, `discrete_hessian`, `ocp_data`
+// and `math::sqrt`.
 // `core` only, no heap, no `unsafe`, no panics on user data.
 //
 // Problem (no factor 1/2, the k = 0 stage term included):
@@ -143,9 +144,9 @@ pub struct Options {
     /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
     ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
     /// z = (x_k, u_k), S~_k = dz_k/du, mu the adjoint of the dynamics (output
-    /// residuals and state-bound multipliers of the last QP); W_k by central
-    /// differences of `discrete_jacobians`; where H is not positive definite the
-    /// iteration falls back to Gauss-Newton. For large-residual nonlinear problems
+    /// residuals and state-bound multipliers of the last QP); W_k from the
+    /// generated `discrete_hessian`, keeping its positive part per stage; where
+    /// H is still not positive definite the iteration falls back to Gauss-Newton. For large-residual nonlinear problems
     /// (CNMPC-F), where Gauss-Newton converges only linearly; more work per iteration.
     pub exact_hessian: bool,
     /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
@@ -1290,8 +1291,8 @@ impl Solver {
     /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
     ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
     /// (nu the signed state-bound multipliers of the last QP), and
-    ///   W_k e_j = ([A_k B_k]'(z_k + h e_j) - [A_k B_k]'(z_k - h e_j)) mu_{k+1} / (2 h),
-    /// symmetrised, h = 1e-5 (1 + |z_j|).
+    ///   W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2 (generated `discrete_hessian`),
+    /// replaced by its positive part (see `positive_part`).
     fn second_order_terms(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
         let d = self.data;
         let first = d.first_bounded_stage;
@@ -1307,45 +1308,12 @@ impl Solver {
             }
         }
         for k in (0..N).rev() {
-            let (xk, uk) = (self.x[k], self.u[k]);
+            // W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2, exact, from the generated
+            // `discrete_hessian` (symmetric).
             let mut w = [[0.0; NX + NU]; NX + NU];
-            for j in 0..NX + NU {
-                let zj = if j < NX { xk[j] } else { uk[j - NX] };
-                let h = 1e-5 * (1.0 + fabs(zj));
-                let (mut xp, mut up, mut xm, mut um) = (xk, uk, xk, uk);
-                if j < NX {
-                    xp[j] += h;
-                    xm[j] -= h;
-                } else {
-                    up[j - NX] += h;
-                    um[j - NX] -= h;
-                }
-                let mut ap = [[0.0; NX]; NX];
-                let mut bp = [[0.0; NU]; NX];
-                let mut am = [[0.0; NX]; NX];
-                let mut bm = [[0.0; NU]; NX];
-                let _ = discrete_jacobians(&xp, &up, &stage[k], &self.params, &mut ap, &mut bp);
-                let _ = discrete_jacobians(&xm, &um, &stage[k], &self.params, &mut am, &mut bm);
-                let inv = 0.5 / h;
-                for i in 0..NX {
-                    let mi = mu[i] * inv;
-                    if mi == 0.0 {
-                        continue;
-                    }
-                    for c in 0..NX {
-                        w[c][j] += (ap[i][c] - am[i][c]) * mi;
-                    }
-                    for c in 0..NU {
-                        w[NX + c][j] += (bp[i][c] - bm[i][c]) * mi;
-                    }
-                }
-            }
-            for a in 0..NX + NU {
-                for b in 0..a {
-                    let v = 0.5 * (w[a][b] + w[b][a]);
-                    w[a][b] = v;
-                    w[b][a] = v;
-                }
+            discrete_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &mu, &mut w);
+            if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                w = [[0.0; NX + NU]; NX + NU];
             }
             // Convexify per stage: keep the positive part of W_k, so that
             // H_GN + sum S~' W_k+ S~ is positive definite (acados' "project").

@@ -359,3 +359,81 @@ fn solver_sizes() {
         core::mem::size_of::<common::cnmpc_r::Solver>()
     );
 }
+
+#[test]
+fn exact_hessian_closed_loop_kkt() {
+    with_big_stack(|| {
+        use nl2::*;
+        let d = ocp_data(&Params::default());
+        let o = Options {
+            exact_hessian: true,
+            ..Default::default()
+        };
+        let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
+        let qp = closed_loop!(nl2, d, o, [0.0, 0.0], r, |_t| [], 100);
+        assert!(qp > 0);
+    });
+}
+
+#[test]
+fn hand_written_hessians_match_jacobian_differences() {
+    // The models' `discrete_hessian` against central differences of their
+    // Jacobians contracted with a random adjoint.
+    macro_rules! check {
+        ($m:ident, $x:expr, $u:expr, $sp:expr) => {{
+            use $m::*;
+            let p = Params::default();
+            let (x, u, sp): ([f64; NX], [f64; NU], [f64; NSP]) = ($x, $u, $sp);
+            let mut adj = [0.0; NX];
+            for (i, a) in adj.iter_mut().enumerate() {
+                *a = 0.3 + 0.7 * i as f64;
+            }
+            let mut w = [[0.0; NX + NU]; NX + NU];
+            discrete_hessian(&x, &u, &sp, &p, &adj, &mut w);
+            let mut worst: f64 = 0.0;
+            for j in 0..NX + NU {
+                let h = 1e-6;
+                let (mut xp, mut up, mut xm, mut um) = (x, u, x, u);
+                if j < NX {
+                    xp[j] += h;
+                    xm[j] -= h;
+                } else {
+                    up[j - NX] += h;
+                    um[j - NX] -= h;
+                }
+                let (mut ap, mut bp, mut am, mut bm) = (
+                    [[0.0; NX]; NX],
+                    [[0.0; NU]; NX],
+                    [[0.0; NX]; NX],
+                    [[0.0; NU]; NX],
+                );
+                let _ = discrete_jacobians(&xp, &up, &sp, &p, &mut ap, &mut bp);
+                let _ = discrete_jacobians(&xm, &um, &sp, &p, &mut am, &mut bm);
+                for c in 0..NX + NU {
+                    let mut fd = 0.0;
+                    for i in 0..NX {
+                        let d = if c < NX {
+                            ap[i][c] - am[i][c]
+                        } else {
+                            bp[i][c - NX] - bm[i][c - NX]
+                        };
+                        fd += adj[i] * d / (2.0 * h);
+                    }
+                    worst = worst.max((fd - w[c][j]).abs());
+                }
+            }
+            assert!(worst < 1e-6, "{}: {worst:e}", stringify!($m));
+        }};
+    }
+    check!(z_agent, [1.0, 0.5], [7.0], []);
+    check!(x_agent, [1.0, 0.5], [0.2], [6.5]);
+    check!(roll_agent, [0.1, 0.5], [0.1], []);
+    check!(nl2, [0.3, 0.8], [1.2, 0.3], []);
+    use common::cnmpc_r;
+    check!(
+        cnmpc_r,
+        [1.0, 0.2, -0.5, 0.3, 2.0, 0.1, 0.15, 0.2, -0.1, 0.3],
+        [7.0, 0.1, -0.05],
+        []
+    );
+}

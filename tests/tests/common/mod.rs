@@ -59,6 +59,18 @@ pub mod z_agent {
         *b = [[0.0], [p.ts / p.m]];
         discrete(x, u, sp, p)
     }
+    /// `lag_hess = sum_i adjoint_i d2F_i/dz2`, z = (x, u) (exact, symmetric).
+    pub fn discrete_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        adjoint: &[f64; NX],
+        lag_hess: &mut [[f64; NX + NU]; NX + NU],
+    ) {
+        let _ = (x, u, sp, p, adjoint);
+        *lag_hess = [[0.0; NX + NU]; NX + NU];
+    }
     pub fn ocp_data(_p: &Params) -> OcpData {
         OcpData {
             q: [10.0],
@@ -125,6 +137,20 @@ pub mod x_agent {
         *a = [[1.0, p.ts], [0.0, 1.0 - p.ts * p.ax / p.m]];
         *b = [[0.0], [p.ts * u[0].cos() * sp[0] / p.m]];
         discrete(x, u, sp, p)
+    }
+    /// `lag_hess = sum_i adjoint_i d2F_i/dz2`, z = (x, u) (exact, symmetric).
+    pub fn discrete_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        adjoint: &[f64; NX],
+        lag_hess: &mut [[f64; NX + NU]; NX + NU],
+    ) {
+        let _ = (x, u, sp, p, adjoint);
+        *lag_hess = [[0.0; NX + NU]; NX + NU];
+        // U+ = U + Ts (sin(theta) T - Ax U) / m: d2/dtheta2 = -Ts sin(theta) T / m.
+        lag_hess[2][2] = adjoint[1] * (-p.ts * u[0].sin() * sp[0] / p.m);
     }
     pub fn ocp_data(_p: &Params) -> OcpData {
         OcpData {
@@ -193,6 +219,18 @@ pub mod roll_agent {
         *b = [[0.0], [p.ts / p.ixx]];
         discrete(x, u, sp, p)
     }
+    /// `lag_hess = sum_i adjoint_i d2F_i/dz2`, z = (x, u) (exact, symmetric).
+    pub fn discrete_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        adjoint: &[f64; NX],
+        lag_hess: &mut [[f64; NX + NU]; NX + NU],
+    ) {
+        let _ = (x, u, sp, p, adjoint);
+        *lag_hess = [[0.0; NX + NU]; NX + NU];
+    }
     pub fn ocp_data(_p: &Params) -> OcpData {
         OcpData {
             q: [200.0],
@@ -260,6 +298,24 @@ pub mod nl2 {
             ],
         ];
         discrete(x, u, sp, p)
+    }
+    /// `lag_hess = sum_i adjoint_i d2F_i/dz2`, z = (x, u) (exact, symmetric).
+    pub fn discrete_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        adjoint: &[f64; NX],
+        lag_hess: &mut [[f64; NX + NU]; NX + NU],
+    ) {
+        let _ = (x, u, sp, p, adjoint);
+        *lag_hess = [[0.0; NX + NU]; NX + NU];
+        // v+ = v + Ts (f cos(d/2) + d - 0.1 v^3), z = (p, v, f, d).
+        let a = adjoint[1] * p.ts;
+        lag_hess[1][1] = a * (-0.6 * x[1]);
+        lag_hess[2][3] = a * (-0.5 * (0.5 * u[1]).sin());
+        lag_hess[3][2] = lag_hess[2][3];
+        lag_hess[3][3] = a * (-0.25 * u[0] * (0.5 * u[1]).cos());
     }
     pub fn ocp_data(_p: &Params) -> OcpData {
         OcpData {
@@ -372,6 +428,29 @@ pub mod cnmpc_r {
         b[7][1] = h / p.ixx;
         b[9][2] = h / p.iyy;
         discrete(x, u, sp, p)
+    }
+    /// `lag_hess = sum_i adjoint_i d2F_i/dz2`, z = (x, u) (exact, symmetric).
+    pub fn discrete_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        adjoint: &[f64; NX],
+        lag_hess: &mut [[f64; NX + NU]; NX + NU],
+    ) {
+        let _ = (x, u, sp, p, adjoint);
+        *lag_hess = [[0.0; NX + NU]; NX + NU];
+        // U+ = U + Ts (sin(theta) T - Ax U)/m, V+ = V + Ts (-sin(phi) T - Ay V)/m;
+        // z = (x U y V z W phi P theta Q, T Mphi Mtheta): phi = 6, theta = 8, T = 10.
+        let h = p.ts / p.m;
+        let t = u[0];
+        let (au, av) = (adjoint[1] * h, adjoint[3] * h);
+        lag_hess[8][8] = au * (-x[8].sin() * t);
+        lag_hess[8][10] = au * x[8].cos();
+        lag_hess[10][8] = lag_hess[8][10];
+        lag_hess[6][6] = av * (x[6].sin() * t);
+        lag_hess[6][10] = av * (-x[6].cos());
+        lag_hess[10][6] = lag_hess[6][10];
     }
     pub fn ocp_data(_p: &Params) -> OcpData {
         OcpData {
