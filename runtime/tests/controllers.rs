@@ -1,10 +1,13 @@
 //! The four MPC configurations (CNMPC-F, CNMPC-R, DNMPC, MPC-PID) on the
 //! plant: each holds hover at rest, DNMPC threaded equals sequential bit for
 //! bit, a short step does not diverge, and bad option values get a one-line
-//! error naming the field.
+//! error naming the field; a step allocates nothing and a failed solve is a
+//! status.
 //!
-//! The generated solvers are large (CNMPC-F's about 1.3 MB): every flight
-//! runs on a thread with a 64 MiB stack.
+//! The generated solvers are large (CNMPC-F's about 1.3 MB); `build`
+//! constructs them on a large stack of its own, and most flights here also
+//! run on a 64 MiB thread for margin (one test flies on the harness's
+//! default thread).
 
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
@@ -403,5 +406,23 @@ fn a_failed_solve_applies_the_shifted_plan() {
                 assert!(usable(info.status), "{name}");
             }
         });
+    }
+}
+
+/// Construction happens on a large stack inside `build`, and a solve needs
+/// little stack: every configuration is built and flown on the test
+/// harness's own thread (2 MiB by default), as `dnmpc compare` does on its
+/// worker threads.
+#[test]
+fn builds_and_flies_on_a_default_thread() {
+    let s = Settings::default()
+        .with("scenario.step.duration", "0.3")
+        .expect("settings");
+    let sc = Scenario::from_name("step", &s).expect("scenario");
+    for name in MPCS {
+        let mut c = build(name, &s).expect("controller");
+        let run = simulate(&s, c.as_mut(), &sc);
+        assert!(!run.metrics.health.diverged, "{name}");
+        assert_eq!(run.trace.len() as f64, (0.3 / run.period).round(), "{name}");
     }
 }
