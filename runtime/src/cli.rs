@@ -21,7 +21,11 @@ use crate::sim::{simulate, Run};
 
 /// dnmpc: allocation-free nonlinear MPC solvers and the quadrotor they fly.
 #[derive(Debug, Parser)]
-#[command(name = "dnmpc", version)]
+#[command(
+    name = "dnmpc",
+    version,
+    after_help = "Without a command, dnmpc runs the paper's comparison: dnmpc compare --out results."
+)]
 pub struct Cli {
     /// The subcommand; none runs `dnmpc compare --out results`.
     #[command(subcommand)]

@@ -159,7 +159,7 @@ pub struct CompareArgs {
     /// Shortened scenarios, same as --duration-scale 0.1.
     #[arg(long)]
     pub quick: bool,
-    /// Runs in parallel (threads), 1 to 16; default 2.
+    /// Runs in parallel (threads), 1 to 16.
     #[arg(long, value_name = "N", default_value_t = 2)]
     pub jobs: usize,
     /// Configuration.

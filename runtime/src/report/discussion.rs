@@ -817,7 +817,7 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
             )
         };
         items.push(format!(
-            "Literal input box: full moment needs one rotor at w_max and its opposite at 0, so at T = 0, at T = T_max or at full moment the allocation clips; clipping changes the rotor-speed pattern and with it the yaw torque d(-w1^2 + w2^2 - w3^2 + w4^2); with no yaw controller (Mpsi = 0 in CNMPC-R, DNMPC and MPC-PID) the heading drifts until the decoupled models, which assume psi = 0, steer the wrong way. {seen}"
+            "Literal input box. SPEC.md's account: full moment needs one rotor at w_max and its opposite at 0, so at T = 0, at T = T_max or at full moment the allocation clips; clipping changes the rotor-speed pattern and with it the yaw torque d(-w1^2 + w2^2 - w3^2 + w4^2); with no yaw controller (Mpsi = 0 in CNMPC-R, DNMPC and MPC-PID) the heading drifts until the decoupled models, which assume psi = 0, steer the wrong way. {seen}"
         ));
     }
     if p.profile_sets
@@ -828,7 +828,7 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
             let m = &r.run.metrics;
             let os = m.stepinfo.map(|s| s.overshoot).unwrap_or(f64::NAN);
             items.push(format!(
-                "Printed PID gains (KP = 25, KI = 0.1, KD = 15): the attitude loop is slower than the MPC above it, which assumes the angles follow at once, and the cascade oscillates with growing amplitude (SPEC.md's reference run: 566 % overshoot on the step). Here MPC-PID's step overshoots by {} %, its tilt reaches {} deg, and it {}.",
+                "Printed PID gains (KP = 25, KI = 0.1, KD = 15). SPEC.md's account: the attitude loop is slower than the MPC above it, which assumes the angles follow at once, and the cascade oscillates with growing amplitude (566 % overshoot on the step in its reference run). Seen here: MPC-PID's step overshoots by {} %, its tilt reaches {} deg, and it {}.",
                 num(os, 1),
                 num(m.health.max_tilt.to_degrees(), 1),
                 if m.health.diverged {
@@ -843,13 +843,17 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
         .iter()
         .any(|s| s == "constraints.tilt_bound=hard")
     {
-        let failed: u64 = mpc
+        let (mut failed, mut infeasible, mut solves) = (0u64, 0u64, 0usize);
+        for r in mpc
             .iter()
             .flat_map(|c| p.scenarios.iter().filter_map(move |s| run(cmp, c, s)))
-            .map(|r| r.run.metrics.health.failed_solves)
-            .sum();
+        {
+            failed += r.run.metrics.health.failed_solves;
+            infeasible += r.failures_by_kind().1;
+            solves += r.run.metrics.solve_time.count;
+        }
         items.push(format!(
-            "Hard tilt bound: under forward Euler the stage-1 angle depends on no input, so after any overshoot beyond the bound the OCP is infeasible. Solver failures over the MPC runs: {failed}."
+            "Hard tilt bound. SPEC.md's account: under forward Euler the stage-1 angle depends on no input, so after any overshoot beyond the bound the OCP is infeasible. Seen here: {failed} of {solves} solves over the MPC runs failed, {infeasible} of them reported infeasible."
         ));
     }
     if p.profile_sets
@@ -862,7 +866,7 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
             .map(|r| r.max_abs_wt())
             .fold(0.0, f64::max);
         items.push(format!(
-            "Printed gyroscopic sign: a minus in both rows of (4), not the rigid-body form. It acts through Jr wT with wT = -w1 + w2 - w3 + w4, which reaches {} rad/s here (max over the MPC runs; Jr wT = {} N m s).",
+            "Printed gyroscopic sign: a minus in both rows of (4), not the rigid-body form; it acts through Jr wT with wT = -w1 + w2 - w3 + w4, which reaches {} rad/s here (max over the MPC runs; Jr wT = {} N m s).",
             sig(wt),
             sig(cmp.plan.settings.quadrotor.jr * wt)
         ));
