@@ -904,12 +904,16 @@ impl Solver {
             self.u[k] = self.u[k + 1];
         }
         let first = self.data.first_bounded_stage;
-        let mut n = 0;
+        // Clear all flags first: a shifted id may equal an old one not yet visited.
         for p in 0..self.w_len {
             let id = self.w_id[p];
             if id < NCON {
                 self.in_w[id] = false;
             }
+        }
+        let mut n = 0;
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
             let (kind, idx, _) = con_info(id);
             let new_id = match kind {
                 Kind::Box => {
