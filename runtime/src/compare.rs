@@ -258,6 +258,26 @@ impl RunResult {
         out
     }
 
+    /// Total variation of the four rotor speeds per second of flight,
+    /// `sum_k sum_i |w_i(k) - w_i(k-1)| / t` (rad/s per s): how much the
+    /// rotor commands move (the paper's Figures 6 and 7 compare it by eye).
+    pub fn rotor_variation(&self) -> f64 {
+        let tr = &self.run.trace;
+        let t = self.run.metrics.simulated_time;
+        if tr.len() < 2 || t <= 0.0 {
+            return f64::NAN;
+        }
+        let tv: f64 = tr
+            .windows(2)
+            .map(|w| {
+                (0..4)
+                    .map(|i| (w[1].rotor_speeds[i] - w[0].rotor_speeds[i]).abs())
+                    .sum::<f64>()
+            })
+            .sum();
+        tv / t
+    }
+
     /// Maximum `|w_T|`, `w_T = -w1 + w2 - w3 + w4` (rad/s), the rotor-speed
     /// imbalance of the gyroscopic term.
     pub fn max_abs_wt(&self) -> f64 {

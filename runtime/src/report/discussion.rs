@@ -453,6 +453,28 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
             ));
         }
     }
+    for sc in ["infinity", "rectangles"] {
+        let ours = order(pc, |c| run(cmp, c, sc).map(|r| r.rotor_variation()));
+        if ours.len() >= 2 {
+            let least = ours.first().map(|x| x.0);
+            let most = ours.last().map(|x| x.0);
+            let verdict = match (least, most) {
+                (Some("dnmpc"), Some("mpc-pid")) => "as the paper says".to_string(),
+                _ => format!(
+                    "the paper's statement {} here",
+                    if least == Some("dnmpc") || most == Some("mpc-pid") {
+                        "holds only in part"
+                    } else {
+                        "does not hold"
+                    }
+                ),
+            };
+            items.push(format!(
+                "Rotor speeds, {sc}: the paper says (Figures 6 and 7) that DNMPC's rotor speeds change least and MPC-PID's most. Variation here (rad/s per s): {} — {verdict}.",
+                fmt_order(&ours, sig)
+            ));
+        }
+    }
     doc.list(items);
     let i = &cmp.plan.settings.scenario.infinity;
     let r = &cmp.plan.settings.scenario.rectangles;

@@ -280,6 +280,11 @@ fn table4(cmp: &Comparison, scenario: &str) -> Table {
             |_, _| None,
         ),
         (
+            "rotor-speed variation (rad/s per s)",
+            |r| sig(r.rotor_variation()),
+            |_, _| None,
+        ),
+        (
             "solves",
             |r| r.run.metrics.solve_time.count.to_string(),
             |c, s| {
@@ -313,7 +318,7 @@ fn table4(cmp: &Comparison, scenario: &str) -> Table {
         ));
     }
     t.notes.push(
-        "n.p.: not printed by the paper. Solve time: the wall time of the optimisation in each control step that ran one (for DNMPC the sum over its five agents; the critical path is the longest chain when groups run in parallel); \"total\" and \"mean\" are what the paper's Table 4 reports (its mean is the total over 800 solves). The paper timed MATLAB + CasADi + Ipopt on its machine, dnmpc the generated Rust solvers on this one. The PID baseline runs a closed-form law; its \"solve time\" is the time of that law."
+        "n.p.: not printed by the paper. Solve time: the wall time of the optimisation in each control step that ran one (for DNMPC the sum over its five agents; the critical path is the longest chain when groups run in parallel); \"total\" and \"mean\" are what the paper's Table 4 reports (its mean is the total over 800 solves). The paper timed MATLAB + CasADi + Ipopt on its machine, dnmpc the generated Rust solvers on this one. The PID baseline runs a closed-form law; its \"solve time\" is the time of that law. Rotor-speed variation: the summed absolute change of the four applied rotor speeds from one control step to the next, per second of flight."
             .into(),
     );
     t
