@@ -321,3 +321,42 @@ fn help_still_works() {
     ok(&out);
     assert!(String::from_utf8_lossy(&out.stdout).contains("--profile"));
 }
+
+#[test]
+fn a_diverged_run_is_kept_and_marked_in_every_table() {
+    // the step starts 5 m from its reference: with a divergence distance
+    // of 4.5 m it is stopped at once; the other scenarios start 4 m away
+    let dir = scratch("diverged");
+    let out_dir = dir.join("dv");
+    let out = dnmpc(&[
+        "compare",
+        "--out",
+        out_dir.to_str().unwrap(),
+        "--configs",
+        BASELINE,
+        "--set",
+        "sim.divergence_distance=4.5",
+        "--duration-scale",
+        SCALE,
+    ]);
+    ok(&out);
+    assert!(out_dir.join("pid-step").join("trace.csv").is_file());
+    let summary: serde_json::Value =
+        serde_json::from_str(&read(&out_dir.join("summary.json"))).unwrap();
+    let step = summary["runs"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["scenario"] == "step")
+        .unwrap();
+    assert_eq!(step["metrics"]["health"]["diverged"], true);
+    let md = read(&out_dir.join("report.md"));
+    let health = table_rows(&md, "Health of every run");
+    let row = health.iter().find(|r| r[0].ends_with("/ step")).unwrap();
+    assert!(row[2].contains("YES") && row[2].contains('†'), "{row:?}");
+    let t3 = table_rows(&md, "Table 3");
+    assert!(t3.iter().all(|r| r[1].ends_with('†')), "{t3:?}");
+    assert!(md.contains("diverged in the step scenario at t = 0.00 s"));
+    assert!(md.contains("Diverged, and kept in every table"));
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -77,6 +77,7 @@ fn config_header(cmp: &Comparison, config: &str, scenario: &str) -> String {
     if cmp.plan.baseline.as_deref() == Some(config) {
         h.push_str(" (baseline)");
     }
+    h.push_str(" ours");
     if diverged(cmp.get(config, scenario)) {
         h.push(' ');
         h.push_str(DIVERGED_MARK);
@@ -94,7 +95,7 @@ fn header(cmp: &Comparison, cols: &[(String, bool)], scenario: &str, first: &str
         h.push(if *is_paper {
             format!("{} paper", display_name(c))
         } else {
-            format!("{} ours", config_header(cmp, c, scenario))
+            config_header(cmp, c, scenario)
         });
     }
     h
@@ -305,7 +306,16 @@ fn table4(cmp: &Comparison, scenario: &str) -> Table {
                 theirs(c, scenario).unwrap_or_else(|| "n.p.".into())
             } else {
                 let r = cmp.get(c, scenario);
-                r.map(|x| mark(ours(x), r)).unwrap_or_default()
+                // a run stopped before its first sample has no metrics
+                r.map(|x| {
+                    let cell = if x.run.metrics.samples == 0 {
+                        "—".to_string()
+                    } else {
+                        ours(x)
+                    };
+                    mark(cell, r)
+                })
+                .unwrap_or_default()
             });
         }
         t.rows.push(row);
