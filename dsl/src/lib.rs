@@ -43,8 +43,11 @@ pub fn expand(tokens: TokenStream) -> syn::Result<TokenStream> {
     })?;
     let module = syn::Ident::new(&ocp.module, proc_macro2::Span::call_site());
     let name = syn::Ident::new(&ocp.name, proc_macro2::Span::call_site());
+    // Every token of the expansion carries the call site's span, so clippy's
+    // line-based `possible_missing_comma` sees each multi-line array element
+    // as one line; the same text from `generated/` passes it.
     Ok(quote::quote! {
-        #[allow(dead_code)]
+        #[allow(dead_code, clippy::possible_missing_comma)]
         pub mod #module { #body }
         pub use #module::#name;
     })
