@@ -186,7 +186,7 @@ fn distribution(model: &str, mode: Mode) {
         while lp.prepare() {
             let step = lp.step;
             times.push(lp.solve_and_apply().as_secs_f64() * 1e6);
-            if rep == 0 && step % 20 == 0 && mode == Mode::Converged {
+            if rep == 0 && step.is_multiple_of(20) && mode == Mode::Converged {
                 let (qp, _, _) = lp.solver.condensed_qp();
                 let problem = ClarabelQp::new(&qp);
                 let clock = Instant::now();

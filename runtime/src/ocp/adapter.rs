@@ -123,6 +123,8 @@ pub trait OcpSolver: Send {
     fn set_data(&mut self, data: &Data) -> Result<(), String>;
     /// Chooses converged or real-time iteration.
     fn set_mode(&mut self, mode: Mode);
+    /// Sets the SQP iteration limit of converged solves.
+    fn set_max_iterations(&mut self, iterations: usize);
     /// Solves from `x0` (`nx`), reference `(n + 1) * ny`, stage `n * nsp`.
     /// Slices of the wrong length are a `NumericalFailure`, not a panic.
     fn solve(&mut self, x0: &[f64], reference: &[f64], stage: &[f64]) -> Report;
@@ -264,6 +266,12 @@ macro_rules! generated_solver {
                     Mode::Converged => g::$module::Mode::Converged,
                     Mode::RealTime => g::$module::Mode::RealTime,
                 };
+                self.solver.set_options(o);
+            }
+
+            fn set_max_iterations(&mut self, iterations: usize) {
+                let mut o = *self.solver.options();
+                o.max_sqp_iterations = iterations;
                 self.solver.set_options(o);
             }
 

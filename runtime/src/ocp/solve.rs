@@ -135,6 +135,10 @@ pub struct SolveOutput {
     pub instances: Vec<InstanceResult>,
 }
 
+/// SQP iteration limit of `ocp solve` (a closed loop uses the solver's own,
+/// smaller, default).
+const OFFLINE_SQP_ITERATIONS: usize = 500;
+
 fn model_error(file: &str, msg: impl std::fmt::Display) -> String {
     format!("{file}: {msg}")
 }
@@ -270,6 +274,9 @@ fn build(file: &str, f: &OcpFile) -> Result<Box<dyn OcpSolver>, String> {
     };
     solver.set_data(&data).map_err(|e| model_error(file, e))?;
     solver.set_mode(Mode::Converged);
+    // Offline: no deadline, so let a cold start of the nonconvex CNMPC-F
+    // take the iterations it needs.
+    solver.set_max_iterations(OFFLINE_SQP_ITERATIONS);
     Ok(solver)
 }
 
