@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::model::{infix, Ast, BinOp, Discretization, Func, Ocp};
+use crate::model::{infix, Ast, BinOp, Discretization, Ocp};
 use crate::sym::{self, Id, Pool};
 
 /// The module template.
@@ -53,14 +53,7 @@ fn lower(pool: &mut Pool, ast: &Ast) -> Id {
         }
         Ast::Call(f, a) => {
             let a = lower(pool, a);
-            let f = match f {
-                Func::Sin => sym::Func::Sin,
-                Func::Cos => sym::Func::Cos,
-                Func::Tan => sym::Func::Tan,
-                Func::Sqrt => sym::Func::Sqrt,
-                Func::Exp => sym::Func::Exp,
-            };
-            pool.call(f, a)
+            pool.call(*f, a)
         }
         Ast::Powi(a, n) => {
             let a = lower(pool, a);

@@ -36,45 +36,7 @@ pub enum BinOp {
     Div,
 }
 
-/// An elementary function the DSL offers.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Func {
-    /// Sine.
-    Sin,
-    /// Cosine.
-    Cos,
-    /// Tangent.
-    Tan,
-    /// Square root.
-    Sqrt,
-    /// Exponential.
-    Exp,
-}
-
-impl Func {
-    /// The DSL (and `math` module) name of the function.
-    pub fn name(self) -> &'static str {
-        match self {
-            Func::Sin => "sin",
-            Func::Cos => "cos",
-            Func::Tan => "tan",
-            Func::Sqrt => "sqrt",
-            Func::Exp => "exp",
-        }
-    }
-
-    /// Looks a function up by its DSL name.
-    pub fn from_name(name: &str) -> Option<Func> {
-        Some(match name {
-            "sin" => Func::Sin,
-            "cos" => Func::Cos,
-            "tan" => Func::Tan,
-            "sqrt" => Func::Sqrt,
-            "exp" => Func::Exp,
-            _ => return None,
-        })
-    }
-}
+pub use crate::sym::Func;
 
 /// How the continuous dynamics become the prediction model.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]

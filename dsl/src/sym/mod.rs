@@ -77,6 +77,18 @@ impl Func {
         }
     }
 
+    /// Looks a function up by its DSL name.
+    pub fn from_name(name: &str) -> Option<Func> {
+        Some(match name {
+            "sin" => Func::Sin,
+            "cos" => Func::Cos,
+            "tan" => Func::Tan,
+            "sqrt" => Func::Sqrt,
+            "exp" => Func::Exp,
+            _ => return None,
+        })
+    }
+
     /// The function applied to a number, with `std`.
     pub fn apply(self, x: f64) -> f64 {
         match self {
