@@ -75,6 +75,16 @@ const NACT: usize = NV + NRB;
 const NLDL: usize = NACT * (NACT + 1) / 2;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
 pub const SLACK_C2_MIN: f64 = 1e-8;
+/// Fast Gauss-Newton path of models with a constant A and a varying B (no state
+/// bounds, small NX): the output sensitivities are G_k[:, j] = C A^{k-j-1} B_j, so
+///   H_ab = 2 B_a' M_ab B_b,  M_ab = sum_{k > a} W_k (C A^{k-a-1})' (C A^{k-b-1})  (a >= b)
+/// with the NX x NX tables M_ab computed once per A and weights, and the gradient
+/// by the adjoint recursion; no sensitivities are propagated.
+const ACF: bool = A_CONSTANT && !B_CONSTANT && NSB == 0 && NX <= 4;
+/// Stages with an `M` table (lower triangle of stage pairs, packed), 0 unless `ACF`.
+const NAM: usize = if ACF { N * (N + 1) / 2 } else { 0 };
+/// Powers C A^i, i < N, while the tables are built (0 unless `ACF`).
+const NAP: usize = if ACF { N } else { 0 };
 
 /// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -626,6 +636,12 @@ pub struct Solver {
     gy: [[f64; NV]; NOUT],
     sx: [[[f64; NV]; NX]; 2],
     cb: [[f64; NV]; NRB],
+    // --- constant-A fast path (`ACF`): tables M_ab, the A they were built from ---
+    amat: [[[f64; NX]; NX]; NAM],
+    a_ref: [[f64; NX]; NX],
+    acf_ready: bool,
+    acf_lin: bool,
+    trial_lin: bool,
     hess: [[f64; NV]; NV],
     h2: [[f64; NV]; NV],
     wk: [[[f64; NX + NU]; NX + NU]; N],
@@ -711,6 +727,11 @@ impl Solver {
             gy: [[0.0; NV]; NOUT],
             sx: [[[0.0; NV]; NX]; 2],
             cb: [[0.0; NV]; NRB],
+            amat: [[[0.0; NX]; NX]; NAM],
+            a_ref: [[0.0; NX]; NX],
+            acf_ready: false,
+            acf_lin: false,
+            trial_lin: false,
             hess: [[0.0; NV]; NV],
             h2: [[0.0; NV]; NV],
             wk: [[[0.0; NX + NU]; NX + NU]; N],
@@ -764,6 +785,8 @@ impl Solver {
     fn prepare_constant(&mut self) {
         self.lin_ready = false;
         self.factor_ok = false;
+        self.acf_ready = false;
+        self.acf_lin = false;
         if A_CONSTANT && B_CONSTANT {
             let x0 = [0.0; NX];
             let u0 = [0.0; NU];
@@ -1001,6 +1024,7 @@ impl Solver {
 
         // --- 2. linearise at the initial iterate ---
         self.exact_now = self.opts.exact_hessian || self.opts.exact_hessian_after == 0;
+        self.trial_lin = false;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
             return SolveReport::failed(Status::NumericalFailure);
@@ -1241,10 +1265,11 @@ impl Solver {
         }
         *mu = fmax(*mu, 2.0 * lmax);
         // Model decrease.
+        // du' H du = sum_j d_j (U du)_j^2 with the factor of H (half the work of H du).
         let mut lin = 0.0;
         for v in 0..NV {
-            let hv = dot(&self.hess[v], &self.dz);
-            lin += self.grad[v] * self.dz[v] + 0.5 * self.dz[v] * hv;
+            let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
+            lin += self.grad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
         }
         let mut pen0 = 0.0;
         let mut pen1 = 0.0;
@@ -1279,7 +1304,28 @@ impl Solver {
                     self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
                 }
             }
-            if rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
+            // Constant-A fast path: the trial's Jacobians too (the next
+            // linearisation, at the accepted trial, reuses them).
+            let ok = if ACF {
+                self.trial_lin = false;
+                self.xt[0] = *x0;
+                for k in 0..N {
+                    self.xt[k + 1] = discrete_jacobians(
+                        &self.xt[k],
+                        &self.ut[k],
+                        &stage[k],
+                        &self.params,
+                        &mut self.ja[k],
+                        &mut self.jb[k],
+                    );
+                }
+                let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
+                self.trial_lin = f;
+                f
+            } else {
+                rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
+            };
+            if ok {
                 let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference);
                 let phi1 = j1 + s1 + *mu * h1;
                 if phi1 <= phi0 - 1e-4 * alpha * pred {
@@ -1363,6 +1409,10 @@ impl Solver {
             if !rollout(&self.params, x0, &self.u, stage, &mut self.x) {
                 return false;
             }
+        } else if ACF && self.trial_lin && self.u == self.ut {
+            // The line search's last trial is the new iterate: its trajectory
+            // and Jacobians are already in `xt`, `ja`, `jb`.
+            self.x = self.xt;
         } else {
             self.x[0] = *x0;
             for k in 0..N {
@@ -1375,6 +1425,9 @@ impl Solver {
                     &mut self.jb[k],
                 );
             }
+        }
+        self.trial_lin = false;
+        if !(A_CONSTANT && B_CONSTANT && self.lin_ready) {
             let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
                 && self
                     .ja
@@ -1387,6 +1440,17 @@ impl Solver {
             if !fin {
                 return false;
             }
+            if ACF && !self.exact_now && self.ja.iter().all(|a| *a == self.ja[0]) {
+                if !self.acf_ready || self.a_ref != self.ja[0] {
+                    self.build_acf();
+                }
+                self.acf_lin = true;
+                self.factor_stale = true;
+                self.mrow_ok = [false; NRB];
+                self.gradient_adjoint(reference);
+                return self.grad.iter().all(|v| v.is_finite());
+            }
+            self.acf_lin = false;
             if self.exact_now {
                 self.second_order_terms(reference, stage);
             }
@@ -1394,6 +1458,94 @@ impl Solver {
         }
         self.gradient(reference);
         self.grad.iter().all(|v| v.is_finite())
+    }
+
+    /// Tables of the constant-A fast path (`ACF`) for A = `ja[0]` and the current
+    /// weights: with P_i = C A^i (i < N), for each stage distance d = a - b,
+    ///   M_ab = 2 sum_{i < m} Q P_i' P_{i+d} + 2 P P_m' P_{m+d},  m = N - 1 - a
+    /// (the k = N term carries the terminal weight), accumulated over m.
+    fn build_acf(&mut self) {
+        let a = self.ja[0];
+        let mut p = [[[0.0; NX]; NY]; NAP];
+        for i in 0..NAP {
+            for y in 0..NY {
+                if i == 0 {
+                    p[i][y][OUTPUT_INDEX[y]] = 1.0;
+                } else {
+                    for c in 0..NX {
+                        let mut s = 0.0;
+                        for m in 0..NX {
+                            s += p[i - 1][y][m] * a[m][c];
+                        }
+                        p[i][y][c] = s;
+                    }
+                }
+            }
+        }
+        for d in 0..NAP {
+            let mut acc = [[0.0; NX]; NX];
+            for m in 0..NAP - d {
+                let ai = NAP - (m + 1);
+                let bi = ai - d;
+                let mut term = acc;
+                for y in 0..NY {
+                    let wp = 2.0 * self.data.p_term[y];
+                    let wq = 2.0 * self.data.q[y];
+                    for r in 0..NX {
+                        let pr = p[m][y][r];
+                        for c in 0..NX {
+                            let pp = pr * p[m + d][y][c];
+                            term[r][c] += wp * pp;
+                            acc[r][c] += wq * pp;
+                        }
+                    }
+                }
+                self.amat[ai * (ai + 1) / 2 + bi] = term;
+            }
+        }
+        self.a_ref = a;
+        self.acf_ready = true;
+    }
+
+    /// Exact gradient of J by the adjoint recursion (constant-A fast path):
+    ///   mu_j = 2 C' W_{j+1} (y_{j+1} - r_{j+1}) + A' mu_{j+1},
+    ///   g_j = B_j' mu_j + 2 R (u_j - u_ref).
+    fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N + 1]) {
+        let mut mu = [0.0; NX];
+        for j in (0..N).rev() {
+            let mut nm = [0.0; NX];
+            if j + 1 < N {
+                let a = &self.ja[j + 1];
+                for r in 0..NX {
+                    let m = mu[r];
+                    if m != 0.0 {
+                        for c in 0..NX {
+                            nm[c] += a[r][c] * m;
+                        }
+                    }
+                }
+            }
+            let k = j + 1;
+            for i in 0..NY {
+                let w = if k < N {
+                    self.data.q[i]
+                } else {
+                    self.data.p_term[i]
+                };
+                let o = OUTPUT_INDEX[i];
+                nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
+            }
+            mu = nm;
+            let b = &self.jb[j];
+            for c in 0..NU {
+                let mut s = 0.0;
+                for r in 0..NX {
+                    s += b[r][c] * mu[r];
+                }
+                self.grad[j * NU + c] =
+                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+            }
+        }
     }
 
     /// Sensitivities from the stored Jacobians: for each input stage j, S = B_j,
@@ -1500,10 +1652,64 @@ impl Solver {
     /// its factor H = U' D U; the lazily transformed normals are invalidated.
     fn factor(&mut self) {
         self.factor_stale = false;
-        for row in self.hess.iter_mut() {
-            *row = [0.0; NV];
+        if ACF && self.acf_lin {
+            // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
+            // One input and B_k nonzero in one state row r only (all k): scalars.
+            let mut r0 = NX;
+            let mut single = NU == 1;
+            for r in 0..NX {
+                if self.jb.iter().any(|b| b[r].iter().any(|&v| v != 0.0)) {
+                    single = single && r0 == NX;
+                    r0 = r;
+                }
+            }
+            if single && r0 < NX {
+                for a in 0..N {
+                    let ba = self.jb[a][r0][0];
+                    for b in 0..=a {
+                        let h = ba * (self.amat[a * (a + 1) / 2 + b][r0][r0] * self.jb[b][r0][0]);
+                        self.hess[a][b] = h;
+                        self.hess[b][a] = h;
+                    }
+                }
+            }
+            for a in 0..N {
+                if single && r0 < NX {
+                    break;
+                }
+                let ba = &self.jb[a];
+                for b in 0..=a {
+                    let m = &self.amat[a * (a + 1) / 2 + b];
+                    let bb = &self.jb[b];
+                    for cb in 0..NU {
+                        let mut t = [0.0; NX];
+                        for r in 0..NX {
+                            let mut s = 0.0;
+                            for c in 0..NX {
+                                s += m[r][c] * bb[c][cb];
+                            }
+                            t[r] = s;
+                        }
+                        for ca in 0..NU {
+                            let mut h = 0.0;
+                            for r in 0..NX {
+                                h += ba[r][ca] * t[r];
+                            }
+                            self.hess[a * NU + ca][b * NU + cb] = h;
+                            self.hess[b * NU + cb][a * NU + ca] = h;
+                        }
+                    }
+                }
+            }
+        } else {
+            for row in self.hess.iter_mut() {
+                *row = [0.0; NV];
+            }
         }
         for k in 1..=N {
+            if ACF && self.acf_lin {
+                break;
+            }
             let ncol = k * NU;
             for i in 0..NY {
                 let w = 2.0
@@ -1528,9 +1734,11 @@ impl Solver {
         for v in 0..NV {
             self.hess[v][v] += 2.0 * self.data.r[v % NU];
         }
-        for a in 0..NV {
-            for b in 0..a {
-                self.hess[b][a] = self.hess[a][b];
+        if !(ACF && self.acf_lin) {
+            for a in 0..NV {
+                for b in 0..a {
+                    self.hess[b][a] = self.hess[a][b];
+                }
             }
         }
         self.rinv_ok = [false; NV];
@@ -1559,27 +1767,66 @@ impl Solver {
         // upper part of `fac`; 1/D in `dinv`), right-looking by rows so that
         // every update is a contiguous axpy:
         //   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k >= i > j),  U_jk = A_jk / d_j.
+        // Pivots are taken in blocks of four (j .. j + 3): the block's rows are
+        // updated first, then every later row once with all four (the same
+        // operations in the same order as one pivot at a time, a quarter of
+        // the passes over the trailing rows).
         self.factor_ok = false;
         self.fac = self.hess;
-        for j in 0..NV {
-            let dj = self.fac[j][j];
-            if dj.is_nan() || dj <= 1e-13 * fabs(self.hess[j][j]) || !dj.is_finite() {
-                return false;
-            }
-            let inv = 1.0 / dj;
-            self.dinv[j] = inv;
-            let (top, bottom) = self.fac.split_at_mut(j + 1);
-            let rowj = &top[j];
-            for (off, rowi) in bottom.iter_mut().enumerate() {
-                let i = j + 1 + off;
-                let f = rowj[i];
-                if f != 0.0 {
-                    axpy(-f * inv, &rowj[i..], &mut rowi[i..]);
+        let mut j = 0;
+        while j < NV {
+            let nb = if NV - j >= 4 { 4 } else { NV - j };
+            for p in j..j + nb {
+                let dp = self.fac[p][p];
+                if dp.is_nan() || dp <= 1e-13 * fabs(self.hess[p][p]) || !dp.is_finite() {
+                    return false;
+                }
+                let inv = 1.0 / dp;
+                self.dinv[p] = inv;
+                let (top, bottom) = self.fac.split_at_mut(p + 1);
+                let rowp = &top[p];
+                for (off, rowq) in bottom[..j + nb - p - 1].iter_mut().enumerate() {
+                    let q = p + 1 + off;
+                    let f = rowp[q];
+                    if f != 0.0 {
+                        axpy(-f * inv, &rowp[q..], &mut rowq[q..]);
+                    }
                 }
             }
-            for v in self.fac[j][j + 1..].iter_mut() {
-                *v *= inv;
+            let (top, bottom) = self.fac.split_at_mut(j + nb);
+            for (off, rowi) in bottom.iter_mut().enumerate() {
+                let i = j + nb + off;
+                if nb == 4 {
+                    let (r0, r1, r2, r3) = (&top[j], &top[j + 1], &top[j + 2], &top[j + 3]);
+                    let a0 = -r0[i] * self.dinv[j];
+                    let a1 = -r1[i] * self.dinv[j + 1];
+                    let a2 = -r2[i] * self.dinv[j + 2];
+                    let a3 = -r3[i] * self.dinv[j + 3];
+                    for ((((y, x0), x1), x2), x3) in rowi[i..]
+                        .iter_mut()
+                        .zip(&r0[i..])
+                        .zip(&r1[i..])
+                        .zip(&r2[i..])
+                        .zip(&r3[i..])
+                    {
+                        *y = (((*y + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3;
+                    }
+                } else {
+                    for p in j..j + nb {
+                        let f = top[p][i];
+                        if f != 0.0 {
+                            axpy(-f * self.dinv[p], &top[p][i..], &mut rowi[i..]);
+                        }
+                    }
+                }
             }
+            for p in j..j + nb {
+                let inv = self.dinv[p];
+                for v in self.fac[p][p + 1..].iter_mut() {
+                    *v *= inv;
+                }
+            }
+            j += nb;
         }
         self.factor_ok = true;
         true
@@ -1882,6 +2129,7 @@ impl Solver {
     fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
         self.ds = [0.0; NRB];
+        let mut any = false;
         for p in 0..self.w_len {
             let lam = self.w_lam[p];
             let id = self.w_id[p];
@@ -1895,6 +2143,7 @@ impl Solver {
             }
             let (kind, idx, sigma) = con_info(id);
             let ls = lam * sigma;
+            any = true;
             match kind {
                 Kind::Box => {
                     let row = &self.rinv[idx];
@@ -1907,6 +2156,10 @@ impl Solver {
             }
         }
         // du = du_unc + U^{-1} D^{-1} w, w = -sum lambda sigma U^{-T} n (in work_v).
+        if !any {
+            self.dz = self.zu_unc;
+            return;
+        }
         for j in 0..NV {
             self.work_v[j] *= self.dinv[j];
         }

@@ -179,6 +179,26 @@ pub fn discrete_jacobians(
     [z + W * ts, W + ((T - W * Az) / m - g) * ts]
 }
 
+/// The second-order term of the Lagrangian, exact: for the adjoint `adjoint`
+/// (one multiplier per state), `lag_hess[a][b] = sum_i adjoint[i] d^2 F_i / dz_a dz_b`
+/// with `z = (x, u)` (0 entries of the upper triangle are not
+/// identically zero). The exact-Hessian SQP adds it to Gauss-Newton's.
+pub fn discrete_hessian(
+    state: &[f64; NX],
+    input: &[f64; NU],
+    stage: &[f64; NSP],
+    params: &Params,
+    adjoint: &[f64; NX],
+    lag_hess: &mut [[f64; NX + NU]; NX + NU],
+) {
+    let _ = adjoint;
+    let _ = params;
+    let _ = stage;
+    let _ = input;
+    let _ = state;
+    *lag_hess = [[0.0; NX + NU]; NX + NU];
+}
+
 /// The outputs `y = [z]`.
 pub fn output(state: &[f64; NX]) -> [f64; NY] {
     [state[0]]
@@ -757,7 +777,8 @@ pub mod math {
 //
 // It relies on the generated items of the same module: `NX`, `NU`, `NY`, `N`,
 // `NSP`, `NSB`, `OUTPUT_INDEX`, `BOUNDED_STATES`, `A_CONSTANT`, `B_CONSTANT`,
-// `Params`, `discrete`, `discrete_jacobians`, `ocp_data` and `math::sqrt`.
+// `Params`, `discrete`, `discrete_jacobians`, `discrete_hessian`, `ocp_data`
+// and `math::sqrt`.
 // `core` only, no heap, no `unsafe`, no panics on user data.
 //
 // Problem (no factor 1/2, the k = 0 stage term included):
@@ -779,7 +800,11 @@ pub mod math {
 //            x_lb - xbar_k - s <= C_k du <= x_ub - xbar_k + s,  s >= 0,
 //     H = 2 (sum_k G_k' W_k G_k + blockdiag(R)),  g = 2 (sum_k G_k' W_k (ybar_k - r_k) + R (u - u_ref)),
 //     W_k = Q (k < N), P (k = N); g is the exact gradient of J (least squares);
-// (4) solves it with a dual active-set method (DAQP style, see `qp_solve`);
+// (4) factors H = U' D U (square-root free) and solves the QP with a dual
+//     active-set method in the style of DAQP (least-distance dual, LDL' of the
+//     working set's Gram matrix updated by appends and rank-one removals, hot
+//     start from the previous working set; soft bounds handled in the dual, see
+//     `qp_solve`);
 // (5) globalises with a backtracking line search on the exact merit function
 //       phi(u) = J(u) + sum_soft [c1 v+ + c2 (v+)^2] + mu sum_hard v+,
 //     v+ = bound violation of x(u) (soft slacks eliminated: s = v+ is optimal),
@@ -787,6 +812,24 @@ pub mod math {
 // (6) stops when the KKT residuals at the new iterate, with the exact gradient
 //     and the QP multipliers, are below the tolerances.
 // Real-time mode: one SQP iteration per solve with a full step (acados RTI).
+// What does not change is reused: for linear models (A_CONSTANT && B_CONSTANT)
+// the sensitivities, H, its factor and the transformed constraint normals are
+// computed once in `new`; the Hessian is formed only for QPs that are solved
+// (the last linearisation of a solve serves only the KKT test) and, in
+// Gauss-Newton mode, kept after small steps (`Options::hessian_reuse_step`).
+// `Options::exact_hessian` adds the second-order term of the dynamics (needed
+// by large-residual problems such as CNMPC-F, see `second_order_terms`); by
+// default a solve switches to it when Gauss-Newton has not converged after
+// `Options::exact_hessian_after` iterations.
+// Every failure is a `Status`: non-finite inputs, data or model values and a
+// failed factorisation are `NumericalFailure`, an infeasible QP `Infeasible`.
+// Memory: everything lives in `Solver` (fixed arrays); its size is dominated by
+// a few NV x NV matrices (H, its factor, the cached transformed box normals and,
+// for the exact Hessian, the second-order term): with N = 40 about 86 KB for a
+// 2x1 agent (138 KB with a bounded state), 1.1 MB for 10x3 (CNMPC-R) and 1.7 MB
+// for 12x4 (CNMPC-F) (`core::mem::size_of::<Solver>()`).
+// Construct large ones where the stack allows (a thread with a big stack, a
+// `static`, or a `Box` in a hosted program).
 // ===========================================================================
 
 /// Number of QP variables besides the slacks: the input increments, `NV = N * NU`.
@@ -805,6 +848,16 @@ const NACT: usize = NV + NRB;
 const NLDL: usize = NACT * (NACT + 1) / 2;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
 pub const SLACK_C2_MIN: f64 = 1e-8;
+/// Fast Gauss-Newton path of models with a constant A and a varying B (no state
+/// bounds, small NX): the output sensitivities are G_k[:, j] = C A^{k-j-1} B_j, so
+///   H_ab = 2 B_a' M_ab B_b,  M_ab = sum_{k > a} W_k (C A^{k-a-1})' (C A^{k-b-1})  (a >= b)
+/// with the NX x NX tables M_ab computed once per A and weights, and the gradient
+/// by the adjoint recursion; no sensitivities are propagated.
+const ACF: bool = A_CONSTANT && !B_CONSTANT && NSB == 0 && NX <= 4;
+/// Stages with an `M` table (lower triangle of stage pairs, packed), 0 unless `ACF`.
+const NAM: usize = if ACF { N * (N + 1) / 2 } else { 0 };
+/// Powers C A^i, i < N, while the tables are built (0 unless `ACF`).
+const NAP: usize = if ACF { N } else { 0 };
 
 /// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -864,6 +917,26 @@ pub struct Options {
     /// Start each solve from the previous solution shifted by one stage, and the
     /// QP from the shifted working set.
     pub warm_start: bool,
+    /// Within a solve, keep the Gauss-Newton Hessian (and its factor) of the
+    /// previous SQP iteration when that iteration's step was small:
+    /// max |a du| <= hessian_reuse_step * max(1, max |u|). The gradient, the
+    /// constraint rows and the KKT test stay exact, so the solution is the same;
+    /// only the (already fast) local convergence is slightly slower. 0 disables.
+    /// Not applied with `exact_hessian` (that Hessian moves with the multipliers).
+    pub hessian_reuse_step: f64,
+    /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
+    ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
+    /// z = (x_k, u_k), S~_k = dz_k/du, mu the adjoint of the dynamics (output
+    /// residuals and state-bound multipliers of the last QP); W_k from the
+    /// generated `discrete_hessian`, keeping its positive part per stage; where
+    /// H is still not positive definite the iteration falls back to Gauss-Newton. For large-residual nonlinear problems
+    /// (CNMPC-F), where Gauss-Newton converges only linearly; more work per iteration.
+    pub exact_hessian: bool,
+    /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
+    /// iteration on, when Gauss-Newton has not converged by then: linear models
+    /// and small-residual problems never get there, CNMPC-F does. `usize::MAX`
+    /// disables the switch.
+    pub exact_hessian_after: usize,
 }
 
 impl Default for Options {
@@ -877,6 +950,9 @@ impl Default for Options {
             tol_complementarity: 1e-8,
             max_line_search: 30,
             warm_start: true,
+            hessian_reuse_step: 3e-2,
+            exact_hessian: false,
+            exact_hessian_after: 10,
         }
     }
 }
@@ -942,8 +1018,9 @@ impl SolveReport {
 ///        s_r >= 0 for soft rows, s_r = 0 for hard rows.
 ///
 /// `du`, `slack` hold the solution of the last QP solved. After a `RealTime`
-/// solve the data are exactly that QP's; after a `Converged` solve the data are
-/// relinearised at the returned iterate (where the next QP would start).
+/// solve the data are exactly that QP's; after a `Converged` solve `g` and the
+/// rows are relinearised at the returned iterate (for the KKT test) while `h`
+/// is still the last QP's.
 #[derive(Clone, Copy, Debug)]
 pub struct CondensedQp<'a> {
     /// Full symmetric Hessian (factor 1/2 convention), NV x NV.
@@ -1050,6 +1127,187 @@ fn fmin(a: f64, b: f64) -> f64 {
     }
 }
 
+/// Dot product a' b with four partial sums (independent lanes the compiler
+/// can vectorise; the order of summation differs from a plain loop).
+#[inline]
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
+}
+
+/// y <- y + alpha x (over the common length).
+#[inline]
+fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// Weighted dot product sum_i a_i b_i w_i (four partial sums).
+#[inline]
+fn dotw(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let cw = w.chunks_exact(4);
+    let (ra, rb, rw) = (ca.remainder(), cb.remainder(), cw.remainder());
+    let mut s = [0.0; 4];
+    for ((x, y), z) in ca.zip(cb).zip(cw) {
+        s[0] += x[0] * y[0] * z[0];
+        s[1] += x[1] * y[1] * z[1];
+        s[2] += x[2] * y[2] * z[2];
+        s[3] += x[3] * y[3] * z[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for ((x, y), z) in ra.iter().zip(rb).zip(rw) {
+        t += x * y * z;
+    }
+    t
+}
+
+/// y <- U^{-T} y for the unit upper triangular U (row-major, strict upper part
+/// used): forward substitution by axpys with the rows of U, from index `start`
+/// (y is zero before it).
+#[inline]
+fn ut_solve(u: &[[f64; NV]; NV], y: &mut [f64; NV], start: usize) {
+    for j in start..NV {
+        let yj = y[j];
+        if yj != 0.0 {
+            let (_, tail) = y.split_at_mut(j + 1);
+            axpy(-yj, &u[j][j + 1..], tail);
+        }
+    }
+}
+
+/// z <- U^{-1} z: back substitution by dot products with the rows of U.
+#[inline]
+fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV]) {
+    for j in (0..NV).rev() {
+        let s = dot(&u[j][j + 1..], &z[j + 1..]);
+        z[j] -= s;
+    }
+}
+
+/// Dimension of a stage's (x, u).
+const NZ: usize = NX + NU;
+
+/// Replace the symmetric matrix `w` by its positive part V max(L, 0) V'
+/// (eigen-decomposition by cyclic Jacobi rotations:
+/// theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)),
+/// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J).
+#[allow(clippy::needless_range_loop)]
+fn positive_part(w: &mut [[f64; NZ]; NZ]) {
+    // Only the rows/columns with a nonzero entry take part (the second
+    // derivatives of a model couple few of its variables).
+    let mut idx = [0usize; NZ];
+    let mut n = 0;
+    for i in 0..NZ {
+        if w[i].iter().any(|&x| x != 0.0) {
+            idx[n] = i;
+            n += 1;
+        }
+    }
+    let mut a = [[0.0; NZ]; NZ];
+    for p in 0..n {
+        for q in 0..n {
+            a[p][q] = w[idx[p]][idx[q]];
+        }
+    }
+    // Already positive semidefinite (LDL' with positive pivots): nothing to do.
+    {
+        let mut f = a;
+        let mut psd = true;
+        for j in 0..n {
+            let d = f[j][j];
+            if d.is_nan() || d <= 1e-12 * fabs(a[j][j]) || d <= 0.0 {
+                psd = false;
+                break;
+            }
+            for i in (j + 1)..n {
+                let l = f[i][j] / d;
+                for k in (j + 1)..=i {
+                    f[i][k] -= l * f[k][j];
+                }
+            }
+        }
+        if psd {
+            return;
+        }
+    }
+    let mut v = [[0.0; NZ]; NZ];
+    for i in 0..n {
+        v[i][i] = 1.0;
+    }
+    for _sweep in 0..50 {
+        let mut off = 0.0;
+        let mut diag = 0.0;
+        for p in 0..n {
+            diag += a[p][p] * a[p][p];
+            for q in (p + 1)..n {
+                off += a[p][q] * a[p][q];
+            }
+        }
+        if off <= 1e-30 * diag || off == 0.0 {
+            break;
+        }
+        for p in 0..n {
+            for q in (p + 1)..n {
+                let apq = a[p][q];
+                if apq == 0.0 {
+                    continue;
+                }
+                let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+                let t = if theta >= 0.0 {
+                    1.0 / (theta + math::sqrt(theta * theta + 1.0))
+                } else {
+                    -1.0 / (-theta + math::sqrt(theta * theta + 1.0))
+                };
+                let c = 1.0 / math::sqrt(t * t + 1.0);
+                let sn = t * c;
+                for k in 0..n {
+                    let (akp, akq) = (a[k][p], a[k][q]);
+                    a[k][p] = c * akp - sn * akq;
+                    a[k][q] = sn * akp + c * akq;
+                }
+                for k in 0..n {
+                    let (apk, aqk) = (a[p][k], a[q][k]);
+                    a[p][k] = c * apk - sn * aqk;
+                    a[q][k] = sn * apk + c * aqk;
+                }
+                for k in 0..n {
+                    let (vkp, vkq) = (v[k][p], v[k][q]);
+                    v[k][p] = c * vkp - sn * vkq;
+                    v[k][q] = sn * vkp + c * vkq;
+                }
+            }
+        }
+    }
+    for i in 0..n {
+        for j in 0..n {
+            let mut x = 0.0;
+            for e in 0..n {
+                let l = a[e][e];
+                if l > 0.0 {
+                    x += v[i][e] * l * v[j][e];
+                }
+            }
+            w[idx[i]][idx[j]] = x;
+        }
+    }
+}
+
 /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
 #[allow(
     clippy::needless_range_loop,
@@ -1149,13 +1407,27 @@ pub struct Solver {
     ja: [[[f64; NX]; NX]; N],
     jb: [[[f64; NU]; NX]; N],
     gy: [[f64; NV]; NOUT],
+    sx: [[[f64; NV]; NX]; 2],
     cb: [[f64; NV]; NRB],
+    // --- constant-A fast path (`ACF`): tables M_ab, the A they were built from ---
+    amat: [[[f64; NX]; NX]; NAM],
+    a_ref: [[f64; NX]; NX],
+    acf_ready: bool,
+    acf_lin: bool,
+    trial_lin: bool,
     hess: [[f64; NV]; NV],
-    chol: [[f64; NV]; NV],
+    h2: [[f64; NV]; NV],
+    wk: [[[f64; NX + NU]; NX + NU]; N],
+    wnz: [[bool; NX + NU]; N],
+    tw: [[f64; NV]; NX + NU],
+    fac: [[f64; NV]; NV],
+    dinv: [f64; NV],
     grad: [f64; NV],
     lin_ready: bool,
+    exact_now: bool,
+    factor_stale: bool,
     factor_ok: bool,
-    // --- transformed constraint normals m = L^{-1} n (lazily computed) ---
+    // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
     rinv: [[f64; NV]; NV],
     rinv_ok: [bool; NV],
     mrow: [[f64; NV]; NRB],
@@ -1226,11 +1498,24 @@ impl Solver {
             ja: [[[0.0; NX]; NX]; N],
             jb: [[[0.0; NU]; NX]; N],
             gy: [[0.0; NV]; NOUT],
+            sx: [[[0.0; NV]; NX]; 2],
             cb: [[0.0; NV]; NRB],
+            amat: [[[0.0; NX]; NX]; NAM],
+            a_ref: [[0.0; NX]; NX],
+            acf_ready: false,
+            acf_lin: false,
+            trial_lin: false,
             hess: [[0.0; NV]; NV],
-            chol: [[0.0; NV]; NV],
+            h2: [[0.0; NV]; NV],
+            wk: [[[0.0; NX + NU]; NX + NU]; N],
+            wnz: [[false; NX + NU]; N],
+            tw: [[0.0; NV]; NX + NU],
+            fac: [[0.0; NV]; NV],
+            dinv: [0.0; NV],
             grad: [0.0; NV],
             lin_ready: false,
+            exact_now: false,
+            factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
             rinv_ok: [false; NV],
@@ -1273,6 +1558,8 @@ impl Solver {
     fn prepare_constant(&mut self) {
         self.lin_ready = false;
         self.factor_ok = false;
+        self.acf_ready = false;
+        self.acf_lin = false;
         if A_CONSTANT && B_CONSTANT {
             let x0 = [0.0; NX];
             let u0 = [0.0; NU];
@@ -1287,7 +1574,8 @@ impl Solver {
                     &mut self.jb[k],
                 );
             }
-            self.condense_and_factor();
+            self.condense();
+            self.factor();
             self.lin_ready = self.factor_ok;
         }
     }
@@ -1412,12 +1700,16 @@ impl Solver {
             self.u[k] = self.u[k + 1];
         }
         let first = self.data.first_bounded_stage;
-        let mut n = 0;
+        // Clear all flags first: a shifted id may equal an old one not yet visited.
         for p in 0..self.w_len {
             let id = self.w_id[p];
             if id < NCON {
                 self.in_w[id] = false;
             }
+        }
+        let mut n = 0;
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
             let (kind, idx, _) = con_info(id);
             let new_id = match kind {
                 Kind::Box => {
@@ -1438,6 +1730,7 @@ impl Solver {
             if let Some(nid) = new_id {
                 if nid < NCON && !self.in_w[nid] {
                     self.w_id[n] = nid;
+                    self.w_soft[n] = self.w_soft[p];
                     self.in_w[nid] = true;
                     n += 1;
                 }
@@ -1503,6 +1796,8 @@ impl Solver {
         self.has_solution = false;
 
         // --- 2. linearise at the initial iterate ---
+        self.exact_now = self.opts.exact_hessian || self.opts.exact_hessian_after == 0;
+        self.trial_lin = false;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
             return SolveReport::failed(Status::NumericalFailure);
@@ -1515,10 +1810,21 @@ impl Solver {
             self.opts.max_sqp_iterations.max(1)
         };
         let mut mu: f64 = 0.0;
+        let mut small_step = false;
         let mut qp_total = 0;
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
+            if self.factor_stale && !(it > 0 && small_step && !self.exact_now) {
+                self.factor();
+            }
+            if !self.factor_ok {
+                self.clear_working_set();
+                let mut r = self.finish_report(Status::NumericalFailure, reference);
+                r.sqp_iterations = it;
+                r.qp_iterations = qp_total;
+                return r;
+            }
             self.build_qp_bounds();
             let (qs, qit) = self.qp_solve();
             qp_total += qit;
@@ -1544,12 +1850,18 @@ impl Solver {
             } else {
                 self.line_search(x0, reference, stage, &mut mu)
             };
+            let mut step: f64 = 0.0;
+            let mut umax: f64 = 1.0;
             for k in 0..N {
                 for i in 0..NU {
                     let v = self.u[k][i] + alpha * self.dz[k * NU + i];
-                    self.u[k][i] = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+                    let v = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+                    step = fmax(step, fabs(v - self.u[k][i]));
+                    umax = fmax(umax, fabs(v));
+                    self.u[k][i] = v;
                 }
             }
+            small_step = step <= self.opts.hessian_reuse_step * umax;
 
             // --- 5. new iterate: relinearise (Converged) or just simulate (RealTime) ---
             if realtime {
@@ -1557,9 +1869,13 @@ impl Solver {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
                 }
-            } else if !self.linearize(x0, reference, stage) {
-                self.clear_working_set();
-                return SolveReport::failed(Status::NumericalFailure);
+            } else {
+                // The linearisation prepares QP it + 1.
+                self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                if !self.linearize(x0, reference, stage) {
+                    self.clear_working_set();
+                    return SolveReport::failed(Status::NumericalFailure);
+                }
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
             report = self.finish_report(Status::MaxIterations, reference);
@@ -1633,16 +1949,19 @@ impl Solver {
     fn kkt_residuals(&self, _realtime: bool) -> (f64, f64, f64) {
         let d = &self.data;
         let first = d.first_bounded_stage;
+        let mut st = [0.0; NV];
+        for v in 0..NV {
+            st[v] = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
+        }
+        for r in 0..NRB {
+            let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+            if l != 0.0 {
+                axpy(l, &self.cb[r], &mut st);
+            }
+        }
         let mut stat: f64 = 0.0;
         for v in 0..NV {
-            let mut s = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
-            for r in 0..NRB {
-                let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
-                if l != 0.0 {
-                    s += l * self.cb[r][v];
-                }
-            }
-            stat = fmax(stat, fabs(s));
+            stat = fmax(stat, fabs(st[v]));
         }
         let mut prim: f64 = 0.0;
         let mut comp: f64 = 0.0;
@@ -1719,13 +2038,11 @@ impl Solver {
         }
         *mu = fmax(*mu, 2.0 * lmax);
         // Model decrease.
+        // du' H du = sum_j d_j (U du)_j^2 with the factor of H (half the work of H du).
         let mut lin = 0.0;
         for v in 0..NV {
-            let mut hv = 0.0;
-            for w in 0..NV {
-                hv += self.hess[v][w] * self.dz[w];
-            }
-            lin += self.grad[v] * self.dz[v] + 0.5 * self.dz[v] * hv;
+            let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
+            lin += self.grad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
         }
         let mut pen0 = 0.0;
         let mut pen1 = 0.0;
@@ -1733,10 +2050,7 @@ impl Solver {
             for i in 0..NSB {
                 let r = k * NSB + i;
                 let xv = self.x[k][BOUNDED_STATES[i]];
-                let mut xl = xv;
-                for v in 0..k * NU {
-                    xl += self.cb[r][v] * self.dz[v];
-                }
+                let xl = xv + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
                 let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
                 let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
                 if d.soft[i] {
@@ -1763,7 +2077,28 @@ impl Solver {
                     self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
                 }
             }
-            if rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
+            // Constant-A fast path: the trial's Jacobians too (the next
+            // linearisation, at the accepted trial, reuses them).
+            let ok = if ACF {
+                self.trial_lin = false;
+                self.xt[0] = *x0;
+                for k in 0..N {
+                    self.xt[k + 1] = discrete_jacobians(
+                        &self.xt[k],
+                        &self.ut[k],
+                        &stage[k],
+                        &self.params,
+                        &mut self.ja[k],
+                        &mut self.jb[k],
+                    );
+                }
+                let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
+                self.trial_lin = f;
+                f
+            } else {
+                rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
+            };
+            if ok {
                 let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference);
                 let phi1 = j1 + s1 + *mu * h1;
                 if phi1 <= phi0 - 1e-4 * alpha * pred {
@@ -1773,6 +2108,66 @@ impl Solver {
             alpha *= 0.5;
         }
         alpha
+    }
+
+    /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
+    /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
+    ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
+    /// (nu the signed state-bound multipliers of the last QP), and
+    ///   W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2 (generated `discrete_hessian`),
+    /// replaced by its positive part (see `positive_part`).
+    fn second_order_terms(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
+        let d = self.data;
+        let first = d.first_bounded_stage;
+        let mut mu = [0.0; NX];
+        for i in 0..NY {
+            let o = OUTPUT_INDEX[i];
+            mu[o] += 2.0 * d.p_term[i] * (self.x[N][o] - reference[N][i]);
+        }
+        if N >= first {
+            for i in 0..NSB {
+                let r = N * NSB + i;
+                mu[BOUNDED_STATES[i]] += self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+            }
+        }
+        for k in (0..N).rev() {
+            // W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2, exact, from the generated
+            // `discrete_hessian` (symmetric).
+            let mut w = [[0.0; NX + NU]; NX + NU];
+            discrete_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &mu, &mut w);
+            if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                w = [[0.0; NX + NU]; NX + NU];
+            }
+            // Convexify per stage: keep the positive part of W_k, so that
+            // H_GN + sum S~' W_k+ S~ is positive definite (acados' "project").
+            positive_part(&mut w);
+            for r in 0..NX + NU {
+                self.wnz[k][r] = w[r].iter().any(|&x| x != 0.0);
+            }
+            self.wk[k] = w;
+            // mu_k from mu_{k+1}.
+            let mut nm = [0.0; NX];
+            for i in 0..NX {
+                let m = mu[i];
+                if m != 0.0 {
+                    for j in 0..NX {
+                        nm[j] += self.ja[k][i][j] * m;
+                    }
+                }
+            }
+            for i in 0..NY {
+                let o = OUTPUT_INDEX[i];
+                nm[o] += 2.0 * d.q[i] * (self.x[k][o] - reference[k][i]);
+            }
+            if k >= first {
+                for i in 0..NSB {
+                    let r = k * NSB + i;
+                    nm[BOUNDED_STATES[i]] +=
+                        self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                }
+            }
+            mu = nm;
+        }
     }
 
     /// Simulate, linearise and condense at the current inputs. Returns false on
@@ -1787,6 +2182,10 @@ impl Solver {
             if !rollout(&self.params, x0, &self.u, stage, &mut self.x) {
                 return false;
             }
+        } else if ACF && self.trial_lin && self.u == self.ut {
+            // The line search's last trial is the new iterate: its trajectory
+            // and Jacobians are already in `xt`, `ja`, `jb`.
+            self.x = self.xt;
         } else {
             self.x[0] = *x0;
             for k in 0..N {
@@ -1799,6 +2198,9 @@ impl Solver {
                     &mut self.jb[k],
                 );
             }
+        }
+        self.trial_lin = false;
+        if !(A_CONSTANT && B_CONSTANT && self.lin_ready) {
             let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
                 && self
                     .ja
@@ -1811,66 +2213,276 @@ impl Solver {
             if !fin {
                 return false;
             }
-            self.condense_and_factor();
-            if !self.factor_ok {
-                return false;
+            if ACF && !self.exact_now && self.ja.iter().all(|a| *a == self.ja[0]) {
+                if !self.acf_ready || self.a_ref != self.ja[0] {
+                    self.build_acf();
+                }
+                self.acf_lin = true;
+                self.factor_stale = true;
+                self.mrow_ok = [false; NRB];
+                self.gradient_adjoint(reference);
+                return self.grad.iter().all(|v| v.is_finite());
             }
+            self.acf_lin = false;
+            if self.exact_now {
+                self.second_order_terms(reference, stage);
+            }
+            self.condense();
         }
         self.gradient(reference);
         self.grad.iter().all(|v| v.is_finite())
     }
 
-    /// Sensitivities, Hessian and its Cholesky factor from the stored Jacobians.
-    ///
-    /// Sensitivities: for each input stage j, S = B_j, then for k = j+1..N
-    ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S.
-    /// Hessian (lower triangle, then mirrored):
-    ///   H = 2 sum_{k=1}^{N} sum_i w_ki g_ki g_ki' + 2 blockdiag(R),
-    /// g_ki the output row k*NY+i, nonzero only in its first k NU columns.
-    /// Cholesky H = L L'; the lazily transformed normals are invalidated.
-    fn condense_and_factor(&mut self) {
-        for row in self.gy.iter_mut() {
-            *row = [0.0; NV];
-        }
-        for row in self.cb.iter_mut() {
-            *row = [0.0; NV];
-        }
-        for j in 0..N {
-            let mut s = self.jb[j];
-            for k in (j + 1)..=N {
-                for i in 0..NY {
-                    let src = &s[OUTPUT_INDEX[i]];
-                    for c in 0..NU {
-                        self.gy[k * NY + i][j * NU + c] = src[c];
-                    }
-                }
-                for i in 0..NSB {
-                    let src = &s[BOUNDED_STATES[i]];
-                    for c in 0..NU {
-                        self.cb[k * NSB + i][j * NU + c] = src[c];
-                    }
-                }
-                if k < N {
-                    let a = &self.ja[k];
-                    let mut t = [[0.0; NU]; NX];
-                    for r in 0..NX {
+    /// Tables of the constant-A fast path (`ACF`) for A = `ja[0]` and the current
+    /// weights: with P_i = C A^i (i < N), for each stage distance d = a - b,
+    ///   M_ab = 2 sum_{i < m} Q P_i' P_{i+d} + 2 P P_m' P_{m+d},  m = N - 1 - a
+    /// (the k = N term carries the terminal weight), accumulated over m.
+    fn build_acf(&mut self) {
+        let a = self.ja[0];
+        let mut p = [[[0.0; NX]; NY]; NAP];
+        for i in 0..NAP {
+            for y in 0..NY {
+                if i == 0 {
+                    p[i][y][OUTPUT_INDEX[y]] = 1.0;
+                } else {
+                    for c in 0..NX {
+                        let mut s = 0.0;
                         for m in 0..NX {
-                            let arm = a[r][m];
-                            if arm != 0.0 {
-                                for c in 0..NU {
-                                    t[r][c] += arm * s[m][c];
-                                }
-                            }
+                            s += p[i - 1][y][m] * a[m][c];
                         }
+                        p[i][y][c] = s;
                     }
-                    s = t;
                 }
             }
         }
-        for row in self.hess.iter_mut() {
-            *row = [0.0; NV];
+        for d in 0..NAP {
+            let mut acc = [[0.0; NX]; NX];
+            for m in 0..NAP - d {
+                let ai = NAP - (m + 1);
+                let bi = ai - d;
+                let mut term = acc;
+                for y in 0..NY {
+                    let wp = 2.0 * self.data.p_term[y];
+                    let wq = 2.0 * self.data.q[y];
+                    for r in 0..NX {
+                        let pr = p[m][y][r];
+                        for c in 0..NX {
+                            let pp = pr * p[m + d][y][c];
+                            term[r][c] += wp * pp;
+                            acc[r][c] += wq * pp;
+                        }
+                    }
+                }
+                self.amat[ai * (ai + 1) / 2 + bi] = term;
+            }
+        }
+        self.a_ref = a;
+        self.acf_ready = true;
+    }
+
+    /// Exact gradient of J by the adjoint recursion (constant-A fast path):
+    ///   mu_j = 2 C' W_{j+1} (y_{j+1} - r_{j+1}) + A' mu_{j+1},
+    ///   g_j = B_j' mu_j + 2 R (u_j - u_ref).
+    fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N + 1]) {
+        let mut mu = [0.0; NX];
+        for j in (0..N).rev() {
+            let mut nm = [0.0; NX];
+            if j + 1 < N {
+                let a = &self.ja[j + 1];
+                for r in 0..NX {
+                    let m = mu[r];
+                    if m != 0.0 {
+                        for c in 0..NX {
+                            nm[c] += a[r][c] * m;
+                        }
+                    }
+                }
+            }
+            let k = j + 1;
+            for i in 0..NY {
+                let w = if k < N {
+                    self.data.q[i]
+                } else {
+                    self.data.p_term[i]
+                };
+                let o = OUTPUT_INDEX[i];
+                nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
+            }
+            mu = nm;
+            let b = &self.jb[j];
+            for c in 0..NU {
+                let mut s = 0.0;
+                for r in 0..NX {
+                    s += b[r][c] * mu[r];
+                }
+                self.grad[j * NU + c] =
+                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+            }
+        }
+    }
+
+    /// Sensitivities from the stored Jacobians: for each input stage j, S = B_j,
+    /// then for k = j+1..N
+    ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S.
+    /// The Hessian is formed later, only if another QP is solved (`factor`): the
+    /// last linearisation of a converged solve serves only the KKT test.
+    fn condense(&mut self) {
+        // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
+        // columns), double-buffered: X_0 = 0,
+        //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
+        // row by row as axpys over the nonzeros of A_k; only its output rows (G)
+        // and bounded rows (C) are kept.
+        self.sx = [[[0.0; NV]; NX]; 2];
+        let exact = self.exact_now;
+        if exact {
+            self.h2 = [[0.0; NV]; NV];
+        }
+        for i in 0..NY {
+            self.gy[i] = [0.0; NV];
+        }
+        for i in 0..NSB {
+            self.cb[i] = [0.0; NV];
+        }
+        let mut cur = 0;
+        for k in 0..N {
+            let ncol = k * NU;
+            let (s0, s1) = self.sx.split_at_mut(1);
+            let (src, dst) = if cur == 0 {
+                (&s0[0], &mut s1[0])
+            } else {
+                (&s1[0], &mut s0[0])
+            };
+            if exact {
+                // h2 += S~_k' W_k S~_k, S~_k = [S_k; E_k] (E_k selects u_k): T = W_k S~_k,
+                // then row by row axpys over the nonzeros of S~_k.
+                let nc = ncol + NU;
+                let w = &self.wk[k];
+                let nz = &self.wnz[k];
+                for r in 0..NX + NU {
+                    if !nz[r] {
+                        continue;
+                    }
+                    let t = &mut self.tw[r];
+                    for c in t[..nc].iter_mut() {
+                        *c = 0.0;
+                    }
+                    for m in 0..NX {
+                        let wrm = w[r][m];
+                        if wrm != 0.0 {
+                            axpy(wrm, &src[m][..ncol], &mut t[..ncol]);
+                        }
+                    }
+                    for c in 0..NU {
+                        t[ncol + c] += w[r][NX + c];
+                    }
+                }
+                for r in 0..NX {
+                    if !nz[r] {
+                        continue;
+                    }
+                    for a in 0..ncol {
+                        let sra = src[r][a];
+                        if sra != 0.0 {
+                            axpy(sra, &self.tw[r][..nc], &mut self.h2[a][..nc]);
+                        }
+                    }
+                }
+                for c in 0..NU {
+                    if nz[NX + c] {
+                        axpy(1.0, &self.tw[NX + c][..nc], &mut self.h2[ncol + c][..nc]);
+                    }
+                }
+            }
+            let a = &self.ja[k];
+            for r in 0..NX {
+                let drow = &mut dst[r];
+                for c in drow[..ncol].iter_mut() {
+                    *c = 0.0;
+                }
+                for m in 0..NX {
+                    let arm = a[r][m];
+                    if arm != 0.0 {
+                        axpy(arm, &src[m][..ncol], &mut drow[..ncol]);
+                    }
+                }
+                drow[ncol..ncol + NU].copy_from_slice(&self.jb[k][r]);
+            }
+            cur = 1 - cur;
+            for i in 0..NY {
+                self.gy[(k + 1) * NY + i] = self.sx[cur][OUTPUT_INDEX[i]];
+            }
+            for i in 0..NSB {
+                self.cb[(k + 1) * NSB + i] = self.sx[cur][BOUNDED_STATES[i]];
+            }
+        }
+        self.factor_stale = true;
+        self.mrow_ok = [false; NRB];
+    }
+
+    /// Hessian (lower triangle, then mirrored)
+    ///   H = 2 sum_{k=1}^{N} sum_i w_ki g_ki g_ki' + 2 blockdiag(R),
+    /// g_ki the output row k*NY+i, nonzero only in its first k NU columns, and
+    /// its factor H = U' D U; the lazily transformed normals are invalidated.
+    fn factor(&mut self) {
+        self.factor_stale = false;
+        if ACF && self.acf_lin {
+            // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
+            // One input and B_k nonzero in one state row r only (all k): scalars.
+            let mut r0 = NX;
+            let mut single = NU == 1;
+            for r in 0..NX {
+                if self.jb.iter().any(|b| b[r].iter().any(|&v| v != 0.0)) {
+                    single = single && r0 == NX;
+                    r0 = r;
+                }
+            }
+            if single && r0 < NX {
+                for a in 0..N {
+                    let ba = self.jb[a][r0][0];
+                    for b in 0..=a {
+                        let h = ba * (self.amat[a * (a + 1) / 2 + b][r0][r0] * self.jb[b][r0][0]);
+                        self.hess[a][b] = h;
+                        self.hess[b][a] = h;
+                    }
+                }
+            }
+            for a in 0..N {
+                if single && r0 < NX {
+                    break;
+                }
+                let ba = &self.jb[a];
+                for b in 0..=a {
+                    let m = &self.amat[a * (a + 1) / 2 + b];
+                    let bb = &self.jb[b];
+                    for cb in 0..NU {
+                        let mut t = [0.0; NX];
+                        for r in 0..NX {
+                            let mut s = 0.0;
+                            for c in 0..NX {
+                                s += m[r][c] * bb[c][cb];
+                            }
+                            t[r] = s;
+                        }
+                        for ca in 0..NU {
+                            let mut h = 0.0;
+                            for r in 0..NX {
+                                h += ba[r][ca] * t[r];
+                            }
+                            self.hess[a * NU + ca][b * NU + cb] = h;
+                            self.hess[b * NU + cb][a * NU + ca] = h;
+                        }
+                    }
+                }
+            }
+        } else {
+            for row in self.hess.iter_mut() {
+                *row = [0.0; NV];
+            }
         }
         for k in 1..=N {
+            if ACF && self.acf_lin {
+                break;
+            }
             let ncol = k * NU;
             for i in 0..NY {
                 let w = 2.0
@@ -1888,44 +2500,109 @@ impl Solver {
                     if t == 0.0 {
                         continue;
                     }
-                    let ha = &mut self.hess[a];
-                    for b in 0..=a {
-                        ha[b] += t * row[b];
-                    }
+                    axpy(t, &row[..=a], &mut self.hess[a][..=a]);
                 }
             }
         }
         for v in 0..NV {
             self.hess[v][v] += 2.0 * self.data.r[v % NU];
         }
-        for a in 0..NV {
-            for b in 0..a {
-                self.hess[b][a] = self.hess[a][b];
-            }
-        }
-        // Cholesky H = L L' (L lower, stored in `chol`).
-        self.factor_ok = false;
-        for j in 0..NV {
-            let mut s = self.hess[j][j];
-            for t in 0..j {
-                s -= self.chol[j][t] * self.chol[j][t];
-            }
-            if s.is_nan() || s <= 0.0 || !s.is_finite() {
-                return;
-            }
-            let ljj = math::sqrt(s);
-            self.chol[j][j] = ljj;
-            for i in (j + 1)..NV {
-                let mut s = self.hess[i][j];
-                for t in 0..j {
-                    s -= self.chol[i][t] * self.chol[j][t];
+        if !(ACF && self.acf_lin) {
+            for a in 0..NV {
+                for b in 0..a {
+                    self.hess[b][a] = self.hess[a][b];
                 }
-                self.chol[i][j] = s / ljj;
             }
         }
-        self.factor_ok = true;
         self.rinv_ok = [false; NV];
         self.mrow_ok = [false; NRB];
+        if !self.exact_now || (A_CONSTANT && B_CONSTANT) {
+            let _ = self.ldl_factor();
+            return;
+        }
+        // Exact Hessian H_GN + h2 where it is positive definite; elsewhere (far
+        // from a solution, where the second-order term is indefinite) Gauss-Newton.
+        for a in 0..NV {
+            axpy(1.0, &self.h2[a], &mut self.hess[a]);
+        }
+        if self.ldl_factor() {
+            return;
+        }
+        for a in 0..NV {
+            axpy(-1.0, &self.h2[a], &mut self.hess[a]);
+        }
+        let _ = self.ldl_factor();
+    }
+
+    /// Factor the current `hess`; sets and returns `factor_ok`.
+    fn ldl_factor(&mut self) -> bool {
+        // Square-root-free factor H = U' D U (U unit upper, stored in the strict
+        // upper part of `fac`; 1/D in `dinv`), right-looking by rows so that
+        // every update is a contiguous axpy:
+        //   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k >= i > j),  U_jk = A_jk / d_j.
+        // Pivots are taken in blocks of four (j .. j + 3): the block's rows are
+        // updated first, then every later row once with all four (the same
+        // operations in the same order as one pivot at a time, a quarter of
+        // the passes over the trailing rows).
+        self.factor_ok = false;
+        self.fac = self.hess;
+        let mut j = 0;
+        while j < NV {
+            let nb = if NV - j >= 4 { 4 } else { NV - j };
+            for p in j..j + nb {
+                let dp = self.fac[p][p];
+                if dp.is_nan() || dp <= 1e-13 * fabs(self.hess[p][p]) || !dp.is_finite() {
+                    return false;
+                }
+                let inv = 1.0 / dp;
+                self.dinv[p] = inv;
+                let (top, bottom) = self.fac.split_at_mut(p + 1);
+                let rowp = &top[p];
+                for (off, rowq) in bottom[..j + nb - p - 1].iter_mut().enumerate() {
+                    let q = p + 1 + off;
+                    let f = rowp[q];
+                    if f != 0.0 {
+                        axpy(-f * inv, &rowp[q..], &mut rowq[q..]);
+                    }
+                }
+            }
+            let (top, bottom) = self.fac.split_at_mut(j + nb);
+            for (off, rowi) in bottom.iter_mut().enumerate() {
+                let i = j + nb + off;
+                if nb == 4 {
+                    let (r0, r1, r2, r3) = (&top[j], &top[j + 1], &top[j + 2], &top[j + 3]);
+                    let a0 = -r0[i] * self.dinv[j];
+                    let a1 = -r1[i] * self.dinv[j + 1];
+                    let a2 = -r2[i] * self.dinv[j + 2];
+                    let a3 = -r3[i] * self.dinv[j + 3];
+                    for ((((y, x0), x1), x2), x3) in rowi[i..]
+                        .iter_mut()
+                        .zip(&r0[i..])
+                        .zip(&r1[i..])
+                        .zip(&r2[i..])
+                        .zip(&r3[i..])
+                    {
+                        *y = (((*y + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3;
+                    }
+                } else {
+                    for p in j..j + nb {
+                        let f = top[p][i];
+                        if f != 0.0 {
+                            axpy(-f * self.dinv[p], &top[p][i..], &mut rowi[i..]);
+                        }
+                    }
+                }
+            }
+            for p in j..j + nb {
+                let inv = self.dinv[p];
+                for v in self.fac[p][p + 1..].iter_mut() {
+                    *v *= inv;
+                }
+            }
+            j += nb;
+        }
+        self.factor_ok = true;
+        true
     }
 
     /// Exact gradient of J at the current iterate (condensed):
@@ -1944,10 +2621,7 @@ impl Solver {
                 if t == 0.0 {
                     continue;
                 }
-                let row = &self.gy[k * NY + i];
-                for a in 0..k * NU {
-                    self.grad[a] += t * row[a];
-                }
+                axpy(t, &self.gy[k * NY + i][..k * NU], &mut self.grad[..k * NU]);
             }
         }
         for k in 0..N {
@@ -1986,9 +2660,9 @@ impl Solver {
     //
     // QP in du: min 1/2 du' H du + g' du + sum_r (c1 s_r + c2 s_r^2) subject to
     // the one-sided constraints n_i' du <= b_i (+ s_r for the soft rows), s >= 0.
-    // With H = L L', v = L' (du - du_unc), du_unc = -H^{-1} g, it becomes the
-    // least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
-    //     m_i = L^{-1} n_i,   d_i = b_i - n_i' du_unc,
+    // With H = U' D U = R' R (R = D^(1/2) U), v = R (du - du_unc), du_unc = -H^{-1} g,
+    // it becomes the least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
+    //     m_i = R^{-T} n_i = D^(-1/2) y_i,  y_i = U^{-T} n_i,   d_i = b_i - n_i' du_unc,
     // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda
     //                 + sum_soft gamma_r^2 (lambda_r - c1_r)_+^2 / 2 (gamma_r^2 = 1/(2 c2_r))
     // (the slacks eliminated: min_{s >= 0} c1 s + c2 s^2 - lambda s). A soft row in
@@ -1997,7 +2671,7 @@ impl Solver {
     // (s_r = gamma_r^2 (lambda_r - c1_r) > 0: Gram diagonal + gamma_r^2, d_r - c1_r gamma_r^2).
     // Every iteration solves (L_W D_W L_W') lambda* = -d_W for the current modes:
     //   * lambda* dual feasible (>= 0, <= c1 in hard mode, >= c1 in soft mode):
-    //     lambda = lambda*, primal du = du_unc + L^{-T} v, v = -M_W' lambda; add the
+    //     lambda = lambda*, primal du = du_unc - U^{-1} D^{-1} sum_W lambda_i y_i; add the
     //     most violated constraint (slack b_i - n_i' du (+ s) most negative) or stop;
     //     a linearly dependent one (zero pivot) gives p = (-L^{-T} l, 1), M_W' p = 0:
     //     lambda += t p until a multiplier reaches zero (removed); no such
@@ -2005,29 +2679,25 @@ impl Solver {
     //   * else lambda += a (lambda* - lambda) up to the first breakpoint: a
     //     multiplier reaching 0 (constraint removed) or a soft row's reaching c1
     //     (mode switched: removed and re-appended with the other mode).
-    // Normals: box v: m = sigma L^{-1} e_v; row r: m = sigma L^{-1} c_r. They are
-    // computed lazily and cached until the Hessian changes (never, for linear
-    // models). The LDL' factor is updated by appending (forward substitution)
-    // and by removing (rank-one update of the trailing block), O(|W|^2) each.
-    // Hot start: the previous working set (shifted between solves), lambda = 0,
-    // hard modes, refactored from scratch, dependent members dropped.
+    // Normals: box v: y = sigma U^{-T} e_v; row r: y = sigma U^{-T} c_r; Gram entries
+    // m_a' m_b = y_a' D^{-1} y_b (no square roots anywhere). The y are computed
+    // lazily and cached until the Hessian changes (never, for linear models).
+    // The LDL' factor is updated by appending (forward substitution) and by
+    // removing (rank-one update of the trailing block), O(|W|^2) each.
+    // Hot start: the previous working set (shifted between solves) with its modes,
+    // lambda = 0 (hard) or c1 (soft), refactored from scratch, dependent members dropped.
     // ----------------------------------------------------------------------
 
-    /// Compute the cached m = L^{-1} n (u-part, sigma = +1) of a constraint.
+    /// Compute the cached y = U^{-T} n (sigma = +1) of a constraint.
     fn ensure_m(&mut self, id: usize) {
         let (kind, idx, _) = con_info(id);
         match kind {
             Kind::Box => {
                 if !self.rinv_ok[idx] {
-                    // y = L^{-1} e_idx: zero before idx.
+                    // y = U^{-T} e_idx: zero before idx.
                     let mut y = [0.0; NV];
-                    for j in idx..NV {
-                        let mut s = if j == idx { 1.0 } else { 0.0 };
-                        for t in idx..j {
-                            s -= self.chol[j][t] * y[t];
-                        }
-                        y[j] = s / self.chol[j][j];
-                    }
+                    y[idx] = 1.0;
+                    ut_solve(&self.fac, &mut y, idx);
                     self.rinv[idx] = y;
                     self.rinv_ok[idx] = true;
                 }
@@ -2037,13 +2707,8 @@ impl Solver {
                     // c_r is zero beyond the inputs that precede its stage.
                     let ncol = (idx / NSB.max(1)) * NU;
                     let mut y = [0.0; NV];
-                    for j in 0..NV {
-                        let mut s = if j < ncol { self.cb[idx][j] } else { 0.0 };
-                        for t in 0..j {
-                            s -= self.chol[j][t] * y[t];
-                        }
-                        y[j] = s / self.chol[j][j];
-                    }
+                    y[..ncol].copy_from_slice(&self.cb[idx][..ncol]);
+                    ut_solve(&self.fac, &mut y, 0);
                     self.mrow[idx] = y;
                     self.mrow_ok[idx] = true;
                 }
@@ -2055,29 +2720,17 @@ impl Solver {
     fn gram(&self, a: usize, b: usize) -> f64 {
         let (ka, ia, sa) = con_info(a);
         let (kb, ib, sb) = con_info(b);
-        let mut g = 0.0;
-        match (ka, kb) {
+        let g = match (ka, kb) {
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
-                let (x, y) = (&self.rinv[ia], &self.rinv[ib]);
-                for j in st..NV {
-                    g += x[j] * y[j];
-                }
+                dotw(&self.rinv[ia][st..], &self.rinv[ib][st..], &self.dinv[st..])
             }
             (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
-                let (x, y) = (&self.rinv[bi], &self.mrow[ri]);
-                for j in bi..NV {
-                    g += x[j] * y[j];
-                }
+                dotw(&self.rinv[bi][bi..], &self.mrow[ri][bi..], &self.dinv[bi..])
             }
-            (Kind::Row, Kind::Row) => {
-                let (x, y) = (&self.mrow[ia], &self.mrow[ib]);
-                for j in 0..NV {
-                    g += x[j] * y[j];
-                }
-            }
-        }
+            (Kind::Row, Kind::Row) => dotw(&self.mrow[ia], &self.mrow[ib], &self.dinv),
+        };
         g * sa * sb
     }
 
@@ -2105,11 +2758,7 @@ impl Solver {
             }
             Kind::Row => {
                 let ncol = (idx / NSB.max(1)) * NU;
-                let mut cz = 0.0;
-                let row = &self.cb[idx];
-                for j in 0..ncol {
-                    cz += row[j] * du[j];
-                }
+                let cz = dot(&self.cb[idx][..ncol], &du[..ncol]);
                 let s = if self.row_soft[idx] { s[idx] } else { 0.0 };
                 if sigma > 0.0 {
                     self.row_ub[idx] - cz + s
@@ -2152,22 +2801,12 @@ impl Solver {
         }
         let (kind, idx, _) = con_info(id);
         let mut gjj = match kind {
-            Kind::Box => {
-                let x = &self.rinv[idx];
-                let mut g = 0.0;
-                for j in idx..NV {
-                    g += x[j] * x[j];
-                }
-                g
-            }
-            Kind::Row => {
-                let x = &self.mrow[idx];
-                let mut g = 0.0;
-                for j in 0..NV {
-                    g += x[j] * x[j];
-                }
-                g
-            }
+            Kind::Box => dotw(
+                &self.rinv[idx][idx..],
+                &self.rinv[idx][idx..],
+                &self.dinv[idx..],
+            ),
+            Kind::Row => dotw(&self.mrow[idx], &self.mrow[idx], &self.dinv),
         };
         let gu = gjj;
         if let (true, Some(r)) = (soft, self.soft_row(id)) {
@@ -2258,11 +2897,12 @@ impl Solver {
         self.w_len = m - 1;
     }
 
-    /// Primal point du = du_unc + L^{-T} v, v = -M_W' lambda, into `dz`; slacks
+    /// Primal point du = du_unc - U^{-1} D^{-1} sum_W lambda sigma y into `dz`; slacks
     /// s_r = gamma_r^2 (lambda_r - c1_r) of soft-mode rows into `ds`.
     fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
         self.ds = [0.0; NRB];
+        let mut any = false;
         for p in 0..self.w_len {
             let lam = self.w_lam[p];
             let id = self.w_id[p];
@@ -2276,31 +2916,29 @@ impl Solver {
             }
             let (kind, idx, sigma) = con_info(id);
             let ls = lam * sigma;
+            any = true;
             match kind {
                 Kind::Box => {
                     let row = &self.rinv[idx];
-                    for j in idx..NV {
-                        self.work_v[j] -= ls * row[j];
-                    }
+                    axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
                 }
                 Kind::Row => {
                     let row = &self.mrow[idx];
-                    for j in 0..NV {
-                        self.work_v[j] -= ls * row[j];
-                    }
+                    axpy(-ls, row, &mut self.work_v);
                 }
             }
         }
-        // Back substitution L' y = v.
-        for j in (0..NV).rev() {
-            let mut s = self.work_v[j];
-            for t in (j + 1)..NV {
-                s -= self.chol[t][j] * self.dz[t];
-            }
-            self.dz[j] = s / self.chol[j][j];
+        // du = du_unc + U^{-1} D^{-1} w, w = -sum lambda sigma U^{-T} n (in work_v).
+        if !any {
+            self.dz = self.zu_unc;
+            return;
         }
         for j in 0..NV {
-            self.dz[j] += self.zu_unc[j];
+            self.work_v[j] *= self.dinv[j];
+        }
+        u_solve(&self.fac, &mut self.work_v);
+        for j in 0..NV {
+            self.dz[j] = self.zu_unc[j] + self.work_v[j];
         }
     }
 
@@ -2308,23 +2946,19 @@ impl Solver {
     fn qp_solve(&mut self) -> (QpStatus, usize) {
         // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
         for j in 0..NV {
-            let mut s = -self.grad[j];
-            for t in 0..j {
-                s -= self.chol[j][t] * self.work_v[t];
-            }
-            self.work_v[j] = s / self.chol[j][j];
+            self.zu_unc[j] = -self.grad[j];
         }
-        for j in (0..NV).rev() {
-            let mut s = self.work_v[j];
-            for t in (j + 1)..NV {
-                s -= self.chol[t][j] * self.zu_unc[t];
-            }
-            self.zu_unc[j] = s / self.chol[j][j];
+        ut_solve(&self.fac, &mut self.zu_unc, 0);
+        for j in 0..NV {
+            self.zu_unc[j] *= self.dinv[j];
         }
+        u_solve(&self.fac, &mut self.zu_unc);
         self.lam_con = [0.0; NCON];
         self.lam_slack = [0.0; NRB];
 
-        // Hot start: refactor the previous working set, lambda = 0, hard modes.
+        // Hot start: refactor the previous working set with its modes; the dual
+        // start lambda = 0 (hard mode) or c1 (soft mode, on its breakpoint) is
+        // dual feasible.
         let old = self.w_len;
         self.w_len = 0;
         for p in 0..old {
@@ -2334,8 +2968,9 @@ impl Solver {
             }
         }
         for p in 0..old {
-            // `w_id[p]` with p >= w_len is not overwritten before it is read.
+            // `w_id[p]`, `w_soft[p]` with p >= w_len are not overwritten before they are read.
             let id = self.w_id[p];
+            let was_soft = self.w_soft[p];
             if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
                 continue;
             }
@@ -2346,7 +2981,17 @@ impl Solver {
                     continue;
                 }
             }
-            let _ = self.ldl_append(id, false);
+            match self.soft_row(id) {
+                Some(r) if was_soft => {
+                    if self.ldl_append(id, true) {
+                        let q = self.w_len - 1;
+                        self.w_lam[q] = self.c1r[r];
+                    }
+                }
+                _ => {
+                    let _ = self.ldl_append(id, false);
+                }
+            }
         }
 
         let max_it = self.opts.max_qp_iterations.max(1);
@@ -2603,10 +3248,7 @@ impl Solver {
         }
         let mut obj = 0.0;
         for v in 0..NV {
-            let mut hv = 0.0;
-            for w in 0..NV {
-                hv += self.hess[v][w] * self.dz[w];
-            }
+            let hv = dot(&self.hess[v], &self.dz);
             obj += 0.5 * self.dz[v] * hv + self.grad[v] * self.dz[v];
         }
         for r in 0..NRB {
