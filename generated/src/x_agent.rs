@@ -811,6 +811,10 @@ pub mod math {
 // computed once in `new`; the Hessian is formed only for QPs that are solved
 // (the last linearisation of a solve serves only the KKT test) and, in
 // Gauss-Newton mode, kept after small steps (`Options::hessian_reuse_step`).
+// Models with a constant A and a varying B (`ACF`: the X/Y agents) skip the
+// sensitivities in Gauss-Newton mode: H_ab = 2 B_a' M_ab B_b from tables of
+// C A^i built once, the gradient by the adjoint recursion, and the line
+// search's accepted trial supplies the next Jacobians.
 // `Options::exact_hessian` adds the second-order term of the dynamics (needed
 // by large-residual problems such as CNMPC-F, see `second_order_terms`); by
 // default a solve switches to it when Gauss-Newton has not converged after
@@ -820,7 +824,7 @@ pub mod math {
 // Memory: everything lives in `Solver` (fixed arrays); its size is dominated by
 // a few NV x NV matrices (H, its factor, the cached transformed box normals and,
 // for the exact Hessian, the second-order term): with N = 40 about 86 KB for a
-// 2x1 agent (138 KB with a bounded state), 1.1 MB for 10x3 (CNMPC-R) and 1.7 MB
+// 2x1 agent (112 KB with the constant-A tables, 138 KB with a bounded state), 1.1 MB for 10x3 (CNMPC-R) and 1.7 MB
 // for 12x4 (CNMPC-F) (`core::mem::size_of::<Solver>()`).
 // Construct large ones where the stack allows (a thread with a big stack, a
 // `static`, or a `Box` in a hosted program).
@@ -1441,6 +1445,7 @@ pub struct Solver {
     lam_con: [f64; NCON],
     lam_slack: [f64; NRB],
     qp_obj: f64,
+    qp_quad: f64,
     // --- working set and LDL' of its Gram matrix ---
     w_id: [usize; NACT],
     w_soft: [bool; NACT],
@@ -1529,6 +1534,7 @@ impl Solver {
             lam_con: [0.0; NCON],
             lam_slack: [0.0; NRB],
             qp_obj: 0.0,
+            qp_quad: 0.0,
             w_id: [0; NACT],
             w_soft: [false; NACT],
             w_d: [0.0; NACT],
@@ -2031,13 +2037,8 @@ impl Solver {
             }
         }
         *mu = fmax(*mu, 2.0 * lmax);
-        // Model decrease.
-        // du' H du = sum_j d_j (U du)_j^2 with the factor of H (half the work of H du).
-        let mut lin = 0.0;
-        for v in 0..NV {
-            let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
-            lin += self.grad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
-        }
+        // Model decrease: g' du + 1/2 du' H du of the QP just solved.
+        let lin = self.qp_quad;
         let mut pen0 = 0.0;
         let mut pen1 = 0.0;
         for k in first..=N {
@@ -2431,10 +2432,16 @@ impl Solver {
                 }
             }
             if single && r0 < NX {
+                let mut bv = [0.0; N];
                 for a in 0..N {
-                    let ba = self.jb[a][r0][0];
-                    for b in 0..=a {
-                        let h = ba * (self.amat[a * (a + 1) / 2 + b][r0][r0] * self.jb[b][r0][0]);
+                    bv[a] = self.jb[a][r0][0];
+                }
+                for a in 0..N {
+                    let ba = bv[a];
+                    let base = a * (a + 1) / 2;
+                    let row = &self.amat[base..base + a + 1];
+                    for (b, (m, bb)) in row.iter().zip(&bv[..=a]).enumerate() {
+                        let h = ba * (m[r0][r0] * bb);
                         self.hess[a][b] = h;
                         self.hess[b][a] = h;
                     }
@@ -3240,11 +3247,15 @@ impl Solver {
                 }
             }
         }
-        let mut obj = 0.0;
+        // g' du + 1/2 du' H du, du' H du = sum_j d_j (U du)_j^2 with the factor
+        // of H (half the work of H du); kept for the line search.
+        let mut quad = 0.0;
         for v in 0..NV {
-            let hv = dot(&self.hess[v], &self.dz);
-            obj += 0.5 * self.dz[v] * hv + self.grad[v] * self.dz[v];
+            let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
+            quad += self.grad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
         }
+        self.qp_quad = quad;
+        let mut obj = quad;
         for r in 0..NRB {
             if self.row_soft[r] {
                 obj += self.c1r[r] * self.ds[r] + self.c2r[r] * self.ds[r] * self.ds[r];
