@@ -158,3 +158,34 @@ fn ocp_data_takes_the_declared_expressions() {
     // RK4: the cart position depends on the force from stage 1 on.
     assert_eq!(d.first_bounded_stage, 1);
 }
+
+#[test]
+fn generated_solver_balances_the_pole() {
+    // The whole generated solver serves the user's model: from 0.2 rad off
+    // upright, closed loop on the model itself, the pole comes back up.
+    let handle = std::thread::Builder::new()
+        .stack_size(32 << 20)
+        .spawn(|| {
+            let p = params();
+            let mut solver = cart_pole::CartPole::new(p, cart_pole::Options::default());
+            let reference = [[0.0; cart_pole::NY]; cart_pole::N + 1];
+            let mut x = [0.0, 0.2, 0.0, 0.0];
+            for _ in 0..60 {
+                let report = solver.solve(&x, &reference, &[[]; cart_pole::N]);
+                assert_eq!(report.status, cart_pole::Status::Converged, "{report:?}");
+                assert!(report.stationarity <= 1e-8);
+                let u = solver.inputs()[0];
+                assert!(u[0].abs() <= 10.0 + 1e-9, "force within its bound");
+                x = cart_pole::discrete(&x, &u, &[], &p);
+            }
+            x
+        })
+        .expect("thread");
+    let x = handle.join().expect("no panic");
+    assert!(x[1].abs() < 1e-2, "pole upright: theta = {}", x[1]);
+    assert!(
+        x[0].abs() < 1.0 + 1e-6,
+        "cart within its soft bound: s = {}",
+        x[0]
+    );
+}
