@@ -187,12 +187,17 @@ fn config_print_is_complete_commented_toml() {
 }
 
 #[test]
-fn no_arguments_prints_help() {
+fn help_lists_the_commands_and_what_no_command_does() {
+    // With no arguments dnmpc runs the whole comparison (tests/compare.rs);
+    // `--help` lists the subcommands and says so.
     let dir = scratch("help");
-    let o = dnmpc(&[], &dir);
+    let o = dnmpc(&["--help"], &dir);
     assert!(o.status.success());
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(out.contains("run") && out.contains("config"), "{out}");
+    for command in ["run", "config", "compare", "codegen", "ocp"] {
+        assert!(out.contains(command), "{command} missing from: {out}");
+    }
+    assert!(out.contains("Without a command"), "{out}");
 }
 
 const RUN: [&str; 5] = ["run", "--controller", "pid", "--scenario", "step"];
