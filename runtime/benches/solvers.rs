@@ -180,7 +180,6 @@ fn distribution(model: &str, mode: Mode) {
     let mut lp = Loop::new(model, mode);
     let mut times = Vec::with_capacity(5 * STEPS);
     let mut clarabel = Vec::new();
-    let mut gaps: f64 = 0.0;
     for rep in 0..5 {
         lp.restart();
         while lp.prepare() {
@@ -190,12 +189,8 @@ fn distribution(model: &str, mode: Mode) {
                 let (qp, _, _) = lp.solver.condensed_qp();
                 let problem = ClarabelQp::new(&qp);
                 let clock = Instant::now();
-                let sol = problem.solve();
+                black_box(problem.solve());
                 clarabel.push(clock.elapsed().as_secs_f64() * 1e6);
-                // After a converged solve the QP is relinearised at the optimum:
-                // its solution is du = 0 up to the tolerances.
-                let dmax = sol.du.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                gaps = gaps.max(dmax);
             }
         }
     }
@@ -207,11 +202,7 @@ fn distribution(model: &str, mode: Mode) {
         "-".to_string()
     } else {
         clarabel.sort_by(f64::total_cmp);
-        format!(
-            "{:9.1} us  (max |du| {:.1e})",
-            percentile(&clarabel, 0.5),
-            gaps
-        )
+        format!("{:9.1}", percentile(&clarabel, 0.5))
     };
     println!(
         "{:<10} {:<10} {:>10.2} {:>10.2} {:>10.2} {:>8.2}   {}",
@@ -252,7 +243,7 @@ fn main() {
     println!();
     println!("Per-solve distribution over 5 closed-loop runs of 800 steps (microseconds):");
     println!(
-        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   Clarabel on the same condensed QP (median)",
+        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   Clarabel, same condensed QP (median)",
         "problem", "mode", "median", "p99", "max", "p99/med"
     );
     for model in MODELS {
