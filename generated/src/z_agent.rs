@@ -3122,6 +3122,10 @@ impl Solver {
                     }
                     let mut t = f64::INFINITY;
                     let mut blk = usize::MAX;
+                    // Whether `blk` is a soft row of W in hard mode whose growing
+                    // multiplier reaches its breakpoint c1 first (it then switches
+                    // to soft mode, which removes the dependency).
+                    let mut blk_to_soft = false;
                     for p in 0..m {
                         let pp = self.work_p[p];
                         if pp < -1e-14 {
@@ -3129,6 +3133,16 @@ impl Solver {
                             if tt < t {
                                 t = tt;
                                 blk = p;
+                                blk_to_soft = false;
+                            }
+                        } else if pp > 1e-14 && !self.w_soft[p] {
+                            if let Some(r) = self.soft_row(self.w_id[p]) {
+                                let tt = fmax((self.c1r[r] - self.w_lam[p]) / pp, 0.0);
+                                if tt < t {
+                                    t = tt;
+                                    blk = p;
+                                    blk_to_soft = true;
+                                }
                             }
                         }
                     }
@@ -3138,6 +3152,28 @@ impl Solver {
                         Some(r) => self.c1r[r],
                         None => f64::INFINITY,
                     };
+                    if blk_to_soft && !(soft_c1.is_finite() && soft_c1 <= t) {
+                        // Step to the breakpoint of W's soft row `blk`, switch it
+                        // to soft mode (lambda = c1), then add `best` with lambda t.
+                        for p in 0..m {
+                            self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
+                        }
+                        let id = self.w_id[blk];
+                        let c1 = match self.soft_row(id) {
+                            Some(r) => self.c1r[r],
+                            None => self.w_lam[blk],
+                        };
+                        self.ldl_remove(blk);
+                        if !self.ldl_append(id, true) {
+                            return (QpStatus::Numerical, it);
+                        }
+                        self.w_lam[self.w_len - 1] = c1;
+                        if !self.ldl_append(best, false) {
+                            return (QpStatus::Numerical, it);
+                        }
+                        self.w_lam[self.w_len - 1] = t;
+                        continue;
+                    }
                     if soft_c1.is_finite() && soft_c1 <= t {
                         for p in 0..m {
                             self.w_lam[p] = fmax(self.w_lam[p] + soft_c1 * self.work_p[p], 0.0);
