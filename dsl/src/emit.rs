@@ -260,34 +260,32 @@ fn bindings(ocp: &Ocp, used: &BTreeSet<String>, with_inputs: bool) -> Vec<String
     out
 }
 
-/// Straight-line code for `outputs`: bindings, temporaries, and one Rust
-/// expression per output.
-fn code(ocp: &Ocp, pool: &Pool, outputs: &[Id], with_inputs: bool) -> (Vec<String>, Vec<String>) {
-    let mut used = BTreeSet::new();
-    for &o in outputs {
-        used.extend(pool.symbols(o));
-    }
+/// Straight-line code for `outputs` of a function with the arguments
+/// `state, input, stage, params`: bindings of the names used (unused
+/// arguments silenced), temporaries, and one Rust expression per output;
+/// also the set of symbols used.
+fn code(ocp: &Ocp, pool: &Pool, outputs: &[Id]) -> (Vec<String>, Vec<String>, BTreeSet<String>) {
+    let used = used_symbols(pool, outputs);
     let c = sym::emit(pool, outputs, &|s: &str| s.to_string(), "tmp", MAX_LINE);
-    let mut lines = bindings(ocp, &used, with_inputs);
+    let mut lines = bindings(ocp, &used, true);
+    silence_unused(ocp, &mut lines, &used);
     for (name, expr) in &c.temps {
         lines.push(format!("let {name} = {expr};"));
     }
-    (lines, c.outputs)
+    (lines, c.outputs, used)
 }
 
 /// Marks the unused function arguments so that the code compiles warning-free.
-fn silence_unused(ocp: &Ocp, lines: &mut Vec<String>, used: &BTreeSet<String>, with_inputs: bool) {
+fn silence_unused(ocp: &Ocp, lines: &mut Vec<String>, used: &BTreeSet<String>) {
     let any = |names: &[String]| names.iter().any(|n| used.contains(n));
     if !any(&ocp.states) {
         lines.insert(0, "let _ = state;".into());
     }
-    if with_inputs {
-        if !any(&ocp.inputs) {
-            lines.insert(0, "let _ = input;".into());
-        }
-        if !any(&ocp.stage_params) {
-            lines.insert(0, "let _ = stage;".into());
-        }
+    if !any(&ocp.inputs) {
+        lines.insert(0, "let _ = input;".into());
+    }
+    if !any(&ocp.stage_params) {
+        lines.insert(0, "let _ = stage;".into());
     }
     if !any(&ocp.params) {
         lines.insert(0, "let _ = params;".into());
@@ -303,8 +301,7 @@ fn used_symbols(pool: &Pool, ids: &[Id]) -> BTreeSet<String> {
 }
 
 fn array_body(ocp: &Ocp, pool: &Pool, ids: &[Id]) -> String {
-    let (mut lines, exprs) = code(ocp, pool, ids, true);
-    silence_unused(ocp, &mut lines, &used_symbols(pool, ids), true);
+    let (mut lines, exprs, _) = code(ocp, pool, ids);
     lines.push(format!("[{}]", exprs.join(", ")));
     indent(&lines.join("\n"), 4)
 }
@@ -315,8 +312,7 @@ fn jacobians_body(ocp: &Ocp, s: &Symbolic) -> String {
     let mut ids = s.discrete.clone();
     ids.extend(s.jac_x.iter().flatten());
     ids.extend(s.jac_u.iter().flatten());
-    let (mut lines, exprs) = code(ocp, &s.pool, &ids, true);
-    silence_unused(ocp, &mut lines, &used_symbols(&s.pool, &ids), true);
+    let (mut lines, exprs, _) = code(ocp, &s.pool, &ids);
     let (f, rest) = exprs.split_at(nx);
     let (ax, au) = rest.split_at(nx * nx);
     lines.push("*jac_x = [[0.0; NX]; NX];".into());
@@ -337,9 +333,7 @@ fn jacobians_body(ocp: &Ocp, s: &Symbolic) -> String {
 
 fn hessian_body(ocp: &Ocp, s: &Symbolic) -> String {
     let ids: Vec<Id> = s.hessian.iter().map(|&(_, _, e)| e).collect();
-    let (mut lines, exprs) = code(ocp, &s.pool, &ids, true);
-    let used = used_symbols(&s.pool, &ids);
-    silence_unused(ocp, &mut lines, &used, true);
+    let (mut lines, exprs, used) = code(ocp, &s.pool, &ids);
     let nx = ocp.states.len();
     let adj: Vec<String> = (0..nx).map(adjoint_name).collect();
     if adj.iter().any(|a| used.contains(a)) {

@@ -557,7 +557,7 @@ impl RawDecl {
         let name = required(self.name, "name")?;
         let states = required(self.states, "states")?;
         let inputs = required(self.inputs, "inputs")?;
-        let (equations, dyn_span) = required(self.dynamics, "dynamics")?;
+        let (equations, _) = required(self.dynamics, "dynamics")?;
         let (discretization, step) = required(self.discretization, "discretization")?;
         let (horizon, _) = required(self.horizon, "horizon")?;
         let outputs = required(self.outputs, "outputs")?;
@@ -659,7 +659,6 @@ impl RawDecl {
                 Some(eq) => dynamics.push(eq),
                 None => {
                     let span = states[i].span;
-                    let _ = dyn_span;
                     return Err(syn::Error::new(
                         span,
                         format!(

@@ -396,7 +396,18 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, String> {
             }
         }
         let clock = Instant::now();
-        let mut best: Option<(f64, Vec<f64>, Status, usize)> = None;
+        // The best start: a converged, feasible one before any other, then the
+        // lowest cost.
+        struct Candidate {
+            acceptable: bool,
+            cost: f64,
+            u: Vec<f64>,
+            x: Vec<Vec<f64>>,
+            viol: f64,
+            status: Status,
+            iterations: usize,
+        }
+        let mut best: Option<Candidate> = None;
         let mut candidates = vec![None];
         candidates.extend(starts(solver.as_ref(), &f).into_iter().map(Some));
         for guess in candidates {
@@ -406,24 +417,36 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, String> {
             }
             let report = solver.solve(&inst.x0, &reference, &stage);
             let u = solver.inputs().to_vec();
-            let (cost, _, viol) = evaluate(solver.as_ref(), &f, &inst.x0, &reference, &stage, &u);
-            let acceptable = report.status == Status::Converged && viol <= 1e-8;
-            let better = match &best {
-                None => true,
-                Some((c, _, s, _)) => {
-                    (acceptable && (*s != Status::Converged || cost < *c))
-                        || (*s != Status::Converged && cost < *c)
-                }
+            let (cost, x, viol) = evaluate(solver.as_ref(), &f, &inst.x0, &reference, &stage, &u);
+            let c = Candidate {
+                acceptable: report.status == Status::Converged && viol <= 1e-8,
+                cost,
+                u,
+                x,
+                viol,
+                status: report.status,
+                iterations: report.sqp_iterations,
             };
+            let better = best
+                .as_ref()
+                .is_none_or(|b| (c.acceptable, -c.cost) > (b.acceptable, -b.cost));
             if better {
-                best = Some((cost, u, report.status, report.sqp_iterations));
+                best = Some(c);
             }
         }
         let solve_time_us = clock.elapsed().as_secs_f64() * 1e6;
-        let Some((_, u, status, iterations)) = best else {
+        let Some(Candidate {
+            cost,
+            u,
+            x,
+            viol,
+            status,
+            iterations,
+            ..
+        }) = best
+        else {
             return Err(at("no start was tried"));
         };
-        let (cost, x, viol) = evaluate(solver.as_ref(), &f, &inst.x0, &reference, &stage, &u);
         let reference_cost = inst.solution.as_ref().map(|s| s.cost);
         results.push(InstanceResult {
             id: inst.id.clone(),
