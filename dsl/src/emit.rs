@@ -523,6 +523,10 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("a_constant", &constant(&s.pool, &s.jac_x, &ocp.params));
     ctx.insert("b_constant", &constant(&s.pool, &s.jac_u, &ocp.params));
     ctx.insert(
+        "hessian_exact",
+        &(ocp.hessian == crate::model::Hessian::Exact),
+    );
+    ctx.insert(
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),
     );

@@ -47,6 +47,20 @@ pub enum Discretization {
     Rk4,
 }
 
+/// The Hessian approximation of the generated SQP (acados' `hessian_approx`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub enum Hessian {
+    /// Gauss-Newton `2 S' Q S + 2 R` (the cost is least squares); a solve
+    /// switches to the exact Hessian after `Options::exact_hessian_after`
+    /// iterations if it has not converged by then.
+    #[default]
+    GaussNewton,
+    /// The exact Hessian of the Lagrangian (convexified per stage) from the
+    /// first iteration, in both solve modes: for large-residual problems,
+    /// where Gauss-Newton converges slowly and its real-time iterates drift.
+    Exact,
+}
+
 /// One equation `d(state)/dt = rhs`.
 #[derive(Clone, Debug)]
 pub struct Equation {
@@ -122,6 +136,8 @@ pub struct Ocp {
     pub step: Ast,
     /// The horizon N, at least 1.
     pub horizon: usize,
+    /// The Hessian approximation (`hessian: gauss_newton | exact`, optional).
+    pub hessian: Hessian,
     /// Indices of the output states.
     pub outputs: Vec<usize>,
     /// The cost.

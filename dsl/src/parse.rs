@@ -16,6 +16,7 @@
 //! },
 //! discretization: euler(ts),                          // or rk4(ts)
 //! horizon: 40,
+//! hessian: gauss_newton,                             // optional; or exact
 //! outputs: [z],
 //! cost: { q: [qz], r: [rt], p: [pz], u_ref: [0.0] },  // u_ref optional
 //! bounds: {                                           // optional
@@ -37,7 +38,8 @@ use syn::spanned::Spanned;
 use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
-    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, InputBound, Ocp, StateBound,
+    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, Hessian, InputBound, Ocp,
+    StateBound,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
@@ -106,6 +108,7 @@ struct RawDecl {
     dynamics: Option<(Vec<RawEquation>, Span)>,
     discretization: Option<(Discretization, Expr)>,
     horizon: Option<(usize, Span)>,
+    hessian: Hessian,
     outputs: Option<Vec<Name>>,
     cost: Option<(CostEntries, Span)>,
     bounds: Vec<RawBound>,
@@ -346,6 +349,21 @@ impl Parse for RawDecl {
                     }
                     decl.horizon = Some((n, lit.span()));
                 }
+                "hessian" => {
+                    let kind: Ident = input.parse()?;
+                    decl.hessian = match kind.to_string().as_str() {
+                        "gauss_newton" => Hessian::GaussNewton,
+                        "exact" => Hessian::Exact,
+                        other => {
+                            return Err(syn::Error::new(
+                                kind.span(),
+                                format!(
+                                    "unknown Hessian `{other}`; expected `gauss_newton` or `exact`"
+                                ),
+                            ))
+                        }
+                    };
+                }
                 "outputs" => decl.outputs = Some(parse_name_list(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
                 "bounds" => decl.bounds = parse_bounds(input)?,
@@ -354,7 +372,7 @@ impl Parse for RawDecl {
                         key.span(),
                         format!(
                             "unknown field `{other}`; expected one of name, states, inputs, params, \
-                             stage_params, dynamics, discretization, horizon, outputs, cost, bounds"
+                             stage_params, dynamics, discretization, horizon, hessian, outputs, cost, bounds"
                         ),
                     ))
                 }
@@ -849,6 +867,7 @@ impl RawDecl {
             discretization,
             step,
             horizon,
+            hessian: self.hessian,
             outputs: output_index,
             cost,
             input_bounds,

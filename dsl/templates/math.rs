@@ -52,6 +52,21 @@ const TWO_OVER_PI: [u64; 21] = [
 /// floor(pi/2 * 2^126).
 const PIO2_FIXED: u128 = 0x6487_ed51_10b4_611a_6263_3145_c06e_0e68;
 
+/// `1 / sqrt(x)` for finite `x >= 1`, within a few ulp (not correctly
+/// rounded): for rotations and scalings where `sqrt`'s exact rounding buys
+/// nothing. An initial guess from the exponent bits (`0x5FE6EB50C7B537A9`,
+/// relative error below 3.5 %), then four Newton steps
+/// `y <- y (3/2 - x/2 y^2)`, each squaring the relative error
+/// (3.5e-2, 1.8e-3, 5e-6, 4e-11, below 1 ulp), no division.
+pub fn rsqrt_fast(x: f64) -> f64 {
+    let mut y = f64::from_bits(0x5fe6_eb50_c7b5_37a9 - (x.to_bits() >> 1));
+    let h = 0.5 * x;
+    for _ in 0..4 {
+        y *= 1.5 - h * y * y;
+    }
+    y
+}
+
 /// The square root of `x`, correctly rounded (the same bits as IEEE 754
 /// `sqrt`): NaN for NaN and negative `x`, `-0.0` for `-0.0`, `inf` for `inf`.
 ///

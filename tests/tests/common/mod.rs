@@ -24,6 +24,7 @@ pub mod z_agent {
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = true;
+    pub const HESSIAN_EXACT: bool = false;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub g: f64,
@@ -105,6 +106,7 @@ pub mod x_agent {
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = false;
+    pub const HESSIAN_EXACT: bool = false;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub m: f64,
@@ -186,6 +188,7 @@ pub mod roll_agent {
     pub const BOUNDED_STATES: [usize; NSB] = [0];
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = true;
+    pub const HESSIAN_EXACT: bool = false;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub ixx: f64,
@@ -266,6 +269,7 @@ pub mod nl2 {
     pub const BOUNDED_STATES: [usize; NSB] = [1];
     pub const A_CONSTANT: bool = false;
     pub const B_CONSTANT: bool = false;
+    pub const HESSIAN_EXACT: bool = false;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub ts: f64,
@@ -352,6 +356,7 @@ pub mod cnmpc_r {
     pub const BOUNDED_STATES: [usize; NSB] = [6, 8];
     pub const A_CONSTANT: bool = false;
     pub const B_CONSTANT: bool = false;
+    pub const HESSIAN_EXACT: bool = false;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub g: f64,
