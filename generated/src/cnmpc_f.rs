@@ -1218,6 +1218,8 @@ const NACT: usize = NV + NRB;
 const NLDL: usize = NACT * (NACT + 1) / 2;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
 pub const SLACK_C2_MIN: f64 = 1e-8;
+/// Largest depth of the Anderson acceleration (`Options::anderson_depth`).
+pub const AA_MAX: usize = 4;
 /// Fast Gauss-Newton path of models with a constant A and a varying B (no state
 /// bounds, small NX): the output sensitivities are G_k[:, j] = C A^{k-j-1} B_j, so
 ///   H_ab = 2 B_a' M_ab B_b,  M_ab = sum_{k > a} W_k (C A^{k-a-1})' (C A^{k-b-1})  (a >= b)
@@ -1292,7 +1294,8 @@ pub struct Options {
     /// max |a du| <= hessian_reuse_step * max(1, max |u|). The gradient, the
     /// constraint rows and the KKT test stay exact, so the solution is the same;
     /// only the (already fast) local convergence is slightly slower. 0 disables.
-    /// Not applied with `exact_hessian` (that Hessian moves with the multipliers).
+    /// Not applied with the exact Hessian (it moves with the multipliers: a
+    /// frozen one stalls CNMPC-F's solves).
     pub hessian_reuse_step: f64,
     /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
     ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
@@ -1308,6 +1311,15 @@ pub struct Options {
     /// and small-residual problems never get there, CNMPC-F does. `usize::MAX`
     /// disables the switch.
     pub exact_hessian_after: usize,
+    /// Anderson acceleration of the exact-Hessian SQP (Converged mode), depth
+    /// m <= `AA_MAX`: the convexified Hessian misses the negative curvature of
+    /// a nearly flat direction (CNMPC-F's free yaw) and the iteration
+    /// u+ = G(u) = u + a du converges linearly; with f_j = G(u_j) - u_j and
+    /// the last m differences dU, dF, the next iterate is
+    ///   u+ = G(u) - (dU + dF) gamma,  gamma = argmin |f - dF gamma|,
+    /// clipped to the input box, taken when its merit is not above that of
+    /// G(u). 0 disables.
+    pub anderson_depth: usize,
 }
 
 impl Default for Options {
@@ -1324,6 +1336,7 @@ impl Default for Options {
             hessian_reuse_step: 3e-2,
             exact_hessian: HESSIAN_EXACT,
             exact_hessian_after: 10,
+            anderson_depth: 3,
         }
     }
 }
@@ -1911,6 +1924,15 @@ pub struct Solver {
     grad: [f64; NV],
     lin_ready: bool,
     exact_now: bool,
+    reuse_factor: bool,
+    // --- Anderson acceleration: the last steps' differences ---
+    aa_from: [[f64; NU]; N],
+    aa_du: [[f64; NV]; AA_MAX],
+    aa_df: [[f64; NV]; AA_MAX],
+    aa_len: usize,
+    aa_last_u: [f64; NV],
+    aa_last_f: [f64; NV],
+    aa_have_last: bool,
     factor_stale: bool,
     factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
@@ -2003,6 +2025,14 @@ impl Solver {
             grad: [0.0; NV],
             lin_ready: false,
             exact_now: false,
+            reuse_factor: false,
+            aa_from: [[0.0; NU]; N],
+            aa_du: [[0.0; NV]; AA_MAX],
+            aa_df: [[0.0; NV]; AA_MAX],
+            aa_len: 0,
+            aa_last_u: [0.0; NV],
+            aa_last_f: [0.0; NV],
+            aa_have_last: false,
             factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
@@ -2286,6 +2316,9 @@ impl Solver {
 
         // --- 2. linearise at the initial iterate ---
         self.exact_now = self.opts.exact_hessian || self.opts.exact_hessian_after == 0;
+        self.reuse_factor = false;
+        self.aa_len = 0;
+        self.aa_have_last = false;
         self.trial_lin = false;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
@@ -2299,12 +2332,12 @@ impl Solver {
             self.opts.max_sqp_iterations.max(1)
         };
         let mut mu: f64 = 0.0;
-        let mut small_step = false;
+        let mut small_step;
         let mut qp_total = 0;
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
-            if self.factor_stale && !(it > 0 && small_step && !self.exact_now) {
+            if self.factor_stale && !(it > 0 && self.reuse_factor) {
                 self.factor();
             }
             if !self.factor_ok {
@@ -2341,6 +2374,7 @@ impl Solver {
             };
             let mut step: f64 = 0.0;
             let mut umax: f64 = 1.0;
+            self.aa_from = self.u;
             for k in 0..N {
                 for i in 0..NU {
                     let v = self.u[k][i] + alpha * self.dz[k * NU + i];
@@ -2351,6 +2385,9 @@ impl Solver {
                 }
             }
             small_step = step <= self.opts.hessian_reuse_step * umax;
+            if !realtime && self.exact_now && self.opts.anderson_depth > 0 {
+                self.anderson(x0, reference, stage, mu);
+            }
 
             // --- 5. new iterate: relinearise (Converged) or just simulate (RealTime) ---
             if realtime {
@@ -2359,8 +2396,11 @@ impl Solver {
                     return SolveReport::failed(Status::NumericalFailure);
                 }
             } else {
-                // The linearisation prepares QP it + 1.
+                // The linearisation prepares QP it + 1; in Gauss-Newton mode,
+                // after a small step, with this QP's Hessian and factor (a
+                // frozen exact Hessian stalls: it moves with the multipliers).
                 self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                self.reuse_factor = small_step && !self.exact_now;
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
@@ -2497,6 +2537,133 @@ impl Solver {
             }
         }
         (stat, prim, comp)
+    }
+
+    /// Anderson acceleration (see `Options::anderson_depth`) of the step just
+    /// taken from `aa_from` to `u`; replaces `u` when the extrapolation's merit
+    /// is lower.
+    fn anderson(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+        mu: f64,
+    ) {
+        let depth = if self.opts.anderson_depth < AA_MAX {
+            self.opts.anderson_depth
+        } else {
+            AA_MAX
+        };
+        let mut uf = [0.0; NV];
+        let mut f = [0.0; NV];
+        uf.copy_from_slice(self.aa_from.as_flattened());
+        for v in 0..NV {
+            f[v] = self.u[v / NU][v % NU] - uf[v];
+        }
+        if self.aa_have_last {
+            // Newest differences first: shift the history by one.
+            let keep = if self.aa_len < depth {
+                self.aa_len
+            } else {
+                depth - 1
+            };
+            for j in (0..keep).rev() {
+                self.aa_du[j + 1] = self.aa_du[j];
+                self.aa_df[j + 1] = self.aa_df[j];
+            }
+            for v in 0..NV {
+                self.aa_du[0][v] = uf[v] - self.aa_last_u[v];
+                self.aa_df[0][v] = f[v] - self.aa_last_f[v];
+            }
+            self.aa_len = keep + 1;
+        }
+        self.aa_last_u = uf;
+        self.aa_last_f = f;
+        self.aa_have_last = true;
+        let m = self.aa_len;
+        if m == 0 {
+            return;
+        }
+        // Normal equations (dF' dF + eps I) gamma = dF' f, Cholesky.
+        let mut a = [[0.0; AA_MAX]; AA_MAX];
+        let mut b = [0.0; AA_MAX];
+        let mut tr = 0.0;
+        for i in 0..m {
+            for j in 0..=i {
+                a[i][j] = dot(&self.aa_df[i], &self.aa_df[j]);
+            }
+            b[i] = dot(&self.aa_df[i], &f);
+            tr += a[i][i];
+        }
+        if !(tr > 0.0) || !tr.is_finite() {
+            self.aa_len = 0;
+            return;
+        }
+        for i in 0..m {
+            a[i][i] += 1e-12 * tr;
+        }
+        for j in 0..m {
+            let mut d = a[j][j];
+            for k in 0..j {
+                d -= a[j][k] * a[j][k];
+            }
+            if !(d > 0.0) {
+                self.aa_len = 0;
+                return;
+            }
+            let d = math::sqrt(d);
+            a[j][j] = d;
+            for i in (j + 1)..m {
+                let mut s = a[i][j];
+                for k in 0..j {
+                    s -= a[i][k] * a[j][k];
+                }
+                a[i][j] = s / d;
+            }
+        }
+        let mut gam = b;
+        for i in 0..m {
+            let mut s = gam[i];
+            for k in 0..i {
+                s -= a[i][k] * gam[k];
+            }
+            gam[i] = s / a[i][i];
+        }
+        for i in (0..m).rev() {
+            let mut s = gam[i];
+            for k in (i + 1)..m {
+                s -= a[k][i] * gam[k];
+            }
+            gam[i] = s / a[i][i];
+        }
+        // Candidate u+ = G(u) - (dU + dF) gamma, clipped to the box, in `ut`.
+        let d = self.data;
+        for v in 0..NV {
+            let mut c = self.u[v / NU][v % NU];
+            for j in 0..m {
+                c -= gam[j] * (self.aa_du[j][v] + self.aa_df[j][v]);
+            }
+            let i = v % NU;
+            self.ut[v / NU][i] = fmin(fmax(c, d.u_lb[i]), d.u_ub[i]);
+        }
+        self.trial_lin = false;
+        if !rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
+            self.aa_len = 0;
+            return;
+        }
+        let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference);
+        let phi_aa = j1 + s1 + mu * h1;
+        if !rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
+            self.aa_len = 0;
+            return;
+        }
+        let (j0, s0, h0, _) = trajectory_cost(&d, &self.xt, &self.u, reference);
+        let phi_g = j0 + s0 + mu * h0;
+        // The history stays either way (restarting it on a rejection costs
+        // iterations: measured on CNMPC-F's closed loop).
+        if phi_aa.is_finite() && phi_aa <= phi_g {
+            self.u = self.ut;
+        }
     }
 
     /// Backtracking line search on the merit function
