@@ -19,6 +19,74 @@ fn generated_crate_matches_the_generator() {
         drifted.is_empty(),
         "generated/ differs from the generator in {drifted:?}: run `cargo run --release -- codegen`"
     );
-    // One module per declaration, plus lib.rs.
-    assert_eq!(files.len(), 9);
+    // One module per declaration (eight models, each with its RK4 variant), plus lib.rs.
+    assert_eq!(files.len(), 17);
+}
+
+/// Each `<model>_rk4.ocp` is `<model>.ocp` with the name suffixed `Rk4`,
+/// `discretization: rk4(ts)` and a doc paragraph more: the two variants
+/// cannot drift apart.
+#[test]
+fn rk4_declarations_are_the_euler_ones_with_rk4() {
+    let models = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../generated/models");
+    let mut bases: Vec<_> = std::fs::read_dir(&models)
+        .expect("generated/models")
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .filter(|p| p.extension().is_some_and(|x| x == "ocp"))
+        .filter(|p| !p.file_stem().unwrap().to_string_lossy().ends_with("_rk4"))
+        .collect();
+    bases.sort();
+    assert_eq!(bases.len(), 8, "{bases:?}");
+    for base in bases {
+        let stem = base.file_stem().unwrap().to_string_lossy().into_owned();
+        let euler = std::fs::read_to_string(&base).unwrap();
+        let rk4 = std::fs::read_to_string(models.join(format!("{stem}_rk4.ocp")))
+            .unwrap_or_else(|e| panic!("{stem}_rk4.ocp: {e}"));
+        // the declaration without its doc lines
+        let body = |s: &str| -> Vec<String> {
+            s.lines()
+                .skip_while(|l| l.starts_with("///"))
+                .map(str::to_owned)
+                .collect()
+        };
+        let name = euler
+            .lines()
+            .find_map(|l| l.strip_prefix("name: "))
+            .expect("a name")
+            .trim_end_matches(',');
+        let want: Vec<String> = body(&euler)
+            .into_iter()
+            .map(|l| {
+                if l == format!("name: {name},") {
+                    format!("name: {name}Rk4,")
+                } else if l == "discretization: euler(ts)," {
+                    "discretization: rk4(ts),".to_owned()
+                } else {
+                    l
+                }
+            })
+            .collect();
+        assert_eq!(
+            body(&rk4),
+            want,
+            "{stem}_rk4.ocp is not {stem}.ocp under RK4"
+        );
+        assert!(
+            want.iter().any(|l| l == "discretization: rk4(ts),"),
+            "{stem}.ocp: no `discretization: euler(ts),` line"
+        );
+        // the Euler doc comment is kept, the RK4 paragraph added
+        let doc = |s: &str| -> Vec<String> {
+            s.lines()
+                .take_while(|l| l.starts_with("///"))
+                .map(str::to_owned)
+                .collect()
+        };
+        let (de, dr) = (doc(&euler), doc(&rk4));
+        assert_eq!(dr[..de.len()], de[..], "{stem}_rk4.ocp: doc comment");
+        assert!(
+            dr[de.len()..].join(" ").contains("RK4"),
+            "{stem}_rk4.ocp: no doc paragraph on RK4"
+        );
+    }
 }
