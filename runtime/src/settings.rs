@@ -226,7 +226,7 @@ pub struct Mpc {
     /// Converged or real-time (one SQP iteration) solves.
     pub solver_mode: SolverMode,
     /// First stage `k` of the state (tilt) bounds; 0 = the generated
-    /// model's `FIRST_BOUNDED_STAGE` (2 under forward Euler).
+    /// model's `FIRST_BOUNDED_STAGE` (2 under forward Euler, 1 under RK4).
     pub tilt_first_stage: u32,
 }
 
@@ -263,8 +263,8 @@ pub enum Discretization {
     /// Forward Euler, as (15)/(16) are printed (default).
     #[default]
     Euler,
-    /// One RK4 step under zero-order hold (needs RK4 declarations of the
-    /// generated models, not generated yet: rejected by the MPCs).
+    /// One RK4 step under zero-order hold: the generated `<model>_rk4`
+    /// solvers (`generated/models/*_rk4.ocp`).
     Rk4,
 }
 
@@ -672,9 +672,9 @@ pub const FIELD_DOCS: &[(&str, &str)] = &[
     ("mpc.horizon", "prediction horizon N (stages), cost (13); >= 1; the MPC controllers need the generated solvers' N = 40"),
     ("mpc.ts", "sampling time Ts (s); a multiple of plant.dt"),
     ("mpc.cost", "input term of cost (13): \"paper\" (||u||^2_R, u_ref = 0) or \"deviation\" (||u - u_ref||^2_R, u_ref = m g for T)"),
-    ("mpc.discretization", "prediction models (15)/(16): \"euler\" (as printed) or \"rk4\" (not generated yet: rejected by the MPC controllers)"),
+    ("mpc.discretization", "prediction models (4)/(15)/(16): \"euler\" (forward Euler, as printed) or \"rk4\" (one RK4 step under zero-order hold, the generated <model>_rk4 solvers; exact for the double-integrator agents)"),
     ("mpc.solver_mode", "\"converged\" (SQP to KKT residuals 1e-8) or \"real-time\" (one SQP iteration per solve)"),
-    ("mpc.tilt_first_stage", "first stage k of the tilt state bounds (-); 0 = the generated default (2 under Euler: phi_1 does not depend on any input); <= N"),
+    ("mpc.tilt_first_stage", "first stage k of the tilt state bounds (-); 0 = the generated default (2 under Euler: phi_1 does not depend on any input; 1 under RK4); <= N"),
     ("constraints.tilt_bound", "tilt bound where the angle is an MPC state (CNMPC-F, CNMPC-R, roll and pitch agents): \"soft\" (slack, penalty c1 s + c2 s^2) or \"hard\""),
     ("cnmpc_f", "CNMPC-F: centralised NMPC on the full model (4), inputs T, Mphi, Mtheta, Mpsi; cost (13), weights of Table 2 (our reading). wT of the gyroscopic term is held over the horizon at the value of the rotor speeds applied last step (the last command through the inverse allocation (5) and the plant's clipping)."),
     ("cnmpc_f.q", "stage weights Q on [x, y, z] (1/m^2), cost (13); >= 0"),

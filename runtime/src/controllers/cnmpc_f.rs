@@ -25,7 +25,8 @@ use crate::state::{wrench::Wrench, State, PSI};
 mpc_agent!(
     /// The generated CNMPC-F solver (model (4)) with its fallback plan.
     CnmpcFAgent,
-    cnmpc_f
+    cnmpc_f,
+    cnmpc_f_rk4
 );
 
 /// The CNMPC-F controller (`--controller cnmpc-f`).

@@ -15,7 +15,8 @@ use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 mpc_agent!(
     /// The generated CNMPC-R solver (model (15)) with its fallback plan.
     CnmpcRAgent,
-    cnmpc_r
+    cnmpc_r,
+    cnmpc_r_rk4
 );
 
 /// The CNMPC-R controller (`--controller cnmpc-r`).

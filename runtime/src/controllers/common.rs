@@ -1,8 +1,9 @@
 //! What the four MPC configurations share: the options of SPEC.md read from
 //! [`Settings`] (and the ones the generated solvers cannot honour rejected
 //! with a one-line error), the wrapper [`mpc_agent!`] around a generated
-//! solver (timing, status mapping, fallback to the shifted previous plan),
-//! and construction on a large stack.
+//! solver (the forward-Euler model or its RK4 variant, as
+//! `mpc.discretization` asks; timing, status mapping, fallback to the
+//! shifted previous plan), and construction on a large stack.
 
 use std::time::Duration;
 
@@ -39,14 +40,18 @@ pub struct MpcSetup {
     /// Quadratic slack penalty `c2`.
     pub c2: f64,
     /// First stage of the state bounds; `None`: the model's generated
-    /// `FIRST_BOUNDED_STAGE`.
+    /// `FIRST_BOUNDED_STAGE` (2 for the angle states under forward Euler, 1
+    /// under RK4).
     pub first_bounded_stage: Option<usize>,
+    /// The prediction models: forward Euler as printed, or one RK4 step
+    /// under zero-order hold (the `<model>_rk4` modules).
+    pub discretization: Discretization,
 }
 
 impl MpcSetup {
     /// Reads the MPC options of `s`; rejects what the generated solvers do
-    /// not support (a horizon other than [`N`], the `per-rotor` input set,
-    /// the `rk4` discretisation) with a one-line error naming the field.
+    /// not support (a horizon other than [`N`], the `per-rotor` input set)
+    /// with a one-line error naming the field.
     pub fn new(s: &Settings) -> Result<MpcSetup> {
         if s.mpc.horizon as usize != N {
             return Err(Error::invalid(
@@ -61,12 +66,6 @@ impl MpcSetup {
             return Err(Error::invalid(
                 "constraints.input_set",
                 "got \"per-rotor\"; allowed for the MPC controllers: \"rotor-feasible\" or \"literal\" (the per-rotor set is a general linear input constraint, which the generated solvers do not support yet)",
-            ));
-        }
-        if s.mpc.discretization == Discretization::Rk4 {
-            return Err(Error::invalid(
-                "mpc.discretization",
-                "got \"rk4\"; allowed: \"euler\" (the RK4 prediction models are not generated yet: no generated/models/*_rk4.ocp)",
             ));
         }
         let derived = s.derived();
@@ -86,6 +85,7 @@ impl MpcSetup {
                 0 => None,
                 k => Some(k as usize),
             },
+            discretization: s.mpc.discretization,
         })
     }
 
@@ -163,20 +163,114 @@ pub fn on_big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -
     }
 }
 
-/// Wraps the generated module `$m` into the boxed agent `$name`: it builds
-/// the solver from its `Params` and the [`MpcSetup`] (soft or hard tilt,
-/// first bounded stage, solver mode), times each solve (the optimisation
-/// only), maps the generated status to [`SolveStatus`] and keeps the plan
-/// that is applied: the solution when it is usable (converged, or the last
-/// iterate at the iteration limit, finite), otherwise the last usable plan
-/// shifted by the number of steps since it was computed (its last input
-/// held), or `hover` if there is none; the shifted plan is also the next
-/// solve's initial guess.
+/// The generated solver of an agent: on the forward-Euler model or on its
+/// RK4 variant (the same declaration, `discretization: rk4(ts)`).
+pub enum Discretised<E, R> {
+    /// `<model>`: forward Euler, as (15)/(16) are printed.
+    Euler(E),
+    /// `<model>_rk4`: one RK4 step under zero-order hold.
+    Rk4(R),
+}
+
+/// Whether two name tables are equal (used at compile time: a model and its
+/// RK4 variant declare the same states, inputs and parameters in the same
+/// order).
+pub const fn same_names(a: &[&str], b: &[&str]) -> bool {
+    if a.len() != b.len() {
+        return false;
+    }
+    let mut i = 0;
+    while i < a.len() {
+        let (x, y) = (a[i].as_bytes(), b[i].as_bytes());
+        if x.len() != y.len() {
+            return false;
+        }
+        let mut j = 0;
+        while j < x.len() {
+            if x[j] != y[j] {
+                return false;
+            }
+            j += 1;
+        }
+        i += 1;
+    }
+    true
+}
+
+/// The solver of the generated module `$g` for `$params` and the
+/// [`MpcSetup`] `$setup`: soft or hard tilt, the first bounded stage (the
+/// module's own `FIRST_BOUNDED_STAGE` by default), the solver mode.
+macro_rules! agent_solver {
+    ($g:ident, $params:expr, $setup:expr) => {{
+        use dnmpc_generated::$g as g;
+        let params: g::Params = $params;
+        let setup: &$crate::controllers::common::MpcSetup = $setup;
+        let mut data = g::ocp_data(&params);
+        for s in data.soft.iter_mut() {
+            *s = setup.soft;
+        }
+        data.first_bounded_stage = setup.first_bounded_stage.unwrap_or(g::FIRST_BOUNDED_STAGE);
+        let options = g::Options {
+            mode: if setup.real_time {
+                g::Mode::RealTime
+            } else {
+                g::Mode::Converged
+            },
+            ..g::Options::default()
+        };
+        g::Solver::with_data(params, data, options)
+    }};
+}
+
+pub(crate) use agent_solver;
+
+/// One solve of `$solver`, a solver of the generated module `$g`: its wall
+/// time (the optimisation only), its status as a [`SolveStatus`] (an
+/// iteration limit is success in real-time mode, `$real_time`), its SQP
+/// iterations and its inputs.
+macro_rules! agent_solve {
+    ($g:ident, $solver:expr, $x0:expr, $reference:expr, $stage:expr, $real_time:expr) => {{
+        use dnmpc_generated::$g as g;
+        use $crate::controller::SolveStatus;
+        let solver: &mut g::Solver = $solver;
+        let start = std::time::Instant::now();
+        let report = solver.solve($x0, $reference, $stage);
+        let time = start.elapsed();
+        let status = match report.status {
+            g::Status::Converged => SolveStatus::Solved,
+            // one SQP iteration is what real-time mode asks for
+            g::Status::MaxIterations if $real_time => SolveStatus::Solved,
+            g::Status::MaxIterations => SolveStatus::MaxIterations,
+            g::Status::Infeasible => SolveStatus::Infeasible,
+            g::Status::NumericalFailure => SolveStatus::NumericalError,
+        };
+        (time, status, report.sqp_iterations, *solver.inputs())
+    }};
+}
+
+pub(crate) use agent_solve;
+
+/// Wraps the generated module `$m` and its RK4 variant `$rk4` into the
+/// boxed agent `$name`: it builds the solver of the model that
+/// `mpc.discretization` asks for ([`MpcSetup::discretization`]) from its
+/// `Params` and the [`MpcSetup`] (soft or hard tilt, first bounded stage,
+/// solver mode), times each solve (the optimisation only), maps the
+/// generated status to [`SolveStatus`] and keeps the plan that is applied:
+/// the solution when it is usable (converged, or the last iterate at the
+/// iteration limit, finite), otherwise the last usable plan shifted by the
+/// number of steps since it was computed (its last input held), or `hover`
+/// if there is none; the shifted plan is also the next solve's initial
+/// guess. The types (sizes, `Params`) are `$m`'s; `$rk4` must declare the
+/// same states, inputs, parameters and stage parameters (checked at
+/// compile time).
 macro_rules! mpc_agent {
-    ($(#[$doc:meta])* $name:ident, $m:ident) => {
+    ($(#[$doc:meta])* $name:ident, $m:ident, $rk4:ident) => {
         $(#[$doc])*
         pub struct $name {
-            solver: dnmpc_generated::$m::Solver,
+            solver: $crate::controllers::common::Discretised<
+                dnmpc_generated::$m::Solver,
+                dnmpc_generated::$rk4::Solver,
+            >,
             plan: [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N],
             last_good: [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N],
             has_good: bool,
@@ -185,34 +279,51 @@ macro_rules! mpc_agent {
             real_time: bool,
         }
 
+        // `$rk4` is `$m` but for the discretisation: the same names in the
+        // same order, so `$m`'s parameters are `$rk4`'s.
+        const _: () = {
+            use dnmpc_generated::{$m as e, $rk4 as r};
+            use $crate::controllers::common::same_names;
+            assert!(
+                same_names(&e::STATE_NAMES, &r::STATE_NAMES)
+                    && same_names(&e::INPUT_NAMES, &r::INPUT_NAMES)
+                    && same_names(&e::PARAM_NAMES, &r::PARAM_NAMES)
+                    && same_names(&e::STAGE_PARAM_NAMES, &r::STAGE_PARAM_NAMES)
+                    && e::OUTPUT_INDEX.len() == r::OUTPUT_INDEX.len()
+                    && e::N == r::N,
+                concat!(
+                    stringify!($rk4),
+                    " is not ",
+                    stringify!($m),
+                    " under another discretisation"
+                )
+            );
+        };
+
         impl $name {
-            /// The agent for `params`, with `hover` as the input of last
-            /// resort.
+            /// The agent for `params` on the model `setup.discretization`
+            /// asks for, with `hover` as the input of last resort.
             pub fn new(
                 params: dnmpc_generated::$m::Params,
                 setup: &$crate::controllers::common::MpcSetup,
                 hover: [f64; dnmpc_generated::$m::NU],
             ) -> Box<$name> {
-                use dnmpc_generated::$m as g;
-                let mut data = g::ocp_data(&params);
-                for s in data.soft.iter_mut() {
-                    *s = setup.soft;
-                }
-                data.first_bounded_stage = setup
-                    .first_bounded_stage
-                    .unwrap_or(g::FIRST_BOUNDED_STAGE);
-                let options = g::Options {
-                    mode: if setup.real_time {
-                        g::Mode::RealTime
-                    } else {
-                        g::Mode::Converged
-                    },
-                    ..g::Options::default()
+                use $crate::controllers::common::{agent_solver, Discretised};
+                use $crate::settings::Discretization;
+                let solver = match setup.discretization {
+                    Discretization::Euler => Discretised::Euler(agent_solver!($m, params, setup)),
+                    Discretization::Rk4 => {
+                        let values = params.to_array();
+                        let Some(params) = dnmpc_generated::$rk4::Params::from_slice(&values) else {
+                            unreachable!("the parameter tables are equal (checked at compile time)")
+                        };
+                        Discretised::Rk4(agent_solver!($rk4, params, setup))
+                    }
                 };
                 Box::new($name {
-                    solver: g::Solver::with_data(params, data, options),
-                    plan: [hover; g::N],
-                    last_good: [hover; g::N],
+                    solver,
+                    plan: [hover; dnmpc_generated::$m::N],
+                    last_good: [hover; dnmpc_generated::$m::N],
                     has_good: false,
                     age: 0,
                     hover,
@@ -222,7 +333,11 @@ macro_rules! mpc_agent {
 
             /// Forgets the warm start and the plans.
             pub fn reset(&mut self) {
-                self.solver.reset();
+                use $crate::controllers::common::Discretised;
+                match &mut self.solver {
+                    Discretised::Euler(s) => s.reset(),
+                    Discretised::Rk4(s) => s.reset(),
+                }
                 self.plan = [self.hover; dnmpc_generated::$m::N];
                 self.last_good = self.plan;
                 self.has_good = false;
@@ -256,23 +371,16 @@ macro_rules! mpc_agent {
                 stage: &[[f64; dnmpc_generated::$m::NSP]; dnmpc_generated::$m::N],
             ) -> $crate::controllers::common::AgentSolve {
                 use $crate::controller::SolveStatus;
-                use dnmpc_generated::$m as g;
-                let start = std::time::Instant::now();
-                let report = self.solver.solve(x0, reference, stage);
-                let time = start.elapsed();
-                let mut status = match report.status {
-                    g::Status::Converged => SolveStatus::Solved,
-                    // one SQP iteration is what real-time mode asks for
-                    g::Status::MaxIterations if self.real_time => SolveStatus::Solved,
-                    g::Status::MaxIterations => SolveStatus::MaxIterations,
-                    g::Status::Infeasible => SolveStatus::Infeasible,
-                    g::Status::NumericalFailure => SolveStatus::NumericalError,
+                use $crate::controllers::common::{agent_solve, Discretised};
+                let rt = self.real_time;
+                let (time, mut status, iterations, u) = match &mut self.solver {
+                    Discretised::Euler(s) => agent_solve!($m, s, x0, reference, stage, rt),
+                    Discretised::Rk4(s) => agent_solve!($rk4, s, x0, reference, stage, rt),
                 };
-                let u = self.solver.inputs();
                 let usable = matches!(status, SolveStatus::Solved | SolveStatus::MaxIterations);
                 if usable && u.iter().flatten().all(|v| v.is_finite()) {
-                    self.plan = *u;
-                    self.last_good = *u;
+                    self.plan = u;
+                    self.last_good = u;
                     self.has_good = true;
                     self.age = 0;
                 } else {
@@ -282,11 +390,14 @@ macro_rules! mpc_agent {
                     self.age = self.age.saturating_add(1);
                     self.plan = self.shifted(self.age);
                     let guess = self.shifted(self.age.saturating_add(1));
-                    self.solver.set_initial_guess(&guess);
+                    match &mut self.solver {
+                        Discretised::Euler(s) => s.set_initial_guess(&guess),
+                        Discretised::Rk4(s) => s.set_initial_guess(&guess),
+                    }
                 }
                 $crate::controllers::common::AgentSolve {
                     time,
-                    iterations: u32::try_from(report.sqp_iterations).unwrap_or(u32::MAX),
+                    iterations: u32::try_from(iterations).unwrap_or(u32::MAX),
                     status,
                 }
             }

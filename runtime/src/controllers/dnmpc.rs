@@ -44,27 +44,32 @@ use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 mpc_agent!(
     /// The Z agent (16a)-(16b).
     ZAgentMpc,
-    z_agent
+    z_agent,
+    z_agent_rk4
 );
 mpc_agent!(
     /// The X agent (16c)-(16d).
     XAgentMpc,
-    x_agent
+    x_agent,
+    x_agent_rk4
 );
 mpc_agent!(
     /// The Y agent (16e)-(16f).
     YAgentMpc,
-    y_agent
+    y_agent,
+    y_agent_rk4
 );
 mpc_agent!(
     /// The roll agent (16g)-(16h).
     RollAgentMpc,
-    roll_agent
+    roll_agent,
+    roll_agent_rk4
 );
 mpc_agent!(
     /// The pitch agent (16i)-(16j).
     PitchAgentMpc,
-    pitch_agent
+    pitch_agent,
+    pitch_agent_rk4
 );
 
 /// A plan of one scalar input over the horizon.

@@ -18,7 +18,8 @@ use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 mpc_agent!(
     /// The generated MPC-PID outer solver with its fallback plan.
     MpcPidAgent,
-    mpc_pid
+    mpc_pid,
+    mpc_pid_rk4
 );
 
 /// The MPC-PID controller (`--controller mpc-pid`).

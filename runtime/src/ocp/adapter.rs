@@ -370,10 +370,20 @@ generated_solver!(PitchAgent, pitch_agent);
 generated_solver!(CnmpcR, cnmpc_r);
 generated_solver!(CnmpcF, cnmpc_f);
 generated_solver!(MpcPid, mpc_pid);
+generated_solver!(ZAgentRk4, z_agent_rk4);
+generated_solver!(XAgentRk4, x_agent_rk4);
+generated_solver!(YAgentRk4, y_agent_rk4);
+generated_solver!(RollAgentRk4, roll_agent_rk4);
+generated_solver!(PitchAgentRk4, pitch_agent_rk4);
+generated_solver!(CnmpcRRk4, cnmpc_r_rk4);
+generated_solver!(CnmpcFRk4, cnmpc_f_rk4);
+generated_solver!(MpcPidRk4, mpc_pid_rk4);
 
 /// Builds the generated solver of a problem type by its name in the OCP
-/// instance files (`Z`, `X`, `Y`, `roll`, `pitch`, `CNMPC-R`, `CNMPC-F`) or
-/// its declared name (`ZAgent`, ...).
+/// instance files (`Z`, `X`, `Y`, `roll`, `pitch`, `CNMPC-R`, `CNMPC-F`,
+/// `MPC-PID`) or its declared name (`ZAgent`, ...); the RK4 prediction
+/// models (`mpc.discretization = rk4`) by the same names suffixed `-rk4`
+/// (`Z-rk4`, ...) or by their declared names (`ZAgentRk4`, ...).
 pub fn by_name(name: &str, lookup: ParamLookup<'_>) -> Result<Box<dyn OcpSolver>, String> {
     Ok(match name {
         "Z" | "ZAgent" => ZAgent::new(lookup)?,
@@ -384,9 +394,17 @@ pub fn by_name(name: &str, lookup: ParamLookup<'_>) -> Result<Box<dyn OcpSolver>
         "CNMPC-R" | "CnmpcR" => CnmpcR::new(lookup)?,
         "CNMPC-F" | "CnmpcF" => CnmpcF::new(lookup)?,
         "MPC-PID" | "MpcPid" => MpcPid::new(lookup)?,
+        "Z-rk4" | "ZAgentRk4" => ZAgentRk4::new(lookup)?,
+        "X-rk4" | "XAgentRk4" => XAgentRk4::new(lookup)?,
+        "Y-rk4" | "YAgentRk4" => YAgentRk4::new(lookup)?,
+        "roll-rk4" | "RollAgentRk4" => RollAgentRk4::new(lookup)?,
+        "pitch-rk4" | "PitchAgentRk4" => PitchAgentRk4::new(lookup)?,
+        "CNMPC-R-rk4" | "CnmpcRRk4" => CnmpcRRk4::new(lookup)?,
+        "CNMPC-F-rk4" | "CnmpcFRk4" => CnmpcFRk4::new(lookup)?,
+        "MPC-PID-rk4" | "MpcPidRk4" => MpcPidRk4::new(lookup)?,
         other => {
             return Err(format!(
-                "unknown problem type `{other}`; expected Z, X, Y, roll, pitch, CNMPC-R, CNMPC-F or MPC-PID"
+                "unknown problem type `{other}`; expected Z, X, Y, roll, pitch, CNMPC-R, CNMPC-F or MPC-PID, or one of them suffixed -rk4 (the RK4 prediction models)"
             ))
         }
     })
