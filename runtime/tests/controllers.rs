@@ -1,8 +1,10 @@
 //! The four MPC configurations (CNMPC-F, CNMPC-R, DNMPC, MPC-PID) on the
-//! plant: each holds hover at rest, DNMPC threaded equals sequential bit for
-//! bit, a short step does not diverge, and bad option values get a one-line
-//! error naming the field; a step allocates nothing and a failed solve is a
-//! status.
+//! plant, on the forward-Euler prediction models and on their RK4 variants
+//! (`mpc.discretization`): each holds hover at rest, DNMPC threaded equals
+//! sequential bit for bit, a short step does not diverge, and bad option
+//! values get a one-line error naming the field; a step allocates nothing
+//! and a failed solve is a status. The generated RK4 agents are the exact
+//! zero-order-hold discretisation of their double integrators.
 //!
 //! The generated solvers are large (CNMPC-F's about 1.3 MB); `build`
 //! constructs them on a large stack of its own, and most flights here also
@@ -60,6 +62,9 @@ fn allocations() -> usize {
 
 const MPCS: [&str; 4] = ["cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
 
+/// The values of `mpc.discretization`, as `--set` overrides.
+const DISCRETISATIONS: [&str; 2] = ["mpc.discretization=euler", "mpc.discretization=rk4"];
+
 /// Runs `f` on a thread with a large stack.
 fn big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
     std::thread::Builder::new()
@@ -108,24 +113,42 @@ fn the_names_are_registered() {
 }
 
 /// Hover at rest at (0, 0, 4) with the reference there. Under the deviation
-/// cost (`u_ref = m g`) hover is the optimum: every axis within 1e-3 m.
-#[test]
-fn each_controller_holds_hover_at_rest() {
+/// cost (`u_ref = m g`) hover is the optimum, of the Euler and of the RK4
+/// models alike (hover is an equilibrium of both): every axis within 1e-3 m.
+fn holds_hover_at_rest(discretisation: &str) {
     for name in MPCS {
         let mut sets = HOVER.to_vec();
         sets.push("mpc.cost=deviation");
+        sets.push(discretisation);
         let run = fly(name, "step", &sets);
         let m = &run.metrics;
-        assert!(!m.health.diverged, "{name}");
-        assert_eq!(m.health.failed_solves, 0, "{name}");
+        assert!(!m.health.diverged, "{name} {discretisation}");
+        assert_eq!(m.health.failed_solves, 0, "{name} {discretisation}");
         assert!(run
             .trace
             .iter()
             .all(|r| matches!(r.status, None | Some(SolveStatus::Solved))));
         let e = max_error(&run);
-        assert!(e.iter().all(|v| *v < 1e-3), "{name}: {e:?}");
-        assert!(m.health.max_tilt < 1e-3, "{name}: {}", m.health.max_tilt);
+        assert!(
+            e.iter().all(|v| *v < 1e-3),
+            "{name} {discretisation}: {e:?}"
+        );
+        assert!(
+            m.health.max_tilt < 1e-3,
+            "{name} {discretisation}: {}",
+            m.health.max_tilt
+        );
     }
+}
+
+#[test]
+fn each_controller_holds_hover_at_rest() {
+    holds_hover_at_rest(DISCRETISATIONS[0]);
+}
+
+#[test]
+fn each_controller_holds_hover_at_rest_under_rk4() {
+    holds_hover_at_rest(DISCRETISATIONS[1]);
 }
 
 /// Under the paper's cost (absolute input, `u_ref = 0`) the thrust term
@@ -174,28 +197,46 @@ fn paper_cost_hovers_with_a_small_altitude_offset() {
 }
 
 /// The Y and roll agents on the worker thread give the same trace, bit for
-/// bit, as all five agents on one thread (solve times aside).
+/// bit, as all five agents on one thread (solve times aside), on the Euler
+/// and on the RK4 models; and the two models give different traces.
 #[test]
 fn dnmpc_threaded_equals_sequential_bit_for_bit() {
-    let short = ["scenario.infinity.duration=6"];
-    let threaded = fly("dnmpc", "infinity", &[short[0], "dnmpc.threads=true"]);
-    let sequential = fly("dnmpc", "infinity", &[short[0], "dnmpc.threads=false"]);
-    assert_eq!(threaded.trace.len(), 120);
-    assert_eq!(threaded.trace.len(), sequential.trace.len());
-    for (a, b) in threaded.trace.iter().zip(&sequential.trace) {
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(a.t.to_bits(), b.t.to_bits());
-        assert_eq!(bits(&a.state), bits(&b.state), "state at t = {}", a.t);
-        assert_eq!(bits(&a.wrench), bits(&b.wrench), "wrench at t = {}", a.t);
-        assert_eq!(bits(&a.rotor_speeds), bits(&b.rotor_speeds));
-        assert_eq!(a.reference, b.reference);
-        assert_eq!(a.iterations, b.iterations);
-        assert_eq!(a.status, b.status);
+    let short = "scenario.infinity.duration=6";
+    let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    let mut states = Vec::new();
+    for disc in DISCRETISATIONS {
+        let threaded = fly("dnmpc", "infinity", &[short, disc, "dnmpc.threads=true"]);
+        let sequential = fly("dnmpc", "infinity", &[short, disc, "dnmpc.threads=false"]);
+        assert!(!threaded.metrics.health.diverged, "{disc}");
+        assert_eq!(threaded.trace.len(), 120);
+        assert_eq!(threaded.trace.len(), sequential.trace.len());
+        for (a, b) in threaded.trace.iter().zip(&sequential.trace) {
+            assert_eq!(a.t.to_bits(), b.t.to_bits());
+            assert_eq!(
+                bits(&a.state),
+                bits(&b.state),
+                "{disc}: state at t = {}",
+                a.t
+            );
+            assert_eq!(
+                bits(&a.wrench),
+                bits(&b.wrench),
+                "{disc}: wrench at t = {}",
+                a.t
+            );
+            assert_eq!(bits(&a.rotor_speeds), bits(&b.rotor_speeds));
+            assert_eq!(a.reference, b.reference);
+            assert_eq!(a.iterations, b.iterations);
+            assert_eq!(a.status, b.status);
+        }
+        // the critical path is never longer than the sum over the agents
+        for r in &threaded.trace {
+            assert!(r.critical_path <= r.solve_time + 1e-12);
+        }
+        states.push(bits(&threaded.trace[threaded.trace.len() - 1].state));
     }
-    // the critical path is never longer than the sum over the agents
-    for r in &threaded.trace {
-        assert!(r.critical_path <= r.solve_time + 1e-12);
-    }
+    // the option is not ignored: RK4 predicts otherwise, and flies otherwise
+    assert_ne!(states[0], states[1]);
     // the worker really is used when asked for
     let threads = big_stack(|| {
         let s = Settings::default();
@@ -210,19 +251,198 @@ fn dnmpc_threaded_equals_sequential_bit_for_bit() {
 
 /// The first 3 s of the 5 m step in x: every configuration moves towards the
 /// target without diverging, within the tilt bound (up to the soft bound's
-/// small violations), and its solves succeed.
+/// small violations: 0.01 rad), on the Euler and on the RK4 models (which
+/// fly a different trajectory: the option is not ignored).
+///
+/// CNMPC-F under RK4 gets 0.02 rad: in the first second its SQP stops at the
+/// iteration limit on both models (the Gauss-Newton convergence on CNMPC-F,
+/// see `paper_cost_hovers_with_a_small_altitude_offset`), and the last
+/// iterate applied at t = 0.15 s overshoots the soft bound by 0.011 rad (at
+/// t = 0.2 s) under RK4 (0.0007 rad under Euler).
+fn short_step_does_not_diverge(name: &str, discretisation: &str) -> Vec<f64> {
+    let run = fly(name, "step", &["scenario.step.duration=3", discretisation]);
+    let m = &run.metrics;
+    let what = format!("{name} {discretisation}");
+    assert!(!m.health.diverged, "{what}");
+    assert_eq!(run.trace.len() as f64, 3.0 / run.period);
+    let last = &run.trace[run.trace.len() - 1];
+    assert!(last.state[0] > 3.0, "{what}: x(3 s) = {}", last.state[0]);
+    let margin = if name == "cnmpc-f" && discretisation.ends_with("rk4") {
+        0.02
+    } else {
+        0.01
+    };
+    assert!(
+        m.health.max_tilt < 0.2618 + margin,
+        "{what}: max tilt {}",
+        m.health.max_tilt
+    );
+    assert!(last.state[2] > 3.0 && last.state[2] < 5.0, "{what}");
+    run.trace.iter().map(|r| r.state[0]).collect()
+}
+
 #[test]
 fn a_short_step_does_not_diverge() {
     for name in MPCS {
-        let run = fly(name, "step", &["scenario.step.duration=3"]);
-        let m = &run.metrics;
-        assert!(!m.health.diverged, "{name}");
-        assert_eq!(run.trace.len() as f64, 3.0 / run.period);
-        let last = &run.trace[run.trace.len() - 1];
-        assert!(last.state[0] > 3.0, "{name}: x(3 s) = {}", last.state[0]);
-        assert!(m.health.max_tilt < 0.2618 + 0.01, "{name}");
-        assert!(last.state[2] > 3.0 && last.state[2] < 5.0, "{name}");
+        short_step_does_not_diverge(name, DISCRETISATIONS[0]);
     }
+}
+
+#[test]
+fn a_short_step_does_not_diverge_under_rk4() {
+    for name in MPCS {
+        let rk4 = short_step_does_not_diverge(name, DISCRETISATIONS[1]);
+        let euler = fly(name, "step", &["scenario.step.duration=3"]);
+        let differs = euler
+            .trace
+            .iter()
+            .zip(&rk4)
+            .any(|(e, x)| (e.state[0] - x).abs() > 1e-6);
+        assert!(differs, "{name}: the RK4 flight is the Euler one");
+    }
+}
+
+/// Under RK4 the generated DNMPC agents are the exact zero-order-hold
+/// discretisation of their double integrators (SPEC "Discretisation"), drag
+/// 0: `x+ = x + ts v + ts^2/2 a`, `v+ = v + ts a` with the acceleration `a`
+/// held (Z: `T/m - g`; X: `sin(theta) T / m`; Y: `-sin(phi) T / m`; roll and
+/// pitch: `M / I`), Jacobians included, to 1e-12; forward Euler is not (it
+/// misses `ts^2/2 a`).
+#[test]
+fn rk4_agents_are_the_exact_zero_order_hold() {
+    use dnmpc_generated::{
+        pitch_agent_rk4, roll_agent_rk4, x_agent_rk4, y_agent_rk4, z_agent, z_agent_rk4,
+    };
+    let s = Settings::default();
+    let q = &s.quadrotor;
+    let ts = s.mpc.ts;
+    let zoh = |x: [f64; 2], a: f64| [x[0] + ts * x[1] + ts * ts / 2.0 * a, x[1] + ts * a];
+    let close = |got: [f64; 2], want: [f64; 2], what: &str| {
+        for i in 0..2 {
+            assert!(
+                (got[i] - want[i]).abs() <= 1e-12 * want[i].abs().max(1.0),
+                "{what}[{i}]: generated {}, exact {}",
+                got[i],
+                want[i]
+            );
+        }
+    };
+    // (sizes of the cost and the bounds do not enter the dynamics)
+    let zp = z_agent_rk4::Params {
+        g: q.g,
+        m: q.m,
+        Az: 0.0,
+        ts,
+        q_z: 1.0,
+        p_z: 1.0,
+        r_T: 1.0,
+        T_ref: 0.0,
+        T_min: 0.0,
+        T_max: 10.0,
+    };
+    let xp = x_agent_rk4::Params {
+        m: q.m,
+        Ax: 0.0,
+        ts,
+        q_x: 1.0,
+        p_x: 1.0,
+        r_theta: 1.0,
+        theta_max: 0.3,
+    };
+    let yp = y_agent_rk4::Params {
+        m: q.m,
+        Ay: 0.0,
+        ts,
+        q_y: 1.0,
+        p_y: 1.0,
+        r_phi: 1.0,
+        phi_max: 0.3,
+    };
+    let rp = roll_agent_rk4::Params {
+        Ixx: q.ixx,
+        Ar: 0.0,
+        ts,
+        q_phi: 1.0,
+        p_phi: 1.0,
+        r_M: 1.0,
+        M_max: 0.3,
+        tilt_max: 0.26,
+        c1: 1.0,
+        c2: 1.0,
+    };
+    let pp = pitch_agent_rk4::Params {
+        Iyy: q.iyy,
+        Ar: 0.0,
+        ts,
+        q_theta: 1.0,
+        p_theta: 1.0,
+        r_M: 1.0,
+        M_max: 0.3,
+        tilt_max: 0.26,
+        c1: 1.0,
+        c2: 1.0,
+    };
+    let ze = z_agent::Params::from_slice(&zp.to_array()).expect("the same parameters");
+    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    let mut euler_gap = 0.0f64;
+    for _ in 0..200 {
+        let x = [4.0 * next(), 3.0 * next()];
+        let t = 6.4 + 3.0 * next();
+        let angle = 0.26 * next();
+        let moment = 0.3 * next();
+
+        let a = t / q.m - q.g;
+        close(z_agent_rk4::discrete(&x, &[t], &[], &zp), zoh(x, a), "Z");
+        let mut ja = [[0.0; 2]; 2];
+        let mut jb = [[0.0; 1]; 2];
+        z_agent_rk4::discrete_jacobians(&x, &[t], &[], &zp, &mut ja, &mut jb);
+        close(ja[0], [1.0, ts], "Z dF0/dx");
+        close(ja[1], [0.0, 1.0], "Z dF1/dx");
+        close(
+            [jb[0][0], jb[1][0]],
+            [ts * ts / (2.0 * q.m), ts / q.m],
+            "Z dF/dT",
+        );
+        let euler = z_agent::discrete(&x, &[t], &[], &ze);
+        euler_gap = euler_gap.max((euler[0] - zoh(x, a)[0]).abs());
+
+        let a = angle.sin() * t / q.m;
+        close(
+            x_agent_rk4::discrete(&x, &[angle], &[t], &xp),
+            zoh(x, a),
+            "X",
+        );
+        let a = -angle.sin() * t / q.m;
+        close(
+            y_agent_rk4::discrete(&x, &[angle], &[t], &yp),
+            zoh(x, a),
+            "Y",
+        );
+        let a = moment / q.ixx;
+        close(
+            roll_agent_rk4::discrete(&x, &[moment], &[], &rp),
+            zoh(x, a),
+            "roll",
+        );
+        let a = moment / q.iyy;
+        close(
+            pitch_agent_rk4::discrete(&x, &[moment], &[], &pp),
+            zoh(x, a),
+            "pitch",
+        );
+    }
+    // Euler's altitude misses ts^2/2 (T/m - g): up to ts^2/2 * 4.6 m/s^2 here
+    assert!(euler_gap > 1e-3, "forward Euler is exact? {euler_gap}");
+    // with the angle a state, RK4 makes the stage-1 angle depend on the
+    // moment: bounded from stage 1 (SPEC "Tilt"); Euler from stage 2
+    const { assert!(roll_agent_rk4::FIRST_BOUNDED_STAGE == 1) };
+    const { assert!(dnmpc_generated::roll_agent::FIRST_BOUNDED_STAGE == 2) };
 }
 
 /// Bad option values: one line, naming the field and what is allowed.
@@ -247,12 +467,6 @@ fn bad_options_get_a_one_line_error() {
             "constraints.input_set",
             "rotor-feasible",
         );
-        expect(
-            &["mpc.discretization=rk4"],
-            name,
-            "mpc.discretization",
-            "euler",
-        );
         expect(&["mpc.horizon=20"], name, "mpc.horizon", "40");
     }
     expect(
@@ -262,6 +476,12 @@ fn bad_options_get_a_one_line_error() {
         "real-time",
     );
     expect(&["mpc.cost=relative"], "dnmpc", "mpc.cost", "deviation");
+    expect(
+        &["mpc.discretization=rk2"],
+        "dnmpc",
+        "mpc.discretization",
+        "rk4",
+    );
     expect(
         &["constraints.tilt_bound=maybe"],
         "cnmpc-r",
@@ -306,10 +526,22 @@ fn bad_options_get_a_one_line_error() {
 
 /// Every option by name builds (and flies a few steps): hard tilt bound,
 /// first bounded stage, real-time mode, the literal box, the printed PID
-/// gains and gyroscopic sign, a yaw weight.
+/// gains and gyroscopic sign, a yaw weight, and those under RK4.
 #[test]
 fn every_named_option_builds_and_flies() {
-    let cases: [(&str, &[&str]); 8] = [
+    let cases: [(&str, &[&str]); 11] = [
+        (
+            "cnmpc-r",
+            &["mpc.discretization=rk4", "constraints.tilt_bound=hard"],
+        ),
+        (
+            "dnmpc",
+            &["mpc.discretization=rk4", "mpc.solver_mode=real-time"],
+        ),
+        (
+            "cnmpc-f",
+            &["mpc.discretization=rk4", "mpc.solver_mode=real-time"],
+        ),
         ("cnmpc-r", &["constraints.tilt_bound=hard"]),
         ("cnmpc-r", &["mpc.tilt_first_stage=3"]),
         ("dnmpc", &["mpc.solver_mode=real-time"]),
@@ -332,13 +564,19 @@ fn every_named_option_builds_and_flies() {
 }
 
 /// A control step allocates nothing (on the calling thread; DNMPC's worker
-/// runs the same agent code): the solvers are boxed at set-up, the preview
-/// and every plan are fixed arrays, the channels are bounded.
+/// runs the same agent code), on the Euler and on the RK4 models: the
+/// solvers are boxed at set-up, the preview and every plan are fixed arrays,
+/// the channels are bounded.
 #[test]
 fn a_control_step_allocates_nothing() {
-    for name in MPCS {
+    for (name, disc) in MPCS
+        .into_iter()
+        .flat_map(|n| ["euler", "rk4"].map(|d| (n, d)))
+    {
         let counted = big_stack(move || {
-            let s = Settings::default();
+            let s = Settings::default()
+                .with("mpc.discretization", disc)
+                .expect("discretisation");
             let sc = Scenario::from_name("infinity", &s).expect("scenario");
             let mut c = build(name, &s).expect("controller");
             let mut plant = Plant::new(&s);
@@ -357,7 +595,7 @@ fn a_control_step_allocates_nothing() {
             }
             count
         });
-        assert_eq!(counted, 0, "{name} allocated in step");
+        assert_eq!(counted, 0, "{name} ({disc}) allocated in step");
     }
 }
 
