@@ -1,167 +1,13 @@
 //! The paper's prediction models discretised with one RK4 step (input
-//! held), declared with the `ocp!` macro from the same declarations as
-//! `generated/models/*.ocp` with `discretization: rk4(ts)`, against a
-//! hand-written RK4 step of (4), (15) and (16) (1e-12), and their exact
-//! Jacobians against central differences.
+//! held): the generated `<model>_rk4` modules of `generated/` (declared in
+//! `generated/models/*_rk4.ocp`, the Euler declarations with
+//! `discretization: rk4(ts)`), against a hand-written RK4 step of (4), (15)
+//! and (16) (1e-12), and their exact Jacobians against central differences.
 
-dnmpc_codegen_macro::ocp! {
-    /// CNMPC-F's prediction model: the full dynamics (4) with drag and the
-    /// gyroscopic term, angle kinematics as in (15). The gyroscopic rotor speed
-    /// sum `wT = -w1 + w2 - w3 + w4` is a stage parameter (held at its measured
-    /// value over the horizon); `gyro_p`, `gyro_q` are the signs of the
-    /// gyroscopic terms (standard: -1 and +1; as printed: -1 and -1).
-    /// The yaw angle is an output with weight `q_psi` (0 in the paper).
-    name: CnmpcFRk4,
-    states: [x, y, z, U, V, W, phi, theta, psi, P, Q, R],
-    inputs: [T, Mphi, Mtheta, Mpsi],
-    params: [
-        g, m, Ax, Ay, Az, Ar, Jr, Ixx, Iyy, Izz, gyro_p, gyro_q, ts,
-        q_x, q_y, q_z, q_psi, p_x, p_y, p_z, p_psi, r_T, r_Mphi, r_Mtheta, r_Mpsi, T_ref,
-        T_min, T_max, M_max, Mpsi_max, tilt_max, c1, c2,
-    ],
-    stage_params: [wT],
-    dynamics: {
-        /// (15)
-        d(x)/dt = U;
-        /// (15)
-        d(y)/dt = V;
-        /// (15)
-        d(z)/dt = W;
-        /// (4)
-        d(U)/dt = (sin(phi) * sin(psi) + cos(phi) * sin(theta) * cos(psi)) * T / m - Ax * U / m;
-        /// (4)
-        d(V)/dt = (-sin(phi) * cos(psi) + cos(phi) * sin(theta) * sin(psi)) * T / m - Ay * V / m;
-        /// (4)
-        d(W)/dt = -g + cos(phi) * cos(theta) * T / m - Az * W / m;
-        /// (15)
-        d(phi)/dt = P;
-        /// (15)
-        d(theta)/dt = Q;
-        /// (15)
-        d(psi)/dt = R;
-        /// (4)
-        d(P)/dt = ((Iyy - Izz) * Q * R + gyro_p * Jr * wT * Q + Mphi - Ar * P) / Ixx;
-        /// (4)
-        d(Q)/dt = ((Izz - Ixx) * P * R + gyro_q * Jr * wT * P + Mtheta - Ar * Q) / Iyy;
-        /// (4)
-        d(R)/dt = ((Ixx - Iyy) * P * Q + Mpsi - Ar * R) / Izz;
-    },
-    discretization: rk4(ts),
-    horizon: 40,
-    outputs: [x, y, z, psi],
-    cost: {
-        q: [q_x, q_y, q_z, q_psi],
-        r: [r_T, r_Mphi, r_Mtheta, r_Mpsi],
-        p: [p_x, p_y, p_z, p_psi],
-        u_ref: [T_ref, 0.0, 0.0, 0.0],
-    },
-    bounds: {
-        T: [T_min, T_max],
-        Mphi: [-M_max, M_max],
-        Mtheta: [-M_max, M_max],
-        Mpsi: [-Mpsi_max, Mpsi_max],
-        phi: soft [-tilt_max, tilt_max] penalty(c1, c2),
-        theta: soft [-tilt_max, tilt_max] penalty(c1, c2),
-    },
-}
-
-dnmpc_codegen_macro::ocp! {
-    /// CNMPC-R's prediction model: the reduced, decoupled dynamics (15), one
-    /// centralised problem in the thrust and the rolling and pitching moments.
-    /// The tilt bounds are soft (SPEC.md).
-    name: CnmpcRRk4,
-    states: [x, U, y, V, z, W, phi, P, theta, Q],
-    inputs: [T, Mphi, Mtheta],
-    params: [
-        g, m, Ax, Ay, Az, Ar, Ixx, Iyy, ts,
-        q_x, q_y, q_z, p_x, p_y, p_z, r_T, r_Mphi, r_Mtheta, T_ref,
-        T_min, T_max, M_max, tilt_max, c1, c2,
-    ],
-    dynamics: {
-        /// (15)
-        d(x)/dt = U;
-        /// (15)
-        d(U)/dt = (sin(theta) * T - Ax * U) / m;
-        /// (15)
-        d(y)/dt = V;
-        /// (15)
-        d(V)/dt = (-sin(phi) * T - Ay * V) / m;
-        /// (15)
-        d(z)/dt = W;
-        /// (15)
-        d(W)/dt = -g + (T - Az * W) / m;
-        /// (15)
-        d(phi)/dt = P;
-        /// (15)
-        d(P)/dt = Mphi / Ixx - Ar * P;
-        /// (15)
-        d(theta)/dt = Q;
-        /// (15)
-        d(Q)/dt = Mtheta / Iyy - Ar * Q;
-    },
-    discretization: rk4(ts),
-    horizon: 40,
-    outputs: [x, y, z],
-    cost: {
-        q: [q_x, q_y, q_z],
-        r: [r_T, r_Mphi, r_Mtheta],
-        p: [p_x, p_y, p_z],
-        u_ref: [T_ref, 0.0, 0.0],
-    },
-    bounds: {
-        T: [T_min, T_max],
-        Mphi: [-M_max, M_max],
-        Mtheta: [-M_max, M_max],
-        phi: soft [-tilt_max, tilt_max] penalty(c1, c2),
-        theta: soft [-tilt_max, tilt_max] penalty(c1, c2),
-    },
-}
-
-dnmpc_codegen_macro::ocp! {
-    /// The X agent of DNMPC: position and speed along x driven by the pitch
-    /// angle, with the Z agent's thrust plan as a known sequence, (16c)-(16d).
-    /// Its planned pitch angles are the pitch agent's reference.
-    name: XAgentRk4,
-    states: [x, U],
-    inputs: [theta],
-    params: [m, Ax, ts, q_x, p_x, r_theta, theta_max],
-    stage_params: [T],
-    dynamics: {
-        /// (16d)
-        d(x)/dt = U;
-        /// (16d)
-        d(U)/dt = (sin(theta) * T - Ax * U) / m;
-    },
-    discretization: rk4(ts),
-    horizon: 40,
-    outputs: [x],
-    cost: { q: [q_x], r: [r_theta], p: [p_x] },
-    bounds: { theta: [-theta_max, theta_max] },
-}
-
-dnmpc_codegen_macro::ocp! {
-    /// The roll agent of DNMPC: roll angle and rate driven by the rolling
-    /// moment, (16g)-(16h) as printed; it tracks the Y agent's planned roll.
-    /// The tilt bound is soft (SPEC.md): a slack with penalty c1 s + c2 s^2.
-    name: RollAgentRk4,
-    states: [phi, P],
-    inputs: [Mphi],
-    params: [Ixx, Ar, ts, q_phi, p_phi, r_M, M_max, tilt_max, c1, c2],
-    dynamics: {
-        /// (16h)
-        d(phi)/dt = P;
-        /// (16h)
-        d(P)/dt = Mphi / Ixx - Ar * P;
-    },
-    discretization: rk4(ts),
-    horizon: 40,
-    outputs: [phi],
-    cost: { q: [q_phi], r: [r_M], p: [p_phi] },
-    bounds: {
-        Mphi: [-M_max, M_max],
-        phi: soft [-tilt_max, tilt_max] penalty(c1, c2),
-    },
-}
+use dnmpc_generated::{
+    cnmpc_f_rk4, cnmpc_r_rk4, mpc_pid_rk4, pitch_agent_rk4, roll_agent_rk4, x_agent_rk4,
+    y_agent_rk4, z_agent_rk4,
+};
 
 const G: f64 = 9.806;
 const M: f64 = 0.65;
@@ -207,45 +53,33 @@ fn close(got: &[f64], want: &[f64], what: &str) {
 }
 
 fn f_params() -> cnmpc_f_rk4::Params {
-    let mut v = [0.0; cnmpc_f_rk4::NP];
-    for (x, name) in v.iter_mut().zip(cnmpc_f_rk4::PARAM_NAMES) {
-        *x = match name {
-            "g" => G,
-            "m" => M,
-            "Ax" => DRAG,
-            "Ay" => 0.8 * DRAG,
-            "Az" => 1.1 * DRAG,
-            "Ar" => 0.5 * DRAG,
-            "Jr" => JR,
-            "Ixx" => IXX,
-            "Iyy" => IYY,
-            "Izz" => IZZ,
-            "gyro_p" => -1.0,
-            "gyro_q" => 1.0,
-            "ts" => TS,
-            _ => 1.0,
-        };
-    }
-    cnmpc_f_rk4::Params::from_slice(&v).expect("sizes")
+    cnmpc_f_rk4::Params::from_slice(&by_name(cnmpc_f_rk4::PARAM_NAMES)).expect("sizes")
 }
 
 fn r_params() -> cnmpc_r_rk4::Params {
-    let mut v = [0.0; cnmpc_r_rk4::NP];
-    for (x, name) in v.iter_mut().zip(cnmpc_r_rk4::PARAM_NAMES) {
-        *x = match name {
-            "g" => G,
-            "m" => M,
-            "Ax" => DRAG,
-            "Ay" => 0.8 * DRAG,
-            "Az" => 1.1 * DRAG,
-            "Ar" => 0.5 * DRAG,
-            "Ixx" => IXX,
-            "Iyy" => IYY,
-            "ts" => TS,
-            _ => 1.0,
-        };
-    }
-    cnmpc_r_rk4::Params::from_slice(&v).expect("sizes")
+    cnmpc_r_rk4::Params::from_slice(&by_name(cnmpc_r_rk4::PARAM_NAMES)).expect("sizes")
+}
+
+/// Parameter values by name: `ts` is `TS`, each drag a multiple of `DRAG`,
+/// the mass and inertias the paper's, the standard gyroscopic signs, the
+/// rest (weights, bounds) 1.
+fn by_name<const K: usize>(names: [&str; K]) -> [f64; K] {
+    names.map(|name| match name {
+        "g" => G,
+        "m" => M,
+        "Ax" => DRAG,
+        "Ay" => 0.8 * DRAG,
+        "Az" => 1.1 * DRAG,
+        "Ar" => 0.5 * DRAG,
+        "Jr" => JR,
+        "Ixx" => IXX,
+        "Iyy" => IYY,
+        "Izz" => IZZ,
+        "gyro_p" => -1.0,
+        "gyro_q" => 1.0,
+        "ts" => TS,
+        _ => 1.0,
+    })
 }
 
 /// (4) with the standard gyroscopic signs, state order x y z U V W phi theta psi P Q R.
@@ -368,6 +202,59 @@ fn agents_rk4_match_equations_16() {
     // Under RK4 the angle at stage 1 depends on the moment: bounded from stage 1 (SPEC.md).
     const { assert!(roll_agent_rk4::FIRST_BOUNDED_STAGE == 1) };
     const { assert!(cnmpc_f_rk4::FIRST_BOUNDED_STAGE == 1) };
+}
+
+#[test]
+fn other_agents_and_mpc_pid_rk4_match_equations_15_16() {
+    let mut rng = Rng(47);
+    let zp = z_agent_rk4::Params::from_slice(&by_name(z_agent_rk4::PARAM_NAMES)).expect("sizes");
+    let yp = y_agent_rk4::Params::from_slice(&by_name(y_agent_rk4::PARAM_NAMES)).expect("sizes");
+    let pp =
+        pitch_agent_rk4::Params::from_slice(&by_name(pitch_agent_rk4::PARAM_NAMES)).expect("sizes");
+    let mp = mpc_pid_rk4::Params::from_slice(&by_name(mpc_pid_rk4::PARAM_NAMES)).expect("sizes");
+    for _ in 0..200 {
+        let s: [f64; 2] = rng.array(2.0);
+        let t = 6.0 + 3.0 * rng.next();
+        let want = rk4(s, &|x| [x[1], -G + (t - 1.1 * DRAG * x[1]) / M]);
+        close(
+            &z_agent_rk4::discrete(&s, &[t], &[], &zp),
+            &want,
+            "Z RK4 (16b)",
+        );
+        let ph = 0.3 * rng.next();
+        let want = rk4(s, &|x| [x[1], (-ph.sin() * t - 0.8 * DRAG * x[1]) / M]);
+        close(
+            &y_agent_rk4::discrete(&s, &[ph], &[t], &yp),
+            &want,
+            "Y RK4 (16f)",
+        );
+        let mm = 0.3 * rng.next();
+        let want = rk4(s, &|x| [x[1], mm / IYY - 0.5 * DRAG * x[1]]);
+        close(
+            &pitch_agent_rk4::discrete(&s, &[mm], &[], &pp),
+            &want,
+            "pitch RK4 (16j)",
+        );
+        let s6: [f64; 6] = rng.array(2.0);
+        let th = 0.3 * rng.next();
+        let f = |x: [f64; 6]| -> [f64; 6] {
+            [
+                x[1],
+                (th.sin() * t - DRAG * x[1]) / M,
+                x[3],
+                (-ph.sin() * t - 0.8 * DRAG * x[3]) / M,
+                x[5],
+                -G + (t - 1.1 * DRAG * x[5]) / M,
+            ]
+        };
+        close(
+            &mpc_pid_rk4::discrete(&s6, &[t, ph, th], &[], &mp),
+            &rk4(s6, &f),
+            "MPC-PID RK4 (15)",
+        );
+    }
+    const { assert!(pitch_agent_rk4::FIRST_BOUNDED_STAGE == 1) };
+    const { assert!(cnmpc_r_rk4::FIRST_BOUNDED_STAGE == 1) };
 }
 
 #[test]
