@@ -1,6 +1,6 @@
-//! The `dnmpc` binary: the end-to-end PID flight, the run folder, and every
-//! bad-input case (one line naming the field or file:line, exit status 2,
-//! nothing written).
+//! The `dnmpc` binary: the end-to-end PID flight, a DNMPC flight on the RK4
+//! prediction models, the run folder, and every bad-input case (one line
+//! naming the field or file:line, exit status 2, nothing written).
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -108,6 +108,46 @@ fn pid_flies_step_and_rectangles_within_the_tilt_bound() {
             assert!(si["Overshoot"].as_f64().unwrap() < 5.0);
         }
     }
+}
+
+/// `--set mpc.discretization=rk4` flies DNMPC on the generated RK4 agents
+/// through the 5 m step: recorded in the run folder, no failed solve,
+/// within the tilt bound, settled near the target.
+#[test]
+fn dnmpc_flies_the_step_on_the_rk4_models() {
+    let dir = scratch("rk4");
+    let o = dnmpc(
+        &[
+            "run",
+            "--controller",
+            "dnmpc",
+            "--scenario",
+            "step",
+            "--set",
+            "mpc.discretization=rk4",
+            "--out",
+            "r",
+        ],
+        &dir,
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("r/summary.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["settings"]["mpc"]["discretization"], "rk4");
+    let m = &s["metrics"];
+    assert_eq!(m["samples"], 200);
+    assert_eq!(m["health"]["diverged"], false);
+    assert_eq!(m["health"]["failed_solves"], 0);
+    assert_eq!(m["health"]["within_tilt_bound"], true);
+    let si = &m["stepinfo"];
+    assert!(si["RiseTime"].as_f64().unwrap() > 0.5);
+    assert!(si["Overshoot"].as_f64().unwrap() < 5.0);
+    let (lo, hi) = (
+        si["SettlingMin"].as_f64().unwrap(),
+        si["SettlingMax"].as_f64().unwrap(),
+    );
+    assert!(lo > 4.0 && hi < 5.25, "settling {lo} .. {hi}");
 }
 
 #[test]

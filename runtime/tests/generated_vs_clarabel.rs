@@ -1,5 +1,6 @@
-//! The condensed QPs of the generated solvers (the paper's eight models),
-//! solved by their generated dual active-set method, against Clarabel:
+//! The condensed QPs of the generated solvers (the paper's eight models and
+//! their RK4 variants), solved by their generated dual active-set method,
+//! against Clarabel:
 //! the same optimum. After a real-time solve (one SQP iteration) the
 //! solver's condensed QP is exactly the QP it solved, with its solution.
 
@@ -44,7 +45,22 @@ impl Rng {
 fn generated_qps_match_clarabel() {
     let mut rng = Rng(42);
     for model in [
-        "Z", "X", "Y", "roll", "pitch", "CNMPC-R", "CNMPC-F", "MPC-PID",
+        "Z",
+        "X",
+        "Y",
+        "roll",
+        "pitch",
+        "CNMPC-R",
+        "CNMPC-F",
+        "MPC-PID",
+        "Z-rk4",
+        "X-rk4",
+        "Y-rk4",
+        "roll-rk4",
+        "pitch-rk4",
+        "CNMPC-R-rk4",
+        "CNMPC-F-rk4",
+        "MPC-PID-rk4",
     ] {
         let handle = std::thread::Builder::new()
             .stack_size(64 << 20)
@@ -102,4 +118,51 @@ fn generated_qps_match_clarabel() {
             .expect("thread");
         assert_eq!(handle.join().expect("no panic"), 4);
     }
+}
+
+/// The RK4 solvers by their instance-file names (`Z-rk4`, ...) and by their
+/// declared names (`ZAgentRk4`, ...); the Euler names still give the Euler
+/// solvers. Under RK4 the angle states are bounded from stage 1.
+#[test]
+fn the_rk4_solvers_by_name() {
+    let pairs = [
+        ("Z", "ZAgent"),
+        ("X", "XAgent"),
+        ("Y", "YAgent"),
+        ("roll", "RollAgent"),
+        ("pitch", "PitchAgent"),
+        ("CNMPC-R", "CnmpcR"),
+        ("CNMPC-F", "CnmpcF"),
+        ("MPC-PID", "MpcPid"),
+    ];
+    std::thread::Builder::new()
+        .stack_size(64 << 20)
+        .spawn(move || {
+            for (short, declared) in pairs {
+                let rk4 = format!("{declared}Rk4");
+                for name in [short, declared] {
+                    assert_eq!(
+                        adapter::by_name(name, &spec).expect(name).info().name,
+                        declared
+                    );
+                }
+                for name in [format!("{short}-rk4"), rk4.clone()] {
+                    let info = adapter::by_name(&name, &spec).expect("rk4").info();
+                    assert_eq!(info.name, rk4);
+                    assert_eq!(info.first_bounded_stage, 1, "{name}");
+                    let euler = adapter::by_name(short, &spec).expect(short).info();
+                    assert_eq!(
+                        (info.nx, info.nu, info.params),
+                        (euler.nx, euler.nu, euler.params)
+                    );
+                }
+            }
+            let roll = adapter::by_name("roll", &spec).expect("roll").info();
+            assert_eq!(roll.first_bounded_stage, 2);
+            let err = adapter::by_name("Z-rk2", &spec).err().expect("unknown");
+            assert!(err.contains("-rk4"), "{err}");
+        })
+        .expect("spawn")
+        .join()
+        .expect("the test panicked");
 }
