@@ -23,7 +23,7 @@ use crate::settings::{GyroscopicModel, GyroscopicSign, Settings};
 use crate::state::{wrench::Wrench, State, PSI};
 
 mpc_agent!(
-    /// The generated CNMPC-F solver (model (4)) with its fallback plan.
+    /// The generated CNMPC-F solver (model (4), Euler or RK4) with its fallback plan.
     CnmpcFAgent,
     cnmpc_f,
     cnmpc_f_rk4

@@ -13,7 +13,7 @@ use crate::settings::Settings;
 use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 
 mpc_agent!(
-    /// The generated CNMPC-R solver (model (15)) with its fallback plan.
+    /// The generated CNMPC-R solver (model (15), Euler or RK4) with its fallback plan.
     CnmpcRAgent,
     cnmpc_r,
     cnmpc_r_rk4

@@ -18,7 +18,10 @@
 //!    one held at the terminal stage.
 //!
 //! The wrench applied is `(T_0, Mphi_0, Mtheta_0, 0)`. A failed agent
-//! passes on its shifted previous plan (see the agents' `solve`).
+//! passes on its shifted previous plan (see the agents' `solve`). The agents
+//! predict with the forward-Euler models (16) or, with
+//! `mpc.discretization = rk4`, their one-step RK4 variants (exact for these
+//! double integrators), all five alike.
 //!
 //! The agents of one group are independent: with `dnmpc.threads` Y and roll
 //! run on one persistent worker thread (created at set-up, fed through

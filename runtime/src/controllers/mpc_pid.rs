@@ -16,7 +16,7 @@ use crate::settings::{AttitudePidGains, PidGainsChoice, Settings};
 use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 
 mpc_agent!(
-    /// The generated MPC-PID outer solver with its fallback plan.
+    /// The generated MPC-PID outer solver (Euler or RK4) with its fallback plan.
     MpcPidAgent,
     mpc_pid,
     mpc_pid_rk4

@@ -739,7 +739,7 @@ fn readings(doc: &mut Doc, cmp: &Comparison) {
             sig(d.input_max[3])
         ),
         format!(
-            "Tilt: |phi|, |theta| <= {} rad; a hard input bound where the angle is an input (X and Y agents, MPC-PID), a `{}` state bound elsewhere (slack penalty c1 = {}, c2 = {}, from stage 2 on under Euler, where the stage-1 angle depends on no input and a hard bound makes the OCP infeasible after any overshoot).",
+            "Tilt: |phi|, |theta| <= {} rad; a hard input bound where the angle is an input (X and Y agents, MPC-PID), a `{}` state bound elsewhere (slack penalty c1 = {}, c2 = {}, from stage 2 on under Euler, where the stage-1 angle depends on no input and a hard bound makes the OCP infeasible after any overshoot, from stage 1 on under RK4, where it does).",
             c.max_tilt,
             get("constraints.tilt_bound", "soft"),
             sig(c.slack_c1),
