@@ -18,7 +18,10 @@
 //!    one held at the terminal stage.
 //!
 //! The wrench applied is `(T_0, Mphi_0, Mtheta_0, 0)`. A failed agent
-//! passes on its shifted previous plan (see the agents' `solve`).
+//! passes on its shifted previous plan (see the agents' `solve`). The agents
+//! predict with the forward-Euler models (16) or, with
+//! `mpc.discretization = rk4`, their one-step RK4 variants (exact for these
+//! double integrators), all five alike.
 //!
 //! The agents of one group are independent: with `dnmpc.threads` Y and roll
 //! run on one persistent worker thread (created at set-up, fed through
@@ -44,27 +47,32 @@ use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 mpc_agent!(
     /// The Z agent (16a)-(16b).
     ZAgentMpc,
-    z_agent
+    z_agent,
+    z_agent_rk4
 );
 mpc_agent!(
     /// The X agent (16c)-(16d).
     XAgentMpc,
-    x_agent
+    x_agent,
+    x_agent_rk4
 );
 mpc_agent!(
     /// The Y agent (16e)-(16f).
     YAgentMpc,
-    y_agent
+    y_agent,
+    y_agent_rk4
 );
 mpc_agent!(
     /// The roll agent (16g)-(16h).
     RollAgentMpc,
-    roll_agent
+    roll_agent,
+    roll_agent_rk4
 );
 mpc_agent!(
     /// The pitch agent (16i)-(16j).
     PitchAgentMpc,
-    pitch_agent
+    pitch_agent,
+    pitch_agent_rk4
 );
 
 /// A plan of one scalar input over the horizon.
