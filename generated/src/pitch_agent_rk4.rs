@@ -71,6 +71,9 @@ pub const FIRST_BOUNDED_STAGE: usize = 1;
 pub const A_CONSTANT: bool = true;
 /// Whether `B = dF/du` is constant (independent of x, u and the stage parameters).
 pub const B_CONSTANT: bool = true;
+/// The declared Hessian approximation is the exact one (`hessian: exact`):
+/// `Options::default().exact_hessian`.
+pub const HESSIAN_EXACT: bool = false;
 
 /// Set-up parameters: values from the user's configuration, fixed while the
 /// solver runs.
@@ -336,6 +339,21 @@ pub mod math {
 
     /// floor(pi/2 * 2^126).
     const PIO2_FIXED: u128 = 0x6487_ed51_10b4_611a_6263_3145_c06e_0e68;
+
+    /// `1 / sqrt(x)` for finite `x >= 1`, within a few ulp (not correctly
+    /// rounded): for rotations and scalings where `sqrt`'s exact rounding buys
+    /// nothing. An initial guess from the exponent bits (`0x5FE6EB50C7B537A9`,
+    /// relative error below 3.5 %), then four Newton steps
+    /// `y <- y (3/2 - x/2 y^2)`, each squaring the relative error
+    /// (3.5e-2, 1.8e-3, 5e-6, 4e-11, below 1 ulp), no division.
+    pub fn rsqrt_fast(x: f64) -> f64 {
+        let mut y = f64::from_bits(0x5fe6_eb50_c7b5_37a9 - (x.to_bits() >> 1));
+        let h = 0.5 * x;
+        for _ in 0..4 {
+            y *= 1.5 - h * y * y;
+        }
+        y
+    }
 
     /// The square root of `x`, correctly rounded (the same bits as IEEE 754
     /// `sqrt`): NaN for NaN and negative `x`, `-0.0` for `-0.0`, `inf` for `inf`.
@@ -902,6 +920,8 @@ const NACT: usize = NV + NRB;
 const NLDL: usize = NACT * (NACT + 1) / 2;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
 pub const SLACK_C2_MIN: f64 = 1e-8;
+/// Largest depth of the Anderson acceleration (`Options::anderson_depth`).
+pub const AA_MAX: usize = 4;
 /// Fast Gauss-Newton path of models with a constant A and a varying B (no state
 /// bounds, small NX): the output sensitivities are G_k[:, j] = C A^{k-j-1} B_j, so
 ///   H_ab = 2 B_a' M_ab B_b,  M_ab = sum_{k > a} W_k (C A^{k-a-1})' (C A^{k-b-1})  (a >= b)
@@ -976,7 +996,8 @@ pub struct Options {
     /// max |a du| <= hessian_reuse_step * max(1, max |u|). The gradient, the
     /// constraint rows and the KKT test stay exact, so the solution is the same;
     /// only the (already fast) local convergence is slightly slower. 0 disables.
-    /// Not applied with `exact_hessian` (that Hessian moves with the multipliers).
+    /// Not applied with the exact Hessian (it moves with the multipliers: a
+    /// frozen one stalls CNMPC-F's solves).
     pub hessian_reuse_step: f64,
     /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
     ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
@@ -985,12 +1006,22 @@ pub struct Options {
     /// generated `discrete_hessian`, keeping its positive part per stage; where
     /// H is still not positive definite the iteration falls back to Gauss-Newton. For large-residual nonlinear problems
     /// (CNMPC-F), where Gauss-Newton converges only linearly; more work per iteration.
+    /// Default: the declaration's `hessian:` (`HESSIAN_EXACT`).
     pub exact_hessian: bool,
     /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
     /// iteration on, when Gauss-Newton has not converged by then: linear models
     /// and small-residual problems never get there, CNMPC-F does. `usize::MAX`
     /// disables the switch.
     pub exact_hessian_after: usize,
+    /// Anderson acceleration of the exact-Hessian SQP (Converged mode), depth
+    /// m <= `AA_MAX`: the convexified Hessian misses the negative curvature of
+    /// a nearly flat direction (CNMPC-F's free yaw) and the iteration
+    /// u+ = G(u) = u + a du converges linearly; with f_j = G(u_j) - u_j and
+    /// the last m differences dU, dF, the next iterate is
+    ///   u+ = G(u) - (dU + dF) gamma,  gamma = argmin |f - dF gamma|,
+    /// clipped to the input box, taken when its merit is not above that of
+    /// G(u). 0 disables.
+    pub anderson_depth: usize,
 }
 
 impl Default for Options {
@@ -1005,8 +1036,9 @@ impl Default for Options {
             max_line_search: 30,
             warm_start: true,
             hessian_reuse_step: 3e-2,
-            exact_hessian: false,
+            exact_hessian: HESSIAN_EXACT,
             exact_hessian_after: 10,
+            anderson_depth: 3,
         }
     }
 }
@@ -1210,6 +1242,68 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// The lower triangle of `h` (rows `< nc`) plus `M` weighted outer products,
+///   h[a][b] += sum_j c_j v_j[a] v_j[b],  b <= a < nc,
+/// in one pass over the triangle (a symmetric rank-M update).
+#[inline]
+fn update_lower<const M: usize>(
+    h: &mut [[f64; NV]; NV],
+    nc: usize,
+    v: [&[f64; NV]; M],
+    c: [f64; M],
+) {
+    for a in 0..nc {
+        let mut f = [0.0; M];
+        let mut any = false;
+        for j in 0..M {
+            f[j] = c[j] * v[j][a];
+            any |= f[j] != 0.0;
+        }
+        if !any {
+            continue;
+        }
+        for (b, y) in h[a][..=a].iter_mut().enumerate() {
+            let mut s = *y;
+            for j in 0..M {
+                s += f[j] * v[j][b];
+            }
+            *y = s;
+        }
+    }
+}
+
+/// The symmetric rank update `h += sum_j c[j] v[j] v[j]'` of the lower
+/// triangle (rows `< nc`), four vectors per pass.
+fn rank_update_lower(h: &mut [[f64; NV]; NV], nc: usize, v: &[&[f64; NV]], c: &[f64]) {
+    let mut j = 0;
+    while j < v.len() {
+        let m = v.len() - j;
+        if m >= 4 {
+            update_lower(
+                h,
+                nc,
+                [v[j], v[j + 1], v[j + 2], v[j + 3]],
+                [c[j], c[j + 1], c[j + 2], c[j + 3]],
+            );
+            j += 4;
+        } else if m == 3 {
+            update_lower(
+                h,
+                nc,
+                [v[j], v[j + 1], v[j + 2]],
+                [c[j], c[j + 1], c[j + 2]],
+            );
+            j += 3;
+        } else if m == 2 {
+            update_lower(h, nc, [v[j], v[j + 1]], [c[j], c[j + 1]]);
+            j += 2;
+        } else {
+            update_lower(h, nc, [v[j]], [c[j]]);
+            j += 1;
+        }
+    }
+}
+
 /// Weighted dot product sum_i a_i b_i w_i (four partial sums).
 #[inline]
 fn dotw(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
@@ -1257,36 +1351,67 @@ fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV]) {
 /// Dimension of a stage's (x, u).
 const NZ: usize = NX + NU;
 
-/// Replace the symmetric matrix `w` by its positive part V max(L, 0) V'
-/// (eigen-decomposition by cyclic Jacobi rotations:
+/// The positive part of the symmetric matrix `w` as a sum of rank-one terms,
+///   w+ = V max(L, 0) V' = sum_{e < rank} d[e] v[e] v[e]',  d[e] > 0,
+/// returning the rank. `w` is split into the blocks its sparsity couples (the
+/// second derivatives of a model couple few of its variables: for a
+/// quadrotor the attitude-thrust block and the body-rate block) and each
+/// block is taken apart on its own: by its LDL' factor when it is positive
+/// definite (v[e] = column e of L, d[e] = D_ee), otherwise by its
+/// eigen-decomposition (cyclic Jacobi rotations:
 /// theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)),
-/// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J).
+/// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J; the roots by
+/// `math::rsqrt_fast`, orthogonal to a few ulp).
 #[allow(clippy::needless_range_loop)]
-fn positive_part(w: &mut [[f64; NZ]; NZ]) {
-    // Only the rows/columns with a nonzero entry take part (the second
-    // derivatives of a model couple few of its variables).
-    let mut idx = [0usize; NZ];
-    let mut n = 0;
+fn psd_factors(w: &[[f64; NZ]; NZ], v_out: &mut [[f64; NZ]; NZ], d_out: &mut [f64; NZ]) -> usize {
+    // Block labels: rows with a nonzero entry, joined when they couple.
+    let mut label = [usize::MAX; NZ];
+    let mut nblocks = 0;
     for i in 0..NZ {
-        if w[i].iter().any(|&x| x != 0.0) {
-            idx[n] = i;
-            n += 1;
+        if label[i] != usize::MAX || !w[i].iter().any(|&x| x != 0.0) {
+            continue;
         }
-    }
-    let mut a = [[0.0; NZ]; NZ];
-    for p in 0..n {
-        for q in 0..n {
-            a[p][q] = w[idx[p]][idx[q]];
+        // Flood fill from i over the nonzero pattern.
+        let mut stack = [0usize; NZ];
+        let mut top = 1;
+        stack[0] = i;
+        label[i] = nblocks;
+        while top > 0 {
+            top -= 1;
+            let r = stack[top];
+            for c in 0..NZ {
+                if w[r][c] != 0.0 && label[c] == usize::MAX {
+                    label[c] = nblocks;
+                    stack[top] = c;
+                    top += 1;
+                }
+            }
         }
+        nblocks += 1;
     }
-    // Already positive semidefinite (LDL' with positive pivots): nothing to do.
-    {
+    let mut rank = 0;
+    for blk in 0..nblocks {
+        let mut idx = [0usize; NZ];
+        let mut n = 0;
+        for i in 0..NZ {
+            if label[i] == blk {
+                idx[n] = i;
+                n += 1;
+            }
+        }
+        let mut a = [[0.0; NZ]; NZ];
+        for p in 0..n {
+            for q in 0..n {
+                a[p][q] = w[idx[p]][idx[q]];
+            }
+        }
+        // Positive definite (LDL' with positive pivots): block = L D L'.
         let mut f = a;
-        let mut psd = true;
+        let mut pd = true;
         for j in 0..n {
             let d = f[j][j];
             if d.is_nan() || d <= 1e-12 * fabs(a[j][j]) || d <= 0.0 {
-                psd = false;
+                pd = false;
                 break;
             }
             for i in (j + 1)..n {
@@ -1296,70 +1421,91 @@ fn positive_part(w: &mut [[f64; NZ]; NZ]) {
                 }
             }
         }
-        if psd {
-            return;
-        }
-    }
-    let mut v = [[0.0; NZ]; NZ];
-    for i in 0..n {
-        v[i][i] = 1.0;
-    }
-    for _sweep in 0..50 {
-        let mut off = 0.0;
-        let mut diag = 0.0;
-        for p in 0..n {
-            diag += a[p][p] * a[p][p];
-            for q in (p + 1)..n {
-                off += a[p][q] * a[p][q];
-            }
-        }
-        if off <= 1e-30 * diag || off == 0.0 {
-            break;
-        }
-        for p in 0..n {
-            for q in (p + 1)..n {
-                let apq = a[p][q];
-                if apq == 0.0 {
-                    continue;
-                }
-                let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
-                let t = if theta >= 0.0 {
-                    1.0 / (theta + math::sqrt(theta * theta + 1.0))
-                } else {
-                    -1.0 / (-theta + math::sqrt(theta * theta + 1.0))
-                };
-                let c = 1.0 / math::sqrt(t * t + 1.0);
-                let sn = t * c;
-                for k in 0..n {
-                    let (akp, akq) = (a[k][p], a[k][q]);
-                    a[k][p] = c * akp - sn * akq;
-                    a[k][q] = sn * akp + c * akq;
-                }
-                for k in 0..n {
-                    let (apk, aqk) = (a[p][k], a[q][k]);
-                    a[p][k] = c * apk - sn * aqk;
-                    a[q][k] = sn * apk + c * aqk;
-                }
-                for k in 0..n {
-                    let (vkp, vkq) = (v[k][p], v[k][q]);
-                    v[k][p] = c * vkp - sn * vkq;
-                    v[k][q] = sn * vkp + c * vkq;
-                }
-            }
-        }
-    }
-    for i in 0..n {
-        for j in 0..n {
-            let mut x = 0.0;
+        if pd {
             for e in 0..n {
-                let l = a[e][e];
-                if l > 0.0 {
-                    x += v[i][e] * l * v[j][e];
+                let d = f[e][e];
+                let v = &mut v_out[rank];
+                *v = [0.0; NZ];
+                v[idx[e]] = 1.0;
+                for i in (e + 1)..n {
+                    v[idx[i]] = f[i][e] / d;
+                }
+                d_out[rank] = d;
+                rank += 1;
+            }
+            continue;
+        }
+        let mut v = [[0.0; NZ]; NZ];
+        for i in 0..n {
+            v[i][i] = 1.0;
+        }
+        for _sweep in 0..50 {
+            let mut off = 0.0;
+            let mut diag = 0.0;
+            for p in 0..n {
+                diag += a[p][p] * a[p][p];
+                for q in (p + 1)..n {
+                    off += a[p][q] * a[p][q];
                 }
             }
-            w[idx[i]][idx[j]] = x;
+            // Off-diagonal part below 1e-12 of the diagonal (in norm).
+            if off <= 1e-24 * diag || off == 0.0 {
+                break;
+            }
+            for p in 0..n {
+                for q in (p + 1)..n {
+                    let apq = a[p][q];
+                    if apq == 0.0 {
+                        continue;
+                    }
+                    let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
+                    // sqrt(r) = r / sqrt(r) with the fast reciprocal root.
+                    let at = fabs(theta);
+                    let t = if at > 1e150 {
+                        0.5 / theta
+                    } else {
+                        let r = at * at + 1.0;
+                        let tt = 1.0 / (at + r * math::rsqrt_fast(r));
+                        if theta >= 0.0 {
+                            tt
+                        } else {
+                            -tt
+                        }
+                    };
+                    let c = math::rsqrt_fast(t * t + 1.0);
+                    let sn = t * c;
+                    for k in 0..n {
+                        let (akp, akq) = (a[k][p], a[k][q]);
+                        a[k][p] = c * akp - sn * akq;
+                        a[k][q] = sn * akp + c * akq;
+                    }
+                    for k in 0..n {
+                        let (apk, aqk) = (a[p][k], a[q][k]);
+                        a[p][k] = c * apk - sn * aqk;
+                        a[q][k] = sn * apk + c * aqk;
+                    }
+                    for k in 0..n {
+                        let (vkp, vkq) = (v[k][p], v[k][q]);
+                        v[k][p] = c * vkp - sn * vkq;
+                        v[k][q] = sn * vkp + c * vkq;
+                    }
+                }
+            }
+        }
+        for e in 0..n {
+            let l = a[e][e];
+            if l > 0.0 {
+                let out = &mut v_out[rank];
+                *out = [0.0; NZ];
+                for i in 0..n {
+                    out[idx[i]] = v[i][e];
+                }
+                d_out[rank] = l;
+                rank += 1;
+            }
         }
     }
+    rank
 }
 
 /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
@@ -1471,14 +1617,24 @@ pub struct Solver {
     trial_lin: bool,
     hess: [[f64; NV]; NV],
     h2: [[f64; NV]; NV],
-    wk: [[[f64; NX + NU]; NX + NU]; N],
-    wnz: [[bool; NX + NU]; N],
-    tw: [[f64; NV]; NX + NU],
+    w_vec: [[[f64; NZ]; NZ]; N],
+    w_val: [[f64; NZ]; N],
+    w_rank: [usize; N],
+    tw: [[f64; NV]; NZ],
     fac: [[f64; NV]; NV],
     dinv: [f64; NV],
     grad: [f64; NV],
     lin_ready: bool,
     exact_now: bool,
+    reuse_factor: bool,
+    // --- Anderson acceleration: the last steps' differences ---
+    aa_from: [[f64; NU]; N],
+    aa_du: [[f64; NV]; AA_MAX],
+    aa_df: [[f64; NV]; AA_MAX],
+    aa_len: usize,
+    aa_last_u: [f64; NV],
+    aa_last_f: [f64; NV],
+    aa_have_last: bool,
     factor_stale: bool,
     factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
@@ -1562,14 +1718,23 @@ impl Solver {
             trial_lin: false,
             hess: [[0.0; NV]; NV],
             h2: [[0.0; NV]; NV],
-            wk: [[[0.0; NX + NU]; NX + NU]; N],
-            wnz: [[false; NX + NU]; N],
-            tw: [[0.0; NV]; NX + NU],
+            w_vec: [[[0.0; NZ]; NZ]; N],
+            w_val: [[0.0; NZ]; N],
+            w_rank: [0; N],
+            tw: [[0.0; NV]; NZ],
             fac: [[0.0; NV]; NV],
             dinv: [0.0; NV],
             grad: [0.0; NV],
             lin_ready: false,
             exact_now: false,
+            reuse_factor: false,
+            aa_from: [[0.0; NU]; N],
+            aa_du: [[0.0; NV]; AA_MAX],
+            aa_df: [[0.0; NV]; AA_MAX],
+            aa_len: 0,
+            aa_last_u: [0.0; NV],
+            aa_last_f: [0.0; NV],
+            aa_have_last: false,
             factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
@@ -1853,6 +2018,9 @@ impl Solver {
 
         // --- 2. linearise at the initial iterate ---
         self.exact_now = self.opts.exact_hessian || self.opts.exact_hessian_after == 0;
+        self.reuse_factor = false;
+        self.aa_len = 0;
+        self.aa_have_last = false;
         self.trial_lin = false;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
@@ -1866,12 +2034,12 @@ impl Solver {
             self.opts.max_sqp_iterations.max(1)
         };
         let mut mu: f64 = 0.0;
-        let mut small_step = false;
+        let mut small_step;
         let mut qp_total = 0;
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
-            if self.factor_stale && !(it > 0 && small_step && !self.exact_now) {
+            if self.factor_stale && !(it > 0 && self.reuse_factor) {
                 self.factor();
             }
             if !self.factor_ok {
@@ -1908,6 +2076,7 @@ impl Solver {
             };
             let mut step: f64 = 0.0;
             let mut umax: f64 = 1.0;
+            self.aa_from = self.u;
             for k in 0..N {
                 for i in 0..NU {
                     let v = self.u[k][i] + alpha * self.dz[k * NU + i];
@@ -1918,6 +2087,9 @@ impl Solver {
                 }
             }
             small_step = step <= self.opts.hessian_reuse_step * umax;
+            if !realtime && self.exact_now && self.opts.anderson_depth > 0 {
+                self.anderson(x0, reference, stage, mu);
+            }
 
             // --- 5. new iterate: relinearise (Converged) or just simulate (RealTime) ---
             if realtime {
@@ -1926,8 +2098,11 @@ impl Solver {
                     return SolveReport::failed(Status::NumericalFailure);
                 }
             } else {
-                // The linearisation prepares QP it + 1.
+                // The linearisation prepares QP it + 1; in Gauss-Newton mode,
+                // after a small step, with this QP's Hessian and factor (a
+                // frozen exact Hessian stalls: it moves with the multipliers).
                 self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                self.reuse_factor = small_step && !self.exact_now;
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
@@ -2066,6 +2241,133 @@ impl Solver {
         (stat, prim, comp)
     }
 
+    /// Anderson acceleration (see `Options::anderson_depth`) of the step just
+    /// taken from `aa_from` to `u`; replaces `u` when the extrapolation's merit
+    /// is lower.
+    fn anderson(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+        mu: f64,
+    ) {
+        let depth = if self.opts.anderson_depth < AA_MAX {
+            self.opts.anderson_depth
+        } else {
+            AA_MAX
+        };
+        let mut uf = [0.0; NV];
+        let mut f = [0.0; NV];
+        uf.copy_from_slice(self.aa_from.as_flattened());
+        for v in 0..NV {
+            f[v] = self.u[v / NU][v % NU] - uf[v];
+        }
+        if self.aa_have_last {
+            // Newest differences first: shift the history by one.
+            let keep = if self.aa_len < depth {
+                self.aa_len
+            } else {
+                depth - 1
+            };
+            for j in (0..keep).rev() {
+                self.aa_du[j + 1] = self.aa_du[j];
+                self.aa_df[j + 1] = self.aa_df[j];
+            }
+            for v in 0..NV {
+                self.aa_du[0][v] = uf[v] - self.aa_last_u[v];
+                self.aa_df[0][v] = f[v] - self.aa_last_f[v];
+            }
+            self.aa_len = keep + 1;
+        }
+        self.aa_last_u = uf;
+        self.aa_last_f = f;
+        self.aa_have_last = true;
+        let m = self.aa_len;
+        if m == 0 {
+            return;
+        }
+        // Normal equations (dF' dF + eps I) gamma = dF' f, Cholesky.
+        let mut a = [[0.0; AA_MAX]; AA_MAX];
+        let mut b = [0.0; AA_MAX];
+        let mut tr = 0.0;
+        for i in 0..m {
+            for j in 0..=i {
+                a[i][j] = dot(&self.aa_df[i], &self.aa_df[j]);
+            }
+            b[i] = dot(&self.aa_df[i], &f);
+            tr += a[i][i];
+        }
+        if !(tr > 0.0) || !tr.is_finite() {
+            self.aa_len = 0;
+            return;
+        }
+        for i in 0..m {
+            a[i][i] += 1e-12 * tr;
+        }
+        for j in 0..m {
+            let mut d = a[j][j];
+            for k in 0..j {
+                d -= a[j][k] * a[j][k];
+            }
+            if !(d > 0.0) {
+                self.aa_len = 0;
+                return;
+            }
+            let d = math::sqrt(d);
+            a[j][j] = d;
+            for i in (j + 1)..m {
+                let mut s = a[i][j];
+                for k in 0..j {
+                    s -= a[i][k] * a[j][k];
+                }
+                a[i][j] = s / d;
+            }
+        }
+        let mut gam = b;
+        for i in 0..m {
+            let mut s = gam[i];
+            for k in 0..i {
+                s -= a[i][k] * gam[k];
+            }
+            gam[i] = s / a[i][i];
+        }
+        for i in (0..m).rev() {
+            let mut s = gam[i];
+            for k in (i + 1)..m {
+                s -= a[k][i] * gam[k];
+            }
+            gam[i] = s / a[i][i];
+        }
+        // Candidate u+ = G(u) - (dU + dF) gamma, clipped to the box, in `ut`.
+        let d = self.data;
+        for v in 0..NV {
+            let mut c = self.u[v / NU][v % NU];
+            for j in 0..m {
+                c -= gam[j] * (self.aa_du[j][v] + self.aa_df[j][v]);
+            }
+            let i = v % NU;
+            self.ut[v / NU][i] = fmin(fmax(c, d.u_lb[i]), d.u_ub[i]);
+        }
+        self.trial_lin = false;
+        if !rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
+            self.aa_len = 0;
+            return;
+        }
+        let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference);
+        let phi_aa = j1 + s1 + mu * h1;
+        if !rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
+            self.aa_len = 0;
+            return;
+        }
+        let (j0, s0, h0, _) = trajectory_cost(&d, &self.xt, &self.u, reference);
+        let phi_g = j0 + s0 + mu * h0;
+        // The history stays either way (restarting it on a rejection costs
+        // iterations: measured on CNMPC-F's closed loop).
+        if phi_aa.is_finite() && phi_aa <= phi_g {
+            self.u = self.ut;
+        }
+    }
+
     /// Backtracking line search on the merit function
     ///   phi(u) = J(u) + sum_soft (c1 v+ + c2 v+^2) + mu sum_hard v+,
     /// Armijo condition phi(u + a du) <= phi(u) - 1e-4 a pred with the model decrease
@@ -2166,7 +2468,7 @@ impl Solver {
     ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
     /// (nu the signed state-bound multipliers of the last QP), and
     ///   W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2 (generated `discrete_hessian`),
-    /// replaced by its positive part (see `positive_part`).
+    /// kept as the rank-one terms of its positive part (see `psd_factors`).
     fn second_order_terms(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
         let d = self.data;
         let first = d.first_bounded_stage;
@@ -2191,11 +2493,7 @@ impl Solver {
             }
             // Convexify per stage: keep the positive part of W_k, so that
             // H_GN + sum S~' W_k+ S~ is positive definite (acados' "project").
-            positive_part(&mut w);
-            for r in 0..NX + NU {
-                self.wnz[k][r] = w[r].iter().any(|&x| x != 0.0);
-            }
-            self.wk[k] = w;
+            self.w_rank[k] = psd_factors(&w, &mut self.w_vec[k], &mut self.w_val[k]);
             // mu_k from mu_{k+1}.
             let mut nm = [0.0; NX];
             for i in 0..NX {
@@ -2404,45 +2702,30 @@ impl Solver {
                 (&s1[0], &mut s0[0])
             };
             if exact {
-                // h2 += S~_k' W_k S~_k, S~_k = [S_k; E_k] (E_k selects u_k): T = W_k S~_k,
-                // then row by row axpys over the nonzeros of S~_k.
+                // h2 += S~_k' W_k+ S~_k with W_k+ = sum_e d_e v_e v_e' and
+                // S~_k = [S_k; E_k] (E_k selects u_k): for each term t = S~_k' v_e
+                // (nonzero in the first (k + 1) NU entries), then the rank-one
+                // update h2 += d_e t t' of the lower triangle.
                 let nc = ncol + NU;
-                let w = &self.wk[k];
-                let nz = &self.wnz[k];
-                for r in 0..NX + NU {
-                    if !nz[r] {
-                        continue;
-                    }
-                    let t = &mut self.tw[r];
-                    for c in t[..nc].iter_mut() {
+                let rank = self.w_rank[k];
+                for e in 0..rank {
+                    let v = &self.w_vec[k][e];
+                    let t = &mut self.tw[e];
+                    for c in t[..ncol].iter_mut() {
                         *c = 0.0;
                     }
                     for m in 0..NX {
-                        let wrm = w[r][m];
-                        if wrm != 0.0 {
-                            axpy(wrm, &src[m][..ncol], &mut t[..ncol]);
+                        if v[m] != 0.0 {
+                            axpy(v[m], &src[m][..ncol], &mut t[..ncol]);
                         }
                     }
-                    for c in 0..NU {
-                        t[ncol + c] += w[r][NX + c];
-                    }
+                    t[ncol..nc].copy_from_slice(&v[NX..]);
                 }
-                for r in 0..NX {
-                    if !nz[r] {
-                        continue;
-                    }
-                    for a in 0..ncol {
-                        let sra = src[r][a];
-                        if sra != 0.0 {
-                            axpy(sra, &self.tw[r][..nc], &mut self.h2[a][..nc]);
-                        }
-                    }
+                let mut refs = [&self.tw[0]; NZ];
+                for e in 0..rank {
+                    refs[e] = &self.tw[e];
                 }
-                for c in 0..NU {
-                    if nz[NX + c] {
-                        axpy(1.0, &self.tw[NX + c][..nc], &mut self.h2[ncol + c][..nc]);
-                    }
-                }
+                rank_update_lower(&mut self.h2, nc, &refs[..rank], &self.w_val[k][..rank]);
             }
             let a = &self.ja[k];
             for r in 0..NX {
@@ -2540,7 +2823,10 @@ impl Solver {
             if ACF && self.acf_lin {
                 break;
             }
-            let ncol = k * NU;
+            // The stage's output rows with a nonzero weight, in one rank update.
+            let mut refs = [&self.gy[0]; NY];
+            let mut wts = [0.0; NY];
+            let mut m = 0;
             for i in 0..NY {
                 let w = 2.0
                     * if k < N {
@@ -2548,47 +2834,47 @@ impl Solver {
                     } else {
                         self.data.p_term[i]
                     };
-                if w == 0.0 {
-                    continue;
-                }
-                let row = &self.gy[k * NY + i];
-                for a in 0..ncol {
-                    let t = w * row[a];
-                    if t == 0.0 {
-                        continue;
-                    }
-                    axpy(t, &row[..=a], &mut self.hess[a][..=a]);
+                if w != 0.0 {
+                    refs[m] = &self.gy[k * NY + i];
+                    wts[m] = w;
+                    m += 1;
                 }
             }
+            rank_update_lower(&mut self.hess, k * NU, &refs[..m], &wts[..m]);
         }
         for v in 0..NV {
             self.hess[v][v] += 2.0 * self.data.r[v % NU];
         }
-        if !(ACF && self.acf_lin) {
-            for a in 0..NV {
-                for b in 0..a {
-                    self.hess[b][a] = self.hess[a][b];
-                }
-            }
-        }
         self.rinv_ok = [false; NV];
         self.mrow_ok = [false; NRB];
-        if !self.exact_now || (A_CONSTANT && B_CONSTANT) {
-            let _ = self.ldl_factor();
+        // Exact Hessian H_GN + h2 (lower triangles) where it is positive
+        // definite; elsewhere (far from a solution) Gauss-Newton.
+        let exact = self.exact_now && !(A_CONSTANT && B_CONSTANT);
+        if exact {
+            for a in 0..NV {
+                axpy(1.0, &self.h2[a][..=a], &mut self.hess[a][..=a]);
+            }
+        }
+        if !(ACF && self.acf_lin) {
+            self.mirror_hessian();
+        }
+        if self.ldl_factor() || !exact {
             return;
         }
-        // Exact Hessian H_GN + h2 where it is positive definite; elsewhere (far
-        // from a solution, where the second-order term is indefinite) Gauss-Newton.
         for a in 0..NV {
-            axpy(1.0, &self.h2[a], &mut self.hess[a]);
+            axpy(-1.0, &self.h2[a][..=a], &mut self.hess[a][..=a]);
         }
-        if self.ldl_factor() {
-            return;
-        }
-        for a in 0..NV {
-            axpy(-1.0, &self.h2[a], &mut self.hess[a]);
-        }
+        self.mirror_hessian();
         let _ = self.ldl_factor();
+    }
+
+    /// Copies the lower triangle of `hess` into its upper one.
+    fn mirror_hessian(&mut self) {
+        for a in 0..NV {
+            for b in 0..a {
+                self.hess[b][a] = self.hess[a][b];
+            }
+        }
     }
 
     /// Factor the current `hess`; sets and returns `factor_ok`.
