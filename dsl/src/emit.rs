@@ -33,7 +33,7 @@ impl std::fmt::Display for RenderError {
 impl std::error::Error for RenderError {}
 
 /// Enters a DSL expression into the pool.
-fn lower(pool: &mut Pool, ast: &Ast) -> Id {
+pub(crate) fn lower(pool: &mut Pool, ast: &Ast) -> Id {
     match ast {
         Ast::Num(v) => pool.num(*v),
         Ast::Sym(name, _) => pool.sym(name),
@@ -397,6 +397,12 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
                 .map(|(c1, c2)| (push(&mut pool, c1), push(&mut pool, c2)))
         })
         .collect();
+    // Input constraints: the declared bounds, or none (infinite) when `off`.
+    let icb: Vec<Option<(usize, usize)>> = ocp
+        .input_constraints
+        .iter()
+        .map(|c| (!c.off).then(|| (push(&mut pool, &c.lower), push(&mut pool, &c.upper))))
+        .collect();
     let used = used_symbols(&pool, &ids);
     let c = sym::emit(&pool, &ids, &|s: &str| s.to_string(), "tmp", MAX_LINE);
     let mut lines = bindings(ocp, &used, false);
@@ -407,6 +413,14 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
         lines.push(format!("let {name} = {expr};"));
     }
     let e = |i: usize| c.outputs[i].clone();
+    let ic_lb: Vec<String> = icb
+        .iter()
+        .map(|b| b.map(|(l, _)| e(l)).unwrap_or_else(|| inf(true).into()))
+        .collect();
+    let ic_ub: Vec<String> = icb
+        .iter()
+        .map(|b| b.map(|(_, u)| e(u)).unwrap_or_else(|| inf(false).into()))
+        .collect();
     let list = |v: &[usize]| v.iter().map(|&i| e(i)).collect::<Vec<_>>().join(", ");
     let u_lb: Vec<String> = ub
         .iter()
@@ -443,10 +457,60 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
         ("soft", is_soft.join(", ")),
         ("soft_l1", l1.join(", ")),
         ("soft_l2", l2.join(", ")),
+        ("ic_lb", ic_lb.join(", ")),
+        ("ic_ub", ic_ub.join(", ")),
     ] {
         lines.push(format!("    {field}: [{value}],"));
     }
     lines.push(format!("    first_bounded_stage: {first_stage},"));
+    lines.push("}".into());
+    indent(&lines.join("\n"), 4)
+}
+
+/// Body of the generated `input_constraints(params)`: for constraint j,
+/// `rows[j][i] = d expr_j / d u_i` and `offset[j] = expr_j(u = 0)` (so that
+/// `expr_j = rows[j] . u + offset[j]`, exactly: `expr_j` is affine in `u`,
+/// checked by the parser), and the declared bounds.
+fn input_constraints_body(ocp: &Ocp) -> String {
+    let mut pool = Pool::new();
+    let mut ids = Vec::new();
+    let zero = pool.num(0.0);
+    let at_zero: HashMap<String, Id> = ocp.inputs.iter().map(|u| (u.clone(), zero)).collect();
+    for c in &ocp.input_constraints {
+        let e = lower(&mut pool, &c.expr);
+        for u in &ocp.inputs {
+            ids.push(pool.diff(e, u));
+        }
+        ids.push(pool.subst(e, &at_zero));
+        ids.push(lower(&mut pool, &c.lower));
+        ids.push(lower(&mut pool, &c.upper));
+    }
+    let used = used_symbols(&pool, &ids);
+    let c = sym::emit(&pool, &ids, &|s: &str| s.to_string(), "tmp", MAX_LINE);
+    let mut lines = bindings(ocp, &used, false);
+    if used.is_empty() {
+        lines.push("let _ = params;".into());
+    }
+    for (name, expr) in &c.temps {
+        lines.push(format!("let {name} = {expr};"));
+    }
+    let nu = ocp.inputs.len();
+    let per = nu + 3;
+    let nic = ocp.input_constraints.len();
+    let rows: Vec<String> = (0..nic)
+        .map(|j| format!("[{}]", c.outputs[j * per..j * per + nu].join(", ")))
+        .collect();
+    let col = |o: usize| {
+        (0..nic)
+            .map(|j| c.outputs[j * per + nu + o].clone())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    lines.push("InputConstraints {".into());
+    lines.push(format!("    rows: [{}],", rows.join(", ")));
+    lines.push(format!("    offset: [{}],", col(0)));
+    lines.push(format!("    lower: [{}],", col(1)));
+    lines.push(format!("    upper: [{}],", col(2)));
     lines.push("}".into());
     indent(&lines.join("\n"), 4)
 }
@@ -536,6 +600,34 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         &join(&mut ocp.outputs.iter().map(|i| format!("state[{i}]"))),
     );
     ctx.insert("ocp_data_body", &ocp_data_body(ocp, first_stage));
+    ctx.insert("nic", &ocp.input_constraints.len());
+    let ic_names: Vec<String> = ocp
+        .input_constraints
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
+    ctx.insert("input_constraint_names", &quoted(&ic_names));
+    let ic_docs: Vec<String> = ocp
+        .input_constraints
+        .iter()
+        .map(|c| {
+            let text = format!(
+                "{} <= {} = {} <= {}{}",
+                infix(&c.lower),
+                c.name,
+                infix(&c.expr),
+                infix(&c.upper),
+                if c.off { "  (off by default)" } else { "" }
+            );
+            if c.doc.is_empty() {
+                text
+            } else {
+                format!("{text}    {}", c.doc.join(" "))
+            }
+        })
+        .collect();
+    ctx.insert("input_constraint_docs", &ic_docs);
+    ctx.insert("input_constraints_body", &input_constraints_body(ocp));
     ctx.insert("math", &indent(MATH.trim_end(), 4));
     ctx.insert("solver", SOLVER.trim_end());
     let mut text = tera::Tera::one_off(MODULE_TEMPLATE, &ctx, false)

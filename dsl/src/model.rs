@@ -83,6 +83,26 @@ pub struct StateBound {
     pub soft: Option<(Ast, Ast)>,
 }
 
+/// A general linear input constraint `lower <= expr(u; p) <= upper` (one row
+/// per stage `k = 0..N-1`), `expr` affine in the inputs with coefficients of
+/// set-up parameters, checked by the parser.
+#[derive(Clone, Debug)]
+pub struct InputConstraint {
+    /// Its name (`w1_sq`), for the generated name table.
+    pub name: String,
+    /// The doc comments written above it (its equation, say).
+    pub doc: Vec<String>,
+    /// The constrained expression, affine in the inputs.
+    pub expr: Ast,
+    /// Lower bound, an expression of set-up parameters.
+    pub lower: Ast,
+    /// Upper bound.
+    pub upper: Ast,
+    /// Declared `off`: the generated `ocp_data` leaves the row out (infinite
+    /// bounds); the declared bounds are in the generated `input_constraints`.
+    pub off: bool,
+}
+
 /// The least-squares cost: `sum_k ||y_k - r_k||_Q^2 + ||u_k - u_ref||_R^2`
 /// plus the terminal `||y_N - r_N||_P^2` (the paper's (13)).
 #[derive(Clone, Debug)]
@@ -130,6 +150,8 @@ pub struct Ocp {
     pub input_bounds: Vec<InputBound>,
     /// State bounds, in the order written.
     pub state_bounds: Vec<StateBound>,
+    /// General linear input constraints, in the order written.
+    pub input_constraints: Vec<InputConstraint>,
     /// The first stage at which the state bounds hold, when the declaration
     /// fixes it (`from k`); otherwise the generator takes the first stage at
     /// which the bounded states depend on an input.

@@ -22,7 +22,20 @@
 //!     T: [t_min, t_max],
 //!     phi: soft [-tilt, tilt] penalty(c1, c2) from 2, // soft state bound
 //! },
+//! constraints: {                                      // optional: linear in the inputs
+//!     /// doc (its equation)
+//!     w1_sq: [0.0, w2_max] = T / (4.0 * b) - Mtheta / (2.0 * l * b),
+//!     w2_sq: off [0.0, w2_max] = T / (4.0 * b) - Mphi / (2.0 * l * b), // off by default
+//! },
 //! ```
+//!
+//! A `constraints` entry `name: [lower, upper] = expr` holds
+//! `lower <= expr <= upper` at every stage `k = 0..N-1` (hard). `expr` must be
+//! affine in the inputs with coefficients of set-up parameters (it may not
+//! depend on states or stage parameters; checked symbolically: its
+//! derivatives with respect to the states and stage parameters and its second
+//! derivatives with respect to the inputs are zero). `off` leaves the row out
+//! of the generated `ocp_data` (infinite bounds) until the user sets them.
 //!
 //! Expressions use `+ - * /`, parentheses, numbers, declared names, the
 //! functions `sin cos tan sqrt exp` and integer powers `powi(a, n)` (or
@@ -37,13 +50,15 @@ use syn::spanned::Spanned;
 use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
-    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, InputBound, Ocp, StateBound,
+    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, InputBound, InputConstraint,
+    Ocp, StateBound,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
 const RESERVED: &[&str] = &[
     "state", "input", "stage", "params", "jac_x", "jac_u", "math", "Params", "Solver", "OcpData",
-    "NX", "NU", "NY", "N", "NP", "NSP", "NSB", "d", "dt", "adjoint", "lag_hess",
+    "NX", "NU", "NY", "N", "NP", "NSP", "NSB", "d", "dt", "adjoint", "lag_hess", "NIC",
+    "InputConstraints",
 ];
 
 /// Parses and checks a declaration from the macro's tokens.
@@ -92,6 +107,15 @@ enum RawBound {
     },
 }
 
+struct RawConstraint {
+    doc: Vec<String>,
+    name: Name,
+    lower: Expr,
+    upper: Expr,
+    off: bool,
+    expr: Expr,
+}
+
 /// The cost entries by key (`q`, `r`, `p`, `u_ref`), each with its span.
 type CostEntries = HashMap<String, (Vec<Expr>, Span)>;
 
@@ -109,6 +133,7 @@ struct RawDecl {
     outputs: Option<Vec<Name>>,
     cost: Option<(CostEntries, Span)>,
     bounds: Vec<RawBound>,
+    constraints: Vec<RawConstraint>,
 }
 
 fn docs_of(attrs: &[Attribute]) -> syn::Result<Vec<String>> {
@@ -290,6 +315,52 @@ fn parse_bounds(input: ParseStream) -> syn::Result<Vec<RawBound>> {
     Ok(out)
 }
 
+/// `constraints: { /// doc \n name: [off] [lower, upper] = expr, ... }`.
+fn parse_constraints(input: ParseStream) -> syn::Result<Vec<RawConstraint>> {
+    let content;
+    syn::braced!(content in input);
+    let mut out = Vec::new();
+    while !content.is_empty() {
+        let doc = docs_of(&content.call(Attribute::parse_outer)?)?;
+        let name: Ident = content.parse()?;
+        content.parse::<Token![:]>()?;
+        let mut off = false;
+        if content.peek(Ident) {
+            let kw: Ident = content.parse()?;
+            if kw != "off" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "expected `[lower, upper] = expression` or `off [lower, upper] = expression`",
+                ));
+            }
+            off = true;
+        }
+        let (list, span) = parse_expr_list(&content)?;
+        let mut it = list.into_iter();
+        let (Some(lower), Some(upper), None) = (it.next(), it.next(), it.next()) else {
+            return Err(syn::Error::new(
+                span,
+                "a constraint's bounds are `[lower, upper]`: two expressions",
+            ));
+        };
+        content.parse::<Token![=]>()?;
+        let expr: Expr = content.parse()?;
+        out.push(RawConstraint {
+            doc,
+            name: name.into(),
+            lower,
+            upper,
+            off,
+            expr,
+        });
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok(out)
+}
+
 impl Parse for RawDecl {
     fn parse(input: ParseStream) -> syn::Result<Self> {
         let mut decl = RawDecl {
@@ -349,12 +420,14 @@ impl Parse for RawDecl {
                 "outputs" => decl.outputs = Some(parse_name_list(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
                 "bounds" => decl.bounds = parse_bounds(input)?,
+                "constraints" => decl.constraints = parse_constraints(input)?,
                 other => {
                     return Err(syn::Error::new(
                         key.span(),
                         format!(
                             "unknown field `{other}`; expected one of name, states, inputs, params, \
-                             stage_params, dynamics, discretization, horizon, outputs, cost, bounds"
+                             stage_params, dynamics, discretization, horizon, outputs, cost, bounds, \
+                             constraints"
                         ),
                     ))
                 }
@@ -836,6 +909,14 @@ impl RawDecl {
         }
         input_bounds.sort_by_key(|b| b.input);
 
+        let input_constraints = check_constraints(
+            &self.constraints,
+            &symbols,
+            &states,
+            &inputs,
+            &self.stage_params,
+        )?;
+
         let texts = |v: &[Name]| v.iter().map(|n| n.text.clone()).collect::<Vec<_>>();
         Ok(Ocp {
             module: snake_case(&name.text),
@@ -854,7 +935,98 @@ impl RawDecl {
             input_bounds,
             state_bounds,
             bounded_from,
+            input_constraints,
         })
+    }
+}
+
+/// The `constraints` block: names unique and not declared elsewhere,
+/// bounds of set-up parameters, each expression affine in the inputs
+/// with set-up parameter coefficients (checked with the symbolic engine).
+fn check_constraints(
+    constraints: &[RawConstraint],
+    symbols: &Symbols,
+    states: &[Name],
+    inputs: &[Name],
+    stage_params: &[Name],
+) -> syn::Result<Vec<InputConstraint>> {
+    let mut out: Vec<InputConstraint> = Vec::new();
+    for c in constraints {
+        if symbols.kinds.contains_key(&c.name.text) {
+            return Err(syn::Error::new(
+                c.name.span,
+                format!(
+                    "constraint name `{}` is already a declared name; choose another",
+                    c.name.text
+                ),
+            ));
+        }
+        if out.iter().any(|o| o.name == c.name.text) {
+            return Err(syn::Error::new(
+                c.name.span,
+                format!("duplicate constraint `{}`", c.name.text),
+            ));
+        }
+        let lower = symbols.lower(&c.lower, Scope::SetUp)?;
+        let upper = symbols.lower(&c.upper, Scope::SetUp)?;
+        let expr = symbols.lower(&c.expr, Scope::Dynamics)?;
+        let mut pool = crate::sym::Pool::new();
+        let e = crate::emit::lower(&mut pool, &expr);
+        // No state and no stage parameter: d expr / d s = 0.
+        let stage: Vec<&Name> = stage_params.iter().collect();
+        for (n, what) in states
+            .iter()
+            .map(|n| (n, "a state"))
+            .chain(stage.into_iter().map(|n| (n, "a stage parameter")))
+        {
+            let de = pool.diff(e, &n.text);
+            if pool.as_num(de) != Some(0.0) {
+                return Err(syn::Error::new(
+                    first_use(&expr, &n.text).unwrap_or_else(|| c.expr.span()),
+                    format!(
+                        "constraint `{}` depends on `{}`, which is {what}: a constraint is \
+                         affine in the inputs, with coefficients of set-up parameters",
+                        c.name.text, n.text
+                    ),
+                ));
+            }
+        }
+        // Affine in the inputs: every second derivative is zero.
+        for (i, a) in inputs.iter().enumerate() {
+            let da = pool.diff(e, &a.text);
+            for b in &inputs[i..] {
+                let dab = pool.diff(da, &b.text);
+                if pool.as_num(dab) != Some(0.0) {
+                    return Err(syn::Error::new(
+                        c.expr.span(),
+                        format!(
+                            "constraint `{}` is not affine in the inputs (its second \
+                             derivative in `{}` and `{}` is not zero)",
+                            c.name.text, a.text, b.text
+                        ),
+                    ));
+                }
+            }
+        }
+        out.push(InputConstraint {
+            name: c.name.text.clone(),
+            doc: c.doc.clone(),
+            expr,
+            lower,
+            upper,
+            off: c.off,
+        });
+    }
+    Ok(out)
+}
+
+/// Where `name` is first written in `ast`.
+fn first_use(ast: &Ast, name: &str) -> Option<Span> {
+    match ast {
+        Ast::Num(_) => None,
+        Ast::Sym(n, span) => (n == name).then_some(*span),
+        Ast::Neg(a) | Ast::Call(_, a) | Ast::Powi(a, _) => first_use(a, name),
+        Ast::Bin(_, a, b) => first_use(a, name).or_else(|| first_use(b, name)),
     }
 }
 

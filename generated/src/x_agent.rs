@@ -16,6 +16,7 @@
 //! d(x)/dt = U    (16d)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m    (16d)
 //!
+//!
 //! forward Euler, `x_(k+1) = x_k + ts f(x_k, u_k)`.
 //! cost: J = sum_{k=0}^{N-1} ||y_k - r_k||^2_Q + ||u_k - u_ref||^2_R
 //!           + ||y_N - r_N||^2_P
@@ -46,6 +47,8 @@ pub const NP: usize = 7;
 pub const NSP: usize = 1;
 /// Number of bounded state components.
 pub const NSB: usize = 0;
+/// Number of general linear input constraints (rows per stage).
+pub const NIC: usize = 0;
 /// State names, in the order of `x`.
 pub const STATE_NAMES: [&str; NX] = ["x", "U"];
 /// Input names, in the order of `u`.
@@ -54,6 +57,8 @@ pub const INPUT_NAMES: [&str; NU] = ["theta"];
 pub const PARAM_NAMES: [&str; NP] = ["m", "Ax", "ts", "q_x", "p_x", "r_theta", "theta_max"];
 /// Per-stage parameter names, in the order of `s_k`.
 pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T"];
+/// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
+pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = [];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
 pub const OUTPUT_INDEX: [usize; NY] = [0];
 /// The bounded state components, indices into `x`.
@@ -221,7 +226,21 @@ pub fn ocp_data(params: &Params) -> OcpData {
         soft: [],
         soft_l1: [],
         soft_l2: [],
+        ic_lb: [],
+        ic_ub: [],
         first_bounded_stage: 1,
+    }
+}
+
+/// The input constraints' constant rows and offsets, `c_j(u) = rows[j] . u + offset[j]`,
+/// and their declared bounds, evaluated from the set-up parameters (none declared).
+pub fn input_constraints(params: &Params) -> InputConstraints {
+    let _ = params;
+    InputConstraints {
+        rows: [],
+        offset: [],
+        lower: [],
+        upper: [],
     }
 }
 
@@ -770,9 +789,9 @@ pub mod math {
 // module (`dsl/templates/solver.rs`, pasted verbatim after the model code).
 //
 // It relies on the generated items of the same module: `NX`, `NU`, `NY`, `N`,
-// `NSP`, `NSB`, `OUTPUT_INDEX`, `BOUNDED_STATES`, `A_CONSTANT`, `B_CONSTANT`,
-// `Params`, `discrete`, `discrete_jacobians`, `discrete_hessian`, `ocp_data`
-// and `math::sqrt`.
+// `NSP`, `NSB`, `NIC`, `OUTPUT_INDEX`, `BOUNDED_STATES`, `A_CONSTANT`, `B_CONSTANT`,
+// `Params`, `discrete`, `discrete_jacobians`, `discrete_hessian`, `ocp_data`,
+// `input_constraints` and `math::sqrt`.
 // `core` only, no heap, no `unsafe`, no panics on user data.
 //
 // Problem (no factor 1/2, the k = 0 stage term included):
@@ -781,7 +800,10 @@ pub mod math {
 //            + (y_N - r_N)' P (y_N - r_N) + sum_k sum_i [ c1_i s_ki + c2_i s_ki^2 ]
 //   s.t. x_0 = x0,  x_{k+1} = F(x_k, u_k, sp_k),  u_lb <= u_k <= u_ub,
 //        x_lb_i - s_ki <= x_k[BOUNDED_STATES[i]] <= x_ub_i + s_ki   (k >= first_bounded_stage),
-//        s_ki >= 0 (soft bound) or s_ki = 0 (hard bound),   y_k = x_k[OUTPUT_INDEX].
+//        s_ki >= 0 (soft bound) or s_ki = 0 (hard bound),   y_k = x_k[OUTPUT_INDEX],
+//        ic_lb_j <= D_j u_k + e_j <= ic_ub_j   (k = 0..N-1, hard; rows with both
+//        bounds infinite are off: general linear input constraints, D and e from
+//        the generated `input_constraints`).
 //
 // Method: single-shooting SQP with the Gauss-Newton Hessian. Each iteration
 // (1) simulates x(u) and linearises: A_k = dF/dx, B_k = dF/du along (x_k, u_k);
@@ -792,6 +814,7 @@ pub mod math {
 //       min 1/2 du' H du + g' du + sum (c1 s + c2 s^2)
 //       s.t. u_lb - u <= du <= u_ub - u,
 //            x_lb - xbar_k - s <= C_k du <= x_ub - xbar_k + s,  s >= 0,
+//            ic_lb - D u_k - e <= D du_k <= ic_ub - D u_k - e   (input-constraint rows),
 //     H = 2 (sum_k G_k' W_k G_k + blockdiag(R)),  g = 2 (sum_k G_k' W_k (ybar_k - r_k) + R (u - u_ref)),
 //     W_k = Q (k < N), P (k = N); g is the exact gradient of J (least squares);
 // (4) factors H = U' D U (square-root free) and solves the QP with a dual
@@ -835,12 +858,21 @@ pub const NV: usize = N * NU;
 /// Number of state-bound rows: one per stage `k = 0..=N` and bounded component `i`,
 /// row index `k * NSB + i` (rows of stages before `first_bounded_stage` are disabled).
 pub const NRB: usize = NSB * (N + 1);
+/// Number of input-constraint rows: one per stage `k = 0..N-1` and declared
+/// constraint `j`, row index `NRB + k * NIC + j` (after the state-bound rows).
+pub const NRI: usize = NIC * N;
+/// All QP rows: the state-bound rows, then the input-constraint rows.
+pub const NR: usize = NRB + NRI;
 /// Output rows of the condensed sensitivities, row index `k * NY + i`.
 const NOUT: usize = NY * (N + 1);
-/// One-sided QP constraints: box upper (NV), box lower (NV), row upper (NRB),
-/// row lower (NRB); the slacks' nonnegativity is handled in the dual (see `qp_solve`).
-const NCON: usize = 2 * NV + 2 * NRB;
-/// Largest linearly independent working set: the number of QP variables.
+/// One-sided QP constraints: box upper (NV), box lower (NV), state row upper (NRB),
+/// state row lower (NRB), input row upper (NRI), input row lower (NRI); the slacks'
+/// nonnegativity is handled in the dual (see `qp_solve`).
+const NCON: usize = 2 * NV + 2 * NRB + 2 * NRI;
+/// The constraint ids before the input-constraint rows (all of them when none is on).
+const NCON_SB: usize = 2 * NV + 2 * NRB;
+/// Largest linearly independent working set: the number of QP variables (the
+/// input-constraint rows are hard: their normals lie in the NV-space of du).
 const NACT: usize = NV + NRB;
 /// Packed unit lower triangle of the working set's Gram matrix.
 const NLDL: usize = NACT * (NACT + 1) / 2;
@@ -884,6 +916,26 @@ pub struct OcpData {
     pub soft_l2: [f64; NSB],
     /// State bounds hold for `k = first_bounded_stage ..= N`.
     pub first_bounded_stage: usize,
+    /// Lower bounds of the input constraints `D_j u_k + e_j` (`INPUT_CONSTRAINT_NAMES`);
+    /// a row whose two bounds are infinite is off.
+    pub ic_lb: [f64; NIC],
+    /// Upper bounds of the input constraints.
+    pub ic_ub: [f64; NIC],
+}
+
+/// General linear input constraints `lower_j <= rows[j] . u + offset[j] <= upper_j`
+/// (generated `input_constraints(params)`; the solver takes `rows` and `offset`
+/// from it and the bounds from `OcpData::ic_lb`, `ic_ub`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputConstraints {
+    /// The constant rows D (NIC x NU).
+    pub rows: [[f64; NU]; NIC],
+    /// The offsets e.
+    pub offset: [f64; NIC],
+    /// The declared lower bounds.
+    pub lower: [f64; NIC],
+    /// The declared upper bounds.
+    pub upper: [f64; NIC],
 }
 
 /// Solve mode.
@@ -1029,24 +1081,26 @@ pub struct CondensedQp<'a> {
     pub du_lb: &'a [f64; NV],
     /// Upper bounds of the increments.
     pub du_ub: &'a [f64; NV],
-    /// State-bound rows (row `k * NSB + i`).
-    pub rows: &'a [[f64; NV]; NRB],
-    /// Row lower bounds (`x_lb - xbar`).
-    pub row_lb: &'a [f64; NRB],
-    /// Row upper bounds (`x_ub - xbar`).
-    pub row_ub: &'a [f64; NRB],
-    /// Whether a row belongs to the problem (stage >= first_bounded_stage).
-    pub row_enabled: &'a [bool; NRB],
+    /// State-bound rows (row `k * NSB + i`), then the input-constraint rows
+    /// (row `NRB + k * NIC + j`: D_j in the columns of u_k).
+    pub rows: &'a [[f64; NV]; NR],
+    /// Row lower bounds (`x_lb - xbar`; `ic_lb - D u_k - e`).
+    pub row_lb: &'a [f64; NR],
+    /// Row upper bounds (`x_ub - xbar`; `ic_ub - D u_k - e`).
+    pub row_ub: &'a [f64; NR],
+    /// Whether a row belongs to the problem (stage >= first_bounded_stage; input
+    /// rows: a finite bound).
+    pub row_enabled: &'a [bool; NR],
     /// Whether a row has a slack.
-    pub row_soft: &'a [bool; NRB],
+    pub row_soft: &'a [bool; NR],
     /// Linear slack penalty c1 per row.
-    pub slack_l1: &'a [f64; NRB],
+    pub slack_l1: &'a [f64; NR],
     /// Quadratic slack penalty c2 per row (Hessian 2 c2).
-    pub slack_l2: &'a [f64; NRB],
+    pub slack_l2: &'a [f64; NR],
     /// Solution of the last QP: increments.
     pub du: &'a [f64; NV],
     /// Solution of the last QP: slacks (0 for hard rows).
-    pub slack: &'a [f64; NRB],
+    pub slack: &'a [f64; NR],
     /// Objective of the last QP at its solution.
     pub objective: f64,
 }
@@ -1065,7 +1119,8 @@ enum QpStatus {
 enum Kind {
     /// du_v <= ub_v - u_v (sigma = +1) or -du_v <= u_v - lb_v (sigma = -1).
     Box,
-    /// c_r du - s_r <= ub - xbar (sigma = +1) or -c_r du - s_r <= xbar - lb (sigma = -1).
+    /// c_r du - s_r <= ub - xbar (sigma = +1) or -c_r du - s_r <= xbar - lb (sigma = -1);
+    /// input-constraint rows (r >= NRB) alike, with D_j in u_k's columns, never soft.
     Row,
 }
 
@@ -1087,8 +1142,40 @@ fn con_info(id: usize) -> (Kind, usize, f64) {
         (Kind::Box, id - NV, -1.0)
     } else if id < 2 * NV + NRB {
         (Kind::Row, id - 2 * NV, 1.0)
-    } else {
+    } else if id < NCON_SB {
         (Kind::Row, id - 2 * NV - NRB, -1.0)
+    } else if id < NCON_SB + NRI {
+        (Kind::Row, NRB + id - NCON_SB, 1.0)
+    } else {
+        (Kind::Row, NRB + id - NCON_SB - NRI, -1.0)
+    }
+}
+
+/// The id of the other side of a row constraint (upper <-> lower).
+#[inline]
+#[allow(clippy::absurd_extreme_comparisons)]
+fn other_side(id: usize) -> usize {
+    if id < 2 * NV + NRB {
+        id + NRB
+    } else if id < NCON_SB {
+        id - NRB
+    } else if id < NCON_SB + NRI {
+        id + NRI
+    } else {
+        id - NRI
+    }
+}
+
+/// The columns `[start, end)` where row r can be nonzero: a state-bound row of
+/// stage k depends on u_0 .. u_{k-1}, an input-constraint row of stage k on u_k.
+#[inline]
+#[allow(clippy::absurd_extreme_comparisons)]
+fn row_cols(r: usize) -> (usize, usize) {
+    if r < NRB {
+        (0, (r / NSB.max(1)) * NU)
+    } else {
+        let k = (r - NRB) / NIC.max(1);
+        (k * NU, (k + 1) * NU)
     }
 }
 
@@ -1337,7 +1424,8 @@ fn violation(x: f64, lb: f64, ub: f64) -> f64 {
 }
 
 /// Objective parts along a trajectory: (J, soft penalty sum c1 v+ + c2 v+^2,
-/// hard violation sum v+, largest hard violation).
+/// hard violation sum v+, largest hard violation); `ic`: the input constraints
+/// when one is on (their violations count as hard).
 #[allow(
     clippy::needless_range_loop,
     clippy::reversed_empty_ranges,
@@ -1352,6 +1440,7 @@ fn trajectory_cost(
     xs: &[[f64; NX]; N + 1],
     us: &[[f64; NU]; N],
     reference: &[[f64; NY]; N + 1],
+    ic: Option<&InputConstraints>,
 ) -> (f64, f64, f64, f64) {
     let mut j = 0.0;
     for k in 0..=N {
@@ -1376,6 +1465,17 @@ fn trajectory_cost(
             if d.soft[i] {
                 soft += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
             } else {
+                hard += v;
+                hard_max = fmax(hard_max, v);
+            }
+        }
+    }
+    if let Some(ic) = ic {
+        // v+ of ic_lb <= D u_k + e <= ic_ub (infinite bounds give 0).
+        for k in 0..N {
+            for jc in 0..NIC {
+                let c = dot(&ic.rows[jc], &us[k]) + ic.offset[jc];
+                let v = violation(c, d.ic_lb[jc], d.ic_ub[jc]);
                 hard += v;
                 hard_max = fmax(hard_max, v);
             }
@@ -1406,7 +1506,13 @@ pub struct Solver {
     jb: [[[f64; NU]; NX]; N],
     gy: [[f64; NV]; NOUT],
     sx: [[[f64; NV]; NX]; 2],
-    cb: [[f64; NV]; NRB],
+    cb: [[f64; NV]; NR],
+    // --- input constraints: rows D, offsets e (from `params`); whether one is on,
+    //     and which rows ---
+    ic: InputConstraints,
+    ic_on: bool,
+    ic_row_on: [bool; NIC],
+    lam_ic: [[f64; NIC]; N],
     // --- constant-A fast path (`ACF`): tables M_ab, the A they were built from ---
     amat: [[[f64; NX]; NX]; NAM],
     a_ref: [[f64; NX]; NX],
@@ -1428,22 +1534,22 @@ pub struct Solver {
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
     rinv: [[f64; NV]; NV],
     rinv_ok: [bool; NV],
-    mrow: [[f64; NV]; NRB],
-    mrow_ok: [bool; NRB],
+    mrow: [[f64; NV]; NR],
+    mrow_ok: [bool; NR],
     // --- QP data ---
     du_lb: [f64; NV],
     du_ub: [f64; NV],
-    row_lb: [f64; NRB],
-    row_ub: [f64; NRB],
-    row_on: [bool; NRB],
-    row_soft: [bool; NRB],
-    c1r: [f64; NRB],
-    c2r: [f64; NRB],
+    row_lb: [f64; NR],
+    row_ub: [f64; NR],
+    row_on: [bool; NR],
+    row_soft: [bool; NR],
+    c1r: [f64; NR],
+    c2r: [f64; NR],
     zu_unc: [f64; NV],
     dz: [f64; NV],
-    ds: [f64; NRB],
+    ds: [f64; NR],
     lam_con: [f64; NCON],
-    lam_slack: [f64; NRB],
+    lam_slack: [f64; NR],
     qp_obj: f64,
     qp_quad: f64,
     // --- working set and LDL' of its Gram matrix ---
@@ -1498,7 +1604,11 @@ impl Solver {
             jb: [[[0.0; NU]; NX]; N],
             gy: [[0.0; NV]; NOUT],
             sx: [[[0.0; NV]; NX]; 2],
-            cb: [[0.0; NV]; NRB],
+            cb: [[0.0; NV]; NR],
+            ic: input_constraints(&params),
+            ic_on: false,
+            ic_row_on: [false; NIC],
+            lam_ic: [[0.0; NIC]; N],
             amat: [[[0.0; NX]; NX]; NAM],
             a_ref: [[0.0; NX]; NX],
             acf_ready: false,
@@ -1518,21 +1628,21 @@ impl Solver {
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
             rinv_ok: [false; NV],
-            mrow: [[0.0; NV]; NRB],
-            mrow_ok: [false; NRB],
+            mrow: [[0.0; NV]; NR],
+            mrow_ok: [false; NR],
             du_lb: [0.0; NV],
             du_ub: [0.0; NV],
-            row_lb: [0.0; NRB],
-            row_ub: [0.0; NRB],
-            row_on: [false; NRB],
-            row_soft: [false; NRB],
-            c1r: [0.0; NRB],
-            c2r: [0.0; NRB],
+            row_lb: [0.0; NR],
+            row_ub: [0.0; NR],
+            row_on: [false; NR],
+            row_soft: [false; NR],
+            c1r: [0.0; NR],
+            c2r: [0.0; NR],
             zu_unc: [0.0; NV],
             dz: [0.0; NV],
-            ds: [0.0; NRB],
+            ds: [0.0; NR],
             lam_con: [0.0; NCON],
-            lam_slack: [0.0; NRB],
+            lam_slack: [0.0; NR],
             qp_obj: 0.0,
             qp_quad: 0.0,
             w_id: [0; NACT],
@@ -1548,8 +1658,41 @@ impl Solver {
             work_a: [0.0; NACT],
             work_p: [0.0; NACT],
         };
+        s.write_input_rows();
         s.prepare_constant();
         s
+    }
+
+    /// The input-constraint rows of the condensed QP are constant: row
+    /// `NRB + k * NIC + j` is D_j in the columns of u_k (zero elsewhere).
+    fn write_input_rows(&mut self) {
+        for k in 0..N {
+            for j in 0..NIC {
+                let row = &mut self.cb[NRB + k * NIC + j];
+                row[k * NU..(k + 1) * NU].copy_from_slice(&self.ic.rows[j]);
+            }
+        }
+    }
+
+    /// Which input-constraint rows are on (a finite bound) from the data; the
+    /// rows of stages that are off leave the QP.
+    fn refresh_input_rows(&mut self) {
+        let was_on = self.ic_on;
+        self.ic_on = false;
+        for j in 0..NIC {
+            let on = self.data.ic_lb[j] > f64::NEG_INFINITY || self.data.ic_ub[j] < f64::INFINITY;
+            self.ic_row_on[j] = on;
+            self.ic_on |= on;
+        }
+        if was_on && !self.ic_on {
+            for r in NRB..NR {
+                self.row_on[r] = false;
+            }
+            for l in self.lam_con[NCON_SB..].iter_mut() {
+                *l = 0.0;
+            }
+            self.lam_ic = [[0.0; NIC]; N];
+        }
     }
 
     /// For a linear model (A_CONSTANT && B_CONSTANT) the sensitivities, the
@@ -1627,6 +1770,17 @@ impl Solver {
         &self.lam_x
     }
 
+    /// Signed multipliers of the input constraints per stage (positive: upper
+    /// bound active, negative: lower).
+    pub fn input_constraint_multipliers(&self) -> &[[f64; NIC]; N] {
+        &self.lam_ic
+    }
+
+    /// The input constraints' rows, offsets and declared bounds (from `params`).
+    pub fn input_constraints(&self) -> &InputConstraints {
+        &self.ic
+    }
+
     /// Initial guess of the inputs for the next solve (replaces the warm start once).
     pub fn set_initial_guess(&mut self, u: &[[f64; NU]; N]) {
         self.guess = *u;
@@ -1690,6 +1844,8 @@ impl Solver {
             && not_nan(&d.x_ub)
             && fin(&d.soft_l1)
             && fin(&d.soft_l2)
+            && not_nan(&d.ic_lb)
+            && not_nan(&d.ic_ub)
     }
 
     /// Shift the previous solution by one stage (last input repeated) and the
@@ -1719,9 +1875,17 @@ impl Solver {
                         None
                     }
                 }
-                Kind::Row => {
+                Kind::Row if idx < NRB => {
                     if NSB > 0 && idx >= NSB && idx / NSB > first {
                         Some(id - NSB)
+                    } else {
+                        None
+                    }
+                }
+                // Input-constraint row of stage k >= 1: the same row of stage k - 1.
+                Kind::Row => {
+                    if idx >= NRB + NIC {
+                        Some(id - NIC)
                     } else {
                         None
                     }
@@ -1764,6 +1928,19 @@ impl Solver {
         for i in 0..NSB {
             if self.data.x_lb[i] > self.data.x_ub[i] {
                 return SolveReport::failed(Status::Infeasible);
+            }
+        }
+        self.refresh_input_rows();
+        for j in 0..NIC {
+            if self.data.ic_lb[j] > self.data.ic_ub[j] {
+                return SolveReport::failed(Status::Infeasible);
+            }
+            let fin =
+                self.ic.rows[j].iter().all(|v| v.is_finite()) && self.ic.offset[j].is_finite();
+            if self.ic_row_on[j] && !fin {
+                self.has_solution = false;
+                self.clear_working_set();
+                return SolveReport::failed(Status::NumericalFailure);
             }
         }
         if A_CONSTANT && B_CONSTANT && !self.lin_ready {
@@ -1904,7 +2081,8 @@ impl Solver {
 
     /// Cost, slacks and signed multipliers of the current iterate.
     fn finish_report(&mut self, status: Status, reference: &[[f64; NY]; N + 1]) -> SolveReport {
-        let (j, soft, _, hard_max) = trajectory_cost(&self.data, &self.x, &self.u, reference);
+        let ic = self.ic_on.then_some(&self.ic);
+        let (j, soft, _, hard_max) = trajectory_cost(&self.data, &self.x, &self.u, reference, ic);
         let first = self.data.first_bounded_stage;
         for k in 0..=N {
             for i in 0..NSB {
@@ -1927,6 +2105,14 @@ impl Solver {
                 self.lam_u[k][i] = self.lam_con[v] - self.lam_con[NV + v];
             }
         }
+        if self.ic_on {
+            for k in 0..N {
+                for j in 0..NIC {
+                    let q = k * NIC + j;
+                    self.lam_ic[k][j] = self.lam_con[NCON_SB + q] - self.lam_con[NCON_SB + NRI + q];
+                }
+            }
+        }
         SolveReport {
             status,
             sqp_iterations: 0,
@@ -1942,8 +2128,9 @@ impl Solver {
 
     /// KKT residuals of the NLP at the current iterate with the QP multipliers:
     ///   stationarity  || grad J(u) + sum_v (lbu_v - lbl_v) e_v + sum_r (lru_r - lrl_r) c_r ||_inf
+    ///                 (r over the state-bound and the input-constraint rows)
     ///                 and, per soft row, | c1 + 2 c2 s_r - lru_r - lrl_r - ls_r |,
-    ///   feasibility   input box and hard state-bound violations,
+    ///   feasibility   input box, hard state-bound and input-constraint violations,
     ///   complementarity  max lambda_i * slack_i(u)  (slack of each one-sided constraint).
     /// In RealTime mode the gradient and rows are those of the linearisation point.
     fn kkt_residuals(&self, _realtime: bool) -> (f64, f64, f64) {
@@ -1957,6 +2144,16 @@ impl Solver {
             let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
             if l != 0.0 {
                 axpy(l, &self.cb[r], &mut st);
+            }
+        }
+        if self.ic_on {
+            // + sum_{k, j} lambda_kj D_j in the columns of u_k.
+            for q in 0..NRI {
+                let l = self.lam_con[NCON_SB + q] - self.lam_con[NCON_SB + NRI + q];
+                if l != 0.0 {
+                    let (a, b) = row_cols(NRB + q);
+                    axpy(l, &self.cb[NRB + q][a..b], &mut st[a..b]);
+                }
             }
         }
         let mut stat: f64 = 0.0;
@@ -2007,6 +2204,27 @@ impl Solver {
                 }
             }
         }
+        if self.ic_on {
+            // ic_lb <= c = D u_k + e <= ic_ub, hard.
+            for k in 0..N {
+                for j in 0..NIC {
+                    if !self.ic_row_on[j] {
+                        continue;
+                    }
+                    let q = k * NIC + j;
+                    let c = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    prim = fmax(prim, violation(c, d.ic_lb[j], d.ic_ub[j]));
+                    let lru = self.lam_con[NCON_SB + q];
+                    if lru != 0.0 {
+                        comp = fmax(comp, fabs(lru * (d.ic_ub[j] - c)));
+                    }
+                    let lrl = self.lam_con[NCON_SB + NRI + q];
+                    if lrl != 0.0 {
+                        comp = fmax(comp, fabs(lrl * (c - d.ic_lb[j])));
+                    }
+                }
+            }
+        }
         (stat, prim, comp)
     }
 
@@ -2036,6 +2254,11 @@ impl Solver {
                 }
             }
         }
+        if self.ic_on {
+            for l in &self.lam_con[NCON_SB..] {
+                lmax = fmax(lmax, *l);
+            }
+        }
         *mu = fmax(*mu, 2.0 * lmax);
         // Model decrease: g' du + 1/2 du' H du of the QP just solved.
         let lin = self.qp_quad;
@@ -2057,8 +2280,25 @@ impl Solver {
                 }
             }
         }
+        if self.ic_on {
+            // Hard input-constraint rows: linear, so the linearised violation
+            // at du is the exact one, c(u_k + du_k) = D (u_k + du_k) + e.
+            for k in 0..N {
+                for j in 0..NIC {
+                    if !self.ic_row_on[j] {
+                        continue;
+                    }
+                    let c0 = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    let c1 = c0 + dot(&self.ic.rows[j], &self.dz[k * NU..(k + 1) * NU]);
+                    pen0 += *mu * violation(c0, d.ic_lb[j], d.ic_ub[j]);
+                    pen1 += *mu * violation(c1, d.ic_lb[j], d.ic_ub[j]);
+                }
+            }
+        }
         let pred = -lin + pen0 - pen1;
-        let (j0, s0, h0, _) = trajectory_cost(&d, &self.x, &self.u, reference);
+        let ic_rows = self.ic;
+        let ic = self.ic_on.then_some(&ic_rows);
+        let (j0, s0, h0, _) = trajectory_cost(&d, &self.x, &self.u, reference, ic);
         let phi0 = j0 + s0 + *mu * h0;
         // Near a solution the decrease is at round-off level: take the full step.
         if pred.is_nan() || pred <= 1e-12 * (1.0 + fabs(phi0)) {
@@ -2094,7 +2334,7 @@ impl Solver {
                 rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
             };
             if ok {
-                let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference);
+                let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
                 let phi1 = j1 + s1 + *mu * h1;
                 if phi1 <= phi0 - 1e-4 * alpha * pred {
                     return alpha;
@@ -2214,7 +2454,7 @@ impl Solver {
                 }
                 self.acf_lin = true;
                 self.factor_stale = true;
-                self.mrow_ok = [false; NRB];
+                self.mrow_ok = [false; NR];
                 self.gradient_adjoint(reference);
                 return self.grad.iter().all(|v| v.is_finite());
             }
@@ -2411,7 +2651,7 @@ impl Solver {
             }
         }
         self.factor_stale = true;
-        self.mrow_ok = [false; NRB];
+        self.mrow_ok = [false; NR];
     }
 
     /// Hessian (lower triangle, then mirrored)
@@ -2516,7 +2756,7 @@ impl Solver {
             }
         }
         self.rinv_ok = [false; NV];
-        self.mrow_ok = [false; NRB];
+        self.mrow_ok = [false; NR];
         if !self.exact_now || (A_CONSTANT && B_CONSTANT) {
             let _ = self.ldl_factor();
             return;
@@ -2633,7 +2873,8 @@ impl Solver {
     }
 
     /// QP bounds at the current iterate: du in [u_lb - u, u_ub - u]; rows
-    /// x_lb - xbar <= C du (+/- s) <= x_ub - xbar for k >= first_bounded_stage.
+    /// x_lb - xbar <= C du (+/- s) <= x_ub - xbar for k >= first_bounded_stage;
+    /// input-constraint rows when one is on.
     fn build_qp_bounds(&mut self) {
         for k in 0..N {
             for i in 0..NU {
@@ -2652,6 +2893,22 @@ impl Solver {
                 self.row_ub[r] = self.data.x_ub[i] - xv;
                 self.c1r[r] = self.data.soft_l1[i];
                 self.c2r[r] = fmax(self.data.soft_l2[i], SLACK_C2_MIN);
+            }
+        }
+        if self.ic_on {
+            // Input-constraint rows (hard): c_kj = D_j u_k + e_j,
+            //   ic_lb_j - c_kj <= D_j du_k <= ic_ub_j - c_kj.
+            for k in 0..N {
+                for j in 0..NIC {
+                    let r = NRB + k * NIC + j;
+                    let c = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    self.row_on[r] = self.ic_row_on[j];
+                    self.row_soft[r] = false;
+                    self.row_lb[r] = self.data.ic_lb[j] - c;
+                    self.row_ub[r] = self.data.ic_ub[j] - c;
+                    self.c1r[r] = 0.0;
+                    self.c2r[r] = SLACK_C2_MIN;
+                }
             }
         }
     }
@@ -2705,11 +2962,12 @@ impl Solver {
             }
             Kind::Row => {
                 if !self.mrow_ok[idx] {
-                    // c_r is zero beyond the inputs that precede its stage.
-                    let ncol = (idx / NSB.max(1)) * NU;
+                    // c_r is zero outside `row_cols` (before its stage's inputs for
+                    // a state row, outside u_k's for an input row).
+                    let (a, b) = row_cols(idx);
                     let mut y = [0.0; NV];
-                    y[..ncol].copy_from_slice(&self.cb[idx][..ncol]);
-                    ut_solve(&self.fac, &mut y, 0);
+                    y[a..b].copy_from_slice(&self.cb[idx][a..b]);
+                    ut_solve(&self.fac, &mut y, a);
                     self.mrow[idx] = y;
                     self.mrow_ok[idx] = true;
                 }
@@ -2730,7 +2988,11 @@ impl Solver {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
                 dotw(&self.rinv[bi][bi..], &self.mrow[ri][bi..], &self.dinv[bi..])
             }
-            (Kind::Row, Kind::Row) => dotw(&self.mrow[ia], &self.mrow[ib], &self.dinv),
+            (Kind::Row, Kind::Row) => {
+                // y = U^{-T} c is zero before the first column of c.
+                let st = row_cols(ia).0.max(row_cols(ib).0);
+                dotw(&self.mrow[ia][st..], &self.mrow[ib][st..], &self.dinv[st..])
+            }
         };
         g * sa * sb
     }
@@ -2747,7 +3009,18 @@ impl Solver {
     }
 
     /// Slack b_i - n_i' du (+ s_r for soft rows) of constraint `id`.
-    fn con_slack(&self, id: usize, du: &[f64; NV], s: &[f64; NRB]) -> f64 {
+    fn con_slack(&self, id: usize, du: &[f64; NV], s: &[f64; NR]) -> f64 {
+        let (kind, idx, _) = con_info(id);
+        let sr = if kind == Kind::Row && self.row_soft[idx] {
+            s[idx]
+        } else {
+            0.0
+        };
+        self.con_slack_with(id, du, sr)
+    }
+
+    /// Slack b_i - n_i' du (+ `sr` for a soft row) of constraint `id`.
+    fn con_slack_with(&self, id: usize, du: &[f64; NV], sr: f64) -> f64 {
         let (kind, idx, sigma) = con_info(id);
         match kind {
             Kind::Box => {
@@ -2758,13 +3031,12 @@ impl Solver {
                 }
             }
             Kind::Row => {
-                let ncol = (idx / NSB.max(1)) * NU;
-                let cz = dot(&self.cb[idx][..ncol], &du[..ncol]);
-                let s = if self.row_soft[idx] { s[idx] } else { 0.0 };
+                let (a, b) = row_cols(idx);
+                let cz = dot(&self.cb[idx][a..b], &du[a..b]);
                 if sigma > 0.0 {
-                    self.row_ub[idx] - cz + s
+                    self.row_ub[idx] - cz + sr
                 } else {
-                    cz + s - self.row_lb[idx]
+                    cz + sr - self.row_lb[idx]
                 }
             }
         }
@@ -2772,7 +3044,7 @@ impl Solver {
 
     /// Least-distance right-hand side d = b - n' du_unc, minus c1 gamma^2 in soft mode.
     fn con_d(&self, id: usize, soft: bool) -> f64 {
-        let d = self.con_slack(id, &self.zu_unc, &[0.0; NRB]);
+        let d = self.con_slack_with(id, &self.zu_unc, 0.0);
         match self.soft_row(id) {
             Some(r) if soft => d - self.c1r[r] / (2.0 * self.c2r[r]),
             _ => d,
@@ -2807,7 +3079,14 @@ impl Solver {
                 &self.rinv[idx][idx..],
                 &self.dinv[idx..],
             ),
-            Kind::Row => dotw(&self.mrow[idx], &self.mrow[idx], &self.dinv),
+            Kind::Row => {
+                let st = row_cols(idx).0;
+                dotw(
+                    &self.mrow[idx][st..],
+                    &self.mrow[idx][st..],
+                    &self.dinv[st..],
+                )
+            }
         };
         let gu = gjj;
         if let (true, Some(r)) = (soft, self.soft_row(id)) {
@@ -2902,7 +3181,10 @@ impl Solver {
     /// s_r = gamma_r^2 (lambda_r - c1_r) of soft-mode rows into `ds`.
     fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
-        self.ds = [0.0; NRB];
+        // Only soft rows (state-bound rows) have slacks; the rest stay 0.
+        for v in self.ds[..NRB].iter_mut() {
+            *v = 0.0;
+        }
         let mut any = false;
         for p in 0..self.w_len {
             let lam = self.w_lam[p];
@@ -2924,8 +3206,9 @@ impl Solver {
                     axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
                 }
                 Kind::Row => {
+                    let st = row_cols(idx).0;
                     let row = &self.mrow[idx];
-                    axpy(-ls, row, &mut self.work_v);
+                    axpy(-ls, &row[st..], &mut self.work_v[st..]);
                 }
             }
         }
@@ -2954,8 +3237,7 @@ impl Solver {
             self.zu_unc[j] *= self.dinv[j];
         }
         u_solve(&self.fac, &mut self.zu_unc);
-        self.lam_con = [0.0; NCON];
-        self.lam_slack = [0.0; NRB];
+        self.clear_multipliers();
 
         // Hot start: refactor the previous working set with its modes; the dual
         // start lambda = 0 (hard mode) or c1 (soft mode, on its breakpoint) is
@@ -2975,9 +3257,9 @@ impl Solver {
             if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
                 continue;
             }
-            if let (Kind::Row, _, s) = con_info(id) {
+            if let (Kind::Row, _, _) = con_info(id) {
                 // Never both sides of one row.
-                let other = if s > 0.0 { id + NRB } else { id - NRB };
+                let other = other_side(id);
                 if other < NCON && self.in_w[other] {
                     continue;
                 }
@@ -3078,10 +3360,12 @@ impl Solver {
                     self.w_lam[p] = fmax(self.w_lst[p], 0.0);
                 }
                 self.primal_from_lambda();
-                // Most violated constraint outside W.
+                // Most violated constraint outside W (the input-constraint
+                // rows only when one is on: they are the ids from NCON_SB).
                 let mut best = usize::MAX;
                 let mut best_val = 0.0;
-                for id in 0..NCON {
+                let ncand = if self.ic_on { NCON } else { NCON_SB };
+                for id in 0..ncand {
                     if self.in_w[id] || !self.con_enabled(id) {
                         continue;
                     }
@@ -3090,9 +3374,9 @@ impl Solver {
                         return (QpStatus::Numerical, it);
                     }
                     if sl < -1e-11 && sl < best_val {
-                        let (kind, _, s) = con_info(id);
+                        let (kind, _, _) = con_info(id);
                         if kind == Kind::Row {
-                            let other = if s > 0.0 { id + NRB } else { id - NRB };
+                            let other = other_side(id);
                             if self.in_w[other] {
                                 continue;
                             }
@@ -3262,9 +3546,21 @@ impl Solver {
         }
     }
 
+    /// Zero the constraint and slack multipliers (the input-constraint part only
+    /// when one is on: it stays 0 otherwise, see `refresh_input_rows`).
+    fn clear_multipliers(&mut self) {
+        let n = if self.ic_on { NCON } else { NCON_SB };
+        for l in self.lam_con[..n].iter_mut() {
+            *l = 0.0;
+        }
+        for l in self.lam_slack[..NRB].iter_mut() {
+            *l = 0.0;
+        }
+    }
+
     /// Multipliers per constraint and the QP objective at (dz, ds).
     fn store_qp_solution(&mut self) {
-        self.lam_con = [0.0; NCON];
+        self.clear_multipliers();
         // Slack nonnegativity multipliers: c1 for rows outside W, c1 - lambda in
         // hard mode, 0 in soft mode.
         for r in 0..NRB {

@@ -10,6 +10,12 @@
 //! allocation (5) and the plant's clipping `w_i^2 in [0, w_max^2]` (the
 //! same arithmetic as [`crate::plant::Plant::rotor_speeds`]); at reset the
 //! command is the hover wrench, `wT = 0`.
+//!
+//! With `constraints.input_set = "per-rotor"` the model's four input
+//! constraints `0 <= w_i^2 <= w_max^2` (the inverse of (5), declared in
+//! `generated/models/cnmpc_f.ocp`) are on, with the bounds of the plant's
+//! [`crate::plant::PerRotorSet`]; the input box is then the literal box,
+//! the set's bounding box (see [`MpcSetup::per_rotor`]).
 
 use dnmpc_generated::cnmpc_f as g;
 
@@ -86,9 +92,25 @@ impl CnmpcF {
             tilt_max: setup.tilt_max,
             c1: setup.c1,
             c2: setup.c2,
+            b: setup.derived.b,
+            l: q.l,
+            d_m: setup.derived.d,
+            w2_max: setup.derived.w_max * setup.derived.w_max,
         };
         let hover = [setup.derived.hover_thrust, 0.0, 0.0, 0.0];
-        let agent = on_big_stack(move || CnmpcFAgent::new(params, &setup, hover));
+        let mut agent = on_big_stack(move || CnmpcFAgent::new(params, &setup, hover));
+        if let Some(set) = setup.per_rotor {
+            // The generated rows are the plant's inverse of (5).
+            debug_assert!(agent
+                .solver()
+                .input_constraints()
+                .rows
+                .iter()
+                .flatten()
+                .zip(set.rows.iter().flatten())
+                .all(|(a, b)| (a - b).abs() <= 1e-9 * b.abs().max(1.0)));
+            agent.set_input_constraint_bounds(set.lower, set.upper);
+        }
         Ok(CnmpcF {
             agent,
             setup,

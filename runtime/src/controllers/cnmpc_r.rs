@@ -2,6 +2,12 @@
 //! (state `x U y V z W phi P theta Q`; inputs `T, Mphi, Mtheta`; no yaw
 //! control, `Mpsi = 0`, assumption 7), cost (13) with Table 2's weights
 //! (our reading, `[cnmpc_r]`).
+//!
+//! With `constraints.input_set = "per-rotor"` the model's four input
+//! constraints `0 <= w_i^2 <= w_max^2` (the inverse of (5) at `Mpsi = 0`,
+//! declared in `generated/models/cnmpc_r.ocp`) are on, with the bounds of
+//! the plant's [`crate::plant::PerRotorSet`]; the input box is then the
+//! literal box, the set's bounding box (see [`MpcSetup::per_rotor`]).
 
 use dnmpc_generated::cnmpc_r as g;
 
@@ -17,6 +23,10 @@ mpc_agent!(
     CnmpcRAgent,
     cnmpc_r
 );
+
+/// Relative tightening of the fourth per-rotor row of CNMPC-R (see
+/// [`CnmpcR::new`]): `w4^2` in `[1e-6, 1 - 1e-6] w_max^2`.
+pub const APEX_TIGHTENING: f64 = 1e-6;
 
 /// The CNMPC-R controller (`--controller cnmpc-r`).
 pub struct CnmpcR {
@@ -61,9 +71,38 @@ impl CnmpcR {
             tilt_max: setup.tilt_max,
             c1: setup.c1,
             c2: setup.c2,
+            b: setup.derived.b,
+            l: q.l,
+            w2_max: setup.derived.w_max * setup.derived.w_max,
         };
         let hover = [setup.derived.hover_thrust, 0.0, 0.0];
-        let agent = on_big_stack(move || CnmpcRAgent::new(params, &setup, hover));
+        let mut agent = on_big_stack(move || CnmpcRAgent::new(params, &setup, hover));
+        if let Some(set) = setup.per_rotor {
+            // The generated rows are the plant's inverse of (5) without its
+            // Mpsi column (Mpsi = 0).
+            debug_assert!(agent
+                .solver()
+                .input_constraints()
+                .rows
+                .iter()
+                .zip(&set.rows)
+                .all(|(a, b)| a
+                    .iter()
+                    .zip(b)
+                    .all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs().max(1.0))));
+            // With Mpsi = 0 the four rows live in three inputs and are
+            // dependent (w1^2 + w3^2 = w2^2 + w4^2): at full (and zero) thrust
+            // all four are active at one point, a degenerate vertex on which
+            // the active-set QP cycles. Tightening the fourth row's bounds by
+            // APEX_TIGHTENING w_max^2 splits that vertex; the set only shrinks,
+            // so every rotor stays in [0, w_max].
+            let w2 = setup.derived.w_max * setup.derived.w_max;
+            let mut lower = set.lower;
+            let mut upper = set.upper;
+            lower[3] += APEX_TIGHTENING * w2;
+            upper[3] -= APEX_TIGHTENING * w2;
+            agent.set_input_constraint_bounds(lower, upper);
+        }
         Ok(CnmpcR {
             agent,
             setup,

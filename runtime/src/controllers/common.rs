@@ -8,6 +8,7 @@ use std::time::Duration;
 
 use crate::controller::SolveStatus;
 use crate::error::{Error, Result};
+use crate::plant::{Allocation, PerRotorSet};
 use crate::settings::{
     CostForm, Derived, Discretization, InputSetKind, Settings, SolverMode, TiltBound,
 };
@@ -15,6 +16,11 @@ use crate::settings::{
 /// Horizon `N` the generated solvers are compiled for (every model of
 /// `generated/models` declares `horizon: 40`, Table 4 / SPEC).
 pub const N: usize = 40;
+
+/// With the per-rotor input set, the solvers' input box is the set's bounding
+/// box widened by this fraction of its width on each side (see
+/// [`MpcSetup::per_rotor`]).
+pub const PER_ROTOR_BOX_MARGIN: f64 = 0.05;
 
 /// The options every MPC configuration reads, with SPEC's defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -41,12 +47,27 @@ pub struct MpcSetup {
     /// First stage of the state bounds; `None`: the model's generated
     /// `FIRST_BOUNDED_STAGE`.
     pub first_bounded_stage: Option<usize>,
+    /// `constraints.input_set = "per-rotor"`: the exact set
+    /// `0 <= w_i^2 <= w_max^2` on the wrench (the plant's inverse of (5)),
+    /// which the centralised configurations hold as input-constraint rows.
+    /// The solvers' input box is then widened to what the rows imply (the
+    /// literal box of `derived`, the set's bounding box) plus
+    /// [`PER_ROTOR_BOX_MARGIN`] of its width: the rows alone are the input
+    /// set, and the box can never be active. At exactly the bounding box it
+    /// would be active together with the rows at the set's corners (full
+    /// thrust: `T_max = b sum w_max^2` with every rotor at `w_max`), a
+    /// linearly dependent working set on which the active-set QP cycles.
+    /// A finite box still keeps the SQP's iterates (clamped into it)
+    /// bounded. The output is clamped to `derived`'s box, as always.
+    pub per_rotor: Option<PerRotorSet>,
 }
 
 impl MpcSetup {
     /// Reads the MPC options of `s`; rejects what the generated solvers do
-    /// not support (a horizon other than [`N`], the `per-rotor` input set,
-    /// the `rk4` discretisation) with a one-line error naming the field.
+    /// not support (a horizon other than [`N`], the `rk4` discretisation)
+    /// with a one-line error naming the field. The `per-rotor` input set is
+    /// read into [`MpcSetup::per_rotor`]; the configurations with decoupled
+    /// inputs reject it with [`MpcSetup::reject_per_rotor`].
     pub fn new(s: &Settings) -> Result<MpcSetup> {
         if s.mpc.horizon as usize != N {
             return Err(Error::invalid(
@@ -57,12 +78,6 @@ impl MpcSetup {
                 ),
             ));
         }
-        if s.constraints.input_set == InputSetKind::PerRotor {
-            return Err(Error::invalid(
-                "constraints.input_set",
-                "got \"per-rotor\"; allowed for the MPC controllers: \"rotor-feasible\" or \"literal\" (the per-rotor set is a general linear input constraint, which the generated solvers do not support yet)",
-            ));
-        }
         if s.mpc.discretization == Discretization::Rk4 {
             return Err(Error::invalid(
                 "mpc.discretization",
@@ -70,6 +85,9 @@ impl MpcSetup {
             ));
         }
         let derived = s.derived();
+        let per_rotor = (s.constraints.input_set == InputSetKind::PerRotor).then(|| {
+            Allocation::new(derived.b, derived.d, s.quadrotor.l).per_rotor_constraints(derived.w_max)
+        });
         Ok(MpcSetup {
             ts: s.mpc.ts,
             real_time: s.mpc.solver_mode == SolverMode::RealTime,
@@ -86,22 +104,47 @@ impl MpcSetup {
                 0 => None,
                 k => Some(k as usize),
             },
+            per_rotor,
         })
     }
 
-    /// Thrust bounds `[T_min, T_max]` (N).
+    /// The one-line error of a configuration whose agents have decoupled
+    /// inputs (DNMPC, MPC-PID) for `constraints.input_set = "per-rotor"`:
+    /// every rotor speed mixes all four inputs, so no agent can hold it.
+    pub fn reject_per_rotor(s: &Settings, controller: &str) -> Result<()> {
+        if s.constraints.input_set == InputSetKind::PerRotor {
+            return Err(Error::invalid(
+                "constraints.input_set",
+                format!("got \"per-rotor\"; allowed for {controller}: \"rotor-feasible\" or \"literal\" (the per-rotor set couples all four inputs, which {controller}'s decoupled agents cannot hold; cnmpc-f and cnmpc-r can)"),
+            ));
+        }
+        Ok(())
+    }
+
+    /// Relative widening of the solvers' input box (see [`Self::per_rotor`]).
+    fn box_margin(&self) -> f64 {
+        if self.per_rotor.is_some() {
+            PER_ROTOR_BOX_MARGIN
+        } else {
+            0.0
+        }
+    }
+
+    /// Thrust bounds `[T_min, T_max]` (N) of the solvers' input box.
     pub fn thrust_bounds(&self) -> (f64, f64) {
-        (self.derived.input_min[0], self.derived.input_max[0])
+        let (lo, hi) = (self.derived.input_min[0], self.derived.input_max[0]);
+        let w = self.box_margin() * (hi - lo);
+        (lo - w, hi + w)
     }
 
-    /// Bound of `|Mphi|` and `|Mtheta|` (N m).
+    /// Bound of `|Mphi|` and `|Mtheta|` (N m) of the solvers' input box.
     pub fn moment_max(&self) -> f64 {
-        self.derived.input_max[1]
+        self.derived.input_max[1] * (1.0 + 2.0 * self.box_margin())
     }
 
-    /// Bound of `|Mpsi|` (N m).
+    /// Bound of `|Mpsi|` (N m) of the solvers' input box.
     pub fn yaw_moment_max(&self) -> f64 {
-        self.derived.input_max[3]
+        self.derived.input_max[3] * (1.0 + 2.0 * self.box_margin())
     }
 }
 
@@ -218,6 +261,25 @@ macro_rules! mpc_agent {
                     hover,
                     real_time: setup.real_time,
                 })
+            }
+
+            /// Turns the generated input constraints on with the bounds
+            /// `lower <= D u_k + e <= upper` (`INPUT_CONSTRAINT_NAMES` order;
+            /// infinite bounds turn a row off).
+            pub fn set_input_constraint_bounds(
+                &mut self,
+                lower: [f64; dnmpc_generated::$m::NIC],
+                upper: [f64; dnmpc_generated::$m::NIC],
+            ) {
+                let mut data = *self.solver.data();
+                data.ic_lb = lower;
+                data.ic_ub = upper;
+                self.solver.set_data(data);
+            }
+
+            /// The generated solver (its data, rows and multipliers).
+            pub fn solver(&self) -> &dnmpc_generated::$m::Solver {
+                &self.solver
             }
 
             /// Forgets the warm start and the plans.

@@ -188,6 +188,7 @@ impl Dnmpc {
     /// DNMPC configured from `[dnmpc]`, `[mpc]`, `[constraints]` and the
     /// quadrotor's parameters.
     pub fn new(s: &Settings) -> Result<Dnmpc> {
+        MpcSetup::reject_per_rotor(s, "dnmpc")?;
         let setup = MpcSetup::new(s)?;
         let q = &s.quadrotor;
         let d = &s.dnmpc;

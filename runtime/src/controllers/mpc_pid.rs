@@ -40,6 +40,7 @@ impl MpcPid {
     /// MPC-PID configured from `[mpc_pid]`, `[attitude_pid]`, `[mpc]`,
     /// `[constraints]` and the quadrotor's parameters.
     pub fn new(s: &Settings) -> Result<MpcPid> {
+        MpcSetup::reject_per_rotor(s, "mpc-pid")?;
         let setup = MpcSetup::new(s)?;
         let period = s.attitude_pid.period;
         let ratio = setup.ts / period;

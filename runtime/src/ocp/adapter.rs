@@ -68,6 +68,11 @@ pub struct Data {
     pub soft_l2: Vec<f64>,
     /// First stage of the state bounds.
     pub first_bounded_stage: usize,
+    /// Lower bounds of the general linear input constraints (one per declared
+    /// constraint; both bounds infinite: the row is off).
+    pub ic_lb: Vec<f64>,
+    /// Upper bounds of the input constraints.
+    pub ic_ub: Vec<f64>,
 }
 
 /// Outcome of a solve, model-independent.
@@ -221,12 +226,14 @@ macro_rules! generated_solver {
                     soft_l1: d.soft_l1.to_vec(),
                     soft_l2: d.soft_l2.to_vec(),
                     first_bounded_stage: d.first_bounded_stage,
+                    ic_lb: d.ic_lb.to_vec(),
+                    ic_ub: d.ic_ub.to_vec(),
                 }
             }
 
             fn set_data(&mut self, data: &Data) -> Result<(), String> {
                 let mut d = *self.solver.data();
-                let fields: [(&str, &mut [f64], &[f64]); 10] = [
+                let fields: [(&str, &mut [f64], &[f64]); 12] = [
                     ("q", &mut d.q, &data.q),
                     ("p_term", &mut d.p_term, &data.p_term),
                     ("r", &mut d.r, &data.r),
@@ -237,6 +244,8 @@ macro_rules! generated_solver {
                     ("x_ub", &mut d.x_ub, &data.x_ub),
                     ("soft_l1", &mut d.soft_l1, &data.soft_l1),
                     ("soft_l2", &mut d.soft_l2, &data.soft_l2),
+                    ("ic_lb", &mut d.ic_lb, &data.ic_lb),
+                    ("ic_ub", &mut d.ic_ub, &data.ic_ub),
                 ];
                 for (name, dst, src) in fields {
                     if !copy_into(dst, src) {

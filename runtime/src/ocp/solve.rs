@@ -271,6 +271,10 @@ fn build(file: &str, f: &OcpFile) -> Result<Box<dyn OcpSolver>, String> {
         soft_l1: vec![0.0; nsb],
         soft_l2: vec![0.0; nsb],
         first_bounded_stage: first_stage(&sb.stages).unwrap_or(1).clamp(1, info.n),
+        // The schema has no general input constraints: the generated defaults
+        // (off for the paper's models).
+        ic_lb: solver.data().ic_lb,
+        ic_ub: solver.data().ic_ub,
     };
     solver.set_data(&data).map_err(|e| model_error(file, e))?;
     solver.set_mode(Mode::Converged);

@@ -20,6 +20,7 @@ pub mod z_agent {
     pub const N: usize = 40;
     pub const NSP: usize = 0;
     pub const NSB: usize = 0;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
@@ -85,6 +86,16 @@ pub mod z_agent {
             soft_l1: [],
             soft_l2: [],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -101,6 +112,7 @@ pub mod x_agent {
     pub const N: usize = 40;
     pub const NSP: usize = 1;
     pub const NSB: usize = 0;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
@@ -166,6 +178,16 @@ pub mod x_agent {
             soft_l1: [],
             soft_l2: [],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -182,6 +204,7 @@ pub mod roll_agent {
     pub const N: usize = 40;
     pub const NSP: usize = 0;
     pub const NSB: usize = 1;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [0];
     pub const A_CONSTANT: bool = true;
@@ -245,6 +268,16 @@ pub mod roll_agent {
             soft_l1: [1e4],
             soft_l2: [1e4],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -262,6 +295,7 @@ pub mod nl2 {
     pub const N: usize = 20;
     pub const NSP: usize = 0;
     pub const NSB: usize = 1;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [1];
     pub const A_CONSTANT: bool = false;
@@ -331,6 +365,16 @@ pub mod nl2 {
             soft_l1: [100.0],
             soft_l2: [100.0],
             first_bounded_stage: 1,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -348,6 +392,7 @@ pub mod cnmpc_r {
     pub const N: usize = 40;
     pub const NSP: usize = 0;
     pub const NSB: usize = 2;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0, 2, 4];
     pub const BOUNDED_STATES: [usize; NSB] = [6, 8];
     pub const A_CONSTANT: bool = false;
@@ -466,6 +511,16 @@ pub mod cnmpc_r {
             soft_l1: [1e4; NSB],
             soft_l2: [1e4; NSB],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
