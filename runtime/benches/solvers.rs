@@ -37,6 +37,8 @@ fn spec(model: &str, name: &str) -> Option<f64> {
         "tilt_max" | "theta_max" | "phi_max" => 0.2618,
         "c1" | "c2" => 1e4,
         "T_ref" | "q_psi" | "p_psi" => 0.0,
+        // the rotor rows' constants (the rows are off by default)
+        "b" | "l" | "d_m" | "w2_max" => 1.0,
         _ => match (model, name) {
             ("Z", "q_z" | "p_z") | ("MPC-PID", "q_x" | "q_y" | "q_z" | "p_x" | "p_y" | "p_z") => {
                 10.0

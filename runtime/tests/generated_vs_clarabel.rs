@@ -24,6 +24,8 @@ fn spec(name: &str) -> Option<f64> {
         "tilt_max" | "theta_max" | "phi_max" => 0.2618,
         "c1" | "c2" => 1e4,
         "T_ref" => 0.0,
+        // the rotor rows' constants (the rows are off by default)
+        "b" | "l" | "d_m" | "w2_max" => 1.0,
         n if n.starts_with("q_") || n.starts_with("p_") => 10.0,
         n if n.starts_with("r_") => 0.5,
         _ => return None,
@@ -101,5 +103,113 @@ fn generated_qps_match_clarabel() {
             })
             .expect("thread");
         assert_eq!(handle.join().expect("no panic"), 4);
+    }
+}
+
+/// CNMPC-R and CNMPC-F with their per-rotor input constraints on
+/// (`0 <= w_i^2 <= w_max^2`, the literal box widened around them): the
+/// condensed QP, rotor rows included, has Clarabel's optimum, and some
+/// rotor rows are active at it.
+#[test]
+fn per_rotor_qps_match_clarabel() {
+    let d = dnmpc_runtime::settings::Settings::default().derived();
+    let l = dnmpc_runtime::settings::Settings::default().quadrotor.l;
+    let w2 = d.w_max * d.w_max;
+    let mut rng = Rng(7);
+    for model in ["CNMPC-R", "CNMPC-F"] {
+        let seeds: Vec<f64> = (0..400).map(|_| rng.next()).collect();
+        let handle = std::thread::Builder::new()
+            .stack_size(64 << 20)
+            .spawn(move || {
+                let lookup = move |name: &str| -> Option<f64> {
+                    Some(match name {
+                        "b" => d.b,
+                        "l" => l,
+                        "d_m" => d.d,
+                        "w2_max" => w2,
+                        "T_min" => -0.5,
+                        "T_max" => 13.5,
+                        "M_max" => 0.8,
+                        "Mpsi_max" => 0.45,
+                        other => return spec(other),
+                    })
+                };
+                let mut solver = adapter::by_name(model, &lookup).expect("solver");
+                let mut data = solver.data();
+                assert_eq!(data.ic_lb.len(), 4, "{model}: four rotor rows");
+                assert!(
+                    data.ic_lb.iter().chain(&data.ic_ub).all(|v| v.is_infinite()),
+                    "{model}: the rotor rows are off by default"
+                );
+                data.ic_lb = vec![0.0; 4];
+                data.ic_ub = vec![w2; 4];
+                if model == "CNMPC-R" {
+                    // CNMPC-R's rows are dependent (Mpsi = 0): split the
+                    // degenerate vertices as the controller does.
+                    data.ic_lb[3] += 1e-6 * w2;
+                    data.ic_ub[3] -= 1e-6 * w2;
+                }
+                solver.set_data(&data).expect("data");
+                solver.set_mode(Mode::RealTime);
+                let info = solver.info();
+                let nrb = info.nsb * (info.n + 1);
+                let mut s = seeds.into_iter().cycle();
+                let mut active_total = 0;
+                for _ in 0..4 {
+                    solver.reset();
+                    let x0: Vec<f64> = (0..info.nx)
+                        .map(|i| {
+                            let v = s.next().unwrap();
+                            match info.states[i] {
+                                "phi" | "theta" => 0.2 * v,
+                                "P" | "Q" | "R" => 0.5 * v,
+                                _ => 3.0 * v,
+                            }
+                        })
+                        .collect();
+                    let reference: Vec<f64> = (0..(info.n + 1) * info.ny)
+                        .map(|_| 4.0 * s.next().unwrap())
+                        .collect();
+                    let stage = vec![6.0; info.n * info.nsp];
+                    let report = solver.solve(&x0, &reference, &stage);
+                    let (qp, du, objective) = solver.condensed_qp();
+                    assert_eq!(qp.rows.len(), nrb + 4 * info.n, "{model}: rotor rows in the QP");
+                    let cl = ClarabelQp::new(&qp).solve();
+                    assert!(cl.solved, "{model}: Clarabel did not solve the QP");
+                    let rel = (objective - cl.objective).abs() / cl.objective.abs().max(1.0);
+                    assert!(
+                        rel <= 1e-9,
+                        "{model}: QP objective {objective} vs Clarabel {} ({report:?})",
+                        cl.objective
+                    );
+                    let scale = du.iter().fold(1.0f64, |m, v| m.max(v.abs()));
+                    let dmax = du
+                        .iter()
+                        .zip(&cl.du)
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                    assert!(dmax <= 1e-3 * scale, "{model}: |du - du_clarabel| = {dmax}");
+                    // Rotor rows at a bound (w_i^2 in units of w_max^2), and none violated.
+                    let mut active = 0;
+                    for r in nrb..qp.rows.len() {
+                        let v: f64 = qp.rows[r].iter().zip(&du).map(|(a, b)| a * b).sum();
+                        assert!(qp.row_enabled[r]);
+                        assert!(
+                            v >= qp.row_lb[r] - 1e-9 * w2 && v <= qp.row_ub[r] + 1e-9 * w2,
+                            "{model}: rotor row {r} violated"
+                        );
+                        if (v - qp.row_lb[r]).abs() <= 1e-7 * w2
+                            || (v - qp.row_ub[r]).abs() <= 1e-7 * w2
+                        {
+                            active += 1;
+                        }
+                    }
+                    eprintln!("{model} per-rotor: rel. gap {rel:.1e}, |du - du_cl| {dmax:.1e}, {active} rotor rows active");
+                    active_total += active;
+                }
+                active_total
+            })
+            .expect("thread");
+        let active = handle.join().expect("no panic");
+        assert!(active > 0, "{model}: no rotor row active in any QP");
     }
 }

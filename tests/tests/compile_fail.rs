@@ -1,4 +1,5 @@
-//! Each DSL mistake is a compile error pointing at the offending span.
+//! Each DSL mistake is a compile error pointing at the offending span (among
+//! them input constraints that depend on a state or are not affine in the inputs).
 //! The expected messages live beside the cases in `tests/ui/*.stderr`
 //! (regenerate them with `TRYBUILD=overwrite cargo test -p dnmpc-tests --test compile_fail`).
 

@@ -1,0 +1,18 @@
+// An input constraint that is not affine in the inputs: `T * T`.
+dnmpc_codegen_macro::ocp! {
+    name: ZAgent,
+    states: [z, W],
+    inputs: [T],
+    params: [g, m, Az, ts, q_z, p_z, r_T, T_min, T_max],
+    dynamics: {
+        d(z)/dt = W;
+        d(W)/dt = -g + (T - Az * W) / m;
+    },
+    discretization: euler(ts),
+    horizon: 40,
+    outputs: [z],
+    cost: { q: [q_z], r: [r_T], p: [p_z] },
+    constraints: { power: [T_min, T_max] = T * T / m },
+}
+
+fn main() {}
