@@ -240,13 +240,16 @@ fn bad_options_get_a_one_line_error() {
         assert!(!err.contains('\n'), "{err}");
         assert!(err.contains(key) && err.contains(allowed), "{err}");
     };
-    for name in MPCS {
+    // the per-rotor set couples all four inputs: the decoupled agents refuse it
+    for name in ["dnmpc", "mpc-pid"] {
         expect(
             &["constraints.input_set=per-rotor"],
             name,
             "constraints.input_set",
             "rotor-feasible",
         );
+    }
+    for name in MPCS {
         expect(
             &["mpc.discretization=rk4"],
             name,
@@ -424,5 +427,57 @@ fn builds_and_flies_on_a_default_thread() {
         let run = simulate(&s, c.as_mut(), &sc);
         assert!(!run.metrics.health.diverged, "{name}");
         assert_eq!(run.trace.len() as f64, (0.3 / run.period).round(), "{name}");
+    }
+}
+
+/// The per-rotor input set on CNMPC-F and CNMPC-R: the wrench the solver
+/// plans maps into `0 <= w_i <= w_max` at every step, so the plant never
+/// clips a rotor, and the first 4 s of the step move towards the target
+/// without diverging. The rotor rows are active (a rotor at 0 or `w_max`,
+/// within 1e-3 w_max^2) in some steps.
+#[test]
+fn per_rotor_set_holds_every_rotor_without_clipping() {
+    for name in ["cnmpc-f", "cnmpc-r"] {
+        let run = fly(
+            name,
+            "step",
+            &[
+                "constraints.input_set=per-rotor",
+                "scenario.step.duration=4",
+            ],
+        );
+        let s = Settings::default()
+            .with("constraints.input_set", "per-rotor")
+            .expect("per-rotor");
+        let plant = Plant::new(&s);
+        let w_max = plant.derived.w_max;
+        let w2 = w_max * w_max;
+        let m = &run.metrics;
+        assert!(!m.health.diverged, "{name}");
+        assert_eq!(m.health.rotor_clipped_steps, 0, "{name}: clipped");
+        assert_eq!(run.trace.len() as f64, 4.0 / run.period);
+        let mut at_max = 0;
+        for r in &run.trace {
+            // before any clipping: the inverse of (5) of the commanded wrench
+            let sq = plant.allocation.squared_speeds(r.wrench);
+            for v in sq {
+                assert!(
+                    (-1e-9 * w2..=w2 * (1.0 + 1e-9)).contains(&v),
+                    "{name}: w_i^2 = {v} at t = {} (w_max^2 = {w2})",
+                    r.t
+                );
+            }
+            if sq.iter().any(|&v| v >= w2 * (1.0 - 1e-3) || v <= 1e-3 * w2) {
+                at_max += 1;
+            }
+            for w in r.rotor_speeds {
+                assert!((0.0..=w_max * (1.0 + 1e-9)).contains(&w), "{name}");
+            }
+        }
+        eprintln!("{name}: {at_max} steps with a rotor at a bound");
+        assert!(at_max > 0, "{name}: no rotor reached a bound");
+        let last = &run.trace[run.trace.len() - 1];
+        assert!(last.state[0] > 3.0, "{name}: x(4 s) = {}", last.state[0]);
+        assert!(last.state[2] > 3.0 && last.state[2] < 5.0, "{name}");
     }
 }
