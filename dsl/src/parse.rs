@@ -50,14 +50,34 @@ use syn::spanned::Spanned;
 use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
-    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, InputBound, InputConstraint,
-    Ocp, StateBound,
+    snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, InputBound, InputConstraint, Ocp,
+    StateBound,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
 const RESERVED: &[&str] = &[
-    "state", "input", "stage", "params", "jac_x", "jac_u", "math", "Params", "Solver", "OcpData",
-    "NX", "NU", "NY", "N", "NP", "NSP", "NSB", "d", "dt", "adjoint", "lag_hess", "NIC",
+    "state",
+    "input",
+    "stage",
+    "params",
+    "jac_x",
+    "jac_u",
+    "math",
+    "Params",
+    "Solver",
+    "OcpData",
+    "NX",
+    "NU",
+    "NY",
+    "N",
+    "NP",
+    "NSP",
+    "NSB",
+    "d",
+    "dt",
+    "adjoint",
+    "lag_hess",
+    "NIC",
     "InputConstraints",
 ];
 

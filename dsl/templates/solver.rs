@@ -2222,19 +2222,27 @@ impl Solver {
     }
 
     /// Slack b_i - n_i' du (+ s_r for soft rows) of constraint `id`.
+    #[inline]
     fn con_slack(&self, id: usize, du: &[f64; NV], s: &[f64; NR]) -> f64 {
-        let (kind, idx, _) = con_info(id);
+        let (kind, idx, sigma) = con_info(id);
         let sr = if kind == Kind::Row && self.row_soft[idx] {
             s[idx]
         } else {
             0.0
         };
-        self.con_slack_with(id, du, sr)
+        self.slack_of(kind, idx, sigma, du, sr)
     }
 
     /// Slack b_i - n_i' du (+ `sr` for a soft row) of constraint `id`.
+    #[inline]
     fn con_slack_with(&self, id: usize, du: &[f64; NV], sr: f64) -> f64 {
         let (kind, idx, sigma) = con_info(id);
+        self.slack_of(kind, idx, sigma, du, sr)
+    }
+
+    /// Slack of the decoded constraint (kind, idx, sigma), row slack `sr`.
+    #[inline]
+    fn slack_of(&self, kind: Kind, idx: usize, sigma: f64, du: &[f64; NV], sr: f64) -> f64 {
         match kind {
             Kind::Box => {
                 if sigma > 0.0 {

@@ -660,7 +660,7 @@ pub const FIELD_DOCS: &[(&str, &str)] = &[
     ("plant.dt", "RK4 integration step (s); rotor speeds held over each control interval"),
     ("plant.gyroscopic_sign", "gyroscopic term of (4): \"standard\" (-Jr wT Q in P row, +Jr wT P in Q row) or \"printed\" (minus in both)"),
     ("constraints", "Input set and tilt bound, the same for every configuration (section 4.2)."),
-    ("constraints.input_set", "\"rotor-feasible\" (box inside 0 <= w_i <= w_max), \"literal\" (0..4 b w_max^2, l b w_max^2, 2 d w_max^2) or \"per-rotor\" (0 <= w_i^2 <= w_max^2)"),
+    ("constraints.input_set", "\"rotor-feasible\" (box inside 0 <= w_i <= w_max), \"literal\" (0..4 b w_max^2, l b w_max^2, 2 d w_max^2) or \"per-rotor\" (0 <= w_i^2 <= w_max^2 as linear constraints on the wrench; cnmpc-f and cnmpc-r only, their solver box the literal box widened by 5 %; dnmpc and mpc-pid refuse it)"),
     ("constraints.thrust_min_fraction", "rotor-feasible box: T_min as a fraction of 4 b w_max^2 (-)"),
     ("constraints.thrust_max_fraction", "rotor-feasible box: T_max as a fraction of 4 b w_max^2 (-)"),
     ("constraints.roll_pitch_moment_fraction", "rotor-feasible box: |Mphi|, |Mtheta| bound as a fraction of l b w_max^2 (-)"),

@@ -73,16 +73,28 @@ fn generated_rows_are_the_inverse_allocation() {
     let pr = cnmpc_r::Params::from_slice(&cnmpc_r::PARAM_NAMES.map(lookup)).expect("params");
     let f = cnmpc_f::input_constraints(&pf);
     let r = cnmpc_r::input_constraints(&pr);
-    assert_eq!(cnmpc_f::INPUT_CONSTRAINT_NAMES, ["w1_sq", "w2_sq", "w3_sq", "w4_sq"]);
-    assert_eq!(cnmpc_r::INPUT_CONSTRAINT_NAMES, ["w1_sq", "w2_sq", "w3_sq", "w4_sq"]);
+    assert_eq!(
+        cnmpc_f::INPUT_CONSTRAINT_NAMES,
+        ["w1_sq", "w2_sq", "w3_sq", "w4_sq"]
+    );
+    assert_eq!(
+        cnmpc_r::INPUT_CONSTRAINT_NAMES,
+        ["w1_sq", "w2_sq", "w3_sq", "w4_sq"]
+    );
     let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * b.abs().max(1.0);
     for i in 0..4 {
         for j in 0..4 {
-            assert!(close(f.rows[i][j], set.rows[i][j]), "CNMPC-F row {i} col {j}");
+            assert!(
+                close(f.rows[i][j], set.rows[i][j]),
+                "CNMPC-F row {i} col {j}"
+            );
         }
         // CNMPC-R: T, Mphi, Mtheta (Mpsi = 0)
         for j in 0..3 {
-            assert!(close(r.rows[i][j], set.rows[i][j]), "CNMPC-R row {i} col {j}");
+            assert!(
+                close(r.rows[i][j], set.rows[i][j]),
+                "CNMPC-R row {i} col {j}"
+            );
         }
         for c in [&f.offset, &r.offset] {
             assert_eq!(c[i], 0.0);

@@ -86,7 +86,8 @@ impl MpcSetup {
         }
         let derived = s.derived();
         let per_rotor = (s.constraints.input_set == InputSetKind::PerRotor).then(|| {
-            Allocation::new(derived.b, derived.d, s.quadrotor.l).per_rotor_constraints(derived.w_max)
+            Allocation::new(derived.b, derived.d, s.quadrotor.l)
+                .per_rotor_constraints(derived.w_max)
         });
         Ok(MpcSetup {
             ts: s.mpc.ts,
