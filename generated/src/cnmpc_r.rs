@@ -1391,7 +1391,12 @@ fn con_info(id: usize) -> (Kind, usize, f64) {
 
 /// The id of the other side of a row constraint (upper <-> lower).
 #[inline]
-#[allow(clippy::absurd_extreme_comparisons)]
+#[allow(
+    clippy::absurd_extreme_comparisons,
+    clippy::unnecessary_min_or_max,
+    clippy::identity_op,
+    clippy::erasing_op
+)]
 fn other_side(id: usize) -> usize {
     if id < 2 * NV + NRB {
         id + NRB
@@ -1407,7 +1412,12 @@ fn other_side(id: usize) -> usize {
 /// The columns `[start, end)` where row r can be nonzero: a state-bound row of
 /// stage k depends on u_0 .. u_{k-1}, an input-constraint row of stage k on u_k.
 #[inline]
-#[allow(clippy::absurd_extreme_comparisons)]
+#[allow(
+    clippy::absurd_extreme_comparisons,
+    clippy::unnecessary_min_or_max,
+    clippy::identity_op,
+    clippy::erasing_op
+)]
 fn row_cols(r: usize) -> (usize, usize) {
     if r < NRB {
         (0, (r / NSB.max(1)) * NU)

@@ -236,6 +236,10 @@ fn r_params() -> cnmpc_r::Params {
         tilt_max: 0.2618,
         c1: 1e4,
         c2: 1e4,
+        // the rotor rows (off in these tests)
+        b: 1.0,
+        l: 1.0,
+        w2_max: 1.0,
     }
 }
 fn f_params(gyro_q: f64) -> cnmpc_f::Params {
@@ -273,6 +277,11 @@ fn f_params(gyro_q: f64) -> cnmpc_f::Params {
         tilt_max: 0.2618,
         c1: 1e4,
         c2: 1e4,
+        // the rotor rows (off in these tests)
+        b: 1.0,
+        l: 1.0,
+        d_m: 1.0,
+        w2_max: 1.0,
     }
 }
 fn pid_params() -> mpc_pid::Params {

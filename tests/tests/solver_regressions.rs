@@ -64,6 +64,10 @@ fn soft_bounds_are_never_infeasible_after_a_hot_start() {
                 tilt_max: 0.2618,
                 c1: 1e4,
                 c2: 1e4,
+                // the rotor rows (off here)
+                b: 1.0,
+                l: 1.0,
+                w2_max: 1.0,
             };
             let mut solver = Box::new(g::Solver::new(p, g::Options::default()));
             let reference = [[5.0, 0.0, 4.0]; g::N + 1];
