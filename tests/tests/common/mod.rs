@@ -20,6 +20,7 @@ pub mod z_agent {
     pub const N: usize = 40;
     pub const NSP: usize = 0;
     pub const NSB: usize = 0;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
@@ -86,6 +87,16 @@ pub mod z_agent {
             soft_l1: [],
             soft_l2: [],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -102,6 +113,7 @@ pub mod x_agent {
     pub const N: usize = 40;
     pub const NSP: usize = 1;
     pub const NSB: usize = 0;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
@@ -168,6 +180,16 @@ pub mod x_agent {
             soft_l1: [],
             soft_l2: [],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -184,6 +206,7 @@ pub mod roll_agent {
     pub const N: usize = 40;
     pub const NSP: usize = 0;
     pub const NSB: usize = 1;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [0];
     pub const A_CONSTANT: bool = true;
@@ -248,6 +271,16 @@ pub mod roll_agent {
             soft_l1: [1e4],
             soft_l2: [1e4],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -265,6 +298,7 @@ pub mod nl2 {
     pub const N: usize = 20;
     pub const NSP: usize = 0;
     pub const NSB: usize = 1;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0];
     pub const BOUNDED_STATES: [usize; NSB] = [1];
     pub const A_CONSTANT: bool = false;
@@ -335,6 +369,16 @@ pub mod nl2 {
             soft_l1: [100.0],
             soft_l2: [100.0],
             first_bounded_stage: 1,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
@@ -352,6 +396,7 @@ pub mod cnmpc_r {
     pub const N: usize = 40;
     pub const NSP: usize = 0;
     pub const NSB: usize = 2;
+    pub const NIC: usize = 0;
     pub const OUTPUT_INDEX: [usize; NY] = [0, 2, 4];
     pub const BOUNDED_STATES: [usize; NSB] = [6, 8];
     pub const A_CONSTANT: bool = false;
@@ -471,6 +516,16 @@ pub mod cnmpc_r {
             soft_l1: [1e4; NSB],
             soft_l2: [1e4; NSB],
             first_bounded_stage: 2,
+            ic_lb: [],
+            ic_ub: [],
+        }
+    }
+    pub fn input_constraints(_p: &Params) -> InputConstraints {
+        InputConstraints {
+            rows: [],
+            offset: [],
+            lower: [],
+            upper: [],
         }
     }
     include!("../../../dsl/templates/solver.rs");
