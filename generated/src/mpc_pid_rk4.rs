@@ -2751,7 +2751,7 @@ impl Solver {
             b[i] = dot(&self.aa_df[i], &f);
             tr += a[i][i];
         }
-        if !(tr > 0.0) || !tr.is_finite() {
+        if tr.is_nan() || tr <= 0.0 || !tr.is_finite() {
             self.aa_len = 0;
             return;
         }
@@ -2763,7 +2763,7 @@ impl Solver {
             for k in 0..j {
                 d -= a[j][k] * a[j][k];
             }
-            if !(d > 0.0) {
+            if d.is_nan() || d <= 0.0 {
                 self.aa_len = 0;
                 return;
             }
