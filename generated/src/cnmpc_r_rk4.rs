@@ -1599,6 +1599,16 @@ pub struct Options {
     /// Not applied with the exact Hessian (it moves with the multipliers: a
     /// frozen one stalls CNMPC-F's solves).
     pub hessian_reuse_step: f64,
+    /// Constant-A models (the X/Y agents): the first QP of a solve keeps the
+    /// Hessian factor in store (of the previous solve) when every entry of
+    /// every B_k moved by at most this fraction of its value since that
+    /// factorisation. H_ab = 2 B_a' M_ab B_b depends on the iterate only
+    /// through the B_k, so each Hessian entry moved by at most (1 + t)^2 - 1:
+    /// an inexact Newton step whose gradient, rows and KKT test stay exact,
+    /// so the solution is the same. 1e-4 saves most factorisations at the
+    /// price of a few more QPs (measured on the X agent's closed loop: 2.65
+    /// -> 2.82 QPs a solve, 10.9 -> 7.6 us); 0 disables.
+    pub factor_reuse_across_solves: f64,
     /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
     ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
     /// z = (x_k, u_k), S~_k = dz_k/du, mu the adjoint of the dynamics (output
@@ -1638,6 +1648,7 @@ impl Default for Options {
             max_line_search: 30,
             warm_start: true,
             hessian_reuse_step: 3e-2,
+            factor_reuse_across_solves: 1e-4,
             exact_hessian: HESSIAN_EXACT,
             exact_hessian_after: 10,
             anderson_depth: 3,
@@ -2279,6 +2290,9 @@ pub struct Solver {
     amat: [[[f64; NX]; NX]; NAM],
     a_ref: [[f64; NX]; NX],
     acf_ready: bool,
+    /// The factor in store is the constant-A path's for `jb_factored`.
+    acf_factored: bool,
+    jb_factored: [[[f64; NU]; NX]; NAP],
     acf_lin: bool,
     trial_lin: bool,
     hess: [[f64; NV]; NV],
@@ -2384,6 +2398,8 @@ impl Solver {
             amat: [[[0.0; NX]; NX]; NAM],
             a_ref: [[0.0; NX]; NX],
             acf_ready: false,
+            acf_factored: false,
+            jb_factored: [[[0.0; NU]; NX]; NAP],
             acf_lin: false,
             trial_lin: false,
             hess: [[0.0; NV]; NV],
@@ -2483,6 +2499,7 @@ impl Solver {
         self.lin_ready = false;
         self.factor_ok = false;
         self.acf_ready = false;
+        self.acf_factored = false;
         self.acf_lin = false;
         if A_CONSTANT && B_CONSTANT {
             let x0 = [0.0; NX];
@@ -2782,7 +2799,11 @@ impl Solver {
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
             if self.factor_stale && !(it > 0 && self.reuse_factor) {
-                self.factor();
+                if it == 0 && self.acf_factor_current() {
+                    self.factor_stale = false;
+                } else {
+                    self.factor();
+                }
             }
             if !self.factor_ok {
                 self.clear_working_set();
@@ -3566,7 +3587,10 @@ impl Solver {
     /// its factor H = U' D U; the lazily transformed normals are invalidated.
     fn factor(&mut self) {
         self.factor_stale = false;
+        self.acf_factored = false;
         if ACF && self.acf_lin {
+            self.jb_factored.copy_from_slice(&self.jb[..NAP]);
+            self.acf_factored = true;
             // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
             // One input and B_k nonzero in one state row r only (all k): scalars.
             let mut r0 = NX;
@@ -3666,6 +3690,7 @@ impl Solver {
             self.mirror_hessian();
         }
         if self.ldl_factor() || !exact {
+            self.acf_factored &= self.factor_ok;
             return;
         }
         for a in 0..NV {
@@ -3673,6 +3698,30 @@ impl Solver {
         }
         self.mirror_hessian();
         let _ = self.ldl_factor();
+    }
+
+    /// Constant-A fast path: whether the factor in store (of an earlier solve)
+    /// is that of the Hessian at the current B_k up to
+    /// `Options::factor_reuse_across_solves` (see there).
+    fn acf_factor_current(&self) -> bool {
+        if !(ACF && self.acf_lin && self.acf_factored && self.factor_ok) {
+            return false;
+        }
+        let t = self.opts.factor_reuse_across_solves;
+        if t <= 0.0 {
+            return false;
+        }
+        for k in 0..NAP {
+            for r in 0..NX {
+                for c in 0..NU {
+                    let old = self.jb_factored[k][r][c];
+                    if fabs(self.jb[k][r][c] - old) > t * fabs(old) {
+                        return false;
+                    }
+                }
+            }
+        }
+        true
     }
 
     /// Copies the lower triangle of `hess` into its upper one.
