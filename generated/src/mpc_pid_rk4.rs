@@ -1276,9 +1276,10 @@ pub struct Options {
     /// factorisation. H_ab = 2 B_a' M_ab B_b depends on the iterate only
     /// through the B_k, so each Hessian entry moved by at most (1 + t)^2 - 1:
     /// an inexact Newton step whose gradient, rows and KKT test stay exact,
-    /// so the solution is the same. 1e-4 saves most factorisations at the
-    /// price of a few more QPs (measured on the X agent's closed loop: 2.65
-    /// -> 2.82 QPs a solve, 10.9 -> 7.6 us); 0 disables.
+    /// so the solution is the same. 3e-4 saves most factorisations at the
+    /// price of a few more QPs (measured on the X agent's closed loop of the
+    /// benchmark: 2.65 -> 2.96 QPs a solve, 10.8 -> 7.6 us; Y: 3.11 QPs
+    /// either way, 10.7 -> 7.6 us); 0 disables.
     pub factor_reuse_across_solves: f64,
     /// Use the exact Hessian of the Lagrangian instead of Gauss-Newton's:
     ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
@@ -1319,7 +1320,7 @@ impl Default for Options {
             max_line_search: 30,
             warm_start: true,
             hessian_reuse_step: 3e-2,
-            factor_reuse_across_solves: 1e-4,
+            factor_reuse_across_solves: 3e-4,
             exact_hessian: HESSIAN_EXACT,
             exact_hessian_after: 10,
             anderson_depth: 3,
