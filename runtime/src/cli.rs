@@ -68,7 +68,7 @@ impl ConfigSource {
 /// Arguments of `dnmpc run`.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Controller: pid (the MPC configurations come with their own issue).
+    /// Controller: cnmpc-f, cnmpc-r, dnmpc, mpc-pid or pid (the cascaded PID baseline).
     #[arg(long, value_name = "NAME")]
     pub controller: String,
     /// Scenario: step, infinity, rectangles or trajectory (with --trajectory).
