@@ -896,6 +896,8 @@ const NACT: usize = NV + NRB;
 const NLDL: usize = NACT * (NACT + 1) / 2;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
 pub const SLACK_C2_MIN: f64 = 1e-8;
+/// Rows of the stored H^{-1} (linear models only: their H never changes).
+const HINV_N: usize = if A_CONSTANT && B_CONSTANT { NV } else { 0 };
 /// Largest depth of the Anderson acceleration (`Options::anderson_depth`).
 pub const AA_MAX: usize = 4;
 /// Fast Gauss-Newton path of models with a constant A and a varying B (no state
@@ -1687,6 +1689,9 @@ pub struct Solver {
     amat: [[[f64; NX]; NX]; NAM],
     a_ref: [[f64; NX]; NX],
     acf_ready: bool,
+    /// H^{-1} of a linear model (`HINV_N` rows), and whether it is current.
+    hinv: [[f64; NV]; HINV_N],
+    hinv_ok: bool,
     /// The factor in store is the constant-A path's for `jb_factored`.
     acf_factored: bool,
     jb_factored: [[[f64; NU]; NX]; NAP],
@@ -1795,6 +1800,8 @@ impl Solver {
             amat: [[[0.0; NX]; NX]; NAM],
             a_ref: [[0.0; NX]; NX],
             acf_ready: false,
+            hinv: [[0.0; NV]; HINV_N],
+            hinv_ok: false,
             acf_factored: false,
             jb_factored: [[[0.0; NU]; NX]; NAP],
             acf_lin: false,
@@ -1915,6 +1922,23 @@ impl Solver {
             self.condense();
             self.factor();
             self.lin_ready = self.factor_ok;
+            // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
+            // with most inputs at their bounds (the Z agent's climb) builds
+            // the working set's Gram matrix from lookups.
+            self.hinv_ok = false;
+            if self.factor_ok {
+                for v in 0..NV {
+                    self.ensure_m(v);
+                }
+                for a in 0..HINV_N {
+                    for b in 0..=a {
+                        let g = dotw(&self.rinv[a][a..], &self.rinv[b][a..], &self.dinv[a..]);
+                        self.hinv[a][b] = g;
+                        self.hinv[b][a] = g;
+                    }
+                }
+                self.hinv_ok = HINV_N == NV;
+            }
         }
     }
 
@@ -3335,6 +3359,7 @@ impl Solver {
         let (ka, ia, sa) = con_info(a);
         let (kb, ib, sb) = con_info(b);
         let g = match (ka, kb) {
+            (Kind::Box, Kind::Box) if self.hinv_ok => self.hinv[ia][ib],
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
                 dotw(&self.rinv[ia][st..], &self.rinv[ib][st..], &self.dinv[st..])
@@ -3455,17 +3480,25 @@ impl Solver {
         if let (true, Some(r)) = (soft, self.soft_row(id)) {
             gjj += 1.0 / (2.0 * self.c2r[r]);
         }
-        // Forward substitution with the unit lower L, column oriented to skip
-        // zeros: y = L^{-1} col; then l = D^{-1} y, d_new = gjj - sum y_p l_p.
+        // Forward substitution with the unit lower L, by rows (contiguous in
+        // the packed storage): y_p = col_p - L[p, ..p] y[..p]; then
+        // l = D^{-1} y, d_new = gjj - sum y_p l_p. The leading zeros of col
+        // (constraints it does not couple with) are skipped.
+        let mut first = m;
+        for p in 0..m {
+            if self.work_a[p] != 0.0 {
+                first = p;
+                break;
+            }
+        }
+        for p in (first + 1)..m {
+            let base = lidx(p, 0);
+            let s = dot(&self.ldl_l[base + first..base + p], &self.work_a[first..p]);
+            self.work_a[p] -= s;
+        }
         let mut dnew = gjj;
-        for c in 0..m {
+        for c in first..m {
             let y = self.work_a[c];
-            if y == 0.0 {
-                continue;
-            }
-            for p in (c + 1)..m {
-                self.work_a[p] -= self.ldl_l[lidx(p, c)] * y;
-            }
             let l = y / self.ldl_d[c];
             dnew -= y * l;
             self.work_a[c] = l;
@@ -3652,24 +3685,22 @@ impl Solver {
             for p in 0..m {
                 self.w_lst[p] = -self.w_d[p];
             }
-            for c in 0..m {
-                let y = self.w_lst[c];
-                if y == 0.0 {
-                    continue;
-                }
-                for p in (c + 1)..m {
-                    self.w_lst[p] -= self.ldl_l[lidx(p, c)] * y;
-                }
+            // By rows of the packed L (contiguous): y_p -= L[p, ..p] y[..p],
+            // then y /= D, then for r = m-1 .. 0: y[..r] -= y_r L[r, ..r].
+            for p in 1..m {
+                let base = lidx(p, 0);
+                let s = dot(&self.ldl_l[base..base + p], &self.w_lst[..p]);
+                self.w_lst[p] -= s;
             }
             for p in 0..m {
                 self.w_lst[p] /= self.ldl_d[p];
             }
-            for p in (0..m).rev() {
-                let mut s = self.w_lst[p];
-                for r in (p + 1)..m {
-                    s -= self.ldl_l[lidx(r, p)] * self.w_lst[r];
+            for r in (1..m).rev() {
+                let y = self.w_lst[r];
+                if y != 0.0 {
+                    let base = lidx(r, 0);
+                    axpy(-y, &self.ldl_l[base..base + r], &mut self.w_lst[..r]);
                 }
-                self.w_lst[p] = s;
             }
             let mut scale: f64 = 1.0;
             for p in 0..m {
