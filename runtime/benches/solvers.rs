@@ -176,18 +176,22 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
     sorted[i.min(sorted.len() - 1)]
 }
 
-/// Per-solve distribution over five runs, and Clarabel on every 20th
-/// condensed QP of the first run.
+/// Per-solve distribution over five runs, then (in a sixth run, so that its
+/// cache traffic does not reach the timed solves) Clarabel on every 20th
+/// condensed QP.
 fn distribution(model: &str, mode: Mode) {
     let mut lp = Loop::new(model, mode);
     let mut times = Vec::with_capacity(5 * STEPS);
     let mut clarabel = Vec::new();
-    for rep in 0..5 {
+    for rep in 0..6 {
         lp.restart();
         while lp.prepare() {
             let step = lp.step;
-            times.push(lp.solve_and_apply().as_secs_f64() * 1e6);
-            if rep == 0 && step.is_multiple_of(20) && mode == Mode::Converged {
+            let t = lp.solve_and_apply().as_secs_f64() * 1e6;
+            if rep < 5 {
+                times.push(t);
+            }
+            if rep == 5 && step.is_multiple_of(20) && mode == Mode::Converged {
                 let (qp, _, _) = lp.solver.condensed_qp();
                 let problem = ClarabelQp::new(&qp);
                 let clock = Instant::now();
