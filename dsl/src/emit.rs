@@ -413,23 +413,20 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
         lines.push(format!("let {name} = {expr};"));
     }
     let e = |i: usize| c.outputs[i].clone();
-    let ic_lb: Vec<String> = icb
-        .iter()
-        .map(|b| b.map(|(l, _)| e(l)).unwrap_or_else(|| inf(true).into()))
-        .collect();
-    let ic_ub: Vec<String> = icb
-        .iter()
-        .map(|b| b.map(|(_, u)| e(u)).unwrap_or_else(|| inf(false).into()))
-        .collect();
+    // One side of optional bounds: the bound's expression, or -inf / inf.
+    let side = |v: &[Option<(usize, usize)>], lower: bool| -> Vec<String> {
+        v.iter()
+            .map(|b| match b {
+                Some((l, u)) => e(if lower { *l } else { *u }),
+                None => inf(lower).into(),
+            })
+            .collect()
+    };
+    let ic_lb = side(&icb, true);
+    let ic_ub = side(&icb, false);
     let list = |v: &[usize]| v.iter().map(|&i| e(i)).collect::<Vec<_>>().join(", ");
-    let u_lb: Vec<String> = ub
-        .iter()
-        .map(|b| b.map(|(l, _)| e(l)).unwrap_or_else(|| inf(true).into()))
-        .collect();
-    let u_ub: Vec<String> = ub
-        .iter()
-        .map(|b| b.map(|(_, u)| e(u)).unwrap_or_else(|| inf(false).into()))
-        .collect();
+    let u_lb = side(&ub, true);
+    let u_ub = side(&ub, false);
     let x_lb: Vec<String> = xb.iter().map(|&(l, _)| e(l)).collect();
     let x_ub: Vec<String> = xb.iter().map(|&(_, u)| e(u)).collect();
     let is_soft: Vec<&str> = soft
