@@ -903,6 +903,9 @@ pub struct Solver {
     aa_last_u: [f64; NV],
     aa_last_f: [f64; NV],
     aa_have_last: bool,
+    /// Merit of the step the last line search accepted (NaN if it took the
+    /// full step without evaluating it).
+    ls_merit: f64,
     factor_stale: bool,
     factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
@@ -1011,6 +1014,7 @@ impl Solver {
             aa_last_u: [0.0; NV],
             aa_last_f: [0.0; NV],
             aa_have_last: false,
+            ls_merit: f64::NAN,
             factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
@@ -1763,12 +1767,17 @@ impl Solver {
         let ic = self.ic_on.then_some(&ic_rows);
         let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
         let phi_aa = j1 + s1 + mu * h1;
-        if !rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
-            self.aa_len = 0;
-            return;
-        }
-        let (j0, s0, h0, _) = trajectory_cost(&d, &self.xt, &self.u, reference, ic);
-        let phi_g = j0 + s0 + mu * h0;
+        // The merit of G(u): the line search's, when it evaluated the step it took.
+        let phi_g = if self.ls_merit.is_finite() {
+            self.ls_merit
+        } else {
+            if !rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
+                self.aa_len = 0;
+                return;
+            }
+            let (j0, s0, h0, _) = trajectory_cost(&d, &self.xt, &self.u, reference, ic);
+            j0 + s0 + mu * h0
+        };
         // The history stays either way (restarting it on a rejection costs
         // iterations: measured on CNMPC-F's closed loop).
         if phi_aa.is_finite() && phi_aa <= phi_g {
@@ -1789,6 +1798,7 @@ impl Solver {
         stage: &[[f64; NSP]; N],
         mu: &mut f64,
     ) -> f64 {
+        self.ls_merit = f64::NAN;
         let d = self.data;
         let first = d.first_bounded_stage;
         // Penalty parameter of the hard bounds.
@@ -1885,6 +1895,7 @@ impl Solver {
                 let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
                 let phi1 = j1 + s1 + *mu * h1;
                 if phi1 <= phi0 - 1e-4 * alpha * pred {
+                    self.ls_merit = phi1;
                     return alpha;
                 }
             }

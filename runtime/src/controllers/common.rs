@@ -294,6 +294,19 @@ macro_rules! agent_solve {
 
 pub(crate) use agent_solve;
 
+/// `$body` with `$s` bound to the solver inside the [`Discretised`]
+/// `$solver`, whichever module it is (the body is expanded for each).
+macro_rules! on_solver {
+    ($solver:expr, $s:ident => $body:expr) => {
+        match $solver {
+            $crate::controllers::common::Discretised::Euler($s) => $body,
+            $crate::controllers::common::Discretised::Rk4($s) => $body,
+        }
+    };
+}
+
+pub(crate) use on_solver;
+
 /// Wraps the generated module `$m` and its RK4 variant `$rk4` into the
 /// boxed agent `$name`: it builds the solver of the model that
 /// `mpc.discretization` asks for ([`MpcSetup::discretization`]) from its
@@ -383,30 +396,17 @@ macro_rules! mpc_agent {
                 lower: [f64; dnmpc_generated::$m::NIC],
                 upper: [f64; dnmpc_generated::$m::NIC],
             ) {
-                use $crate::controllers::common::Discretised;
-                match &mut self.solver {
-                    Discretised::Euler(s) => {
-                        let mut data = *s.data();
-                        data.ic_lb = lower;
-                        data.ic_ub = upper;
-                        s.set_data(data);
-                    }
-                    Discretised::Rk4(s) => {
-                        let mut data = *s.data();
-                        data.ic_lb = lower;
-                        data.ic_ub = upper;
-                        s.set_data(data);
-                    }
-                }
+                $crate::controllers::common::on_solver!(&mut self.solver, s => {
+                    let mut data = *s.data();
+                    data.ic_lb = lower;
+                    data.ic_ub = upper;
+                    s.set_data(data);
+                })
             }
 
             /// Forgets the warm start and the plans.
             pub fn reset(&mut self) {
-                use $crate::controllers::common::Discretised;
-                match &mut self.solver {
-                    Discretised::Euler(s) => s.reset(),
-                    Discretised::Rk4(s) => s.reset(),
-                }
+                $crate::controllers::common::on_solver!(&mut self.solver, s => s.reset());
                 self.plan = [self.hover; dnmpc_generated::$m::N];
                 self.last_good = self.plan;
                 self.has_good = false;
@@ -459,10 +459,7 @@ macro_rules! mpc_agent {
                     self.age = self.age.saturating_add(1);
                     self.plan = self.shifted(self.age);
                     let guess = self.shifted(self.age.saturating_add(1));
-                    match &mut self.solver {
-                        Discretised::Euler(s) => s.set_initial_guess(&guess),
-                        Discretised::Rk4(s) => s.set_initial_guess(&guess),
-                    }
+                    $crate::controllers::common::on_solver!(&mut self.solver, s => s.set_initial_guess(&guess));
                 }
                 $crate::controllers::common::AgentSolve {
                     time,
