@@ -985,6 +985,27 @@ pub enum Mode {
     RealTime,
 }
 
+/// When the exact Hessian's second-order terms W_k are replaced by their
+/// positive parts W_k+ (`psd_part`; acados' `PROJECT` regularisation).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Projection {
+    /// Always: the condensed Hessian H_GN + sum S~_k' W_k+ S~_k is positive
+    /// definite by construction, but it misses the negative curvature, and
+    /// the SQP converges only linearly where that matters (CNMPC-F's free yaw).
+    Always,
+    /// Only when the unprojected condensed Hessian H_GN + sum S~_k' W_k S~_k
+    /// is not positive definite (its LDL' factorisation meets a non-positive
+    /// pivot): then every stage is projected and the Hessian rebuilt. Where
+    /// the exact Hessian is positive definite the step is Newton's (CNMPC-F's
+    /// closed loop of the benchmark: 10.7 -> 7.3 SQP iterations a solve).
+    /// The unprojected Hessian is tried only near a solution, after an SQP
+    /// step of at most `Options::unprojected_step` (see there).
+    IfIndefinite,
+    /// Never: the unprojected exact Hessian where it is positive definite,
+    /// Gauss-Newton where it is not (acados' `NO_REGULARIZE`, with a fallback).
+    Never,
+}
+
 /// Solver options.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Options {
@@ -1028,8 +1049,9 @@ pub struct Options {
     ///   H = H_GN + sum_k S~_k' W_k S~_k,  W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2,
     /// z = (x_k, u_k), S~_k = dz_k/du, mu the adjoint of the dynamics (output
     /// residuals and state-bound multipliers of the last QP); W_k from the
-    /// generated `discrete_hessian`, keeping its positive part per stage; where
-    /// H is still not positive definite the iteration falls back to Gauss-Newton. For large-residual nonlinear problems
+    /// generated `discrete_hessian`, projected onto its positive part per
+    /// stage as `projection` says; where H is still not positive definite the
+    /// iteration falls back to Gauss-Newton. For large-residual nonlinear problems
     /// (CNMPC-F), where Gauss-Newton converges only linearly; more work per iteration.
     /// A solve that does not start from the shifted previous solution takes
     /// its first QP with Gauss-Newton. Default: the declaration's `hessian:`
@@ -1049,6 +1071,25 @@ pub struct Options {
     /// clipped to the input box, taken when its merit is not above that of
     /// G(u). 0 disables.
     pub anderson_depth: usize,
+    /// When the exact Hessian's W_k are projected (see `Projection`).
+    pub projection: Projection,
+    /// `Projection::IfIndefinite` tries the unprojected Hessian only after an
+    /// SQP step max |a du| <= unprojected_step * max(1, max |u|): far from a
+    /// solution it is indefinite and the attempt is wasted (CNMPC-F's
+    /// benchmark loop: indefinite at every first iteration of a solve, from
+    /// the shifted solution, and after 778 of 798 steps above 1e-2; positive
+    /// definite after 2,260 of 3,500 smaller ones).
+    pub unprojected_step: f64,
+    /// Second-order correction of a rejected full step (Converged mode,
+    /// nonlinear models with state bounds): when the merit rejects
+    /// u + du, the QP is solved once more with the rows' bounds shifted by
+    /// their linearisation error at the trial,
+    ///   e_r = x_r(u + du) - x_r(u) - C_r du,  x_lb - x_r - e_r <= C_r d <= x_ub - x_r - e_r,
+    /// (same Hessian and gradient, hot-started) and u + d is taken when the
+    /// merit accepts it; otherwise the backtracking goes on along du. Against
+    /// the Maratos effect at curved bounds: CNMPC-F's take-off, where the
+    /// tilt bounds are active, otherwise crawls at a = 1/8 and stalls.
+    pub second_order_correction: bool,
 }
 
 impl Default for Options {
@@ -1067,6 +1108,9 @@ impl Default for Options {
             exact_hessian: HESSIAN_EXACT,
             exact_hessian_after: 10,
             anderson_depth: 3,
+            projection: Projection::IfIndefinite,
+            unprojected_step: 1e-2,
+            second_order_correction: true,
         }
     }
 }
@@ -1315,65 +1359,48 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
-/// The lower triangle of `h` (rows `< nc`) plus `M` weighted outer products,
-///   h[a][b] += sum_j c_j v_j[a] v_j[b],  b <= a < nc,
-/// in one pass over the triangle (a symmetric rank-M update).
+/// y += sum_r f_r x_r[..y.len()] over the nonzero f_r: a row combination
+/// (a vector-matrix product), four rows per pass over y.
 #[inline]
-fn update_lower<const M: usize>(
-    h: &mut [[f64; NV]; NV],
-    nc: usize,
-    v: [&[f64; NV]; M],
-    c: [f64; M],
-) {
-    for a in 0..nc {
-        let mut f = [0.0; M];
-        let mut any = false;
-        for j in 0..M {
-            f[j] = c[j] * v[j][a];
-            any |= f[j] != 0.0;
-        }
-        if !any {
-            continue;
-        }
-        for (b, y) in h[a][..=a].iter_mut().enumerate() {
-            let mut s = *y;
-            for j in 0..M {
-                s += f[j] * v[j][b];
-            }
-            *y = s;
+fn comb_rows<const R: usize>(f: &[f64; R], x: &[[f64; NV]; R], y: &mut [f64]) {
+    let n = y.len();
+    let mut idx = [0usize; R];
+    let mut m = 0;
+    for (r, &fr) in f.iter().enumerate() {
+        if fr != 0.0 {
+            idx[m] = r;
+            m += 1;
         }
     }
-}
-
-/// The symmetric rank update `h += sum_j c[j] v[j] v[j]'` of the lower
-/// triangle (rows `< nc`), four vectors per pass.
-fn rank_update_lower(h: &mut [[f64; NV]; NV], nc: usize, v: &[&[f64; NV]], c: &[f64]) {
     let mut j = 0;
-    while j < v.len() {
-        let m = v.len() - j;
-        if m >= 4 {
-            update_lower(
-                h,
-                nc,
-                [v[j], v[j + 1], v[j + 2], v[j + 3]],
-                [c[j], c[j + 1], c[j + 2], c[j + 3]],
-            );
-            j += 4;
-        } else if m == 3 {
-            update_lower(
-                h,
-                nc,
-                [v[j], v[j + 1], v[j + 2]],
-                [c[j], c[j + 1], c[j + 2]],
-            );
-            j += 3;
-        } else if m == 2 {
-            update_lower(h, nc, [v[j], v[j + 1]], [c[j], c[j + 1]]);
-            j += 2;
-        } else {
-            update_lower(h, nc, [v[j]], [c[j]]);
-            j += 1;
+    while j + 4 <= m {
+        let (a0, a1, a2, a3) = (f[idx[j]], f[idx[j + 1]], f[idx[j + 2]], f[idx[j + 3]]);
+        let x0 = &x[idx[j]][..n];
+        let x1 = &x[idx[j + 1]][..n];
+        let x2 = &x[idx[j + 2]][..n];
+        let x3 = &x[idx[j + 3]][..n];
+        for ((((yi, v0), v1), v2), v3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+            *yi = (((*yi + a0 * v0) + a1 * v1) + a2 * v2) + a3 * v3;
         }
+        j += 4;
+    }
+    if m - j == 3 {
+        let (a0, a1, a2) = (f[idx[j]], f[idx[j + 1]], f[idx[j + 2]]);
+        let x0 = &x[idx[j]][..n];
+        let x1 = &x[idx[j + 1]][..n];
+        let x2 = &x[idx[j + 2]][..n];
+        for (((yi, v0), v1), v2) in y.iter_mut().zip(x0).zip(x1).zip(x2) {
+            *yi = ((*yi + a0 * v0) + a1 * v1) + a2 * v2;
+        }
+    } else if m - j == 2 {
+        let (a0, a1) = (f[idx[j]], f[idx[j + 1]]);
+        let x0 = &x[idx[j]][..n];
+        let x1 = &x[idx[j + 1]][..n];
+        for ((yi, v0), v1) in y.iter_mut().zip(x0).zip(x1) {
+            *yi = (*yi + a0 * v0) + a1 * v1;
+        }
+    } else if m - j == 1 {
+        axpy(f[idx[j]], &x[idx[j]][..n], y);
     }
 }
 
@@ -1424,19 +1451,31 @@ fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV]) {
 /// Dimension of a stage's (x, u).
 const NZ: usize = NX + NU;
 
-/// The positive part of the symmetric matrix `w` as a sum of rank-one terms,
-///   w+ = V max(L, 0) V' = sum_{e < rank} d[e] v[e] v[e]',  d[e] > 0,
-/// returning the rank. `w` is split into the blocks its sparsity couples (the
+/// The positive part of the symmetric matrix `w`,
+///   w+ = V max(L, 0) V'  (L, V its eigenvalues and eigenvectors),
+/// into `out`. `w` is split into the blocks its sparsity couples (the
 /// second derivatives of a model couple few of its variables: for a
 /// quadrotor the attitude-thrust block and the body-rate block) and each
-/// block is taken apart on its own: by its LDL' factor when it is positive
-/// definite (v[e] = column e of L, d[e] = D_ee), otherwise by its
+/// block is taken on its own: as it is when it is positive definite (an
+/// LDL' factor with positive pivots exists), otherwise by its
 /// eigen-decomposition (cyclic Jacobi rotations:
 /// theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)),
 /// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J; the roots by
 /// `math::rsqrt_fast`, orthogonal to a few ulp).
+///
+/// The rotations start from `basis`, the eigenvectors of the last call
+/// with the same blocks (`basis_label`; the same stage one SQP iteration
+/// earlier, where W_k moved little): re-orthonormalised (Gram-Schmidt),
+/// A <- V0' A V0 is nearly diagonal and one or two sweeps finish it.
+/// Both are updated.
 #[allow(clippy::needless_range_loop)]
-fn psd_factors(w: &[[f64; NZ]; NZ], v_out: &mut [[f64; NZ]; NZ], d_out: &mut [f64; NZ]) -> usize {
+fn psd_part(
+    w: &[[f64; NZ]; NZ],
+    out: &mut [[f64; NZ]; NZ],
+    basis: &mut [[f64; NZ]; NZ],
+    basis_label: &mut [usize; NZ],
+) {
+    *out = [[0.0; NZ]; NZ];
     // Block labels: rows with a nonzero entry, joined when they couple.
     let mut label = [usize::MAX; NZ];
     let mut nblocks = 0;
@@ -1462,7 +1501,8 @@ fn psd_factors(w: &[[f64; NZ]; NZ], v_out: &mut [[f64; NZ]; NZ], d_out: &mut [f6
         }
         nblocks += 1;
     }
-    let mut rank = 0;
+    let warm = *basis_label == label;
+    *basis_label = label;
     for blk in 0..nblocks {
         let mut idx = [0usize; NZ];
         let mut n = 0;
@@ -1495,22 +1535,76 @@ fn psd_factors(w: &[[f64; NZ]; NZ], v_out: &mut [[f64; NZ]; NZ], d_out: &mut [f6
             }
         }
         if pd {
-            for e in 0..n {
-                let d = f[e][e];
-                let v = &mut v_out[rank];
-                *v = [0.0; NZ];
-                v[idx[e]] = 1.0;
-                for i in (e + 1)..n {
-                    v[idx[i]] = f[i][e] / d;
+            for p in 0..n {
+                for q in 0..n {
+                    out[idx[p]][idx[q]] = a[p][q];
                 }
-                d_out[rank] = d;
-                rank += 1;
             }
             continue;
         }
         let mut v = [[0.0; NZ]; NZ];
-        for i in 0..n {
-            v[i][i] = 1.0;
+        let mut from_basis = warm;
+        if warm {
+            for p in 0..n {
+                for q in 0..n {
+                    v[p][q] = basis[idx[p]][idx[q]];
+                }
+            }
+            // Modified Gram-Schmidt on the columns; 1/sqrt(s) near s = 1 by
+            // Newton steps from 1 (error e -> 1.5 e^2).
+            for e in 0..n {
+                for f in 0..e {
+                    let mut d = 0.0;
+                    for i in 0..n {
+                        d += v[i][e] * v[i][f];
+                    }
+                    for i in 0..n {
+                        v[i][e] -= d * v[i][f];
+                    }
+                }
+                let mut s2 = 0.0;
+                for i in 0..n {
+                    s2 += v[i][e] * v[i][e];
+                }
+                if !(s2 > 0.5 && s2 < 1.5) {
+                    from_basis = false;
+                    break;
+                }
+                let mut y = 1.0;
+                for _ in 0..4 {
+                    y *= 1.5 - 0.5 * s2 * y * y;
+                }
+                for i in 0..n {
+                    v[i][e] *= y;
+                }
+            }
+        }
+        if from_basis {
+            // A <- V0' A V0.
+            let mut t = [[0.0; NZ]; NZ];
+            for p in 0..n {
+                for q in 0..n {
+                    let mut s = 0.0;
+                    for i in 0..n {
+                        s += a[p][i] * v[i][q];
+                    }
+                    t[p][q] = s;
+                }
+            }
+            for p in 0..n {
+                for q in 0..n {
+                    let mut s = 0.0;
+                    for i in 0..n {
+                        s += v[i][p] * t[i][q];
+                    }
+                    a[p][q] = s;
+                }
+            }
+        } else {
+            v = [[0.0; NZ]; NZ];
+            for i in 0..n {
+                v[i][i] = 1.0;
+            }
         }
         for _sweep in 0..50 {
             let mut off = 0.0;
@@ -1565,20 +1659,23 @@ fn psd_factors(w: &[[f64; NZ]; NZ], v_out: &mut [[f64; NZ]; NZ], d_out: &mut [f6
                 }
             }
         }
+        for p in 0..n {
+            for q in 0..n {
+                basis[idx[p]][idx[q]] = v[p][q];
+            }
+        }
         for e in 0..n {
             let l = a[e][e];
             if l > 0.0 {
-                let out = &mut v_out[rank];
-                *out = [0.0; NZ];
-                for i in 0..n {
-                    out[idx[i]] = v[i][e];
+                for p in 0..n {
+                    let lv = l * v[p][e];
+                    for q in 0..n {
+                        out[idx[p]][idx[q]] += lv * v[q][e];
+                    }
                 }
-                d_out[rank] = l;
-                rank += 1;
             }
         }
     }
-    rank
 }
 
 /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
@@ -1714,11 +1811,19 @@ pub struct Solver {
     acf_lin: bool,
     trial_lin: bool,
     hess: [[f64; NV]; NV],
-    h2: [[f64; NV]; NV],
-    w_vec: [[[f64; NZ]; NZ]; N],
-    w_val: [[f64; NZ]; N],
-    w_rank: [usize; N],
-    tw: [[f64; NV]; NZ],
+    /// Second-order terms W_k of the exact Hessian and their positive parts
+    /// W_k+ (if `w_projected`), per stage.
+    wsec: [[[f64; NZ]; NZ]; N],
+    wpos: [[[f64; NZ]; NZ]; N],
+    w_projected: bool,
+    /// The last SQP step was small enough to try the unprojected Hessian.
+    try_unprojected: bool,
+    /// Eigenvectors of the last W_k and its block labels (`psd_part`).
+    wbasis: [[[f64; NZ]; NZ]; N],
+    wlabel: [[usize; NZ]; N],
+    /// Stage blocks of the condensed Hessian (`stage_hessians`): K_k, D_k.
+    hk: [[[f64; NU]; NX]; N],
+    hd: [[[f64; NU]; NU]; N],
     fac: [[f64; NV]; NV],
     dinv: [f64; NV],
     grad: [f64; NV],
@@ -1826,11 +1931,14 @@ impl Solver {
             acf_lin: false,
             trial_lin: false,
             hess: [[0.0; NV]; NV],
-            h2: [[0.0; NV]; NV],
-            w_vec: [[[0.0; NZ]; NZ]; N],
-            w_val: [[0.0; NZ]; N],
-            w_rank: [0; N],
-            tw: [[0.0; NV]; NZ],
+            wsec: [[[0.0; NZ]; NZ]; N],
+            wpos: [[[0.0; NZ]; NZ]; N],
+            w_projected: false,
+            try_unprojected: false,
+            wbasis: [[[0.0; NZ]; NZ]; N],
+            wlabel: [[usize::MAX - 1; NZ]; N],
+            hk: [[[0.0; NU]; NX]; N],
+            hd: [[[0.0; NU]; NU]; N],
             fac: [[0.0; NV]; NV],
             dinv: [0.0; NV],
             grad: [0.0; NV],
@@ -1939,7 +2047,7 @@ impl Solver {
                     &mut self.jb[k],
                 );
             }
-            self.condense();
+            self.condense(false);
             self.factor();
             self.lin_ready = self.factor_ok;
             // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
@@ -2219,6 +2327,7 @@ impl Solver {
         // exact Hessian misled CNMPC-F's first solves of a 5 m step).
         self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
         self.reuse_factor = false;
+        self.try_unprojected = false;
         self.aa_len = 0;
         self.aa_have_last = false;
         self.trial_lin = false;
@@ -2291,6 +2400,7 @@ impl Solver {
                 }
             }
             small_step = step <= self.opts.hessian_reuse_step * umax;
+            self.try_unprojected = step <= self.opts.unprojected_step * umax;
             if !realtime && self.exact_now && self.opts.anderson_depth > 0 {
                 self.anderson(x0, reference, stage, mu);
             }
@@ -2698,40 +2808,14 @@ impl Solver {
             return 1.0;
         }
         let mut alpha = 1.0;
-        for _ in 0..self.opts.max_line_search.max(1) {
-            for k in 0..N {
-                for i in 0..NU {
-                    let v = self.u[k][i] + alpha * self.dz[k * NU + i];
-                    self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
-                }
-            }
-            // Constant-A fast path: the trial's Jacobians too (the next
-            // linearisation, at the accepted trial, reuses them).
-            let ok = if ACF {
-                self.trial_lin = false;
-                self.xt[0] = *x0;
-                for k in 0..N {
-                    self.xt[k + 1] = discrete_jacobians(
-                        &self.xt[k],
-                        &self.ut[k],
-                        &stage[k],
-                        &self.params,
-                        &mut self.ja[k],
-                        &mut self.jb[k],
-                    );
-                }
-                let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
-                self.trial_lin = f;
-                f
-            } else {
-                rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
-            };
-            if ok {
-                let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
-                let phi1 = j1 + s1 + *mu * h1;
+        for it in 0..self.opts.max_line_search.max(1) {
+            if let Some(phi1) = self.trial_merit(alpha, x0, reference, stage, *mu) {
                 if phi1 <= phi0 - 1e-4 * alpha * pred {
                     self.ls_merit = phi1;
                     return alpha;
+                }
+                if it == 0 && self.second_order_correction(x0, reference, stage, *mu, phi0, pred) {
+                    return 1.0;
                 }
             }
             alpha *= 0.5;
@@ -2739,12 +2823,126 @@ impl Solver {
         alpha
     }
 
+    /// Merit of the trial u + alpha du (clipped to the input box) in `ut`,
+    /// `xt`; None if its rollout is not finite.
+    fn trial_merit(
+        &mut self,
+        alpha: f64,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+        mu: f64,
+    ) -> Option<f64> {
+        let d = self.data;
+        for k in 0..N {
+            for i in 0..NU {
+                let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
+            }
+        }
+        // Constant-A fast path: the trial's Jacobians too (the next
+        // linearisation, at the accepted trial, reuses them).
+        let ok = if ACF {
+            self.trial_lin = false;
+            self.xt[0] = *x0;
+            for k in 0..N {
+                self.xt[k + 1] = discrete_jacobians(
+                    &self.xt[k],
+                    &self.ut[k],
+                    &stage[k],
+                    &self.params,
+                    &mut self.ja[k],
+                    &mut self.jb[k],
+                );
+            }
+            let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
+            self.trial_lin = f;
+            f
+        } else {
+            rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
+        };
+        if !ok {
+            return None;
+        }
+        let ic_rows = self.ic;
+        let ic = self.ic_on.then_some(&ic_rows);
+        let (j1, s1, h1, _) = trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
+        Some(j1 + s1 + mu * h1)
+    }
+
+    /// Second-order correction of the rejected full step in `xt` (see
+    /// `Options::second_order_correction`): true if the corrected step, left
+    /// in `dz` with its QP's multipliers, passes the Armijo test of the
+    /// original step's predicted decrease `pred`; otherwise the QP solution is
+    /// restored.
+    fn second_order_correction(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+        mu: f64,
+        phi0: f64,
+        pred: f64,
+    ) -> bool {
+        if !self.opts.second_order_correction || NSB == 0 || (A_CONSTANT && B_CONSTANT) {
+            return false;
+        }
+        let first = self.data.first_bounded_stage;
+        let mut shift = [0.0; NRB];
+        let mut any = false;
+        for k in first..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let b = BOUNDED_STATES[i];
+                let lin = self.x[k][b] + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
+                let e = self.xt[k][b] - lin;
+                shift[r] = e;
+                any |= e != 0.0;
+            }
+        }
+        if !any || !shift.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // The QP solution and working set, to restore on rejection.
+        let (dz, ds, lam_con, lam_slack) = (self.dz, self.ds, self.lam_con, self.lam_slack);
+        let (qp_obj, qp_quad) = (self.qp_obj, self.qp_quad);
+        let (w_id, w_soft, w_len, in_w) = (self.w_id, self.w_soft, self.w_len, self.in_w);
+        for r in 0..NRB {
+            self.row_lb[r] -= shift[r];
+            self.row_ub[r] -= shift[r];
+        }
+        let (qs, _) = self.qp_solve();
+        for r in 0..NRB {
+            self.row_lb[r] += shift[r];
+            self.row_ub[r] += shift[r];
+        }
+        if qs == QpStatus::Optimal {
+            if let Some(phi1) = self.trial_merit(1.0, x0, reference, stage, mu) {
+                if phi1 <= phi0 - 1e-4 * pred {
+                    self.ls_merit = phi1;
+                    return true;
+                }
+            }
+        }
+        self.dz = dz;
+        self.ds = ds;
+        self.lam_con = lam_con;
+        self.lam_slack = lam_slack;
+        self.qp_obj = qp_obj;
+        self.qp_quad = qp_quad;
+        self.w_id = w_id;
+        self.w_soft = w_soft;
+        self.w_len = w_len;
+        self.in_w = in_w;
+        false
+    }
+
     /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
     /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
     ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
     /// (nu the signed state-bound multipliers of the last QP), and
     ///   W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2 (generated `discrete_hessian`),
-    /// kept as the rank-one terms of its positive part (see `psd_factors`).
+    /// and (`Projection::Always`) its positive part W_k+ (see `project_stages`).
     fn second_order_terms(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
         let d = self.data;
         let first = d.first_bounded_stage;
@@ -2767,9 +2965,7 @@ impl Solver {
             if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
                 w = [[0.0; NX + NU]; NX + NU];
             }
-            // Convexify per stage: keep the positive part of W_k, so that
-            // H_GN + sum S~' W_k+ S~ is positive definite (acados' "project").
-            self.w_rank[k] = psd_factors(&w, &mut self.w_vec[k], &mut self.w_val[k]);
+            self.wsec[k] = w;
             // mu_k from mu_{k+1}.
             let mut nm = [0.0; NX];
             for i in 0..NX {
@@ -2793,6 +2989,29 @@ impl Solver {
             }
             mu = nm;
         }
+        self.w_projected = false;
+        let project = match self.opts.projection {
+            Projection::Always => true,
+            Projection::IfIndefinite => !self.try_unprojected,
+            Projection::Never => false,
+        };
+        if project {
+            self.project_stages();
+        }
+    }
+
+    /// Convexify per stage: W_k+ the positive part of W_k, so that
+    /// H_GN + sum S~_k' W_k+ S~_k is positive definite (acados' `PROJECT`).
+    fn project_stages(&mut self) {
+        for k in 0..N {
+            psd_part(
+                &self.wsec[k],
+                &mut self.wpos[k],
+                &mut self.wbasis[k],
+                &mut self.wlabel[k],
+            );
+        }
+        self.w_projected = true;
     }
 
     /// Simulate, linearise and condense at the current inputs. Returns false on
@@ -2852,7 +3071,7 @@ impl Solver {
             if self.exact_now {
                 self.second_order_terms(reference, stage);
             }
-            self.condense();
+            self.condense(self.exact_now);
         }
         self.gradient(reference);
         self.grad.iter().all(|v| v.is_finite())
@@ -2946,22 +3165,126 @@ impl Solver {
         }
     }
 
-    /// Sensitivities from the stored Jacobians: for each input stage j, S = B_j,
-    /// then for k = j+1..N
-    ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S.
-    /// The Hessian is formed later, only if another QP is solved (`factor`): the
-    /// last linearisation of a converged solve serves only the KKT test.
-    fn condense(&mut self) {
+    /// Stage blocks of the condensed Hessian by a backward recursion over the
+    /// stages (Riccati-like condensing, O(N NX^3 + N^2 NX NU^2) in all):
+    ///   P_N = 2 C' P C,
+    ///   P_k = 2 C' Q C + W_xx,k + A_k' P_{k+1} A_k   (k = N-1 .. 1),
+    ///   K_k = A_k' P_{k+1} B_k + W_xu,k,
+    ///   D_k = 2 R + W_uu,k + B_k' P_{k+1} B_k,
+    /// with W_k the second-order terms (`exact` only: W_k+ if `w_projected`,
+    /// else W_k).
+    /// The Hessian of the cost in the inputs is then
+    ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
+    /// (`condense` forms it along its forward sweep of the sensitivities).
+    fn stage_hessians(&mut self, exact: bool) {
+        let d = self.data;
+        let mut p = [[0.0; NX]; NX];
+        for i in 0..NY {
+            let o = OUTPUT_INDEX[i];
+            p[o][o] += 2.0 * d.p_term[i];
+        }
+        for k in (0..N).rev() {
+            let a = &self.ja[k];
+            let b = &self.jb[k];
+            // PA = P_{k+1} A_k, PB = P_{k+1} B_k over the nonzeros of A_k
+            // and B_k (P symmetric: column m of P is its row m).
+            let mut pa = [[0.0; NX]; NX];
+            let mut pb = [[0.0; NU]; NX];
+            for m in 0..NX {
+                for c in 0..NX {
+                    let amc = a[m][c];
+                    if amc != 0.0 {
+                        for r in 0..NX {
+                            pa[r][c] += p[m][r] * amc;
+                        }
+                    }
+                }
+                for c in 0..NU {
+                    let bmc = b[m][c];
+                    if bmc != 0.0 {
+                        for r in 0..NX {
+                            pb[r][c] += p[m][r] * bmc;
+                        }
+                    }
+                }
+            }
+            let mut kk = [[0.0; NU]; NX];
+            let mut dd = [[0.0; NU]; NU];
+            let mut np = [[0.0; NX]; NX];
+            for m in 0..NX {
+                for r in 0..NX {
+                    let amr = a[m][r];
+                    if amr != 0.0 {
+                        for c in 0..NU {
+                            kk[r][c] += amr * pb[m][c];
+                        }
+                        if k > 0 {
+                            for c in 0..NX {
+                                np[r][c] += amr * pa[m][c];
+                            }
+                        }
+                    }
+                }
+                for r in 0..NU {
+                    let bmr = b[m][r];
+                    if bmr != 0.0 {
+                        for c in 0..NU {
+                            dd[r][c] += bmr * pb[m][c];
+                        }
+                    }
+                }
+            }
+            for c in 0..NU {
+                dd[c][c] += 2.0 * d.r[c];
+            }
+            if exact {
+                let w = if self.w_projected {
+                    &self.wpos[k]
+                } else {
+                    &self.wsec[k]
+                };
+                for r in 0..NX {
+                    for c in 0..NU {
+                        kk[r][c] += w[r][NX + c];
+                    }
+                    if k > 0 {
+                        for c in 0..NX {
+                            np[r][c] += w[r][c];
+                        }
+                    }
+                }
+                for r in 0..NU {
+                    for c in 0..NU {
+                        dd[r][c] += w[NX + r][NX + c];
+                    }
+                }
+            }
+            if k > 0 {
+                for i in 0..NY {
+                    let o = OUTPUT_INDEX[i];
+                    np[o][o] += 2.0 * d.q[i];
+                }
+            }
+            self.hk[k] = kk;
+            self.hd[k] = dd;
+            p = np;
+        }
+    }
+
+    /// Sensitivities from the stored Jacobians and the condensed Hessian: for
+    /// each input stage j, S = B_j, then for k = j+1..N
+    ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S;
+    /// along the same sweep the rows of the lower triangle of H (see
+    /// `stage_hessians`; `exact` adds the second-order terms), mirrored and
+    /// factored by `factor` if another QP is solved.
+    fn condense(&mut self, exact: bool) {
+        self.stage_hessians(exact);
         // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
         // columns), double-buffered: X_0 = 0,
         //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
         // row by row as axpys over the nonzeros of A_k; only its output rows (G)
         // and bounded rows (C) are kept.
         self.sx = [[[0.0; NV]; NX]; 2];
-        let exact = self.exact_now;
-        if exact {
-            self.h2 = [[0.0; NV]; NV];
-        }
         for i in 0..NY {
             self.gy[i] = [0.0; NV];
         }
@@ -2977,31 +3300,18 @@ impl Solver {
             } else {
                 (&s1[0], &mut s0[0])
             };
-            if exact {
-                // h2 += S~_k' W_k+ S~_k with W_k+ = sum_e d_e v_e v_e' and
-                // S~_k = [S_k; E_k] (E_k selects u_k): for each term t = S~_k' v_e
-                // (nonzero in the first (k + 1) NU entries), then the rank-one
-                // update h2 += d_e t t' of the lower triangle.
-                let nc = ncol + NU;
-                let rank = self.w_rank[k];
-                for e in 0..rank {
-                    let v = &self.w_vec[k][e];
-                    let t = &mut self.tw[e];
-                    for c in t[..ncol].iter_mut() {
-                        *c = 0.0;
-                    }
-                    for m in 0..NX {
-                        if v[m] != 0.0 {
-                            axpy(v[m], &src[m][..ncol], &mut t[..ncol]);
-                        }
-                    }
-                    t[ncol..nc].copy_from_slice(&v[NX..]);
+            // Rows k NU + c of H: (K_k' X_k)[c, <kNU], then D_k[c, <=c].
+            for c in 0..NU {
+                let row = &mut self.hess[k * NU + c];
+                for v in row[..ncol].iter_mut() {
+                    *v = 0.0;
                 }
-                let mut refs = [&self.tw[0]; NZ];
-                for e in 0..rank {
-                    refs[e] = &self.tw[e];
+                let mut kc = [0.0; NX];
+                for r in 0..NX {
+                    kc[r] = self.hk[k][r][c];
                 }
-                rank_update_lower(&mut self.h2, nc, &refs[..rank], &self.w_val[k][..rank]);
+                comb_rows(&kc, src, &mut row[..ncol]);
+                row[ncol..=ncol + c].copy_from_slice(&self.hd[k][c][..=c]);
             }
             let a = &self.ja[k];
             for r in 0..NX {
@@ -3009,12 +3319,7 @@ impl Solver {
                 for c in drow[..ncol].iter_mut() {
                     *c = 0.0;
                 }
-                for m in 0..NX {
-                    let arm = a[r][m];
-                    if arm != 0.0 {
-                        axpy(arm, &src[m][..ncol], &mut drow[..ncol]);
-                    }
-                }
+                comb_rows(&a[r], src, &mut drow[..ncol]);
                 drow[ncol..ncol + NU].copy_from_slice(&self.jb[k][r]);
             }
             cur = 1 - cur;
@@ -3029,10 +3334,10 @@ impl Solver {
         self.mrow_ok = [false; NR];
     }
 
-    /// Hessian (lower triangle, then mirrored)
-    ///   H = 2 sum_{k=1}^{N} sum_i w_ki g_ki g_ki' + 2 blockdiag(R),
-    /// g_ki the output row k*NY+i, nonzero only in its first k NU columns, and
-    /// its factor H = U' D U; the lazily transformed normals are invalidated.
+    /// Hessian of the QP and its factor H = U' D U (the lazily transformed
+    /// normals are invalidated): on the constant-A fast path from its tables,
+    ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab,
+    /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
     fn factor(&mut self) {
         self.factor_stale = false;
         self.acf_factored = false;
@@ -3093,57 +3398,36 @@ impl Solver {
                     }
                 }
             }
-        } else {
-            for row in self.hess.iter_mut() {
-                *row = [0.0; NV];
+            for v in 0..NV {
+                self.hess[v][v] += 2.0 * self.data.r[v % NU];
             }
-        }
-        for k in 1..=N {
-            if ACF && self.acf_lin {
-                break;
-            }
-            // The stage's output rows with a nonzero weight, in one rank update.
-            let mut refs = [&self.gy[0]; NY];
-            let mut wts = [0.0; NY];
-            let mut m = 0;
-            for i in 0..NY {
-                let w = 2.0
-                    * if k < N {
-                        self.data.q[i]
-                    } else {
-                        self.data.p_term[i]
-                    };
-                if w != 0.0 {
-                    refs[m] = &self.gy[k * NY + i];
-                    wts[m] = w;
-                    m += 1;
-                }
-            }
-            rank_update_lower(&mut self.hess, k * NU, &refs[..m], &wts[..m]);
-        }
-        for v in 0..NV {
-            self.hess[v][v] += 2.0 * self.data.r[v % NU];
         }
         self.rinv_ok = [false; NV];
         self.mrow_ok = [false; NR];
-        // Exact Hessian H_GN + h2 (lower triangles) where it is positive
-        // definite; elsewhere (far from a solution) Gauss-Newton.
-        let exact = self.exact_now && !(A_CONSTANT && B_CONSTANT);
-        if exact {
-            for a in 0..NV {
-                axpy(1.0, &self.h2[a][..=a], &mut self.hess[a][..=a]);
-            }
-        }
-        if !(ACF && self.acf_lin) {
-            self.mirror_hessian();
-        }
-        if self.ldl_factor() || !exact {
+        if ACF && self.acf_lin {
+            let _ = self.ldl_factor();
             self.acf_factored &= self.factor_ok;
             return;
         }
-        for a in 0..NV {
-            axpy(-1.0, &self.h2[a][..=a], &mut self.hess[a][..=a]);
+        // The lower triangle is `condense`'s: the exact Hessian where it is
+        // positive definite, else with projected W_k (`Projection`), else
+        // (far from a solution) Gauss-Newton.
+        self.mirror_hessian();
+        let exact = self.exact_now && !(A_CONSTANT && B_CONSTANT);
+        if self.ldl_factor() || !exact {
+            return;
         }
+        if !self.w_projected && self.opts.projection != Projection::Never {
+            self.project_stages();
+            self.condense(true);
+            self.factor_stale = false;
+            self.mirror_hessian();
+            if self.ldl_factor() {
+                return;
+            }
+        }
+        self.condense(false);
+        self.factor_stale = false;
         self.mirror_hessian();
         let _ = self.ldl_factor();
     }
