@@ -291,3 +291,93 @@ fn cnmpc_f_closed_loop_solve_times() {
         }
     });
 }
+
+/// The infinity scenario's references (SPEC.md) over the horizon from step t.
+fn infinity_reference(t: usize, ts: f64) -> [[f64; NY]; N + 1] {
+    let mut reference = [[0.0; NY]; N + 1];
+    for (k, r) in reference.iter_mut().enumerate() {
+        let tt = (t + k) as f64 * ts;
+        *r = [
+            4.0 * (2.0 * std::f64::consts::PI * tt / 20.0).sin(),
+            2.0 * (4.0 * std::f64::consts::PI * tt / 20.0).sin(),
+            4.0,
+            0.0,
+        ];
+    }
+    reference
+}
+
+/// Trying the unprojected exact Hessian (`Projection::IfIndefinite`) reaches
+/// the same solutions as projecting every stage, in fewer SQP iterations, on
+/// the infinity closed loop from hover at 4 m.
+#[test]
+fn unprojected_hessian_saves_iterations() {
+    with_big_stack(|| {
+        let p = spec_params();
+        let mut iterations = [0usize; 2];
+        let mut last_inputs = [[[0.0; NU]; N]; 2];
+        for (m, projection) in [Projection::Always, Projection::IfIndefinite]
+            .into_iter()
+            .enumerate()
+        {
+            let mut solver = Solver::new(
+                p,
+                Options {
+                    projection,
+                    exact_hessian: true,
+                    max_sqp_iterations: 200,
+                    ..Options::default()
+                },
+            );
+            solver.set_initial_guess(&[[p.m * p.g, 0.0, 0.0, 0.0]; N]);
+            let mut x = [0.0; NX];
+            x[2] = 4.0;
+            for t in 0..60 {
+                let rep = solver.solve(&x, &infinity_reference(t, p.ts), &[[0.0]; N]);
+                assert_eq!(
+                    rep.status,
+                    Status::Converged,
+                    "{projection:?}, step {t}: {rep:?}"
+                );
+                iterations[m] += rep.sqp_iterations;
+                x = discrete(&x, &solver.inputs()[0], &[0.0], &p);
+            }
+            last_inputs[m] = *solver.inputs();
+        }
+        println!(
+            "SQP iterations over 60 solves: projected {}, if indefinite {}",
+            iterations[0], iterations[1]
+        );
+        assert!(iterations[1] < iterations[0], "{iterations:?}");
+        let mut diff: f64 = 0.0;
+        for k in 0..N {
+            for i in 0..NU {
+                diff = diff.max((last_inputs[0][k][i] - last_inputs[1][k][i]).abs());
+            }
+        }
+        assert!(diff <= 1e-5, "the two closed loops part: {diff:e}");
+    });
+}
+
+/// The take-off of the infinity scenario (from the ground, tilt bounds
+/// active, the yaw free): the full SQP step is rejected at the curved tilt
+/// bounds (the Maratos effect); with the second-order correction the solve
+/// converges to the KKT tolerances.
+#[test]
+fn take_off_converges_with_second_order_correction() {
+    with_big_stack(|| {
+        let p = spec_params();
+        let mut solver = Solver::new(
+            p,
+            Options {
+                max_sqp_iterations: 400,
+                exact_hessian: true,
+                ..Options::default()
+            },
+        );
+        let rep = solver.solve(&[0.0; NX], &infinity_reference(0, p.ts), &[[0.0]; N]);
+        println!("take-off: {rep:?}");
+        assert_eq!(rep.status, Status::Converged, "{rep:?}");
+        assert!(rep.stationarity <= 1e-8 && rep.complementarity <= 1e-8);
+    });
+}
