@@ -55,7 +55,8 @@ pub enum Hessian {
     /// iterations if it has not converged by then.
     #[default]
     GaussNewton,
-    /// The exact Hessian of the Lagrangian (convexified per stage) from the
+    /// The exact Hessian of the Lagrangian (convexified per stage where it is
+    /// not positive definite, `Options::projection`) from the
     /// first iteration, in both solve modes: for large-residual problems,
     /// where Gauss-Newton converges slowly and its real-time iterates drift.
     Exact,

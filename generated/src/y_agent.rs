@@ -835,6 +835,8 @@ pub mod math {
 //            ic_lb - D u_k - e <= D du_k <= ic_ub - D u_k - e   (input-constraint rows),
 //     H = 2 (sum_k G_k' W_k G_k + blockdiag(R)),  g = 2 (sum_k G_k' W_k (ybar_k - r_k) + R (u - u_ref)),
 //     W_k = Q (k < N), P (k = N); g is the exact gradient of J (least squares);
+//     H by a backward recursion over the stages (`stage_hessians`), its rows
+//     formed along the sensitivity sweep;
 // (4) factors H = U' D U (square-root free) and solves the QP with a dual
 //     active-set method in the style of DAQP (least-distance dual, LDL' of the
 //     working set's Gram matrix updated by appends and rank-one removals, hot
@@ -843,13 +845,14 @@ pub mod math {
 // (5) globalises with a backtracking line search on the exact merit function
 //       phi(u) = J(u) + sum_soft [c1 v+ + c2 (v+)^2] + mu sum_hard v+,
 //     v+ = bound violation of x(u) (soft slacks eliminated: s = v+ is optimal),
-//     mu >= 2 max |lambda_hard| (exact L1 penalty);
+//     mu >= 2 max |lambda_hard| (exact L1 penalty); a rejected full step gets
+//     one second-order correction first (`Options::second_order_correction`);
 // (6) stops when the KKT residuals at the new iterate, with the exact gradient
 //     and the QP multipliers, are below the tolerances.
 // Real-time mode: one SQP iteration per solve with a full step (acados RTI).
 // What does not change is reused: for linear models (A_CONSTANT && B_CONSTANT)
 // the sensitivities, H, its factor and the transformed constraint normals are
-// computed once in `new`; the Hessian is formed only for QPs that are solved
+// computed once in `new`; the factor is computed only for QPs that are solved
 // (the last linearisation of a solve serves only the KKT test) and, in
 // Gauss-Newton mode, kept after small steps (`Options::hessian_reuse_step`).
 // Models with a constant A and a varying B (`ACF`: the X/Y agents) skip the
@@ -857,9 +860,11 @@ pub mod math {
 // C A^i built once, the gradient by the adjoint recursion, and the line
 // search's accepted trial supplies the next Jacobians.
 // `Options::exact_hessian` adds the second-order term of the dynamics (needed
-// by large-residual problems such as CNMPC-F, see `second_order_terms`); by
-// default a solve switches to it when Gauss-Newton has not converged after
-// `Options::exact_hessian_after` iterations.
+// by large-residual problems such as CNMPC-F, see `second_order_terms`),
+// projected per stage where the whole is not positive definite
+// (`Options::projection`); by default a solve switches to it when
+// Gauss-Newton has not converged after `Options::exact_hessian_after`
+// iterations.
 // Every failure is a `Status`: non-finite inputs, data or model values and a
 // failed factorisation are `NumericalFailure`, an infeasible QP `Infeasible`.
 // Memory: everything lives in `Solver` (fixed arrays); its size is dominated by
@@ -882,7 +887,6 @@ pub const NRI: usize = NIC * N;
 /// All QP rows: the state-bound rows, then the input-constraint rows.
 pub const NR: usize = NRB + NRI;
 /// Output rows of the condensed sensitivities, row index `k * NY + i`.
-const NOUT: usize = NY * (N + 1);
 /// One-sided QP constraints: box upper (NV), box lower (NV), state row upper (NRB),
 /// state row lower (NRB), input row upper (NRI), input row lower (NRI); the slacks'
 /// nonnegativity is handled in the dual (see `qp_solve`).
@@ -1043,8 +1047,11 @@ pub struct Options {
     pub exact_hessian: bool,
     /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
     /// iteration on, when Gauss-Newton has not converged by then: linear models
-    /// and small-residual problems never get there, CNMPC-F does. `usize::MAX`
-    /// disables the switch.
+    /// never get there, small-residual problems rarely; the solves that do
+    /// are the slow tail of Gauss-Newton's linear convergence (MPC-PID's
+    /// outer loop on the benchmark: 5.2 -> 4.0 SQP iterations a solve, the
+    /// 99th percentile 1.03 -> 0.75 ms with 3 instead of 10; CNMPC-R and the
+    /// X agent unchanged). `usize::MAX` disables the switch.
     pub exact_hessian_after: usize,
     /// Anderson acceleration of the exact-Hessian SQP (Converged mode), depth
     /// m <= `AA_MAX`: the convexified Hessian misses the negative curvature of
@@ -1090,7 +1097,7 @@ impl Default for Options {
             hessian_reuse_step: 3e-2,
             factor_reuse_across_solves: 3e-4,
             exact_hessian: HESSIAN_EXACT,
-            exact_hessian_after: 10,
+            exact_hessian_after: 3,
             anderson_depth: 3,
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,
@@ -1160,9 +1167,9 @@ impl SolveReport {
 ///        s_r >= 0 for soft rows, s_r = 0 for hard rows.
 ///
 /// `du`, `slack` hold the solution of the last QP solved. After a `RealTime`
-/// solve the data are exactly that QP's; after a `Converged` solve `g` and the
-/// rows are relinearised at the returned iterate (for the KKT test) while `h`
-/// is still the last QP's.
+/// solve the data are exactly that QP's; after a `Converged` solve `g` is
+/// the gradient at the returned iterate (for the KKT test) while `h` and the
+/// rows are still the last QP's.
 #[derive(Clone, Copy, Debug)]
 pub struct CondensedQp<'a> {
     /// Full symmetric Hessian (factor 1/2 convention), NV x NV.
@@ -1773,7 +1780,6 @@ pub struct Solver {
     // --- linearisation and condensing ---
     ja: [[[f64; NX]; NX]; N],
     jb: [[[f64; NU]; NX]; N],
-    gy: [[f64; NV]; NOUT],
     sx: [[[f64; NV]; NX]; 2],
     cb: [[f64; NV]; NR],
     // --- input constraints: rows D, offsets e (from `params`); whether one is on,
@@ -1793,6 +1799,8 @@ pub struct Solver {
     acf_factored: bool,
     jb_factored: [[[f64; NU]; NX]; NAP],
     acf_lin: bool,
+    /// The sensitivities and Hessian of the current linearisation are formed.
+    condensed: bool,
     trial_lin: bool,
     hess: [[f64; NV]; NV],
     /// Second-order terms W_k of the exact Hessian and their positive parts
@@ -1898,7 +1906,6 @@ impl Solver {
             has_solution: false,
             ja: [[[0.0; NX]; NX]; N],
             jb: [[[0.0; NU]; NX]; N],
-            gy: [[0.0; NV]; NOUT],
             sx: [[[0.0; NV]; NX]; 2],
             cb: [[0.0; NV]; NR],
             ic: input_constraints(&params),
@@ -1913,6 +1920,7 @@ impl Solver {
             acf_factored: false,
             jb_factored: [[[0.0; NU]; NX]; NAP],
             acf_lin: false,
+            condensed: false,
             trial_lin: false,
             hess: [[0.0; NV]; NV],
             wsec: [[[0.0; NZ]; NZ]; N],
@@ -2332,6 +2340,7 @@ impl Solver {
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
+            self.prepare_qp(reference, stage);
             if self.factor_stale && !(it > 0 && self.reuse_factor) {
                 if it == 0 && self.acf_factor_current() {
                     self.factor_stale = false;
@@ -2492,10 +2501,41 @@ impl Solver {
         for v in 0..NV {
             st[v] = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
         }
-        for r in 0..NRB {
-            let l = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
-            if l != 0.0 {
-                axpy(l, &self.cb[r], &mut st);
+        // + sum_r l_r dx_r/du (l the signed state-bound multipliers) by the
+        // adjoint nu_k = A_k' nu_{k+1} + l_k (at the bounded states):
+        // the u_j columns get B_j' nu_{j+1}.
+        if NSB > 0 {
+            let mut nu = [0.0; NX];
+            for j in (0..N).rev() {
+                let k = j + 1;
+                let mut nn = [0.0; NX];
+                if k < N {
+                    let a = &self.ja[k];
+                    for r in 0..NX {
+                        let m = nu[r];
+                        if m != 0.0 {
+                            for c in 0..NX {
+                                nn[c] += a[r][c] * m;
+                            }
+                        }
+                    }
+                }
+                if k >= first {
+                    for i in 0..NSB {
+                        let r = k * NSB + i;
+                        nn[BOUNDED_STATES[i]] +=
+                            self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                    }
+                }
+                nu = nn;
+                let b = &self.jb[j];
+                for c in 0..NU {
+                    let mut t = 0.0;
+                    for r in 0..NX {
+                        t += b[r][c] * nu[r];
+                    }
+                    st[j * NU + c] += t;
+                }
             }
         }
         if self.ic_on {
@@ -3041,24 +3081,32 @@ impl Solver {
             if !fin {
                 return false;
             }
-            if ACF && !self.exact_now && self.ja.iter().all(|a| *a == self.ja[0]) {
-                if !self.acf_ready || self.a_ref != self.ja[0] {
-                    self.build_acf();
-                }
-                self.acf_lin = true;
-                self.factor_stale = true;
-                self.mrow_ok = [false; NR];
-                self.gradient_adjoint(reference);
-                return self.grad.iter().all(|v| v.is_finite());
+            self.acf_lin = ACF && !self.exact_now && self.ja.iter().all(|a| *a == self.ja[0]);
+            if self.acf_lin && (!self.acf_ready || self.a_ref != self.ja[0]) {
+                self.build_acf();
             }
-            self.acf_lin = false;
-            if self.exact_now {
-                self.second_order_terms(reference, stage);
-            }
-            self.condense(self.exact_now);
+            // The sensitivities, the Hessian and its factor only if a QP is
+            // solved at this point (`prepare_qp`): the last linearisation of
+            // a converged solve serves only the KKT test.
+            self.factor_stale = true;
+            self.mrow_ok = [false; NR];
+            self.condensed = self.acf_lin;
         }
-        self.gradient(reference);
+        self.gradient_adjoint(reference);
         self.grad.iter().all(|v| v.is_finite())
+    }
+
+    /// Before a QP at the current linearisation: the second-order terms (if
+    /// exact), the sensitivities and the Hessian (`condense`), once.
+    fn prepare_qp(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
+        if (A_CONSTANT && B_CONSTANT) || self.condensed {
+            return;
+        }
+        if self.exact_now {
+            self.second_order_terms(reference, stage);
+        }
+        self.condense(self.exact_now);
+        self.condensed = true;
     }
 
     /// Tables of the constant-A fast path (`ACF`) for A = `ja[0]` and the current
@@ -3108,7 +3156,7 @@ impl Solver {
         self.acf_ready = true;
     }
 
-    /// Exact gradient of J by the adjoint recursion (constant-A fast path):
+    /// Exact gradient of J by the adjoint recursion:
     ///   mu_j = 2 C' W_{j+1} (y_{j+1} - r_{j+1}) + A' mu_{j+1},
     ///   g_j = B_j' mu_j + 2 R (u_j - u_ref).
     fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N + 1]) {
@@ -3269,9 +3317,6 @@ impl Solver {
         // row by row as axpys over the nonzeros of A_k; only its output rows (G)
         // and bounded rows (C) are kept.
         self.sx = [[[0.0; NV]; NX]; 2];
-        for i in 0..NY {
-            self.gy[i] = [0.0; NV];
-        }
         for i in 0..NSB {
             self.cb[i] = [0.0; NV];
         }
@@ -3307,9 +3352,6 @@ impl Solver {
                 drow[ncol..ncol + NU].copy_from_slice(&self.jb[k][r]);
             }
             cur = 1 - cur;
-            for i in 0..NY {
-                self.gy[(k + 1) * NY + i] = self.sx[cur][OUTPUT_INDEX[i]];
-            }
             for i in 0..NSB {
                 self.cb[(k + 1) * NSB + i] = self.sx[cur][BOUNDED_STATES[i]];
             }
@@ -3518,32 +3560,6 @@ impl Solver {
         }
         self.factor_ok = true;
         true
-    }
-
-    /// Exact gradient of J at the current iterate (condensed):
-    ///   g = 2 sum_{k=1}^{N} sum_i w_ki (y_ki - r_ki) g_ki + 2 R (u - u_ref).
-    fn gradient(&mut self, reference: &[[f64; NY]; N + 1]) {
-        self.grad = [0.0; NV];
-        for k in 1..=N {
-            for i in 0..NY {
-                let w = if k < N {
-                    self.data.q[i]
-                } else {
-                    self.data.p_term[i]
-                };
-                let e = self.x[k][OUTPUT_INDEX[i]] - reference[k][i];
-                let t = 2.0 * w * e;
-                if t == 0.0 {
-                    continue;
-                }
-                axpy(t, &self.gy[k * NY + i][..k * NU], &mut self.grad[..k * NU]);
-            }
-        }
-        for k in 0..N {
-            for i in 0..NU {
-                self.grad[k * NU + i] += 2.0 * self.data.r[i] * (self.u[k][i] - self.data.u_ref[i]);
-            }
-        }
     }
 
     /// QP bounds at the current iterate: du in [u_lb - u, u_ub - u]; rows
