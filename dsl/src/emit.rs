@@ -587,6 +587,7 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         "hessian_exact",
         &(ocp.hessian == crate::model::Hessian::Exact),
     );
+    ctx.insert("exact_hessian_after", &ocp.exact_hessian_after);
     ctx.insert(
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),

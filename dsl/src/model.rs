@@ -47,6 +47,9 @@ pub enum Discretization {
     Rk4,
 }
 
+/// The default of `exact_hessian_after` when a declaration does not give it.
+pub const DEFAULT_EXACT_HESSIAN_AFTER: usize = 10;
+
 /// The Hessian approximation of the generated SQP (acados' `hessian_approx`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
 pub enum Hessian {
@@ -159,6 +162,11 @@ pub struct Ocp {
     pub horizon: usize,
     /// The Hessian approximation (`hessian: gauss_newton | exact`, optional).
     pub hessian: Hessian,
+    /// The Gauss-Newton SQP iteration from which a solve that has not
+    /// converged switches to the exact Hessian (`exact_hessian_after: n`,
+    /// optional, default [`DEFAULT_EXACT_HESSIAN_AFTER`]): the default of
+    /// the generated `Options::exact_hessian_after`.
+    pub exact_hessian_after: usize,
     /// Indices of the output states.
     pub outputs: Vec<usize>,
     /// The cost.

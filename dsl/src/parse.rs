@@ -17,6 +17,7 @@
 //! discretization: euler(ts),                          // or rk4(ts)
 //! horizon: 40,
 //! hessian: gauss_newton,                             // optional; or exact
+//! exact_hessian_after: 3,                             // optional; default 10
 //! outputs: [z],
 //! cost: { q: [qz], r: [rt], p: [pz], u_ref: [0.0] },  // u_ref optional
 //! bounds: {                                           // optional
@@ -52,7 +53,7 @@ use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
     snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, Hessian, InputBound,
-    InputConstraint, Ocp, StateBound,
+    InputConstraint, Ocp, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
@@ -152,6 +153,7 @@ struct RawDecl {
     discretization: Option<(Discretization, Expr)>,
     horizon: Option<(usize, Span)>,
     hessian: Hessian,
+    exact_hessian_after: Option<usize>,
     outputs: Option<Vec<Name>>,
     cost: Option<(CostEntries, Span)>,
     bounds: Vec<RawBound>,
@@ -454,20 +456,22 @@ impl Parse for RawDecl {
                         }
                     };
                 }
+                "exact_hessian_after" => {
+                    let lit: LitInt = input.parse()?;
+                    decl.exact_hessian_after = Some(lit.base10_parse::<usize>()?);
+                }
                 "outputs" => decl.outputs = Some(parse_name_list(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
                 "bounds" => decl.bounds = parse_bounds(input)?,
                 "constraints" => decl.constraints = parse_constraints(input)?,
-                other => {
-                    return Err(syn::Error::new(
-                        key.span(),
-                        format!(
-                            "unknown field `{other}`; expected one of name, states, inputs, params, \
-                             stage_params, dynamics, discretization, horizon, hessian, outputs, cost, \
-                             bounds, constraints"
-                        ),
-                    ))
-                }
+                other => return Err(syn::Error::new(
+                    key.span(),
+                    format!(
+                        "unknown field `{other}`; expected one of name, states, inputs, params, \
+                             stage_params, dynamics, discretization, horizon, hessian, \
+                             exact_hessian_after, outputs, cost, bounds, constraints"
+                    ),
+                )),
             }
             if input.is_empty() {
                 break;
@@ -968,6 +972,9 @@ impl RawDecl {
             step,
             horizon,
             hessian: self.hessian,
+            exact_hessian_after: self
+                .exact_hessian_after
+                .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
             outputs: output_index,
             cost,
             input_bounds,
@@ -1108,6 +1115,20 @@ mod tests {
         assert_eq!(ocp.outputs, [0]);
         assert_eq!(ocp.input_bounds.len(), 1);
         assert_eq!(ocp.doc, ["The Z agent."]);
+    }
+
+    #[test]
+    fn exact_hessian_after_is_optional() {
+        let default = parse_str(Z).expect("parses");
+        assert_eq!(
+            default.exact_hessian_after,
+            crate::model::DEFAULT_EXACT_HESSIAN_AFTER
+        );
+        let three = parse_str(&Z.replace("horizon: 40,", "horizon: 40, exact_hessian_after: 3,"))
+            .expect("parses");
+        assert_eq!(three.exact_hessian_after, 3);
+        let e = error_of(&Z.replace("horizon: 40,", "horizon: 40, exact_hessian_after: soon,"));
+        assert!(e.contains("expected integer literal"), "{e}");
     }
 
     fn error_of(src: &str) -> String {

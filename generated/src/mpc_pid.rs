@@ -81,6 +81,11 @@ pub const B_CONSTANT: bool = false;
 /// `Options::default().exact_hessian`.
 pub const HESSIAN_EXACT: bool = false;
 
+/// The declared Gauss-Newton iteration from which an unconverged solve
+/// switches to the exact Hessian (`exact_hessian_after:`, default 10):
+/// `Options::default().exact_hessian_after`.
+pub const EXACT_HESSIAN_AFTER: usize = 3;
+
 /// Set-up parameters: values from the user's configuration, fixed while the
 /// solver runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -1173,10 +1178,13 @@ pub struct Options {
     /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
     /// iteration on, when Gauss-Newton has not converged by then: linear models
     /// never get there, small-residual problems rarely; the solves that do
-    /// are the slow tail of Gauss-Newton's linear convergence (MPC-PID's
-    /// outer loop on the benchmark: 5.2 -> 4.0 SQP iterations a solve, the
-    /// 99th percentile 1.03 -> 0.75 ms with 3 instead of 10; CNMPC-R and the
-    /// X agent unchanged). `usize::MAX` disables the switch.
+    /// are the slow tail of Gauss-Newton's linear convergence. Default: the
+    /// declaration's `exact_hessian_after:` (`EXACT_HESSIAN_AFTER`, 10 if not
+    /// given; MPC-PID's outer loop declares 3: on the benchmark's closed
+    /// loop 5.2 -> 4.0 SQP iterations a solve and the 99th percentile
+    /// 1.03 -> 0.75 ms, for 10 % more instructions in all, the exact
+    /// iterations being dearer; CNMPC-R gains no iterations from it and would
+    /// pay the same 10 %). `usize::MAX` disables the switch.
     pub exact_hessian_after: usize,
     /// Anderson acceleration of the exact-Hessian SQP (Converged mode), depth
     /// m <= `AA_MAX`: the convexified Hessian misses the negative curvature of
@@ -1222,7 +1230,7 @@ impl Default for Options {
             hessian_reuse_step: 3e-2,
             factor_reuse_across_solves: 3e-4,
             exact_hessian: HESSIAN_EXACT,
-            exact_hessian_after: 3,
+            exact_hessian_after: EXACT_HESSIAN_AFTER,
             anderson_depth: 3,
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,

@@ -26,6 +26,7 @@ pub mod z_agent {
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = true;
     pub const HESSIAN_EXACT: bool = false;
+    pub const EXACT_HESSIAN_AFTER: usize = 10;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub g: f64,
@@ -119,6 +120,7 @@ pub mod x_agent {
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = false;
     pub const HESSIAN_EXACT: bool = false;
+    pub const EXACT_HESSIAN_AFTER: usize = 10;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub m: f64,
@@ -212,6 +214,7 @@ pub mod roll_agent {
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = true;
     pub const HESSIAN_EXACT: bool = false;
+    pub const EXACT_HESSIAN_AFTER: usize = 10;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub ixx: f64,
@@ -304,6 +307,7 @@ pub mod nl2 {
     pub const A_CONSTANT: bool = false;
     pub const B_CONSTANT: bool = false;
     pub const HESSIAN_EXACT: bool = false;
+    pub const EXACT_HESSIAN_AFTER: usize = 10;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub ts: f64,
@@ -402,6 +406,7 @@ pub mod cnmpc_r {
     pub const A_CONSTANT: bool = false;
     pub const B_CONSTANT: bool = false;
     pub const HESSIAN_EXACT: bool = false;
+    pub const EXACT_HESSIAN_AFTER: usize = 10;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
         pub g: f64,
