@@ -464,14 +464,16 @@ impl Parse for RawDecl {
                 "cost" => decl.cost = Some(parse_cost(input)?),
                 "bounds" => decl.bounds = parse_bounds(input)?,
                 "constraints" => decl.constraints = parse_constraints(input)?,
-                other => return Err(syn::Error::new(
-                    key.span(),
-                    format!(
+                other => {
+                    return Err(syn::Error::new(
+                        key.span(),
+                        format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
                              exact_hessian_after, outputs, cost, bounds, constraints"
                     ),
-                )),
+                    ))
+                }
             }
             if input.is_empty() {
                 break;
