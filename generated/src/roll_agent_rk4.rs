@@ -886,16 +886,17 @@ pub mod math {
 //
 // Method: single-shooting SQP with the Gauss-Newton Hessian. Each iteration
 // (1) simulates x(u) and linearises: A_k = dF/dx, B_k = dF/du along (x_k, u_k);
-// (2) condenses: the sensitivities S_{k,j} = dx_k/du_j = A_{k-1} ... A_{j+1} B_j
-//     are propagated stage by stage, but only their output rows (G_k = S_k[OUTPUT_INDEX])
-//     and bounded rows (C_k = S_k[BOUNDED_STATES]) are stored;
+// (2) condenses (only if a QP is solved there): the sensitivities
+//     S_{k,j} = dx_k/du_j = A_{k-1} ... A_{j+1} B_j are propagated stage by
+//     stage, only their bounded rows (C_k = S_k[BOUNDED_STATES]) stored;
 // (3) forms the dense QP in the increments du (NV = N NU variables) and the slacks s
 //       min 1/2 du' H du + g' du + sum (c1 s + c2 s^2)
 //       s.t. u_lb - u <= du <= u_ub - u,
 //            x_lb - xbar_k - s <= C_k du <= x_ub - xbar_k + s,  s >= 0,
 //            ic_lb - D u_k - e <= D du_k <= ic_ub - D u_k - e   (input-constraint rows),
 //     H = 2 (sum_k G_k' W_k G_k + blockdiag(R)),  g = 2 (sum_k G_k' W_k (ybar_k - r_k) + R (u - u_ref)),
-//     W_k = Q (k < N), P (k = N); g is the exact gradient of J (least squares);
+//     W_k = Q (k < N), P (k = N), G_k = S_k[OUTPUT_INDEX]; g is the exact
+//     gradient of J, by the adjoint recursion (`gradient_adjoint`);
 //     H by a backward recursion over the stages (`stage_hessians`), its rows
 //     formed along the sensitivity sweep;
 // (4) factors H = U' D U (square-root free) and solves the QP with a dual
@@ -3369,7 +3370,7 @@ impl Solver {
 
     /// Sensitivities from the stored Jacobians and the condensed Hessian: for
     /// each input stage j, S = B_j, then for k = j+1..N
-    ///   G_k[:, j] = S[OUTPUT_INDEX, :],  C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S;
+    ///   C_k[:, j] = S[BOUNDED_STATES, :],  S <- A_k S;
     /// along the same sweep the rows of the lower triangle of H (see
     /// `stage_hessians`; `exact` adds the second-order terms), mirrored and
     /// factored by `factor` if another QP is solved.
@@ -3378,8 +3379,8 @@ impl Solver {
         // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
         // columns), double-buffered: X_0 = 0,
         //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
-        // row by row as axpys over the nonzeros of A_k; only its output rows (G)
-        // and bounded rows (C) are kept.
+        // by row combinations over the nonzeros of A_k; only its bounded rows
+        // (C) are kept.
         self.sx = [[[0.0; NV]; NX]; 2];
         for i in 0..NSB {
             self.cb[i] = [0.0; NV];
