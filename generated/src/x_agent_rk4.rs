@@ -1104,11 +1104,13 @@ pub struct Options {
     /// never get there, small-residual problems rarely; the solves that do
     /// are the slow tail of Gauss-Newton's linear convergence. Default: the
     /// declaration's `exact_hessian_after:` (`EXACT_HESSIAN_AFTER`, 10 if not
-    /// given; MPC-PID's outer loop declares 3: on the benchmark's closed
-    /// loop 5.2 -> 4.0 SQP iterations a solve and the 99th percentile
-    /// 1.03 -> 0.75 ms, for 10 % more instructions in all, the exact
-    /// iterations being dearer; CNMPC-R gains no iterations from it and would
-    /// pay the same 10 %). `usize::MAX` disables the switch.
+    /// given). Measured with 3 instead of 10: MPC-PID's outer loop on the
+    /// benchmark (its own model) 5.2 -> 4.0 SQP iterations a solve and the
+    /// 99th percentile 1.03 -> 0.75 ms, for 10 % more instructions; but on
+    /// the quadrotor (`dnmpc compare`, the model mismatched) 43 of the
+    /// rectangles' 800 solves then reach the iteration limit (0 with 10);
+    /// CNMPC-R gains no iterations and pays the 10 %. So every declaration
+    /// keeps 10. `usize::MAX` disables the switch.
     pub exact_hessian_after: usize,
     /// Anderson acceleration of the exact-Hessian SQP (Converged mode), depth
     /// m <= `AA_MAX`: the convexified Hessian misses the negative curvature of
