@@ -7,7 +7,9 @@
 //! prediction model: solve, apply the first input, shift. Criterion reports
 //! the median time per solve; after it, a table gives the per-solve
 //! distribution (median, 99th percentile, maximum) over five repetitions of
-//! the run, and Clarabel's time on the condensed QPs of the same run.
+//! the run, the same of each step's fastest of the five (the solves without
+//! the shared machine's interruptions), and Clarabel's time on the condensed
+//! QPs of the same run.
 
 use std::time::{Duration, Instant};
 
@@ -178,10 +180,15 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 
 /// Per-solve distribution over five runs, then (in a sixth run, so that its
 /// cache traffic does not reach the timed solves) Clarabel on every 20th
-/// condensed QP.
+/// condensed QP. The runs are identical (a cold solver from the same state),
+/// so each step's minimum over the five is its solve time without the
+/// machine's interruptions (a shared machine's other work lands in a few
+/// solves and lifts the raw 99th percentile of the microsecond solves);
+/// both distributions are printed.
 fn distribution(model: &str, mode: Mode) {
     let mut lp = Loop::new(model, mode);
     let mut times = Vec::with_capacity(5 * STEPS);
+    let mut fastest = vec![f64::INFINITY; STEPS];
     let mut clarabel = Vec::new();
     for rep in 0..6 {
         lp.restart();
@@ -190,6 +197,7 @@ fn distribution(model: &str, mode: Mode) {
             let t = lp.solve_and_apply().as_secs_f64() * 1e6;
             if rep < 5 {
                 times.push(t);
+                fastest[step] = fastest[step].min(t);
             }
             if rep == 5 && step.is_multiple_of(20) && mode == Mode::Converged {
                 let (qp, _, _) = lp.solver.condensed_qp();
@@ -204,6 +212,8 @@ fn distribution(model: &str, mode: Mode) {
     let med = percentile(&times, 0.5);
     let p99 = percentile(&times, 0.99);
     let max = times[times.len() - 1];
+    fastest.sort_by(f64::total_cmp);
+    let (fmed, fp99) = (percentile(&fastest, 0.5), percentile(&fastest, 0.99));
     let cl = if clarabel.is_empty() {
         "-".to_string()
     } else {
@@ -211,7 +221,7 @@ fn distribution(model: &str, mode: Mode) {
         format!("{:9.1}", percentile(&clarabel, 0.5))
     };
     println!(
-        "{:<10} {:<10} {:>10.2} {:>10.2} {:>10.2} {:>8.2}   {}",
+        "{:<10} {:<10} {:>10.2} {:>10.2} {:>10.2} {:>8.2}   {:>10.2} {:>10.2} {:>8.2}   {}",
         model,
         if mode == Mode::Converged {
             "converged"
@@ -222,6 +232,9 @@ fn distribution(model: &str, mode: Mode) {
         p99,
         max,
         p99 / med,
+        fmed,
+        fp99,
+        fp99 / fmed,
         cl
     );
 }
@@ -249,9 +262,10 @@ fn main() {
     println!();
     println!("Per-solve distribution over 5 closed-loop runs of 800 steps (microseconds):");
     println!(
-        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   Clarabel, same condensed QP (median)",
-        "problem", "mode", "median", "p99", "max", "p99/med"
+        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   {:>10} {:>10} {:>8}   Clarabel, same condensed QP (median)",
+        "problem", "mode", "median", "p99", "max", "p99/med", "min5 med", "min5 p99", "ratio"
     );
+    println!("(min5: each step's fastest of the five runs)");
     for model in MODELS {
         distribution(model, Mode::Converged);
     }
