@@ -1266,7 +1266,7 @@ pub enum Projection {
     /// is not positive definite (its LDL' factorisation meets a non-positive
     /// pivot): then every stage is projected and the Hessian rebuilt. Where
     /// the exact Hessian is positive definite the step is Newton's (CNMPC-F's
-    /// closed loop of the benchmark: 10.7 -> 7.3 SQP iterations a solve).
+    /// closed loop of the benchmark: 10.7 -> 7.1 SQP iterations a solve).
     /// The unprojected Hessian is tried only near a solution, after an SQP
     /// step of at most `Options::unprojected_step` (see there).
     IfIndefinite,
@@ -1355,7 +1355,7 @@ pub struct Options {
     /// solution it is indefinite and the attempt is wasted (CNMPC-F's
     /// benchmark loop: indefinite at every first iteration of a solve, from
     /// the shifted solution, and after 778 of 798 steps above 1e-2; positive
-    /// definite after 2,260 of 3,500 smaller ones).
+    /// definite after 3,386 of 4,242 smaller ones).
     pub unprojected_step: f64,
     /// Second-order correction of a rejected full step (Converged mode,
     /// nonlinear models with state bounds): when the merit rejects
