@@ -1417,6 +1417,18 @@ fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
     }
 }
 
+/// A' v (the adjoint step), over the nonzero entries of v.
+#[inline]
+fn mul_transposed(a: &[[f64; NX]; NX], v: &[f64; NX]) -> [f64; NX] {
+    let mut out = [0.0; NX];
+    for (row, &m) in a.iter().zip(v) {
+        if m != 0.0 {
+            axpy(m, row, &mut out);
+        }
+    }
+    out
+}
+
 /// y += sum_r f_r x_r[..y.len()] over the nonzero f_r: a row combination
 /// (a vector-matrix product), four rows per pass over y.
 #[inline]
@@ -1870,6 +1882,9 @@ pub struct Solver {
     condensed: bool,
     trial_lin: bool,
     hess: [[f64; NV]; NV],
+    /// The cost's adjoint dJ/dx_k of the current linearisation
+    /// (`gradient_adjoint`, k >= 1).
+    adj: [[f64; NX]; N + 1],
     /// Second-order terms W_k of the exact Hessian and their positive parts
     /// W_k+ (if `w_projected`), per stage.
     wsec: [[[f64; NZ]; NZ]; N],
@@ -1990,6 +2005,7 @@ impl Solver {
             condensed: false,
             trial_lin: false,
             hess: [[0.0; NV]; NV],
+            adj: [[0.0; NX]; N + 1],
             wsec: [[[0.0; NZ]; NZ]; N],
             wpos: [[[0.0; NZ]; NZ]; N],
             w_projected: false,
@@ -2407,7 +2423,7 @@ impl Solver {
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
-            self.prepare_qp(reference, stage);
+            self.prepare_qp(stage);
             if self.factor_stale && !(it > 0 && self.reuse_factor) {
                 if it == 0 && self.acf_factor_current() {
                     self.factor_stale = false;
@@ -2568,38 +2584,16 @@ impl Solver {
         for v in 0..NV {
             st[v] = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
         }
-        // + sum_r l_r dx_r/du (l the signed state-bound multipliers) by the
-        // adjoint nu_k = A_k' nu_{k+1} + l_k (at the bounded states):
-        // the u_j columns get B_j' nu_{j+1}.
+        // + sum_r l_r dx_r/du (l the signed state-bound multipliers): the
+        // u_j columns get B_j' nu_{j+1} (`bound_adjoint`).
         if NSB > 0 {
-            let mut nu = [0.0; NX];
-            for j in (0..N).rev() {
-                let k = j + 1;
-                let mut nn = [0.0; NX];
-                if k < N {
-                    let a = &self.ja[k];
-                    for r in 0..NX {
-                        let m = nu[r];
-                        if m != 0.0 {
-                            for c in 0..NX {
-                                nn[c] += a[r][c] * m;
-                            }
-                        }
-                    }
-                }
-                if k >= first {
-                    for i in 0..NSB {
-                        let r = k * NSB + i;
-                        nn[BOUNDED_STATES[i]] +=
-                            self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
-                    }
-                }
-                nu = nn;
+            let nu = self.bound_adjoint();
+            for j in 0..N {
                 let b = &self.jb[j];
                 for c in 0..NU {
                     let mut t = 0.0;
                     for r in 0..NX {
-                        t += b[r][c] * nu[r];
+                        t += b[r][c] * nu[j + 1][r];
                     }
                     st[j * NU + c] += t;
                 }
@@ -3031,24 +3025,18 @@ impl Solver {
     /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
     /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
     ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
-    /// (nu the signed state-bound multipliers of the last QP), and
+    /// (nu the signed state-bound multipliers of the last QP; by linearity
+    /// the cost's adjoint of `gradient_adjoint` plus `bound_adjoint`), and
     ///   W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2 (generated `discrete_hessian`),
     /// and (`Projection::Always`) its positive part W_k+ (see `project_stages`).
-    fn second_order_terms(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
-        let d = self.data;
-        let first = d.first_bounded_stage;
-        let mut mu = [0.0; NX];
-        for i in 0..NY {
-            let o = OUTPUT_INDEX[i];
-            mu[o] += 2.0 * d.p_term[i] * (self.x[N][o] - reference[N][i]);
-        }
-        if N >= first {
-            for i in 0..NSB {
-                let r = N * NSB + i;
-                mu[BOUNDED_STATES[i]] += self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
-            }
-        }
+    fn second_order_terms(&mut self, stage: &[[f64; NSP]; N]) {
+        // mu_{k+1} = the cost adjoint (`gradient_adjoint`) + the multipliers'.
+        let nu = self.bound_adjoint();
         for k in (0..N).rev() {
+            let mut mu = self.adj[k + 1];
+            for (m, n) in mu.iter_mut().zip(&nu[k + 1]) {
+                *m += n;
+            }
             // W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2, exact, from the generated
             // `discrete_hessian` (symmetric).
             let mut w = [[0.0; NX + NU]; NX + NU];
@@ -3057,28 +3045,6 @@ impl Solver {
                 w = [[0.0; NX + NU]; NX + NU];
             }
             self.wsec[k] = w;
-            // mu_k from mu_{k+1}.
-            let mut nm = [0.0; NX];
-            for i in 0..NX {
-                let m = mu[i];
-                if m != 0.0 {
-                    for j in 0..NX {
-                        nm[j] += self.ja[k][i][j] * m;
-                    }
-                }
-            }
-            for i in 0..NY {
-                let o = OUTPUT_INDEX[i];
-                nm[o] += 2.0 * d.q[i] * (self.x[k][o] - reference[k][i]);
-            }
-            if k >= first {
-                for i in 0..NSB {
-                    let r = k * NSB + i;
-                    nm[BOUNDED_STATES[i]] +=
-                        self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
-                }
-            }
-            mu = nm;
         }
         self.w_projected = false;
         let project = match self.opts.projection {
@@ -3165,12 +3131,12 @@ impl Solver {
 
     /// Before a QP at the current linearisation: the second-order terms (if
     /// exact), the sensitivities and the Hessian (`condense`), once.
-    fn prepare_qp(&mut self, reference: &[[f64; NY]; N + 1], stage: &[[f64; NSP]; N]) {
+    fn prepare_qp(&mut self, stage: &[[f64; NSP]; N]) {
         if (A_CONSTANT && B_CONSTANT) || self.condensed {
             return;
         }
         if self.exact_now {
-            self.second_order_terms(reference, stage);
+            self.second_order_terms(stage);
         }
         self.condense(self.exact_now);
         self.condensed = true;
@@ -3223,24 +3189,40 @@ impl Solver {
         self.acf_ready = true;
     }
 
+    /// The state-bound multipliers' adjoint: nu_N = l_N,
+    /// nu_k = A_k' nu_{k+1} + l_k (l_k the signed multipliers of the last QP
+    /// at the bounded states, k >= first_bounded_stage); sum_r l_r dx_r/du_j
+    /// = B_j' nu_{j+1}.
+    fn bound_adjoint(&self) -> [[f64; NX]; N + 1] {
+        let first = self.data.first_bounded_stage;
+        let mut nu = [[0.0; NX]; N + 1];
+        for k in (1..=N).rev() {
+            if k < N {
+                nu[k] = mul_transposed(&self.ja[k], &nu[k + 1]);
+            }
+            if k >= first {
+                for i in 0..NSB {
+                    let r = k * NSB + i;
+                    nu[k][BOUNDED_STATES[i]] +=
+                        self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                }
+            }
+        }
+        nu
+    }
+
     /// Exact gradient of J by the adjoint recursion:
     ///   mu_j = 2 C' W_{j+1} (y_{j+1} - r_{j+1}) + A' mu_{j+1},
-    ///   g_j = B_j' mu_j + 2 R (u_j - u_ref).
+    ///   g_j = B_j' mu_j + 2 R (u_j - u_ref);
+    /// mu_j (= dJ/dx_{j+1}) is kept in `adj[j + 1]`.
     fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N + 1]) {
         let mut mu = [0.0; NX];
         for j in (0..N).rev() {
-            let mut nm = [0.0; NX];
-            if j + 1 < N {
-                let a = &self.ja[j + 1];
-                for r in 0..NX {
-                    let m = mu[r];
-                    if m != 0.0 {
-                        for c in 0..NX {
-                            nm[c] += a[r][c] * m;
-                        }
-                    }
-                }
-            }
+            let mut nm = if j + 1 < N {
+                mul_transposed(&self.ja[j + 1], &mu)
+            } else {
+                [0.0; NX]
+            };
             let k = j + 1;
             for i in 0..NY {
                 let w = if k < N {
@@ -3252,6 +3234,7 @@ impl Solver {
                 nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
             }
             mu = nm;
+            self.adj[k] = mu;
             let b = &self.jb[j];
             for c in 0..NU {
                 let mut s = 0.0;

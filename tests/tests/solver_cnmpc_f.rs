@@ -257,16 +257,7 @@ fn cnmpc_f_closed_loop_solve_times() {
             let (mut times, mut sqp, mut qp, mut bad) = (vec![], 0, 0, 0);
             let stage = [[0.0]; N];
             for t in 0..steps {
-                let mut reference = [[0.0; NY]; N + 1];
-                for k in 0..=N {
-                    let tt = (t + k) as f64 * p.ts;
-                    reference[k] = [
-                        4.0 * (2.0 * std::f64::consts::PI * tt / 20.0).sin(),
-                        2.0 * (4.0 * std::f64::consts::PI * tt / 20.0).sin(),
-                        4.0,
-                        0.0,
-                    ];
-                }
+                let reference = infinity_reference(t, p.ts);
                 let t0 = std::time::Instant::now();
                 let rep = solver.solve(&x, &reference, &stage);
                 let dt = t0.elapsed().as_secs_f64() * 1e6;
