@@ -1038,8 +1038,9 @@ pub enum Projection {
     /// Only when the unprojected condensed Hessian H_GN + sum S~_k' W_k S~_k
     /// is not positive definite (its LDL' factorisation meets a non-positive
     /// pivot): then every stage is projected and the Hessian rebuilt. Where
-    /// the exact Hessian is positive definite the step is Newton's (CNMPC-F's
-    /// closed loop of the benchmark: 10.7 -> 7.1 SQP iterations a solve).
+    /// the exact Hessian is positive definite the step is Newton's (CNMPC-F,
+    /// 60 closed-loop solves from hover in `tests/tests/solver_cnmpc_f.rs`:
+    /// 746 -> 526 SQP iterations against `Always`).
     /// The unprojected Hessian is tried only near a solution, after an SQP
     /// step of at most `Options::unprojected_step` (see there).
     IfIndefinite,
@@ -1104,13 +1105,13 @@ pub struct Options {
     /// never get there, small-residual problems rarely; the solves that do
     /// are the slow tail of Gauss-Newton's linear convergence. Default: the
     /// declaration's `exact_hessian_after:` (`EXACT_HESSIAN_AFTER`, 10 if not
-    /// given). Measured with 3 instead of 10: MPC-PID's outer loop on the
-    /// benchmark (its own model) 5.2 -> 4.0 SQP iterations a solve and the
-    /// 99th percentile 1.03 -> 0.75 ms, for 10 % more instructions; but on
-    /// the quadrotor (`dnmpc compare`, the model mismatched) 43 of the
-    /// rectangles' 800 solves then reach the iteration limit (0 with 10);
-    /// CNMPC-R gains no iterations and pays the 10 %. So every declaration
-    /// keeps 10. `usize::MAX` disables the switch.
+    /// given). With 3 instead of 10, MPC-PID's outer loop on the benchmark's
+    /// closed loop (its own model) took 4.0 instead of 5.2 SQP iterations a
+    /// solve, for 10 % more instructions (the exact iterations are dearer),
+    /// but on the quadrotor (`dnmpc compare`, the model mismatched) 43 of
+    /// the rectangles' 520 solves reached the iteration limit (0 with 10);
+    /// CNMPC-R gained no iterations. So every declaration keeps 10.
+    /// `usize::MAX` disables the switch.
     pub exact_hessian_after: usize,
     /// Anderson acceleration of the exact-Hessian SQP (Converged mode), depth
     /// m <= `AA_MAX`: the convexified Hessian misses the negative curvature of
@@ -1125,10 +1126,11 @@ pub struct Options {
     pub projection: Projection,
     /// `Projection::IfIndefinite` tries the unprojected Hessian only after an
     /// SQP step max |a du| <= unprojected_step * max(1, max |u|): far from a
-    /// solution it is indefinite and the attempt is wasted (CNMPC-F's
-    /// benchmark loop: indefinite at every first iteration of a solve, from
-    /// the shifted solution, and after 778 of 798 steps above 1e-2; positive
-    /// definite after 3,386 of 4,242 smaller ones).
+    /// solution it is indefinite and the attempt is wasted (counted on
+    /// CNMPC-F's benchmark loop with the attempt made at every iteration:
+    /// indefinite at every first iteration of a solve, from the shifted
+    /// solution, and after 778 of 798 steps above 1e-2; positive definite
+    /// after 3,386 of 4,242 smaller ones).
     pub unprojected_step: f64,
     /// Second-order correction of a rejected full step (Converged mode,
     /// nonlinear models with state bounds): when the merit rejects
