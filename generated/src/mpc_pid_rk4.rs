@@ -1267,7 +1267,8 @@ pub enum Projection {
     /// pivot): then every stage is projected and the Hessian rebuilt. Where
     /// the exact Hessian is positive definite the step is Newton's (CNMPC-F,
     /// 60 closed-loop solves from hover in `tests/tests/solver_cnmpc_f.rs`:
-    /// 746 -> 526 SQP iterations against `Always`).
+    /// 746 -> 526 SQP iterations against `Always`; 413 with
+    /// `Options::working_set_augmentation`).
     /// The unprojected Hessian is tried only near a solution, after an SQP
     /// step of at most `Options::unprojected_step` (see there).
     IfIndefinite,
@@ -1369,6 +1370,22 @@ pub struct Options {
     /// the Maratos effect at curved bounds: CNMPC-F's take-off, where the
     /// tilt bounds are active, otherwise crawls at a = 1/8 and stalls.
     pub second_order_correction: bool,
+    /// Where the unprojected exact Hessian H is indefinite (`Projection::
+    /// IfIndefinite`, `Never`), first try it augmented on the working set W
+    /// of the last QP (its input boxes and hard-mode state-bound rows,
+    /// a_i' du = b_i; not the input-constraint rows, whose feasibility to
+    /// round-off the plant checks):
+    ///   H + sum_W rho_i a_i a_i',  g - sum_W rho_i b_i a_i,
+    ///   rho_i = working_set_augmentation * max_v H_vv / |a_i|^2,
+    /// before projecting. On the face {a_i' du = b_i, i in W} the QP objective
+    /// changes by a constant only, so where the QP's solution keeps W active
+    /// it is the exact-Hessian step with the exact multipliers; and the
+    /// augmented H is positive definite for large enough rho where the reduced
+    /// Hessian Z' H Z on that face is (Debreu's lemma), as near a strict local
+    /// minimum, where the full H need not be. Measured on CNMPC-F's benchmark
+    /// loop (`dnmpc-runtime` bench, infinity from the ground): the climb's
+    /// solves take 5-8 instead of 11-18 SQP iterations. 0 disables.
+    pub working_set_augmentation: f64,
 }
 
 impl Default for Options {
@@ -1390,6 +1407,7 @@ impl Default for Options {
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,
             second_order_correction: true,
+            working_set_augmentation: 1.0,
         }
     }
 }
@@ -2062,6 +2080,9 @@ fn trajectory_cost(
 
 /// The solver: all workspace in fixed-size arrays (see `core::mem::size_of::<Solver>()`;
 /// for large models construct it on a thread with a large stack or in a `static`).
+/// `Clone` copies the whole state (warm start, working set, factors): a
+/// snapshot to solve one problem two ways from the same start.
+#[derive(Clone)]
 pub struct Solver {
     params: Params,
     data: OcpData,
@@ -2101,6 +2122,14 @@ pub struct Solver {
     acf_lin: bool,
     /// The sensitivities and Hessian of the current linearisation are formed.
     condensed: bool,
+    /// The factored Hessian carries `Options::working_set_augmentation` on
+    /// the working-set members `aug_id` with weights `aug_rho`.
+    aug_on: bool,
+    aug_len: usize,
+    aug_id: [usize; NACT],
+    aug_rho: [f64; NACT],
+    /// The QP's gradient: `grad`, minus the augmentation's linear term.
+    qgrad: [f64; NV],
     trial_lin: bool,
     hess: [[f64; NV]; NV],
     /// The cost's adjoint dJ/dx_k of the current linearisation
@@ -2224,6 +2253,11 @@ impl Solver {
             jb_factored: [[[0.0; NU]; NX]; NAP],
             acf_lin: false,
             condensed: false,
+            aug_on: false,
+            aug_len: 0,
+            aug_id: [0; NACT],
+            aug_rho: [0.0; NACT],
+            qgrad: [0.0; NV],
             trial_lin: false,
             hess: [[0.0; NV]; NV],
             adj: [[0.0; NX]; N + 1],
@@ -2447,7 +2481,7 @@ impl Solver {
     pub fn condensed_qp(&self) -> CondensedQp<'_> {
         CondensedQp {
             h: &self.hess,
-            g: &self.grad,
+            g: &self.qgrad,
             du_lb: &self.du_lb,
             du_ub: &self.du_ub,
             rows: &self.cb,
@@ -2623,6 +2657,7 @@ impl Solver {
         // exact Hessian misled CNMPC-F's first solves of a 5 m step).
         self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
         self.reuse_factor = false;
+        self.aug_on = false;
         self.try_unprojected = false;
         self.aa_len = 0;
         self.aa_have_last = false;
@@ -3637,6 +3672,7 @@ impl Solver {
     /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
     fn factor(&mut self) {
         self.factor_stale = false;
+        self.aug_on = false;
         self.acf_factored = false;
         if ACF && self.acf_lin {
             self.jb_factored.copy_from_slice(&self.jb[..NAP]);
@@ -3714,6 +3750,9 @@ impl Solver {
         if self.ldl_factor() || !exact {
             return;
         }
+        if !self.w_projected && self.augment_on_working_set() {
+            return;
+        }
         if !self.w_projected && self.opts.projection != Projection::Never {
             self.project_stages();
             self.condense(true);
@@ -3758,6 +3797,103 @@ impl Solver {
         for a in 0..NV {
             for b in 0..a {
                 self.hess[b][a] = self.hess[a][b];
+            }
+        }
+    }
+
+    /// `Options::working_set_augmentation`: adds sum_W rho_i a_i a_i' to the
+    /// (indefinite, unprojected) `hess` and factors it; true if positive
+    /// definite. On failure `hess` is left augmented: the caller rebuilds it.
+    fn augment_on_working_set(&mut self) -> bool {
+        let sigma = self.opts.working_set_augmentation;
+        if sigma.is_nan() || sigma <= 0.0 {
+            return false;
+        }
+        let mut hmax: f64 = 0.0;
+        for v in 0..NV {
+            hmax = fmax(hmax, fabs(self.hess[v][v]));
+        }
+        self.aug_len = 0;
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            // Soft-mode rows have a free slack: not a face of the QP.
+            if id >= NCON || self.w_soft[p] || !self.con_enabled(id) {
+                continue;
+            }
+            let (kind, idx, _) = con_info(id);
+            let nn = match kind {
+                Kind::Box => 1.0,
+                // State-bound rows only: the input-constraint rows (rotor
+                // sets) stay out, their feasibility to round-off matters
+                // (the plant clips a rotor beyond 1e-9 w_max^2).
+                Kind::Row if idx >= NRB => continue,
+                Kind::Row => {
+                    let (a, b) = row_cols(idx);
+                    dot(&self.cb[idx][a..b], &self.cb[idx][a..b])
+                }
+            };
+            if nn.is_nan() || nn <= 0.0 {
+                continue;
+            }
+            self.aug_id[self.aug_len] = id;
+            self.aug_rho[self.aug_len] = sigma * hmax / nn;
+            self.aug_len += 1;
+        }
+        if self.aug_len == 0 {
+            return false;
+        }
+        // hess += rho a a' (lower triangle, then mirrored); a row's a is zero
+        // outside `row_cols`.
+        for q in 0..self.aug_len {
+            let (kind, idx, _) = con_info(self.aug_id[q]);
+            let rho = self.aug_rho[q];
+            match kind {
+                Kind::Box => self.hess[idx][idx] += rho,
+                Kind::Row => {
+                    let (a, b) = row_cols(idx);
+                    for i in a..b {
+                        let f = rho * self.cb[idx][i];
+                        if f != 0.0 {
+                            axpy(f, &self.cb[idx][a..=i], &mut self.hess[i][a..=i]);
+                        }
+                    }
+                }
+            }
+        }
+        self.mirror_hessian();
+        self.aug_on = self.ldl_factor();
+        self.aug_on
+    }
+
+    /// The QP's gradient `qgrad`: `grad`, or with the augmentation's linear
+    /// term -sum_W rho_i b_i a_i at the current bounds b_i (the side of a_i'
+    /// du <= b_i in the working set).
+    fn build_qgrad(&mut self) {
+        self.qgrad = self.grad;
+        if !self.aug_on {
+            return;
+        }
+        for q in 0..self.aug_len {
+            let (kind, idx, sigma) = con_info(self.aug_id[q]);
+            let rho = self.aug_rho[q];
+            match kind {
+                Kind::Box => {
+                    let b = if sigma > 0.0 {
+                        self.du_ub[idx]
+                    } else {
+                        self.du_lb[idx]
+                    };
+                    self.qgrad[idx] -= rho * b;
+                }
+                Kind::Row => {
+                    let b = if sigma > 0.0 {
+                        self.row_ub[idx]
+                    } else {
+                        self.row_lb[idx]
+                    };
+                    let (a, e) = row_cols(idx);
+                    axpy(-rho * b, &self.cb[idx][a..e], &mut self.qgrad[a..e]);
+                }
             }
         }
     }
@@ -4207,8 +4343,9 @@ impl Solver {
     /// Solve the condensed QP; returns (status, active-set iterations).
     fn qp_solve(&mut self) -> (QpStatus, usize) {
         // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
+        self.build_qgrad();
         for j in 0..NV {
-            self.zu_unc[j] = -self.grad[j];
+            self.zu_unc[j] = -self.qgrad[j];
         }
         ut_solve(&self.fac, &mut self.zu_unc, 0);
         for j in 0..NV {
@@ -4560,7 +4697,7 @@ impl Solver {
         let mut quad = 0.0;
         for v in 0..NV {
             let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
-            quad += self.grad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
+            quad += self.qgrad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
         }
         self.qp_quad = quad;
         let mut obj = quad;

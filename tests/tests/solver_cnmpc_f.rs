@@ -372,3 +372,68 @@ fn take_off_converges_with_second_order_correction() {
         assert!(rep.stationarity <= 1e-8 && rep.complementarity <= 1e-8);
     });
 }
+
+/// The working-set augmentation (`Options::working_set_augmentation`) on the
+/// climb of the infinity scenario from the ground: each closed-loop problem
+/// is solved twice from the same warm start (a clone of the solver), with
+/// and without it. Where both converge they reach the same optimum; with it
+/// the solves take fewer SQP iterations (measured: 575 against 782).
+#[test]
+fn working_set_augmentation_saves_iterations_on_the_climb() {
+    with_big_stack(|| {
+        let p = spec_params();
+        let options = Options {
+            exact_hessian: true,
+            ..Options::default()
+        };
+        assert!(options.working_set_augmentation > 0.0);
+        let without = Options {
+            working_set_augmentation: 0.0,
+            ..options
+        };
+        let mut solver = Solver::new(p, options);
+        let mut x = [0.0; NX];
+        let (mut with_its, mut without_its, mut both, mut converged) = (0, 0, 0, [0usize; 2]);
+        for t in 0..40 {
+            let reference = infinity_reference(t, p.ts);
+            let mut twin = solver.clone();
+            twin.set_options(without);
+            let b = twin.solve(&x, &reference, &[[0.0]; N]);
+            let a = solver.solve(&x, &reference, &[[0.0]; N]);
+            with_its += a.sqp_iterations;
+            without_its += b.sqp_iterations;
+            converged[0] += usize::from(a.status == Status::Converged);
+            converged[1] += usize::from(b.status == Status::Converged);
+            if a.status == Status::Converged && b.status == Status::Converged {
+                both += 1;
+                assert!(
+                    (a.cost - b.cost).abs() <= 1e-9 * a.cost.abs(),
+                    "step {t}: cost {} against {}",
+                    a.cost,
+                    b.cost
+                );
+                let mut diff: f64 = 0.0;
+                for k in 0..N {
+                    for i in 0..NU {
+                        diff = diff.max((solver.inputs()[k][i] - twin.inputs()[k][i]).abs());
+                    }
+                }
+                assert!(diff <= 1e-4, "step {t}: the plans part by {diff:e}");
+            }
+            x = discrete(&x, &solver.inputs()[0], &[0.0], &p);
+        }
+        println!(
+            "climb, 40 solves: {with_its} SQP iterations with the augmentation, {without_its} \
+             without; converged {} / {}; {both} compared",
+            converged[0], converged[1]
+        );
+        assert!(both >= 20, "{both}");
+        // Measured: 33 / 34 converged (one take-off solve that converges
+        // without the augmentation reaches the iteration limit with it).
+        assert!(converged[0] + 1 >= converged[1], "{converged:?}");
+        assert!(
+            4 * with_its <= 3 * without_its,
+            "{with_its} against {without_its}"
+        );
+    });
+}
