@@ -1008,8 +1008,8 @@ pub enum Projection {
     /// pivot): then every stage is projected and the Hessian rebuilt. Where
     /// the exact Hessian is positive definite the step is Newton's (CNMPC-F,
     /// 60 closed-loop solves from hover in `tests/tests/solver_cnmpc_f.rs`:
-    /// 746 -> 526 SQP iterations against `Always`; 413 with
-    /// `Options::working_set_augmentation`).
+    /// 746 -> 526 SQP iterations against `Always`, 420 with
+    /// `Options::working_set_augmentation` and `Options::damping`).
     /// The unprojected Hessian is tried only near a solution, after an SQP
     /// step of at most `Options::unprojected_step` (see there).
     IfIndefinite,
@@ -1123,10 +1123,25 @@ pub struct Options {
     /// it is the exact-Hessian step with the exact multipliers; and the
     /// augmented H is positive definite for large enough rho where the reduced
     /// Hessian Z' H Z on that face is (Debreu's lemma), as near a strict local
-    /// minimum, where the full H need not be. Measured on CNMPC-F's benchmark
-    /// loop (`dnmpc-runtime` bench, infinity from the ground): the climb's
-    /// solves take 5-8 instead of 11-18 SQP iterations. 0 disables.
+    /// minimum, where the full H need not be. As the augmented H dominates H,
+    /// once H was indefinite in a solve the augmented one is tried first.
+    /// Measured on CNMPC-F's benchmark loop (`dnmpc-runtime` bench, infinity
+    /// from the ground): the climb's solves take 5-8 instead of 11-18 SQP
+    /// iterations. 0 disables.
     pub working_set_augmentation: f64,
+    /// Levenberg-Marquardt damping of the SQP (Converged mode, nonlinear
+    /// models other than the constant-A path): the QP's Hessian is factored
+    /// as H + lambda max_v(H_vv) I, with lambda = 0 at the start of a solve,
+    /// lambda <- max(4 lambda, damping) after a step the line search
+    /// shortened, lambda <- lambda / 8 after a full step (0 below
+    /// damping / 64). The damping acts most on the directions of little
+    /// curvature, where a full step leaves the region in which the QP model
+    /// holds: CNMPC-F's free yaw, whose input weight (2 r_Mpsi = 0.02 against
+    /// a largest curvature of about 1e6) makes the reduced Hessian nearly
+    /// singular at the take-off. Measured on CNMPC-F's benchmark loop: 7 -> 3
+    /// solves at the iteration limit per run. The KKT test is unchanged (only
+    /// the steps are damped). 0 disables.
+    pub damping: f64,
 }
 
 impl Default for Options {
@@ -1149,6 +1164,7 @@ impl Default for Options {
             unprojected_step: 1e-2,
             second_order_correction: true,
             working_set_augmentation: 1.0,
+            damping: 1e-6,
         }
     }
 }
@@ -1213,10 +1229,12 @@ impl SolveReport {
 ///        for enabled rows r: row_lb[r] - s_r <= rows[r] du <= row_ub[r] + s_r,
 ///        s_r >= 0 for soft rows, s_r = 0 for hard rows.
 ///
-/// `du`, `slack` hold the solution of the last QP solved. After a `RealTime`
-/// solve the data are exactly that QP's; after a `Converged` solve `g` is
-/// the gradient at the returned iterate (for the KKT test) while `h` and the
-/// rows are still the last QP's.
+/// `h` is the factored Hessian without the Levenberg-Marquardt term
+/// (`Options::damping`, zero in `RealTime` mode) and `g` the QP's gradient
+/// (with the working-set augmentation's linear term, if `h` carries it).
+/// `du`, `slack` hold the solution of the last QP solved, and all the data
+/// are that QP's: after a `Converged` solve, the QP of the last SQP
+/// iteration, not one at the returned iterate.
 #[derive(Clone, Copy, Debug)]
 pub struct CondensedQp<'a> {
     /// Full symmetric Hessian (factor 1/2 convention), NV x NV.
@@ -1871,6 +1889,14 @@ pub struct Solver {
     aug_rho: [f64; NACT],
     /// The QP's gradient: `grad`, minus the augmentation's linear term.
     qgrad: [f64; NV],
+    /// The next `qp_solve` re-solves the last QP with moved bounds only.
+    qp_resolve: bool,
+    /// The unprojected exact Hessian was indefinite at an iterate of this solve.
+    exact_indefinite: bool,
+    /// Levenberg-Marquardt damping (`Options::damping`): relative, and the
+    /// absolute value added to the diagonal of the factored Hessian.
+    lm: f64,
+    lm_now: f64,
     trial_lin: bool,
     hess: [[f64; NV]; NV],
     /// The cost's adjoint dJ/dx_k of the current linearisation
@@ -1910,8 +1936,12 @@ pub struct Solver {
     factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
     rinv: [[f64; NV]; NV],
+    /// D^{-1} y of the cached `rinv` rows (Gram entries y_a' D^{-1} y_b as plain dots).
+    rinvz: [[f64; NV]; NV],
     rinv_ok: [bool; NV],
     mrow: [[f64; NV]; NR],
+    /// D^{-1} y of the cached `mrow` rows.
+    mrowz: [[f64; NV]; NR],
     mrow_ok: [bool; NR],
     // --- QP data ---
     du_lb: [f64; NV],
@@ -1999,6 +2029,10 @@ impl Solver {
             aug_id: [0; NACT],
             aug_rho: [0.0; NACT],
             qgrad: [0.0; NV],
+            qp_resolve: false,
+            exact_indefinite: false,
+            lm: 0.0,
+            lm_now: 0.0,
             trial_lin: false,
             hess: [[0.0; NV]; NV],
             adj: [[0.0; NX]; N + 1],
@@ -2027,8 +2061,10 @@ impl Solver {
             factor_stale: true,
             factor_ok: false,
             rinv: [[0.0; NV]; NV],
+            rinvz: [[0.0; NV]; NV],
             rinv_ok: [false; NV],
             mrow: [[0.0; NV]; NR],
+            mrowz: [[0.0; NV]; NR],
             mrow_ok: [false; NR],
             du_lb: [0.0; NV],
             du_ub: [0.0; NV],
@@ -2399,6 +2435,8 @@ impl Solver {
         self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
         self.reuse_factor = false;
         self.aug_on = false;
+        self.exact_indefinite = false;
+        self.lm = 0.0;
         self.try_unprojected = false;
         self.aa_len = 0;
         self.aa_have_last = false;
@@ -2460,6 +2498,16 @@ impl Solver {
             } else {
                 self.line_search(x0, reference, stage, &mut mu)
             };
+            if !realtime && self.opts.damping > 0.0 && !(A_CONSTANT && B_CONSTANT) {
+                if alpha < 1.0 {
+                    self.lm = fmax(4.0 * self.lm, self.opts.damping);
+                } else {
+                    self.lm *= 0.125;
+                    if self.lm < self.opts.damping / 64.0 {
+                        self.lm = 0.0;
+                    }
+                }
+            }
             let mut step: f64 = 0.0;
             let mut umax: f64 = 1.0;
             self.aa_from = self.u;
@@ -2993,7 +3041,10 @@ impl Solver {
             self.row_lb[r] -= shift[r];
             self.row_ub[r] -= shift[r];
         }
+        // Same Hessian and working set as the QP just solved: its Gram factor holds.
+        self.qp_resolve = true;
         let (qs, _) = self.qp_solve();
+        self.qp_resolve = false;
         for r in 0..NRB {
             self.row_lb[r] += shift[r];
             self.row_ub[r] += shift[r];
@@ -3414,6 +3465,7 @@ impl Solver {
     fn factor(&mut self) {
         self.factor_stale = false;
         self.aug_on = false;
+        self.lm_now = 0.0;
         self.acf_factored = false;
         if ACF && self.acf_lin {
             self.jb_factored.copy_from_slice(&self.jb[..NAP]);
@@ -3486,10 +3538,29 @@ impl Solver {
         // The lower triangle is `condense`'s: the exact Hessian where it is
         // positive definite, else with projected W_k (`Projection`), else
         // (far from a solution) Gauss-Newton.
+        if self.lm > 0.0 {
+            let mut hmax: f64 = 0.0;
+            for v in 0..NV {
+                hmax = fmax(hmax, fabs(self.hess[v][v]));
+            }
+            self.lm_now = self.lm * hmax;
+        }
         self.mirror_hessian();
         let exact = self.exact_now && !(A_CONSTANT && B_CONSTANT);
-        if self.ldl_factor() || !exact {
-            return;
+        // The augmented Hessian dominates the exact one (H + rho A'A >= H):
+        // once the exact one was indefinite in this solve, the augmented one
+        // is tried first, which saves the factorisation that would fail.
+        let augment_first = exact
+            && self.exact_indefinite
+            && !self.w_projected
+            && self.opts.working_set_augmentation > 0.0;
+        if !augment_first {
+            if self.ldl_factor() || !exact {
+                return;
+            }
+            if !self.w_projected {
+                self.exact_indefinite = true;
+            }
         }
         if !self.w_projected && self.augment_on_working_set() {
             return;
@@ -3581,7 +3652,8 @@ impl Solver {
             self.aug_len += 1;
         }
         if self.aug_len == 0 {
-            return false;
+            // Nothing to augment: the exact Hessian itself.
+            return self.ldl_factor();
         }
         // hess += rho a a' (lower triangle, then mirrored); a row's a is zero
         // outside `row_cols`.
@@ -3651,6 +3723,11 @@ impl Solver {
         // the passes over the trailing rows).
         self.factor_ok = false;
         self.fac = self.hess;
+        if self.lm_now > 0.0 {
+            for v in 0..NV {
+                self.fac[v][v] += self.lm_now;
+            }
+        }
         let mut j = 0;
         while j < NV {
             let nb = if NV - j >= 4 { 4 } else { NV - j };
@@ -3794,7 +3871,12 @@ impl Solver {
                     let mut y = [0.0; NV];
                     y[idx] = 1.0;
                     ut_solve(&self.fac, &mut y, idx);
+                    let mut z = [0.0; NV];
+                    for j in idx..NV {
+                        z[j] = y[j] * self.dinv[j];
+                    }
                     self.rinv[idx] = y;
+                    self.rinvz[idx] = z;
                     self.rinv_ok[idx] = true;
                 }
             }
@@ -3806,7 +3888,87 @@ impl Solver {
                     let mut y = [0.0; NV];
                     y[a..b].copy_from_slice(&self.cb[idx][a..b]);
                     ut_solve(&self.fac, &mut y, a);
+                    let mut z = [0.0; NV];
+                    for j in a..NV {
+                        z[j] = y[j] * self.dinv[j];
+                    }
                     self.mrow[idx] = y;
+                    self.mrowz[idx] = z;
+                    self.mrow_ok[idx] = true;
+                }
+            }
+        }
+    }
+
+    /// Whether the transformed normal of constraint `id` is cached.
+    fn m_cached(&self, id: usize) -> bool {
+        let (kind, idx, _) = con_info(id);
+        match kind {
+            Kind::Box => self.rinv_ok[idx],
+            Kind::Row => self.mrow_ok[idx],
+        }
+    }
+
+    /// `ensure_m` for up to four constraints at once (distinct normals): the
+    /// forward substitutions y_r -= y_r[j] U[j, j+1..] share each row of U.
+    fn ensure_m_block(&mut self, ids: &[usize; 4], n: usize) {
+        let mut y = [[0.0; NV]; 4];
+        let mut st = [NV; 4];
+        for r in 0..n {
+            let (kind, idx, _) = con_info(ids[r]);
+            match kind {
+                Kind::Box => {
+                    y[r][idx] = 1.0;
+                    st[r] = idx;
+                }
+                Kind::Row => {
+                    let (a, b) = row_cols(idx);
+                    y[r][a..b].copy_from_slice(&self.cb[idx][a..b]);
+                    st[r] = a;
+                }
+            }
+        }
+        let mut s0 = NV;
+        for r in 0..n {
+            s0 = s0.min(st[r]);
+        }
+        // y_r[j] is final when row j is reached (zero before y_r's start).
+        let [y0, y1, y2, y3] = &mut y;
+        for j in s0..NV {
+            let urow = &self.fac[j][j + 1..];
+            let (a0, a1, a2, a3) = (y0[j], y1[j], y2[j], y3[j]);
+            if a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0 {
+                continue;
+            }
+            for ((((u, v0), v1), v2), v3) in urow
+                .iter()
+                .zip(&mut y0[j + 1..])
+                .zip(&mut y1[j + 1..])
+                .zip(&mut y2[j + 1..])
+                .zip(&mut y3[j + 1..])
+            {
+                *v0 -= a0 * u;
+                *v1 -= a1 * u;
+                *v2 -= a2 * u;
+                *v3 -= a3 * u;
+            }
+        }
+        for r in 0..n {
+            let yr = &y[r];
+            let mut z = [0.0; NV];
+            for j in st[r]..NV {
+                z[j] = yr[j] * self.dinv[j];
+            }
+            let (kind, idx, _) = con_info(ids[r]);
+            match kind {
+                Kind::Box => {
+                    self.rinv[idx] = *yr;
+                    self.rinvz[idx] = z;
+                    self.rinv_ok[idx] = true;
+                }
+                Kind::Row => {
+                    self.mrow[idx] = *yr;
+                    self.mrowz[idx] = z;
                     self.mrow_ok[idx] = true;
                 }
             }
@@ -3821,16 +3983,16 @@ impl Solver {
             (Kind::Box, Kind::Box) if self.hinv_ok => self.hinv[ia][ib],
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
-                dotw(&self.rinv[ia][st..], &self.rinv[ib][st..], &self.dinv[st..])
+                dot(&self.rinv[ia][st..], &self.rinvz[ib][st..])
             }
             (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
-                dotw(&self.rinv[bi][bi..], &self.mrow[ri][bi..], &self.dinv[bi..])
+                dot(&self.rinv[bi][bi..], &self.mrowz[ri][bi..])
             }
             (Kind::Row, Kind::Row) => {
                 // y = U^{-T} c is zero before the first column of c.
                 let st = row_cols(ia).0.max(row_cols(ib).0);
-                dotw(&self.mrow[ia][st..], &self.mrow[ib][st..], &self.dinv[st..])
+                dot(&self.mrow[ia][st..], &self.mrowz[ib][st..])
             }
         };
         g * sa * sb
@@ -3921,18 +4083,10 @@ impl Solver {
         }
         let (kind, idx, _) = con_info(id);
         let mut gjj = match kind {
-            Kind::Box => dotw(
-                &self.rinv[idx][idx..],
-                &self.rinv[idx][idx..],
-                &self.dinv[idx..],
-            ),
+            Kind::Box => dot(&self.rinv[idx][idx..], &self.rinvz[idx][idx..]),
             Kind::Row => {
                 let st = row_cols(idx).0;
-                dotw(
-                    &self.mrow[idx][st..],
-                    &self.mrow[idx][st..],
-                    &self.dinv[st..],
-                )
+                dot(&self.mrow[idx][st..], &self.mrowz[idx][st..])
             }
         };
         let gu = gjj;
@@ -4057,12 +4211,12 @@ impl Solver {
             any = true;
             match kind {
                 Kind::Box => {
-                    let row = &self.rinv[idx];
+                    let row = &self.rinvz[idx];
                     axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
                 }
                 Kind::Row => {
                     let st = row_cols(idx).0;
-                    let row = &self.mrow[idx];
+                    let row = &self.mrowz[idx];
                     axpy(-ls, &row[st..], &mut self.work_v[st..]);
                 }
             }
@@ -4072,9 +4226,7 @@ impl Solver {
             self.dz = self.zu_unc;
             return;
         }
-        for j in 0..NV {
-            self.work_v[j] *= self.dinv[j];
-        }
+        // (the rows are D^{-1} y already: work_v = D^{-1} w)
         u_solve(&self.fac, &mut self.work_v);
         for j in 0..NV {
             self.dz[j] = self.zu_unc[j] + self.work_v[j];
@@ -4097,7 +4249,23 @@ impl Solver {
 
         // Hot start: refactor the previous working set with its modes; the dual
         // start lambda = 0 (hard mode) or c1 (soft mode, on its breakpoint) is
-        // dual feasible.
+        // dual feasible. A re-solve with the same Hessian and working set (the
+        // second-order correction: only the bounds moved) keeps the Gram
+        // factor of the last QP and renews only the right-hand sides d.
+        if self.qp_resolve {
+            self.qp_resolve = false;
+            for p in 0..self.w_len {
+                let id = self.w_id[p];
+                let soft = self.w_soft[p];
+                self.w_d[p] = self.con_d(id, soft);
+                self.w_lam[p] = match self.soft_row(id) {
+                    Some(r) if soft => self.c1r[r],
+                    _ => 0.0,
+                };
+                self.w_lst[p] = 0.0;
+            }
+            return self.qp_iterate();
+        }
         let old = self.w_len;
         self.w_len = 0;
         for p in 0..old {
@@ -4105,6 +4273,47 @@ impl Solver {
             if id < NCON {
                 self.in_w[id] = false;
             }
+        }
+        // The transformed normals of the members, four at a time in one pass
+        // over the factor (`ensure_m_block`), in the order of their first
+        // nonzero (so that a block's substitutions start together);
+        // `ldl_append` then finds them cached.
+        let mut pend = [(0usize, 0usize); NACT];
+        let mut np = 0;
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id >= NCON || !self.con_enabled(id) || self.m_cached(id) {
+                continue;
+            }
+            let (kind, idx, _) = con_info(id);
+            if pend[..np].iter().any(|&(_, q)| {
+                let k = con_info(q);
+                k.0 == kind && k.1 == idx
+            }) {
+                continue;
+            }
+            let start = match kind {
+                Kind::Box => idx,
+                Kind::Row => row_cols(idx).0,
+            };
+            // insertion by start
+            let mut at = np;
+            while at > 0 && pend[at - 1].0 > start {
+                pend[at] = pend[at - 1];
+                at -= 1;
+            }
+            pend[at] = (start, id);
+            np += 1;
+        }
+        let mut q = 0;
+        while q < np {
+            let n = (np - q).min(4);
+            let mut ids = [0usize; 4];
+            for r in 0..n {
+                ids[r] = pend[q + r].1;
+            }
+            self.ensure_m_block(&ids, n);
+            q += n;
         }
         for p in 0..old {
             // `w_id[p]`, `w_soft[p]` with p >= w_len are not overwritten before they are read.
@@ -4133,6 +4342,12 @@ impl Solver {
             }
         }
 
+        self.qp_iterate()
+    }
+
+    /// The dual active-set iterations of `qp_solve` from the working set and
+    /// Gram factor in place.
+    fn qp_iterate(&mut self) -> (QpStatus, usize) {
         let max_it = self.opts.max_qp_iterations.max(1);
         let mut it = 0;
         loop {

@@ -377,7 +377,7 @@ fn take_off_converges_with_second_order_correction() {
 /// climb of the infinity scenario from the ground: each closed-loop problem
 /// is solved twice from the same warm start (a clone of the solver), with
 /// and without it. Where both converge they reach the same optimum; with it
-/// the solves take fewer SQP iterations (measured: 575 against 782).
+/// the solves take fewer SQP iterations (measured: 482 against 728).
 #[test]
 fn working_set_augmentation_saves_iterations_on_the_climb() {
     with_big_stack(|| {
@@ -428,12 +428,58 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
             converged[0], converged[1]
         );
         assert!(both >= 20, "{both}");
-        // Measured: 33 / 34 converged (one take-off solve that converges
-        // without the augmentation reaches the iteration limit with it).
+        // Measured: 37 / 36 converged (the take-off's solves may reach the
+        // iteration limit either way; one fewer is allowed).
         assert!(converged[0] + 1 >= converged[1], "{converged:?}");
         assert!(
             4 * with_its <= 3 * without_its,
             "{with_its} against {without_its}"
         );
+    });
+}
+
+/// The Levenberg-Marquardt damping (`Options::damping`) at the take-off of
+/// the infinity scenario: each closed-loop problem is solved twice from the
+/// same warm start, with and without it; with it fewer solves reach the
+/// SQP iteration limit, and where both converge they reach the same optimum.
+#[test]
+fn damping_takes_the_take_off_off_the_iteration_limit() {
+    with_big_stack(|| {
+        let p = spec_params();
+        let options = Options {
+            exact_hessian: true,
+            ..Options::default()
+        };
+        assert!(options.damping > 0.0);
+        let without = Options {
+            damping: 0.0,
+            ..options
+        };
+        let mut solver = Solver::new(p, options);
+        let mut x = [0.0; NX];
+        let mut at_limit = [0usize; 2];
+        for t in 0..20 {
+            let reference = infinity_reference(t, p.ts);
+            let mut twin = solver.clone();
+            twin.set_options(without);
+            let b = twin.solve(&x, &reference, &[[0.0]; N]);
+            let a = solver.solve(&x, &reference, &[[0.0]; N]);
+            at_limit[0] += usize::from(a.status == Status::MaxIterations);
+            at_limit[1] += usize::from(b.status == Status::MaxIterations);
+            if a.status == Status::Converged && b.status == Status::Converged {
+                assert!(
+                    (a.cost - b.cost).abs() <= 1e-9 * a.cost.abs(),
+                    "step {t}: cost {} against {}",
+                    a.cost,
+                    b.cost
+                );
+            }
+            x = discrete(&x, &solver.inputs()[0], &[0.0], &p);
+        }
+        println!(
+            "take-off, 20 solves at the iteration limit: {} with the damping, {} without",
+            at_limit[0], at_limit[1]
+        );
+        assert!(at_limit[0] < at_limit[1], "{at_limit:?}");
     });
 }
