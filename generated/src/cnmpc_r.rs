@@ -1362,7 +1362,10 @@ pub struct Options {
     /// a largest curvature of about 1e6) makes the reduced Hessian nearly
     /// singular at the take-off. Measured on CNMPC-F's benchmark loop: 7 -> 3
     /// solves at the iteration limit per run. The KKT test is unchanged (only
-    /// the steps are damped). 0 disables.
+    /// the steps are damped). Default: 1e-6 for a declaration with
+    /// `hessian: exact` (`HESSIAN_EXACT`), else 0: on MPC-PID's Gauss-Newton
+    /// SQP (`dnmpc compare`, rectangles) it raised the mean solve time from
+    /// 0.6 to 1.2 ms. 0 disables.
     pub damping: f64,
 }
 
@@ -1386,7 +1389,7 @@ impl Default for Options {
             unprojected_step: 1e-2,
             second_order_correction: true,
             working_set_augmentation: 1.0,
-            damping: 1e-6,
+            damping: if HESSIAN_EXACT { 1e-6 } else { 0.0 },
         }
     }
 }

@@ -58,6 +58,7 @@ mod model {
     },
     discretization: euler(ts),
     horizon: 40,
+    hessian: exact,
     outputs: [x, y, z, psi],
     cost: {
         q: [q_x, q_y, q_z, q_psi],
