@@ -1109,9 +1109,10 @@ pub struct Options {
     /// Hessian Z' H Z on that face is (Debreu's lemma), as near a strict local
     /// minimum, where the full H need not be. As the augmented H dominates H,
     /// once H was indefinite in a solve the augmented one is tried first.
-    /// Measured on CNMPC-F's benchmark loop (`dnmpc-runtime` bench, infinity
-    /// from the ground): the climb's solves take 5-8 instead of 11-18 SQP
-    /// iterations. 0 disables.
+    /// Measured on CNMPC-F's climb from the ground (40 closed-loop solves,
+    /// each also solved without it from the same warm start,
+    /// `tests/tests/solver_cnmpc_f.rs`): 482 instead of 728 SQP iterations,
+    /// the same optima. 0 disables.
     pub working_set_augmentation: f64,
     /// Levenberg-Marquardt damping of the SQP (Converged mode, nonlinear
     /// models other than the constant-A path): the QP's Hessian is factored
@@ -1120,14 +1121,16 @@ pub struct Options {
     /// shortened, lambda <- lambda / 8 after a full step (0 below
     /// damping / 64). The damping acts most on the directions of little
     /// curvature, where a full step leaves the region in which the QP model
-    /// holds: CNMPC-F's free yaw, whose input weight (2 r_Mpsi = 0.02 against
-    /// a largest curvature of about 1e6) makes the reduced Hessian nearly
-    /// singular at the take-off. Measured on CNMPC-F's benchmark loop: 7 -> 3
-    /// solves at the iteration limit per run. The KKT test is unchanged (only
-    /// the steps are damped). Default: 1e-6 for a declaration with
-    /// `hessian: exact` (`HESSIAN_EXACT`), else 0: on MPC-PID's Gauss-Newton
-    /// SQP (`dnmpc compare`, rectangles) it raised the mean solve time from
-    /// 0.6 to 1.2 ms. 0 disables.
+    /// holds: CNMPC-F's free yaw, whose only curvature is its input weight
+    /// (2 r_Mpsi = 0.02), makes the reduced Hessian nearly singular at the
+    /// take-off. Measured on its first 20 closed-loop solves
+    /// from the ground, each also solved without it from the same warm start
+    /// (`tests/tests/solver_cnmpc_f.rs`): 3 instead of 6 at the iteration
+    /// limit. The KKT test is unchanged (only the steps are damped). Default:
+    /// 1e-6 for a declaration with `hessian: exact` (`HESSIAN_EXACT`), else
+    /// 0: with 1e-6 for every declaration, MPC-PID's Gauss-Newton SQP took
+    /// 1.2 instead of 0.6 ms per solve on the rectangles (`dnmpc compare
+    /// --configs mpc-pid --no-baseline`, mean solve). 0 disables.
     pub damping: f64,
 }
 
@@ -3031,7 +3034,6 @@ impl Solver {
         // Same Hessian and working set as the QP just solved: its Gram factor holds.
         self.qp_resolve = true;
         let (qs, _) = self.qp_solve();
-        self.qp_resolve = false;
         for r in 0..NRB {
             self.row_lb[r] += shift[r];
             self.row_ub[r] += shift[r];
@@ -3526,11 +3528,7 @@ impl Solver {
         // positive definite, else with projected W_k (`Projection`), else
         // (far from a solution) Gauss-Newton.
         if self.lm > 0.0 {
-            let mut hmax: f64 = 0.0;
-            for v in 0..NV {
-                hmax = fmax(hmax, fabs(self.hess[v][v]));
-            }
-            self.lm_now = self.lm * hmax;
+            self.lm_now = self.lm * self.hess_diag_max();
         }
         self.mirror_hessian();
         let exact = self.exact_now && !(A_CONSTANT && B_CONSTANT);
@@ -3608,10 +3606,7 @@ impl Solver {
         if sigma.is_nan() || sigma <= 0.0 {
             return false;
         }
-        let mut hmax: f64 = 0.0;
-        for v in 0..NV {
-            hmax = fmax(hmax, fabs(self.hess[v][v]));
-        }
+        let hmax = self.hess_diag_max();
         self.aug_len = 0;
         for p in 0..self.w_len {
             let id = self.w_id[p];
@@ -3663,6 +3658,15 @@ impl Solver {
         self.mirror_hessian();
         self.aug_on = self.ldl_factor();
         self.aug_on
+    }
+
+    /// max_v |H_vv| of `hess`: the scale of the augmentation and the damping.
+    fn hess_diag_max(&self) -> f64 {
+        let mut hmax: f64 = 0.0;
+        for v in 0..NV {
+            hmax = fmax(hmax, fabs(self.hess[v][v]));
+        }
+        hmax
     }
 
     /// The QP's gradient `qgrad`: `grad`, or with the augmentation's linear
@@ -3850,39 +3854,51 @@ impl Solver {
 
     /// Compute the cached y = U^{-T} n (sigma = +1) of a constraint.
     fn ensure_m(&mut self, id: usize) {
+        if self.m_cached(id) {
+            return;
+        }
+        let mut y = [0.0; NV];
+        let start = self.normal_seed(id, &mut y);
+        ut_solve(&self.fac, &mut y, start);
+        self.store_m(id, &y, start);
+    }
+
+    /// The normal n of constraint `id` (sigma = +1) into the zeroed `y`;
+    /// returns its first column that can be nonzero: `idx` for a box, the
+    /// start of `row_cols` for a row (c_r is zero outside them: before its
+    /// stage's inputs for a state row, outside u_k's for an input row).
+    fn normal_seed(&self, id: usize, y: &mut [f64; NV]) -> usize {
         let (kind, idx, _) = con_info(id);
         match kind {
             Kind::Box => {
-                if !self.rinv_ok[idx] {
-                    // y = U^{-T} e_idx: zero before idx.
-                    let mut y = [0.0; NV];
-                    y[idx] = 1.0;
-                    ut_solve(&self.fac, &mut y, idx);
-                    let mut z = [0.0; NV];
-                    for j in idx..NV {
-                        z[j] = y[j] * self.dinv[j];
-                    }
-                    self.rinv[idx] = y;
-                    self.rinvz[idx] = z;
-                    self.rinv_ok[idx] = true;
-                }
+                y[idx] = 1.0;
+                idx
             }
             Kind::Row => {
-                if !self.mrow_ok[idx] {
-                    // c_r is zero outside `row_cols` (before its stage's inputs for
-                    // a state row, outside u_k's for an input row).
-                    let (a, b) = row_cols(idx);
-                    let mut y = [0.0; NV];
-                    y[a..b].copy_from_slice(&self.cb[idx][a..b]);
-                    ut_solve(&self.fac, &mut y, a);
-                    let mut z = [0.0; NV];
-                    for j in a..NV {
-                        z[j] = y[j] * self.dinv[j];
-                    }
-                    self.mrow[idx] = y;
-                    self.mrowz[idx] = z;
-                    self.mrow_ok[idx] = true;
-                }
+                let (a, b) = row_cols(idx);
+                y[a..b].copy_from_slice(&self.cb[idx][a..b]);
+                a
+            }
+        }
+    }
+
+    /// Caches y = U^{-T} n of constraint `id` (zero before `start`) and D^{-1} y.
+    fn store_m(&mut self, id: usize, y: &[f64; NV], start: usize) {
+        let mut z = [0.0; NV];
+        for j in start..NV {
+            z[j] = y[j] * self.dinv[j];
+        }
+        let (kind, idx, _) = con_info(id);
+        match kind {
+            Kind::Box => {
+                self.rinv[idx] = *y;
+                self.rinvz[idx] = z;
+                self.rinv_ok[idx] = true;
+            }
+            Kind::Row => {
+                self.mrow[idx] = *y;
+                self.mrowz[idx] = z;
+                self.mrow_ok[idx] = true;
             }
         }
     }
@@ -3896,29 +3912,15 @@ impl Solver {
         }
     }
 
-    /// `ensure_m` for up to four constraints at once (distinct normals): the
-    /// forward substitutions y_r -= y_r[j] U[j, j+1..] share each row of U.
+    /// `ensure_m` for up to four constraints at once: the forward
+    /// substitutions y_r -= y_r[j] U[j, j+1..] share each row of U.
     fn ensure_m_block(&mut self, ids: &[usize; 4], n: usize) {
         let mut y = [[0.0; NV]; 4];
         let mut st = [NV; 4];
         for r in 0..n {
-            let (kind, idx, _) = con_info(ids[r]);
-            match kind {
-                Kind::Box => {
-                    y[r][idx] = 1.0;
-                    st[r] = idx;
-                }
-                Kind::Row => {
-                    let (a, b) = row_cols(idx);
-                    y[r][a..b].copy_from_slice(&self.cb[idx][a..b]);
-                    st[r] = a;
-                }
-            }
+            st[r] = self.normal_seed(ids[r], &mut y[r]);
         }
-        let mut s0 = NV;
-        for r in 0..n {
-            s0 = s0.min(st[r]);
-        }
+        let s0 = st.iter().copied().min().unwrap_or(NV);
         // y_r[j] is final when row j is reached (zero before y_r's start).
         let [y0, y1, y2, y3] = &mut y;
         for j in s0..NV {
@@ -3941,24 +3943,7 @@ impl Solver {
             }
         }
         for r in 0..n {
-            let yr = &y[r];
-            let mut z = [0.0; NV];
-            for j in st[r]..NV {
-                z[j] = yr[j] * self.dinv[j];
-            }
-            let (kind, idx, _) = con_info(ids[r]);
-            match kind {
-                Kind::Box => {
-                    self.rinv[idx] = *yr;
-                    self.rinvz[idx] = z;
-                    self.rinv_ok[idx] = true;
-                }
-                Kind::Row => {
-                    self.mrow[idx] = *yr;
-                    self.mrowz[idx] = z;
-                    self.mrow_ok[idx] = true;
-                }
-            }
+            self.store_m(ids[r], &y[r], st[r]);
         }
     }
 
@@ -4273,12 +4258,6 @@ impl Solver {
                 continue;
             }
             let (kind, idx, _) = con_info(id);
-            if pend[..np].iter().any(|&(_, q)| {
-                let k = con_info(q);
-                k.0 == kind && k.1 == idx
-            }) {
-                continue;
-            }
             let start = match kind {
                 Kind::Box => idx,
                 Kind::Row => row_cols(idx).0,

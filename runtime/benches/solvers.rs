@@ -8,8 +8,9 @@
 //! the median time per solve; after it, a table gives the per-solve
 //! distribution (median, 99th percentile, maximum) over five repetitions of
 //! the run, the same of each step's fastest of the five (the solves without
-//! the shared machine's interruptions), and Clarabel's time on the condensed
-//! QPs of the same run.
+//! the shared machine's interruptions), the solves of a run at the SQP
+//! iteration limit and with more than 10 SQP iterations, and Clarabel's time
+//! on the condensed QPs of the same run.
 
 use std::time::{Duration, Instant};
 
@@ -138,21 +139,21 @@ impl Loop {
     }
 
     /// Solves the prepared step and applies the first input; returns the
-    /// solve's wall time.
-    fn solve_and_apply(&mut self) -> Duration {
+    /// solve's wall time and report.
+    fn solve_and_apply(&mut self) -> (Duration, adapter::Report) {
         let info = self.solver.info();
         let clock = Instant::now();
         let report = self
             .solver
             .solve(black_box(&self.x), &self.reference, &self.stage);
         let elapsed = clock.elapsed();
-        black_box(report);
+        black_box(&report);
         let u0 = self.solver.inputs()[..info.nu].to_vec();
         self.solver
             .discrete(&self.x, &u0, &self.stage[..info.nsp], &mut self.next);
         self.x.copy_from_slice(&self.next);
         self.step += 1;
-        elapsed
+        (elapsed, report)
     }
 
     /// Times `iters` consecutive closed-loop solves (restarting at the end).
@@ -163,7 +164,7 @@ impl Loop {
                 self.restart();
                 self.prepare();
             }
-            total += self.solve_and_apply();
+            total += self.solve_and_apply().0;
         }
         total
     }
@@ -190,11 +191,18 @@ fn distribution(model: &str, mode: Mode) {
     let mut times = Vec::with_capacity(5 * STEPS);
     let mut fastest = vec![f64::INFINITY; STEPS];
     let mut clarabel = Vec::new();
+    // SQP iterations of the first run (the runs are identical).
+    let (mut at_limit, mut long) = (0, 0);
     for rep in 0..6 {
         lp.restart();
         while lp.prepare() {
             let step = lp.step;
-            let t = lp.solve_and_apply().as_secs_f64() * 1e6;
+            let (time, report) = lp.solve_and_apply();
+            let t = time.as_secs_f64() * 1e6;
+            if rep == 0 && mode == Mode::Converged {
+                at_limit += usize::from(report.status == adapter::Status::MaxIterations);
+                long += usize::from(report.sqp_iterations > 10);
+            }
             if rep < 5 {
                 times.push(t);
                 fastest[step] = fastest[step].min(t);
@@ -221,7 +229,7 @@ fn distribution(model: &str, mode: Mode) {
         format!("{:9.1}", percentile(&clarabel, 0.5))
     };
     println!(
-        "{:<10} {:<10} {:>10.2} {:>10.2} {:>10.2} {:>8.2}   {:>10.2} {:>10.2} {:>8.2}   {}",
+        "{:<10} {:<10} {:>10.2} {:>10.2} {:>10.2} {:>8.2}   {:>10.2} {:>10.2} {:>8.2}   {:>5} {:>5}   {}",
         model,
         if mode == Mode::Converged {
             "converged"
@@ -235,6 +243,8 @@ fn distribution(model: &str, mode: Mode) {
         fmed,
         fp99,
         fp99 / fmed,
+        at_limit,
+        long,
         cl
     );
 }
@@ -262,10 +272,10 @@ fn main() {
     println!();
     println!("Per-solve distribution over 5 closed-loop runs of 800 steps (microseconds):");
     println!(
-        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   {:>10} {:>10} {:>8}   Clarabel, same condensed QP (median)",
-        "problem", "mode", "median", "p99", "max", "p99/med", "min5 med", "min5 p99", "ratio"
+        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   {:>10} {:>10} {:>8}   {:>5} {:>5}   Clarabel, same condensed QP (median)",
+        "problem", "mode", "median", "p99", "max", "p99/med", "min5 med", "min5 p99", "ratio", "limit", ">10"
     );
-    println!("(min5: each step's fastest of the five runs)");
+    println!("(min5: each step's fastest of the five runs; limit, >10: solves of a run at the SQP iteration limit, with more than 10 SQP iterations)");
     for model in MODELS {
         distribution(model, Mode::Converged);
     }

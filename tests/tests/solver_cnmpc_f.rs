@@ -374,15 +374,58 @@ fn take_off_converges_with_second_order_correction() {
     });
 }
 
+/// The two reports of one problem of `twin_solves`.
+struct Twin {
+    with: SolveReport,
+    without: SolveReport,
+}
+
+/// The infinity scenario's first `steps` closed-loop problems from the
+/// ground, flown with `options`; each is also solved by a clone of the
+/// solver (the same warm start) with `without`. Where both converge they
+/// must reach the same optimum.
+fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
+    let p = spec_params();
+    let mut solver = Solver::new(p, options);
+    let mut x = [0.0; NX];
+    let mut out = Vec::with_capacity(steps);
+    for t in 0..steps {
+        let reference = infinity_reference(t, p.ts);
+        let mut twin = solver.clone();
+        twin.set_options(without);
+        let b = twin.solve(&x, &reference, &[[0.0]; N]);
+        let a = solver.solve(&x, &reference, &[[0.0]; N]);
+        if a.status == Status::Converged && b.status == Status::Converged {
+            assert!(
+                (a.cost - b.cost).abs() <= 1e-9 * a.cost.abs(),
+                "step {t}: cost {} against {}",
+                a.cost,
+                b.cost
+            );
+            let mut diff: f64 = 0.0;
+            for k in 0..N {
+                for i in 0..NU {
+                    diff = diff.max((solver.inputs()[k][i] - twin.inputs()[k][i]).abs());
+                }
+            }
+            assert!(diff <= 1e-4, "step {t}: the plans part by {diff:e}");
+        }
+        out.push(Twin {
+            with: a,
+            without: b,
+        });
+        x = discrete(&x, &solver.inputs()[0], &[0.0], &p);
+    }
+    out
+}
+
 /// The working-set augmentation (`Options::working_set_augmentation`) on the
-/// climb of the infinity scenario from the ground: each closed-loop problem
-/// is solved twice from the same warm start (a clone of the solver), with
-/// and without it. Where both converge they reach the same optimum; with it
-/// the solves take fewer SQP iterations (measured: 482 against 728).
+/// climb of the infinity scenario from the ground, A/B on the same warm
+/// starts (`twin_solves`): the same optima, fewer SQP iterations with it
+/// (measured: 482 against 728).
 #[test]
 fn working_set_augmentation_saves_iterations_on_the_climb() {
     with_big_stack(|| {
-        let p = spec_params();
         let options = Options {
             exact_hessian: true,
             ..Options::default()
@@ -392,37 +435,21 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
             working_set_augmentation: 0.0,
             ..options
         };
-        let mut solver = Solver::new(p, options);
-        let mut x = [0.0; NX];
-        let (mut with_its, mut without_its, mut both, mut converged) = (0, 0, 0, [0usize; 2]);
-        for t in 0..40 {
-            let reference = infinity_reference(t, p.ts);
-            let mut twin = solver.clone();
-            twin.set_options(without);
-            let b = twin.solve(&x, &reference, &[[0.0]; N]);
-            let a = solver.solve(&x, &reference, &[[0.0]; N]);
-            with_its += a.sqp_iterations;
-            without_its += b.sqp_iterations;
-            converged[0] += usize::from(a.status == Status::Converged);
-            converged[1] += usize::from(b.status == Status::Converged);
-            if a.status == Status::Converged && b.status == Status::Converged {
-                both += 1;
-                assert!(
-                    (a.cost - b.cost).abs() <= 1e-9 * a.cost.abs(),
-                    "step {t}: cost {} against {}",
-                    a.cost,
-                    b.cost
-                );
-                let mut diff: f64 = 0.0;
-                for k in 0..N {
-                    for i in 0..NU {
-                        diff = diff.max((solver.inputs()[k][i] - twin.inputs()[k][i]).abs());
-                    }
-                }
-                assert!(diff <= 1e-4, "step {t}: the plans part by {diff:e}");
-            }
-            x = discrete(&x, &solver.inputs()[0], &[0.0], &p);
-        }
+        let runs = twin_solves(options, without, 40);
+        let with_its: usize = runs.iter().map(|r| r.with.sqp_iterations).sum();
+        let without_its: usize = runs.iter().map(|r| r.without.sqp_iterations).sum();
+        let converged = [
+            runs.iter()
+                .filter(|r| r.with.status == Status::Converged)
+                .count(),
+            runs.iter()
+                .filter(|r| r.without.status == Status::Converged)
+                .count(),
+        ];
+        let both = runs
+            .iter()
+            .filter(|r| r.with.status == Status::Converged && r.without.status == Status::Converged)
+            .count();
         println!(
             "climb, 40 solves: {with_its} SQP iterations with the augmentation, {without_its} \
              without; converged {} / {}; {both} compared",
@@ -440,13 +467,12 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
 }
 
 /// The Levenberg-Marquardt damping (`Options::damping`) at the take-off of
-/// the infinity scenario: each closed-loop problem is solved twice from the
-/// same warm start, with and without it; with it fewer solves reach the
-/// SQP iteration limit, and where both converge they reach the same optimum.
+/// the infinity scenario, A/B on the same warm starts (`twin_solves`): fewer
+/// solves at the SQP iteration limit with it (measured: 3 against 6), the
+/// same optima where both converge.
 #[test]
 fn damping_takes_the_take_off_off_the_iteration_limit() {
     with_big_stack(|| {
-        let p = spec_params();
         let options = Options {
             exact_hessian: true,
             ..Options::default()
@@ -456,27 +482,15 @@ fn damping_takes_the_take_off_off_the_iteration_limit() {
             damping: 0.0,
             ..options
         };
-        let mut solver = Solver::new(p, options);
-        let mut x = [0.0; NX];
-        let mut at_limit = [0usize; 2];
-        for t in 0..20 {
-            let reference = infinity_reference(t, p.ts);
-            let mut twin = solver.clone();
-            twin.set_options(without);
-            let b = twin.solve(&x, &reference, &[[0.0]; N]);
-            let a = solver.solve(&x, &reference, &[[0.0]; N]);
-            at_limit[0] += usize::from(a.status == Status::MaxIterations);
-            at_limit[1] += usize::from(b.status == Status::MaxIterations);
-            if a.status == Status::Converged && b.status == Status::Converged {
-                assert!(
-                    (a.cost - b.cost).abs() <= 1e-9 * a.cost.abs(),
-                    "step {t}: cost {} against {}",
-                    a.cost,
-                    b.cost
-                );
-            }
-            x = discrete(&x, &solver.inputs()[0], &[0.0], &p);
-        }
+        let runs = twin_solves(options, without, 20);
+        let at_limit = [
+            runs.iter()
+                .filter(|r| r.with.status == Status::MaxIterations)
+                .count(),
+            runs.iter()
+                .filter(|r| r.without.status == Status::MaxIterations)
+                .count(),
+        ];
         println!(
             "take-off, 20 solves at the iteration limit: {} with the damping, {} without",
             at_limit[0], at_limit[1]
