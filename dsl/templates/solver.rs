@@ -243,6 +243,18 @@ pub struct Options {
     /// A solve that does not start from the shifted previous solution takes
     /// its first QP with Gauss-Newton. Default: the declaration's `hessian:`
     /// (`HESSIAN_EXACT`).
+    ///
+    /// On the constant-A path (`ACF`: the X/Y agents) A constant makes
+    /// W_k = blockdiag(0, W_uu,k), so H = H_GN + blockdiag(W_uu,k) from the
+    /// path's tables. There the W_k are formed only when the Hessian is
+    /// factored, and the factor is reused as Gauss-Newton's is: after a small
+    /// step within a solve (`hessian_reuse_step`) and across solves while the
+    /// B_k move little (`factor_reuse_across_solves`), its W_k those of an
+    /// earlier iterate. That is an inexact Newton step with the exact gradient,
+    /// rows and KKT test, so the solution is the same; it converges faster
+    /// than Gauss-Newton where the residuals are large (the X/Y agents' first
+    /// steps, the input saturated: 4 SQP iterations instead of 6) at the
+    /// cost of a Gauss-Newton iteration.
     pub exact_hessian: bool,
     /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
     /// iteration on, when Gauss-Newton has not converged by then: linear models
@@ -264,7 +276,9 @@ pub struct Options {
     /// the last m differences dU, dF, the next iterate is
     ///   u+ = G(u) - (dU + dF) gamma,  gamma = argmin |f - dF gamma|,
     /// clipped to the input box, taken when its merit is not above that of
-    /// G(u). 0 disables.
+    /// G(u). 0 disables. Default 3, and 0 on the constant-A path (`ACF`),
+    /// whose exact Hessian lags anyway (see `exact_hessian`) and where it
+    /// only added work.
     pub anderson_depth: usize,
     /// When the exact Hessian's W_k are projected (see `Projection`).
     pub projection: Projection,
@@ -340,7 +354,7 @@ impl Default for Options {
             factor_reuse_across_solves: 3e-4,
             exact_hessian: HESSIAN_EXACT,
             exact_hessian_after: EXACT_HESSIAN_AFTER,
-            anderson_depth: 3,
+            anderson_depth: if ACF { 0 } else { 3 },
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,
             second_order_correction: true,
@@ -1059,6 +1073,12 @@ pub struct Solver {
     /// The factor in store is the constant-A path's for `jb_factored`.
     acf_factored: bool,
     jb_factored: [[[f64; NU]; NX]; NAP],
+    /// The Gauss-Newton diagonal blocks H_kk of the constant-A path's last
+    /// Hessian, which the exact Hessian's W_uu,k are added to.
+    acf_gn_diag: [[[f64; NU]; NU]; NAP],
+    /// The second-order terms in the factor in store (H_kk - H_GN,kk: W_uu,k,
+    /// W_uu,k+ or 0), for `acf_factor_current`.
+    acf_w_factored: [[[f64; NU]; NU]; NAP],
     acf_lin: bool,
     /// The sensitivities and Hessian of the current linearisation are formed.
     condensed: bool,
@@ -1203,6 +1223,8 @@ impl Solver {
             hinv_ok: false,
             acf_factored: false,
             jb_factored: [[[0.0; NU]; NX]; NAP],
+            acf_gn_diag: [[[0.0; NU]; NU]; NAP],
+            acf_w_factored: [[[0.0; NU]; NU]; NAP],
             acf_lin: false,
             condensed: false,
             aug_on: false,
@@ -1643,6 +1665,11 @@ impl Solver {
                 if it == 0 && self.acf_factor_current() {
                     self.factor_stale = false;
                 } else {
+                    // The constant-A path forms the exact Hessian's W_k only
+                    // for a factorisation (see `Options::exact_hessian`).
+                    if ACF && self.acf_lin && self.exact_now {
+                        self.second_order_terms(stage);
+                    }
                     self.factor();
                 }
             }
@@ -1715,9 +1742,11 @@ impl Solver {
             } else {
                 // The linearisation prepares QP it + 1; in Gauss-Newton mode,
                 // after a small step, with this QP's Hessian and factor (a
-                // frozen exact Hessian stalls: it moves with the multipliers).
+                // frozen exact Hessian stalls CNMPC-F: it moves with the
+                // multipliers; the constant-A path's lags by design, see
+                // `Options::exact_hessian`).
                 self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
-                self.reuse_factor = small_step && !self.exact_now;
+                self.reuse_factor = small_step && (!self.exact_now || ACF);
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
@@ -2332,7 +2361,9 @@ impl Solver {
             if !fin {
                 return false;
             }
-            self.acf_lin = ACF && !self.exact_now && self.ja.iter().all(|a| *a == self.ja[0]);
+            // Constant A: the exact Hessian's second-order terms are in the
+            // inputs only (W_xx = W_xu = 0), so the fast path serves it too.
+            self.acf_lin = ACF && self.ja.iter().all(|a| *a == self.ja[0]);
             if self.acf_lin && (!self.acf_ready || self.a_ref != self.ja[0]) {
                 self.build_acf();
             }
@@ -2341,7 +2372,7 @@ impl Solver {
             // a converged solve serves only the KKT test.
             self.factor_stale = true;
             self.mrow_ok = [false; NR];
-            self.condensed = self.acf_lin;
+            self.condensed = self.acf_lin && !self.exact_now;
         }
         self.gradient_adjoint(reference);
         self.grad.iter().all(|v| v.is_finite())
@@ -2353,10 +2384,14 @@ impl Solver {
         if (A_CONSTANT && B_CONSTANT) || self.condensed {
             return;
         }
-        if self.exact_now {
-            self.second_order_terms(stage);
+        // The constant-A path has its Hessian from tables and forms W_k only
+        // when it factors (`solve`, `factor`).
+        if !(ACF && self.acf_lin) {
+            if self.exact_now {
+                self.second_order_terms(stage);
+            }
+            self.condense(self.exact_now);
         }
-        self.condense(self.exact_now);
         self.condensed = true;
     }
 
@@ -2630,7 +2665,7 @@ impl Solver {
 
     /// Hessian of the QP and its factor H = U' D U (the lazily transformed
     /// normals are invalidated): on the constant-A fast path from its tables,
-    ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab,
+    ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab (+ blockdiag(W_uu,k) if exact),
     /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
     fn factor(&mut self) {
         self.factor_stale = false;
@@ -2697,21 +2732,56 @@ impl Solver {
             for v in 0..NV {
                 self.hess[v][v] += 2.0 * self.data.r[v % NU];
             }
+            for k in 0..NAP {
+                for r in 0..NU {
+                    for c in 0..NU {
+                        self.acf_gn_diag[k][r][c] = self.hess[k * NU + r][k * NU + c];
+                    }
+                }
+            }
         }
         self.rinv_ok = [false; NV];
         self.mrow_ok = [false; NR];
-        if ACF && self.acf_lin {
+        if ACF && self.acf_lin && !self.exact_now {
             let _ = self.ldl_factor();
             self.acf_factored &= self.factor_ok;
+            self.acf_w_factored = [[[0.0; NU]; NU]; NAP];
             return;
         }
-        // The lower triangle is `condense`'s: the exact Hessian where it is
-        // positive definite, else with projected W_k (`Projection`), else
-        // (far from a solution) Gauss-Newton.
+        if ACF && self.acf_lin {
+            self.factor_exact();
+            // The factor is reused as that of H_GN + the W in it; not with
+            // the augmentation (its gradient term follows the working set)
+            // or the damping.
+            self.acf_factored &= self.factor_ok && !self.aug_on && self.lm_now == 0.0;
+            for k in 0..NAP {
+                for r in 0..NU {
+                    for c in 0..NU {
+                        self.acf_w_factored[k][r][c] =
+                            self.hess[k * NU + r][k * NU + c] - self.acf_gn_diag[k][r][c];
+                    }
+                }
+            }
+            return;
+        }
+        self.factor_exact();
+    }
+
+    /// `factor`'s exact-Hessian part: `hess` holds the Gauss-Newton Hessian
+    /// (`condense`'s lower triangle, or the constant-A path's full one).
+    fn factor_exact(&mut self) {
+        // The exact Hessian where it is positive definite, else with
+        // projected W_k (`Projection`), else (far from a solution)
+        // Gauss-Newton; `condense`'s lower triangle, mirrored, or the
+        // constant-A path's Gauss-Newton Hessian plus W_uu,k (`acf_exact`).
+        if ACF && self.acf_lin {
+            self.acf_exact(true);
+        } else {
+            self.mirror_hessian();
+        }
         if self.lm > 0.0 {
             self.lm_now = self.lm * self.hess_diag_max();
         }
-        self.mirror_hessian();
         let exact = self.exact_now && !(A_CONSTANT && B_CONSTANT);
         // The augmented Hessian dominates the exact one (H + rho A'A >= H):
         // once the exact one was indefinite in this solve, the augmented one
@@ -2733,22 +2803,52 @@ impl Solver {
         }
         if !self.w_projected && self.opts.projection != Projection::Never {
             self.project_stages();
-            self.condense(true);
-            self.factor_stale = false;
-            self.mirror_hessian();
+            self.rebuild_hessian(true);
             if self.ldl_factor() {
                 return;
             }
         }
-        self.condense(false);
-        self.factor_stale = false;
-        self.mirror_hessian();
+        self.rebuild_hessian(false);
         let _ = self.ldl_factor();
+    }
+
+    /// `hess` anew at the current linearisation, with the second-order terms
+    /// (W_k+ if `w_projected`, else W_k) or without (Gauss-Newton).
+    fn rebuild_hessian(&mut self, exact: bool) {
+        if ACF && self.acf_lin {
+            self.acf_exact(exact);
+        } else {
+            self.condense(exact);
+            self.factor_stale = false;
+            self.mirror_hessian();
+        }
+    }
+
+    /// Constant-A path, exact Hessian: A constant makes d2F/dx2 and d2F/dxdu
+    /// vanish, so W_k = [0 0; 0 W_uu,k] and
+    ///   H = H_GN + blockdiag(W_uu,k)
+    /// (W_k+ if `w_projected`): the diagonal blocks of `hess` are set from
+    /// the Gauss-Newton ones (`acf_gn_diag`) plus W_uu,k (if `exact`).
+    fn acf_exact(&mut self, exact: bool) {
+        for k in 0..NAP {
+            let w = if self.w_projected {
+                &self.wpos[k]
+            } else {
+                &self.wsec[k]
+            };
+            for r in 0..NU {
+                for c in 0..NU {
+                    let add = if exact { w[NX + r][NX + c] } else { 0.0 };
+                    self.hess[k * NU + r][k * NU + c] = self.acf_gn_diag[k][r][c] + add;
+                }
+            }
+        }
     }
 
     /// Constant-A fast path: whether the factor in store (of an earlier solve)
     /// is that of the Hessian at the current B_k up to
-    /// `Options::factor_reuse_across_solves` (see there).
+    /// `Options::factor_reuse_across_solves` (see there); the W_k in it are
+    /// kept by the exact Hessian and must be negligible for Gauss-Newton.
     fn acf_factor_current(&self) -> bool {
         if !(ACF && self.acf_lin && self.acf_factored && self.factor_ok) {
             return false;
@@ -2763,6 +2863,23 @@ impl Solver {
                     let old = self.jb_factored[k][r][c];
                     if fabs(self.jb[k][r][c] - old) > t * fabs(old) {
                         return false;
+                    }
+                }
+            }
+        }
+        // Gauss-Newton reuses a factor only if the second-order terms in it
+        // are negligible, |W_rc| <= t sqrt(|H_rr H_cc|); the exact Hessian
+        // keeps the factor's W_k, of an earlier iterate (see
+        // `Options::exact_hessian`).
+        if !self.exact_now {
+            for k in 0..NAP {
+                for r in 0..NU {
+                    for c in 0..NU {
+                        let w = self.acf_w_factored[k][r][c];
+                        let scale = fabs(self.acf_gn_diag[k][r][r] * self.acf_gn_diag[k][c][c]);
+                        if w.is_nan() || w * w > t * t * scale {
+                            return false;
+                        }
                     }
                 }
             }

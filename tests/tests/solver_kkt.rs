@@ -101,7 +101,8 @@ macro_rules! kkt_check {
 }
 
 /// Closed loop on the model itself: `steps` warm-started solves, each
-/// converged and KKT-checked; returns the total QP iterations.
+/// converged and KKT-checked; returns the total QP iterations (`.0`), the
+/// total SQP iterations and the final state.
 macro_rules! closed_loop {
     ($m:ident, $data:expr, $options:expr, $x0:expr, $refn:expr, $stagefn:expr, $steps:expr) => {{
         use $m::*;
@@ -136,7 +137,7 @@ macro_rules! closed_loop {
             worst.1,
             worst.2
         );
-        qp
+        (qp, sqp, x)
     }};
 }
 
@@ -159,7 +160,8 @@ fn z_agent_closed_loop_kkt() {
             |t: usize| [if t < 60 { 4.0 } else { 1.0 }],
             |_t| [],
             120
-        );
+        )
+        .0;
         let cold = closed_loop!(
             z_agent,
             d,
@@ -168,7 +170,8 @@ fn z_agent_closed_loop_kkt() {
             |t: usize| [if t < 60 { 4.0 } else { 1.0 }],
             |_t| [],
             120
-        );
+        )
+        .0;
         println!("Z: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
     });
@@ -190,10 +193,41 @@ fn x_agent_closed_loop_kkt() {
             ]
         };
         let thrust = |t: usize| [6.3739 + 2.0 * (t as f64 * 0.1).sin()];
-        let warm = closed_loop!(x_agent, d, o(true), [0.0, 0.0], r, thrust, 120);
-        let cold = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 120);
+        let warm = closed_loop!(x_agent, d, o(true), [0.0, 0.0], r, thrust, 120).0;
+        let cold = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 120).0;
         println!("X: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
+    });
+}
+
+/// The constant-A path's exact Hessian (the X/Y declarations' `hessian:
+/// exact`), whose W_uu,k are formed only where Gauss-Newton's Hessian would
+/// be factored and lag by design (`Options::exact_hessian`): on the first 12
+/// steps of the benchmark's infinity reference from rest, where the pitch
+/// saturates, every solve passes the independent KKT check as with
+/// Gauss-Newton, both loops end in the same state, and the exact one takes
+/// at most 3/4 of the SQP iterations (47 against 69).
+#[test]
+fn x_agent_exact_hessian_closed_loop_kkt() {
+    with_big_stack(|| {
+        use x_agent::*;
+        let d = ocp_data(&Params::default());
+        let o = |exact: bool| Options {
+            exact_hessian: exact,
+            ..Default::default()
+        };
+        let r = |t: usize| [4.0 * (2.0 * std::f64::consts::PI * t as f64 * 0.05 / 20.0).sin()];
+        let thrust = |_t: usize| [common::MASS * 9.806];
+        let (_, exact, x_exact) = closed_loop!(x_agent, d, o(true), [0.0, 0.0], r, thrust, 12);
+        let (_, gn, x_gn) = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 12);
+        println!("X, 12 steps: SQP iterations exact {exact}, Gauss-Newton {gn}");
+        for i in 0..NX {
+            assert!(
+                (x_exact[i] - x_gn[i]).abs() <= 1e-7,
+                "{x_exact:?} vs {x_gn:?}"
+            );
+        }
+        assert!(4 * exact <= 3 * gn, "exact {exact} vs Gauss-Newton {gn}");
     });
 }
 
@@ -209,12 +243,12 @@ fn roll_agent_closed_loop_kkt() {
             ..Default::default()
         };
         let r = |t: usize| [if t % 80 < 40 { 0.5 } else { -0.4 }];
-        let warm = closed_loop!(roll_agent, soft, o(true), [0.0, 0.0], r, |_t| [], 120);
-        let cold = closed_loop!(roll_agent, soft, o(false), [0.0, 0.0], r, |_t| [], 120);
+        let warm = closed_loop!(roll_agent, soft, o(true), [0.0, 0.0], r, |_t| [], 120).0;
+        let cold = closed_loop!(roll_agent, soft, o(false), [0.0, 0.0], r, |_t| [], 120).0;
         println!("roll soft: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
-        let warm = closed_loop!(roll_agent, hard, o(true), [0.0, 0.0], r, |_t| [], 120);
-        let cold = closed_loop!(roll_agent, hard, o(false), [0.0, 0.0], r, |_t| [], 120);
+        let warm = closed_loop!(roll_agent, hard, o(true), [0.0, 0.0], r, |_t| [], 120).0;
+        let cold = closed_loop!(roll_agent, hard, o(false), [0.0, 0.0], r, |_t| [], 120).0;
         println!("roll hard: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
     });
@@ -230,8 +264,8 @@ fn nl2_closed_loop_kkt() {
             ..Default::default()
         };
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
-        let warm = closed_loop!(nl2, d, o(true), [0.0, 0.0], r, |_t| [], 100);
-        let cold = closed_loop!(nl2, d, o(false), [0.0, 0.0], r, |_t| [], 100);
+        let warm = closed_loop!(nl2, d, o(true), [0.0, 0.0], r, |_t| [], 100).0;
+        let cold = closed_loop!(nl2, d, o(false), [0.0, 0.0], r, |_t| [], 100).0;
         println!("nl2: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
     });
@@ -370,7 +404,7 @@ fn exact_hessian_closed_loop_kkt() {
             ..Default::default()
         };
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
-        let qp = closed_loop!(nl2, d, o, [0.0, 0.0], r, |_t| [], 100);
+        let qp = closed_loop!(nl2, d, o, [0.0, 0.0], r, |_t| [], 100).0;
         assert!(qp > 0);
     });
 }

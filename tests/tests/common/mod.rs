@@ -119,7 +119,7 @@ pub mod x_agent {
     pub const BOUNDED_STATES: [usize; NSB] = [];
     pub const A_CONSTANT: bool = true;
     pub const B_CONSTANT: bool = false;
-    pub const HESSIAN_EXACT: bool = false;
+    pub const HESSIAN_EXACT: bool = true;
     pub const EXACT_HESSIAN_AFTER: usize = 10;
     #[derive(Clone, Copy, Debug)]
     pub struct Params {
