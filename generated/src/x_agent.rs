@@ -1061,9 +1061,10 @@ pub struct Options {
     /// B_k move little (`factor_reuse_across_solves`), its W_k those of an
     /// earlier iterate. That is an inexact Newton step with the exact gradient,
     /// rows and KKT test, so the solution is the same; it converges faster
-    /// than Gauss-Newton where the residuals are large (the X/Y agents' first
-    /// steps, the input saturated: 4 SQP iterations instead of 6) at the
-    /// cost of a Gauss-Newton iteration.
+    /// than Gauss-Newton where the residuals are large (the X agent's first
+    /// 12 steps from rest, the input saturated: 47 SQP iterations instead of
+    /// 69, `tests/tests/solver_kkt.rs`) at the cost of a Gauss-Newton
+    /// iteration.
     pub exact_hessian: bool,
     /// Switch a solve to the exact Hessian (as `exact_hessian`) from this SQP
     /// iteration on, when Gauss-Newton has not converged by then: linear models
