@@ -904,6 +904,14 @@ const NCON_SB: usize = 2 * NV + 2 * NRB;
 const NACT: usize = NV + NRB;
 /// Packed unit lower triangle of the working set's Gram matrix.
 const NLDL: usize = NACT * (NACT + 1) / 2;
+/// At most this many free inputs for `Solver::qp_face`'s primal hot start
+/// (its reduced system is dense). Counted with callgrind on the Z agent's
+/// benchmark loop: 16 covers the climb and the turn to hover; 8 left the
+/// turn to the dual iterations, 24 spent more in failed attempts than the
+/// faces saved.
+const FACE_FREE_MAX: usize = 16;
+/// Primal-dual active-set steps of `Solver::qp_face` before it gives up.
+const FACE_STEPS: usize = 6;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
 pub const SLACK_C2_MIN: f64 = 1e-8;
 /// Rows of the stored H^{-1} (linear models only: their H never changes).
@@ -1147,6 +1155,16 @@ pub struct Options {
     /// 1.2 instead of 0.6 ms per solve on the rectangles (`dnmpc compare
     /// --configs mpc-pid --no-baseline`, mean solve). 0 disables.
     pub damping: f64,
+    /// Models without rows (input boxes only: the Z, X and Y agents): a QP
+    /// whose shifted working set leaves at most 16 inputs free is first
+    /// solved by primal-dual active-set steps on the box from that face
+    /// (`Solver::qp_face`), without the working set's Gram factor; the dual
+    /// iterations take over if it does not settle in 6 steps. The solution
+    /// is the same (the KKT conditions are checked to the dual iterations'
+    /// tolerances). On the Z agent's climb from the ground it saves a
+    /// fifth of the QP iterations (`tests/tests/solver_kkt.rs`: 351 against
+    /// 433 over 120 steps). false: the dual iterations only.
+    pub face_hot_start: bool,
 }
 
 impl Default for Options {
@@ -1170,6 +1188,7 @@ impl Default for Options {
             second_order_correction: true,
             working_set_augmentation: 1.0,
             damping: if HESSIAN_EXACT { 1e-6 } else { 0.0 },
+            face_hot_start: true,
         }
     }
 }
@@ -1902,6 +1921,9 @@ pub struct Solver {
     qgrad: [f64; NV],
     /// The next `qp_solve` re-solves the last QP with moved bounds only.
     qp_resolve: bool,
+    /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
+    /// after `qp_face`, which finds the solution without it).
+    gram_ok: bool,
     /// The unprojected exact Hessian was indefinite at an iterate of this solve.
     exact_indefinite: bool,
     /// Levenberg-Marquardt damping (`Options::damping`): relative, and the
@@ -2043,6 +2065,7 @@ impl Solver {
             aug_rho: [0.0; NACT],
             qgrad: [0.0; NV],
             qp_resolve: false,
+            gram_ok: false,
             exact_indefinite: false,
             lm: 0.0,
             lm_now: 0.0,
@@ -4342,6 +4365,9 @@ impl Solver {
         // dual feasible. A re-solve with the same Hessian and working set (the
         // second-order correction: only the bounds moved) keeps the Gram
         // factor of the last QP and renews only the right-hand sides d.
+        if self.qp_resolve && !self.gram_ok {
+            self.qp_resolve = false;
+        }
         if self.qp_resolve {
             self.qp_resolve = false;
             for p in 0..self.w_len {
@@ -4364,6 +4390,10 @@ impl Solver {
                 self.in_w[id] = false;
             }
         }
+        if self.qp_face(old) {
+            return (QpStatus::Optimal, 1);
+        }
+        self.gram_ok = true;
         // The transformed normals of the members, four at a time in one pass
         // over the factor (`ensure_m_block`), in the order of their first
         // nonzero (so that a block's substitutions start together);
@@ -4427,6 +4457,170 @@ impl Solver {
         }
 
         self.qp_iterate()
+    }
+
+    /// Hot start on a face of the input box: when the previous working set
+    /// (its first `old` entries of `w_id`) holds input boxes only, there are
+    /// no rows, and few inputs are left free (at most `FACE_FREE_MAX`: the Z
+    /// agent's climb at full thrust; `Options::face_hot_start`), the QP is
+    /// solved in primal form by a
+    /// primal-dual active-set iteration on the box (Hintermueller, Ito and
+    /// Kunisch) from that face, each step on the current face A:
+    ///   du_A at its bounds,  (H_FF + l I) du_F = -(g_F + H_FA du_A)  (small dense Cholesky),
+    ///   lambda_i = -sigma_i ((H + l I) du + g)_i  (i in A),
+    /// with H, g and the damping l of the QP; then A loses its members with
+    /// lambda_i < 0 and gains the free inputs outside their bounds. Where
+    /// neither happens (to the dual iterations' tolerances) the KKT
+    /// conditions of the strictly convex QP hold: that is its solution,
+    /// found without the Gram factor of the working set (`gram_ok` is
+    /// cleared). After `FACE_STEPS` steps, or with more free inputs, nothing
+    /// is changed and it returns false: the dual iterations take over.
+    fn qp_face(&mut self, old: usize) -> bool {
+        if !self.opts.face_hot_start
+            || NRB > 0
+            || (NRI > 0 && self.ic_on)
+            || old == 0
+            || NV - old.min(NV) > FACE_FREE_MAX
+        {
+            return false;
+        }
+        // side[v]: 0 free, +1 at the upper bound, -1 at the lower.
+        let mut side = [0i8; NV];
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id >= 2 * NV || !self.con_enabled(id) {
+                return false;
+            }
+            let (_, v, sigma) = con_info(id);
+            if side[v] != 0 {
+                return false;
+            }
+            side[v] = if sigma > 0.0 { 1 } else { -1 };
+        }
+        let l = self.lm_now;
+        let mut du = [0.0; NV];
+        for _ in 0..FACE_STEPS {
+            let mut free = [0usize; FACE_FREE_MAX];
+            let mut nf = 0;
+            for v in 0..NV {
+                match side[v] {
+                    0 => {
+                        if nf == FACE_FREE_MAX {
+                            return false;
+                        }
+                        free[nf] = v;
+                        nf += 1;
+                    }
+                    1 => du[v] = self.du_ub[v],
+                    _ => du[v] = self.du_lb[v],
+                }
+            }
+            // Reduced system in `a` (lower triangle), right-hand side in `b`.
+            let mut a = [[0.0; FACE_FREE_MAX]; FACE_FREE_MAX];
+            let mut b = [0.0; FACE_FREE_MAX];
+            for i in 0..nf {
+                let row = &self.hess[free[i]];
+                let mut r = self.qgrad[free[i]];
+                for w in 0..NV {
+                    if side[w] != 0 {
+                        r += row[w] * du[w];
+                    }
+                }
+                b[i] = -r;
+                for j in 0..=i {
+                    a[i][j] = row[free[j]];
+                }
+                a[i][i] += l;
+            }
+            // Cholesky a = C C' in place, then C C' x = b.
+            for j in 0..nf {
+                let mut d = a[j][j];
+                for k in 0..j {
+                    d -= a[j][k] * a[j][k];
+                }
+                if d.is_nan() || d <= 1e-13 * fabs(a[j][j]) || !d.is_finite() {
+                    return false;
+                }
+                let d = math::sqrt(d);
+                a[j][j] = d;
+                for i in (j + 1)..nf {
+                    let mut t = a[i][j];
+                    for k in 0..j {
+                        t -= a[i][k] * a[j][k];
+                    }
+                    a[i][j] = t / d;
+                }
+            }
+            for i in 0..nf {
+                let mut t = b[i];
+                for k in 0..i {
+                    t -= a[i][k] * b[k];
+                }
+                b[i] = t / a[i][i];
+            }
+            for i in (0..nf).rev() {
+                let mut t = b[i];
+                for k in (i + 1)..nf {
+                    t -= a[k][i] * b[k];
+                }
+                b[i] = t / a[i][i];
+                du[free[i]] = b[i];
+            }
+            // Multipliers on A, dual feasibility as `qp_iterate` tests it,
+            // primal feasibility of the free inputs as it tests slacks.
+            let mut lam = [0.0; NV];
+            let mut scale: f64 = 1.0;
+            for v in 0..NV {
+                if side[v] != 0 {
+                    let r = self.qgrad[v] + l * du[v] + dot(&self.hess[v], &du);
+                    lam[v] = -f64::from(side[v]) * r;
+                    scale = fmax(scale, fabs(lam[v]));
+                }
+            }
+            if !scale.is_finite() {
+                return false;
+            }
+            let mut changed = false;
+            for v in 0..NV {
+                if side[v] != 0 {
+                    if lam[v] < -1e-14 * scale {
+                        side[v] = 0;
+                        changed = true;
+                    }
+                } else if du[v].is_nan() {
+                    return false;
+                } else if self.du_ub[v] - du[v] < -1e-11 {
+                    side[v] = 1;
+                    changed = true;
+                } else if du[v] - self.du_lb[v] < -1e-11 {
+                    side[v] = -1;
+                    changed = true;
+                }
+            }
+            if changed {
+                continue;
+            }
+            // The solution: the working set is A (in input order).
+            let mut m = 0;
+            for v in 0..NV {
+                if side[v] != 0 {
+                    let id = if side[v] > 0 { v } else { NV + v };
+                    self.in_w[id] = true;
+                    self.w_id[m] = id;
+                    self.w_soft[m] = false;
+                    self.w_lam[m] = fmax(lam[v], 0.0);
+                    self.w_lst[m] = lam[v];
+                    self.w_d[m] = self.con_d(id, false);
+                    m += 1;
+                }
+            }
+            self.w_len = m;
+            self.dz = du;
+            self.gram_ok = false;
+            self.store_qp_solution();
+            return true;
+        }
+        false
     }
 
     /// The dual active-set iterations of `qp_solve` from the working set and

@@ -177,6 +177,34 @@ fn z_agent_closed_loop_kkt() {
     });
 }
 
+/// The primal-dual active-set hot start on the input box
+/// (`Options::face_hot_start`): the Z agent's climb from the ground at full
+/// thrust, where the shifted working set leaves few inputs free. Every
+/// solve of both loops passes the independent KKT check, both end in the
+/// same state, and the face steps take fewer QP iterations than the dual
+/// iterations alone.
+#[test]
+fn z_agent_face_hot_start_closed_loop_kkt() {
+    with_big_stack(|| {
+        let d = z_agent::ocp_data(&z_agent::Params::default());
+        let o = |face: bool| z_agent::Options {
+            face_hot_start: face,
+            ..Default::default()
+        };
+        let r = |t: usize| [if t < 60 { 4.0 } else { 1.0 }];
+        let (face, _, x_face) = closed_loop!(z_agent, d, o(true), [0.0, 0.0], r, |_t| [], 120);
+        let (dual, _, x_dual) = closed_loop!(z_agent, d, o(false), [0.0, 0.0], r, |_t| [], 120);
+        println!("Z, 120 steps: QP iterations with the face hot start {face}, dual only {dual}");
+        for i in 0..2 {
+            assert!(
+                (x_face[i] - x_dual[i]).abs() <= 1e-9,
+                "{x_face:?} vs {x_dual:?}"
+            );
+        }
+        assert!(face < dual, "face {face} vs dual {dual}");
+    });
+}
+
 #[test]
 fn x_agent_closed_loop_kkt() {
     with_big_stack(|| {
