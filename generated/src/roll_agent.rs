@@ -920,11 +920,9 @@ const NCON_SB: usize = 2 * NV + 2 * NRB;
 const NACT: usize = NV + NRB;
 /// Packed unit lower triangle of the working set's Gram matrix.
 const NLDL: usize = NACT * (NACT + 1) / 2;
-/// At most this many free inputs for `Solver::qp_face`'s primal hot start
-/// (its reduced system is dense). Counted with callgrind on the Z agent's
-/// benchmark loop: 16 covers the climb and the turn to hover; 8 left the
-/// turn to the dual iterations, 24 spent more in failed attempts than the
-/// faces saved.
+/// At most this many free inputs for `Solver::qp_face`'s primal hot start:
+/// its reduced system is dense (|F|^3 / 6 a step), against a Gram factor of
+/// the NV - |F| boxes for the dual iterations.
 const FACE_FREE_MAX: usize = 16;
 /// Primal-dual active-set steps of `Solver::qp_face` before it gives up.
 const FACE_STEPS: usize = 6;
@@ -1110,9 +1108,9 @@ pub struct Options {
     /// the last m differences dU, dF, the next iterate is
     ///   u+ = G(u) - (dU + dF) gamma,  gamma = argmin |f - dF gamma|,
     /// clipped to the input box, taken when its merit is not above that of
-    /// G(u). 0 disables. Default 3, and 0 on the constant-A path (`ACF`),
-    /// whose exact Hessian lags anyway (see `exact_hessian`) and where it
-    /// only added work.
+    /// G(u). 0 disables. Default 3, and 0 on the constant-A path (`ACF`):
+    /// its exact Hessian lags by design (see `exact_hessian`), and each
+    /// Anderson step costs an extra trajectory and merit evaluation.
     pub anderson_depth: usize,
     /// When the exact Hessian's W_k are projected (see `Projection`).
     pub projection: Projection,
@@ -1921,9 +1919,9 @@ pub struct Solver {
     /// The Gauss-Newton diagonal blocks H_kk of the constant-A path's last
     /// Hessian, which the exact Hessian's W_uu,k are added to.
     acf_gn_diag: [[[f64; NU]; NU]; NAP],
-    /// The second-order terms in the factor in store (H_kk - H_GN,kk: W_uu,k,
-    /// W_uu,k+ or 0), for `acf_factor_current`.
-    acf_w_factored: [[[f64; NU]; NU]; NAP],
+    /// The factor in store carries the exact Hessian's W_uu,k (W_uu,k+), so
+    /// a Gauss-Newton QP does not reuse it (`acf_factor_current`).
+    acf_w_factored: bool,
     acf_lin: bool,
     /// The sensitivities and Hessian of the current linearisation are formed.
     condensed: bool,
@@ -2072,7 +2070,7 @@ impl Solver {
             acf_factored: false,
             jb_factored: [[[0.0; NU]; NX]; NAP],
             acf_gn_diag: [[[0.0; NU]; NU]; NAP],
-            acf_w_factored: [[[0.0; NU]; NU]; NAP],
+            acf_w_factored: false,
             acf_lin: false,
             condensed: false,
             aug_on: false,
@@ -3604,7 +3602,7 @@ impl Solver {
         if ACF && self.acf_lin && !self.exact_now {
             let _ = self.ldl_factor();
             self.acf_factored &= self.factor_ok;
-            self.acf_w_factored = [[[0.0; NU]; NU]; NAP];
+            self.acf_w_factored = false;
             return;
         }
         if ACF && self.acf_lin {
@@ -3613,14 +3611,7 @@ impl Solver {
             // the augmentation (its gradient term follows the working set)
             // or the damping.
             self.acf_factored &= self.factor_ok && !self.aug_on && self.lm_now == 0.0;
-            for k in 0..NAP {
-                for r in 0..NU {
-                    for c in 0..NU {
-                        self.acf_w_factored[k][r][c] =
-                            self.hess[k * NU + r][k * NU + c] - self.acf_gn_diag[k][r][c];
-                    }
-                }
-            }
+            self.acf_w_factored = true;
             return;
         }
         self.factor_exact();
@@ -3706,8 +3697,8 @@ impl Solver {
 
     /// Constant-A fast path: whether the factor in store (of an earlier solve)
     /// is that of the Hessian at the current B_k up to
-    /// `Options::factor_reuse_across_solves` (see there); the W_k in it are
-    /// kept by the exact Hessian and must be negligible for Gauss-Newton.
+    /// `Options::factor_reuse_across_solves` (see there); one with the exact
+    /// Hessian's W_k only for an exact-Hessian QP.
     fn acf_factor_current(&self) -> bool {
         if !(ACF && self.acf_lin && self.acf_factored && self.factor_ok) {
             return false;
@@ -3726,24 +3717,10 @@ impl Solver {
                 }
             }
         }
-        // Gauss-Newton reuses a factor only if the second-order terms in it
-        // are negligible, |W_rc| <= t sqrt(|H_rr H_cc|); the exact Hessian
-        // keeps the factor's W_k, of an earlier iterate (see
+        // A Gauss-Newton QP takes only a Gauss-Newton factor; the exact
+        // Hessian keeps the factor's W_k, of an earlier iterate (see
         // `Options::exact_hessian`).
-        if !self.exact_now {
-            for k in 0..NAP {
-                for r in 0..NU {
-                    for c in 0..NU {
-                        let w = self.acf_w_factored[k][r][c];
-                        let scale = fabs(self.acf_gn_diag[k][r][r] * self.acf_gn_diag[k][c][c]);
-                        if w.is_nan() || w * w > t * t * scale {
-                            return false;
-                        }
-                    }
-                }
-            }
-        }
-        true
+        self.exact_now || !self.acf_w_factored
     }
 
     /// Copies the lower triangle of `hess` into its upper one.
@@ -4381,11 +4358,8 @@ impl Solver {
         // dual feasible. A re-solve with the same Hessian and working set (the
         // second-order correction: only the bounds moved) keeps the Gram
         // factor of the last QP and renews only the right-hand sides d.
-        if self.qp_resolve && !self.gram_ok {
-            self.qp_resolve = false;
-        }
-        if self.qp_resolve {
-            self.qp_resolve = false;
+        // (Not after `qp_face`, which leaves no Gram factor.)
+        if core::mem::take(&mut self.qp_resolve) && self.gram_ok {
             for p in 0..self.w_len {
                 let id = self.w_id[p];
                 let soft = self.w_soft[p];
