@@ -1029,10 +1029,15 @@ const NCON_SB: usize = 2 * NV + 2 * NRB;
 const NACT: usize = NV + NRB;
 /// Packed unit lower triangle of the working set's Gram matrix.
 const NLDL: usize = NACT * (NACT + 1) / 2;
-/// At most this many free inputs for `Solver::qp_face`'s primal hot start:
-/// its reduced system is dense (|F|^3 / 6 a step), against a Gram factor of
-/// the NV - |F| boxes for the dual iterations.
-const FACE_FREE_MAX: usize = 16;
+/// `Solver::qp_face`'s primal hot start is tried when FACE_COST_RATIO of its
+/// steps (the dense reduced factor, |F|^3 / 6 multiply-adds for the free
+/// inputs F, and the rows' Schur complement) cost at most the transformed
+/// normals, Gram entries and factor of the working set that the dual
+/// iterations' hot start computes (a successful hot start mostly takes two
+/// steps), and continued while its steps together cost at most
+/// FACE_COST_RATIO times that (its dense loops take fewer instructions per
+/// multiply-add than the hot start's appends).
+const FACE_COST_RATIO: usize = 2;
 /// Primal-dual active-set steps of `Solver::qp_face` before it gives up.
 const FACE_STEPS: usize = 6;
 /// Smallest quadratic slack penalty c2 used by the QP (its Hessian must be positive).
@@ -1257,7 +1262,7 @@ pub struct Options {
     /// once H was indefinite in a solve the augmented one is tried first.
     /// Measured on CNMPC-F's climb from the ground (40 closed-loop solves,
     /// each also solved without it from the same warm start,
-    /// `tests/tests/solver_cnmpc_f.rs`): 482 instead of 728 SQP iterations,
+    /// `tests/tests/solver_cnmpc_f.rs`): 485 instead of 760 SQP iterations,
     /// the same optima. 0 disables.
     pub working_set_augmentation: f64,
     /// Levenberg-Marquardt damping of the SQP (Converged mode, nonlinear
@@ -1278,15 +1283,19 @@ pub struct Options {
     /// 1.2 instead of 0.6 ms per solve on the rectangles (`dnmpc compare
     /// --configs mpc-pid --no-baseline`, mean solve). 0 disables.
     pub damping: f64,
-    /// Models without rows (input boxes only: the Z, X and Y agents): a QP
-    /// whose shifted working set leaves at most 16 inputs free is first
-    /// solved by primal-dual active-set steps on the box from that face
-    /// (`Solver::qp_face`), without the working set's Gram factor; the dual
-    /// iterations take over if it does not settle in 6 steps. The solution
-    /// is the same (the KKT conditions are checked to the dual iterations'
-    /// tolerances). On the Z agent's climb from the ground it saves a
-    /// fifth of the QP iterations (`tests/tests/solver_kkt.rs`: 351 against
-    /// 433 over 120 steps). false: the dual iterations only.
+    /// A QP whose shifted working set (input boxes and state-bound rows,
+    /// with their modes) is cheap to solve on its face is first solved
+    /// there in primal form, by primal-dual active-set steps on a dense
+    /// reduced system of the free inputs (`Solver::qp_face`), without the
+    /// working set's Gram factor; the dual iterations take over if it does
+    /// not settle in 6 steps or within the cost of that Gram factor. The
+    /// solution is the same (the KKT conditions are checked to the dual
+    /// iterations' tolerances). It serves the Z agent's climb at full thrust
+    /// (`tests/tests/solver_kkt.rs`: 304 against 433 QP iterations over 120
+    /// steps) and CNMPC-F's climb, with about 60 boxes and 37 tilt rows
+    /// active (`tests/tests/solver_cnmpc_f.rs`: 943 against 1593 over the
+    /// first 40 steps). Not with input-constraint rows on. false: the dual
+    /// iterations only.
     pub face_hot_start: bool,
 }
 
@@ -1638,6 +1647,33 @@ fn dotw(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
         t += x * y * z;
     }
     t
+}
+
+/// Square-root-free factor A = L D L' of the leading n x n block of `a`
+/// (lower triangle read, by rows: each entry one dot product), in place:
+/// the strict lower part holds the unit lower L, the diagonal 1 / D.
+/// False if a pivot is not above `rel` times its diagonal entry.
+fn ldl_rows<const M: usize>(a: &mut [[f64; M]; M], n: usize, rel: f64) -> bool {
+    for p in 0..n {
+        let (top, bottom) = a.split_at_mut(p);
+        let rowp = &mut bottom[0];
+        // t_q = L_pq d_q first, from the finished rows q < p.
+        for q in 0..p {
+            rowp[q] -= dot(&rowp[..q], &top[q][..q]);
+        }
+        let mut d = rowp[p];
+        for q in 0..p {
+            let t = rowp[q];
+            let lq = t * top[q][q];
+            d -= t * lq;
+            rowp[q] = lq;
+        }
+        if d.is_nan() || d <= rel * fabs(rowp[p]) || !d.is_finite() {
+            return false;
+        }
+        rowp[p] = 1.0 / d;
+    }
+    true
 }
 
 /// y <- U^{-T} y for the unit upper triangular U (row-major, strict upper part
@@ -2047,6 +2083,26 @@ pub struct Solver {
     /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
     /// after `qp_face`, which finds the solution without it).
     gram_ok: bool,
+    /// `qp_face`'s reduced factor L D L' = H_FF + l I (`face_c`: unit lower
+    /// L, 1 / D in `face_dinv`) on the free inputs `face_free` (descending
+    /// order) of the box face `face_side` (0 free, +1 upper, -1 lower bound)
+    /// and damping `face_l`; valid while `face_valid` (cleared when H is
+    /// factored again).
+    face_valid: bool,
+    face_side: [i8; NV],
+    face_l: f64,
+    face_nf: usize,
+    face_free: [usize; NV],
+    face_c: [[f64; NV]; NV],
+    face_dinv: [f64; NV],
+    /// y_r = L^{-1} c_r,F of state-bound row r (sigma = +1) in the face's
+    /// order, zero before `face_y_st[r]`; cached while `face_y_ok[r]`.
+    face_y: [[f64; NV]; NRB],
+    face_y_st: [usize; NRB],
+    face_y_ok: [bool; NRB],
+    /// The rows' Schur complement S = Y' D^{-1} Y + Gamma, then its factor
+    /// L_S D_S L_S' (unit lower L_S, 1 / D_S on the diagonal).
+    face_s: [[f64; NRB]; NRB],
     /// The unprojected exact Hessian was indefinite at an iterate of this solve.
     exact_indefinite: bool,
     /// Levenberg-Marquardt damping (`Options::damping`): relative, and the
@@ -2189,6 +2245,17 @@ impl Solver {
             qgrad: [0.0; NV],
             qp_resolve: false,
             gram_ok: false,
+            face_valid: false,
+            face_side: [0; NV],
+            face_l: 0.0,
+            face_nf: 0,
+            face_free: [0; NV],
+            face_c: [[0.0; NV]; NV],
+            face_dinv: [0.0; NV],
+            face_y: [[0.0; NV]; NRB],
+            face_y_st: [0; NRB],
+            face_y_ok: [false; NRB],
+            face_s: [[0.0; NRB]; NRB],
             exact_indefinite: false,
             lm: 0.0,
             lm_now: 0.0,
@@ -3338,6 +3405,7 @@ impl Solver {
             // a converged solve serves only the KKT test.
             self.factor_stale = true;
             self.mrow_ok = [false; NR];
+            self.face_y_ok = [false; NRB];
             self.condensed = self.acf_lin && !self.exact_now;
         }
         self.gradient_adjoint(reference);
@@ -3627,6 +3695,7 @@ impl Solver {
         }
         self.factor_stale = true;
         self.mrow_ok = [false; NR];
+        self.face_y_ok = [false; NRB];
     }
 
     /// Hessian of the QP and its factor H = U' D U (the lazily transformed
@@ -3708,6 +3777,7 @@ impl Solver {
         }
         self.rinv_ok = [false; NV];
         self.mrow_ok = [false; NR];
+        self.face_y_ok = [false; NRB];
         if ACF && self.acf_lin && !self.exact_now {
             let _ = self.ldl_factor();
             self.acf_factored &= self.factor_ok;
@@ -3956,6 +4026,7 @@ impl Solver {
         // operations in the same order as one pivot at a time, a quarter of
         // the passes over the trailing rows).
         self.factor_ok = false;
+        self.face_valid = false;
         self.fac = self.hess;
         if self.lm_now > 0.0 {
             for v in 0..NV {
@@ -4558,131 +4629,208 @@ impl Solver {
         self.qp_iterate()
     }
 
-    /// Hot start on a face of the input box: when the previous working set
-    /// (its first `old` entries of `w_id`) holds input boxes only, there are
-    /// no rows, and few inputs are left free (at most `FACE_FREE_MAX`: the Z
-    /// agent's climb at full thrust; `Options::face_hot_start`), the QP is
-    /// solved in primal form by a
-    /// primal-dual active-set iteration on the box (Hintermueller, Ito and
-    /// Kunisch) from that face, each step on the current face A:
-    ///   du_A at its bounds,  (H_FF + l I) du_F = -(g_F + H_FA du_A)  (small dense Cholesky),
-    ///   lambda_i = -sigma_i ((H + l I) du + g)_i  (i in A),
-    /// with H, g and the damping l of the QP; then A loses its members with
-    /// lambda_i < 0 and gains the free inputs outside their bounds. Where
-    /// neither happens (to the dual iterations' tolerances) the KKT
+    /// Hot start on a face: the previous working set (its first `old`
+    /// entries of `w_id`: input boxes A, state-bound rows R with their
+    /// modes) is taken as the QP's active set and the QP is solved in
+    /// primal form on it, each step on the current face:
+    ///   du_A at its bounds,
+    ///   (H_FF + l I) du_F = r0 - N_F lambda_R,  r0 = -(g_F + H_FA du_A)  (reduced factor L D L'),
+    ///   (Y' D^{-1} Y + Gamma) lambda_R = Y' D^{-1} y0 + N_A' du_A - b_R + Gamma c1
+    ///     (Y = L^{-1} N_F, y0 = L^{-1} r0),
+    ///   lambda_i = -sigma_i ((H + l I) du + g + N_R lambda_R)_i  (i in A),
+    /// with H, g and the damping l of the QP, Gamma = 1 / (2 c2) for the
+    /// rows in soft mode (their slack is Gamma (lambda - c1)), 0 in hard
+    /// mode. Then, as a primal-dual active-set step (Hintermueller, Ito and
+    /// Kunisch): members with a negative multiplier leave, a hard-mode soft
+    /// row above c1 switches to soft mode and a soft-mode row below c1 back,
+    /// free inputs outside their bounds and violated rows join. Where
+    /// nothing changes (to the dual iterations' tolerances) the KKT
     /// conditions of the strictly convex QP hold: that is its solution,
     /// found without the Gram factor of the working set (`gram_ok` is
-    /// cleared). After `FACE_STEPS` steps, or with more free inputs, nothing
-    /// is changed and it returns false: the dual iterations take over.
+    /// cleared). The free inputs are ordered last to first, so that y_r of a
+    /// row of stage k (columns before u_k) is zero on the free inputs of
+    /// stages k and later, which come first. The reduced factor and the y_r are kept for the next
+    /// call on the same face (the second-order correction's re-solve, which
+    /// moves only the bounds). It is tried only where it is cheaper than the
+    /// Gram factor (`FACE_COST_RATIO`), and without input-constraint rows;
+    /// after `FACE_STEPS` steps nothing is changed and it returns false: the
+    /// dual iterations take over.
     fn qp_face(&mut self, old: usize) -> bool {
-        if !self.opts.face_hot_start
-            || NRB > 0
-            || (NRI > 0 && self.ic_on)
-            || old == 0
-            || NV - old.min(NV) > FACE_FREE_MAX
-        {
+        if !self.opts.face_hot_start || (NRI > 0 && self.ic_on) || old == 0 {
             return false;
         }
-        // side[v]: 0 free, +1 at the upper bound, -1 at the lower.
+        // side[v]: 0 free, +1 at the upper bound, -1 at the lower; the rows
+        // of the face as (id, soft mode), one side per row (`rside`).
         let mut side = [0i8; NV];
+        let mut rows = [(0usize, false); NRB];
+        let mut rside = [0i8; NRB];
+        let mut nr = 0;
+        let mut gram_cost = 0;
         for p in 0..old {
             let id = self.w_id[p];
-            if id >= 2 * NV || !self.con_enabled(id) {
+            if id >= NCON_SB || !self.con_enabled(id) {
                 return false;
             }
-            let (_, v, sigma) = con_info(id);
-            if side[v] != 0 {
-                return false;
+            let (kind, idx, sigma) = con_info(id);
+            let sg = if sigma > 0.0 { 1 } else { -1 };
+            match kind {
+                Kind::Box => {
+                    if side[idx] != 0 {
+                        return false;
+                    }
+                    side[idx] = sg;
+                    gram_cost += (NV - idx) * (NV - idx) / 2;
+                }
+                Kind::Row => {
+                    if rside[idx] != 0 {
+                        return false;
+                    }
+                    rside[idx] = sg;
+                    rows[nr] = (id, self.w_soft[p] && self.row_soft[idx]);
+                    nr += 1;
+                    gram_cost += NV * NV / 2;
+                }
             }
-            side[v] = if sigma > 0.0 { 1 } else { -1 };
         }
+        // The Gram entries (box-box ones are read from H^{-1} where it is
+        // stored) and the factor of the working set.
+        let pairs = if self.hinv_ok {
+            old * old - (old - nr) * (old - nr)
+        } else {
+            old * old
+        };
+        gram_cost += pairs * NV / 4 + old * old * old / 6;
         let l = self.lm_now;
         let mut du = [0.0; NV];
-        for _ in 0..FACE_STEPS {
-            let mut free = [0usize; FACE_FREE_MAX];
-            let mut nf = 0;
+        let mut lam = [0.0; NV];
+        let mut lam_r = [0.0; NRB];
+        // Multiply-adds of a step: the reduced factor and the rows' y_r (on a
+        // new face), H du, the substitutions, S and its factor.
+        let mut spent = 0;
+        for step in 0..FACE_STEPS {
+            // y_r of a row of stage k has the length m_r of the free inputs
+            // before u_k (free_before).
+            let mut free_before = [0usize; NV + 1];
             for v in 0..NV {
-                match side[v] {
-                    0 => {
-                        if nf == FACE_FREE_MAX {
-                            return false;
-                        }
-                        free[nf] = v;
-                        nf += 1;
-                    }
-                    1 => du[v] = self.du_ub[v],
-                    _ => du[v] = self.du_lb[v],
-                }
+                free_before[v + 1] = free_before[v] + usize::from(side[v] == 0);
             }
-            // Reduced system in `a` (lower triangle), right-hand side in `b`.
-            let mut a = [[0.0; FACE_FREE_MAX]; FACE_FREE_MAX];
-            let mut b = [0.0; FACE_FREE_MAX];
-            for i in 0..nf {
-                let row = &self.hess[free[i]];
-                let mut r = self.qgrad[free[i]];
-                for w in 0..NV {
-                    if side[w] != 0 {
-                        r += row[w] * du[w];
-                    }
-                }
-                b[i] = -r;
-                for j in 0..=i {
-                    a[i][j] = row[free[j]];
-                }
-                a[i][i] += l;
+            let nf = free_before[NV];
+            let (mut m1, mut m2) = (0, 0);
+            for &(id, _) in &rows[..nr] {
+                let m = free_before[row_cols(con_info(id).1).1];
+                m1 += m;
+                m2 += m * m;
             }
-            // Cholesky a = C C' in place, then C C' x = b.
-            for j in 0..nf {
-                let mut d = a[j][j];
-                for k in 0..j {
-                    d -= a[j][k] * a[j][k];
-                }
-                if d.is_nan() || d <= 1e-13 * fabs(a[j][j]) || !d.is_finite() {
-                    return false;
-                }
-                let d = math::sqrt(d);
-                a[j][j] = d;
-                for i in (j + 1)..nf {
-                    let mut t = a[i][j];
-                    for k in 0..j {
-                        t -= a[i][k] * a[j][k];
-                    }
-                    a[i][j] = t / d;
-                }
+            let refactor = !(self.face_valid && self.face_l == l && self.face_side == side);
+            let mut cost = NV * NV + nf * nf + nr * m1 / 2 + nr * nr * nr / 6;
+            if refactor {
+                cost += nf * nf * nf / 6 + m2 / 2;
             }
-            for i in 0..nf {
-                let mut t = b[i];
-                for k in 0..i {
-                    t -= a[i][k] * b[k];
-                }
-                b[i] = t / a[i][i];
+            spent += cost;
+            // Tried if two steps cost at most the Gram factor; continued
+            // while the steps together do.
+            if (step == 0 && FACE_COST_RATIO * cost > gram_cost)
+                || spent > FACE_COST_RATIO * gram_cost
+            {
+                return false;
             }
-            for i in (0..nf).rev() {
-                let mut t = b[i];
-                for k in (i + 1)..nf {
-                    t -= a[k][i] * b[k];
-                }
-                b[i] = t / a[i][i];
-                du[free[i]] = b[i];
+            if refactor && !self.face_factor(&side, l) {
+                return false;
             }
-            // Multipliers on A, dual feasibility as `qp_iterate` tests it,
-            // primal feasibility of the free inputs as it tests slacks.
-            let mut lam = [0.0; NV];
+            let nf = self.face_nf;
+            // du_A at the bounds, zero on F; y0 = L^{-1} r0.
+            for v in 0..NV {
+                du[v] = match side[v] {
+                    0 => 0.0,
+                    1 => self.du_ub[v],
+                    _ => self.du_lb[v],
+                };
+            }
+            let mut y0 = [0.0; NV];
+            for p in 0..nf {
+                let v = self.face_free[p];
+                y0[p] = -(self.qgrad[v] + dot(&self.hess[v], &du));
+            }
+            self.face_forward(&mut y0, 0);
+            // The rows: y_r, S = Y' D^{-1} Y + Gamma and its right-hand side.
+            let mut rhs = [0.0; NRB];
+            for a in 0..nr {
+                let (id, soft) = rows[a];
+                let (_, ra, sa) = con_info(id);
+                self.ensure_face_y(ra);
+                let sta = self.face_y_st[ra];
+                let ya = &self.face_y[ra];
+                let dv = &self.face_dinv;
+                for b in 0..a {
+                    let (_, rb, sb) = con_info(rows[b].0);
+                    let st = sta.max(self.face_y_st[rb]);
+                    self.face_s[a][b] =
+                        sa * sb * dotw(&ya[st..nf], &self.face_y[rb][st..nf], &dv[st..nf]);
+                }
+                let mut saa = dotw(&ya[sta..nf], &ya[sta..nf], &dv[sta..nf]);
+                // N_A' du_A - b = -(slack of du_A alone).
+                let mut r = sa * dotw(&ya[sta..nf], &y0[sta..nf], &dv[sta..nf])
+                    - self.con_slack_with(id, &du, 0.0);
+                if soft {
+                    let gamma = 1.0 / (2.0 * self.c2r[ra]);
+                    saa += gamma;
+                    r += gamma * self.c1r[ra];
+                }
+                self.face_s[a][a] = saa;
+                rhs[a] = r;
+            }
+            if !ldl_rows(&mut self.face_s, nr, 1e-12) {
+                return false;
+            }
+            // L_S D_S L_S' lambda_R = rhs.
+            for a in 0..nr {
+                rhs[a] -= dot(&self.face_s[a][..a], &rhs[..a]);
+            }
+            for a in 0..nr {
+                rhs[a] *= self.face_s[a][a];
+            }
+            for a in (0..nr).rev() {
+                let t = rhs[a];
+                axpy(-t, &self.face_s[a][..a], &mut rhs[..a]);
+            }
+            lam_r[..nr].copy_from_slice(&rhs[..nr]);
+            // du_F = L^{-T} D^{-1} (y0 - sum sigma_a lambda_a y_a); N_R lambda_R in `nl`.
+            let mut nl = [0.0; NV];
+            for a in 0..nr {
+                let (_, ra, sa) = con_info(rows[a].0);
+                let sta = self.face_y_st[ra];
+                axpy(-sa * lam_r[a], &self.face_y[ra][sta..nf], &mut y0[sta..nf]);
+                let (c0, c1) = row_cols(ra);
+                axpy(sa * lam_r[a], &self.cb[ra][c0..c1], &mut nl[c0..c1]);
+            }
+            for p in 0..nf {
+                y0[p] *= self.face_dinv[p];
+            }
+            self.face_backward(&mut y0);
+            for p in 0..nf {
+                du[self.face_free[p]] = y0[p];
+            }
+            // Multipliers on A; dual feasibility as `qp_iterate` tests it,
+            // primal feasibility as it tests slacks.
             let mut scale: f64 = 1.0;
             for v in 0..NV {
                 if side[v] != 0 {
-                    let r = self.qgrad[v] + l * du[v] + dot(&self.hess[v], &du);
+                    let r = self.qgrad[v] + l * du[v] + dot(&self.hess[v], &du) + nl[v];
                     lam[v] = -f64::from(side[v]) * r;
                     scale = fmax(scale, fabs(lam[v]));
                 }
             }
-            if !scale.is_finite() {
+            for a in 0..nr {
+                scale = fmax(scale, fabs(lam_r[a]));
+            }
+            if !scale.is_finite() || lam_r[..nr].iter().any(|v| v.is_nan()) {
                 return false;
             }
+            let eps_d = 1e-14 * scale;
             let mut changed = false;
             for v in 0..NV {
                 if side[v] != 0 {
-                    if lam[v] < -1e-14 * scale {
+                    if lam[v] < -eps_d {
                         side[v] = 0;
                         changed = true;
                     }
@@ -4696,22 +4844,75 @@ impl Solver {
                     changed = true;
                 }
             }
+            let mut a = 0;
+            let mut kept = 0;
+            while a < nr {
+                let (id, soft) = rows[a];
+                let (_, r, _) = con_info(id);
+                let lr = lam_r[a];
+                let c1 = if self.row_soft[r] {
+                    self.c1r[r]
+                } else {
+                    f64::INFINITY
+                };
+                if soft && lr < c1 - eps_d {
+                    rows[a].1 = false;
+                    changed = true;
+                } else if !soft && lr > c1 + eps_d {
+                    rows[a].1 = true;
+                    changed = true;
+                } else if !soft && lr < -eps_d {
+                    rside[r] = 0;
+                    changed = true;
+                    a += 1;
+                    continue;
+                }
+                rows[kept] = rows[a];
+                lam_r[kept] = lr;
+                kept += 1;
+                a += 1;
+            }
+            nr = kept;
+            for r in 0..NRB {
+                if rside[r] != 0 || !self.row_on[r] {
+                    continue;
+                }
+                for id in [2 * NV + r, 2 * NV + NRB + r] {
+                    let sl = self.con_slack_with(id, &du, 0.0);
+                    if sl.is_nan() {
+                        return false;
+                    }
+                    if sl < -1e-11 && rside[r] == 0 {
+                        rside[r] = if id < 2 * NV + NRB { 1 } else { -1 };
+                        rows[nr] = (id, false);
+                        nr += 1;
+                        changed = true;
+                    }
+                }
+            }
             if changed {
                 continue;
             }
-            // The solution: the working set is A (in input order).
+            // The solution: the working set is A (in input order), then R.
+            for v in self.ds[..NRB].iter_mut() {
+                *v = 0.0;
+            }
             let mut m = 0;
             for v in 0..NV {
                 if side[v] != 0 {
                     let id = if side[v] > 0 { v } else { NV + v };
-                    self.in_w[id] = true;
-                    self.w_id[m] = id;
-                    self.w_soft[m] = false;
-                    self.w_lam[m] = fmax(lam[v], 0.0);
-                    self.w_lst[m] = lam[v];
-                    self.w_d[m] = self.con_d(id, false);
+                    self.face_member(m, id, false, lam[v]);
                     m += 1;
                 }
+            }
+            for a in 0..nr {
+                let (id, soft) = rows[a];
+                self.face_member(m, id, soft, lam_r[a]);
+                if soft {
+                    let (_, r, _) = con_info(id);
+                    self.ds[r] = fmax(0.0, (lam_r[a] - self.c1r[r]) / (2.0 * self.c2r[r]));
+                }
+                m += 1;
             }
             self.w_len = m;
             self.dz = du;
@@ -4720,6 +4921,90 @@ impl Solver {
             return true;
         }
         false
+    }
+
+    /// Working-set entry m of `qp_face`'s solution: constraint `id` in mode
+    /// `soft` with multiplier `lam`.
+    fn face_member(&mut self, m: usize, id: usize, soft: bool, lam: f64) {
+        self.in_w[id] = true;
+        self.w_id[m] = id;
+        self.w_soft[m] = soft;
+        self.w_lam[m] = fmax(lam, 0.0);
+        self.w_lst[m] = lam;
+        self.w_d[m] = self.con_d(id, soft);
+    }
+
+    /// `qp_face`'s reduced factor for the face `side`: the free inputs last
+    /// to first, L D L' = H_FF + l I (`ldl_rows`). False if H_FF + l I is
+    /// not (numerically) positive definite.
+    fn face_factor(&mut self, side: &[i8; NV], l: f64) -> bool {
+        self.face_valid = false;
+        self.face_y_ok = [false; NRB];
+        let mut nf = 0;
+        for v in (0..NV).rev() {
+            if side[v] == 0 {
+                self.face_free[nf] = v;
+                nf += 1;
+            }
+        }
+        self.face_nf = nf;
+        for p in 0..nf {
+            let hrow = &self.hess[self.face_free[p]];
+            for q in 0..=p {
+                self.face_c[p][q] = hrow[self.face_free[q]];
+            }
+            self.face_c[p][p] += l;
+        }
+        if !ldl_rows(&mut self.face_c, nf, 1e-13) {
+            return false;
+        }
+        for p in 0..nf {
+            self.face_dinv[p] = self.face_c[p][p];
+        }
+        self.face_side = *side;
+        self.face_l = l;
+        self.face_valid = true;
+        true
+    }
+
+    /// y := L^{-1} y on the face's free inputs, y zero before `start`.
+    fn face_forward(&self, y: &mut [f64; NV], start: usize) {
+        for p in start..self.face_nf {
+            y[p] -= dot(&self.face_c[p][start..p], &y[start..p]);
+        }
+    }
+
+    /// z := L^{-T} z on the face's free inputs.
+    fn face_backward(&self, z: &mut [f64; NV]) {
+        for p in (0..self.face_nf).rev() {
+            let t = z[p];
+            axpy(-t, &self.face_c[p][..p], &mut z[..p]);
+        }
+    }
+
+    /// Caches y_r = L^{-1} c_r,F of state-bound row r on the current face:
+    /// c_r is zero from the inputs of its stage on, which come first.
+    fn ensure_face_y(&mut self, r: usize) {
+        if self.face_y_ok[r] {
+            return;
+        }
+        let end = row_cols(r).1;
+        let nf = self.face_nf;
+        let mut y = [0.0; NV];
+        let mut st = nf;
+        for p in 0..nf {
+            let v = self.face_free[p];
+            if v < end {
+                if st == nf {
+                    st = p;
+                }
+                y[p] = self.cb[r][v];
+            }
+        }
+        self.face_forward(&mut y, st);
+        self.face_y[r] = y;
+        self.face_y_st[r] = st;
+        self.face_y_ok[r] = true;
     }
 
     /// The dual active-set iterations of `qp_solve` from the working set and

@@ -4,6 +4,7 @@
 //! optimum; an ignored test times it along a closed-loop run:
 //!   cargo test -p dnmpc-tests --release --test solver_cnmpc_f -- --ignored --nocapture
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
+#[macro_use]
 mod common;
 
 use common::with_big_stack;
@@ -77,6 +78,7 @@ mod model {
     }
 }
 
+use model::cnmpc_f;
 use model::cnmpc_f::*;
 
 fn f(v: &Value) -> f64 {
@@ -382,19 +384,30 @@ struct Twin {
 
 /// The infinity scenario's first `steps` closed-loop problems from the
 /// ground, flown with `options`; each is also solved by a clone of the
-/// solver (the same warm start) with `without`. Where both converge they
-/// must reach the same optimum.
+/// solver (the same warm start) with `without`. Every converged solution
+/// passes the independent KKT check (`kkt_check!`) to 1e-8; where both
+/// converge they must reach the same optimum.
 fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
     let p = spec_params();
     let mut solver = Solver::new(p, options);
     let mut x = [0.0; NX];
     let mut out = Vec::with_capacity(steps);
+    let stage = [[0.0]; N];
     for t in 0..steps {
         let reference = infinity_reference(t, p.ts);
         let mut twin = solver.clone();
         twin.set_options(without);
-        let b = twin.solve(&x, &reference, &[[0.0]; N]);
-        let a = solver.solve(&x, &reference, &[[0.0]; N]);
+        let b = twin.solve(&x, &reference, &stage);
+        let a = solver.solve(&x, &reference, &stage);
+        for (s, rep) in [(&solver, &a), (&twin, &b)] {
+            if rep.status == Status::Converged {
+                let (st, fe, co) = kkt_check!(cnmpc_f, s, &x, &reference, &stage, &p);
+                assert!(
+                    st <= 1e-8 && fe <= 1e-8 && co <= 1e-8,
+                    "step {t}: KKT {st:e} {fe:e} {co:e}, {rep:?}"
+                );
+            }
+        }
         if a.status == Status::Converged && b.status == Status::Converged {
             assert!(
                 (a.cost - b.cost).abs() <= 1e-9 * a.cost.abs(),
@@ -422,7 +435,7 @@ fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
 /// The working-set augmentation (`Options::working_set_augmentation`) on the
 /// climb of the infinity scenario from the ground, A/B on the same warm
 /// starts (`twin_solves`): the same optima, fewer SQP iterations with it
-/// (measured: 482 against 728).
+/// (measured: 485 against 760).
 #[test]
 fn working_set_augmentation_saves_iterations_on_the_climb() {
     with_big_stack(|| {
@@ -463,6 +476,44 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
             4 * with_its <= 3 * without_its,
             "{with_its} against {without_its}"
         );
+    });
+}
+
+/// The face hot start (`Options::face_hot_start`) on the climb of the
+/// infinity scenario, A/B on the same warm starts (`twin_solves`): there
+/// about 60 input boxes and 37 tilt rows are active, and the QP is solved
+/// on the shifted working set's face without the Gram factor of those
+/// members. The same optima where both converge, as many converged solves,
+/// and fewer QP iterations with it (each face solution counts one).
+#[test]
+fn face_hot_start_on_the_climb() {
+    with_big_stack(|| {
+        let options = Options::default();
+        assert!(options.face_hot_start);
+        let without = Options {
+            face_hot_start: false,
+            ..options
+        };
+        let runs = twin_solves(options, without, 40);
+        let qp = [
+            runs.iter().map(|r| r.with.qp_iterations).sum::<usize>(),
+            runs.iter().map(|r| r.without.qp_iterations).sum::<usize>(),
+        ];
+        let converged = [
+            runs.iter()
+                .filter(|r| r.with.status == Status::Converged)
+                .count(),
+            runs.iter()
+                .filter(|r| r.without.status == Status::Converged)
+                .count(),
+        ];
+        println!(
+            "climb, 40 solves: QP iterations with the face hot start {}, dual only {}; \
+             converged {} / {}",
+            qp[0], qp[1], converged[0], converged[1]
+        );
+        assert!(converged[0] >= converged[1], "{converged:?}");
+        assert!(4 * qp[0] <= 3 * qp[1], "{qp:?}");
     });
 }
 

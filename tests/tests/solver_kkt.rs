@@ -3,102 +3,10 @@
 //! own Jacobians), closed-loop runs converge at every step, warm start reduces
 //! the QP iterations, and failures are statuses, never panics.
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
+#[macro_use]
 mod common;
 
 use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent};
-
-/// Independent KKT check of a converged solution (adjoint gradient, the
-/// solver's signed multipliers): returns (stationarity, feasibility,
-/// complementarity).
-macro_rules! kkt_check {
-    ($m:ident, $solver:expr, $x0:expr, $reference:expr, $stage:expr) => {{
-        use $m::*;
-        let s: &Solver = $solver;
-        let d = *s.data();
-        let (u, x) = (s.inputs(), s.states());
-        let (mu, nu, sl) = (
-            s.input_multipliers(),
-            s.state_bound_multipliers(),
-            s.slacks(),
-        );
-        let reference: &[[f64; NY]; N + 1] = $reference;
-        let stage: &[[f64; NSP]; N] = $stage;
-        let first = d.first_bounded_stage;
-        let (mut stat, mut feas, mut comp) = (0.0f64, 0.0f64, 0.0f64);
-        // Trajectory consistency.
-        let mut xs = *x;
-        xs[0] = *$x0;
-        for k in 0..N {
-            xs[k + 1] = discrete(&xs[k], &u[k], &stage[k], &Params::default());
-        }
-        for k in 0..=N {
-            for i in 0..NX {
-                feas = feas.max((xs[k][i] - x[k][i]).abs());
-            }
-        }
-        // Adjoint: lam_N = dl_N/dx + nu_N e_b; lam_k = dl_k/dx + nu_k e_b + A_k' lam_{k+1};
-        // dL/du_k = 2 R (u_k - u_ref) + B_k' lam_{k+1} + mu_k.
-        let mut lam = [0.0; NX];
-        for k in (0..=N).rev() {
-            let mut nl = [0.0; NX];
-            if k < N {
-                let mut a = [[0.0; NX]; NX];
-                let mut b = [[0.0; NU]; NX];
-                let _ =
-                    discrete_jacobians(&x[k], &u[k], &stage[k], &Params::default(), &mut a, &mut b);
-                for j in 0..NU {
-                    let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
-                    for i in 0..NX {
-                        g += b[i][j] * lam[i];
-                    }
-                    stat = stat.max(g.abs());
-                    feas = feas.max(u[k][j] - d.u_ub[j]).max(d.u_lb[j] - u[k][j]);
-                    if mu[k][j] > 0.0 {
-                        comp = comp.max((mu[k][j] * (d.u_ub[j] - u[k][j])).abs());
-                    } else if mu[k][j] < 0.0 {
-                        comp = comp.max((mu[k][j] * (u[k][j] - d.u_lb[j])).abs());
-                    }
-                }
-                for j in 0..NX {
-                    for i in 0..NX {
-                        nl[j] += a[i][j] * lam[i];
-                    }
-                }
-            }
-            for i in 0..NY {
-                let w = if k < N { d.q[i] } else { d.p_term[i] };
-                nl[OUTPUT_INDEX[i]] += 2.0 * w * (x[k][OUTPUT_INDEX[i]] - reference[k][i]);
-            }
-            for i in 0..NSB {
-                let v = nu[k][i];
-                if k < first {
-                    assert_eq!(v, 0.0);
-                    continue;
-                }
-                nl[BOUNDED_STATES[i]] += v;
-                let xv = x[k][BOUNDED_STATES[i]];
-                let s = sl[k][i];
-                if d.soft[i] {
-                    // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
-                    let c = d.soft_l1[i] + 2.0 * d.soft_l2[i] * s;
-                    stat = stat.max((v.abs() - c).max(0.0));
-                    if s > 1e-9 {
-                        stat = stat.max((v.abs() - c).abs());
-                    }
-                    feas = feas.max(-s);
-                }
-                feas = feas.max(xv - d.x_ub[i] - s).max(d.x_lb[i] - s - xv);
-                if v > 0.0 {
-                    comp = comp.max((v * (d.x_ub[i] + s - xv)).abs());
-                } else if v < 0.0 {
-                    comp = comp.max((v * (xv - d.x_lb[i] + s)).abs());
-                }
-            }
-            lam = nl;
-        }
-        (stat, feas, comp)
-    }};
-}
 
 /// Closed loop on the model itself: `steps` warm-started solves, each
 /// converged and KKT-checked; returns the total QP iterations (`.0`), the
@@ -122,7 +30,7 @@ macro_rules! closed_loop {
             }
             let rep = solver.solve(&x, &reference, &stage);
             assert_eq!(rep.status, Status::Converged, "step {t}: {rep:?}");
-            let (st, fe, co) = kkt_check!($m, &solver, &x, &reference, &stage);
+            let (st, fe, co) = kkt_check!($m, &solver, &x, &reference, &stage, &Params::default());
             assert!(st <= 1e-8 && fe <= 1e-8 && co <= 1e-8, "step {t}: KKT {st:e} {fe:e} {co:e}, {rep:?}");
             worst = (worst.0.max(st), worst.1.max(fe), worst.2.max(co));
             qp += rep.qp_iterations;
