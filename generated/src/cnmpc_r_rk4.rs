@@ -1741,7 +1741,7 @@ pub struct Options {
     /// once H was indefinite in a solve the augmented one is tried first.
     /// Measured on CNMPC-F's climb from the ground (40 closed-loop solves,
     /// each also solved without it from the same warm start,
-    /// `tests/tests/solver_cnmpc_f.rs`): 485 instead of 760 SQP iterations,
+    /// `tests/tests/solver_cnmpc_f.rs`): 478 instead of 729 SQP iterations,
     /// the same optima. 0 disables.
     pub working_set_augmentation: f64,
     /// Levenberg-Marquardt damping of the SQP (Converged mode, nonlinear
@@ -1772,7 +1772,7 @@ pub struct Options {
     /// iterations' tolerances). It serves the Z agent's climb at full thrust
     /// (`tests/tests/solver_kkt.rs`: 304 against 433 QP iterations over 120
     /// steps) and CNMPC-F's climb, with about 60 boxes and 37 tilt rows
-    /// active (`tests/tests/solver_cnmpc_f.rs`: 943 against 1593 over the
+    /// active (`tests/tests/solver_cnmpc_f.rs`: 936 against 1589 over the
     /// first 40 steps). Not with input-constraint rows on. false: the dual
     /// iterations only.
     pub face_hot_start: bool,
@@ -2155,27 +2155,97 @@ fn ldl_rows<const M: usize>(a: &mut [[f64; M]; M], n: usize, rel: f64) -> bool {
     true
 }
 
-/// y <- U^{-T} y for the unit upper triangular U (row-major, strict upper part
-/// used): forward substitution by axpys with the rows of U, from index `start`
-/// (y is zero before it).
+/// y <- U^{-T} y for the unit upper triangular U of the leading n x n block
+/// (row-major, strict upper part used): forward substitution by axpys with
+/// the rows of U, from index `start` (y is zero before it).
 #[inline]
-fn ut_solve(u: &[[f64; NV]; NV], y: &mut [f64; NV], start: usize) {
-    for j in start..NV {
+fn ut_solve(u: &[[f64; NV]; NV], y: &mut [f64; NV], start: usize, n: usize) {
+    for j in start..n {
         let yj = y[j];
         if yj != 0.0 {
-            let (_, tail) = y.split_at_mut(j + 1);
-            axpy(-yj, &u[j][j + 1..], tail);
+            let (_, tail) = y[..n].split_at_mut(j + 1);
+            axpy(-yj, &u[j][j + 1..n], tail);
         }
     }
 }
 
-/// z <- U^{-1} z: back substitution by dot products with the rows of U.
+/// z <- U^{-1} z (leading n x n block): back substitution by dot products
+/// with the rows of U.
 #[inline]
-fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV]) {
-    for j in (0..NV).rev() {
-        let s = dot(&u[j][j + 1..], &z[j + 1..]);
+fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV], n: usize) {
+    for j in (0..n).rev() {
+        let s = dot(&u[j][j + 1..n], &z[j + 1..n]);
         z[j] -= s;
     }
+}
+
+/// Square-root-free factor A = U' D U of the leading n x n block of `a`
+/// (upper triangle read; U unit upper, stored in the strict upper part;
+/// 1/D in `dinv`), right-looking by rows so that every update is a
+/// contiguous axpy:
+///   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k >= i > j),  U_jk = A_jk / d_j.
+/// Pivots are taken in blocks of four (j .. j + 3): the block's rows are
+/// updated first, then every later row once with all four (the same
+/// operations in the same order as one pivot at a time, a quarter of the
+/// passes over the trailing rows). False if a pivot is not above 1e-13
+/// |dref_j| (the unmodified diagonal).
+fn udu_factor(a: &mut [[f64; NV]; NV], n: usize, dinv: &mut [f64; NV], dref: &[f64; NV]) -> bool {
+    let mut j = 0;
+    while j < n {
+        let nb = if n - j >= 4 { 4 } else { n - j };
+        for p in j..j + nb {
+            let dp = a[p][p];
+            if dp.is_nan() || dp <= 1e-13 * fabs(dref[p]) || !dp.is_finite() {
+                return false;
+            }
+            let inv = 1.0 / dp;
+            dinv[p] = inv;
+            let (top, bottom) = a.split_at_mut(p + 1);
+            let rowp = &top[p];
+            for (off, rowq) in bottom[..j + nb - p - 1].iter_mut().enumerate() {
+                let q = p + 1 + off;
+                let f = rowp[q];
+                if f != 0.0 {
+                    axpy(-f * inv, &rowp[q..n], &mut rowq[q..n]);
+                }
+            }
+        }
+        let (top, bottom) = a.split_at_mut(j + nb);
+        for (off, rowi) in bottom[..n - j - nb].iter_mut().enumerate() {
+            let i = j + nb + off;
+            if nb == 4 {
+                let (r0, r1, r2, r3) = (&top[j], &top[j + 1], &top[j + 2], &top[j + 3]);
+                let a0 = -r0[i] * dinv[j];
+                let a1 = -r1[i] * dinv[j + 1];
+                let a2 = -r2[i] * dinv[j + 2];
+                let a3 = -r3[i] * dinv[j + 3];
+                for ((((y, x0), x1), x2), x3) in rowi[i..n]
+                    .iter_mut()
+                    .zip(&r0[i..n])
+                    .zip(&r1[i..n])
+                    .zip(&r2[i..n])
+                    .zip(&r3[i..n])
+                {
+                    *y = (((*y + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3;
+                }
+            } else {
+                for p in j..j + nb {
+                    let f = top[p][i];
+                    if f != 0.0 {
+                        axpy(-f * dinv[p], &top[p][i..n], &mut rowi[i..n]);
+                    }
+                }
+            }
+        }
+        for p in j..j + nb {
+            let inv = dinv[p];
+            for v in a[p][p + 1..n].iter_mut() {
+                *v *= inv;
+            }
+        }
+        j += nb;
+    }
+    true
 }
 
 /// Dimension of a stage's (x, u).
@@ -2562,8 +2632,8 @@ pub struct Solver {
     /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
     /// after `qp_face`, which finds the solution without it).
     gram_ok: bool,
-    /// `qp_face`'s reduced factor L D L' = H_FF + l I (`face_c`: unit lower
-    /// L, 1 / D in `face_dinv`) on the free inputs `face_free` (descending
+    /// `qp_face`'s reduced factor U' D U = H_FF + l I (`face_c`: unit upper
+    /// U, 1 / D in `face_dinv`) on the free inputs `face_free` (descending
     /// order) of the box face `face_side` (0 free, +1 upper, -1 lower bound)
     /// and damping `face_l`; valid while `face_valid` (cleared when H is
     /// factored again).
@@ -2574,7 +2644,7 @@ pub struct Solver {
     face_free: [usize; NV],
     face_c: [[f64; NV]; NV],
     face_dinv: [f64; NV],
-    /// y_r = L^{-1} c_r,F of state-bound row r (sigma = +1) in the face's
+    /// y_r = U^{-T} c_r,F of state-bound row r (sigma = +1) in the face's
     /// order, zero before `face_y_st[r]`; cached while `face_y_ok[r]`.
     face_y: [[f64; NV]; NRB],
     face_y_st: [usize; NRB],
@@ -4496,76 +4566,18 @@ impl Solver {
 
     /// Factor the current `hess`; sets and returns `factor_ok`.
     fn ldl_factor(&mut self) -> bool {
-        // Square-root-free factor H = U' D U (U unit upper, stored in the strict
-        // upper part of `fac`; 1/D in `dinv`), right-looking by rows so that
-        // every update is a contiguous axpy:
-        //   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k >= i > j),  U_jk = A_jk / d_j.
-        // Pivots are taken in blocks of four (j .. j + 3): the block's rows are
-        // updated first, then every later row once with all four (the same
-        // operations in the same order as one pivot at a time, a quarter of
-        // the passes over the trailing rows).
+        // H = U' D U (`udu_factor`): U unit upper in the strict upper part of
+        // `fac`, 1/D in `dinv`.
         self.factor_ok = false;
         self.face_valid = false;
         self.fac = self.hess;
-        if self.lm_now > 0.0 {
-            for v in 0..NV {
-                self.fac[v][v] += self.lm_now;
-            }
+        let mut dref = [0.0; NV];
+        for v in 0..NV {
+            dref[v] = self.hess[v][v];
+            self.fac[v][v] += self.lm_now;
         }
-        let mut j = 0;
-        while j < NV {
-            let nb = if NV - j >= 4 { 4 } else { NV - j };
-            for p in j..j + nb {
-                let dp = self.fac[p][p];
-                if dp.is_nan() || dp <= 1e-13 * fabs(self.hess[p][p]) || !dp.is_finite() {
-                    return false;
-                }
-                let inv = 1.0 / dp;
-                self.dinv[p] = inv;
-                let (top, bottom) = self.fac.split_at_mut(p + 1);
-                let rowp = &top[p];
-                for (off, rowq) in bottom[..j + nb - p - 1].iter_mut().enumerate() {
-                    let q = p + 1 + off;
-                    let f = rowp[q];
-                    if f != 0.0 {
-                        axpy(-f * inv, &rowp[q..], &mut rowq[q..]);
-                    }
-                }
-            }
-            let (top, bottom) = self.fac.split_at_mut(j + nb);
-            for (off, rowi) in bottom.iter_mut().enumerate() {
-                let i = j + nb + off;
-                if nb == 4 {
-                    let (r0, r1, r2, r3) = (&top[j], &top[j + 1], &top[j + 2], &top[j + 3]);
-                    let a0 = -r0[i] * self.dinv[j];
-                    let a1 = -r1[i] * self.dinv[j + 1];
-                    let a2 = -r2[i] * self.dinv[j + 2];
-                    let a3 = -r3[i] * self.dinv[j + 3];
-                    for ((((y, x0), x1), x2), x3) in rowi[i..]
-                        .iter_mut()
-                        .zip(&r0[i..])
-                        .zip(&r1[i..])
-                        .zip(&r2[i..])
-                        .zip(&r3[i..])
-                    {
-                        *y = (((*y + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3;
-                    }
-                } else {
-                    for p in j..j + nb {
-                        let f = top[p][i];
-                        if f != 0.0 {
-                            axpy(-f * self.dinv[p], &top[p][i..], &mut rowi[i..]);
-                        }
-                    }
-                }
-            }
-            for p in j..j + nb {
-                let inv = self.dinv[p];
-                for v in self.fac[p][p + 1..].iter_mut() {
-                    *v *= inv;
-                }
-            }
-            j += nb;
+        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref) {
+            return false;
         }
         self.factor_ok = true;
         true
@@ -4652,7 +4664,7 @@ impl Solver {
         }
         let mut y = [0.0; NV];
         let start = self.normal_seed(id, &mut y);
-        ut_solve(&self.fac, &mut y, start);
+        ut_solve(&self.fac, &mut y, start, NV);
         self.store_m(id, &y, start);
     }
 
@@ -4992,7 +5004,7 @@ impl Solver {
             return;
         }
         // (the rows are D^{-1} y already: work_v = D^{-1} w)
-        u_solve(&self.fac, &mut self.work_v);
+        u_solve(&self.fac, &mut self.work_v, NV);
         for j in 0..NV {
             self.dz[j] = self.zu_unc[j] + self.work_v[j];
         }
@@ -5005,11 +5017,11 @@ impl Solver {
         for j in 0..NV {
             self.zu_unc[j] = -self.qgrad[j];
         }
-        ut_solve(&self.fac, &mut self.zu_unc, 0);
+        ut_solve(&self.fac, &mut self.zu_unc, 0, NV);
         for j in 0..NV {
             self.zu_unc[j] *= self.dinv[j];
         }
-        u_solve(&self.fac, &mut self.zu_unc);
+        u_solve(&self.fac, &mut self.zu_unc, NV);
         self.clear_multipliers();
 
         // Hot start: refactor the previous working set with its modes; the dual
@@ -5113,9 +5125,9 @@ impl Solver {
     /// modes) is taken as the QP's active set and the QP is solved in
     /// primal form on it, each step on the current face:
     ///   du_A at its bounds,
-    ///   (H_FF + l I) du_F = r0 - N_F lambda_R,  r0 = -(g_F + H_FA du_A)  (reduced factor L D L'),
+    ///   (H_FF + l I) du_F = r0 - N_F lambda_R,  r0 = -(g_F + H_FA du_A)  (reduced factor U' D U),
     ///   (Y' D^{-1} Y + Gamma) lambda_R = Y' D^{-1} y0 + N_A' du_A - b_R + Gamma c1
-    ///     (Y = L^{-1} N_F, y0 = L^{-1} r0),
+    ///     (Y = U^{-T} N_F, y0 = U^{-T} r0),
     ///   lambda_i = -sigma_i ((H + l I) du + g + N_R lambda_R)_i  (i in A),
     /// with H, g and the damping l of the QP, Gamma = 1 / (2 c2) for the
     /// rows in soft mode (their slack is Gamma (lambda - c1)), 0 in hard
@@ -5217,7 +5229,7 @@ impl Solver {
                 return false;
             }
             let nf = self.face_nf;
-            // du_A at the bounds, zero on F; y0 = L^{-1} r0.
+            // du_A at the bounds, zero on F; y0 = U^{-T} r0.
             for v in 0..NV {
                 du[v] = match side[v] {
                     0 => 0.0,
@@ -5230,7 +5242,7 @@ impl Solver {
                 let v = self.face_free[p];
                 y0[p] = -(self.qgrad[v] + dot(&self.hess[v], &du));
             }
-            self.face_forward(&mut y0, 0);
+            ut_solve(&self.face_c, &mut y0, 0, nf);
             // The rows: y_r, S = Y' D^{-1} Y + Gamma and its right-hand side.
             let mut rhs = [0.0; NRB];
             for a in 0..nr {
@@ -5273,7 +5285,7 @@ impl Solver {
                 axpy(-t, &self.face_s[a][..a], &mut rhs[..a]);
             }
             lam_r[..nr].copy_from_slice(&rhs[..nr]);
-            // du_F = L^{-T} D^{-1} (y0 - sum sigma_a lambda_a y_a); N_R lambda_R in `nl`.
+            // du_F = U^{-1} D^{-1} (y0 - sum sigma_a lambda_a y_a); N_R lambda_R in `nl`.
             let mut nl = [0.0; NV];
             for a in 0..nr {
                 let (_, ra, sa) = con_info(rows[a].0);
@@ -5285,7 +5297,7 @@ impl Solver {
             for p in 0..nf {
                 y0[p] *= self.face_dinv[p];
             }
-            self.face_backward(&mut y0);
+            u_solve(&self.face_c, &mut y0, nf);
             for p in 0..nf {
                 du[self.face_free[p]] = y0[p];
             }
@@ -5414,7 +5426,7 @@ impl Solver {
     }
 
     /// `qp_face`'s reduced factor for the face `side`: the free inputs last
-    /// to first, L D L' = H_FF + l I (`ldl_rows`). False if H_FF + l I is
+    /// to first, U' D U = H_FF + l I (`udu_factor`). False if H_FF + l I is
     /// not (numerically) positive definite.
     fn face_factor(&mut self, side: &[i8; NV], l: f64) -> bool {
         self.face_valid = false;
@@ -5427,18 +5439,17 @@ impl Solver {
             }
         }
         self.face_nf = nf;
+        let mut dref = [0.0; NV];
         for p in 0..nf {
             let hrow = &self.hess[self.face_free[p]];
-            for q in 0..=p {
+            for q in p..nf {
                 self.face_c[p][q] = hrow[self.face_free[q]];
             }
+            dref[p] = self.face_c[p][p];
             self.face_c[p][p] += l;
         }
-        if !ldl_rows(&mut self.face_c, nf, 1e-13) {
+        if !udu_factor(&mut self.face_c, nf, &mut self.face_dinv, &dref) {
             return false;
-        }
-        for p in 0..nf {
-            self.face_dinv[p] = self.face_c[p][p];
         }
         self.face_side = *side;
         self.face_l = l;
@@ -5446,22 +5457,7 @@ impl Solver {
         true
     }
 
-    /// y := L^{-1} y on the face's free inputs, y zero before `start`.
-    fn face_forward(&self, y: &mut [f64; NV], start: usize) {
-        for p in start..self.face_nf {
-            y[p] -= dot(&self.face_c[p][start..p], &y[start..p]);
-        }
-    }
-
-    /// z := L^{-T} z on the face's free inputs.
-    fn face_backward(&self, z: &mut [f64; NV]) {
-        for p in (0..self.face_nf).rev() {
-            let t = z[p];
-            axpy(-t, &self.face_c[p][..p], &mut z[..p]);
-        }
-    }
-
-    /// Caches y_r = L^{-1} c_r,F of state-bound row r on the current face:
+    /// Caches y_r = U^{-T} c_r,F of state-bound row r on the current face:
     /// c_r is zero from the inputs of its stage on, which come first.
     fn ensure_face_y(&mut self, r: usize) {
         if self.face_y_ok[r] {
@@ -5480,7 +5476,7 @@ impl Solver {
                 y[p] = self.cb[r][v];
             }
         }
-        self.face_forward(&mut y, st);
+        ut_solve(&self.face_c, &mut y, st, nf);
         self.face_y[r] = y;
         self.face_y_st[r] = st;
         self.face_y_ok[r] = true;
