@@ -1169,7 +1169,7 @@ pub struct Options {
     /// there in primal form, by primal-dual active-set steps on a dense
     /// reduced system of the free inputs (`Solver::qp_face`), without the
     /// working set's Gram factor; the dual iterations take over if it does
-    /// not settle in 6 steps or within the cost of that Gram factor. The
+    /// not settle in 6 steps or within twice the cost of that Gram factor. The
     /// solution is the same (the KKT conditions are checked to the dual
     /// iterations' tolerances). It serves the Z agent's climb at full thrust
     /// (`tests/tests/solver_kkt.rs`: 304 against 433 QP iterations over 120
@@ -4620,8 +4620,9 @@ impl Solver {
                 cost += nf * nf * nf / 6 + m2 / 2;
             }
             spent += cost;
-            // Tried if two steps cost at most the Gram factor; continued
-            // while the steps together do.
+            // Tried if FACE_COST_RATIO steps cost at most the Gram factor;
+            // continued while the steps together cost at most
+            // FACE_COST_RATIO times it.
             if (step == 0 && FACE_COST_RATIO * cost > gram_cost)
                 || spent > FACE_COST_RATIO * gram_cost
             {
