@@ -101,8 +101,8 @@ const NLDL: usize = NACT * (NACT + 1) / 2;
 /// normals, Gram entries and factor of the working set that the dual
 /// iterations' hot start computes (a successful hot start mostly takes two
 /// steps), and continued while its steps together cost at most
-/// FACE_COST_RATIO times that (its dense loops take fewer instructions per
-/// multiply-add than the hot start's appends).
+/// FACE_COST_RATIO times that (the estimate leaves out the hot start's
+/// per-member work: one append, with its bookkeeping, per member).
 const FACE_COST_RATIO: usize = 2;
 /// Primal-dual active-set steps of `Solver::qp_face` before it gives up.
 const FACE_STEPS: usize = 6;
@@ -328,7 +328,7 @@ pub struct Options {
     /// once H was indefinite in a solve the augmented one is tried first.
     /// Measured on CNMPC-F's climb from the ground (40 closed-loop solves,
     /// each also solved without it from the same warm start,
-    /// `tests/tests/solver_cnmpc_f.rs`): 478 instead of 729 SQP iterations,
+    /// `tests/tests/solver_cnmpc_f.rs`): 484 instead of 757 SQP iterations,
     /// the same optima. 0 disables.
     pub working_set_augmentation: f64,
     /// Levenberg-Marquardt damping of the SQP (Converged mode, nonlinear
@@ -359,7 +359,7 @@ pub struct Options {
     /// iterations' tolerances). It serves the Z agent's climb at full thrust
     /// (`tests/tests/solver_kkt.rs`: 304 against 433 QP iterations over 120
     /// steps) and CNMPC-F's climb, with about 60 boxes and 37 tilt rows
-    /// active (`tests/tests/solver_cnmpc_f.rs`: 936 against 1589 over the
+    /// active (`tests/tests/solver_cnmpc_f.rs`: 942 against 1592 over the
     /// first 40 steps). Not with input-constraint rows on. false: the dual
     /// iterations only.
     pub face_hot_start: bool,
@@ -715,38 +715,11 @@ fn dotw(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
     t
 }
 
-/// Square-root-free factor A = L D L' of the leading n x n block of `a`
-/// (lower triangle read, by rows: each entry one dot product), in place:
-/// the strict lower part holds the unit lower L, the diagonal 1 / D.
-/// False if a pivot is not above `rel` times its diagonal entry.
-fn ldl_rows<const M: usize>(a: &mut [[f64; M]; M], n: usize, rel: f64) -> bool {
-    for p in 0..n {
-        let (top, bottom) = a.split_at_mut(p);
-        let rowp = &mut bottom[0];
-        // t_q = L_pq d_q first, from the finished rows q < p.
-        for q in 0..p {
-            rowp[q] -= dot(&rowp[..q], &top[q][..q]);
-        }
-        let mut d = rowp[p];
-        for q in 0..p {
-            let t = rowp[q];
-            let lq = t * top[q][q];
-            d -= t * lq;
-            rowp[q] = lq;
-        }
-        if d.is_nan() || d <= rel * fabs(rowp[p]) || !d.is_finite() {
-            return false;
-        }
-        rowp[p] = 1.0 / d;
-    }
-    true
-}
-
 /// y <- U^{-T} y for the unit upper triangular U of the leading n x n block
 /// (row-major, strict upper part used): forward substitution by axpys with
 /// the rows of U, from index `start` (y is zero before it).
 #[inline]
-fn ut_solve(u: &[[f64; NV]; NV], y: &mut [f64; NV], start: usize, n: usize) {
+fn ut_solve<const M: usize>(u: &[[f64; M]; M], y: &mut [f64; M], start: usize, n: usize) {
     for j in start..n {
         let yj = y[j];
         if yj != 0.0 {
@@ -759,7 +732,7 @@ fn ut_solve(u: &[[f64; NV]; NV], y: &mut [f64; NV], start: usize, n: usize) {
 /// z <- U^{-1} z (leading n x n block): back substitution by dot products
 /// with the rows of U.
 #[inline]
-fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV], n: usize) {
+fn u_solve<const M: usize>(u: &[[f64; M]; M], z: &mut [f64; M], n: usize) {
     for j in (0..n).rev() {
         let s = dot(&u[j][j + 1..n], &z[j + 1..n]);
         z[j] -= s;
@@ -774,15 +747,21 @@ fn u_solve(u: &[[f64; NV]; NV], z: &mut [f64; NV], n: usize) {
 /// Pivots are taken in blocks of four (j .. j + 3): the block's rows are
 /// updated first, then every later row once with all four (the same
 /// operations in the same order as one pivot at a time, a quarter of the
-/// passes over the trailing rows). False if a pivot is not above 1e-13
-/// |dref_j| (the unmodified diagonal).
-fn udu_factor(a: &mut [[f64; NV]; NV], n: usize, dinv: &mut [f64; NV], dref: &[f64; NV]) -> bool {
+/// passes over the trailing rows). False if a pivot is not above `rel`
+/// |dref_j| (dref: the unmodified diagonal).
+fn udu_factor<const M: usize>(
+    a: &mut [[f64; M]; M],
+    n: usize,
+    dinv: &mut [f64; M],
+    dref: &[f64; M],
+    rel: f64,
+) -> bool {
     let mut j = 0;
     while j < n {
         let nb = if n - j >= 4 { 4 } else { n - j };
         for p in j..j + nb {
             let dp = a[p][p];
-            if dp.is_nan() || dp <= 1e-13 * fabs(dref[p]) || !dp.is_finite() {
+            if dp.is_nan() || dp <= rel * fabs(dref[p]) || !dp.is_finite() {
                 return false;
             }
             let inv = 1.0 / dp;
@@ -1236,8 +1215,8 @@ pub struct Solver {
     face_y: [[f64; NV]; NRB],
     face_y_st: [usize; NRB],
     face_y_ok: [bool; NRB],
-    /// The rows' Schur complement S = Y' D^{-1} Y + Gamma, then its factor
-    /// L_S D_S L_S' (unit lower L_S, 1 / D_S on the diagonal).
+    /// The rows' Schur complement S = Y' D^{-1} Y + Gamma (upper triangle),
+    /// then its factor U_S (`udu_factor`).
     face_s: [[f64; NRB]; NRB],
     /// The unprojected exact Hessian was indefinite at an iterate of this solve.
     exact_indefinite: bool,
@@ -3145,7 +3124,7 @@ impl Solver {
             dref[v] = self.hess[v][v];
             self.fac[v][v] += self.lm_now;
         }
-        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref) {
+        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref, 1e-13) {
             return false;
         }
         self.factor_ok = true;
@@ -3795,10 +3774,10 @@ impl Solver {
             {
                 return false;
             }
+            // (The cached factor is for this face: its `face_nf` is nf.)
             if refactor && !self.face_factor(&side, l) {
                 return false;
             }
-            let nf = self.face_nf;
             // du_A at the bounds, zero on F; y0 = U^{-T} r0.
             for v in 0..NV {
                 du[v] = match side[v] {
@@ -3813,8 +3792,10 @@ impl Solver {
                 y0[p] = -(self.qgrad[v] + dot(&self.hess[v], &du));
             }
             ut_solve(&self.face_c, &mut y0, 0, nf);
-            // The rows: y_r, S = Y' D^{-1} Y + Gamma and its right-hand side.
+            // The rows: y_r, S = Y' D^{-1} Y + Gamma (upper triangle) and its
+            // right-hand side.
             let mut rhs = [0.0; NRB];
+            let (mut sref, mut sdinv) = ([0.0; NRB], [0.0; NRB]);
             for a in 0..nr {
                 let (id, soft) = rows[a];
                 let (_, ra, sa) = con_info(id);
@@ -3825,7 +3806,7 @@ impl Solver {
                 for b in 0..a {
                     let (_, rb, sb) = con_info(rows[b].0);
                     let st = sta.max(self.face_y_st[rb]);
-                    self.face_s[a][b] =
+                    self.face_s[b][a] =
                         sa * sb * dotw(&ya[st..nf], &self.face_y[rb][st..nf], &dv[st..nf]);
                 }
                 let mut saa = dotw(&ya[sta..nf], &ya[sta..nf], &dv[sta..nf]);
@@ -3838,22 +3819,18 @@ impl Solver {
                     r += gamma * self.c1r[ra];
                 }
                 self.face_s[a][a] = saa;
+                sref[a] = saa;
                 rhs[a] = r;
             }
-            if !ldl_rows(&mut self.face_s, nr, 1e-12) {
+            // U_S' D_S U_S lambda_R = rhs (the Gram factor's pivot tolerance).
+            if !udu_factor(&mut self.face_s, nr, &mut sdinv, &sref, 1e-12) {
                 return false;
             }
-            // L_S D_S L_S' lambda_R = rhs.
+            ut_solve(&self.face_s, &mut rhs, 0, nr);
             for a in 0..nr {
-                rhs[a] -= dot(&self.face_s[a][..a], &rhs[..a]);
+                rhs[a] *= sdinv[a];
             }
-            for a in 0..nr {
-                rhs[a] *= self.face_s[a][a];
-            }
-            for a in (0..nr).rev() {
-                let t = rhs[a];
-                axpy(-t, &self.face_s[a][..a], &mut rhs[..a]);
-            }
+            u_solve(&self.face_s, &mut rhs, nr);
             lam_r[..nr].copy_from_slice(&rhs[..nr]);
             // du_F = U^{-1} D^{-1} (y0 - sum sigma_a lambda_a y_a); N_R lambda_R in `nl`.
             let mut nl = [0.0; NV];
@@ -4018,7 +3995,7 @@ impl Solver {
             dref[p] = self.face_c[p][p];
             self.face_c[p][p] += l;
         }
-        if !udu_factor(&mut self.face_c, nf, &mut self.face_dinv, &dref) {
+        if !udu_factor(&mut self.face_c, nf, &mut self.face_dinv, &dref, 1e-13) {
             return false;
         }
         self.face_side = *side;

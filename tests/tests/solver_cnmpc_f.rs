@@ -435,7 +435,7 @@ fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
 /// The working-set augmentation (`Options::working_set_augmentation`) on the
 /// climb of the infinity scenario from the ground, A/B on the same warm
 /// starts (`twin_solves`): the same optima, fewer SQP iterations with it
-/// (measured: 478 against 729).
+/// (measured: 484 against 757).
 #[test]
 fn working_set_augmentation_saves_iterations_on_the_climb() {
     with_big_stack(|| {
