@@ -12,10 +12,6 @@ use crate::sym::{self, Id, Pool};
 
 /// The module template.
 const MODULE_TEMPLATE: &str = include_str!("../templates/module.rs.tera");
-/// Elementary functions with `core` only, pasted into every module.
-const MATH: &str = include_str!("../templates/math.rs");
-/// The solver (SQP, condensing, QP), pasted into every module.
-const SOLVER: &str = include_str!("../templates/solver.rs");
 
 /// Longest line the emitter aims for (rustfmt's width).
 const MAX_LINE: usize = 100;
@@ -630,10 +626,13 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         .collect();
     ctx.insert("input_constraint_docs", &ic_docs);
     ctx.insert("input_constraints_body", &input_constraints_body(ocp));
-    ctx.insert("math", &indent(MATH.trim_end(), 4));
-    ctx.insert("solver", SOLVER.trim_end());
     let mut text = tera::Tera::one_off(MODULE_TEMPLATE, &ctx, false)
         .map_err(|e| RenderError(format!("{e:?}")))?;
+    // The elementary functions are imported only where the model uses one.
+    let math_use = "use dnmpc_solver::math;\n";
+    if !text.contains("math::") {
+        text = text.replacen(math_use, "", 1);
+    }
     if !text.ends_with('\n') {
         text.push('\n');
     }

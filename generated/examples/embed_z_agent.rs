@@ -24,7 +24,7 @@ fn main() {
     };
     let options = Options {
         mode: Mode::Converged,
-        ..Options::default()
+        ..z_agent::default_options()
     };
     let mut agent = z_agent::ZAgent::new(params, options);
 

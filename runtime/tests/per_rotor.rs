@@ -131,7 +131,7 @@ fn converged_solve_with_active_rotor_rows_is_a_kkt_point() {
             data,
             cnmpc_r::Options {
                 max_sqp_iterations: 200,
-                ..cnmpc_r::Options::default()
+                ..cnmpc_r::default_options()
             },
         ));
         let x0 = [0.0; cnmpc_r::NX];

@@ -167,7 +167,7 @@ fn generated_solver_balances_the_pole() {
         .stack_size(32 << 20)
         .spawn(|| {
             let p = params();
-            let mut solver = cart_pole::CartPole::new(p, cart_pole::Options::default());
+            let mut solver = cart_pole::CartPole::new(p, cart_pole::default_options());
             let reference = [[0.0; cart_pole::NY]; cart_pole::N + 1];
             let mut x = [0.0, 0.2, 0.0, 0.0];
             for _ in 0..60 {

@@ -45,7 +45,7 @@ macro_rules! count_closed_loop {
         use $m::*;
         let options = Options {
             mode: $mode,
-            ..Options::default()
+            ..default_options()
         };
         let mut solver = Solver::new(Params::default(), options);
         let mut x = [0.0; NX];

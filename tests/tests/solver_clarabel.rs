@@ -199,7 +199,7 @@ macro_rules! random_qps {
             let _ = &mut data;
             let options = Options {
                 mode: Mode::RealTime,
-                ..Options::default()
+                ..default_options()
             };
             let mut s = Solver::with_data(Params::default(), data, options);
             let mut guess = [[0.0; NU]; N];

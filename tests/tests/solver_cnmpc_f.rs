@@ -177,7 +177,7 @@ fn cnmpc_f_instances_reach_ipopt_optimum() {
         // convexified) Hessian after `exact_hessian_after` iterations.
         let options = Options {
             max_sqp_iterations: 200,
-            ..Options::default()
+            ..default_options()
         };
         let mut solver = Solver::with_data(params, data, options);
         for inst in doc["instances"].as_array().expect("instances") {
@@ -250,7 +250,7 @@ fn cnmpc_f_closed_loop_solve_times() {
             let options = Options {
                 mode,
                 exact_hessian: mode == Mode::Converged,
-                ..Options::default()
+                ..default_options()
             };
             let mut solver = Solver::new(p, options);
             solver.set_initial_guess(&[[p.m * p.g, 0.0, 0.0, 0.0]; N]);
@@ -320,7 +320,7 @@ fn unprojected_hessian_saves_iterations() {
                     projection,
                     exact_hessian: true,
                     max_sqp_iterations: 200,
-                    ..Options::default()
+                    ..default_options()
                 },
             );
             solver.set_initial_guess(&[[p.m * p.g, 0.0, 0.0, 0.0]; N]);
@@ -366,7 +366,7 @@ fn take_off_converges_with_second_order_correction() {
             Options {
                 max_sqp_iterations: 400,
                 exact_hessian: true,
-                ..Options::default()
+                ..default_options()
             },
         );
         let rep = solver.solve(&[0.0; NX], &infinity_reference(0, p.ts), &[[0.0]; N]);
@@ -441,7 +441,7 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
     with_big_stack(|| {
         let options = Options {
             exact_hessian: true,
-            ..Options::default()
+            ..default_options()
         };
         assert!(options.working_set_augmentation > 0.0);
         let without = Options {
@@ -488,7 +488,7 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
 #[test]
 fn face_hot_start_on_the_climb() {
     with_big_stack(|| {
-        let options = Options::default();
+        let options = default_options();
         assert!(options.face_hot_start);
         let without = Options {
             face_hot_start: false,
@@ -526,7 +526,7 @@ fn damping_takes_the_take_off_off_the_iteration_limit() {
     with_big_stack(|| {
         let options = Options {
             exact_hessian: true,
-            ..Options::default()
+            ..default_options()
         };
         assert!(options.damping > 0.0);
         let without = Options {

@@ -72,7 +72,7 @@ fn exact_condensed_hessian_is_the_cost_hessian() {
             exact_hessian: true,
             exact_hessian_after: 0,
             projection: Projection::Never,
-            ..Options::default()
+            ..default_options()
         };
         let gauss_newton = Options {
             exact_hessian: false,

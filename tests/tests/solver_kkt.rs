@@ -52,7 +52,7 @@ macro_rules! closed_loop {
 fn opts(warm: bool) -> z_agent::Options {
     z_agent::Options {
         warm_start: warm,
-        ..Default::default()
+        ..z_agent::default_options()
     }
 }
 
@@ -97,7 +97,7 @@ fn z_agent_face_hot_start_closed_loop_kkt() {
         let d = z_agent::ocp_data(&z_agent::Params::default());
         let o = |face: bool| z_agent::Options {
             face_hot_start: face,
-            ..Default::default()
+            ..z_agent::default_options()
         };
         let r = |t: usize| [if t < 60 { 4.0 } else { 1.0 }];
         let (face, _, x_face) = closed_loop!(z_agent, d, o(true), [0.0, 0.0], r, |_t| [], 120);
@@ -120,7 +120,7 @@ fn x_agent_closed_loop_kkt() {
         let d = ocp_data(&Params::default());
         let o = |w: bool| Options {
             warm_start: w,
-            ..Default::default()
+            ..default_options()
         };
         let r = |t: usize| {
             [
@@ -150,7 +150,7 @@ fn x_agent_exact_hessian_closed_loop_kkt() {
         let d = ocp_data(&Params::default());
         let o = |exact: bool| Options {
             exact_hessian: exact,
-            ..Default::default()
+            ..default_options()
         };
         let r = |t: usize| [4.0 * (2.0 * std::f64::consts::PI * t as f64 * 0.05 / 20.0).sin()];
         let thrust = |_t: usize| [common::MASS * 9.806];
@@ -176,7 +176,7 @@ fn roll_agent_closed_loop_kkt() {
         hard.soft = [false];
         let o = |w: bool| Options {
             warm_start: w,
-            ..Default::default()
+            ..default_options()
         };
         let r = |t: usize| [if t % 80 < 40 { 0.5 } else { -0.4 }];
         let warm = closed_loop!(roll_agent, soft, o(true), [0.0, 0.0], r, |_t| [], 120).0;
@@ -197,7 +197,7 @@ fn nl2_closed_loop_kkt() {
         let d = ocp_data(&Params::default());
         let o = |w: bool| Options {
             warm_start: w,
-            ..Default::default()
+            ..default_options()
         };
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
         let warm = closed_loop!(nl2, d, o(true), [0.0, 0.0], r, |_t| [], 100).0;
@@ -214,12 +214,12 @@ fn infeasible_hard_bound_is_a_status() {
         let mut d = ocp_data(&Params::default());
         d.soft = [false];
         d.first_bounded_stage = 1;
-        let mut s = Solver::with_data(Params::default(), d, Options::default());
+        let mut s = Solver::with_data(Params::default(), d, default_options());
         // phi_1 = phi_0 + Ts P_0 = 0.30 > 0.2618 whatever the input.
         let rep = s.solve(&[0.25, 1.0], &[[0.0]; N + 1], &[[]; N]);
         assert_eq!(rep.status, Status::Infeasible, "{rep:?}");
         // The soft version of the same problem is feasible.
-        let mut s2 = Solver::new(Params::default(), Options::default());
+        let mut s2 = Solver::new(Params::default(), default_options());
         let mut d2 = *s2.data();
         d2.first_bounded_stage = 1;
         s2.set_data(d2);
@@ -230,7 +230,7 @@ fn infeasible_hard_bound_is_a_status() {
         let mut d3 = d;
         d3.u_lb = [1.0];
         d3.u_ub = [-1.0];
-        let mut s3 = Solver::with_data(Params::default(), d3, Options::default());
+        let mut s3 = Solver::with_data(Params::default(), d3, default_options());
         assert_eq!(
             s3.solve(&[0.0, 0.0], &[[0.0]; N + 1], &[[]; N]).status,
             Status::Infeasible
@@ -245,7 +245,7 @@ fn infeasible_hard_bound_is_a_status() {
 fn nan_inputs_are_numerical_failures() {
     with_big_stack(|| {
         use x_agent::*;
-        let mut s = Solver::new(Params::default(), Options::default());
+        let mut s = Solver::new(Params::default(), default_options());
         let r = [[1.0]; N + 1];
         let sp = [[6.0]; N];
         assert_eq!(
@@ -266,7 +266,7 @@ fn nan_inputs_are_numerical_failures() {
         );
         let mut d = *s.data();
         d.q[0] = f64::NAN;
-        let mut s2 = Solver::with_data(Params::default(), d, Options::default());
+        let mut s2 = Solver::with_data(Params::default(), d, default_options());
         assert_eq!(
             s2.solve(&[0.0, 0.0], &r, &sp).status,
             Status::NumericalFailure
@@ -277,7 +277,7 @@ fn nan_inputs_are_numerical_failures() {
                 m: 0.0,
                 ..Params::default()
             },
-            Options::default(),
+            default_options(),
         );
         assert_eq!(
             s3.solve(&[0.0, 0.0], &r, &sp).status,
@@ -294,7 +294,7 @@ fn real_time_mode_is_one_iteration() {
         use x_agent::*;
         let o = Options {
             mode: Mode::RealTime,
-            ..Default::default()
+            ..default_options()
         };
         let mut s = Solver::new(Params::default(), o);
         let mut x = [0.0, 0.0];
@@ -337,7 +337,7 @@ fn exact_hessian_closed_loop_kkt() {
         let d = ocp_data(&Params::default());
         let o = Options {
             exact_hessian: true,
-            ..Default::default()
+            ..default_options()
         };
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
         let qp = closed_loop!(nl2, d, o, [0.0, 0.0], r, |_t| [], 100).0;

@@ -91,7 +91,7 @@ macro_rules! check_file {
             data.soft[i] = false;
         }
         data.first_bounded_stage = 1;
-        let mut solver = Solver::with_data(params, data, Options::default());
+        let mut solver = Solver::with_data(params, data, default_options());
         for inst in doc["instances"].as_array().expect("instances") {
             let id = inst["id"].as_u64().unwrap_or(0);
             let x0v = vecf(&inst["x0"]);

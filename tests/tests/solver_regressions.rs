@@ -69,7 +69,7 @@ fn soft_bounds_are_never_infeasible_after_a_hot_start() {
                 l: 1.0,
                 w2_max: 1.0,
             };
-            let mut solver = Box::new(g::Solver::new(p, g::Options::default()));
+            let mut solver = Box::new(g::Solver::new(p, g::default_options()));
             let reference = [[5.0, 0.0, 4.0]; g::N + 1];
             states
                 .iter()

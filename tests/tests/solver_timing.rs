@@ -26,7 +26,7 @@ macro_rules! timed_loop {
         use $m::*;
         let mut options = Options {
             mode: $mode,
-            ..Options::default()
+            ..default_options()
         };
         if let Some(r) = std::env::var("REUSE").ok().and_then(|v| v.parse().ok()) {
             options.hessian_reuse_step = r;

@@ -260,7 +260,7 @@ macro_rules! agent_solver {
             } else {
                 g::Mode::Converged
             },
-            ..g::Options::default()
+            ..g::default_options()
         };
         g::Solver::with_data(params, data, options)
     }};

@@ -183,7 +183,7 @@ macro_rules! generated_solver {
                 let params = g::$module::Params::from_slice(&values)
                     .ok_or_else(|| "parameter count".to_string())?;
                 Ok(Box::new($adapter {
-                    solver: g::$module::Solver::new(params, g::$module::Options::default()),
+                    solver: g::$module::Solver::new(params, g::$module::default_options()),
                     params,
                     x0: [0.0; g::$module::NX],
                     reference: [[0.0; g::$module::NY]; g::$module::N + 1],

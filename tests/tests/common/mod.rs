@@ -1,7 +1,79 @@
 //! Hand-written model modules that satisfy the generated-module contract
-//! (ARCHITECTURE.md), each followed by the solver template, plus helpers
-//! shared by the solver tests.
+//! (ARCHITECTURE.md), each bound to the solver library as a generated module
+//! is, plus helpers shared by the solver tests.
 #![allow(dead_code)]
+
+/// The binding of a hand-written model module to the solver library: what
+/// `dsl/templates/module.rs.tera` emits after a generated module's model
+/// functions (its `Problem`, `Solver`, data types and sizes).
+macro_rules! library_binding {
+    () => {
+        #[allow(unused_imports)]
+        pub use dnmpc_solver::{Mode, Options, Projection, SolveReport, Status};
+        pub const NV: usize = N * NU;
+        pub const NRB: usize = NSB * (N + 1);
+        pub const NRI: usize = NIC * N;
+        pub const NR: usize = NRB + NRI;
+        pub type OcpData = dnmpc_solver::OcpData<NU, NY, NSB, NIC>;
+        pub type InputConstraints = dnmpc_solver::InputConstraints<NU, NIC>;
+        pub type CondensedQp<'a> = dnmpc_solver::CondensedQp<'a, NV, NR>;
+        #[derive(Clone, Copy, Debug)]
+        pub struct Problem;
+        impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
+            type Params = Params;
+            const OUTPUT_INDEX: [usize; NY] = OUTPUT_INDEX;
+            const BOUNDED_STATES: [usize; NSB] = BOUNDED_STATES;
+            const A_CONSTANT: bool = A_CONSTANT;
+            const B_CONSTANT: bool = B_CONSTANT;
+            const HESSIAN_EXACT: bool = HESSIAN_EXACT;
+            const EXACT_HESSIAN_AFTER: usize = EXACT_HESSIAN_AFTER;
+            fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Params) -> [f64; NX] {
+                discrete(x, u, sp, p)
+            }
+            fn discrete_jacobians(
+                x: &[f64; NX],
+                u: &[f64; NU],
+                sp: &[f64; NSP],
+                p: &Params,
+                a: &mut [[f64; NX]; NX],
+                b: &mut [[f64; NU]; NX],
+            ) -> [f64; NX] {
+                discrete_jacobians(x, u, sp, p, a, b)
+            }
+            fn discrete_hessian(
+                x: &[f64; NX],
+                u: &[f64; NU],
+                sp: &[f64; NSP],
+                p: &Params,
+                adjoint: &[f64; NX],
+                lag_hess: &mut [[f64; NX + NU]; NX + NU],
+            ) {
+                discrete_hessian(x, u, sp, p, adjoint, lag_hess)
+            }
+            fn ocp_data(p: &Params) -> OcpData {
+                ocp_data(p)
+            }
+            fn input_constraints(p: &Params) -> InputConstraints {
+                input_constraints(p)
+            }
+        }
+        pub type Solver = dnmpc_solver::solver_type!(
+            Problem;
+            nx = NX,
+            nu = NU,
+            ny = NY,
+            nsp = NSP,
+            nsb = NSB,
+            nic = NIC,
+            n = N,
+            a_constant = A_CONSTANT,
+            b_constant = B_CONSTANT,
+        );
+        pub const fn default_options() -> Options {
+            Solver::default_options()
+        }
+    };
+}
 
 /// Independent KKT check of a converged solution (adjoint gradient, the
 /// solver's signed multipliers): returns (stationarity, feasibility,
@@ -105,9 +177,8 @@ pub const TS: f64 = 0.05;
 
 /// Z agent (16a-b): x = (z, W), u = T, linear.
 pub mod z_agent {
-    pub mod math {
-        include!("../../../dsl/templates/math.rs");
-    }
+    #[allow(unused_imports)]
+    use dnmpc_solver::math;
     pub const NX: usize = 2;
     pub const NU: usize = 1;
     pub const NY: usize = 1;
@@ -194,14 +265,13 @@ pub mod z_agent {
             upper: [],
         }
     }
-    include!("../../../dsl/templates/solver.rs");
+    library_binding!();
 }
 
 /// X agent (16c-d): x = (x, U), u = theta, stage parameter T_k; nonlinear in theta.
 pub mod x_agent {
-    pub mod math {
-        include!("../../../dsl/templates/math.rs");
-    }
+    #[allow(unused_imports)]
+    use dnmpc_solver::math;
     pub const NX: usize = 2;
     pub const NU: usize = 1;
     pub const NY: usize = 1;
@@ -288,14 +358,13 @@ pub mod x_agent {
             upper: [],
         }
     }
-    include!("../../../dsl/templates/solver.rs");
+    library_binding!();
 }
 
 /// Roll agent (16g-h): x = (phi, P), u = Mphi, soft bound |phi| <= 0.2618 from stage 2.
 pub mod roll_agent {
-    pub mod math {
-        include!("../../../dsl/templates/math.rs");
-    }
+    #[allow(unused_imports)]
+    use dnmpc_solver::math;
     pub const NX: usize = 2;
     pub const NU: usize = 1;
     pub const NY: usize = 1;
@@ -380,15 +449,14 @@ pub mod roll_agent {
             upper: [],
         }
     }
-    include!("../../../dsl/templates/solver.rs");
+    library_binding!();
 }
 
 /// A small nonlinear model with two inputs and a soft state bound:
 /// p+ = p + Ts v, v+ = v + Ts (f cos(d / 2) + d - 0.1 v^3), |v| <= 1 soft.
 pub mod nl2 {
-    pub mod math {
-        include!("../../../dsl/templates/math.rs");
-    }
+    #[allow(unused_imports)]
+    use dnmpc_solver::math;
     pub const NX: usize = 2;
     pub const NU: usize = 2;
     pub const NY: usize = 1;
@@ -479,15 +547,14 @@ pub mod nl2 {
             upper: [],
         }
     }
-    include!("../../../dsl/templates/solver.rs");
+    library_binding!();
 }
 
 /// CNMPC-R prediction model (15): x = (x U y V z W phi P theta Q), u = (T Mphi Mtheta),
 /// outputs (x, y, z), soft tilt bounds on phi and theta from stage 2 (SPEC defaults).
 pub mod cnmpc_r {
-    pub mod math {
-        include!("../../../dsl/templates/math.rs");
-    }
+    #[allow(unused_imports)]
+    use dnmpc_solver::math;
     pub const NX: usize = 10;
     pub const NU: usize = 3;
     pub const NY: usize = 3;
@@ -627,7 +694,7 @@ pub mod cnmpc_r {
             upper: [],
         }
     }
-    include!("../../../dsl/templates/solver.rs");
+    library_binding!();
 }
 
 /// Deterministic pseudo-random numbers (xorshift64*), no dependency.

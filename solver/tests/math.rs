@@ -1,10 +1,7 @@
-//! Tests of `templates/math.rs` (the `core`-only elementary functions pasted
-//! into every generated module) against `std`.
+//! Tests of `dnmpc_solver::math` (the `core`-only elementary functions the
+//! generated modules call) against `std`.
 
-#[allow(dead_code)]
-mod math {
-    include!("../templates/math.rs");
-}
+use dnmpc_solver::math;
 
 /// A small deterministic generator (splitmix64), so the tests need no crate.
 struct Rng(u64);

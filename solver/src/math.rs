@@ -1,12 +1,12 @@
-// Elementary functions on `f64` with `core` only (no `std`, no libm).
-//
-// The algorithms and the polynomial coefficients are those of fdlibm (Sun
-// Microsystems, 1993) as kept in musl: argument reduction of Cody and Waite
-// for moderate arguments and of Payne and Hanek for huge ones, the kernels
-// `__kernel_sin`, `__kernel_cos`, `__kernel_tan`, and `e_exp.c`. Results are
-// within 1 ulp of the correctly rounded value; `sqrt` and `powi` give the same
-// bits as `std`. The coefficients are written as their shortest round-trip
-// decimals; the comments give fdlibm's bit patterns.
+//! Elementary functions on `f64` with `core` only (no `std`, no libm).
+//!
+//! The algorithms and the polynomial coefficients are those of fdlibm (Sun
+//! Microsystems, 1993) as kept in musl: argument reduction of Cody and Waite
+//! for moderate arguments and of Payne and Hanek for huge ones, the kernels
+//! `__kernel_sin`, `__kernel_cos`, `__kernel_tan`, and `e_exp.c`. Results are
+//! within 1 ulp of the correctly rounded value; `sqrt` and `powi` give the same
+//! bits as `std`. The coefficients are written as their shortest round-trip
+//! decimals; the comments give fdlibm's bit patterns.
 
 /// 2/pi, 0x3FE45F306DC9C883.
 const INVPIO2: f64 = core::f64::consts::FRAC_2_PI;
@@ -58,6 +58,7 @@ const PIO2_FIXED: u128 = 0x6487_ed51_10b4_611a_6263_3145_c06e_0e68;
 /// relative error below 3.5 %), then four Newton steps
 /// `y <- y (3/2 - x/2 y^2)`, each squaring the relative error
 /// (3.5e-2, 1.8e-3, 5e-6, 4e-11, below 1 ulp), no division.
+#[inline]
 pub fn rsqrt_fast(x: f64) -> f64 {
     let mut y = f64::from_bits(0x5fe6_eb50_c7b5_37a9 - (x.to_bits() >> 1));
     let h = 0.5 * x;
@@ -73,6 +74,7 @@ pub fn rsqrt_fast(x: f64) -> f64 {
 /// Method: write `x = m 2^e` with an even `e` and a 106-bit integer `m`, guess
 /// `floor(sqrt(m))` by Newton's iteration in floating point, make it exact with
 /// integer arithmetic, and round with the exact remainder (no ties occur).
+#[inline]
 pub fn sqrt(x: f64) -> f64 {
     if x.is_nan() || x < 0.0 {
         return f64::NAN;
@@ -123,6 +125,7 @@ pub fn sqrt(x: f64) -> f64 {
 ///
 /// The same sequence of multiplications as LLVM's `__powidf2`, so the result
 /// has the bits of `f64::powi`.
+#[inline]
 pub fn powi(x: f64, n: i32) -> f64 {
     let recip = n < 0;
     let mut a = x;
@@ -147,6 +150,7 @@ pub fn powi(x: f64, n: i32) -> f64 {
 
 /// 64 bits of 2/pi: the bits `p + 1 ..= p + 64` after the binary point
 /// (bits before the point, `p < 0`, are zero).
+#[inline]
 fn two_over_pi_bits(p: i32) -> u64 {
     if p <= -64 {
         return 0;
@@ -164,6 +168,7 @@ fn two_over_pi_bits(p: i32) -> u64 {
 }
 
 /// The high 128 bits of the 256-bit product `a c`.
+#[inline]
 fn mul_hi_u128(a: u128, c: u128) -> u128 {
     let mask = u128::from(u64::MAX);
     let (a1, a0) = (a >> 64, a & mask);
@@ -182,6 +187,7 @@ fn mul_hi_u128(a: u128, c: u128) -> u128 {
 /// multiples of 4 in `x 2/pi` are skipped, the next 192 bits multiplied by `m`
 /// exactly; the integer part modulo 4 is `n`, the fraction (128 bits, signed)
 /// is multiplied by pi/2 in fixed point and split into two doubles.
+#[inline]
 fn rem_pio2_large(x: f64) -> (i32, f64, f64) {
     let bits = x.to_bits();
     let e = ((bits >> 52) & 0x7ff) as i32 - 1075;
@@ -226,6 +232,7 @@ fn rem_pio2_large(x: f64) -> (i32, f64, f64) {
 /// Method: for `|x| < 2^20 pi/2`, Cody–Waite with pi/2 in three 33-bit parts,
 /// taking the second and third part only when cancellation requires it
 /// (fdlibm's medium case, exact to 151 bits); beyond, Payne–Hanek.
+#[inline]
 fn rem_pio2(x: f64) -> (i32, f64, f64) {
     let bits = x.to_bits();
     let ix = ((bits >> 32) as u32) & 0x7fff_ffff;
@@ -261,6 +268,7 @@ fn rem_pio2(x: f64) -> (i32, f64, f64) {
 
 /// sin(x + y) for `|x + y| <= pi/4`, `y` a tail of `x` (fdlibm
 /// `__kernel_sin`): an odd polynomial of degree 13, error below 2^-58.
+#[inline]
 fn k_sin(x: f64, y: f64, has_tail: bool) -> f64 {
     const S1: f64 = -0.16666666666666632; // 0xBFC5555555555549
     const S2: f64 = 0.00833333333332249; // 0x3F8111111110F8A6
@@ -282,6 +290,7 @@ fn k_sin(x: f64, y: f64, has_tail: bool) -> f64 {
 /// cos(x + y) for `|x + y| <= pi/4`, `y` a tail of `x` (fdlibm
 /// `__kernel_cos`): an even polynomial of degree 14, `1 - z/2` summed
 /// carefully, error below 2^-58.
+#[inline]
 fn k_cos(x: f64, y: f64) -> f64 {
     const C1: f64 = 0.0416666666666666; // 0x3FA555555555554C
     const C2: f64 = -0.001388888888887411; // 0xBF56C16C16C15177
@@ -301,6 +310,7 @@ fn k_cos(x: f64, y: f64) -> f64 {
 /// is true (fdlibm `__kernel_tan`): an odd polynomial of degree 27 on
 /// `|x| < 0.67`, above it tan(pi/4 - x) transformed back; the reciprocal is
 /// computed with a split divisor so it stays within 1 ulp.
+#[inline]
 fn k_tan(x: f64, y: f64, odd: bool) -> f64 {
     const T: [f64; 13] = [
         0.3333333333333341,      // 0x3FD5555555555563
@@ -358,6 +368,7 @@ fn k_tan(x: f64, y: f64, odd: bool) -> f64 {
 ///
 /// Method: reduce `x` modulo pi/2 (`rem_pio2`), then the sine or cosine kernel
 /// by quadrant.
+#[inline]
 pub fn sin(x: f64) -> f64 {
     let ix = ((x.to_bits() >> 32) as u32) & 0x7fff_ffff;
     if ix <= 0x3fe9_21fb {
@@ -382,6 +393,7 @@ pub fn sin(x: f64) -> f64 {
 ///
 /// Method: reduce `x` modulo pi/2 (`rem_pio2`), then the cosine or sine kernel
 /// by quadrant.
+#[inline]
 pub fn cos(x: f64) -> f64 {
     let ix = ((x.to_bits() >> 32) as u32) & 0x7fff_ffff;
     if ix <= 0x3fe9_21fb {
@@ -404,6 +416,7 @@ pub fn cos(x: f64) -> f64 {
 
 /// `(sin(x), cos(x))` with one argument reduction; the same bits as
 /// [`sin`] and [`cos`].
+#[inline]
 pub fn sin_cos(x: f64) -> (f64, f64) {
     let ix = ((x.to_bits() >> 32) as u32) & 0x7fff_ffff;
     if ix <= 0x3fe9_21fb {
@@ -436,6 +449,7 @@ pub fn sin_cos(x: f64) -> (f64, f64) {
 ///
 /// Method: reduce `x` modulo pi/2 (`rem_pio2`), then the tangent kernel, which
 /// returns `-1/tan` in odd quadrants.
+#[inline]
 pub fn tan(x: f64) -> f64 {
     let ix = ((x.to_bits() >> 32) as u32) & 0x7fff_ffff;
     if ix <= 0x3fe9_21fb {
@@ -452,6 +466,7 @@ pub fn tan(x: f64) -> f64 {
 }
 
 /// `x 2^n` for `|n|` up to about 2200, rounding once (musl `scalbn`).
+#[inline]
 fn scalbn(x: f64, n: i32) -> f64 {
     let p1023 = f64::from_bits(0x7fe0_0000_0000_0000);
     // 2^-1022 2^53 = 2^-969.
@@ -489,6 +504,7 @@ fn scalbn(x: f64, n: i32) -> f64 {
 /// two parts (the first with trailing zeros, so `k ln2hi` is exact); `e^r` by a
 /// degree-5 rational approximation (Remez) of `r (e^r + 1)/(e^r - 1)`; the
 /// result scaled by `2^k`.
+#[inline]
 pub fn exp(x: f64) -> f64 {
     const LN2HI: f64 = 0.6931471803691238; // 0x3FE62E42FEE00000
     const LN2LO: f64 = 1.9082149292705877e-10; // 0x3DEA39EF35793C76

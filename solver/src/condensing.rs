@@ -1,0 +1,521 @@
+//! Condensing: the states eliminated into a dense QP in the input
+//! increments (general, constant-A and linear models), and its factor.
+
+use crate::linalg::*;
+
+impl_solver! {
+    /// The input-constraint rows of the condensed QP are constant: row
+    /// `NRB + k * NIC + j` is D_j in the columns of u_k (zero elsewhere).
+    pub(crate) fn write_input_rows(&mut self) {
+        for k in 0..N {
+            for j in 0..NIC {
+                let row = &mut self.cb[NRB + k * NIC + j];
+                row[k * NU..(k + 1) * NU].copy_from_slice(&self.ic.rows[j]);
+            }
+        }
+    }
+
+    /// Which input-constraint rows are on (a finite bound) from the data; the
+    /// rows of stages that are off leave the QP.
+    pub(crate) fn refresh_input_rows(&mut self) {
+        let was_on = self.ic_on;
+        self.ic_on = false;
+        for j in 0..NIC {
+            let on = self.data.ic_lb[j] > f64::NEG_INFINITY || self.data.ic_ub[j] < f64::INFINITY;
+            self.ic_row_on[j] = on;
+            self.ic_on |= on;
+        }
+        if was_on && !self.ic_on {
+            for r in NRB..NR {
+                self.row_on[r] = false;
+            }
+            for l in self.lam_con[Self::NCON_SB..].iter_mut() {
+                *l = 0.0;
+            }
+            self.lam_ic = [[0.0; NIC]; N];
+        }
+    }
+
+    /// For a linear model (M::A_CONSTANT && M::B_CONSTANT) the sensitivities, the
+    /// condensed Hessian and its Cholesky factor do not depend on the iterate:
+    /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
+    pub(crate) fn prepare_constant(&mut self) {
+        self.lin_ready = false;
+        self.factor_ok = false;
+        self.acf_ready = false;
+        self.acf_factored = false;
+        self.acf_lin = false;
+        if M::A_CONSTANT && M::B_CONSTANT {
+            let x0 = [0.0; NX];
+            let u0 = [0.0; NU];
+            let sp0 = [0.0; NSP];
+            for k in 0..N {
+                let _ = M::discrete_jacobians(
+                    &x0,
+                    &u0,
+                    &sp0,
+                    &self.params,
+                    &mut self.ja[k],
+                    &mut self.jb[k],
+                );
+            }
+            self.condense(false);
+            self.factor();
+            self.lin_ready = self.factor_ok;
+            // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
+            // with most inputs at their bounds (the Z agent's climb) builds
+            // the working set's Gram matrix from lookups.
+            self.hinv_ok = false;
+            if self.factor_ok {
+                for v in 0..NV {
+                    self.ensure_m(v);
+                }
+                for a in 0..HINV_N {
+                    for b in 0..=a {
+                        let g = dotw(&self.rinv[a][a..], &self.rinv[b][a..], &self.dinv[a..]);
+                        self.hinv[a][b] = g;
+                        self.hinv[b][a] = g;
+                    }
+                }
+                self.hinv_ok = HINV_N == NV;
+            }
+        }
+    }
+
+    /// Tables of the constant-A fast path (`Self::ACF`) for A = `ja[0]` and the current
+    /// weights: with P_i = C A^i (i < N), for each stage distance d = a - b,
+    ///   M_ab = 2 sum_{i < m} Q P_i' P_{i+d} + 2 P P_m' P_{m+d},  m = N - 1 - a
+    /// (the k = N term carries the terminal weight), accumulated over m.
+    pub(crate) fn build_acf(&mut self) {
+        let a = self.ja[0];
+        let mut p = [[[0.0; NX]; NY]; NAP];
+        for i in 0..NAP {
+            for y in 0..NY {
+                if i == 0 {
+                    p[i][y][M::OUTPUT_INDEX[y]] = 1.0;
+                } else {
+                    for c in 0..NX {
+                        let mut s = 0.0;
+                        for m in 0..NX {
+                            s += p[i - 1][y][m] * a[m][c];
+                        }
+                        p[i][y][c] = s;
+                    }
+                }
+            }
+        }
+        for d in 0..NAP {
+            let mut acc = [[0.0; NX]; NX];
+            for m in 0..NAP - d {
+                let ai = NAP - (m + 1);
+                let bi = ai - d;
+                let mut term = acc;
+                for y in 0..NY {
+                    let wp = 2.0 * self.data.p_term[y];
+                    let wq = 2.0 * self.data.q[y];
+                    for r in 0..NX {
+                        let pr = p[m][y][r];
+                        for c in 0..NX {
+                            let pp = pr * p[m + d][y][c];
+                            term[r][c] += wp * pp;
+                            acc[r][c] += wq * pp;
+                        }
+                    }
+                }
+                self.amat[ai * (ai + 1) / 2 + bi] = term;
+            }
+        }
+        self.a_ref = a;
+        self.acf_ready = true;
+    }
+
+    /// The state-bound multipliers' adjoint: nu_N = l_N,
+    /// nu_k = A_k' nu_{k+1} + l_k (l_k the signed multipliers of the last QP
+    /// at the bounded states, k >= first_bounded_stage); sum_r l_r dx_r/du_j
+    /// = B_j' nu_{j+1}.
+    pub(crate) fn bound_adjoint(&self) -> [[f64; NX]; N1] {
+        let first = self.data.first_bounded_stage;
+        let mut nu = [[0.0; NX]; N1];
+        for k in (1..=N).rev() {
+            if k < N {
+                nu[k] = mul_transposed(&self.ja[k], &nu[k + 1]);
+            }
+            if k >= first {
+                for i in 0..NSB {
+                    let r = k * NSB + i;
+                    nu[k][M::BOUNDED_STATES[i]] +=
+                        self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                }
+            }
+        }
+        nu
+    }
+
+    /// Exact gradient of J by the adjoint recursion:
+    ///   mu_j = 2 C' W_{j+1} (y_{j+1} - r_{j+1}) + A' mu_{j+1},
+    ///   g_j = B_j' mu_j + 2 R (u_j - u_ref);
+    /// mu_j (= dJ/dx_{j+1}) is kept in `adj[j + 1]`.
+    pub(crate) fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N1]) {
+        let mut mu = [0.0; NX];
+        for j in (0..N).rev() {
+            let mut nm = if j + 1 < N {
+                mul_transposed(&self.ja[j + 1], &mu)
+            } else {
+                [0.0; NX]
+            };
+            let k = j + 1;
+            for i in 0..NY {
+                let w = if k < N {
+                    self.data.q[i]
+                } else {
+                    self.data.p_term[i]
+                };
+                let o = M::OUTPUT_INDEX[i];
+                nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
+            }
+            mu = nm;
+            self.adj[k] = mu;
+            let b = &self.jb[j];
+            for c in 0..NU {
+                let mut s = 0.0;
+                for r in 0..NX {
+                    s += b[r][c] * mu[r];
+                }
+                self.grad[j * NU + c] =
+                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+            }
+        }
+    }
+
+    /// Stage blocks of the condensed Hessian by a backward recursion over the
+    /// stages (Riccati-like condensing, O(N NX^3 + N^2 NX NU^2) in all):
+    ///   P_N = 2 C' P C,
+    ///   P_k = 2 C' Q C + W_xx,k + A_k' P_{k+1} A_k   (k = N-1 .. 1),
+    ///   K_k = A_k' P_{k+1} B_k + W_xu,k,
+    ///   D_k = 2 R + W_uu,k + B_k' P_{k+1} B_k,
+    /// with W_k the second-order terms (`exact` only: W_k+ if `w_projected`,
+    /// else W_k).
+    /// The Hessian of the cost in the inputs is then
+    ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
+    /// (`condense` forms it along its forward sweep of the sensitivities).
+    pub(crate) fn stage_hessians(&mut self, exact: bool) {
+        let d = self.data;
+        let mut p = [[0.0; NX]; NX];
+        for i in 0..NY {
+            let o = M::OUTPUT_INDEX[i];
+            p[o][o] += 2.0 * d.p_term[i];
+        }
+        for k in (0..N).rev() {
+            let a = &self.ja[k];
+            let b = &self.jb[k];
+            // PA = P_{k+1} A_k, PB = P_{k+1} B_k over the nonzeros of A_k
+            // and B_k (P symmetric: column m of P is its row m).
+            let mut pa = [[0.0; NX]; NX];
+            let mut pb = [[0.0; NU]; NX];
+            for m in 0..NX {
+                for c in 0..NX {
+                    let amc = a[m][c];
+                    if amc != 0.0 {
+                        for r in 0..NX {
+                            pa[r][c] += p[m][r] * amc;
+                        }
+                    }
+                }
+                for c in 0..NU {
+                    let bmc = b[m][c];
+                    if bmc != 0.0 {
+                        for r in 0..NX {
+                            pb[r][c] += p[m][r] * bmc;
+                        }
+                    }
+                }
+            }
+            let mut kk = [[0.0; NU]; NX];
+            let mut dd = [[0.0; NU]; NU];
+            let mut np = [[0.0; NX]; NX];
+            for m in 0..NX {
+                for r in 0..NX {
+                    let amr = a[m][r];
+                    if amr != 0.0 {
+                        for c in 0..NU {
+                            kk[r][c] += amr * pb[m][c];
+                        }
+                        if k > 0 {
+                            for c in 0..NX {
+                                np[r][c] += amr * pa[m][c];
+                            }
+                        }
+                    }
+                }
+                for r in 0..NU {
+                    let bmr = b[m][r];
+                    if bmr != 0.0 {
+                        for c in 0..NU {
+                            dd[r][c] += bmr * pb[m][c];
+                        }
+                    }
+                }
+            }
+            for c in 0..NU {
+                dd[c][c] += 2.0 * d.r[c];
+            }
+            if exact {
+                let w = if self.w_projected {
+                    &self.wpos[k]
+                } else {
+                    &self.wsec[k]
+                };
+                for r in 0..NX {
+                    for c in 0..NU {
+                        kk[r][c] += w[r][NX + c];
+                    }
+                    if k > 0 {
+                        for c in 0..NX {
+                            np[r][c] += w[r][c];
+                        }
+                    }
+                }
+                for r in 0..NU {
+                    for c in 0..NU {
+                        dd[r][c] += w[NX + r][NX + c];
+                    }
+                }
+            }
+            if k > 0 {
+                for i in 0..NY {
+                    let o = M::OUTPUT_INDEX[i];
+                    np[o][o] += 2.0 * d.q[i];
+                }
+            }
+            self.hk[k] = kk;
+            self.hd[k] = dd;
+            p = np;
+        }
+    }
+
+    /// Sensitivities from the stored Jacobians and the condensed Hessian: for
+    /// each input stage j, S = B_j, then for k = j+1..N
+    ///   C_k[:, j] = S[M::BOUNDED_STATES, :],  S <- A_k S;
+    /// along the same sweep the rows of the lower triangle of H (see
+    /// `stage_hessians`; `exact` adds the second-order terms), mirrored and
+    /// factored by `factor` if another QP is solved.
+    pub(crate) fn condense(&mut self, exact: bool) {
+        self.stage_hessians(exact);
+        // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
+        // columns), double-buffered: X_0 = 0,
+        //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
+        // by row combinations over the nonzeros of A_k; only its bounded rows
+        // (C) are kept.
+        self.sx = [[[0.0; NV]; NX]; 2];
+        for i in 0..NSB {
+            self.cb[i] = [0.0; NV];
+        }
+        let mut cur = 0;
+        for k in 0..N {
+            let ncol = k * NU;
+            let (s0, s1) = self.sx.split_at_mut(1);
+            let (src, dst) = if cur == 0 {
+                (&s0[0], &mut s1[0])
+            } else {
+                (&s1[0], &mut s0[0])
+            };
+            // Rows k NU + c of H: (K_k' X_k)[c, <kNU], then D_k[c, <=c].
+            for c in 0..NU {
+                let row = &mut self.hess[k * NU + c];
+                for v in row[..ncol].iter_mut() {
+                    *v = 0.0;
+                }
+                let mut kc = [0.0; NX];
+                for r in 0..NX {
+                    kc[r] = self.hk[k][r][c];
+                }
+                comb_rows(&kc, src, &mut row[..ncol]);
+                row[ncol..=ncol + c].copy_from_slice(&self.hd[k][c][..=c]);
+            }
+            let a = &self.ja[k];
+            for r in 0..NX {
+                let drow = &mut dst[r];
+                for c in drow[..ncol].iter_mut() {
+                    *c = 0.0;
+                }
+                comb_rows(&a[r], src, &mut drow[..ncol]);
+                drow[ncol..ncol + NU].copy_from_slice(&self.jb[k][r]);
+            }
+            cur = 1 - cur;
+            for i in 0..NSB {
+                self.cb[(k + 1) * NSB + i] = self.sx[cur][M::BOUNDED_STATES[i]];
+            }
+        }
+        self.factor_stale = true;
+        self.mrow_ok = [false; NR];
+        self.face_y_ok = [false; NRB];
+    }
+
+    /// Hessian of the QP and its factor H = U' D U (the lazily transformed
+    /// normals are invalidated): on the constant-A fast path from its tables,
+    ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab (+ blockdiag(W_uu,k) if exact),
+    /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
+    pub(crate) fn factor(&mut self) {
+        self.factor_stale = false;
+        self.aug_on = false;
+        self.lm_now = 0.0;
+        self.acf_factored = false;
+        if Self::ACF && self.acf_lin {
+            self.jb_factored.copy_from_slice(&self.jb[..NAP]);
+            self.acf_factored = true;
+            // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
+            // One input and B_k nonzero in one state row r only (all k): scalars.
+            let mut r0 = NX;
+            let mut single = NU == 1;
+            for r in 0..NX {
+                if self.jb.iter().any(|b| b[r].iter().any(|&v| v != 0.0)) {
+                    single = single && r0 == NX;
+                    r0 = r;
+                }
+            }
+            if single && r0 < NX {
+                let mut bv = [0.0; N];
+                for a in 0..N {
+                    bv[a] = self.jb[a][r0][0];
+                }
+                for a in 0..N {
+                    let ba = bv[a];
+                    let base = a * (a + 1) / 2;
+                    let row = &self.amat[base..base + a + 1];
+                    for (b, (m, bb)) in row.iter().zip(&bv[..=a]).enumerate() {
+                        let h = ba * (m[r0][r0] * bb);
+                        self.hess[a][b] = h;
+                        self.hess[b][a] = h;
+                    }
+                }
+            }
+            for a in 0..N {
+                if single && r0 < NX {
+                    break;
+                }
+                let ba = &self.jb[a];
+                for b in 0..=a {
+                    let m = &self.amat[a * (a + 1) / 2 + b];
+                    let bb = &self.jb[b];
+                    for cb in 0..NU {
+                        let mut t = [0.0; NX];
+                        for r in 0..NX {
+                            let mut s = 0.0;
+                            for c in 0..NX {
+                                s += m[r][c] * bb[c][cb];
+                            }
+                            t[r] = s;
+                        }
+                        for ca in 0..NU {
+                            let mut h = 0.0;
+                            for r in 0..NX {
+                                h += ba[r][ca] * t[r];
+                            }
+                            self.hess[a * NU + ca][b * NU + cb] = h;
+                            self.hess[b * NU + cb][a * NU + ca] = h;
+                        }
+                    }
+                }
+            }
+            for v in 0..NV {
+                self.hess[v][v] += 2.0 * self.data.r[v % NU];
+            }
+            for k in 0..NAP {
+                for r in 0..NU {
+                    for c in 0..NU {
+                        self.acf_gn_diag[k][r][c] = self.hess[k * NU + r][k * NU + c];
+                    }
+                }
+            }
+        }
+        self.rinv_ok = [false; NV];
+        self.mrow_ok = [false; NR];
+        self.face_y_ok = [false; NRB];
+        if Self::ACF && self.acf_lin && !self.exact_now {
+            let _ = self.ldl_factor();
+            self.acf_factored &= self.factor_ok;
+            self.acf_w_factored = false;
+            return;
+        }
+        if Self::ACF && self.acf_lin {
+            self.factor_exact();
+            // The factor is reused as that of H_GN + the W in it; not with
+            // the augmentation (its gradient term follows the working set)
+            // or the damping.
+            self.acf_factored &= self.factor_ok && !self.aug_on && self.lm_now == 0.0;
+            self.acf_w_factored = true;
+            return;
+        }
+        self.factor_exact();
+    }
+
+    /// `hess` anew at the current linearisation, with the second-order terms
+    /// (W_k+ if `w_projected`, else W_k) or without (Gauss-Newton).
+    pub(crate) fn rebuild_hessian(&mut self, exact: bool) {
+        if Self::ACF && self.acf_lin {
+            self.acf_exact(exact);
+        } else {
+            self.condense(exact);
+            self.factor_stale = false;
+            self.mirror_hessian();
+        }
+    }
+
+    /// Constant-A path, exact Hessian: A constant makes d2F/dx2 and d2F/dxdu
+    /// vanish, so W_k = [0 0; 0 W_uu,k] and
+    ///   H = H_GN + blockdiag(W_uu,k)
+    /// (W_k+ if `w_projected`): the diagonal blocks of `hess` are set from
+    /// the Gauss-Newton ones (`acf_gn_diag`) plus W_uu,k (if `exact`).
+    pub(crate) fn acf_exact(&mut self, exact: bool) {
+        for k in 0..NAP {
+            let w = if self.w_projected {
+                &self.wpos[k]
+            } else {
+                &self.wsec[k]
+            };
+            for r in 0..NU {
+                for c in 0..NU {
+                    let add = if exact { w[NX + r][NX + c] } else { 0.0 };
+                    self.hess[k * NU + r][k * NU + c] = self.acf_gn_diag[k][r][c] + add;
+                }
+            }
+        }
+    }
+
+    /// Constant-A fast path: whether the factor in store (of an earlier solve)
+    /// is that of the Hessian at the current B_k up to
+    /// `Options::factor_reuse_across_solves` (see there); one with the exact
+    /// Hessian's W_k only for an exact-Hessian QP.
+    pub(crate) fn acf_factor_current(&self) -> bool {
+        if !(Self::ACF && self.acf_lin && self.acf_factored && self.factor_ok) {
+            return false;
+        }
+        let t = self.opts.factor_reuse_across_solves;
+        if t <= 0.0 {
+            return false;
+        }
+        for k in 0..NAP {
+            for r in 0..NX {
+                for c in 0..NU {
+                    let old = self.jb_factored[k][r][c];
+                    if fabs(self.jb[k][r][c] - old) > t * fabs(old) {
+                        return false;
+                    }
+                }
+            }
+        }
+        // A Gauss-Newton QP takes only a Gauss-Newton factor; the exact
+        // Hessian keeps the factor's W_k, of an earlier iterate (see
+        // `Options::exact_hessian`).
+        self.exact_now || !self.acf_w_factored
+    }
+
+    /// Copies the lower triangle of `hess` into its upper one.
+    pub(crate) fn mirror_hessian(&mut self) {
+        for a in 0..NV {
+            for b in 0..a {
+                self.hess[b][a] = self.hess[a][b];
+            }
+        }
+    }
+}

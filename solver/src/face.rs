@@ -1,0 +1,371 @@
+//! The face hot start: primal-dual active-set steps on the shifted
+//! working set's face, before the dual iterations.
+
+use crate::linalg::*;
+use crate::qp::Kind;
+use crate::{FACE_COST_RATIO, FACE_STEPS};
+
+impl_solver! {
+    /// Hot start on a face: the previous working set (its first `old`
+    /// entries of `w_id`: input boxes A, state-bound rows R with their
+    /// modes) is taken as the QP's active set and the QP is solved in
+    /// primal form on it, each step on the current face:
+    ///   du_A at its bounds,
+    ///   (H_FF + l I) du_F = r0 - N_F lambda_R,  r0 = -(g_F + H_FA du_A)  (reduced factor U' D U),
+    ///   (Y' D^{-1} Y + Gamma) lambda_R = Y' D^{-1} y0 + N_A' du_A - b_R + Gamma c1
+    ///     (Y = U^{-T} N_F, y0 = U^{-T} r0),
+    ///   lambda_i = -sigma_i ((H + l I) du + g + N_R lambda_R)_i  (i in A),
+    /// with H, g and the damping l of the QP, Gamma = 1 / (2 c2) for the
+    /// rows in soft mode (their slack is Gamma (lambda - c1)), 0 in hard
+    /// mode. Then, as a primal-dual active-set step (Hintermueller, Ito and
+    /// Kunisch): members with a negative multiplier leave, a hard-mode soft
+    /// row above c1 switches to soft mode and a soft-mode row below c1 back,
+    /// free inputs outside their bounds and violated rows join. Where
+    /// nothing changes (to the dual iterations' tolerances) the KKT
+    /// conditions of the strictly convex QP hold: that is its solution,
+    /// found without the Gram factor of the working set (`gram_ok` is
+    /// cleared). The free inputs are ordered last to first, so that y_r of a
+    /// row of stage k (columns before u_k) is zero on the free inputs of
+    /// stages k and later, which come first. The reduced factor and the y_r are kept for the next
+    /// call on the same face (the second-order correction's re-solve, which
+    /// moves only the bounds). It is tried only where it is cheaper than the
+    /// Gram factor (`FACE_COST_RATIO`), and without input-constraint rows;
+    /// after `FACE_STEPS` steps nothing is changed and it returns false: the
+    /// dual iterations take over.
+    pub(crate) fn qp_face(&mut self, old: usize) -> bool {
+        if !self.opts.face_hot_start || (NRI > 0 && self.ic_on) || old == 0 {
+            return false;
+        }
+        // side[v]: 0 free, +1 at the upper bound, -1 at the lower; the rows
+        // of the face as (id, soft mode), one side per row (`rside`).
+        let mut side = [0i8; NV];
+        let mut rows = [(0usize, false); NRB];
+        let mut rside = [0i8; NRB];
+        let mut nr = 0;
+        let mut gram_cost = 0;
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id >= Self::NCON_SB || !self.con_enabled(id) {
+                return false;
+            }
+            let (kind, idx, sigma) = Self::con_info(id);
+            let sg = if sigma > 0.0 { 1 } else { -1 };
+            match kind {
+                Kind::Box => {
+                    if side[idx] != 0 {
+                        return false;
+                    }
+                    side[idx] = sg;
+                    gram_cost += (NV - idx) * (NV - idx) / 2;
+                }
+                Kind::Row => {
+                    if rside[idx] != 0 {
+                        return false;
+                    }
+                    rside[idx] = sg;
+                    rows[nr] = (id, self.w_soft[p] && self.row_soft[idx]);
+                    nr += 1;
+                    gram_cost += NV * NV / 2;
+                }
+            }
+        }
+        // The Gram entries (box-box ones are read from H^{-1} where it is
+        // stored) and the factor of the working set.
+        let pairs = if self.hinv_ok {
+            old * old - (old - nr) * (old - nr)
+        } else {
+            old * old
+        };
+        gram_cost += pairs * NV / 4 + old * old * old / 6;
+        let l = self.lm_now;
+        let mut du = [0.0; NV];
+        let mut lam = [0.0; NV];
+        let mut lam_r = [0.0; NRB];
+        // Multiply-adds of a step: the reduced factor and the rows' y_r (on a
+        // new face), H du, the substitutions, S and its factor.
+        let mut spent = 0;
+        for step in 0..FACE_STEPS {
+            // y_r of a row of stage k has the length m_r of the free inputs
+            // before u_k (free_before).
+            let mut free_before = [0usize; NV];
+            let mut nf = 0;
+            for v in 0..NV {
+                free_before[v] = nf;
+                nf += usize::from(side[v] == 0);
+            }
+            let (mut m1, mut m2) = (0, 0);
+            for &(id, _) in &rows[..nr] {
+                let end = Self::row_cols(Self::con_info(id).1).1;
+                let m = if end < NV { free_before[end] } else { nf };
+                m1 += m;
+                m2 += m * m;
+            }
+            let refactor = !(self.face_valid && self.face_l == l && self.face_side == side);
+            let mut cost = NV * NV + nf * nf + nr * m1 / 2 + nr * nr * nr / 6;
+            if refactor {
+                cost += nf * nf * nf / 6 + m2 / 2;
+            }
+            spent += cost;
+            // Tried if FACE_COST_RATIO steps cost at most the Gram factor;
+            // continued while the steps together cost at most
+            // FACE_COST_RATIO times it.
+            if (step == 0 && FACE_COST_RATIO * cost > gram_cost)
+                || spent > FACE_COST_RATIO * gram_cost
+            {
+                return false;
+            }
+            // (The cached factor is for this face: its `face_nf` is nf.)
+            if refactor && !self.face_factor(&side, l) {
+                return false;
+            }
+            // du_A at the bounds, zero on F; y0 = U^{-T} r0.
+            for v in 0..NV {
+                du[v] = match side[v] {
+                    0 => 0.0,
+                    1 => self.du_ub[v],
+                    _ => self.du_lb[v],
+                };
+            }
+            let mut y0 = [0.0; NV];
+            for p in 0..nf {
+                let v = self.face_free[p];
+                y0[p] = -(self.qgrad[v] + dot(&self.hess[v], &du));
+            }
+            ut_solve(&self.face_c, &mut y0, 0, nf);
+            // The rows: y_r, S = Y' D^{-1} Y + Gamma (upper triangle) and its
+            // right-hand side.
+            let mut rhs = [0.0; NRB];
+            let (mut sref, mut sdinv) = ([0.0; NRB], [0.0; NRB]);
+            for a in 0..nr {
+                let (id, soft) = rows[a];
+                let (_, ra, sa) = Self::con_info(id);
+                self.ensure_face_y(ra);
+                let sta = self.face_y_st[ra];
+                let ya = &self.face_y[ra];
+                let dv = &self.face_dinv;
+                for b in 0..a {
+                    let (_, rb, sb) = Self::con_info(rows[b].0);
+                    let st = sta.max(self.face_y_st[rb]);
+                    self.face_s[b][a] =
+                        sa * sb * dotw(&ya[st..nf], &self.face_y[rb][st..nf], &dv[st..nf]);
+                }
+                let mut saa = dotw(&ya[sta..nf], &ya[sta..nf], &dv[sta..nf]);
+                // N_A' du_A - b = -(slack of du_A alone).
+                let mut r = sa * dotw(&ya[sta..nf], &y0[sta..nf], &dv[sta..nf])
+                    - self.con_slack_with(id, &du, 0.0);
+                if soft {
+                    let gamma = 1.0 / (2.0 * self.c2r[ra]);
+                    saa += gamma;
+                    r += gamma * self.c1r[ra];
+                }
+                self.face_s[a][a] = saa;
+                sref[a] = saa;
+                rhs[a] = r;
+            }
+            // U_S' D_S U_S lambda_R = rhs (the Gram factor's pivot tolerance).
+            if !udu_factor(&mut self.face_s, nr, &mut sdinv, &sref, 1e-12) {
+                return false;
+            }
+            ut_solve(&self.face_s, &mut rhs, 0, nr);
+            for a in 0..nr {
+                rhs[a] *= sdinv[a];
+            }
+            u_solve(&self.face_s, &mut rhs, nr);
+            lam_r[..nr].copy_from_slice(&rhs[..nr]);
+            // du_F = U^{-1} D^{-1} (y0 - sum sigma_a lambda_a y_a); N_R lambda_R in `nl`.
+            let mut nl = [0.0; NV];
+            for a in 0..nr {
+                let (_, ra, sa) = Self::con_info(rows[a].0);
+                let sta = self.face_y_st[ra];
+                axpy(-sa * lam_r[a], &self.face_y[ra][sta..nf], &mut y0[sta..nf]);
+                let (c0, c1) = Self::row_cols(ra);
+                axpy(sa * lam_r[a], &self.cb[ra][c0..c1], &mut nl[c0..c1]);
+            }
+            for p in 0..nf {
+                y0[p] *= self.face_dinv[p];
+            }
+            u_solve(&self.face_c, &mut y0, nf);
+            for p in 0..nf {
+                du[self.face_free[p]] = y0[p];
+            }
+            // Multipliers on A; dual feasibility as `qp_iterate` tests it,
+            // primal feasibility as it tests slacks.
+            let mut scale: f64 = 1.0;
+            for v in 0..NV {
+                if side[v] != 0 {
+                    let r = self.qgrad[v] + l * du[v] + dot(&self.hess[v], &du) + nl[v];
+                    lam[v] = -f64::from(side[v]) * r;
+                    scale = fmax(scale, fabs(lam[v]));
+                }
+            }
+            for a in 0..nr {
+                scale = fmax(scale, fabs(lam_r[a]));
+            }
+            if !scale.is_finite() || lam_r[..nr].iter().any(|v| v.is_nan()) {
+                return false;
+            }
+            let eps_d = 1e-14 * scale;
+            let mut changed = false;
+            for v in 0..NV {
+                if side[v] != 0 {
+                    if lam[v] < -eps_d {
+                        side[v] = 0;
+                        changed = true;
+                    }
+                } else if du[v].is_nan() {
+                    return false;
+                } else if self.du_ub[v] - du[v] < -1e-11 {
+                    side[v] = 1;
+                    changed = true;
+                } else if du[v] - self.du_lb[v] < -1e-11 {
+                    side[v] = -1;
+                    changed = true;
+                }
+            }
+            let mut a = 0;
+            let mut kept = 0;
+            while a < nr {
+                let (id, soft) = rows[a];
+                let (_, r, _) = Self::con_info(id);
+                let lr = lam_r[a];
+                let c1 = if self.row_soft[r] {
+                    self.c1r[r]
+                } else {
+                    f64::INFINITY
+                };
+                if soft && lr < c1 - eps_d {
+                    rows[a].1 = false;
+                    changed = true;
+                } else if !soft && lr > c1 + eps_d {
+                    rows[a].1 = true;
+                    changed = true;
+                } else if !soft && lr < -eps_d {
+                    rside[r] = 0;
+                    changed = true;
+                    a += 1;
+                    continue;
+                }
+                rows[kept] = rows[a];
+                lam_r[kept] = lr;
+                kept += 1;
+                a += 1;
+            }
+            nr = kept;
+            for r in 0..NRB {
+                if rside[r] != 0 || !self.row_on[r] {
+                    continue;
+                }
+                for id in [2 * NV + r, 2 * NV + NRB + r] {
+                    let sl = self.con_slack_with(id, &du, 0.0);
+                    if sl.is_nan() {
+                        return false;
+                    }
+                    if sl < -1e-11 && rside[r] == 0 {
+                        rside[r] = if id < 2 * NV + NRB { 1 } else { -1 };
+                        rows[nr] = (id, false);
+                        nr += 1;
+                        changed = true;
+                    }
+                }
+            }
+            if changed {
+                continue;
+            }
+            // The solution: the working set is A (in input order), then R.
+            for v in self.ds[..NRB].iter_mut() {
+                *v = 0.0;
+            }
+            let mut m = 0;
+            for v in 0..NV {
+                if side[v] != 0 {
+                    let id = if side[v] > 0 { v } else { NV + v };
+                    self.face_member(m, id, false, lam[v]);
+                    m += 1;
+                }
+            }
+            for a in 0..nr {
+                let (id, soft) = rows[a];
+                self.face_member(m, id, soft, lam_r[a]);
+                if soft {
+                    let (_, r, _) = Self::con_info(id);
+                    self.ds[r] = fmax(0.0, (lam_r[a] - self.c1r[r]) / (2.0 * self.c2r[r]));
+                }
+                m += 1;
+            }
+            self.w_len = m;
+            self.dz = du;
+            self.gram_ok = false;
+            self.store_qp_solution();
+            return true;
+        }
+        false
+    }
+
+    /// Working-set entry m of `qp_face`'s solution: constraint `id` in mode
+    /// `soft` with multiplier `lam`.
+    pub(crate) fn face_member(&mut self, m: usize, id: usize, soft: bool, lam: f64) {
+        self.in_w[id] = true;
+        self.w_id[m] = id;
+        self.w_soft[m] = soft;
+        self.w_lam[m] = fmax(lam, 0.0);
+        self.w_lst[m] = lam;
+        self.w_d[m] = self.con_d(id, soft);
+    }
+
+    /// `qp_face`'s reduced factor for the face `side`: the free inputs last
+    /// to first, U' D U = H_FF + l I (`udu_factor`). False if H_FF + l I is
+    /// not (numerically) positive definite.
+    pub(crate) fn face_factor(&mut self, side: &[i8; NV], l: f64) -> bool {
+        self.face_valid = false;
+        self.face_y_ok = [false; NRB];
+        let mut nf = 0;
+        for v in (0..NV).rev() {
+            if side[v] == 0 {
+                self.face_free[nf] = v;
+                nf += 1;
+            }
+        }
+        self.face_nf = nf;
+        let mut dref = [0.0; NV];
+        for p in 0..nf {
+            let hrow = &self.hess[self.face_free[p]];
+            for q in p..nf {
+                self.face_c[p][q] = hrow[self.face_free[q]];
+            }
+            dref[p] = self.face_c[p][p];
+            self.face_c[p][p] += l;
+        }
+        if !udu_factor(&mut self.face_c, nf, &mut self.face_dinv, &dref, 1e-13) {
+            return false;
+        }
+        self.face_side = *side;
+        self.face_l = l;
+        self.face_valid = true;
+        true
+    }
+
+    /// Caches y_r = U^{-T} c_r,F of state-bound row r on the current face:
+    /// c_r is zero from the inputs of its stage on, which come first.
+    pub(crate) fn ensure_face_y(&mut self, r: usize) {
+        if self.face_y_ok[r] {
+            return;
+        }
+        let end = Self::row_cols(r).1;
+        let nf = self.face_nf;
+        let mut y = [0.0; NV];
+        let mut st = nf;
+        for p in 0..nf {
+            let v = self.face_free[p];
+            if v < end {
+                if st == nf {
+                    st = p;
+                }
+                y[p] = self.cb[r][v];
+            }
+        }
+        ut_solve(&self.face_c, &mut y, st, nf);
+        self.face_y[r] = y;
+        self.face_y_st[r] = st;
+        self.face_y_ok[r] = true;
+    }
+}

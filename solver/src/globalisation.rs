@@ -1,0 +1,216 @@
+//! Globalisation: the backtracking line search on the exact merit function
+//! and the second-order correction of a rejected full step.
+
+use crate::linalg::*;
+use crate::qp::QpStatus;
+
+impl_solver! {
+    /// Backtracking line search on the merit function
+    ///   phi(u) = J(u) + sum_soft (c1 v+ + c2 v+^2) + mu sum_hard v+,
+    /// Armijo condition phi(u + a du) <= phi(u) - 1e-4 a pred with the model decrease
+    ///   pred = -(g' du + 1/2 du' H du) + [soft/hard penalty of the linearised
+    ///          violations at du=0] - [the same at du],
+    /// which is >= 0 for the QP step once mu >= max lambda_hard.
+    pub(crate) fn line_search(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+        mu: &mut f64,
+    ) -> f64 {
+        self.ls_merit = f64::NAN;
+        let d = self.data;
+        let first = d.first_bounded_stage;
+        // Penalty parameter of the hard bounds.
+        let mut lmax: f64 = 0.0;
+        for k in first..=N {
+            for i in 0..NSB {
+                if !d.soft[i] {
+                    let r = k * NSB + i;
+                    lmax = fmax(lmax, self.lam_con[2 * NV + r]);
+                    lmax = fmax(lmax, self.lam_con[2 * NV + NRB + r]);
+                }
+            }
+        }
+        if self.ic_on {
+            for l in &self.lam_con[Self::NCON_SB..] {
+                lmax = fmax(lmax, *l);
+            }
+        }
+        *mu = fmax(*mu, 2.0 * lmax);
+        // Model decrease: g' du + 1/2 du' H du of the QP just solved.
+        let lin = self.qp_quad;
+        let mut pen0 = 0.0;
+        let mut pen1 = 0.0;
+        for k in first..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                let xl = xv + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
+                let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
+                let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
+                if d.soft[i] {
+                    pen0 += d.soft_l1[i] * v0 + d.soft_l2[i] * v0 * v0;
+                    pen1 += d.soft_l1[i] * v1 + d.soft_l2[i] * v1 * v1;
+                } else {
+                    pen0 += *mu * v0;
+                    pen1 += *mu * v1;
+                }
+            }
+        }
+        if self.ic_on {
+            // Hard input-constraint rows: linear, so the linearised violation
+            // at du is the exact one, c(u_k + du_k) = D (u_k + du_k) + e.
+            for k in 0..N {
+                for j in 0..NIC {
+                    if !self.ic_row_on[j] {
+                        continue;
+                    }
+                    let c0 = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    let c1 = c0 + dot(&self.ic.rows[j], &self.dz[k * NU..(k + 1) * NU]);
+                    pen0 += *mu * violation(c0, d.ic_lb[j], d.ic_ub[j]);
+                    pen1 += *mu * violation(c1, d.ic_lb[j], d.ic_ub[j]);
+                }
+            }
+        }
+        let pred = -lin + pen0 - pen1;
+        let ic_rows = self.ic;
+        let ic = self.ic_on.then_some(&ic_rows);
+        let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic);
+        let phi0 = j0 + s0 + *mu * h0;
+        // Near a solution the decrease is at round-off level: take the full step.
+        if pred.is_nan() || pred <= 1e-12 * (1.0 + fabs(phi0)) {
+            return 1.0;
+        }
+        let mut alpha = 1.0;
+        for it in 0..self.opts.max_line_search.max(1) {
+            if let Some(phi1) = self.trial_merit(alpha, x0, reference, stage, *mu) {
+                if phi1 <= phi0 - 1e-4 * alpha * pred {
+                    self.ls_merit = phi1;
+                    return alpha;
+                }
+                if it == 0 && self.second_order_correction(x0, reference, stage, *mu, phi0, pred) {
+                    return 1.0;
+                }
+            }
+            alpha *= 0.5;
+        }
+        alpha
+    }
+
+    /// Merit of the trial u + alpha du (clipped to the input box) in `ut`,
+    /// `xt`; None if its rollout is not finite.
+    pub(crate) fn trial_merit(
+        &mut self,
+        alpha: f64,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+        mu: f64,
+    ) -> Option<f64> {
+        let d = self.data;
+        for k in 0..N {
+            for i in 0..NU {
+                let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
+            }
+        }
+        // Constant-A fast path: the trial's Jacobians too (the next
+        // linearisation, at the accepted trial, reuses them).
+        let ok = if Self::ACF {
+            self.trial_lin = false;
+            self.xt[0] = *x0;
+            for k in 0..N {
+                self.xt[k + 1] = M::discrete_jacobians(
+                    &self.xt[k],
+                    &self.ut[k],
+                    &stage[k],
+                    &self.params,
+                    &mut self.ja[k],
+                    &mut self.jb[k],
+                );
+            }
+            let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
+            self.trial_lin = f;
+            f
+        } else {
+            Self::rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
+        };
+        if !ok {
+            return None;
+        }
+        let ic_rows = self.ic;
+        let ic = self.ic_on.then_some(&ic_rows);
+        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
+        Some(j1 + s1 + mu * h1)
+    }
+
+    /// Second-order correction of the rejected full step in `xt` (see
+    /// `Options::second_order_correction`): true if the corrected step, left
+    /// in `dz` with its QP's multipliers, passes the Armijo test of the
+    /// original step's predicted decrease `pred`; otherwise the QP solution is
+    /// restored.
+    pub(crate) fn second_order_correction(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+        mu: f64,
+        phi0: f64,
+        pred: f64,
+    ) -> bool {
+        if !self.opts.second_order_correction || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) {
+            return false;
+        }
+        let first = self.data.first_bounded_stage;
+        let mut shift = [0.0; NRB];
+        let mut any = false;
+        for k in first..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let b = M::BOUNDED_STATES[i];
+                let lin = self.x[k][b] + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
+                let e = self.xt[k][b] - lin;
+                shift[r] = e;
+                any |= e != 0.0;
+            }
+        }
+        if !any || !shift.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        // The QP solution and working set, to restore on rejection.
+        let (dz, ds, lam_con, lam_slack) = (self.dz, self.ds, self.lam_con, self.lam_slack);
+        let (qp_obj, qp_quad) = (self.qp_obj, self.qp_quad);
+        let (w_id, w_soft, w_len, in_w) = (self.w_id, self.w_soft, self.w_len, self.in_w);
+        for r in 0..NRB {
+            self.row_lb[r] -= shift[r];
+            self.row_ub[r] -= shift[r];
+        }
+        // Same Hessian and working set as the QP just solved: its Gram factor holds.
+        self.qp_resolve = true;
+        let (qs, _) = self.qp_solve();
+        for r in 0..NRB {
+            self.row_lb[r] += shift[r];
+            self.row_ub[r] += shift[r];
+        }
+        if qs == QpStatus::Optimal {
+            if let Some(phi1) = self.trial_merit(1.0, x0, reference, stage, mu) {
+                if phi1 <= phi0 - 1e-4 * pred {
+                    self.ls_merit = phi1;
+                    return true;
+                }
+            }
+        }
+        self.dz = dz;
+        self.ds = ds;
+        self.lam_con = lam_con;
+        self.lam_slack = lam_slack;
+        self.qp_obj = qp_obj;
+        self.qp_quad = qp_quad;
+        self.w_id = w_id;
+        self.w_soft = w_soft;
+        self.w_len = w_len;
+        self.in_w = in_w;
+        false
+    }
+}

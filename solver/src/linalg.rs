@@ -1,0 +1,255 @@
+//! Dense kernels on fixed-size arrays and slices.
+
+/// Position of (r, c), c <= r, in a packed row-major lower triangle.
+#[inline]
+pub(crate) fn lidx(r: usize, c: usize) -> usize {
+    r * (r + 1) / 2 + c
+}
+
+#[inline]
+pub(crate) fn fabs(x: f64) -> f64 {
+    if x < 0.0 {
+        -x
+    } else {
+        x
+    }
+}
+
+#[inline]
+pub(crate) fn fmax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline]
+pub(crate) fn fmin(a: f64, b: f64) -> f64 {
+    if a < b {
+        a
+    } else {
+        b
+    }
+}
+
+/// Dot product a' b with four partial sums (independent lanes the compiler
+/// can vectorise; the order of summation differs from a plain loop).
+#[inline]
+pub(crate) fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    let mut s = [0.0; 4];
+    for (x, y) in ca.zip(cb) {
+        s[0] += x[0] * y[0];
+        s[1] += x[1] * y[1];
+        s[2] += x[2] * y[2];
+        s[3] += x[3] * y[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for (x, y) in ra.iter().zip(rb) {
+        t += x * y;
+    }
+    t
+}
+
+/// y <- y + alpha x (over the common length).
+#[inline]
+pub(crate) fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
+    for (yi, xi) in y.iter_mut().zip(x) {
+        *yi += alpha * xi;
+    }
+}
+
+/// A' v (the adjoint step), over the nonzero entries of v.
+#[inline]
+pub(crate) fn mul_transposed<const NX: usize>(a: &[[f64; NX]; NX], v: &[f64; NX]) -> [f64; NX] {
+    let mut out = [0.0; NX];
+    for (row, &m) in a.iter().zip(v) {
+        if m != 0.0 {
+            axpy(m, row, &mut out);
+        }
+    }
+    out
+}
+
+/// y += sum_r f_r x_r[..y.len()] over the nonzero f_r: a row combination
+/// (a vector-matrix product), four rows per pass over y.
+#[inline]
+pub(crate) fn comb_rows<const R: usize, const NV: usize>(
+    f: &[f64; R],
+    x: &[[f64; NV]; R],
+    y: &mut [f64],
+) {
+    let n = y.len();
+    let mut idx = [0usize; R];
+    let mut m = 0;
+    for (r, &fr) in f.iter().enumerate() {
+        if fr != 0.0 {
+            idx[m] = r;
+            m += 1;
+        }
+    }
+    let mut j = 0;
+    while j + 4 <= m {
+        let (a0, a1, a2, a3) = (f[idx[j]], f[idx[j + 1]], f[idx[j + 2]], f[idx[j + 3]]);
+        let x0 = &x[idx[j]][..n];
+        let x1 = &x[idx[j + 1]][..n];
+        let x2 = &x[idx[j + 2]][..n];
+        let x3 = &x[idx[j + 3]][..n];
+        for ((((yi, v0), v1), v2), v3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
+            *yi = (((*yi + a0 * v0) + a1 * v1) + a2 * v2) + a3 * v3;
+        }
+        j += 4;
+    }
+    if m - j == 3 {
+        let (a0, a1, a2) = (f[idx[j]], f[idx[j + 1]], f[idx[j + 2]]);
+        let x0 = &x[idx[j]][..n];
+        let x1 = &x[idx[j + 1]][..n];
+        let x2 = &x[idx[j + 2]][..n];
+        for (((yi, v0), v1), v2) in y.iter_mut().zip(x0).zip(x1).zip(x2) {
+            *yi = ((*yi + a0 * v0) + a1 * v1) + a2 * v2;
+        }
+    } else if m - j == 2 {
+        let (a0, a1) = (f[idx[j]], f[idx[j + 1]]);
+        let x0 = &x[idx[j]][..n];
+        let x1 = &x[idx[j + 1]][..n];
+        for ((yi, v0), v1) in y.iter_mut().zip(x0).zip(x1) {
+            *yi = (*yi + a0 * v0) + a1 * v1;
+        }
+    } else if m - j == 1 {
+        axpy(f[idx[j]], &x[idx[j]][..n], y);
+    }
+}
+
+/// Weighted dot product sum_i a_i b_i w_i (four partial sums).
+#[inline]
+pub(crate) fn dotw(a: &[f64], b: &[f64], w: &[f64]) -> f64 {
+    let ca = a.chunks_exact(4);
+    let cb = b.chunks_exact(4);
+    let cw = w.chunks_exact(4);
+    let (ra, rb, rw) = (ca.remainder(), cb.remainder(), cw.remainder());
+    let mut s = [0.0; 4];
+    for ((x, y), z) in ca.zip(cb).zip(cw) {
+        s[0] += x[0] * y[0] * z[0];
+        s[1] += x[1] * y[1] * z[1];
+        s[2] += x[2] * y[2] * z[2];
+        s[3] += x[3] * y[3] * z[3];
+    }
+    let mut t = (s[0] + s[2]) + (s[1] + s[3]);
+    for ((x, y), z) in ra.iter().zip(rb).zip(rw) {
+        t += x * y * z;
+    }
+    t
+}
+
+/// y <- U^{-T} y for the unit upper triangular U of the leading n x n block
+/// (row-major, strict upper part used): forward substitution by axpys with
+/// the rows of U, from index `start` (y is zero before it).
+#[inline]
+pub(crate) fn ut_solve<const M: usize>(
+    u: &[[f64; M]; M],
+    y: &mut [f64; M],
+    start: usize,
+    n: usize,
+) {
+    for j in start..n {
+        let yj = y[j];
+        if yj != 0.0 {
+            let (_, tail) = y[..n].split_at_mut(j + 1);
+            axpy(-yj, &u[j][j + 1..n], tail);
+        }
+    }
+}
+
+/// z <- U^{-1} z (leading n x n block): back substitution by dot products
+/// with the rows of U.
+#[inline]
+pub(crate) fn u_solve<const M: usize>(u: &[[f64; M]; M], z: &mut [f64; M], n: usize) {
+    for j in (0..n).rev() {
+        let s = dot(&u[j][j + 1..n], &z[j + 1..n]);
+        z[j] -= s;
+    }
+}
+
+/// Square-root-free factor A = U' D U of the leading n x n block of `a`
+/// (upper triangle read; U unit upper, stored in the strict upper part;
+/// 1/D in `dinv`), right-looking by rows so that every update is a
+/// contiguous axpy:
+///   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k >= i > j),  U_jk = A_jk / d_j.
+/// Pivots are taken in blocks of four (j .. j + 3): the block's rows are
+/// updated first, then every later row once with all four (the same
+/// operations in the same order as one pivot at a time, a quarter of the
+/// passes over the trailing rows). False if a pivot is not above `rel`
+/// |dref_j| (dref: the unmodified diagonal).
+pub(crate) fn udu_factor<const M: usize>(
+    a: &mut [[f64; M]; M],
+    n: usize,
+    dinv: &mut [f64; M],
+    dref: &[f64; M],
+    rel: f64,
+) -> bool {
+    let mut j = 0;
+    while j < n {
+        let nb = if n - j >= 4 { 4 } else { n - j };
+        for p in j..j + nb {
+            let dp = a[p][p];
+            if dp.is_nan() || dp <= rel * fabs(dref[p]) || !dp.is_finite() {
+                return false;
+            }
+            let inv = 1.0 / dp;
+            dinv[p] = inv;
+            let (top, bottom) = a.split_at_mut(p + 1);
+            let rowp = &top[p];
+            for (off, rowq) in bottom[..j + nb - p - 1].iter_mut().enumerate() {
+                let q = p + 1 + off;
+                let f = rowp[q];
+                if f != 0.0 {
+                    axpy(-f * inv, &rowp[q..n], &mut rowq[q..n]);
+                }
+            }
+        }
+        let (top, bottom) = a.split_at_mut(j + nb);
+        for (off, rowi) in bottom[..n - j - nb].iter_mut().enumerate() {
+            let i = j + nb + off;
+            if nb == 4 {
+                let (r0, r1, r2, r3) = (&top[j], &top[j + 1], &top[j + 2], &top[j + 3]);
+                let a0 = -r0[i] * dinv[j];
+                let a1 = -r1[i] * dinv[j + 1];
+                let a2 = -r2[i] * dinv[j + 2];
+                let a3 = -r3[i] * dinv[j + 3];
+                for ((((y, x0), x1), x2), x3) in rowi[i..n]
+                    .iter_mut()
+                    .zip(&r0[i..n])
+                    .zip(&r1[i..n])
+                    .zip(&r2[i..n])
+                    .zip(&r3[i..n])
+                {
+                    *y = (((*y + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3;
+                }
+            } else {
+                for p in j..j + nb {
+                    let f = top[p][i];
+                    if f != 0.0 {
+                        axpy(-f * dinv[p], &top[p][i..n], &mut rowi[i..n]);
+                    }
+                }
+            }
+        }
+        for p in j..j + nb {
+            let inv = dinv[p];
+            for v in a[p][p + 1..n].iter_mut() {
+                *v *= inv;
+            }
+        }
+        j += nb;
+    }
+    true
+}
+
+/// Violation v+ = max(0, x - ub, lb - x) of a bounded state.
+#[inline]
+pub(crate) fn violation(x: f64, lb: f64, ub: f64) -> f64 {
+    fmax(0.0, fmax(x - ub, lb - x))
+}

@@ -1,0 +1,110 @@
+//! What the solver needs of a problem: the [`Model`] a generated module
+//! implements, and the problem data ([`OcpData`], [`InputConstraints`]).
+
+/// The binding between a generated module and the solver: the problem's
+/// constants and its straight-line functions, sized by the const parameters
+/// (states `NX`, inputs `NU`, outputs `NY`, stage parameters `NSP`, bounded
+/// states `NSB`, input constraints `NIC`, and `NZ = NX + NU`).
+///
+/// Every generated module implements it for its unit struct `Problem` by
+/// calling its own free functions (`discrete`, `discrete_jacobians`, ...).
+pub trait Model<
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const NZ: usize,
+>
+{
+    /// Set-up parameters, fixed while the solver runs.
+    type Params: Copy;
+    /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
+    const OUTPUT_INDEX: [usize; NY];
+    /// The bounded state components, indices into `x`.
+    const BOUNDED_STATES: [usize; NSB];
+    /// `A = dF/dx` does not depend on x, u or the stage parameters.
+    const A_CONSTANT: bool;
+    /// `B = dF/du` does not depend on x, u or the stage parameters.
+    const B_CONSTANT: bool;
+    /// The declaration asks for the exact Hessian (`hessian: exact`).
+    const HESSIAN_EXACT: bool;
+    /// The declared Gauss-Newton iteration after which an unconverged solve
+    /// switches to the exact Hessian (`exact_hessian_after:`).
+    const EXACT_HESSIAN_AFTER: usize;
+
+    /// The discrete dynamics `x_{k+1} = F(x_k, u_k, sp_k)`.
+    fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Self::Params) -> [f64; NX];
+    /// `F` with its Jacobians `a[i][j] = dF_i/dx_j`, `b[i][j] = dF_i/du_j`.
+    fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX];
+    /// The second-order term `sum_i adjoint_i d^2 F_i / dz^2`, `z = (x, u)`.
+    fn discrete_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        adjoint: &[f64; NX],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    );
+    /// The cost weights and bounds, evaluated from the parameters.
+    fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC>;
+    /// The general linear input constraints' rows, offsets and bounds.
+    fn input_constraints(p: &Self::Params) -> InputConstraints<NU, NIC>;
+}
+
+/// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct OcpData<const NU: usize, const NY: usize, const NSB: usize, const NIC: usize> {
+    /// Stage output weights, diagonal of Q.
+    pub q: [f64; NY],
+    /// Terminal output weights, diagonal of P.
+    pub p_term: [f64; NY],
+    /// Input weights, diagonal of R.
+    pub r: [f64; NU],
+    /// Input reference of the input cost `(u - u_ref)' R (u - u_ref)`.
+    pub u_ref: [f64; NU],
+    /// Input lower bounds.
+    pub u_lb: [f64; NU],
+    /// Input upper bounds.
+    pub u_ub: [f64; NU],
+    /// Lower bounds of the states `Model::BOUNDED_STATES`.
+    pub x_lb: [f64; NSB],
+    /// Upper bounds of the states `Model::BOUNDED_STATES`.
+    pub x_ub: [f64; NSB],
+    /// Soft (slack with penalty) or hard bound, per bounded state.
+    pub soft: [bool; NSB],
+    /// Linear slack penalty c1 (per stage and component).
+    pub soft_l1: [f64; NSB],
+    /// Quadratic slack penalty c2 (floored at `SLACK_C2_MIN` in the QP).
+    pub soft_l2: [f64; NSB],
+    /// State bounds hold for `k = first_bounded_stage ..= N`.
+    pub first_bounded_stage: usize,
+    /// Lower bounds of the input constraints `D_j u_k + e_j` (`INPUT_CONSTRAINT_NAMES`);
+    /// a row whose two bounds are infinite is off.
+    pub ic_lb: [f64; NIC],
+    /// Upper bounds of the input constraints.
+    pub ic_ub: [f64; NIC],
+}
+
+/// General linear input constraints `lower_j <= rows[j] . u + offset[j] <= upper_j`
+/// (`Model::input_constraints`; the solver takes `rows` and `offset`
+/// from it and the bounds from `OcpData<NU, NY, NSB, NIC>::ic_lb`, `ic_ub`).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputConstraints<const NU: usize, const NIC: usize> {
+    /// The constant rows D (NIC x NU).
+    pub rows: [[f64; NU]; NIC],
+    /// The offsets e.
+    pub offset: [f64; NIC],
+    /// The declared lower bounds.
+    pub lower: [f64; NIC],
+    /// The declared upper bounds.
+    pub upper: [f64; NIC],
+}

@@ -1,0 +1,971 @@
+//! The dual active-set QP (in the style of DAQP): constraint ids, the
+//! working set and the LDL' factor of its Gram matrix.
+
+use crate::linalg::*;
+use crate::SLACK_C2_MIN;
+
+/// Internal QP outcome.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum QpStatus {
+    Optimal,
+    MaxIterations,
+    Infeasible,
+    Numerical,
+}
+
+/// Constraint kinds of the one-sided QP constraints n' du <= b (+ s).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Kind {
+    /// du_v <= ub_v - u_v (sigma = +1) or -du_v <= u_v - lb_v (sigma = -1).
+    Box,
+    /// c_r du - s_r <= ub - xbar (sigma = +1) or -c_r du - s_r <= xbar - lb (sigma = -1);
+    /// input-constraint rows (r >= NRB) alike, with D_j in u_k's columns, never soft.
+    Row,
+}
+
+impl_solver! {
+    /// Decode a constraint id into (kind, index, sigma).
+    #[inline]
+    pub(crate) fn con_info(id: usize) -> (Kind, usize, f64) {
+        if id < NV {
+            (Kind::Box, id, 1.0)
+        } else if id < 2 * NV {
+            (Kind::Box, id - NV, -1.0)
+        } else if id < 2 * NV + NRB {
+            (Kind::Row, id - 2 * NV, 1.0)
+        } else if id < Self::NCON_SB {
+            (Kind::Row, id - 2 * NV - NRB, -1.0)
+        } else if id < Self::NCON_SB + NRI {
+            (Kind::Row, NRB + id - Self::NCON_SB, 1.0)
+        } else {
+            (Kind::Row, NRB + id - Self::NCON_SB - NRI, -1.0)
+        }
+    }
+
+    /// The id of the other side of a row constraint (upper <-> lower).
+    #[inline]
+    pub(crate) fn other_side(id: usize) -> usize {
+        if id < 2 * NV + NRB {
+            id + NRB
+        } else if id < Self::NCON_SB {
+            id - NRB
+        } else if id < Self::NCON_SB + NRI {
+            id + NRI
+        } else {
+            id - NRI
+        }
+    }
+
+    /// The columns `[start, end)` where row r can be nonzero: a state-bound row of
+    /// stage k depends on u_0 .. u_{k-1}, an input-constraint row of stage k on u_k.
+    #[inline]
+    pub(crate) fn row_cols(r: usize) -> (usize, usize) {
+        if r < NRB {
+            (0, (r / NSB.max(1)) * NU)
+        } else {
+            let k = (r - NRB) / NIC.max(1);
+            (k * NU, (k + 1) * NU)
+        }
+    }
+
+    /// The QP's gradient `qgrad`: `grad`, or with the augmentation's linear
+    /// term -sum_W rho_i b_i a_i at the current bounds b_i (the side of a_i'
+    /// du <= b_i in the working set).
+    pub(crate) fn build_qgrad(&mut self) {
+        self.qgrad = self.grad;
+        if !self.aug_on {
+            return;
+        }
+        for q in 0..self.aug_len {
+            let (kind, idx, sigma) = Self::con_info(self.aug_id[q]);
+            let rho = self.aug_rho[q];
+            match kind {
+                Kind::Box => {
+                    let b = if sigma > 0.0 { self.du_ub[idx] } else { self.du_lb[idx] };
+                    self.qgrad[idx] -= rho * b;
+                }
+                Kind::Row => {
+                    let b = if sigma > 0.0 { self.row_ub[idx] } else { self.row_lb[idx] };
+                    let (a, e) = Self::row_cols(idx);
+                    axpy(-rho * b, &self.cb[idx][a..e], &mut self.qgrad[a..e]);
+                }
+            }
+        }
+    }
+
+    /// Factor the current `hess`; sets and returns `factor_ok`.
+    pub(crate) fn ldl_factor(&mut self) -> bool {
+        // H = U' D U (`udu_factor`): U unit upper in the strict upper part of
+        // `fac`, 1/D in `dinv`.
+        self.factor_ok = false;
+        self.face_valid = false;
+        self.fac = self.hess;
+        let mut dref = [0.0; NV];
+        for v in 0..NV {
+            dref[v] = self.hess[v][v];
+            self.fac[v][v] += self.lm_now;
+        }
+        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref, 1e-13) {
+            return false;
+        }
+        self.factor_ok = true;
+        true
+    }
+
+    /// QP bounds at the current iterate: du in [u_lb - u, u_ub - u]; rows
+    /// x_lb - xbar <= C du (+/- s) <= x_ub - xbar for k >= first_bounded_stage;
+    /// input-constraint rows when one is on.
+    pub(crate) fn build_qp_bounds(&mut self) {
+        for k in 0..N {
+            for i in 0..NU {
+                let v = k * NU + i;
+                self.du_lb[v] = self.data.u_lb[i] - self.u[k][i];
+                self.du_ub[v] = self.data.u_ub[i] - self.u[k][i];
+            }
+        }
+        for k in 0..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                self.row_on[r] = k >= self.data.first_bounded_stage;
+                self.row_soft[r] = self.row_on[r] && self.data.soft[i];
+                self.row_lb[r] = self.data.x_lb[i] - xv;
+                self.row_ub[r] = self.data.x_ub[i] - xv;
+                self.c1r[r] = self.data.soft_l1[i];
+                self.c2r[r] = fmax(self.data.soft_l2[i], SLACK_C2_MIN);
+            }
+        }
+        if self.ic_on {
+            // Input-constraint rows (hard): c_kj = D_j u_k + e_j,
+            //   ic_lb_j - c_kj <= D_j du_k <= ic_ub_j - c_kj.
+            for k in 0..N {
+                for j in 0..NIC {
+                    let r = NRB + k * NIC + j;
+                    let c = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    self.row_on[r] = self.ic_row_on[j];
+                    self.row_soft[r] = false;
+                    self.row_lb[r] = self.data.ic_lb[j] - c;
+                    self.row_ub[r] = self.data.ic_ub[j] - c;
+                    self.c1r[r] = 0.0;
+                    self.c2r[r] = SLACK_C2_MIN;
+                }
+            }
+        }
+    }
+
+    // ----------------------------------------------------------------------
+    // Dual active-set QP solver (DAQP style) with soft rows handled in the dual.
+    //
+    // QP in du: min 1/2 du' H du + g' du + sum_r (c1 s_r + c2 s_r^2) subject to
+    // the one-sided constraints n_i' du <= b_i (+ s_r for the soft rows), s >= 0.
+    // With H = U' D U = R' R (R = D^(1/2) U), v = R (du - du_unc), du_unc = -H^{-1} g,
+    // it becomes the least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
+    //     m_i = R^{-T} n_i = D^(-1/2) y_i,  y_i = U^{-T} n_i,   d_i = b_i - n_i' du_unc,
+    // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda
+    //                 + sum_soft gamma_r^2 (lambda_r - c1_r)_+^2 / 2 (gamma_r^2 = 1/(2 c2_r))
+    // (the slacks eliminated: min_{s >= 0} c1 s + c2 s^2 - lambda s). A soft row in
+    // the working set W is in "hard mode" while lambda_r <= c1_r (s_r = 0, the
+    // multiplier of s_r >= 0 is c1_r - lambda_r) and in "soft mode" beyond
+    // (s_r = gamma_r^2 (lambda_r - c1_r) > 0: Gram diagonal + gamma_r^2, d_r - c1_r gamma_r^2).
+    // Every iteration solves (L_W D_W L_W') lambda* = -d_W for the current modes:
+    //   * lambda* dual feasible (>= 0, <= c1 in hard mode, >= c1 in soft mode):
+    //     lambda = lambda*, primal du = du_unc - U^{-1} D^{-1} sum_W lambda_i y_i; add the
+    //     most violated constraint (slack b_i - n_i' du (+ s) most negative) or stop;
+    //     a linearly dependent one (zero pivot) gives p = (-L^{-T} l, 1), M_W' p = 0:
+    //     lambda += t p until a multiplier reaches zero (removed); no such
+    //     component means the QP is infeasible;
+    //   * else lambda += a (lambda* - lambda) up to the first breakpoint: a
+    //     multiplier reaching 0 (constraint removed) or a soft row's reaching c1
+    //     (mode switched: removed and re-appended with the other mode).
+    // Normals: box v: y = sigma U^{-T} e_v; row r: y = sigma U^{-T} c_r; Gram entries
+    // m_a' m_b = y_a' D^{-1} y_b (no square roots anywhere). The y are computed
+    // lazily and cached until the Hessian changes (never, for linear models).
+    // The LDL' factor is updated by appending (forward substitution) and by
+    // removing (rank-one update of the trailing block), O(|W|^2) each.
+    // Hot start: the previous working set (shifted between solves) with its modes,
+    // lambda = 0 (hard) or c1 (soft), refactored from scratch, dependent members dropped.
+    // ----------------------------------------------------------------------
+
+    /// Compute the cached y = U^{-T} n (sigma = +1) of a constraint.
+    pub(crate) fn ensure_m(&mut self, id: usize) {
+        if self.m_cached(id) {
+            return;
+        }
+        let mut y = [0.0; NV];
+        let start = self.normal_seed(id, &mut y);
+        ut_solve(&self.fac, &mut y, start, NV);
+        self.store_m(id, &y, start);
+    }
+
+    /// The normal n of constraint `id` (sigma = +1) into the zeroed `y`;
+    /// returns its first column that can be nonzero: `idx` for a box, the
+    /// start of `row_cols` for a row (c_r is zero outside them: before its
+    /// stage's inputs for a state row, outside u_k's for an input row).
+    pub(crate) fn normal_seed(&self, id: usize, y: &mut [f64; NV]) -> usize {
+        let (kind, idx, _) = Self::con_info(id);
+        match kind {
+            Kind::Box => {
+                y[idx] = 1.0;
+                idx
+            }
+            Kind::Row => {
+                let (a, b) = Self::row_cols(idx);
+                y[a..b].copy_from_slice(&self.cb[idx][a..b]);
+                a
+            }
+        }
+    }
+
+    /// Caches y = U^{-T} n of constraint `id` (zero before `start`) and D^{-1} y.
+    pub(crate) fn store_m(&mut self, id: usize, y: &[f64; NV], start: usize) {
+        let mut z = [0.0; NV];
+        for j in start..NV {
+            z[j] = y[j] * self.dinv[j];
+        }
+        let (kind, idx, _) = Self::con_info(id);
+        match kind {
+            Kind::Box => {
+                self.rinv[idx] = *y;
+                self.rinvz[idx] = z;
+                self.rinv_ok[idx] = true;
+            }
+            Kind::Row => {
+                self.mrow[idx] = *y;
+                self.mrowz[idx] = z;
+                self.mrow_ok[idx] = true;
+            }
+        }
+    }
+
+    /// Whether the transformed normal of constraint `id` is cached.
+    pub(crate) fn m_cached(&self, id: usize) -> bool {
+        let (kind, idx, _) = Self::con_info(id);
+        match kind {
+            Kind::Box => self.rinv_ok[idx],
+            Kind::Row => self.mrow_ok[idx],
+        }
+    }
+
+    /// `ensure_m` for up to four constraints at once: the forward
+    /// substitutions y_r -= y_r[j] U[j, j+1..] share each row of U.
+    pub(crate) fn ensure_m_block(&mut self, ids: &[usize; 4], n: usize) {
+        let mut y = [[0.0; NV]; 4];
+        let mut st = [NV; 4];
+        for r in 0..n {
+            st[r] = self.normal_seed(ids[r], &mut y[r]);
+        }
+        let s0 = st.iter().copied().min().unwrap_or(NV);
+        // y_r[j] is final when row j is reached (zero before y_r's start).
+        let [y0, y1, y2, y3] = &mut y;
+        for j in s0..NV {
+            let urow = &self.fac[j][j + 1..];
+            let (a0, a1, a2, a3) = (y0[j], y1[j], y2[j], y3[j]);
+            if a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0 {
+                continue;
+            }
+            for ((((u, v0), v1), v2), v3) in urow
+                .iter()
+                .zip(&mut y0[j + 1..])
+                .zip(&mut y1[j + 1..])
+                .zip(&mut y2[j + 1..])
+                .zip(&mut y3[j + 1..])
+            {
+                *v0 -= a0 * u;
+                *v1 -= a1 * u;
+                *v2 -= a2 * u;
+                *v3 -= a3 * u;
+            }
+        }
+        for r in 0..n {
+            self.store_m(ids[r], &y[r], st[r]);
+        }
+    }
+
+    /// Gram entry m_a' m_b of two different constraints (u-parts cached).
+    pub(crate) fn gram(&self, a: usize, b: usize) -> f64 {
+        let (ka, ia, sa) = Self::con_info(a);
+        let (kb, ib, sb) = Self::con_info(b);
+        let g = match (ka, kb) {
+            (Kind::Box, Kind::Box) if self.hinv_ok => self.hinv[ia][ib],
+            (Kind::Box, Kind::Box) => {
+                let st = if ia > ib { ia } else { ib };
+                dot(&self.rinv[ia][st..], &self.rinvz[ib][st..])
+            }
+            (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
+                let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
+                dot(&self.rinv[bi][bi..], &self.mrowz[ri][bi..])
+            }
+            (Kind::Row, Kind::Row) => {
+                // y = U^{-T} c is zero before the first column of c.
+                let st = Self::row_cols(ia).0.max(Self::row_cols(ib).0);
+                dot(&self.mrow[ia][st..], &self.mrowz[ib][st..])
+            }
+        };
+        g * sa * sb
+    }
+
+    /// Soft row index of a constraint, if it is a row of a soft bound.
+    #[inline]
+    pub(crate) fn soft_row(&self, id: usize) -> Option<usize> {
+        let (kind, idx, _) = Self::con_info(id);
+        if kind == Kind::Row && self.row_soft[idx] {
+            Some(idx)
+        } else {
+            None
+        }
+    }
+
+    /// Slack b_i - n_i' du (+ s_r for soft rows) of constraint `id`.
+    #[inline]
+    pub(crate) fn con_slack(&self, id: usize, du: &[f64; NV], s: &[f64; NR]) -> f64 {
+        let (kind, idx, sigma) = Self::con_info(id);
+        let sr = if kind == Kind::Row && self.row_soft[idx] {
+            s[idx]
+        } else {
+            0.0
+        };
+        self.slack_of(kind, idx, sigma, du, sr)
+    }
+
+    /// Slack b_i - n_i' du (+ `sr` for a soft row) of constraint `id`.
+    #[inline]
+    pub(crate) fn con_slack_with(&self, id: usize, du: &[f64; NV], sr: f64) -> f64 {
+        let (kind, idx, sigma) = Self::con_info(id);
+        self.slack_of(kind, idx, sigma, du, sr)
+    }
+
+    /// Slack of the decoded constraint (kind, idx, sigma), row slack `sr`.
+    #[inline]
+    pub(crate) fn slack_of(&self, kind: Kind, idx: usize, sigma: f64, du: &[f64; NV], sr: f64) -> f64 {
+        match kind {
+            Kind::Box => {
+                if sigma > 0.0 {
+                    self.du_ub[idx] - du[idx]
+                } else {
+                    du[idx] - self.du_lb[idx]
+                }
+            }
+            Kind::Row => {
+                let (a, b) = Self::row_cols(idx);
+                let cz = dot(&self.cb[idx][a..b], &du[a..b]);
+                if sigma > 0.0 {
+                    self.row_ub[idx] - cz + sr
+                } else {
+                    cz + sr - self.row_lb[idx]
+                }
+            }
+        }
+    }
+
+    /// Least-distance right-hand side d = b - n' du_unc, minus c1 gamma^2 in soft mode.
+    pub(crate) fn con_d(&self, id: usize, soft: bool) -> f64 {
+        let d = self.con_slack_with(id, &self.zu_unc, 0.0);
+        match self.soft_row(id) {
+            Some(r) if soft => d - self.c1r[r] / (2.0 * self.c2r[r]),
+            _ => d,
+        }
+    }
+
+    /// Whether constraint `id` is part of the current QP.
+    pub(crate) fn con_enabled(&self, id: usize) -> bool {
+        let (kind, idx, _) = Self::con_info(id);
+        match kind {
+            Kind::Box => true,
+            Kind::Row => self.row_on[idx],
+        }
+    }
+
+    /// Append `id` (mode `soft`) to the LDL' factor: l = D^{-1} L^{-1} G_{W,id},
+    /// d_new = G_{id,id} - l' D l. Returns false (factor unchanged, l left in
+    /// `work_a`) if the pivot is (numerically) zero.
+    pub(crate) fn ldl_append(&mut self, id: usize, soft: bool) -> bool {
+        self.ensure_m(id);
+        let m = self.w_len;
+        if m >= NACT {
+            return false;
+        }
+        for p in 0..m {
+            self.work_a[p] = self.gram(self.w_id[p], id);
+        }
+        let (kind, idx, _) = Self::con_info(id);
+        let mut gjj = match kind {
+            Kind::Box => dot(&self.rinv[idx][idx..], &self.rinvz[idx][idx..]),
+            Kind::Row => {
+                let st = Self::row_cols(idx).0;
+                dot(&self.mrow[idx][st..], &self.mrowz[idx][st..])
+            }
+        };
+        let gu = gjj;
+        if let (true, Some(r)) = (soft, self.soft_row(id)) {
+            gjj += 1.0 / (2.0 * self.c2r[r]);
+        }
+        // Forward substitution with the unit lower L, by rows (contiguous in
+        // the packed storage): y_p = col_p - L[p, ..p] y[..p]; then
+        // l = D^{-1} y, d_new = gjj - sum y_p l_p. The leading zeros of col
+        // (constraints it does not couple with) are skipped.
+        let mut first = m;
+        for p in 0..m {
+            if self.work_a[p] != 0.0 {
+                first = p;
+                break;
+            }
+        }
+        for p in (first + 1)..m {
+            let base = lidx(p, 0);
+            let s = dot(&self.ldl_l[base + first..base + p], &self.work_a[first..p]);
+            self.work_a[p] -= s;
+        }
+        let mut dnew = gjj;
+        for c in first..m {
+            let y = self.work_a[c];
+            let l = y / self.ldl_d[c];
+            dnew -= y * l;
+            self.work_a[c] = l;
+        }
+        if dnew.is_nan() || dnew <= 1e-12 * gu.max(1e-300) || !dnew.is_finite() {
+            return false;
+        }
+        let base = lidx(m, 0);
+        for p in 0..m {
+            self.ldl_l[base + p] = self.work_a[p];
+        }
+        self.ldl_l[base + m] = 1.0;
+        self.ldl_d[m] = dnew;
+        self.w_id[m] = id;
+        self.w_soft[m] = soft;
+        self.w_lam[m] = 0.0;
+        self.w_lst[m] = 0.0;
+        self.in_w[id] = true;
+        self.w_len = m + 1;
+        self.w_d[m] = self.con_d(id, soft);
+        true
+    }
+
+    /// Remove position q from the working set: rank-one update of the trailing
+    /// block (L22 D2 L22' + D_q l l', l = L[q+1.., q]), then compaction.
+    pub(crate) fn ldl_remove(&mut self, q: usize) {
+        let m = self.w_len;
+        if q >= m {
+            return;
+        }
+        for r in (q + 1)..m {
+            self.work_p[r] = self.ldl_l[lidx(r, q)];
+        }
+        let mut alpha = self.ldl_d[q];
+        for j in (q + 1)..m {
+            let pj = self.work_p[j];
+            if pj == 0.0 {
+                continue;
+            }
+            let dj = self.ldl_d[j];
+            let dn = dj + alpha * pj * pj;
+            let beta = pj * alpha / dn;
+            alpha = dj * alpha / dn;
+            self.ldl_d[j] = dn;
+            for r in (j + 1)..m {
+                self.work_p[r] -= pj * self.ldl_l[lidx(r, j)];
+                self.ldl_l[lidx(r, j)] += beta * self.work_p[r];
+            }
+        }
+        // Compaction: row r > q becomes row r - 1 without column q.
+        for r in (q + 1)..m {
+            for c in 0..=r {
+                if c == q {
+                    continue;
+                }
+                let nc = if c < q { c } else { c - 1 };
+                self.ldl_l[lidx(r - 1, nc)] = self.ldl_l[lidx(r, c)];
+            }
+        }
+        let id = self.w_id[q];
+        if id < NCON {
+            self.in_w[id] = false;
+        }
+        for p in q..(m - 1) {
+            self.ldl_d[p] = self.ldl_d[p + 1];
+            self.w_id[p] = self.w_id[p + 1];
+            self.w_soft[p] = self.w_soft[p + 1];
+            self.w_d[p] = self.w_d[p + 1];
+            self.w_lam[p] = self.w_lam[p + 1];
+            self.w_lst[p] = self.w_lst[p + 1];
+        }
+        self.w_len = m - 1;
+    }
+
+    /// Primal point du = du_unc - U^{-1} D^{-1} sum_W lambda sigma y into `dz`; slacks
+    /// s_r = gamma_r^2 (lambda_r - c1_r) of soft-mode rows into `ds`.
+    pub(crate) fn primal_from_lambda(&mut self) {
+        self.work_v = [0.0; NV];
+        // Only soft rows (state-bound rows) have slacks; the rest stay 0.
+        for v in self.ds[..NRB].iter_mut() {
+            *v = 0.0;
+        }
+        let mut any = false;
+        for p in 0..self.w_len {
+            let lam = self.w_lam[p];
+            let id = self.w_id[p];
+            if self.w_soft[p] {
+                if let Some(r) = self.soft_row(id) {
+                    self.ds[r] = fmax(0.0, (lam - self.c1r[r]) / (2.0 * self.c2r[r]));
+                }
+            }
+            if lam == 0.0 {
+                continue;
+            }
+            let (kind, idx, sigma) = Self::con_info(id);
+            let ls = lam * sigma;
+            any = true;
+            match kind {
+                Kind::Box => {
+                    let row = &self.rinvz[idx];
+                    axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
+                }
+                Kind::Row => {
+                    let st = Self::row_cols(idx).0;
+                    let row = &self.mrowz[idx];
+                    axpy(-ls, &row[st..], &mut self.work_v[st..]);
+                }
+            }
+        }
+        // du = du_unc + U^{-1} D^{-1} w, w = -sum lambda sigma U^{-T} n (in work_v).
+        if !any {
+            self.dz = self.zu_unc;
+            return;
+        }
+        // (the rows are D^{-1} y already: work_v = D^{-1} w)
+        u_solve(&self.fac, &mut self.work_v, NV);
+        for j in 0..NV {
+            self.dz[j] = self.zu_unc[j] + self.work_v[j];
+        }
+    }
+
+    /// Solve the condensed QP; returns (status, active-set iterations).
+    pub(crate) fn qp_solve(&mut self) -> (QpStatus, usize) {
+        // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
+        self.build_qgrad();
+        for j in 0..NV {
+            self.zu_unc[j] = -self.qgrad[j];
+        }
+        ut_solve(&self.fac, &mut self.zu_unc, 0, NV);
+        for j in 0..NV {
+            self.zu_unc[j] *= self.dinv[j];
+        }
+        u_solve(&self.fac, &mut self.zu_unc, NV);
+        self.clear_multipliers();
+
+        // Hot start: refactor the previous working set with its modes; the dual
+        // start lambda = 0 (hard mode) or c1 (soft mode, on its breakpoint) is
+        // dual feasible. A re-solve with the same Hessian and working set (the
+        // second-order correction: only the bounds moved) keeps the Gram
+        // factor of the last QP and renews only the right-hand sides d.
+        // (Not after `qp_face`, which leaves no Gram factor.)
+        if core::mem::take(&mut self.qp_resolve) && self.gram_ok {
+            for p in 0..self.w_len {
+                let id = self.w_id[p];
+                let soft = self.w_soft[p];
+                self.w_d[p] = self.con_d(id, soft);
+                self.w_lam[p] = match self.soft_row(id) {
+                    Some(r) if soft => self.c1r[r],
+                    _ => 0.0,
+                };
+                self.w_lst[p] = 0.0;
+            }
+            return self.qp_iterate();
+        }
+        let old = self.w_len;
+        self.w_len = 0;
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.in_w[id] = false;
+            }
+        }
+        if self.qp_face(old) {
+            return (QpStatus::Optimal, 1);
+        }
+        self.gram_ok = true;
+        // The transformed normals of the members, four at a time in one pass
+        // over the factor (`ensure_m_block`), in the order of their first
+        // nonzero (so that a block's substitutions start together);
+        // `ldl_append` then finds them cached.
+        let mut pend = [(0usize, 0usize); NACT];
+        let mut np = 0;
+        for p in 0..old {
+            let id = self.w_id[p];
+            if id >= NCON || !self.con_enabled(id) || self.m_cached(id) {
+                continue;
+            }
+            let (kind, idx, _) = Self::con_info(id);
+            let start = match kind {
+                Kind::Box => idx,
+                Kind::Row => Self::row_cols(idx).0,
+            };
+            // insertion by start
+            let mut at = np;
+            while at > 0 && pend[at - 1].0 > start {
+                pend[at] = pend[at - 1];
+                at -= 1;
+            }
+            pend[at] = (start, id);
+            np += 1;
+        }
+        let mut q = 0;
+        while q < np {
+            let n = (np - q).min(4);
+            let mut ids = [0usize; 4];
+            for r in 0..n {
+                ids[r] = pend[q + r].1;
+            }
+            self.ensure_m_block(&ids, n);
+            q += n;
+        }
+        for p in 0..old {
+            // `w_id[p]`, `w_soft[p]` with p >= w_len are not overwritten before they are read.
+            let id = self.w_id[p];
+            let was_soft = self.w_soft[p];
+            if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
+                continue;
+            }
+            if let (Kind::Row, _, _) = Self::con_info(id) {
+                // Never both sides of one row.
+                let other = Self::other_side(id);
+                if other < NCON && self.in_w[other] {
+                    continue;
+                }
+            }
+            match self.soft_row(id) {
+                Some(r) if was_soft => {
+                    if self.ldl_append(id, true) {
+                        let q = self.w_len - 1;
+                        self.w_lam[q] = self.c1r[r];
+                    }
+                }
+                _ => {
+                    let _ = self.ldl_append(id, false);
+                }
+            }
+        }
+
+        self.qp_iterate()
+    }
+
+    /// The dual active-set iterations of `qp_solve` from the working set and
+    /// Gram factor in place.
+    pub(crate) fn qp_iterate(&mut self) -> (QpStatus, usize) {
+        let max_it = self.opts.max_qp_iterations.max(1);
+        let mut it = 0;
+        loop {
+            it += 1;
+            if it > max_it {
+                return (QpStatus::MaxIterations, it - 1);
+            }
+            let m = self.w_len;
+            // lambda* from (L D L') lambda* = -d_W.
+            for p in 0..m {
+                self.w_lst[p] = -self.w_d[p];
+            }
+            // By rows of the packed L (contiguous): y_p -= L[p, ..p] y[..p],
+            // then y /= D, then for r = m-1 .. 0: y[..r] -= y_r L[r, ..r].
+            for p in 1..m {
+                let base = lidx(p, 0);
+                let s = dot(&self.ldl_l[base..base + p], &self.w_lst[..p]);
+                self.w_lst[p] -= s;
+            }
+            for p in 0..m {
+                self.w_lst[p] /= self.ldl_d[p];
+            }
+            for r in (1..m).rev() {
+                let y = self.w_lst[r];
+                if y != 0.0 {
+                    let base = lidx(r, 0);
+                    axpy(-y, &self.ldl_l[base..base + r], &mut self.w_lst[..r]);
+                }
+            }
+            let mut scale: f64 = 1.0;
+            for p in 0..m {
+                scale = fmax(scale, fabs(self.w_lst[p]));
+            }
+            if !scale.is_finite() {
+                return (QpStatus::Numerical, it);
+            }
+            let eps_d = 1e-14 * scale;
+            // Dual feasibility of lambda* and, if violated, the first breakpoint
+            // along lambda + a (lambda* - lambda).
+            let mut a_min = f64::INFINITY;
+            let mut blk = usize::MAX;
+            for p in 0..m {
+                let ls = self.w_lst[p];
+                let l = self.w_lam[p];
+                let c1 = match self.soft_row(self.w_id[p]) {
+                    Some(r) => Some(self.c1r[r]),
+                    None => None,
+                };
+                let mut consider = |a: f64| {
+                    let a = fmin(fmax(a, 0.0), 1.0);
+                    if a < a_min {
+                        a_min = a;
+                        blk = p;
+                    }
+                };
+                match (c1, self.w_soft[p]) {
+                    (Some(c1), true) => {
+                        // Soft mode needs lambda >= c1.
+                        if ls < c1 - eps_d {
+                            consider((l - c1) / (l - ls));
+                        }
+                    }
+                    (Some(c1), false) => {
+                        if ls < -eps_d {
+                            consider(l / (l - ls));
+                        } else if ls > c1 + eps_d {
+                            consider((c1 - l) / (ls - l));
+                        }
+                    }
+                    (None, _) => {
+                        if ls < -eps_d {
+                            consider(l / (l - ls));
+                        }
+                    }
+                }
+            }
+            if blk == usize::MAX {
+                for p in 0..m {
+                    self.w_lam[p] = fmax(self.w_lst[p], 0.0);
+                }
+                self.primal_from_lambda();
+                // Most violated constraint outside W (the input-constraint
+                // rows only when one is on: they are the ids from Self::NCON_SB).
+                let mut best = usize::MAX;
+                let mut best_val = 0.0;
+                let ncand = if self.ic_on { NCON } else { Self::NCON_SB };
+                for id in 0..ncand {
+                    if self.in_w[id] || !self.con_enabled(id) {
+                        continue;
+                    }
+                    let sl = self.con_slack(id, &self.dz, &self.ds);
+                    if sl.is_nan() {
+                        return (QpStatus::Numerical, it);
+                    }
+                    if sl < -1e-11 && sl < best_val {
+                        let (kind, _, _) = Self::con_info(id);
+                        if kind == Kind::Row {
+                            let other = Self::other_side(id);
+                            if self.in_w[other] {
+                                continue;
+                            }
+                        }
+                        best_val = sl;
+                        best = id;
+                    }
+                }
+                if best == usize::MAX {
+                    self.store_qp_solution();
+                    return (QpStatus::Optimal, it);
+                }
+                if !self.ldl_append(best, false) {
+                    // Dependent: p_W = -L^{-T} l (l in work_a), p_best = 1.
+                    for p in (0..m).rev() {
+                        let mut s = -self.work_a[p];
+                        for r in (p + 1)..m {
+                            s -= self.ldl_l[lidx(r, p)] * self.work_p[r];
+                        }
+                        self.work_p[p] = s;
+                    }
+                    let mut t = f64::INFINITY;
+                    let mut blk = usize::MAX;
+                    // Whether `blk` is a soft row of W in hard mode whose growing
+                    // multiplier reaches its breakpoint c1 first (it then switches
+                    // to soft mode, which removes the dependency).
+                    let mut blk_to_soft = false;
+                    for p in 0..m {
+                        let pp = self.work_p[p];
+                        if pp < -1e-14 {
+                            let tt = self.w_lam[p] / -pp;
+                            if tt < t {
+                                t = tt;
+                                blk = p;
+                                blk_to_soft = false;
+                            }
+                        } else if pp > 1e-14 && !self.w_soft[p] {
+                            if let Some(r) = self.soft_row(self.w_id[p]) {
+                                let tt = fmax((self.c1r[r] - self.w_lam[p]) / pp, 0.0);
+                                if tt < t {
+                                    t = tt;
+                                    blk = p;
+                                    blk_to_soft = true;
+                                }
+                            }
+                        }
+                    }
+                    // A soft row's multiplier reaches its breakpoint c1 at t = c1:
+                    // there it switches to soft mode, which is never singular.
+                    let soft_c1 = match self.soft_row(best) {
+                        Some(r) => self.c1r[r],
+                        None => f64::INFINITY,
+                    };
+                    if blk_to_soft && !(soft_c1.is_finite() && soft_c1 <= t) {
+                        // Step to the breakpoint of W's soft row `blk`, switch it
+                        // to soft mode (lambda = c1), then add `best` with lambda t.
+                        for p in 0..m {
+                            self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
+                        }
+                        let id = self.w_id[blk];
+                        let c1 = match self.soft_row(id) {
+                            Some(r) => self.c1r[r],
+                            None => self.w_lam[blk],
+                        };
+                        self.ldl_remove(blk);
+                        if !self.ldl_append(id, true) {
+                            return (QpStatus::Numerical, it);
+                        }
+                        self.w_lam[self.w_len - 1] = c1;
+                        if !self.ldl_append(best, false) {
+                            return (QpStatus::Numerical, it);
+                        }
+                        self.w_lam[self.w_len - 1] = t;
+                        continue;
+                    }
+                    if soft_c1.is_finite() && soft_c1 <= t {
+                        for p in 0..m {
+                            self.w_lam[p] = fmax(self.w_lam[p] + soft_c1 * self.work_p[p], 0.0);
+                        }
+                        if !self.ldl_append(best, true) {
+                            return (QpStatus::Numerical, it);
+                        }
+                        self.w_lam[self.w_len - 1] = soft_c1;
+                        continue;
+                    }
+                    if blk == usize::MAX {
+                        return (QpStatus::Infeasible, it);
+                    }
+                    for p in 0..m {
+                        self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
+                    }
+                    self.w_lam[blk] = 0.0;
+                    self.ldl_remove(blk);
+                    if !self.ldl_append(best, false) {
+                        return (QpStatus::Numerical, it);
+                    }
+                    self.w_lam[self.w_len - 1] = t;
+                }
+            } else {
+                // Step to the breakpoint, then remove or switch the mode of `blk`.
+                let a = a_min;
+                for p in 0..m {
+                    let l = self.w_lam[p];
+                    self.w_lam[p] = fmax(l + a * (self.w_lst[p] - l), 0.0);
+                }
+                let id = self.w_id[blk];
+                let soft = self.w_soft[blk];
+                let lam = self.w_lam[blk];
+                let to_zero = match self.soft_row(id) {
+                    Some(r) => !soft && self.w_lst[blk] < self.c1r[r],
+                    None => true,
+                };
+                self.ldl_remove(blk);
+                if !to_zero {
+                    // Mode switch at lambda = c1: re-append with the other mode.
+                    let c1 = match self.soft_row(id) {
+                        Some(r) => self.c1r[r],
+                        None => lam,
+                    };
+                    if self.ldl_append(id, !soft) {
+                        let q = self.w_len - 1;
+                        self.w_lam[q] = c1;
+                    } else if !soft {
+                        // Soft mode is never singular.
+                        return (QpStatus::Numerical, it);
+                    } else {
+                        // Back to hard mode, but the row's normal depends on W:
+                        // p = (-L^{-T} l, 1) has M' p = 0, and moving along -p
+                        // (lambda_row = c1 - t) keeps the primal point. Stop where
+                        // a multiplier reaches zero: the row's (it leaves W) or
+                        // another's (removed, then the row is appended).
+                        let m2 = self.w_len;
+                        for p in (0..m2).rev() {
+                            let mut s = -self.work_a[p];
+                            for r in (p + 1)..m2 {
+                                s -= self.ldl_l[lidx(r, p)] * self.work_p[r];
+                            }
+                            self.work_p[p] = s;
+                        }
+                        let mut t = c1;
+                        let mut blk2 = usize::MAX;
+                        for p in 0..m2 {
+                            let pp = self.work_p[p];
+                            if pp > 1e-14 {
+                                let tt = self.w_lam[p] / pp;
+                                if tt < t {
+                                    t = tt;
+                                    blk2 = p;
+                                }
+                            }
+                        }
+                        for p in 0..m2 {
+                            self.w_lam[p] = fmax(self.w_lam[p] - t * self.work_p[p], 0.0);
+                        }
+                        if blk2 < m2 {
+                            self.w_lam[blk2] = 0.0;
+                            self.ldl_remove(blk2);
+                            if !self.ldl_append(id, false) {
+                                return (QpStatus::Numerical, it);
+                            }
+                            let q = self.w_len - 1;
+                            self.w_lam[q] = fmax(c1 - t, 0.0);
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Zero the constraint and slack multipliers (the input-constraint part only
+    /// when one is on: it stays 0 otherwise, see `refresh_input_rows`).
+    pub(crate) fn clear_multipliers(&mut self) {
+        let n = if self.ic_on { NCON } else { Self::NCON_SB };
+        for l in self.lam_con[..n].iter_mut() {
+            *l = 0.0;
+        }
+        for l in self.lam_slack[..NRB].iter_mut() {
+            *l = 0.0;
+        }
+    }
+
+    /// Multipliers per constraint and the QP objective at (dz, ds).
+    pub(crate) fn store_qp_solution(&mut self) {
+        self.clear_multipliers();
+        // Slack nonnegativity multipliers: c1 for rows outside W, c1 - lambda in
+        // hard mode, 0 in soft mode.
+        for r in 0..NRB {
+            self.lam_slack[r] = if self.row_soft[r] { self.c1r[r] } else { 0.0 };
+        }
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.lam_con[id] = self.w_lam[p];
+                if let Some(r) = self.soft_row(id) {
+                    self.lam_slack[r] = if self.w_soft[p] {
+                        0.0
+                    } else {
+                        fmax(0.0, self.c1r[r] - self.w_lam[p])
+                    };
+                }
+            }
+        }
+        // g' du + 1/2 du' H du, du' H du = sum_j d_j (U du)_j^2 with the factor
+        // of H (half the work of H du); kept for the line search.
+        let mut quad = 0.0;
+        for v in 0..NV {
+            let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
+            quad += self.qgrad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
+        }
+        self.qp_quad = quad;
+        let mut obj = quad;
+        for r in 0..NRB {
+            if self.row_soft[r] {
+                obj += self.c1r[r] * self.ds[r] + self.c2r[r] * self.ds[r] * self.ds[r];
+            }
+        }
+        self.qp_obj = obj;
+    }
+}

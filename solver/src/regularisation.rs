@@ -1,0 +1,169 @@
+//! Regularisation of the exact Hessian: its second-order terms, their
+//! projection onto the positive part, the working-set augmentation.
+
+use crate::linalg::*;
+use crate::options::Projection;
+use crate::psd::psd_part;
+use crate::qp::Kind;
+
+impl_solver! {
+    /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
+    /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
+    ///         mu_k = 2 C' Q (y_k - r_k) + nu_k + A_k' mu_{k+1},
+    /// (nu the signed state-bound multipliers of the last QP; by linearity
+    /// the cost's adjoint of `gradient_adjoint` plus `bound_adjoint`), and
+    ///   W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2 (generated `discrete_hessian`),
+    /// and (`Projection::Always`) its positive part W_k+ (see `project_stages`).
+    pub(crate) fn second_order_terms(&mut self, stage: &[[f64; NSP]; N]) {
+        // mu_{k+1} = the cost adjoint (`gradient_adjoint`) + the multipliers'.
+        let nu = self.bound_adjoint();
+        for k in (0..N).rev() {
+            let mut mu = self.adj[k + 1];
+            for (m, n) in mu.iter_mut().zip(&nu[k + 1]) {
+                *m += n;
+            }
+            // W_k = sum_i mu_{k+1,i} d2F_{k,i}/dz2, exact, from the generated
+            // `discrete_hessian` (symmetric).
+            let mut w = [[0.0; NZ]; NZ];
+            M::discrete_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &mu, &mut w);
+            if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                w = [[0.0; NZ]; NZ];
+            }
+            self.wsec[k] = w;
+        }
+        self.w_projected = false;
+        let project = match self.opts.projection {
+            Projection::Always => true,
+            Projection::IfIndefinite => !self.try_unprojected,
+            Projection::Never => false,
+        };
+        if project {
+            self.project_stages();
+        }
+    }
+
+    /// Convexify per stage: W_k+ the positive part of W_k, so that
+    /// H_GN + sum S~_k' W_k+ S~_k is positive definite (acados' `PROJECT`).
+    pub(crate) fn project_stages(&mut self) {
+        for k in 0..N {
+            psd_part(&self.wsec[k], &mut self.wpos[k], &mut self.wbasis[k], &mut self.wlabel[k]);
+        }
+        self.w_projected = true;
+    }
+
+    /// `factor`'s exact-Hessian part: `hess` holds the Gauss-Newton Hessian
+    /// (`condense`'s lower triangle, or the constant-A path's full one).
+    pub(crate) fn factor_exact(&mut self) {
+        // The exact Hessian where it is positive definite, else with
+        // projected W_k (`Projection`), else (far from a solution)
+        // Gauss-Newton; `condense`'s lower triangle, mirrored, or the
+        // constant-A path's Gauss-Newton Hessian plus W_uu,k (`acf_exact`).
+        if Self::ACF && self.acf_lin {
+            self.acf_exact(true);
+        } else {
+            self.mirror_hessian();
+        }
+        if self.lm > 0.0 {
+            self.lm_now = self.lm * self.hess_diag_max();
+        }
+        let exact = self.exact_now && !(M::A_CONSTANT && M::B_CONSTANT);
+        // The augmented Hessian dominates the exact one (H + rho A'A >= H):
+        // once the exact one was indefinite in this solve, the augmented one
+        // is tried first, which saves the factorisation that would fail.
+        let augment_first = exact
+            && self.exact_indefinite
+            && !self.w_projected
+            && self.opts.working_set_augmentation > 0.0;
+        if !augment_first {
+            if self.ldl_factor() || !exact {
+                return;
+            }
+            if !self.w_projected {
+                self.exact_indefinite = true;
+            }
+        }
+        if !self.w_projected && self.augment_on_working_set() {
+            return;
+        }
+        if !self.w_projected && self.opts.projection != Projection::Never {
+            self.project_stages();
+            self.rebuild_hessian(true);
+            if self.ldl_factor() {
+                return;
+            }
+        }
+        self.rebuild_hessian(false);
+        let _ = self.ldl_factor();
+    }
+
+    /// `Options::working_set_augmentation`: adds sum_W rho_i a_i a_i' to the
+    /// (indefinite, unprojected) `hess` and factors it; true if positive
+    /// definite. On failure `hess` is left augmented: the caller rebuilds it.
+    pub(crate) fn augment_on_working_set(&mut self) -> bool {
+        let sigma = self.opts.working_set_augmentation;
+        if sigma.is_nan() || sigma <= 0.0 {
+            return false;
+        }
+        let hmax = self.hess_diag_max();
+        self.aug_len = 0;
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            // Soft-mode rows have a free slack: not a face of the QP.
+            if id >= NCON || self.w_soft[p] || !self.con_enabled(id) {
+                continue;
+            }
+            let (kind, idx, _) = Self::con_info(id);
+            let nn = match kind {
+                Kind::Box => 1.0,
+                // State-bound rows only: the input-constraint rows (rotor
+                // sets) stay out, their feasibility to round-off matters
+                // (the plant clips a rotor beyond 1e-9 w_max^2).
+                Kind::Row if idx >= NRB => continue,
+                Kind::Row => {
+                    let (a, b) = Self::row_cols(idx);
+                    dot(&self.cb[idx][a..b], &self.cb[idx][a..b])
+                }
+            };
+            if nn.is_nan() || nn <= 0.0 {
+                continue;
+            }
+            self.aug_id[self.aug_len] = id;
+            self.aug_rho[self.aug_len] = sigma * hmax / nn;
+            self.aug_len += 1;
+        }
+        if self.aug_len == 0 {
+            // Nothing to augment: the exact Hessian itself.
+            return self.ldl_factor();
+        }
+        // hess += rho a a' (lower triangle, then mirrored); a row's a is zero
+        // outside `row_cols`.
+        for q in 0..self.aug_len {
+            let (kind, idx, _) = Self::con_info(self.aug_id[q]);
+            let rho = self.aug_rho[q];
+            match kind {
+                Kind::Box => self.hess[idx][idx] += rho,
+                Kind::Row => {
+                    let (a, b) = Self::row_cols(idx);
+                    for i in a..b {
+                        let f = rho * self.cb[idx][i];
+                        if f != 0.0 {
+                            axpy(f, &self.cb[idx][a..=i], &mut self.hess[i][a..=i]);
+                        }
+                    }
+                }
+            }
+        }
+        self.mirror_hessian();
+        self.aug_on = self.ldl_factor();
+        self.aug_on
+    }
+
+    /// max_v |H_vv| of `hess`: the scale of the augmentation and the damping.
+    pub(crate) fn hess_diag_max(&self) -> f64 {
+        let mut hmax: f64 = 0.0;
+        for v in 0..NV {
+            hmax = fmax(hmax, fabs(self.hess[v][v]));
+        }
+        hmax
+    }
+}

@@ -1,0 +1,499 @@
+//! The solver's workspace: its state on fixed-size arrays, construction
+//! and what a caller reads back.
+
+use crate::condensed::CondensedQp;
+use crate::model::{InputConstraints, Model, OcpData};
+use crate::options::Options;
+use crate::qp::Kind;
+use crate::AA_MAX;
+use core::marker::PhantomData;
+use core::mem::MaybeUninit;
+
+/// The solver: all workspace in fixed-size arrays (see `core::mem::size_of::<Solver>()`;
+/// for large models construct it on a thread with a large stack or in a `static`).
+/// `Clone` copies the whole state (warm start, working set, factors): a
+/// snapshot to solve one problem two ways from the same start.
+#[derive(Clone)]
+pub struct Solver<
+    M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+    const NZ: usize,
+    const NV: usize,
+    const NRB: usize,
+    const NRI: usize,
+    const NR: usize,
+    const NCON: usize,
+    const NACT: usize,
+    const NLDL: usize,
+    const HINV_N: usize,
+    const NAM: usize,
+    const NAP: usize,
+> {
+    pub(crate) model: PhantomData<M>,
+    pub(crate) params: M::Params,
+    pub(crate) data: OcpData<NU, NY, NSB, NIC>,
+    pub(crate) opts: Options,
+    // --- iterate ---
+    pub(crate) u: [[f64; NU]; N],
+    pub(crate) x: [[f64; NX]; N1],
+    pub(crate) slack: [[f64; NSB]; N1],
+    pub(crate) lam_u: [[f64; NU]; N],
+    pub(crate) lam_x: [[f64; NSB]; N1],
+    pub(crate) ut: [[f64; NU]; N],
+    pub(crate) xt: [[f64; NX]; N1],
+    pub(crate) guess: [[f64; NU]; N],
+    pub(crate) has_guess: bool,
+    pub(crate) has_solution: bool,
+    // --- linearisation and condensing ---
+    pub(crate) ja: [[[f64; NX]; NX]; N],
+    pub(crate) jb: [[[f64; NU]; NX]; N],
+    pub(crate) sx: [[[f64; NV]; NX]; 2],
+    pub(crate) cb: [[f64; NV]; NR],
+    // --- input constraints: rows D, offsets e (from `params`); whether one is on,
+    //     and which rows ---
+    pub(crate) ic: InputConstraints<NU, NIC>,
+    pub(crate) ic_on: bool,
+    pub(crate) ic_row_on: [bool; NIC],
+    pub(crate) lam_ic: [[f64; NIC]; N],
+    // --- constant-A fast path (`Self::ACF`): tables M_ab, the A they were built from ---
+    pub(crate) amat: [[[f64; NX]; NX]; NAM],
+    pub(crate) a_ref: [[f64; NX]; NX],
+    pub(crate) acf_ready: bool,
+    /// H^{-1} of a linear model (`HINV_N` rows), and whether it is current.
+    pub(crate) hinv: [[f64; NV]; HINV_N],
+    pub(crate) hinv_ok: bool,
+    /// The factor in store is the constant-A path's for `jb_factored`.
+    pub(crate) acf_factored: bool,
+    pub(crate) jb_factored: [[[f64; NU]; NX]; NAP],
+    /// The Gauss-Newton diagonal blocks H_kk of the constant-A path's last
+    /// Hessian, which the exact Hessian's W_uu,k are added to.
+    pub(crate) acf_gn_diag: [[[f64; NU]; NU]; NAP],
+    /// The factor in store carries the exact Hessian's W_uu,k (W_uu,k+), so
+    /// a Gauss-Newton QP does not reuse it (`acf_factor_current`).
+    pub(crate) acf_w_factored: bool,
+    pub(crate) acf_lin: bool,
+    /// The sensitivities and Hessian of the current linearisation are formed.
+    pub(crate) condensed: bool,
+    /// The factored Hessian carries `Options::working_set_augmentation` on
+    /// the working-set members `aug_id` with weights `aug_rho`.
+    pub(crate) aug_on: bool,
+    pub(crate) aug_len: usize,
+    pub(crate) aug_id: [usize; NACT],
+    pub(crate) aug_rho: [f64; NACT],
+    /// The QP's gradient: `grad`, minus the augmentation's linear term.
+    pub(crate) qgrad: [f64; NV],
+    /// The next `qp_solve` re-solves the last QP with moved bounds only.
+    pub(crate) qp_resolve: bool,
+    /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
+    /// after `qp_face`, which finds the solution without it).
+    pub(crate) gram_ok: bool,
+    /// `qp_face`'s reduced factor U' D U = H_FF + l I (`face_c`: unit upper
+    /// U, 1 / D in `face_dinv`) on the free inputs `face_free` (descending
+    /// order) of the box face `face_side` (0 free, +1 upper, -1 lower bound)
+    /// and damping `face_l`; valid while `face_valid` (cleared when H is
+    /// factored again).
+    pub(crate) face_valid: bool,
+    pub(crate) face_side: [i8; NV],
+    pub(crate) face_l: f64,
+    pub(crate) face_nf: usize,
+    pub(crate) face_free: [usize; NV],
+    pub(crate) face_c: [[f64; NV]; NV],
+    pub(crate) face_dinv: [f64; NV],
+    /// y_r = U^{-T} c_r,F of state-bound row r (sigma = +1) in the face's
+    /// order, zero before `face_y_st[r]`; cached while `face_y_ok[r]`.
+    pub(crate) face_y: [[f64; NV]; NRB],
+    pub(crate) face_y_st: [usize; NRB],
+    pub(crate) face_y_ok: [bool; NRB],
+    /// The rows' Schur complement S = Y' D^{-1} Y + Gamma (upper triangle),
+    /// then its factor U_S (`udu_factor`).
+    pub(crate) face_s: [[f64; NRB]; NRB],
+    /// The unprojected exact Hessian was indefinite at an iterate of this solve.
+    pub(crate) exact_indefinite: bool,
+    /// Levenberg-Marquardt damping (`Options::damping`): relative, and the
+    /// absolute value added to the diagonal of the factored Hessian.
+    pub(crate) lm: f64,
+    pub(crate) lm_now: f64,
+    pub(crate) trial_lin: bool,
+    pub(crate) hess: [[f64; NV]; NV],
+    /// The cost's adjoint dJ/dx_k of the current linearisation
+    /// (`gradient_adjoint`, k >= 1).
+    pub(crate) adj: [[f64; NX]; N1],
+    /// Second-order terms W_k of the exact Hessian and their positive parts
+    /// W_k+ (if `w_projected`), per stage.
+    pub(crate) wsec: [[[f64; NZ]; NZ]; N],
+    pub(crate) wpos: [[[f64; NZ]; NZ]; N],
+    pub(crate) w_projected: bool,
+    /// The last SQP step was small enough to try the unprojected Hessian.
+    pub(crate) try_unprojected: bool,
+    /// Eigenvectors of the last W_k and its block labels (`psd_part`).
+    pub(crate) wbasis: [[[f64; NZ]; NZ]; N],
+    pub(crate) wlabel: [[usize; NZ]; N],
+    /// Stage blocks of the condensed Hessian (`stage_hessians`): K_k, D_k.
+    pub(crate) hk: [[[f64; NU]; NX]; N],
+    pub(crate) hd: [[[f64; NU]; NU]; N],
+    pub(crate) fac: [[f64; NV]; NV],
+    pub(crate) dinv: [f64; NV],
+    pub(crate) grad: [f64; NV],
+    pub(crate) lin_ready: bool,
+    pub(crate) exact_now: bool,
+    pub(crate) reuse_factor: bool,
+    // --- Anderson acceleration: the last steps' differences ---
+    pub(crate) aa_from: [[f64; NU]; N],
+    pub(crate) aa_du: [[f64; NV]; AA_MAX],
+    pub(crate) aa_df: [[f64; NV]; AA_MAX],
+    pub(crate) aa_len: usize,
+    pub(crate) aa_last_u: [f64; NV],
+    pub(crate) aa_last_f: [f64; NV],
+    pub(crate) aa_have_last: bool,
+    /// Merit of the step the last line search accepted (NaN if it took the
+    /// full step without evaluating it).
+    pub(crate) ls_merit: f64,
+    pub(crate) factor_stale: bool,
+    pub(crate) factor_ok: bool,
+    // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
+    pub(crate) rinv: [[f64; NV]; NV],
+    /// D^{-1} y of the cached `rinv` rows (Gram entries y_a' D^{-1} y_b as plain dots).
+    pub(crate) rinvz: [[f64; NV]; NV],
+    pub(crate) rinv_ok: [bool; NV],
+    pub(crate) mrow: [[f64; NV]; NR],
+    /// D^{-1} y of the cached `mrow` rows.
+    pub(crate) mrowz: [[f64; NV]; NR],
+    pub(crate) mrow_ok: [bool; NR],
+    // --- QP data ---
+    pub(crate) du_lb: [f64; NV],
+    pub(crate) du_ub: [f64; NV],
+    pub(crate) row_lb: [f64; NR],
+    pub(crate) row_ub: [f64; NR],
+    pub(crate) row_on: [bool; NR],
+    pub(crate) row_soft: [bool; NR],
+    pub(crate) c1r: [f64; NR],
+    pub(crate) c2r: [f64; NR],
+    pub(crate) zu_unc: [f64; NV],
+    pub(crate) dz: [f64; NV],
+    pub(crate) ds: [f64; NR],
+    pub(crate) lam_con: [f64; NCON],
+    pub(crate) lam_slack: [f64; NR],
+    pub(crate) qp_obj: f64,
+    pub(crate) qp_quad: f64,
+    // --- working set and LDL' of its Gram matrix ---
+    pub(crate) w_id: [usize; NACT],
+    pub(crate) w_soft: [bool; NACT],
+    pub(crate) w_d: [f64; NACT],
+    pub(crate) w_lam: [f64; NACT],
+    pub(crate) w_lst: [f64; NACT],
+    pub(crate) w_len: usize,
+    pub(crate) in_w: [bool; NCON],
+    pub(crate) ldl_l: [f64; NLDL],
+    pub(crate) ldl_d: [f64; NACT],
+    // --- work vectors ---
+    pub(crate) work_v: [f64; NV],
+    pub(crate) work_a: [f64; NACT],
+    pub(crate) work_p: [f64; NACT],
+}
+
+impl_solver! {
+    /// The problem takes the constant-A path (see [`crate::constant_a_path`]).
+    pub(crate) const ACF: bool = crate::constant_a_path(M::A_CONSTANT, M::B_CONSTANT, NSB, NX);
+
+    /// The constraint ids before the input-constraint rows (all of them when none is on).
+    pub(crate) const NCON_SB: usize = 2 * NV + 2 * NRB;
+
+    /// The derived sizes agree with the problem's (a compile-time check of
+    /// the const parameters; [`crate::solver_type!`] computes them so).
+    const SIZES: () = assert!(
+        N1 == N + 1
+            && NZ == NX + NU
+            && NV == N * NU
+            && NRB == NSB * (N + 1)
+            && NRI == NIC * N
+            && NR == NRB + NRI
+            && NCON == 2 * NV + 2 * NRB + 2 * NRI
+            && NACT == NV + NRB
+            && NLDL == NACT * (NACT + 1) / 2
+            && HINV_N == if M::A_CONSTANT && M::B_CONSTANT { NV } else { 0 }
+            && NAM == if Self::ACF { N * (N + 1) / 2 } else { 0 }
+            && NAP == if Self::ACF { N } else { 0 },
+        "dnmpc-solver: the derived sizes do not match the problem (use solver_type!)"
+    );
+
+    /// The declaration's default options ([`Options::for_declaration`]).
+    pub const fn default_options() -> Options {
+        Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER, Self::ACF)
+    }
+
+    /// A solver for the OCP data generated from `params` (`ocp_data(&params)`).
+    pub fn new(params: M::Params, options: Options) -> Self {
+        let data = M::ocp_data(&params);
+        Self::with_data(params, data, options)
+    }
+
+    /// A solver with user-supplied OCP data (e.g. soft bounds made hard),
+    /// returned by value: for a large problem see [`Self::init_in`] and,
+    /// with the `alloc` feature, [`Self::boxed_with_data`].
+    pub fn with_data(params: M::Params, data: OcpData<NU, NY, NSB, NIC>, options: Options) -> Self {
+        let mut slot = MaybeUninit::uninit();
+        Self::init_in(&mut slot, params, data, options);
+        // SAFETY: `init_in` initialised every field.
+        unsafe { slot.assume_init() }
+    }
+
+    /// Sets up a solver in storage the caller owns (a `static`, see
+    /// [`crate::Storage`], a stack slot or a heap block of
+    /// `size_of::<Self>()` bytes) and returns it there; nothing is copied
+    /// through the stack.
+    pub fn init_in(
+        slot: &mut MaybeUninit<Self>,
+        params: M::Params,
+        data: OcpData<NU, NY, NSB, NIC>,
+        options: Options,
+    ) -> &mut Self {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::SIZES;
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field other than the four written here is plain data
+        // (`f64`, `usize`, `bool`, `i8`, arrays of them, `PhantomData`) whose
+        // all-zero bit pattern is a valid value, so after the zero fill and
+        // the writes the whole value is initialised.
+        let s = unsafe {
+            p.write_bytes(0, 1);
+            (&raw mut (*p).params).write(params);
+            (&raw mut (*p).data).write(data);
+            (&raw mut (*p).opts).write(options);
+            (&raw mut (*p).ic).write(M::input_constraints(&params));
+            slot.assume_init_mut()
+        };
+        for labels in s.wlabel.iter_mut() {
+            labels.fill(usize::MAX - 1);
+        }
+        s.ls_merit = f64::NAN;
+        s.factor_stale = true;
+        s.write_input_rows();
+        s.prepare_constant();
+        s
+    }
+
+    /// [`Self::new`] on the heap: the memory is allocated once, here.
+    #[cfg(feature = "alloc")]
+    pub fn boxed(params: M::Params, options: Options) -> alloc::boxed::Box<Self> {
+        Self::boxed_with_data(params, M::ocp_data(&params), options)
+    }
+
+    /// [`Self::with_data`] on the heap: the memory is allocated once, here.
+    #[cfg(feature = "alloc")]
+    pub fn boxed_with_data(
+        params: M::Params,
+        data: OcpData<NU, NY, NSB, NIC>,
+        options: Options,
+    ) -> alloc::boxed::Box<Self> {
+        let mut b = alloc::boxed::Box::<Self>::new_uninit();
+        Self::init_in(&mut b, params, data, options);
+        // SAFETY: `init_in` initialised every field.
+        unsafe { b.assume_init() }
+    }
+
+    /// A copy of the whole state (warm start, working set, factors) on the
+    /// heap, without a temporary on the stack.
+    #[cfg(feature = "alloc")]
+    pub fn clone_boxed(&self) -> alloc::boxed::Box<Self> {
+        let mut b = alloc::boxed::Box::<Self>::new_uninit();
+        // SAFETY: every field is `Copy` plain data (`M::Params: Copy`), so a
+        // bitwise copy is a valid clone.
+        unsafe {
+            core::ptr::copy_nonoverlapping(self as *const Self, b.as_mut_ptr(), 1);
+            b.assume_init()
+        }
+    }
+
+    /// Overwrites this solver's whole state with `other`'s, in place.
+    pub fn copy_from(&mut self, other: &Self) {
+        // SAFETY: as in `clone_boxed`; `self` and `other` cannot overlap.
+        unsafe { core::ptr::copy_nonoverlapping(other as *const Self, self as *mut Self, 1) }
+    }
+
+    /// Replace the OCP data (weights, bounds); recomputes what depends on them.
+    pub fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>) {
+        self.data = data;
+        self.prepare_constant();
+    }
+
+    /// Replace the options.
+    pub fn set_options(&mut self, options: Options) {
+        self.opts = options;
+    }
+
+    /// The OCP data in use.
+    pub fn data(&self) -> &OcpData<NU, NY, NSB, NIC> {
+        &self.data
+    }
+
+    /// The options in use.
+    pub fn options(&self) -> &Options {
+        &self.opts
+    }
+
+    /// Optimal inputs u_0 .. u_{N-1} of the last solve.
+    pub fn inputs(&self) -> &[[f64; NU]; N] {
+        &self.u
+    }
+
+    /// Predicted states x_0 .. x_N of the last solve.
+    pub fn states(&self) -> &[[f64; NX]; N1] {
+        &self.x
+    }
+
+    /// Slacks s_k of the bounded states (0 for hard bounds and unbounded stages).
+    pub fn slacks(&self) -> &[[f64; NSB]; N1] {
+        &self.slack
+    }
+
+    /// Signed multipliers of the input bounds (positive: upper bound active,
+    /// negative: lower bound active; CasADi's convention).
+    pub fn input_multipliers(&self) -> &[[f64; NU]; N] {
+        &self.lam_u
+    }
+
+    /// Signed multipliers of the state bounds (positive: upper, negative: lower).
+    pub fn state_bound_multipliers(&self) -> &[[f64; NSB]; N1] {
+        &self.lam_x
+    }
+
+    /// Signed multipliers of the input constraints per stage (positive: upper
+    /// bound active, negative: lower).
+    pub fn input_constraint_multipliers(&self) -> &[[f64; NIC]; N] {
+        &self.lam_ic
+    }
+
+    /// The input constraints' rows, offsets and declared bounds (from `params`).
+    pub fn input_constraints(&self) -> &InputConstraints<NU, NIC> {
+        &self.ic
+    }
+
+    /// Initial guess of the inputs for the next solve (replaces the warm start once).
+    pub fn set_initial_guess(&mut self, u: &[[f64; NU]; N]) {
+        self.guess = *u;
+        self.has_guess = true;
+        self.has_solution = false;
+    }
+
+    /// Forget the previous solution, the working set and any initial guess.
+    pub fn reset(&mut self) {
+        self.has_guess = false;
+        self.has_solution = false;
+        self.clear_working_set();
+    }
+
+    /// Number of constraints in the QP working set (for tests and diagnostics).
+    pub fn working_set_size(&self) -> usize {
+        self.w_len
+    }
+
+    /// The condensed QP (see `CondensedQp`).
+    pub fn condensed_qp(&self) -> CondensedQp<'_, NV, NR> {
+        CondensedQp {
+            h: &self.hess,
+            g: &self.qgrad,
+            du_lb: &self.du_lb,
+            du_ub: &self.du_ub,
+            rows: &self.cb,
+            row_lb: &self.row_lb,
+            row_ub: &self.row_ub,
+            row_enabled: &self.row_on,
+            row_soft: &self.row_soft,
+            slack_l1: &self.c1r,
+            slack_l2: &self.c2r,
+            du: &self.dz,
+            slack: &self.ds,
+            objective: self.qp_obj,
+        }
+    }
+
+    pub(crate) fn clear_working_set(&mut self) {
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.in_w[id] = false;
+            }
+        }
+        self.w_len = 0;
+    }
+
+    pub(crate) fn data_is_valid(&self) -> bool {
+        let d = &self.data;
+        let fin = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let not_nan = |v: &[f64]| v.iter().all(|x| !x.is_nan());
+        fin(&d.q)
+            && fin(&d.p_term)
+            && fin(&d.r)
+            && fin(&d.u_ref)
+            && not_nan(&d.u_lb)
+            && not_nan(&d.u_ub)
+            && not_nan(&d.x_lb)
+            && not_nan(&d.x_ub)
+            && fin(&d.soft_l1)
+            && fin(&d.soft_l2)
+            && not_nan(&d.ic_lb)
+            && not_nan(&d.ic_ub)
+    }
+
+    /// Shift the previous solution by one stage (last input repeated) and the
+    /// working set with it: constraint (stage k) -> (stage k - 1), stage-0
+    /// constraints and rows that fall before `first_bounded_stage` dropped.
+    pub(crate) fn shift(&mut self) {
+        for k in 0..N - 1 {
+            self.u[k] = self.u[k + 1];
+        }
+        let first = self.data.first_bounded_stage;
+        // Clear all flags first: a shifted id may equal an old one not yet visited.
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            if id < NCON {
+                self.in_w[id] = false;
+            }
+        }
+        let mut n = 0;
+        for p in 0..self.w_len {
+            let id = self.w_id[p];
+            let (kind, idx, _) = Self::con_info(id);
+            let new_id = match kind {
+                Kind::Box => {
+                    if idx >= NU {
+                        Some(id - NU)
+                    } else {
+                        None
+                    }
+                }
+                Kind::Row if idx < NRB => {
+                    if NSB > 0 && idx >= NSB && idx / NSB > first {
+                        Some(id - NSB)
+                    } else {
+                        None
+                    }
+                }
+                // Input-constraint row of stage k >= 1: the same row of stage k - 1.
+                Kind::Row => {
+                    if idx >= NRB + NIC {
+                        Some(id - NIC)
+                    } else {
+                        None
+                    }
+                }
+            };
+            if let Some(nid) = new_id {
+                if nid < NCON && !self.in_w[nid] {
+                    self.w_id[n] = nid;
+                    self.w_soft[n] = self.w_soft[p];
+                    self.in_w[nid] = true;
+                    n += 1;
+                }
+            }
+        }
+        self.w_len = n;
+    }
+}

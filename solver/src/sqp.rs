@@ -1,0 +1,530 @@
+//! The SQP driver: a solve's iterations, the linearisation, the KKT test
+//! and the objective along a trajectory.
+
+use crate::linalg::*;
+use crate::model::{InputConstraints, OcpData};
+use crate::options::{Mode, SolveReport, Status};
+use crate::qp::QpStatus;
+use crate::SLACK_C2_MIN;
+
+impl_solver! {
+    /// Solve the OCP from `x0` with the output reference `r_0 .. r_N` and the
+    /// stage parameters `sp_0 .. sp_{N-1}`.
+    pub fn solve(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+    ) -> SolveReport {
+        // --- 0. validate the inputs and data: any NaN is a numerical failure ---
+        let finite_in = x0.iter().all(|v| v.is_finite())
+            && reference.iter().all(|r| r.iter().all(|v| v.is_finite()))
+            && stage.iter().all(|r| r.iter().all(|v| v.is_finite()));
+        if !finite_in || !self.data_is_valid() {
+            self.has_solution = false;
+            self.clear_working_set();
+            return SolveReport::failed(Status::NumericalFailure);
+        }
+        for i in 0..NU {
+            if self.data.u_lb[i] > self.data.u_ub[i] {
+                return SolveReport::failed(Status::Infeasible);
+            }
+        }
+        for i in 0..NSB {
+            if self.data.x_lb[i] > self.data.x_ub[i] {
+                return SolveReport::failed(Status::Infeasible);
+            }
+        }
+        self.refresh_input_rows();
+        for j in 0..NIC {
+            if self.data.ic_lb[j] > self.data.ic_ub[j] {
+                return SolveReport::failed(Status::Infeasible);
+            }
+            let fin = self.ic.rows[j].iter().all(|v| v.is_finite()) && self.ic.offset[j].is_finite();
+            if self.ic_row_on[j] && !fin {
+                self.has_solution = false;
+                self.clear_working_set();
+                return SolveReport::failed(Status::NumericalFailure);
+            }
+        }
+        if M::A_CONSTANT && M::B_CONSTANT && !self.lin_ready {
+            return SolveReport::failed(Status::NumericalFailure);
+        }
+
+        // --- 1. initial guess: shifted solution, user guess, or u_ref ---
+        let shifted = !self.has_guess && self.has_solution && self.opts.warm_start;
+        if self.has_guess {
+            self.u = self.guess;
+            self.has_guess = false;
+            if !self.opts.warm_start {
+                self.clear_working_set();
+            }
+        } else if self.has_solution && self.opts.warm_start {
+            self.shift();
+        } else {
+            self.clear_working_set();
+            for k in 0..N {
+                self.u[k] = self.data.u_ref;
+            }
+        }
+        // Project into the input box (the SQP keeps every iterate inside it).
+        for k in 0..N {
+            for i in 0..NU {
+                let v = self.u[k][i];
+                let v = if v.is_finite() { v } else { self.data.u_ref[i] };
+                self.u[k][i] = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+            }
+        }
+        self.has_solution = false;
+
+        // --- 2. linearise at the initial iterate ---
+        // The exact Hessian from the first QP on a warm start (shifted
+        // solution and multipliers); a cold start takes one Gauss-Newton QP
+        // first (far from a solution, with no multipliers, the convexified
+        // exact Hessian misled CNMPC-F's first solves of a 5 m step).
+        self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
+        self.reuse_factor = false;
+        self.aug_on = false;
+        self.exact_indefinite = false;
+        self.lm = 0.0;
+        self.try_unprojected = false;
+        self.aa_len = 0;
+        self.aa_have_last = false;
+        self.trial_lin = false;
+        if !self.linearize(x0, reference, stage) {
+            self.clear_working_set();
+            return SolveReport::failed(Status::NumericalFailure);
+        }
+
+        let realtime = self.opts.mode == Mode::RealTime;
+        let max_it = if realtime {
+            1
+        } else {
+            self.opts.max_sqp_iterations.max(1)
+        };
+        let mut mu: f64 = 0.0;
+        let mut small_step;
+        let mut qp_total = 0;
+        let mut report = SolveReport::failed(Status::MaxIterations);
+        for it in 0..max_it {
+            // --- 3. condensed QP at the current iterate and its solution ---
+            self.prepare_qp(stage);
+            if self.factor_stale && !(it > 0 && self.reuse_factor) {
+                if it == 0 && self.acf_factor_current() {
+                    self.factor_stale = false;
+                } else {
+                    // The constant-A path forms the exact Hessian's W_k only
+                    // for a factorisation (see `Options::exact_hessian`).
+                    if Self::ACF && self.acf_lin && self.exact_now {
+                        self.second_order_terms(stage);
+                    }
+                    self.factor();
+                }
+            }
+            if !self.factor_ok {
+                self.clear_working_set();
+                let mut r = self.finish_report(Status::NumericalFailure, reference);
+                r.sqp_iterations = it;
+                r.qp_iterations = qp_total;
+                return r;
+            }
+            self.build_qp_bounds();
+            let (qs, qit) = self.qp_solve();
+            qp_total += qit;
+            match qs {
+                QpStatus::Optimal => {}
+                QpStatus::Infeasible | QpStatus::MaxIterations | QpStatus::Numerical => {
+                    let st = match qs {
+                        QpStatus::Infeasible => Status::Infeasible,
+                        QpStatus::MaxIterations => Status::MaxIterations,
+                        _ => Status::NumericalFailure,
+                    };
+                    self.clear_working_set();
+                    let mut r = self.finish_report(st, reference);
+                    r.sqp_iterations = it + 1;
+                    r.qp_iterations = qp_total;
+                    return r;
+                }
+            }
+
+            // --- 4. step length ---
+            let alpha = if realtime {
+                1.0
+            } else {
+                self.line_search(x0, reference, stage, &mut mu)
+            };
+            if !realtime && self.opts.damping > 0.0 && !(M::A_CONSTANT && M::B_CONSTANT) {
+                if alpha < 1.0 {
+                    self.lm = fmax(4.0 * self.lm, self.opts.damping);
+                } else {
+                    self.lm *= 0.125;
+                    if self.lm < self.opts.damping / 64.0 {
+                        self.lm = 0.0;
+                    }
+                }
+            }
+            let mut step: f64 = 0.0;
+            let mut umax: f64 = 1.0;
+            self.aa_from = self.u;
+            for k in 0..N {
+                for i in 0..NU {
+                    let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                    let v = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
+                    step = fmax(step, fabs(v - self.u[k][i]));
+                    umax = fmax(umax, fabs(v));
+                    self.u[k][i] = v;
+                }
+            }
+            small_step = step <= self.opts.hessian_reuse_step * umax;
+            self.try_unprojected = step <= self.opts.unprojected_step * umax;
+            if !realtime && self.exact_now && self.opts.anderson_depth > 0 {
+                self.anderson(x0, reference, stage, mu);
+            }
+
+            // --- 5. new iterate: relinearise (Converged) or just simulate (RealTime) ---
+            if realtime {
+                if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.x) {
+                    self.clear_working_set();
+                    return SolveReport::failed(Status::NumericalFailure);
+                }
+            } else {
+                // The linearisation prepares QP it + 1; in Gauss-Newton mode,
+                // after a small step, with this QP's Hessian and factor (a
+                // frozen exact Hessian stalls CNMPC-F: it moves with the
+                // multipliers; the constant-A path's lags by design, see
+                // `Options::exact_hessian`).
+                self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                self.reuse_factor = small_step && (!self.exact_now || Self::ACF);
+                if !self.linearize(x0, reference, stage) {
+                    self.clear_working_set();
+                    return SolveReport::failed(Status::NumericalFailure);
+                }
+            }
+            let (stat, prim, comp) = self.kkt_residuals(realtime);
+            report = self.finish_report(Status::MaxIterations, reference);
+            report.sqp_iterations = it + 1;
+            report.qp_iterations = qp_total;
+            report.stationarity = stat;
+            report.primal_feasibility = prim;
+            report.dual_feasibility = 0.0;
+            report.complementarity = comp;
+            if !(stat.is_finite() && report.cost.is_finite()) {
+                self.clear_working_set();
+                report.status = Status::NumericalFailure;
+                return report;
+            }
+            if stat <= self.opts.tol_stationarity
+                && prim <= self.opts.tol_feasibility
+                && comp <= self.opts.tol_complementarity
+            {
+                report.status = Status::Converged;
+                break;
+            }
+        }
+        self.has_solution = true;
+        report
+    }
+
+    /// Cost, slacks and signed multipliers of the current iterate.
+    pub(crate) fn finish_report(&mut self, status: Status, reference: &[[f64; NY]; N1]) -> SolveReport {
+        let ic = self.ic_on.then_some(&self.ic);
+        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic);
+        let first = self.data.first_bounded_stage;
+        for k in 0..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                self.slack[k][i] = if k >= first && self.data.soft[i] {
+                    violation(
+                        self.x[k][M::BOUNDED_STATES[i]],
+                        self.data.x_lb[i],
+                        self.data.x_ub[i],
+                    )
+                } else {
+                    0.0
+                };
+                self.lam_x[k][i] = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+            }
+        }
+        for k in 0..N {
+            for i in 0..NU {
+                let v = k * NU + i;
+                self.lam_u[k][i] = self.lam_con[v] - self.lam_con[NV + v];
+            }
+        }
+        if self.ic_on {
+            for k in 0..N {
+                for j in 0..NIC {
+                    let q = k * NIC + j;
+                    self.lam_ic[k][j] = self.lam_con[Self::NCON_SB + q] - self.lam_con[Self::NCON_SB + NRI + q];
+                }
+            }
+        }
+        SolveReport {
+            status,
+            sqp_iterations: 0,
+            qp_iterations: 0,
+            cost: j + soft,
+            slack_penalty: soft,
+            stationarity: f64::NAN,
+            primal_feasibility: hard_max,
+            dual_feasibility: 0.0,
+            complementarity: f64::NAN,
+        }
+    }
+
+    /// KKT residuals of the NLP at the current iterate with the QP multipliers:
+    ///   stationarity  || grad J(u) + sum_v (lbu_v - lbl_v) e_v + sum_r (lru_r - lrl_r) c_r ||_inf
+    ///                 (r over the state-bound and the input-constraint rows)
+    ///                 and, per soft row, | c1 + 2 c2 s_r - lru_r - lrl_r - ls_r |,
+    ///   feasibility   input box, hard state-bound and input-constraint violations,
+    ///   complementarity  max lambda_i * slack_i(u)  (slack of each one-sided constraint).
+    /// In RealTime mode the gradient and rows are those of the linearisation point.
+    pub(crate) fn kkt_residuals(&self, _realtime: bool) -> (f64, f64, f64) {
+        let d = &self.data;
+        let first = d.first_bounded_stage;
+        let mut st = [0.0; NV];
+        for v in 0..NV {
+            st[v] = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
+        }
+        // + sum_r l_r dx_r/du (l the signed state-bound multipliers): the
+        // u_j columns get B_j' nu_{j+1} (`bound_adjoint`).
+        if NSB > 0 {
+            let nu = self.bound_adjoint();
+            for j in 0..N {
+                let b = &self.jb[j];
+                for c in 0..NU {
+                    let mut t = 0.0;
+                    for r in 0..NX {
+                        t += b[r][c] * nu[j + 1][r];
+                    }
+                    st[j * NU + c] += t;
+                }
+            }
+        }
+        if self.ic_on {
+            // + sum_{k, j} lambda_kj D_j in the columns of u_k.
+            for q in 0..NRI {
+                let l = self.lam_con[Self::NCON_SB + q] - self.lam_con[Self::NCON_SB + NRI + q];
+                if l != 0.0 {
+                    let (a, b) = Self::row_cols(NRB + q);
+                    axpy(l, &self.cb[NRB + q][a..b], &mut st[a..b]);
+                }
+            }
+        }
+        let mut stat: f64 = 0.0;
+        for v in 0..NV {
+            stat = fmax(stat, fabs(st[v]));
+        }
+        let mut prim: f64 = 0.0;
+        let mut comp: f64 = 0.0;
+        for k in 0..N {
+            for i in 0..NU {
+                let v = k * NU + i;
+                let uu = self.u[k][i];
+                prim = fmax(prim, fmax(uu - d.u_ub[i], d.u_lb[i] - uu));
+                let lu = self.lam_con[v];
+                if lu != 0.0 {
+                    comp = fmax(comp, fabs(lu * (d.u_ub[i] - uu)));
+                }
+                let ll = self.lam_con[NV + v];
+                if ll != 0.0 {
+                    comp = fmax(comp, fabs(ll * (uu - d.u_lb[i])));
+                }
+            }
+        }
+        for k in first..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                let lru = self.lam_con[2 * NV + r];
+                let lrl = self.lam_con[2 * NV + NRB + r];
+                let s = if d.soft[i] {
+                    let s = violation(xv, d.x_lb[i], d.x_ub[i]);
+                    let ls = self.lam_slack[r];
+                    let c2 = fmax(d.soft_l2[i], SLACK_C2_MIN);
+                    stat = fmax(stat, fabs(d.soft_l1[i] + 2.0 * c2 * s - lru - lrl - ls));
+                    if ls != 0.0 {
+                        comp = fmax(comp, fabs(ls * s));
+                    }
+                    s
+                } else {
+                    prim = fmax(prim, violation(xv, d.x_lb[i], d.x_ub[i]));
+                    0.0
+                };
+                if lru != 0.0 {
+                    comp = fmax(comp, fabs(lru * (d.x_ub[i] + s - xv)));
+                }
+                if lrl != 0.0 {
+                    comp = fmax(comp, fabs(lrl * (xv - d.x_lb[i] + s)));
+                }
+            }
+        }
+        if self.ic_on {
+            // ic_lb <= c = D u_k + e <= ic_ub, hard.
+            for k in 0..N {
+                for j in 0..NIC {
+                    if !self.ic_row_on[j] {
+                        continue;
+                    }
+                    let q = k * NIC + j;
+                    let c = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    prim = fmax(prim, violation(c, d.ic_lb[j], d.ic_ub[j]));
+                    let lru = self.lam_con[Self::NCON_SB + q];
+                    if lru != 0.0 {
+                        comp = fmax(comp, fabs(lru * (d.ic_ub[j] - c)));
+                    }
+                    let lrl = self.lam_con[Self::NCON_SB + NRI + q];
+                    if lrl != 0.0 {
+                        comp = fmax(comp, fabs(lrl * (c - d.ic_lb[j])));
+                    }
+                }
+            }
+        }
+        (stat, prim, comp)
+    }
+
+    /// Simulate, linearise and condense at the current inputs. Returns false on
+    /// non-finite values or a failed factorisation.
+    pub(crate) fn linearize(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+    ) -> bool {
+        if M::A_CONSTANT && M::B_CONSTANT && self.lin_ready {
+            if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.x) {
+                return false;
+            }
+        } else if Self::ACF && self.trial_lin && self.u == self.ut {
+            // The line search's last trial is the new iterate: its trajectory
+            // and Jacobians are already in `xt`, `ja`, `jb`.
+            self.x = self.xt;
+        } else {
+            self.x[0] = *x0;
+            for k in 0..N {
+                self.x[k + 1] = M::discrete_jacobians(
+                    &self.x[k],
+                    &self.u[k],
+                    &stage[k],
+                    &self.params,
+                    &mut self.ja[k],
+                    &mut self.jb[k],
+                );
+            }
+        }
+        self.trial_lin = false;
+        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin_ready) {
+            let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
+                && self
+                    .ja
+                    .iter()
+                    .all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())))
+                && self
+                    .jb
+                    .iter()
+                    .all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())));
+            if !fin {
+                return false;
+            }
+            // Constant A: the exact Hessian's second-order terms are in the
+            // inputs only (W_xx = W_xu = 0), so the fast path serves it too.
+            self.acf_lin = Self::ACF && self.ja.iter().all(|a| *a == self.ja[0]);
+            if self.acf_lin && (!self.acf_ready || self.a_ref != self.ja[0]) {
+                self.build_acf();
+            }
+            // The sensitivities, the Hessian and its factor only if a QP is
+            // solved at this point (`prepare_qp`): the last linearisation of
+            // a converged solve serves only the KKT test.
+            self.factor_stale = true;
+            self.mrow_ok = [false; NR];
+            self.face_y_ok = [false; NRB];
+            self.condensed = self.acf_lin && !self.exact_now;
+        }
+        self.gradient_adjoint(reference);
+        self.grad.iter().all(|v| v.is_finite())
+    }
+
+    /// Before a QP at the current linearisation: the second-order terms (if
+    /// exact), the sensitivities and the Hessian (`condense`), once.
+    pub(crate) fn prepare_qp(&mut self, stage: &[[f64; NSP]; N]) {
+        if (M::A_CONSTANT && M::B_CONSTANT) || self.condensed {
+            return;
+        }
+        // The constant-A path has its Hessian from tables and forms W_k only
+        // when it factors (`solve`, `factor`).
+        if !(Self::ACF && self.acf_lin) {
+            if self.exact_now {
+                self.second_order_terms(stage);
+            }
+            self.condense(self.exact_now);
+        }
+        self.condensed = true;
+    }
+
+    /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
+    pub(crate) fn rollout(
+        p: &M::Params,
+        x0: &[f64; NX],
+        u: &[[f64; NU]; N],
+        stage: &[[f64; NSP]; N],
+        xs: &mut [[f64; NX]; N1],
+    ) -> bool {
+        xs[0] = *x0;
+        for k in 0..N {
+            xs[k + 1] = M::discrete(&xs[k], &u[k], &stage[k], p);
+        }
+        xs.iter().all(|x| x.iter().all(|v| v.is_finite()))
+    }
+
+    /// Objective parts along a trajectory: (J, soft penalty sum c1 v+ + c2 v+^2,
+    /// hard violation sum v+, largest hard violation); `ic`: the input constraints
+    /// when one is on (their violations count as hard).
+    pub(crate) fn trajectory_cost(
+        d: &OcpData<NU, NY, NSB, NIC>,
+        xs: &[[f64; NX]; N1],
+        us: &[[f64; NU]; N],
+        reference: &[[f64; NY]; N1],
+        ic: Option<&InputConstraints<NU, NIC>>,
+    ) -> (f64, f64, f64, f64) {
+        let mut j = 0.0;
+        for k in 0..=N {
+            for i in 0..NY {
+                let e = xs[k][M::OUTPUT_INDEX[i]] - reference[k][i];
+                let w = if k < N { d.q[i] } else { d.p_term[i] };
+                j += w * e * e;
+            }
+            if k < N {
+                for i in 0..NU {
+                    let e = us[k][i] - d.u_ref[i];
+                    j += d.r[i] * e * e;
+                }
+            }
+        }
+        let mut soft = 0.0;
+        let mut hard = 0.0;
+        let mut hard_max: f64 = 0.0;
+        for k in d.first_bounded_stage..=N {
+            for i in 0..NSB {
+                let v = violation(xs[k][M::BOUNDED_STATES[i]], d.x_lb[i], d.x_ub[i]);
+                if d.soft[i] {
+                    soft += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
+                } else {
+                    hard += v;
+                    hard_max = fmax(hard_max, v);
+                }
+            }
+        }
+        if let Some(ic) = ic {
+            // v+ of ic_lb <= D u_k + e <= ic_ub (infinite bounds give 0).
+            for k in 0..N {
+                for jc in 0..NIC {
+                    let c = dot(&ic.rows[jc], &us[k]) + ic.offset[jc];
+                    let v = violation(c, d.ic_lb[jc], d.ic_ub[jc]);
+                    hard += v;
+                    hard_max = fmax(hard_max, v);
+                }
+            }
+        }
+        (j, soft, hard, hard_max)
+    }
+}
