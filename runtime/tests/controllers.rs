@@ -65,27 +65,17 @@ const MPCS: [&str; 4] = ["cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
 /// The values of `mpc.discretization`, as `--set` overrides.
 const DISCRETISATIONS: [&str; 2] = ["mpc.discretization=euler", "mpc.discretization=rk4"];
 
-/// Runs `f` on a thread with a large stack.
-fn big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
-    std::thread::Builder::new()
-        .stack_size(64 << 20)
-        .spawn(f)
-        .expect("spawn")
-        .join()
-        .expect("the flight panicked")
-}
-
 /// Flies `controller` through `scenario` with the `--set` overrides.
 fn fly(controller: &str, scenario: &str, sets: &[&str]) -> Run {
     let sets: Vec<String> = sets.iter().map(|s| s.to_string()).collect();
     let controller = controller.to_string();
     let scenario = scenario.to_string();
-    big_stack(move || {
+    {
         let s = Settings::load(None, &sets).expect("settings");
         let sc = Scenario::from_name(&scenario, &s).expect("scenario");
         let mut c = build(&controller, &s).expect("controller");
         simulate(&s, c.as_mut(), &sc)
-    })
+    }
 }
 
 /// Largest position error over the run, per axis.
@@ -238,14 +228,14 @@ fn dnmpc_threaded_equals_sequential_bit_for_bit() {
     // the option is not ignored: RK4 predicts otherwise, and flies otherwise
     assert_ne!(states[0], states[1]);
     // the worker really is used when asked for
-    let threads = big_stack(|| {
+    let threads = {
         let s = Settings::default();
         let on = Dnmpc::new(&s).expect("dnmpc").threaded();
         let off = Dnmpc::new(&s.with("dnmpc.threads", "false").expect("set"))
             .expect("dnmpc")
             .threaded();
         (on, off)
-    });
+    };
     assert_eq!(threads, (true, false));
 }
 
@@ -576,7 +566,7 @@ fn a_control_step_allocates_nothing() {
         .into_iter()
         .flat_map(|n| ["euler", "rk4"].map(|d| (n, d)))
     {
-        let counted = big_stack(move || {
+        let counted = {
             let s = Settings::default()
                 .with("mpc.discretization", disc)
                 .expect("discretisation");
@@ -597,7 +587,7 @@ fn a_control_step_allocates_nothing() {
                 x = plant.advance(&x, &w, period);
             }
             count
-        });
+        };
         assert_eq!(counted, 0, "{name} ({disc}) allocated in step");
     }
 }
@@ -608,7 +598,7 @@ fn a_control_step_allocates_nothing() {
 #[test]
 fn a_failed_solve_applies_the_shifted_plan() {
     for name in MPCS {
-        big_stack(move || {
+        {
             let s = Settings::default();
             let sc = Scenario::from_name("step", &s).expect("scenario");
             let mut c = build(name, &s).expect("controller");
@@ -646,7 +636,7 @@ fn a_failed_solve_applies_the_shifted_plan() {
             if let Some(info) = again.solve {
                 assert!(usable(info.status), "{name}");
             }
-        });
+        };
     }
 }
 

@@ -65,7 +65,6 @@ fn generated_qps_match_clarabel() {
         "MPC-PID-rk4",
     ] {
         let handle = std::thread::Builder::new()
-            .stack_size(64 << 20)
             .spawn({
                 let seeds: Vec<f64> = (0..400).map(|_| rng.next()).collect();
                 move || {
@@ -138,7 +137,6 @@ fn the_rk4_solvers_by_name() {
         ("MPC-PID", "MpcPid"),
     ];
     std::thread::Builder::new()
-        .stack_size(64 << 20)
         .spawn(move || {
             for (short, declared) in pairs {
                 let rk4 = format!("{declared}Rk4");
@@ -182,7 +180,6 @@ fn per_rotor_qps_match_clarabel() {
     for model in ["CNMPC-R", "CNMPC-F"] {
         let seeds: Vec<f64> = (0..400).map(|_| rng.next()).collect();
         let handle = std::thread::Builder::new()
-            .stack_size(64 << 20)
             .spawn(move || {
                 let lookup = move |name: &str| -> Option<f64> {
                     Some(match name {

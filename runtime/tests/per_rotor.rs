@@ -55,15 +55,6 @@ fn lookup(name: &str) -> f64 {
     }
 }
 
-fn big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
-    std::thread::Builder::new()
-        .stack_size(64 << 20)
-        .spawn(f)
-        .expect("spawn")
-        .join()
-        .expect("no panic")
-}
-
 #[test]
 fn generated_rows_are_the_inverse_allocation() {
     let s = settings();
@@ -116,7 +107,7 @@ fn generated_rows_are_the_inverse_allocation() {
 /// multipliers, and the plan holds every rotor in [0, w_max].
 #[test]
 fn converged_solve_with_active_rotor_rows_is_a_kkt_point() {
-    big_stack(|| {
+    {
         let p = cnmpc_r::Params::from_slice(&cnmpc_r::PARAM_NAMES.map(lookup)).expect("params");
         let mut data = cnmpc_r::ocp_data(&p);
         let ic = cnmpc_r::input_constraints(&p);
@@ -126,14 +117,14 @@ fn converged_solve_with_active_rotor_rows_is_a_kkt_point() {
         // the controller's split of the degenerate vertices (Mpsi = 0)
         data.ic_lb[3] += 1e-6 * w2;
         data.ic_ub[3] -= 1e-6 * w2;
-        let mut solver = Box::new(cnmpc_r::Solver::with_data(
+        let mut solver = cnmpc_r::Solver::boxed_with_data(
             p,
             data,
             cnmpc_r::Options {
                 max_sqp_iterations: 200,
                 ..cnmpc_r::default_options()
             },
-        ));
+        );
         let x0 = [0.0; cnmpc_r::NX];
         let reference = [[5.0, 0.0, 4.0]; cnmpc_r::N + 1];
         let stage = [[0.0; cnmpc_r::NSP]; cnmpc_r::N];
@@ -156,5 +147,5 @@ fn converged_solve_with_active_rotor_rows_is_a_kkt_point() {
             }
         }
         eprintln!("CNMPC-R: {report:?}, {active} rotor multipliers");
-    });
+    }
 }

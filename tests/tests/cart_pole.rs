@@ -164,10 +164,9 @@ fn generated_solver_balances_the_pole() {
     // The whole generated solver serves the user's model: from 0.2 rad off
     // upright, closed loop on the model itself, the pole comes back up.
     let handle = std::thread::Builder::new()
-        .stack_size(32 << 20)
         .spawn(|| {
             let p = params();
-            let mut solver = cart_pole::CartPole::new(p, cart_pole::default_options());
+            let mut solver = cart_pole::CartPole::boxed(p, cart_pole::default_options());
             let reference = [[0.0; cart_pole::NY]; cart_pole::N + 1];
             let mut x = [0.0, 0.2, 0.0, 0.0];
             for _ in 0..60 {

@@ -47,7 +47,7 @@ macro_rules! count_closed_loop {
             mode: $mode,
             ..default_options()
         };
-        let mut solver = Solver::new(Params::default(), options);
+        let mut solver = Solver::boxed(Params::default(), options);
         let mut x = [0.0; NX];
         let mut reference = [[0.0; NY]; N + 1];
         let mut stage = [[0.0; NSP]; N];
@@ -73,9 +73,8 @@ macro_rules! count_closed_loop {
 
 #[test]
 fn no_allocation_in_closed_loop() {
-    // The solvers are large: run on a thread with a big stack (spawned before counting).
+    // A thread of its own, spawned before counting: the counter sees only its allocations.
     std::thread::Builder::new()
-        .stack_size(256 << 20)
         .spawn(|| {
             // The counter sees this thread's allocations.
             COUNTING.with(|c| c.set(true));

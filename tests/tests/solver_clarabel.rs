@@ -7,7 +7,7 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
 };
-use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent, Rng};
+use common::{nl2, roll_agent, x_agent, z_agent, Rng};
 
 /// A condensed QP copied out of a solver (model independent).
 struct Qp {
@@ -201,7 +201,7 @@ macro_rules! random_qps {
                 mode: Mode::RealTime,
                 ..default_options()
             };
-            let mut s = Solver::with_data(Params::default(), data, options);
+            let mut s = Solver::boxed_with_data(Params::default(), data, options);
             let mut guess = [[0.0; NU]; N];
             for k in 0..N {
                 for i in 0..NU {
@@ -237,7 +237,7 @@ macro_rules! random_qps {
 
 #[test]
 fn z_agent_qp_matches_clarabel() {
-    with_big_stack(|| {
+    {
         random_qps!(z_agent, "Z", 11, 30, |rng: &mut Rng| {
             let mut d = ocp_data(&Params::default());
             d.q[0] = rng.uniform(1.0, 100.0);
@@ -251,12 +251,12 @@ fn z_agent_qp_matches_clarabel() {
             }
             (d, x0, r, [[]; N])
         });
-    });
+    }
 }
 
 #[test]
 fn x_agent_qp_matches_clarabel() {
-    with_big_stack(|| {
+    {
         random_qps!(x_agent, "X", 12, 30, |rng: &mut Rng| {
             let d = ocp_data(&Params::default());
             let x0 = [rng.uniform(-3.0, 3.0), rng.uniform(-2.0, 2.0)];
@@ -271,12 +271,12 @@ fn x_agent_qp_matches_clarabel() {
             }
             (d, x0, r, sp)
         });
-    });
+    }
 }
 
 #[test]
 fn roll_agent_qp_matches_clarabel() {
-    with_big_stack(|| {
+    {
         random_qps!(roll_agent, "roll soft", 13, 30, |rng: &mut Rng| {
             let mut d = ocp_data(&Params::default());
             d.soft_l1[0] = rng.uniform(10.0, 1e4);
@@ -301,12 +301,12 @@ fn roll_agent_qp_matches_clarabel() {
             }
             (d, x0, r, [[]; N])
         });
-    });
+    }
 }
 
 #[test]
 fn nl2_qp_matches_clarabel() {
-    with_big_stack(|| {
+    {
         random_qps!(nl2, "nl2", 15, 30, |rng: &mut Rng| {
             let d = ocp_data(&Params::default());
             let x0 = [rng.uniform(-1.0, 1.0), rng.uniform(-1.2, 1.2)];
@@ -317,5 +317,5 @@ fn nl2_qp_matches_clarabel() {
             }
             (d, x0, r, [[]; N])
         });
-    });
+    }
 }

@@ -7,7 +7,6 @@
 #[macro_use]
 mod common;
 
-use common::with_big_stack;
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -130,7 +129,7 @@ fn spec_params() -> Params {
 
 #[test]
 fn cnmpc_f_instances_reach_ipopt_optimum() {
-    with_big_stack(|| {
+    {
         let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../shared/ocp-examples");
         let path = dir.join("CNMPC-F.json");
         if !path.exists() {
@@ -179,7 +178,7 @@ fn cnmpc_f_instances_reach_ipopt_optimum() {
             max_sqp_iterations: 200,
             ..default_options()
         };
-        let mut solver = Solver::with_data(params, data, options);
+        let mut solver = Solver::boxed_with_data(params, data, options);
         for inst in doc["instances"].as_array().expect("instances") {
             let id = inst["id"].as_u64().unwrap_or(0);
             let mut x0 = [0.0; NX];
@@ -218,7 +217,7 @@ fn cnmpc_f_instances_reach_ipopt_optimum() {
             assert!(gap <= 1e-6, "#{id}: gap {gap:e}");
             assert!(worst <= 1e-8, "#{id}: bound violation {worst:e}");
         }
-    });
+    }
 }
 
 fn stats(label: &str, mut t: Vec<f64>, sqp: usize, qp: usize, steps: usize) {
@@ -237,7 +236,7 @@ fn stats(label: &str, mut t: Vec<f64>, sqp: usize, qp: usize, steps: usize) {
 #[test]
 #[ignore]
 fn cnmpc_f_closed_loop_solve_times() {
-    with_big_stack(|| {
+    {
         println!(
             "size_of::<cnmpc_f::Solver>() = {} B",
             core::mem::size_of::<Solver>()
@@ -252,7 +251,7 @@ fn cnmpc_f_closed_loop_solve_times() {
                 exact_hessian: mode == Mode::Converged,
                 ..default_options()
             };
-            let mut solver = Solver::new(p, options);
+            let mut solver = Solver::boxed(p, options);
             solver.set_initial_guess(&[[p.m * p.g, 0.0, 0.0, 0.0]; N]);
             let mut x = [0.0; NX];
             x[2] = 0.0;
@@ -283,7 +282,7 @@ fn cnmpc_f_closed_loop_solve_times() {
             );
             println!("  {bad} of {steps} solves did not converge (known gap)");
         }
-    });
+    }
 }
 
 /// The infinity scenario's references (SPEC.md) over the horizon from step t.
@@ -306,7 +305,7 @@ fn infinity_reference(t: usize, ts: f64) -> [[f64; NY]; N + 1] {
 /// the infinity closed loop from hover at 4 m.
 #[test]
 fn unprojected_hessian_saves_iterations() {
-    with_big_stack(|| {
+    {
         let p = spec_params();
         let mut iterations = [0usize; 2];
         let mut last_inputs = [[[0.0; NU]; N]; 2];
@@ -314,7 +313,7 @@ fn unprojected_hessian_saves_iterations() {
             .into_iter()
             .enumerate()
         {
-            let mut solver = Solver::new(
+            let mut solver = Solver::boxed(
                 p,
                 Options {
                     projection,
@@ -350,7 +349,7 @@ fn unprojected_hessian_saves_iterations() {
             }
         }
         assert!(diff <= 1e-5, "the two closed loops part: {diff:e}");
-    });
+    }
 }
 
 /// The take-off of the infinity scenario (from the ground, tilt bounds
@@ -359,9 +358,9 @@ fn unprojected_hessian_saves_iterations() {
 /// converges to the KKT tolerances.
 #[test]
 fn take_off_converges_with_second_order_correction() {
-    with_big_stack(|| {
+    {
         let p = spec_params();
-        let mut solver = Solver::new(
+        let mut solver = Solver::boxed(
             p,
             Options {
                 max_sqp_iterations: 400,
@@ -373,7 +372,7 @@ fn take_off_converges_with_second_order_correction() {
         println!("take-off: {rep:?}");
         assert_eq!(rep.status, Status::Converged, "{rep:?}");
         assert!(rep.stationarity <= 1e-8 && rep.complementarity <= 1e-8);
-    });
+    }
 }
 
 /// The two reports of one problem of `twin_solves`.
@@ -389,13 +388,13 @@ struct Twin {
 /// converge they must reach the same optimum.
 fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
     let p = spec_params();
-    let mut solver = Solver::new(p, options);
+    let mut solver = Solver::boxed(p, options);
     let mut x = [0.0; NX];
     let mut out = Vec::with_capacity(steps);
     let stage = [[0.0]; N];
     for t in 0..steps {
         let reference = infinity_reference(t, p.ts);
-        let mut twin = solver.clone();
+        let mut twin = solver.clone_boxed();
         twin.set_options(without);
         let b = twin.solve(&x, &reference, &stage);
         let a = solver.solve(&x, &reference, &stage);
@@ -438,7 +437,7 @@ fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
 /// (measured: 484 against 757).
 #[test]
 fn working_set_augmentation_saves_iterations_on_the_climb() {
-    with_big_stack(|| {
+    {
         let options = Options {
             exact_hessian: true,
             ..default_options()
@@ -476,7 +475,7 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
             4 * with_its <= 3 * without_its,
             "{with_its} against {without_its}"
         );
-    });
+    }
 }
 
 /// The face hot start (`Options::face_hot_start`) on the climb of the
@@ -487,7 +486,7 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
 /// and fewer QP iterations with it (each face solution counts one).
 #[test]
 fn face_hot_start_on_the_climb() {
-    with_big_stack(|| {
+    {
         let options = default_options();
         assert!(options.face_hot_start);
         let without = Options {
@@ -514,7 +513,7 @@ fn face_hot_start_on_the_climb() {
         );
         assert!(converged[0] >= converged[1], "{converged:?}");
         assert!(4 * qp[0] <= 3 * qp[1], "{qp:?}");
-    });
+    }
 }
 
 /// The Levenberg-Marquardt damping (`Options::damping`) at the take-off of
@@ -523,7 +522,7 @@ fn face_hot_start_on_the_climb() {
 /// same optima where both converge.
 #[test]
 fn damping_takes_the_take_off_off_the_iteration_limit() {
-    with_big_stack(|| {
+    {
         let options = Options {
             exact_hessian: true,
             ..default_options()
@@ -547,5 +546,5 @@ fn damping_takes_the_take_off_off_the_iteration_limit() {
             at_limit[0], at_limit[1]
         );
         assert!(at_limit[0] < at_limit[1], "{at_limit:?}");
-    });
+    }
 }

@@ -10,7 +10,6 @@
 #![allow(clippy::needless_range_loop)]
 mod common;
 
-use common::with_big_stack;
 use dnmpc_generated::cnmpc_r::*;
 
 /// SPEC's CNMPC-R values (Table 1, the default weights and input box).
@@ -56,7 +55,7 @@ fn condensed_at(
     reference: &[[f64; NY]; N + 1],
     u: &[[f64; NU]; N],
 ) -> (Vec<[f64; NV]>, [f64; NV]) {
-    let mut solver = Solver::new(params(), options);
+    let mut solver = Solver::boxed(params(), options);
     solver.set_initial_guess(u);
     let _ = solver.solve(x0, reference, &[[0.0; NSP]; N]);
     let qp = solver.condensed_qp();
@@ -65,7 +64,7 @@ fn condensed_at(
 
 #[test]
 fn exact_condensed_hessian_is_the_cost_hessian() {
-    with_big_stack(|| {
+    {
         let p = params();
         let exact = Options {
             mode: Mode::RealTime,
@@ -137,5 +136,5 @@ fn exact_condensed_hessian_is_the_cost_hessian() {
             err_gn >= 100.0 * err,
             "the point should need the exact terms: {err_gn:e} against {err:e}"
         );
-    });
+    }
 }

@@ -6,7 +6,7 @@
 #[macro_use]
 mod common;
 
-use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent};
+use common::{nl2, roll_agent, x_agent, z_agent};
 
 /// Closed loop on the model itself: `steps` warm-started solves, each
 /// converged and KKT-checked; returns the total QP iterations (`.0`), the
@@ -14,7 +14,7 @@ use common::{nl2, roll_agent, with_big_stack, x_agent, z_agent};
 macro_rules! closed_loop {
     ($m:ident, $data:expr, $options:expr, $x0:expr, $refn:expr, $stagefn:expr, $steps:expr) => {{
         use $m::*;
-        let mut solver = Solver::with_data(Params::default(), $data, $options);
+        let mut solver = Solver::boxed_with_data(Params::default(), $data, $options);
         let mut x: [f64; NX] = $x0;
         let mut qp = 0;
         let mut sqp = 0;
@@ -58,7 +58,7 @@ fn opts(warm: bool) -> z_agent::Options {
 
 #[test]
 fn z_agent_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         let d = z_agent::ocp_data(&z_agent::Params::default());
         let warm = closed_loop!(
             z_agent,
@@ -82,7 +82,7 @@ fn z_agent_closed_loop_kkt() {
         .0;
         println!("Z: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
-    });
+    }
 }
 
 /// The primal-dual active-set hot start on the input box
@@ -93,7 +93,7 @@ fn z_agent_closed_loop_kkt() {
 /// iterations alone.
 #[test]
 fn z_agent_face_hot_start_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         let d = z_agent::ocp_data(&z_agent::Params::default());
         let o = |face: bool| z_agent::Options {
             face_hot_start: face,
@@ -110,12 +110,12 @@ fn z_agent_face_hot_start_closed_loop_kkt() {
             );
         }
         assert!(face < dual, "face {face} vs dual {dual}");
-    });
+    }
 }
 
 #[test]
 fn x_agent_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         use x_agent::*;
         let d = ocp_data(&Params::default());
         let o = |w: bool| Options {
@@ -133,7 +133,7 @@ fn x_agent_closed_loop_kkt() {
         let cold = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 120).0;
         println!("X: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
-    });
+    }
 }
 
 /// The constant-A path's exact Hessian (the X/Y declarations' `hessian:
@@ -145,7 +145,7 @@ fn x_agent_closed_loop_kkt() {
 /// at most 3/4 of the SQP iterations (47 against 69).
 #[test]
 fn x_agent_exact_hessian_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         use x_agent::*;
         let d = ocp_data(&Params::default());
         let o = |exact: bool| Options {
@@ -164,12 +164,12 @@ fn x_agent_exact_hessian_closed_loop_kkt() {
             );
         }
         assert!(4 * exact <= 3 * gn, "exact {exact} vs Gauss-Newton {gn}");
-    });
+    }
 }
 
 #[test]
 fn roll_agent_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         use roll_agent::*;
         let soft = ocp_data(&Params::default());
         let mut hard = soft;
@@ -187,12 +187,12 @@ fn roll_agent_closed_loop_kkt() {
         let cold = closed_loop!(roll_agent, hard, o(false), [0.0, 0.0], r, |_t| [], 120).0;
         println!("roll hard: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
-    });
+    }
 }
 
 #[test]
 fn nl2_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         use nl2::*;
         let d = ocp_data(&Params::default());
         let o = |w: bool| Options {
@@ -204,22 +204,22 @@ fn nl2_closed_loop_kkt() {
         let cold = closed_loop!(nl2, d, o(false), [0.0, 0.0], r, |_t| [], 100).0;
         println!("nl2: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
-    });
+    }
 }
 
 #[test]
 fn infeasible_hard_bound_is_a_status() {
-    with_big_stack(|| {
+    {
         use roll_agent::*;
         let mut d = ocp_data(&Params::default());
         d.soft = [false];
         d.first_bounded_stage = 1;
-        let mut s = Solver::with_data(Params::default(), d, default_options());
+        let mut s = Solver::boxed_with_data(Params::default(), d, default_options());
         // phi_1 = phi_0 + Ts P_0 = 0.30 > 0.2618 whatever the input.
         let rep = s.solve(&[0.25, 1.0], &[[0.0]; N + 1], &[[]; N]);
         assert_eq!(rep.status, Status::Infeasible, "{rep:?}");
         // The soft version of the same problem is feasible.
-        let mut s2 = Solver::new(Params::default(), default_options());
+        let mut s2 = Solver::boxed(Params::default(), default_options());
         let mut d2 = *s2.data();
         d2.first_bounded_stage = 1;
         s2.set_data(d2);
@@ -230,7 +230,7 @@ fn infeasible_hard_bound_is_a_status() {
         let mut d3 = d;
         d3.u_lb = [1.0];
         d3.u_ub = [-1.0];
-        let mut s3 = Solver::with_data(Params::default(), d3, default_options());
+        let mut s3 = Solver::boxed_with_data(Params::default(), d3, default_options());
         assert_eq!(
             s3.solve(&[0.0, 0.0], &[[0.0]; N + 1], &[[]; N]).status,
             Status::Infeasible
@@ -238,14 +238,14 @@ fn infeasible_hard_bound_is_a_status() {
         // And the solver recovers on a feasible problem.
         let rep = s.solve(&[0.0, 0.0], &[[0.1]; N + 1], &[[]; N]);
         assert_eq!(rep.status, Status::Converged, "{rep:?}");
-    });
+    }
 }
 
 #[test]
 fn nan_inputs_are_numerical_failures() {
-    with_big_stack(|| {
+    {
         use x_agent::*;
-        let mut s = Solver::new(Params::default(), default_options());
+        let mut s = Solver::boxed(Params::default(), default_options());
         let r = [[1.0]; N + 1];
         let sp = [[6.0]; N];
         assert_eq!(
@@ -266,13 +266,13 @@ fn nan_inputs_are_numerical_failures() {
         );
         let mut d = *s.data();
         d.q[0] = f64::NAN;
-        let mut s2 = Solver::with_data(Params::default(), d, default_options());
+        let mut s2 = Solver::boxed_with_data(Params::default(), d, default_options());
         assert_eq!(
             s2.solve(&[0.0, 0.0], &r, &sp).status,
             Status::NumericalFailure
         );
         // A model that produces NaN (zero mass) is a failure, not a panic.
-        let mut s3 = Solver::new(
+        let mut s3 = Solver::boxed(
             Params {
                 m: 0.0,
                 ..Params::default()
@@ -285,18 +285,18 @@ fn nan_inputs_are_numerical_failures() {
         );
         // Recovers afterwards.
         assert_eq!(s.solve(&[0.0, 0.0], &r, &sp).status, Status::Converged);
-    });
+    }
 }
 
 #[test]
 fn real_time_mode_is_one_iteration() {
-    with_big_stack(|| {
+    {
         use x_agent::*;
         let o = Options {
             mode: Mode::RealTime,
             ..default_options()
         };
-        let mut s = Solver::new(Params::default(), o);
+        let mut s = Solver::boxed(Params::default(), o);
         let mut x = [0.0, 0.0];
         let r = [[2.0]; N + 1];
         let sp = [[6.3739]; N];
@@ -315,7 +315,7 @@ fn real_time_mode_is_one_iteration() {
         println!("RTI: last stationarity {last:e}, x {x:?}");
         assert!(last < 1e-3, "{last}");
         assert!((x[0] - 2.0).abs() < 0.05, "{x:?}");
-    });
+    }
 }
 
 #[test]
@@ -332,7 +332,7 @@ fn solver_sizes() {
 
 #[test]
 fn exact_hessian_closed_loop_kkt() {
-    with_big_stack(|| {
+    {
         use nl2::*;
         let d = ocp_data(&Params::default());
         let o = Options {
@@ -342,7 +342,7 @@ fn exact_hessian_closed_loop_kkt() {
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
         let qp = closed_loop!(nl2, d, o, [0.0, 0.0], r, |_t| [], 100).0;
         assert!(qp > 0);
-    });
+    }
 }
 
 #[test]

@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
-use common::{cnmpc_r, roll_agent, with_big_stack, x_agent, z_agent};
+use common::{cnmpc_r, roll_agent, x_agent, z_agent};
 use serde_json::Value;
 use std::path::PathBuf;
 
@@ -91,7 +91,7 @@ macro_rules! check_file {
             data.soft[i] = false;
         }
         data.first_bounded_stage = 1;
-        let mut solver = Solver::with_data(params, data, default_options());
+        let mut solver = Solver::boxed_with_data(params, data, default_options());
         for inst in doc["instances"].as_array().expect("instances") {
             let id = inst["id"].as_u64().unwrap_or(0);
             let x0v = vecf(&inst["x0"]);
@@ -133,7 +133,7 @@ macro_rules! check_file {
 
 #[test]
 fn z_instances_reach_ipopt_optimum() {
-    with_big_stack(|| {
+    {
         check_file!(
             z_agent,
             "Z",
@@ -145,12 +145,12 @@ fn z_instances_reach_ipopt_optimum() {
             },
             |_inst: &Value| [[]; z_agent::N]
         );
-    });
+    }
 }
 
 #[test]
 fn x_instances_reach_ipopt_optimum() {
-    with_big_stack(|| {
+    {
         check_file!(
             x_agent,
             "X",
@@ -168,12 +168,12 @@ fn x_instances_reach_ipopt_optimum() {
                 sp
             }
         );
-    });
+    }
 }
 
 #[test]
 fn roll_instances_reach_ipopt_optimum() {
-    with_big_stack(|| {
+    {
         check_file!(
             roll_agent,
             "roll",
@@ -184,12 +184,12 @@ fn roll_instances_reach_ipopt_optimum() {
             },
             |_inst: &Value| [[]; roll_agent::N]
         );
-    });
+    }
 }
 
 #[test]
 fn cnmpc_r_instances_reach_ipopt_optimum() {
-    with_big_stack(|| {
+    {
         check_file!(
             cnmpc_r,
             "CNMPC-R",
@@ -206,5 +206,5 @@ fn cnmpc_r_instances_reach_ipopt_optimum() {
             },
             |_inst: &Value| [[]; cnmpc_r::N]
         );
-    });
+    }
 }

@@ -36,7 +36,6 @@ fn soft_bounds_are_never_infeasible_after_a_hot_start() {
         ],
     ];
     let handle = std::thread::Builder::new()
-        .stack_size(64 << 20)
         .spawn(move || {
             let p = g::Params {
                 g: 9.806,
@@ -69,7 +68,7 @@ fn soft_bounds_are_never_infeasible_after_a_hot_start() {
                 l: 1.0,
                 w2_max: 1.0,
             };
-            let mut solver = Box::new(g::Solver::new(p, g::default_options()));
+            let mut solver = g::Solver::boxed(p, g::default_options());
             let reference = [[5.0, 0.0, 4.0]; g::N + 1];
             states
                 .iter()

@@ -4,7 +4,7 @@
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
-use common::{cnmpc_r, nl2, roll_agent, with_big_stack, x_agent, z_agent};
+use common::{cnmpc_r, nl2, roll_agent, x_agent, z_agent};
 use std::f64::consts::PI;
 use std::time::Instant;
 
@@ -31,7 +31,7 @@ macro_rules! timed_loop {
         if let Some(r) = std::env::var("REUSE").ok().and_then(|v| v.parse().ok()) {
             options.hessian_reuse_step = r;
         }
-        let mut solver = Solver::new(Params::default(), options);
+        let mut solver = Solver::boxed(Params::default(), options);
         let mut x: [f64; NX] = $x0;
         let mut times = Vec::with_capacity($steps);
         let mut reference = [[0.0; NY]; N + 1];
@@ -65,7 +65,7 @@ macro_rules! timed_loop {
 #[test]
 #[ignore]
 fn closed_loop_solve_times() {
-    with_big_stack(|| {
+    {
         let ts = common::TS;
         let inf_x = move |t: usize| 4.0 * (2.0 * PI * t as f64 * ts / 20.0).sin();
         let inf_y = move |t: usize| 2.0 * (4.0 * PI * t as f64 * ts / 20.0).sin();
@@ -142,5 +142,5 @@ fn closed_loop_solve_times() {
                 |_t| []
             );
         }
-    });
+    }
 }

@@ -19,7 +19,7 @@
 
 use dnmpc_generated::cnmpc_f as g;
 
-use super::common::{fill_reference, mpc_agent, on_big_stack, MpcSetup, N};
+use super::common::{fill_reference, mpc_agent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
 use crate::pid::wrap_angle;
@@ -99,7 +99,7 @@ impl CnmpcF {
             w2_max: setup.derived.w_max * setup.derived.w_max,
         };
         let hover = [setup.derived.hover_thrust, 0.0, 0.0, 0.0];
-        let mut agent = on_big_stack(move || CnmpcFAgent::new(params, &setup, hover));
+        let mut agent = CnmpcFAgent::new(params, &setup, hover);
         if let Some(set) = setup.per_rotor {
             // The generated rows are the plant's inverse of (5).
             debug_assert!(g::input_constraints(&params)

@@ -11,7 +11,7 @@
 
 use dnmpc_generated::cnmpc_r as g;
 
-use super::common::{fill_reference, mpc_agent, on_big_stack, MpcSetup, N};
+use super::common::{fill_reference, mpc_agent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
 use crate::scenario::{RefSample, Reference};
@@ -77,7 +77,7 @@ impl CnmpcR {
             w2_max: setup.derived.w_max * setup.derived.w_max,
         };
         let hover = [setup.derived.hover_thrust, 0.0, 0.0];
-        let mut agent = on_big_stack(move || CnmpcRAgent::new(params, &setup, hover));
+        let mut agent = CnmpcRAgent::new(params, &setup, hover);
         if let Some(set) = setup.per_rotor {
             // The generated rows are the plant's inverse of (5) without its
             // Mpsi column (Mpsi = 0).

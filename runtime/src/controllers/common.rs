@@ -179,34 +179,6 @@ pub fn worst(a: SolveStatus, b: SolveStatus) -> SolveStatus {
     }
 }
 
-/// Runs `f` on a short-lived thread with a 64 MiB stack and returns its
-/// value: the generated solvers are large (CNMPC-F's about 1.3 MB) and are
-/// built by value before they are boxed, which can overflow a 2 MiB thread
-/// stack. Set-up only; falls back to the calling thread if no thread can be
-/// spawned.
-pub fn on_big_stack<T: Send + 'static>(f: impl FnOnce() -> T + Send + 'static) -> T {
-    let f = std::sync::Mutex::new(Some(f));
-    let f = std::sync::Arc::new(f);
-    let g = std::sync::Arc::clone(&f);
-    let spawned = std::thread::Builder::new()
-        .name("dnmpc-setup".into())
-        .stack_size(64 << 20)
-        .spawn(move || {
-            let f = g.lock().ok().and_then(|mut o| o.take());
-            f.map(|f| f())
-        });
-    if let Ok(handle) = spawned {
-        if let Ok(Some(v)) = handle.join() {
-            return v;
-        }
-    }
-    let f = f.lock().ok().and_then(|mut o| o.take());
-    match f {
-        Some(f) => f(),
-        None => panic!("controller set-up panicked"),
-    }
-}
-
 /// The generated solver of an agent: on the forward-Euler model or on its
 /// RK4 variant (the same declaration, `discretization: rk4(ts)`).
 pub enum Discretised<E, R> {
@@ -262,7 +234,7 @@ macro_rules! agent_solver {
             },
             ..g::default_options()
         };
-        g::Solver::with_data(params, data, options)
+        g::Solver::boxed_with_data(params, data, options)
     }};
 }
 
@@ -325,8 +297,8 @@ macro_rules! mpc_agent {
         $(#[$doc])*
         pub struct $name {
             solver: $crate::controllers::common::Discretised<
-                dnmpc_generated::$m::Solver,
-                dnmpc_generated::$rk4::Solver,
+                Box<dnmpc_generated::$m::Solver>,
+                Box<dnmpc_generated::$rk4::Solver>,
             >,
             plan: [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N],
             last_good: [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N],

@@ -37,7 +37,7 @@ use std::time::Duration;
 
 use dnmpc_generated::{pitch_agent, roll_agent, x_agent, y_agent, z_agent};
 
-use super::common::{fill_reference, mpc_agent, on_big_stack, worst, AgentSolve, MpcSetup, N};
+use super::common::{fill_reference, mpc_agent, worst, AgentSolve, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo, SolveStatus};
 use crate::error::Result;
 use crate::scenario::{RefSample, Reference};
@@ -257,15 +257,13 @@ impl Dnmpc {
             c2: setup.c2,
         };
         let hover_t = setup.derived.hover_thrust;
-        let (z, x, y, roll, pitch) = on_big_stack(move || {
-            (
-                ZAgentMpc::new(zp, &setup, [hover_t]),
-                XAgentMpc::new(xp, &setup, [0.0]),
-                YAgentMpc::new(yp, &setup, [0.0]),
-                RollAgentMpc::new(rp, &setup, [0.0]),
-                PitchAgentMpc::new(pp, &setup, [0.0]),
-            )
-        });
+        let (z, x, y, roll, pitch) = (
+            ZAgentMpc::new(zp, &setup, [hover_t]),
+            XAgentMpc::new(xp, &setup, [0.0]),
+            YAgentMpc::new(yp, &setup, [0.0]),
+            RollAgentMpc::new(rp, &setup, [0.0]),
+            PitchAgentMpc::new(pp, &setup, [0.0]),
+        );
         let side = Side { y, roll };
         let side = if d.threads {
             SideRunner::Thread(Worker::spawn(side).map_err(|e| {

@@ -7,7 +7,7 @@
 
 use dnmpc_generated::mpc_pid as g;
 
-use super::common::{fill_reference, mpc_agent, on_big_stack, MpcSetup, N};
+use super::common::{fill_reference, mpc_agent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, RateDivider, SolveInfo};
 use crate::error::{Error, Result};
 use crate::pid::AttitudePid;
@@ -86,7 +86,7 @@ impl MpcPid {
             },
         };
         let hover = [setup.derived.hover_thrust, 0.0, 0.0];
-        let agent = on_big_stack(move || MpcPidAgent::new(params, &setup, hover));
+        let agent = MpcPidAgent::new(params, &setup, hover);
         let m_max = setup.moment_max();
         Ok(MpcPid {
             agent,

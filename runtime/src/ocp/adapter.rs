@@ -164,7 +164,7 @@ macro_rules! generated_solver {
     ($adapter:ident, $module:ident) => {
         /// Adapter of the generated module of the same name.
         pub struct $adapter {
-            solver: g::$module::Solver,
+            solver: Box<g::$module::Solver>,
             params: g::$module::Params,
             x0: [f64; g::$module::NX],
             reference: [[f64; g::$module::NY]; g::$module::N + 1],
@@ -183,7 +183,7 @@ macro_rules! generated_solver {
                 let params = g::$module::Params::from_slice(&values)
                     .ok_or_else(|| "parameter count".to_string())?;
                 Ok(Box::new($adapter {
-                    solver: g::$module::Solver::new(params, g::$module::default_options()),
+                    solver: g::$module::Solver::boxed(params, g::$module::default_options()),
                     params,
                     x0: [0.0; g::$module::NX],
                     reference: [[0.0; g::$module::NY]; g::$module::N + 1],

@@ -21,6 +21,13 @@ macro_rules! library_binding {
         pub struct Problem;
         impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
             type Params = Params;
+            const NAME: &'static str = module_path!();
+            const STATE_NAMES: [&'static str; NX] = [""; NX];
+            const INPUT_NAMES: [&'static str; NU] = [""; NU];
+            const PARAM_NAMES: &'static [&'static str] = &[];
+            const STAGE_PARAM_NAMES: [&'static str; NSP] = [""; NSP];
+            const INPUT_CONSTRAINT_NAMES: [&'static str; NIC] = [""; NIC];
+            const FIRST_BOUNDED_STAGE: usize = 1;
             const OUTPUT_INDEX: [usize; NY] = OUTPUT_INDEX;
             const BOUNDED_STATES: [usize; NSB] = BOUNDED_STATES;
             const A_CONSTANT: bool = A_CONSTANT;
@@ -49,6 +56,12 @@ macro_rules! library_binding {
                 lag_hess: &mut [[f64; NX + NU]; NX + NU],
             ) {
                 discrete_hessian(x, u, sp, p, adjoint, lag_hess)
+            }
+            fn params_from_slice(_values: &[f64]) -> Option<Params> {
+                None
+            }
+            fn params_to_slice(_p: &Params, _out: &mut [f64]) -> bool {
+                false
             }
             fn ocp_data(p: &Params) -> OcpData {
                 ocp_data(p)
@@ -714,14 +727,4 @@ impl Rng {
         let f = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
         lo + (hi - lo) * f
     }
-}
-
-/// Run `f` on a thread with a 256 MB stack (the solvers are large structs).
-pub fn with_big_stack<F: FnOnce() + Send + 'static>(f: F) {
-    std::thread::Builder::new()
-        .stack_size(256 << 20)
-        .spawn(f)
-        .expect("spawn")
-        .join()
-        .expect("test thread panicked");
 }
