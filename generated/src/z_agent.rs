@@ -285,6 +285,13 @@ pub struct Problem;
 
 impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
     type Params = Params;
+    const NAME: &'static str = "ZAgent";
+    const STATE_NAMES: [&'static str; NX] = STATE_NAMES;
+    const INPUT_NAMES: [&'static str; NU] = INPUT_NAMES;
+    const PARAM_NAMES: &'static [&'static str] = &PARAM_NAMES;
+    const STAGE_PARAM_NAMES: [&'static str; NSP] = STAGE_PARAM_NAMES;
+    const INPUT_CONSTRAINT_NAMES: [&'static str; NIC] = INPUT_CONSTRAINT_NAMES;
+    const FIRST_BOUNDED_STAGE: usize = FIRST_BOUNDED_STAGE;
     const OUTPUT_INDEX: [usize; NY] = OUTPUT_INDEX;
     const BOUNDED_STATES: [usize; NSB] = BOUNDED_STATES;
     const A_CONSTANT: bool = A_CONSTANT;
@@ -319,6 +326,18 @@ impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
         lag_hess: &mut [[f64; NX + NU]; NX + NU],
     ) {
         discrete_hessian(x, u, sp, p, adjoint, lag_hess)
+    }
+
+    fn params_from_slice(values: &[f64]) -> Option<Params> {
+        Params::from_slice(values)
+    }
+
+    fn params_to_slice(p: &Params, out: &mut [f64]) -> bool {
+        if out.len() != NP {
+            return false;
+        }
+        out.copy_from_slice(&p.to_array());
+        true
     }
 
     #[inline]

@@ -71,6 +71,7 @@ mod globalisation;
 mod linalg;
 pub mod math;
 mod model;
+mod ocp;
 mod options;
 mod psd;
 mod qp;
@@ -80,6 +81,7 @@ mod sqp;
 
 pub use condensed::CondensedQp;
 pub use model::{InputConstraints, Model, OcpData};
+pub use ocp::{FlatQp, Ocp};
 pub use options::{Mode, Options, Projection, SolveReport, Status};
 pub use solver::Solver;
 

@@ -20,6 +20,20 @@ pub trait Model<
 {
     /// Set-up parameters, fixed while the solver runs.
     type Params: Copy;
+    /// The declared name (`ZAgent`).
+    const NAME: &'static str;
+    /// State names, in the order of `x`.
+    const STATE_NAMES: [&'static str; NX];
+    /// Input names, in the order of `u`.
+    const INPUT_NAMES: [&'static str; NU];
+    /// Set-up parameter names, in the order of [`Model::params_from_slice`].
+    const PARAM_NAMES: &'static [&'static str];
+    /// Per-stage parameter names, in the order of `sp_k`.
+    const STAGE_PARAM_NAMES: [&'static str; NSP];
+    /// Input constraint names, in the order of [`InputConstraints`].
+    const INPUT_CONSTRAINT_NAMES: [&'static str; NIC];
+    /// The first stage at which the state bounds hold by default.
+    const FIRST_BOUNDED_STAGE: usize;
     /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
     const OUTPUT_INDEX: [usize; NY];
     /// The bounded state components, indices into `x`.
@@ -54,6 +68,12 @@ pub trait Model<
         adjoint: &[f64; NX],
         lag_hess: &mut [[f64; NZ]; NZ],
     );
+    /// The parameters from values in `PARAM_NAMES` order; `None` unless
+    /// `values` holds exactly one value per name.
+    fn params_from_slice(values: &[f64]) -> Option<Self::Params>;
+    /// The parameters' values into `out` in `PARAM_NAMES` order; `false`
+    /// (and `out` untouched) unless `out` has one slot per name.
+    fn params_to_slice(p: &Self::Params, out: &mut [f64]) -> bool;
     /// The cost weights and bounds, evaluated from the parameters.
     fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC>;
     /// The general linear input constraints' rows, offsets and bounds.

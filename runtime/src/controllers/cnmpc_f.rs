@@ -19,7 +19,7 @@
 
 use dnmpc_generated::cnmpc_f as g;
 
-use super::common::{fill_reference, mpc_agent, MpcSetup, N};
+use super::common::{fill_reference, MpcAgent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
 use crate::pid::wrap_angle;
@@ -28,12 +28,17 @@ use crate::scenario::{RefSample, Reference};
 use crate::settings::{GyroscopicModel, GyroscopicSign, Settings};
 use crate::state::{wrench::Wrench, State, PSI};
 
-mpc_agent!(
-    /// The generated CNMPC-F solver (model (4), Euler or RK4) with its fallback plan.
-    CnmpcFAgent,
-    cnmpc_f,
-    cnmpc_f_rk4
-);
+/// The generated CNMPC-F solver (model (4), Euler or RK4) with its fallback plan.
+pub type CnmpcFAgent = MpcAgent<
+    dnmpc_generated::cnmpc_f::Solver,
+    dnmpc_generated::cnmpc_f_rk4::Solver,
+    { dnmpc_generated::cnmpc_f::NX },
+    { dnmpc_generated::cnmpc_f::NU },
+    { dnmpc_generated::cnmpc_f::NY },
+    { dnmpc_generated::cnmpc_f::NSP },
+    { dnmpc_generated::cnmpc_f::NSB },
+    { dnmpc_generated::cnmpc_f::NIC },
+>;
 
 /// The CNMPC-F controller (`--controller cnmpc-f`).
 pub struct CnmpcF {

@@ -11,19 +11,24 @@
 
 use dnmpc_generated::cnmpc_r as g;
 
-use super::common::{fill_reference, mpc_agent, MpcSetup, N};
+use super::common::{fill_reference, MpcAgent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
 use crate::scenario::{RefSample, Reference};
 use crate::settings::Settings;
 use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 
-mpc_agent!(
-    /// The generated CNMPC-R solver (model (15), Euler or RK4) with its fallback plan.
-    CnmpcRAgent,
-    cnmpc_r,
-    cnmpc_r_rk4
-);
+/// The generated CNMPC-R solver (model (15), Euler or RK4) with its fallback plan.
+pub type CnmpcRAgent = MpcAgent<
+    dnmpc_generated::cnmpc_r::Solver,
+    dnmpc_generated::cnmpc_r_rk4::Solver,
+    { dnmpc_generated::cnmpc_r::NX },
+    { dnmpc_generated::cnmpc_r::NU },
+    { dnmpc_generated::cnmpc_r::NY },
+    { dnmpc_generated::cnmpc_r::NSP },
+    { dnmpc_generated::cnmpc_r::NSB },
+    { dnmpc_generated::cnmpc_r::NIC },
+>;
 
 /// Relative tightening of the fourth per-rotor row of CNMPC-R (see
 /// [`CnmpcR::new`]): `w4^2` in `[1e-6, 1 - 1e-6] w_max^2`.

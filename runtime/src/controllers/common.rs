@@ -1,11 +1,13 @@
 //! What the four MPC configurations share: the options of SPEC.md read from
 //! [`Settings`] (and the ones the generated solvers cannot honour rejected
-//! with a one-line error), the wrapper [`mpc_agent!`] around a generated
+//! with a one-line error), and the agent [`MpcAgent`] around a generated
 //! solver (the forward-Euler model or its RK4 variant, as
 //! `mpc.discretization` asks; timing, status mapping, fallback to the
-//! shifted previous plan), and construction on a large stack.
+//! shifted previous plan).
 
 use std::time::Duration;
+
+use dnmpc_solver::{Mode, Ocp, Options, Status};
 
 use crate::controller::SolveStatus;
 use crate::error::{Error, Result};
@@ -183,14 +185,13 @@ pub fn worst(a: SolveStatus, b: SolveStatus) -> SolveStatus {
 /// RK4 variant (the same declaration, `discretization: rk4(ts)`).
 pub enum Discretised<E, R> {
     /// `<model>`: forward Euler, as (15)/(16) are printed.
-    Euler(E),
+    Euler(Box<E>),
     /// `<model>_rk4`: one RK4 step under zero-order hold.
-    Rk4(R),
+    Rk4(Box<R>),
 }
 
-/// Whether two name tables are equal (used at compile time: a model and its
-/// RK4 variant declare the same states, inputs and parameters in the same
-/// order).
+/// Whether two name tables are equal (a model and its RK4 variant declare
+/// the same states, inputs and parameters in the same order).
 pub const fn same_names(a: &[&str], b: &[&str]) -> bool {
     if a.len() != b.len() {
         return false;
@@ -213,237 +214,266 @@ pub const fn same_names(a: &[&str], b: &[&str]) -> bool {
     true
 }
 
-/// The solver of the generated module `$g` for `$params` and the
-/// [`MpcSetup`] `$setup`: soft or hard tilt, the first bounded stage (the
-/// module's own `FIRST_BOUNDED_STAGE` by default), the solver mode.
-macro_rules! agent_solver {
-    ($g:ident, $params:expr, $setup:expr) => {{
-        use dnmpc_generated::$g as g;
-        let params: g::Params = $params;
-        let setup: &$crate::controllers::common::MpcSetup = $setup;
-        let mut data = g::ocp_data(&params);
-        for s in data.soft.iter_mut() {
-            *s = setup.soft;
-        }
-        data.first_bounded_stage = setup.first_bounded_stage.unwrap_or(g::FIRST_BOUNDED_STAGE);
-        let options = g::Options {
-            mode: if setup.real_time {
-                g::Mode::RealTime
-            } else {
-                g::Mode::Converged
-            },
-            ..g::default_options()
-        };
-        g::Solver::boxed_with_data(params, data, options)
-    }};
+/// A generated solver with the runtime's horizon [`N`]: what an agent needs
+/// of it (the library's [`Ocp`] with `N` fixed).
+pub trait AgentOcp<
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+>: Ocp<NX, NU, NY, NSP, NSB, NIC, N, { N + 1 }>
+{
 }
 
-pub(crate) use agent_solver;
-
-/// One solve of `$solver`, a solver of the generated module `$g`: its wall
-/// time (the optimisation only), its status as a [`SolveStatus`] (an
-/// iteration limit is success in real-time mode, `$real_time`), its SQP
-/// iterations and its inputs.
-macro_rules! agent_solve {
-    ($g:ident, $solver:expr, $x0:expr, $reference:expr, $stage:expr, $real_time:expr) => {{
-        use dnmpc_generated::$g as g;
-        use $crate::controller::SolveStatus;
-        let solver: &mut g::Solver = $solver;
-        let start = std::time::Instant::now();
-        let report = solver.solve($x0, $reference, $stage);
-        let time = start.elapsed();
-        let status = match report.status {
-            g::Status::Converged => SolveStatus::Solved,
-            // one SQP iteration is what real-time mode asks for
-            g::Status::MaxIterations if $real_time => SolveStatus::Solved,
-            g::Status::MaxIterations => SolveStatus::MaxIterations,
-            g::Status::Infeasible => SolveStatus::Infeasible,
-            g::Status::NumericalFailure => SolveStatus::NumericalError,
-        };
-        (time, status, report.sqp_iterations, *solver.inputs())
-    }};
+impl<
+        T: Ocp<NX, NU, NY, NSP, NSB, NIC, N, { N + 1 }>,
+        const NX: usize,
+        const NU: usize,
+        const NY: usize,
+        const NSP: usize,
+        const NSB: usize,
+        const NIC: usize,
+    > AgentOcp<NX, NU, NY, NSP, NSB, NIC> for T
+{
 }
 
-pub(crate) use agent_solve;
-
-/// `$body` with `$s` bound to the solver inside the [`Discretised`]
-/// `$solver`, whichever module it is (the body is expanded for each).
-macro_rules! on_solver {
-    ($solver:expr, $s:ident => $body:expr) => {
-        match $solver {
-            $crate::controllers::common::Discretised::Euler($s) => $body,
-            $crate::controllers::common::Discretised::Rk4($s) => $body,
-        }
+/// The solver of `S` for `params` and `setup`: soft or hard tilt, the first
+/// bounded stage (the model's own `FIRST_BOUNDED_STAGE` by default), the
+/// solver mode; allocated once, here.
+fn agent_solver<
+    S: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+>(
+    params: S::Params,
+    setup: &MpcSetup,
+) -> Box<S> {
+    let mut data = S::ocp_data(&params);
+    for s in data.soft.iter_mut() {
+        *s = setup.soft;
+    }
+    data.first_bounded_stage = setup.first_bounded_stage.unwrap_or(S::FIRST_BOUNDED_STAGE);
+    let options = Options {
+        mode: if setup.real_time {
+            Mode::RealTime
+        } else {
+            Mode::Converged
+        },
+        ..S::default_options()
     };
+    S::boxed_with_data(params, data, options)
 }
 
-pub(crate) use on_solver;
+/// One solve of `solver`: its wall time (the optimisation only), its status
+/// as a [`SolveStatus`] (an iteration limit is success in real-time mode),
+/// its SQP iterations and its inputs.
+fn agent_solve<
+    S: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+>(
+    solver: &mut S,
+    x0: &[f64; NX],
+    reference: &[[f64; NY]; N + 1],
+    stage: &[[f64; NSP]; N],
+    real_time: bool,
+) -> (Duration, SolveStatus, usize, [[f64; NU]; N]) {
+    let start = std::time::Instant::now();
+    let report = solver.solve(x0, reference, stage);
+    let time = start.elapsed();
+    let status = match report.status {
+        Status::Converged => SolveStatus::Solved,
+        // one SQP iteration is what real-time mode asks for
+        Status::MaxIterations if real_time => SolveStatus::Solved,
+        Status::MaxIterations => SolveStatus::MaxIterations,
+        Status::Infeasible => SolveStatus::Infeasible,
+        Status::NumericalFailure => SolveStatus::NumericalError,
+    };
+    (time, status, report.sqp_iterations, *solver.inputs())
+}
 
-/// Wraps the generated module `$m` and its RK4 variant `$rk4` into the
-/// boxed agent `$name`: it builds the solver of the model that
-/// `mpc.discretization` asks for ([`MpcSetup::discretization`]) from its
-/// `Params` and the [`MpcSetup`] (soft or hard tilt, first bounded stage,
-/// solver mode), times each solve (the optimisation only), maps the
-/// generated status to [`SolveStatus`] and keeps the plan that is applied:
-/// the solution when it is usable (converged, or the last iterate at the
-/// iteration limit, finite), otherwise the last usable plan shifted by the
-/// number of steps since it was computed (its last input held), or `hover`
-/// if there is none; the shifted plan is also the next solve's initial
-/// guess. The types (sizes, `Params`) are `$m`'s; `$rk4` must declare the
-/// same states, inputs, parameters and stage parameters (checked at
-/// compile time).
-macro_rules! mpc_agent {
-    ($(#[$doc:meta])* $name:ident, $m:ident, $rk4:ident) => {
-        $(#[$doc])*
-        pub struct $name {
-            solver: $crate::controllers::common::Discretised<
-                Box<dnmpc_generated::$m::Solver>,
-                Box<dnmpc_generated::$rk4::Solver>,
-            >,
-            plan: [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N],
-            last_good: [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N],
-            has_good: bool,
-            age: usize,
-            hover: [f64; dnmpc_generated::$m::NU],
-            real_time: bool,
-        }
+/// A generated solver `E` and its RK4 variant `R` as an agent: it builds
+/// the solver of the model that `mpc.discretization` asks for
+/// ([`MpcSetup::discretization`]) from `E`'s parameters and the
+/// [`MpcSetup`] (soft or hard tilt, first bounded stage, solver mode),
+/// times each solve (the optimisation only), maps the solver's status to
+/// [`SolveStatus`] and keeps the plan that is applied: the solution when it
+/// is usable (converged, or the last iterate at the iteration limit,
+/// finite), otherwise the last usable plan shifted by the number of steps
+/// since it was computed (its last input held), or `hover` if there is
+/// none; the shifted plan is also the next solve's initial guess. `R` must
+/// declare the same states, inputs, parameters and stage parameters as `E`
+/// (checked at compile time).
+pub struct MpcAgent<
+    E,
+    R,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+> {
+    solver: Discretised<E, R>,
+    plan: [[f64; NU]; N],
+    last_good: [[f64; NU]; N],
+    has_good: bool,
+    age: usize,
+    hover: [f64; NU],
+    real_time: bool,
+}
 
-        // `$rk4` is `$m` but for the discretisation: the same names in the
-        // same order, so `$m`'s parameters are `$rk4`'s.
-        const _: () = {
-            use dnmpc_generated::{$m as e, $rk4 as r};
-            use $crate::controllers::common::same_names;
-            assert!(
-                same_names(&e::STATE_NAMES, &r::STATE_NAMES)
-                    && same_names(&e::INPUT_NAMES, &r::INPUT_NAMES)
-                    && same_names(&e::PARAM_NAMES, &r::PARAM_NAMES)
-                    && same_names(&e::STAGE_PARAM_NAMES, &r::STAGE_PARAM_NAMES)
-                    && e::OUTPUT_INDEX.len() == r::OUTPUT_INDEX.len()
-                    && e::N == r::N,
-                concat!(
-                    stringify!($rk4),
-                    " is not ",
-                    stringify!($m),
-                    " under another discretisation"
-                )
-            );
-        };
+impl<
+        E: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+        R: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+        const NX: usize,
+        const NU: usize,
+        const NY: usize,
+        const NSP: usize,
+        const NSB: usize,
+        const NIC: usize,
+    > MpcAgent<E, R, NX, NU, NY, NSP, NSB, NIC>
+{
+    /// `R` is `E` but for the discretisation: the same names in the same
+    /// order, so `E`'s parameters are `R`'s.
+    const SAME_MODEL: () = assert!(
+        same_names(&E::STATE_NAMES, &R::STATE_NAMES)
+            && same_names(&E::INPUT_NAMES, &R::INPUT_NAMES)
+            && same_names(E::PARAM_NAMES, R::PARAM_NAMES)
+            && same_names(&E::STAGE_PARAM_NAMES, &R::STAGE_PARAM_NAMES),
+        "the RK4 variant is not the same model under another discretisation"
+    );
 
-        impl $name {
-            /// The agent for `params` on the model `setup.discretization`
-            /// asks for, with `hover` as the input of last resort.
-            pub fn new(
-                params: dnmpc_generated::$m::Params,
-                setup: &$crate::controllers::common::MpcSetup,
-                hover: [f64; dnmpc_generated::$m::NU],
-            ) -> Box<$name> {
-                use $crate::controllers::common::{agent_solver, Discretised};
-                use $crate::settings::Discretization;
-                let solver = match setup.discretization {
-                    Discretization::Euler => Discretised::Euler(agent_solver!($m, params, setup)),
-                    Discretization::Rk4 => {
-                        let values = params.to_array();
-                        let Some(params) = dnmpc_generated::$rk4::Params::from_slice(&values) else {
-                            unreachable!("the parameter tables are equal (checked at compile time)")
-                        };
-                        Discretised::Rk4(agent_solver!($rk4, params, setup))
-                    }
-                };
-                Box::new($name {
-                    solver,
-                    plan: [hover; dnmpc_generated::$m::N],
-                    last_good: [hover; dnmpc_generated::$m::N],
-                    has_good: false,
-                    age: 0,
-                    hover,
-                    real_time: setup.real_time,
-                })
+    /// The agent for `params` on the model `setup.discretization` asks for,
+    /// with `hover` as the input of last resort.
+    pub fn new(params: E::Params, setup: &MpcSetup, hover: [f64; NU]) -> Box<Self> {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::SAME_MODEL;
+        let solver = match setup.discretization {
+            Discretization::Euler => {
+                Discretised::Euler(agent_solver::<E, NX, NU, NY, NSP, NSB, NIC>(params, setup))
             }
-
-            /// Turns the generated input constraints on with the bounds
-            /// `lower <= D u_k + e <= upper` (`INPUT_CONSTRAINT_NAMES` order;
-            /// infinite bounds turn a row off).
-            pub fn set_input_constraint_bounds(
-                &mut self,
-                lower: [f64; dnmpc_generated::$m::NIC],
-                upper: [f64; dnmpc_generated::$m::NIC],
-            ) {
-                $crate::controllers::common::on_solver!(&mut self.solver, s => {
-                    let mut data = *s.data();
-                    data.ic_lb = lower;
-                    data.ic_ub = upper;
-                    s.set_data(data);
-                })
-            }
-
-            /// Forgets the warm start and the plans.
-            pub fn reset(&mut self) {
-                $crate::controllers::common::on_solver!(&mut self.solver, s => s.reset());
-                self.plan = [self.hover; dnmpc_generated::$m::N];
-                self.last_good = self.plan;
-                self.has_good = false;
-                self.age = 0;
-            }
-
-            /// The plan applied in this step: `u_0 .. u_{N-1}`.
-            pub fn plan(&self) -> &[[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N] {
-                &self.plan
-            }
-
-            /// The last usable plan shifted by `shift` stages, its last
-            /// input held (or hover without a usable plan).
-            fn shifted(&self, shift: usize) -> [[f64; dnmpc_generated::$m::NU]; dnmpc_generated::$m::N] {
-                let n = dnmpc_generated::$m::N;
-                let mut out = [self.hover; dnmpc_generated::$m::N];
-                if self.has_good && shift < n {
-                    for (k, o) in out.iter_mut().enumerate() {
-                        *o = self.last_good[(k + shift).min(n - 1)];
-                    }
-                }
-                out
-            }
-
-            /// Solves from `x0` with the reference `r_0 .. r_N` and the stage
-            /// parameters; updates [`Self::plan`].
-            pub fn solve(
-                &mut self,
-                x0: &[f64; dnmpc_generated::$m::NX],
-                reference: &[[f64; dnmpc_generated::$m::NY]; dnmpc_generated::$m::N + 1],
-                stage: &[[f64; dnmpc_generated::$m::NSP]; dnmpc_generated::$m::N],
-            ) -> $crate::controllers::common::AgentSolve {
-                use $crate::controller::SolveStatus;
-                use $crate::controllers::common::{agent_solve, Discretised};
-                let rt = self.real_time;
-                let (time, mut status, iterations, u) = match &mut self.solver {
-                    Discretised::Euler(s) => agent_solve!($m, s, x0, reference, stage, rt),
-                    Discretised::Rk4(s) => agent_solve!($rk4, s, x0, reference, stage, rt),
-                };
-                let usable = matches!(status, SolveStatus::Solved | SolveStatus::MaxIterations);
-                if usable && u.iter().flatten().all(|v| v.is_finite()) {
-                    self.plan = u;
-                    self.last_good = u;
-                    self.has_good = true;
-                    self.age = 0;
+            Discretization::Rk4 => {
+                let mut values = vec![0.0; E::PARAM_NAMES.len()];
+                let params = if E::params_to_slice(&params, &mut values) {
+                    R::params_from_slice(&values)
                 } else {
-                    if usable {
-                        status = SolveStatus::NumericalError;
-                    }
-                    self.age = self.age.saturating_add(1);
-                    self.plan = self.shifted(self.age);
-                    let guess = self.shifted(self.age.saturating_add(1));
-                    $crate::controllers::common::on_solver!(&mut self.solver, s => s.set_initial_guess(&guess));
-                }
-                $crate::controllers::common::AgentSolve {
-                    time,
-                    iterations: u32::try_from(iterations).unwrap_or(u32::MAX),
-                    status,
-                }
+                    None
+                };
+                let Some(params) = params else {
+                    unreachable!("the parameter tables are equal (checked at compile time)")
+                };
+                Discretised::Rk4(agent_solver::<R, NX, NU, NY, NSP, NSB, NIC>(params, setup))
+            }
+        };
+        Box::new(MpcAgent {
+            solver,
+            plan: [hover; N],
+            last_good: [hover; N],
+            has_good: false,
+            age: 0,
+            hover,
+            real_time: setup.real_time,
+        })
+    }
+
+    /// Turns the generated input constraints on with the bounds
+    /// `lower <= D u_k + e <= upper` (`INPUT_CONSTRAINT_NAMES` order;
+    /// infinite bounds turn a row off).
+    pub fn set_input_constraint_bounds(&mut self, lower: [f64; NIC], upper: [f64; NIC]) {
+        match &mut self.solver {
+            Discretised::Euler(s) => {
+                let mut data = *s.data();
+                data.ic_lb = lower;
+                data.ic_ub = upper;
+                s.set_data(data);
+            }
+            Discretised::Rk4(s) => {
+                let mut data = *s.data();
+                data.ic_lb = lower;
+                data.ic_ub = upper;
+                s.set_data(data);
             }
         }
-    };
-}
+    }
 
-pub(crate) use mpc_agent;
+    /// Forgets the warm start and the plans.
+    pub fn reset(&mut self) {
+        match &mut self.solver {
+            Discretised::Euler(s) => s.reset(),
+            Discretised::Rk4(s) => s.reset(),
+        }
+        self.plan = [self.hover; N];
+        self.last_good = self.plan;
+        self.has_good = false;
+        self.age = 0;
+    }
+
+    /// The plan applied in this step: `u_0 .. u_{N-1}`.
+    pub fn plan(&self) -> &[[f64; NU]; N] {
+        &self.plan
+    }
+
+    /// The last usable plan shifted by `shift` stages, its last input held
+    /// (or hover without a usable plan).
+    fn shifted(&self, shift: usize) -> [[f64; NU]; N] {
+        let mut out = [self.hover; N];
+        if self.has_good && shift < N {
+            for (k, o) in out.iter_mut().enumerate() {
+                *o = self.last_good[(k + shift).min(N - 1)];
+            }
+        }
+        out
+    }
+
+    /// Solves from `x0` with the reference `r_0 .. r_N` and the stage
+    /// parameters; updates [`Self::plan`].
+    pub fn solve(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N + 1],
+        stage: &[[f64; NSP]; N],
+    ) -> AgentSolve {
+        let rt = self.real_time;
+        let (time, mut status, iterations, u) = match &mut self.solver {
+            Discretised::Euler(s) => agent_solve(&mut **s, x0, reference, stage, rt),
+            Discretised::Rk4(s) => agent_solve(&mut **s, x0, reference, stage, rt),
+        };
+        let usable = matches!(status, SolveStatus::Solved | SolveStatus::MaxIterations);
+        if usable && u.iter().flatten().all(|v| v.is_finite()) {
+            self.plan = u;
+            self.last_good = u;
+            self.has_good = true;
+            self.age = 0;
+        } else {
+            if usable {
+                status = SolveStatus::NumericalError;
+            }
+            self.age = self.age.saturating_add(1);
+            self.plan = self.shifted(self.age);
+            let guess = self.shifted(self.age.saturating_add(1));
+            match &mut self.solver {
+                Discretised::Euler(s) => s.set_initial_guess(&guess),
+                Discretised::Rk4(s) => s.set_initial_guess(&guess),
+            }
+        }
+        AgentSolve {
+            time,
+            iterations: u32::try_from(iterations).unwrap_or(u32::MAX),
+            status,
+        }
+    }
+}
 
 /// Fills `out[k]` with `f(k)` for `k = 0..=N` (references over the horizon).
 pub fn fill_reference<const NY: usize>(

@@ -37,43 +37,68 @@ use std::time::Duration;
 
 use dnmpc_generated::{pitch_agent, roll_agent, x_agent, y_agent, z_agent};
 
-use super::common::{fill_reference, mpc_agent, worst, AgentSolve, MpcSetup, N};
+use super::common::{fill_reference, worst, AgentSolve, MpcAgent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo, SolveStatus};
 use crate::error::Result;
 use crate::scenario::{RefSample, Reference};
 use crate::settings::Settings;
 use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 
-mpc_agent!(
-    /// The Z agent (16a)-(16b).
-    ZAgentMpc,
-    z_agent,
-    z_agent_rk4
-);
-mpc_agent!(
-    /// The X agent (16c)-(16d).
-    XAgentMpc,
-    x_agent,
-    x_agent_rk4
-);
-mpc_agent!(
-    /// The Y agent (16e)-(16f).
-    YAgentMpc,
-    y_agent,
-    y_agent_rk4
-);
-mpc_agent!(
-    /// The roll agent (16g)-(16h).
-    RollAgentMpc,
-    roll_agent,
-    roll_agent_rk4
-);
-mpc_agent!(
-    /// The pitch agent (16i)-(16j).
-    PitchAgentMpc,
-    pitch_agent,
-    pitch_agent_rk4
-);
+/// The Z agent (16a)-(16b).
+pub type ZAgentMpc = MpcAgent<
+    dnmpc_generated::z_agent::Solver,
+    dnmpc_generated::z_agent_rk4::Solver,
+    { dnmpc_generated::z_agent::NX },
+    { dnmpc_generated::z_agent::NU },
+    { dnmpc_generated::z_agent::NY },
+    { dnmpc_generated::z_agent::NSP },
+    { dnmpc_generated::z_agent::NSB },
+    { dnmpc_generated::z_agent::NIC },
+>;
+/// The X agent (16c)-(16d).
+pub type XAgentMpc = MpcAgent<
+    dnmpc_generated::x_agent::Solver,
+    dnmpc_generated::x_agent_rk4::Solver,
+    { dnmpc_generated::x_agent::NX },
+    { dnmpc_generated::x_agent::NU },
+    { dnmpc_generated::x_agent::NY },
+    { dnmpc_generated::x_agent::NSP },
+    { dnmpc_generated::x_agent::NSB },
+    { dnmpc_generated::x_agent::NIC },
+>;
+/// The Y agent (16e)-(16f).
+pub type YAgentMpc = MpcAgent<
+    dnmpc_generated::y_agent::Solver,
+    dnmpc_generated::y_agent_rk4::Solver,
+    { dnmpc_generated::y_agent::NX },
+    { dnmpc_generated::y_agent::NU },
+    { dnmpc_generated::y_agent::NY },
+    { dnmpc_generated::y_agent::NSP },
+    { dnmpc_generated::y_agent::NSB },
+    { dnmpc_generated::y_agent::NIC },
+>;
+/// The roll agent (16g)-(16h).
+pub type RollAgentMpc = MpcAgent<
+    dnmpc_generated::roll_agent::Solver,
+    dnmpc_generated::roll_agent_rk4::Solver,
+    { dnmpc_generated::roll_agent::NX },
+    { dnmpc_generated::roll_agent::NU },
+    { dnmpc_generated::roll_agent::NY },
+    { dnmpc_generated::roll_agent::NSP },
+    { dnmpc_generated::roll_agent::NSB },
+    { dnmpc_generated::roll_agent::NIC },
+>;
+/// The pitch agent (16i)-(16j).
+pub type PitchAgentMpc = MpcAgent<
+    dnmpc_generated::pitch_agent::Solver,
+    dnmpc_generated::pitch_agent_rk4::Solver,
+    { dnmpc_generated::pitch_agent::NX },
+    { dnmpc_generated::pitch_agent::NU },
+    { dnmpc_generated::pitch_agent::NY },
+    { dnmpc_generated::pitch_agent::NSP },
+    { dnmpc_generated::pitch_agent::NSB },
+    { dnmpc_generated::pitch_agent::NIC },
+>;
 
 /// A plan of one scalar input over the horizon.
 type Plan1 = [[f64; 1]; N];

@@ -7,7 +7,7 @@
 
 use dnmpc_generated::mpc_pid as g;
 
-use super::common::{fill_reference, mpc_agent, MpcSetup, N};
+use super::common::{fill_reference, MpcAgent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, RateDivider, SolveInfo};
 use crate::error::{Error, Result};
 use crate::pid::AttitudePid;
@@ -15,12 +15,17 @@ use crate::scenario::{RefSample, Reference};
 use crate::settings::{AttitudePidGains, PidGainsChoice, Settings};
 use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 
-mpc_agent!(
-    /// The generated MPC-PID outer solver (Euler or RK4) with its fallback plan.
-    MpcPidAgent,
-    mpc_pid,
-    mpc_pid_rk4
-);
+/// The generated MPC-PID outer solver (Euler or RK4) with its fallback plan.
+pub type MpcPidAgent = MpcAgent<
+    dnmpc_generated::mpc_pid::Solver,
+    dnmpc_generated::mpc_pid_rk4::Solver,
+    { dnmpc_generated::mpc_pid::NX },
+    { dnmpc_generated::mpc_pid::NU },
+    { dnmpc_generated::mpc_pid::NY },
+    { dnmpc_generated::mpc_pid::NSP },
+    { dnmpc_generated::mpc_pid::NSB },
+    { dnmpc_generated::mpc_pid::NIC },
+>;
 
 /// The MPC-PID controller (`--controller mpc-pid`).
 pub struct MpcPid {

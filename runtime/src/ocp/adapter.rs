@@ -1,12 +1,15 @@
 //! The generated solvers behind one object-safe interface.
 //!
-//! Each generated module of `dnmpc-generated` has its own fixed-size types;
-//! [`OcpSolver`] hides them behind flat slices so that the runtime (the `ocp
-//! solve` command, the MPC controllers) can hold any of them. Set-up
+//! Each generated solver has its own fixed sizes; [`OcpSolver`] hides them
+//! behind flat slices so that the runtime (the `ocp solve` command, the
+//! benchmark) can hold any of them, through one generic [`Generated`]. Set-up
 //! allocates (the boxed solver); solving does not: the adapter copies the
 //! slices into fixed arrays it owns.
 
+use std::marker::PhantomData;
+
 use dnmpc_generated as g;
+use dnmpc_solver::Ocp;
 
 use super::clarabel_qp::DenseQp;
 
@@ -39,6 +42,8 @@ pub struct ModelInfo {
     pub bounded: &'static [usize],
     /// First stage of the state bounds by default.
     pub first_bounded_stage: usize,
+    /// The solver's memory in bytes (all of its workspace).
+    pub bytes: usize,
 }
 
 /// Weights and bounds as flat vectors (the generated `OcpData`).
@@ -160,233 +165,253 @@ fn copy_into(dst: &mut [f64], src: &[f64]) -> bool {
     true
 }
 
-macro_rules! generated_solver {
-    ($adapter:ident, $module:ident) => {
-        /// Adapter of the generated module of the same name.
-        pub struct $adapter {
-            solver: Box<g::$module::Solver>,
-            params: g::$module::Params,
-            x0: [f64; g::$module::NX],
-            reference: [[f64; g::$module::NY]; g::$module::N + 1],
-            stage: [[f64; g::$module::NSP]; g::$module::N],
-        }
-
-        impl $adapter {
-            /// Builds the solver; the parameters come from `lookup` by name.
-            pub fn new(lookup: ParamLookup<'_>) -> Result<Box<Self>, String> {
-                let mut values = [0.0; g::$module::NP];
-                for (v, name) in values.iter_mut().zip(g::$module::PARAM_NAMES) {
-                    *v = lookup(name).ok_or_else(|| {
-                        format!("{}: no value for parameter `{name}`", stringify!($module))
-                    })?;
-                }
-                let params = g::$module::Params::from_slice(&values)
-                    .ok_or_else(|| "parameter count".to_string())?;
-                Ok(Box::new($adapter {
-                    solver: g::$module::Solver::boxed(params, g::$module::default_options()),
-                    params,
-                    x0: [0.0; g::$module::NX],
-                    reference: [[0.0; g::$module::NY]; g::$module::N + 1],
-                    stage: [[0.0; g::$module::NSP]; g::$module::N],
-                }))
-            }
-        }
-
-        impl OcpSolver for $adapter {
-            fn info(&self) -> ModelInfo {
-                ModelInfo {
-                    name: stringify!($adapter),
-                    nx: g::$module::NX,
-                    nu: g::$module::NU,
-                    ny: g::$module::NY,
-                    n: g::$module::N,
-                    nsp: g::$module::NSP,
-                    nsb: g::$module::NSB,
-                    states: &g::$module::STATE_NAMES,
-                    inputs: &g::$module::INPUT_NAMES,
-                    params: &g::$module::PARAM_NAMES,
-                    outputs: &g::$module::OUTPUT_INDEX,
-                    bounded: &g::$module::BOUNDED_STATES,
-                    first_bounded_stage: g::$module::FIRST_BOUNDED_STAGE,
-                }
-            }
-
-            fn data(&self) -> Data {
-                let d = self.solver.data();
-                Data {
-                    q: d.q.to_vec(),
-                    p_term: d.p_term.to_vec(),
-                    r: d.r.to_vec(),
-                    u_ref: d.u_ref.to_vec(),
-                    u_lb: d.u_lb.to_vec(),
-                    u_ub: d.u_ub.to_vec(),
-                    x_lb: d.x_lb.to_vec(),
-                    x_ub: d.x_ub.to_vec(),
-                    soft: d.soft.to_vec(),
-                    soft_l1: d.soft_l1.to_vec(),
-                    soft_l2: d.soft_l2.to_vec(),
-                    first_bounded_stage: d.first_bounded_stage,
-                    ic_lb: d.ic_lb.to_vec(),
-                    ic_ub: d.ic_ub.to_vec(),
-                }
-            }
-
-            fn set_data(&mut self, data: &Data) -> Result<(), String> {
-                let mut d = *self.solver.data();
-                let fields: [(&str, &mut [f64], &[f64]); 12] = [
-                    ("q", &mut d.q, &data.q),
-                    ("p_term", &mut d.p_term, &data.p_term),
-                    ("r", &mut d.r, &data.r),
-                    ("u_ref", &mut d.u_ref, &data.u_ref),
-                    ("u_lb", &mut d.u_lb, &data.u_lb),
-                    ("u_ub", &mut d.u_ub, &data.u_ub),
-                    ("x_lb", &mut d.x_lb, &data.x_lb),
-                    ("x_ub", &mut d.x_ub, &data.x_ub),
-                    ("soft_l1", &mut d.soft_l1, &data.soft_l1),
-                    ("soft_l2", &mut d.soft_l2, &data.soft_l2),
-                    ("ic_lb", &mut d.ic_lb, &data.ic_lb),
-                    ("ic_ub", &mut d.ic_ub, &data.ic_ub),
-                ];
-                for (name, dst, src) in fields {
-                    if !copy_into(dst, src) {
-                        return Err(format!(
-                            "{}: `{name}` has {} entries, expected {}",
-                            stringify!($adapter),
-                            src.len(),
-                            dst.len()
-                        ));
-                    }
-                }
-                if data.soft.len() != d.soft.len() {
-                    return Err(format!(
-                        "{}: `soft` has the wrong length",
-                        stringify!($adapter)
-                    ));
-                }
-                d.soft.copy_from_slice(&data.soft);
-                d.first_bounded_stage = data.first_bounded_stage;
-                self.solver.set_data(d);
-                Ok(())
-            }
-
-            fn set_mode(&mut self, mode: Mode) {
-                let mut o = *self.solver.options();
-                o.mode = match mode {
-                    Mode::Converged => g::$module::Mode::Converged,
-                    Mode::RealTime => g::$module::Mode::RealTime,
-                };
-                self.solver.set_options(o);
-            }
-
-            fn set_max_iterations(&mut self, iterations: usize) {
-                let mut o = *self.solver.options();
-                o.max_sqp_iterations = iterations;
-                self.solver.set_options(o);
-            }
-
-            fn solve(&mut self, x0: &[f64], reference: &[f64], stage: &[f64]) -> Report {
-                let ok = copy_into(&mut self.x0, x0)
-                    && copy_into(self.reference.as_flattened_mut(), reference)
-                    && copy_into(self.stage.as_flattened_mut(), stage);
-                if !ok {
-                    return Report {
-                        status: Status::NumericalFailure,
-                        sqp_iterations: 0,
-                        qp_iterations: 0,
-                        cost: f64::NAN,
-                        stationarity: f64::NAN,
-                        primal_feasibility: f64::NAN,
-                        complementarity: f64::NAN,
-                    };
-                }
-                let r = self.solver.solve(&self.x0, &self.reference, &self.stage);
-                Report {
-                    status: match r.status {
-                        g::$module::Status::Converged => Status::Converged,
-                        g::$module::Status::MaxIterations => Status::MaxIterations,
-                        g::$module::Status::Infeasible => Status::Infeasible,
-                        g::$module::Status::NumericalFailure => Status::NumericalFailure,
-                    },
-                    sqp_iterations: r.sqp_iterations,
-                    qp_iterations: r.qp_iterations,
-                    cost: r.cost,
-                    stationarity: r.stationarity,
-                    primal_feasibility: r.primal_feasibility,
-                    complementarity: r.complementarity,
-                }
-            }
-
-            fn inputs(&self) -> &[f64] {
-                self.solver.inputs().as_flattened()
-            }
-
-            fn states(&self) -> &[f64] {
-                self.solver.states().as_flattened()
-            }
-
-            fn set_initial_guess(&mut self, u: &[f64]) {
-                let mut guess = [[0.0; g::$module::NU]; g::$module::N];
-                if copy_into(guess.as_flattened_mut(), u) {
-                    self.solver.set_initial_guess(&guess);
-                }
-            }
-
-            fn reset(&mut self) {
-                self.solver.reset();
-            }
-
-            fn discrete(&self, x: &[f64], u: &[f64], stage: &[f64], out: &mut [f64]) {
-                let (Ok(x), Ok(u), Ok(s)) = (
-                    <&[f64; g::$module::NX]>::try_from(x),
-                    <&[f64; g::$module::NU]>::try_from(u),
-                    <&[f64; g::$module::NSP]>::try_from(stage),
-                ) else {
-                    out.fill(f64::NAN);
-                    return;
-                };
-                let next = g::$module::discrete(x, u, s, &self.params);
-                for (o, v) in out.iter_mut().zip(next) {
-                    *o = v;
-                }
-            }
-
-            fn condensed_qp(&self) -> (DenseQp, Vec<f64>, f64) {
-                let q = self.solver.condensed_qp();
-                let qp = DenseQp {
-                    h: q.h.as_flattened().to_vec(),
-                    g: q.g.to_vec(),
-                    du_lb: q.du_lb.to_vec(),
-                    du_ub: q.du_ub.to_vec(),
-                    rows: q.rows.iter().map(|r| r.to_vec()).collect(),
-                    row_lb: q.row_lb.to_vec(),
-                    row_ub: q.row_ub.to_vec(),
-                    row_enabled: q.row_enabled.to_vec(),
-                    row_soft: q.row_soft.to_vec(),
-                    slack_l1: q.slack_l1.to_vec(),
-                    slack_l2: q.slack_l2.to_vec(),
-                };
-                (qp, q.du.to_vec(), q.objective)
-            }
-        }
-    };
+/// A generated solver `S` behind [`OcpSolver`]: the solver on the heap,
+/// its parameters, and fixed arrays for the slices it is handed.
+pub struct Generated<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+> {
+    solver: Box<S>,
+    params: S::Params,
+    x0: [f64; NX],
+    reference: [[f64; NY]; N1],
+    stage: [[f64; NSP]; N],
 }
 
-generated_solver!(ZAgent, z_agent);
-generated_solver!(XAgent, x_agent);
-generated_solver!(YAgent, y_agent);
-generated_solver!(RollAgent, roll_agent);
-generated_solver!(PitchAgent, pitch_agent);
-generated_solver!(CnmpcR, cnmpc_r);
-generated_solver!(CnmpcF, cnmpc_f);
-generated_solver!(MpcPid, mpc_pid);
-generated_solver!(ZAgentRk4, z_agent_rk4);
-generated_solver!(XAgentRk4, x_agent_rk4);
-generated_solver!(YAgentRk4, y_agent_rk4);
-generated_solver!(RollAgentRk4, roll_agent_rk4);
-generated_solver!(PitchAgentRk4, pitch_agent_rk4);
-generated_solver!(CnmpcRRk4, cnmpc_r_rk4);
-generated_solver!(CnmpcFRk4, cnmpc_f_rk4);
-generated_solver!(MpcPidRk4, mpc_pid_rk4);
+/// The solver `S` (the type fixes the sizes) behind [`OcpSolver`], its
+/// parameters from `lookup` by name.
+fn generated<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1> + Send + 'static,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    _solver: PhantomData<S>,
+    lookup: ParamLookup<'_>,
+) -> Result<Box<dyn OcpSolver>, String>
+where
+    S::Params: Send,
+{
+    let mut values = Vec::with_capacity(S::PARAM_NAMES.len());
+    for name in S::PARAM_NAMES {
+        values.push(
+            lookup(name).ok_or_else(|| format!("{}: no value for parameter `{name}`", S::NAME))?,
+        );
+    }
+    let params = S::params_from_slice(&values).ok_or_else(|| "parameter count".to_string())?;
+    Ok(Box::new(Generated::<S, NX, NU, NY, NSP, NSB, NIC, N, N1> {
+        solver: S::boxed_with_data(params, S::ocp_data(&params), S::default_options()),
+        params,
+        x0: [0.0; NX],
+        reference: [[0.0; NY]; N1],
+        stage: [[0.0; NSP]; N],
+    }))
+}
+
+impl<
+        S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1> + Send,
+        const NX: usize,
+        const NU: usize,
+        const NY: usize,
+        const NSP: usize,
+        const NSB: usize,
+        const NIC: usize,
+        const N: usize,
+        const N1: usize,
+    > OcpSolver for Generated<S, NX, NU, NY, NSP, NSB, NIC, N, N1>
+where
+    S::Params: Send,
+{
+    fn info(&self) -> ModelInfo {
+        ModelInfo {
+            name: S::NAME,
+            nx: NX,
+            nu: NU,
+            ny: NY,
+            n: N,
+            nsp: NSP,
+            nsb: NSB,
+            states: &S::STATE_NAMES,
+            inputs: &S::INPUT_NAMES,
+            params: S::PARAM_NAMES,
+            outputs: &S::OUTPUT_INDEX,
+            bounded: &S::BOUNDED_STATES,
+            first_bounded_stage: S::FIRST_BOUNDED_STAGE,
+            bytes: S::BYTES,
+        }
+    }
+
+    fn data(&self) -> Data {
+        let d = self.solver.data();
+        Data {
+            q: d.q.to_vec(),
+            p_term: d.p_term.to_vec(),
+            r: d.r.to_vec(),
+            u_ref: d.u_ref.to_vec(),
+            u_lb: d.u_lb.to_vec(),
+            u_ub: d.u_ub.to_vec(),
+            x_lb: d.x_lb.to_vec(),
+            x_ub: d.x_ub.to_vec(),
+            soft: d.soft.to_vec(),
+            soft_l1: d.soft_l1.to_vec(),
+            soft_l2: d.soft_l2.to_vec(),
+            first_bounded_stage: d.first_bounded_stage,
+            ic_lb: d.ic_lb.to_vec(),
+            ic_ub: d.ic_ub.to_vec(),
+        }
+    }
+
+    fn set_data(&mut self, data: &Data) -> Result<(), String> {
+        let mut d = *self.solver.data();
+        let fields: [(&str, &mut [f64], &[f64]); 12] = [
+            ("q", &mut d.q, &data.q),
+            ("p_term", &mut d.p_term, &data.p_term),
+            ("r", &mut d.r, &data.r),
+            ("u_ref", &mut d.u_ref, &data.u_ref),
+            ("u_lb", &mut d.u_lb, &data.u_lb),
+            ("u_ub", &mut d.u_ub, &data.u_ub),
+            ("x_lb", &mut d.x_lb, &data.x_lb),
+            ("x_ub", &mut d.x_ub, &data.x_ub),
+            ("soft_l1", &mut d.soft_l1, &data.soft_l1),
+            ("soft_l2", &mut d.soft_l2, &data.soft_l2),
+            ("ic_lb", &mut d.ic_lb, &data.ic_lb),
+            ("ic_ub", &mut d.ic_ub, &data.ic_ub),
+        ];
+        for (name, dst, src) in fields {
+            if !copy_into(dst, src) {
+                return Err(format!(
+                    "{}: `{name}` has {} entries, expected {}",
+                    S::NAME,
+                    src.len(),
+                    dst.len()
+                ));
+            }
+        }
+        if data.soft.len() != d.soft.len() {
+            return Err(format!("{}: `soft` has the wrong length", S::NAME));
+        }
+        d.soft.copy_from_slice(&data.soft);
+        d.first_bounded_stage = data.first_bounded_stage;
+        self.solver.set_data(d);
+        Ok(())
+    }
+
+    fn set_mode(&mut self, mode: Mode) {
+        let mut o = *self.solver.options();
+        o.mode = match mode {
+            Mode::Converged => dnmpc_solver::Mode::Converged,
+            Mode::RealTime => dnmpc_solver::Mode::RealTime,
+        };
+        self.solver.set_options(o);
+    }
+
+    fn set_max_iterations(&mut self, iterations: usize) {
+        let mut o = *self.solver.options();
+        o.max_sqp_iterations = iterations;
+        self.solver.set_options(o);
+    }
+
+    fn solve(&mut self, x0: &[f64], reference: &[f64], stage: &[f64]) -> Report {
+        let ok = copy_into(&mut self.x0, x0)
+            && copy_into(self.reference.as_flattened_mut(), reference)
+            && copy_into(self.stage.as_flattened_mut(), stage);
+        if !ok {
+            return Report {
+                status: Status::NumericalFailure,
+                sqp_iterations: 0,
+                qp_iterations: 0,
+                cost: f64::NAN,
+                stationarity: f64::NAN,
+                primal_feasibility: f64::NAN,
+                complementarity: f64::NAN,
+            };
+        }
+        let r = self.solver.solve(&self.x0, &self.reference, &self.stage);
+        Report {
+            status: match r.status {
+                dnmpc_solver::Status::Converged => Status::Converged,
+                dnmpc_solver::Status::MaxIterations => Status::MaxIterations,
+                dnmpc_solver::Status::Infeasible => Status::Infeasible,
+                dnmpc_solver::Status::NumericalFailure => Status::NumericalFailure,
+            },
+            sqp_iterations: r.sqp_iterations,
+            qp_iterations: r.qp_iterations,
+            cost: r.cost,
+            stationarity: r.stationarity,
+            primal_feasibility: r.primal_feasibility,
+            complementarity: r.complementarity,
+        }
+    }
+
+    fn inputs(&self) -> &[f64] {
+        self.solver.inputs().as_flattened()
+    }
+
+    fn states(&self) -> &[f64] {
+        self.solver.states().as_flattened()
+    }
+
+    fn set_initial_guess(&mut self, u: &[f64]) {
+        let mut guess = [[0.0; NU]; N];
+        if copy_into(guess.as_flattened_mut(), u) {
+            self.solver.set_initial_guess(&guess);
+        }
+    }
+
+    fn reset(&mut self) {
+        self.solver.reset();
+    }
+
+    fn discrete(&self, x: &[f64], u: &[f64], stage: &[f64], out: &mut [f64]) {
+        let (Ok(x), Ok(u), Ok(s)) = (
+            <&[f64; NX]>::try_from(x),
+            <&[f64; NU]>::try_from(u),
+            <&[f64; NSP]>::try_from(stage),
+        ) else {
+            out.fill(f64::NAN);
+            return;
+        };
+        let next = S::discrete(x, u, s, &self.params);
+        for (o, v) in out.iter_mut().zip(next) {
+            *o = v;
+        }
+    }
+
+    fn condensed_qp(&self) -> (DenseQp, Vec<f64>, f64) {
+        let q = self.solver.condensed_qp_flat();
+        let qp = DenseQp {
+            h: q.h.to_vec(),
+            g: q.g.to_vec(),
+            du_lb: q.du_lb.to_vec(),
+            du_ub: q.du_ub.to_vec(),
+            rows: q
+                .rows
+                .chunks(q.nv.max(1))
+                .take(q.nr)
+                .map(|r| r.to_vec())
+                .collect(),
+            row_lb: q.row_lb.to_vec(),
+            row_ub: q.row_ub.to_vec(),
+            row_enabled: q.row_enabled.to_vec(),
+            row_soft: q.row_soft.to_vec(),
+            slack_l1: q.slack_l1.to_vec(),
+            slack_l2: q.slack_l2.to_vec(),
+        };
+        (qp, q.du.to_vec(), q.objective)
+    }
+}
 
 /// Builds the generated solver of a problem type by its name in the OCP
 /// instance files (`Z`, `X`, `Y`, `roll`, `pitch`, `CNMPC-R`, `CNMPC-F`,
@@ -395,22 +420,22 @@ generated_solver!(MpcPidRk4, mpc_pid_rk4);
 /// (`Z-rk4`, ...) or by their declared names (`ZAgentRk4`, ...).
 pub fn by_name(name: &str, lookup: ParamLookup<'_>) -> Result<Box<dyn OcpSolver>, String> {
     Ok(match name {
-        "Z" | "ZAgent" => ZAgent::new(lookup)?,
-        "X" | "XAgent" => XAgent::new(lookup)?,
-        "Y" | "YAgent" => YAgent::new(lookup)?,
-        "roll" | "RollAgent" => RollAgent::new(lookup)?,
-        "pitch" | "PitchAgent" => PitchAgent::new(lookup)?,
-        "CNMPC-R" | "CnmpcR" => CnmpcR::new(lookup)?,
-        "CNMPC-F" | "CnmpcF" => CnmpcF::new(lookup)?,
-        "MPC-PID" | "MpcPid" => MpcPid::new(lookup)?,
-        "Z-rk4" | "ZAgentRk4" => ZAgentRk4::new(lookup)?,
-        "X-rk4" | "XAgentRk4" => XAgentRk4::new(lookup)?,
-        "Y-rk4" | "YAgentRk4" => YAgentRk4::new(lookup)?,
-        "roll-rk4" | "RollAgentRk4" => RollAgentRk4::new(lookup)?,
-        "pitch-rk4" | "PitchAgentRk4" => PitchAgentRk4::new(lookup)?,
-        "CNMPC-R-rk4" | "CnmpcRRk4" => CnmpcRRk4::new(lookup)?,
-        "CNMPC-F-rk4" | "CnmpcFRk4" => CnmpcFRk4::new(lookup)?,
-        "MPC-PID-rk4" | "MpcPidRk4" => MpcPidRk4::new(lookup)?,
+        "Z" | "ZAgent" => generated(PhantomData::<g::z_agent::Solver>, lookup)?,
+        "X" | "XAgent" => generated(PhantomData::<g::x_agent::Solver>, lookup)?,
+        "Y" | "YAgent" => generated(PhantomData::<g::y_agent::Solver>, lookup)?,
+        "roll" | "RollAgent" => generated(PhantomData::<g::roll_agent::Solver>, lookup)?,
+        "pitch" | "PitchAgent" => generated(PhantomData::<g::pitch_agent::Solver>, lookup)?,
+        "CNMPC-R" | "CnmpcR" => generated(PhantomData::<g::cnmpc_r::Solver>, lookup)?,
+        "CNMPC-F" | "CnmpcF" => generated(PhantomData::<g::cnmpc_f::Solver>, lookup)?,
+        "MPC-PID" | "MpcPid" => generated(PhantomData::<g::mpc_pid::Solver>, lookup)?,
+        "Z-rk4" | "ZAgentRk4" => generated(PhantomData::<g::z_agent_rk4::Solver>, lookup)?,
+        "X-rk4" | "XAgentRk4" => generated(PhantomData::<g::x_agent_rk4::Solver>, lookup)?,
+        "Y-rk4" | "YAgentRk4" => generated(PhantomData::<g::y_agent_rk4::Solver>, lookup)?,
+        "roll-rk4" | "RollAgentRk4" => generated(PhantomData::<g::roll_agent_rk4::Solver>, lookup)?,
+        "pitch-rk4" | "PitchAgentRk4" => generated(PhantomData::<g::pitch_agent_rk4::Solver>, lookup)?,
+        "CNMPC-R-rk4" | "CnmpcRRk4" => generated(PhantomData::<g::cnmpc_r_rk4::Solver>, lookup)?,
+        "CNMPC-F-rk4" | "CnmpcFRk4" => generated(PhantomData::<g::cnmpc_f_rk4::Solver>, lookup)?,
+        "MPC-PID-rk4" | "MpcPidRk4" => generated(PhantomData::<g::mpc_pid_rk4::Solver>, lookup)?,
         other => {
             return Err(format!(
                 "unknown problem type `{other}`; expected Z, X, Y, roll, pitch, CNMPC-R, CNMPC-F or MPC-PID, or one of them suffixed -rk4 (the RK4 prediction models)"
