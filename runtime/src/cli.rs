@@ -12,7 +12,7 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-use crate::controller;
+use crate::controllers;
 use crate::error::Error;
 use crate::output::write_run;
 use crate::scenario::Scenario;
@@ -150,7 +150,7 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         ));
     }
     let settings = source.load()?;
-    let mut ctrl = controller::build(&args.controller, &settings)?;
+    let mut ctrl = controllers::build(&args.controller, &settings)?;
     let scenario = Scenario::from_name(&args.scenario, &settings)?;
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("{}-{}", args.controller, args.scenario))

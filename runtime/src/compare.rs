@@ -35,7 +35,7 @@ use clap::Args;
 use serde::Serialize;
 
 use crate::cli::ConfigSource;
-use crate::controller;
+use crate::controllers;
 use crate::error::{Error, Result};
 use crate::report;
 use crate::scenario::Scenario;
@@ -384,7 +384,7 @@ pub fn plan(args: &CompareArgs) -> Result<Plan> {
                 format!(
                     "'{}' is empty or repeated; allowed: distinct names of {}",
                     c,
-                    controller::CONTROLLER_NAMES.join(", ")
+                    controllers::CONTROLLER_NAMES.join(", ")
                 ),
             ));
         }
@@ -395,7 +395,7 @@ pub fn plan(args: &CompareArgs) -> Result<Plan> {
         BASELINE.to_string()
     });
     for c in &configs {
-        controller::build(c, &settings)?;
+        controllers::build(c, &settings)?;
     }
     let scenarios: Vec<String> = SCENARIOS.iter().map(|s| s.to_string()).collect();
     for s in &scenarios {
@@ -445,7 +445,7 @@ fn relative_cost(config: &str) -> f64 {
 fn fly(plan: &Plan, c: usize, s: usize) -> anyhow::Result<RunResult> {
     let config = &plan.configs[c];
     let scenario_name = &plan.scenarios[s];
-    let mut ctrl = controller::build(config, &plan.settings)?;
+    let mut ctrl = controllers::build(config, &plan.settings)?;
     let scenario = Scenario::from_name(scenario_name, &plan.settings)?;
     let start = Instant::now();
     let run = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {

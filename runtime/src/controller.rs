@@ -9,16 +9,14 @@
 //! outer loop every few calls, e.g. with a [`RateDivider`]; only the steps
 //! in which an optimisation ran carry a [`SolveInfo`].
 //!
-//! New controllers (CNMPC-F, CNMPC-R, DNMPC, MPC-PID) plug in by implementing
-//! [`Controller`] and adding one arm to [`build`].
+//! New controllers plug in by implementing [`Controller`] and adding one arm
+//! to the factory beside them, [`crate::controllers::build`].
 
 use std::time::Duration;
 
 use serde::Serialize;
 
-use crate::error::{Error, Result};
 use crate::scenario::Reference;
-use crate::settings::Settings;
 use crate::state::{wrench::Wrench, State};
 
 /// Outcome of one optimisation (or one closed-form control law).
@@ -110,24 +108,6 @@ impl RateDivider {
     /// Restarts so that the next [`RateDivider::tick`] runs the outer loop.
     pub fn reset(&mut self) {
         self.count = 0;
-    }
-}
-
-/// Names accepted by [`build`].
-pub const CONTROLLER_NAMES: &[&str] = &["pid", "cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
-
-/// The controller called `name`, configured from `settings`.
-pub fn build(name: &str, settings: &Settings) -> Result<Box<dyn Controller>> {
-    match name {
-        "pid" => Ok(Box::new(crate::pid::CascadedPid::new(settings))),
-        "cnmpc-f" => Ok(Box::new(crate::controllers::CnmpcF::new(settings)?)),
-        "cnmpc-r" => Ok(Box::new(crate::controllers::CnmpcR::new(settings)?)),
-        "dnmpc" => Ok(Box::new(crate::controllers::Dnmpc::new(settings)?)),
-        "mpc-pid" => Ok(Box::new(crate::controllers::MpcPid::new(settings)?)),
-        _ => Err(Error::UnknownController {
-            name: name.to_string(),
-            allowed: CONTROLLER_NAMES.join(", "),
-        }),
     }
 }
 

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 use dnmpc_runtime::compare::{BASELINE, DEFAULT_CONFIGS};
-use dnmpc_runtime::controller::CONTROLLER_NAMES;
+use dnmpc_runtime::controllers::CONTROLLER_NAMES;
 
 const SCALE: &str = "0.05";
 

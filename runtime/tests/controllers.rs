@@ -14,8 +14,8 @@
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
 
-use dnmpc_runtime::controller::{build, SolveStatus, CONTROLLER_NAMES};
-use dnmpc_runtime::controllers::Dnmpc;
+use dnmpc_runtime::controller::SolveStatus;
+use dnmpc_runtime::controllers::{build, Dnmpc, CONTROLLER_NAMES};
 use dnmpc_runtime::plant::Plant;
 use dnmpc_runtime::scenario::Scenario;
 use dnmpc_runtime::settings::Settings;

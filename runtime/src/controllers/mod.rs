@@ -14,6 +14,8 @@
 //! full state, of which it takes its model's components. Solving allocates
 //! nothing: the solvers are boxed at set-up and every buffer is a fixed
 //! array.
+//!
+//! [`build`] makes any of them, or the cascaded-PID baseline, by name.
 
 pub mod cnmpc_f;
 pub mod cnmpc_r;
@@ -25,3 +27,25 @@ pub use cnmpc_f::CnmpcF;
 pub use cnmpc_r::CnmpcR;
 pub use dnmpc::Dnmpc;
 pub use mpc_pid::MpcPid;
+
+use crate::controller::Controller;
+use crate::error::{Error, Result};
+use crate::settings::Settings;
+
+/// Names accepted by [`build`].
+pub const CONTROLLER_NAMES: &[&str] = &["pid", "cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
+
+/// The controller called `name`, configured from `settings`.
+pub fn build(name: &str, settings: &Settings) -> Result<Box<dyn Controller>> {
+    match name {
+        "pid" => Ok(Box::new(crate::pid::CascadedPid::new(settings))),
+        "cnmpc-f" => Ok(Box::new(CnmpcF::new(settings)?)),
+        "cnmpc-r" => Ok(Box::new(CnmpcR::new(settings)?)),
+        "dnmpc" => Ok(Box::new(Dnmpc::new(settings)?)),
+        "mpc-pid" => Ok(Box::new(MpcPid::new(settings)?)),
+        _ => Err(Error::UnknownController {
+            name: name.to_string(),
+            allowed: CONTROLLER_NAMES.join(", "),
+        }),
+    }
+}
