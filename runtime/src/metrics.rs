@@ -1,7 +1,10 @@
 //! Metrics: MATLAB-exact `stepinfo` for sampled data, RMSE, solve-time
-//! statistics and health counters.
+//! statistics, health counters, and the per-run figures the comparison
+//! reports (failures by kind, mean iterations, rotor-speed variation).
 
 use serde::Serialize;
+
+use crate::controller::SolveStatus;
 
 /// Step-response characteristics, as MATLAB's `stepinfo(y, t, yfinal,
 /// yinit)` defines them for sampled data. NaN (JSON `null`) where undefined
@@ -226,6 +229,77 @@ pub struct Health {
     pub diverged: bool,
     /// Steps whose solver did not report `solved` (or `closed-form`).
     pub failed_solves: u64,
+}
+
+/// Failed solves of a run by kind.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct Failures {
+    /// Stopped at the iteration limit.
+    pub max_iterations: u64,
+    /// Reported infeasible.
+    pub infeasible: u64,
+    /// Numerical failures.
+    pub numerical_error: u64,
+}
+
+/// Counts the failed solves among the statuses of the steps that ran an
+/// optimisation.
+pub fn failures_by_kind(statuses: impl IntoIterator<Item = SolveStatus>) -> Failures {
+    let mut out = Failures::default();
+    for s in statuses {
+        match s {
+            SolveStatus::MaxIterations => out.max_iterations += 1,
+            SolveStatus::Infeasible => out.infeasible += 1,
+            SolveStatus::NumericalError => out.numerical_error += 1,
+            SolveStatus::Solved | SolveStatus::ClosedForm => {}
+        }
+    }
+    out
+}
+
+/// Mean of the iteration counts of the steps that ran an optimisation (0
+/// when none did).
+pub fn mean_iterations(iterations: impl IntoIterator<Item = u32>) -> f64 {
+    let (n, sum) = iterations
+        .into_iter()
+        .fold((0usize, 0u64), |(n, s), i| (n + 1, s + i as u64));
+    if n == 0 {
+        0.0
+    } else {
+        sum as f64 / n as f64
+    }
+}
+
+/// Total variation of the four rotor speeds per second of flight,
+/// `sum_k sum_i |w_i(k) - w_i(k-1)| / duration` (rad/s per s): how much the
+/// rotor commands move. NaN with fewer than two samples or no duration.
+pub fn rotor_variation(speeds: impl IntoIterator<Item = [f64; 4]>, duration: f64) -> f64 {
+    let mut it = speeds.into_iter();
+    let Some(mut prev) = it.next() else {
+        return f64::NAN;
+    };
+    let mut steps = 0usize;
+    let tv: f64 = it
+        .map(|w| {
+            let d = (0..4).map(|i| (w[i] - prev[i]).abs()).sum::<f64>();
+            prev = w;
+            steps += 1;
+            d
+        })
+        .sum();
+    if steps == 0 || duration <= 0.0 {
+        return f64::NAN;
+    }
+    tv / duration
+}
+
+/// Maximum `|w_T|`, `w_T = -w1 + w2 - w3 + w4` (rad/s), the rotor-speed
+/// imbalance of the gyroscopic term.
+pub fn max_abs_wt(speeds: impl IntoIterator<Item = [f64; 4]>) -> f64 {
+    speeds
+        .into_iter()
+        .map(|w| (-w[0] + w[1] - w[2] + w[3]).abs())
+        .fold(0.0, f64::max)
 }
 
 #[cfg(test)]

@@ -12,7 +12,7 @@
 //! Configuration layers, last wins: defaults, then `--config FILE`, then each
 //! `--set key=value` in order. Unknown keys are errors at every layer.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 use toml::Value;
@@ -1442,6 +1442,24 @@ fn multiple_of(key: &str, v: f64, base_key: &str, base: f64) -> Result<()> {
 /// [`Settings::validate`]).
 pub fn ratio(v: f64, base: f64) -> usize {
     (v / base).round().max(1.0) as usize
+}
+
+/// Configuration sources shared by the subcommands.
+#[derive(Debug, clap::Args, Clone, Default, PartialEq)]
+pub struct ConfigSource {
+    /// TOML configuration file (see `dnmpc config --print`).
+    #[arg(long, value_name = "FILE")]
+    pub config: Option<PathBuf>,
+    /// Override one setting, dotted key, e.g. `--set quadrotor.m=0.7`; repeatable, applied after --config.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
+}
+
+impl ConfigSource {
+    /// The validated settings of these sources.
+    pub fn load(&self) -> Result<Settings> {
+        Settings::load(self.config.as_deref(), &self.set)
+    }
 }
 
 #[cfg(test)]

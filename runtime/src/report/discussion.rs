@@ -4,7 +4,7 @@
 //! it; the explanations are SPEC.md's readings, with the values actually
 //! used.
 
-use crate::compare::{Comparison, RunResult};
+use crate::compare::result::{Comparison, RunResult};
 use crate::report::doc::Doc;
 use crate::report::paper::{self, display_name};
 use crate::report::{num, sig};
@@ -804,7 +804,8 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
             if h.diverged && *c != "cnmpc-f" && h.rotor_clipped_steps > 0 {
                 decoupled_fail.push(format!("{} / {s}", display_name(c)));
             }
-            let (mi, inf, ne) = r.failures_by_kind();
+            let f = r.failures_by_kind();
+            let (mi, inf, ne) = (f.max_iterations, f.infeasible, f.numerical_error);
             rows.push(format!(
                 "{} / {s}: rotors clipped in {} of {} steps, max |psi| {} rad, {} failed solves (infeasible {inf}, iteration limit {mi}, numerical {ne}), {}.",
                 display_name(c),
@@ -871,7 +872,7 @@ fn literal(doc: &mut Doc, cmp: &Comparison) {
             .flat_map(|c| p.scenarios.iter().filter_map(move |s| run(cmp, c, s)))
         {
             failed += r.run.metrics.health.failed_solves;
-            infeasible += r.failures_by_kind().1;
+            infeasible += r.failures_by_kind().infeasible;
             solves += r.run.metrics.solve_time.count;
         }
         items.push(format!(

@@ -11,7 +11,7 @@
 
 use plotters::prelude::*;
 
-use crate::compare::Comparison;
+use crate::compare::result::Comparison;
 use crate::report::paper::display_name;
 use crate::state::{X, Y, Z};
 

@@ -14,7 +14,7 @@ pub mod paper;
 
 mod discussion;
 
-use crate::compare::{Comparison, RunResult};
+use crate::compare::result::{Comparison, RunResult};
 use crate::metrics::StepInfo;
 use doc::{Block, Doc, Table};
 use figures::Figure;

@@ -12,6 +12,11 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
+pub mod compare;
+
+pub use crate::settings::ConfigSource;
+pub use compare::CompareArgs;
+
 use crate::controllers;
 use crate::error::Error;
 use crate::output::write_run;
@@ -44,25 +49,7 @@ pub enum Commands {
     /// Open-loop optimal control problems: `dnmpc ocp solve FILE.json`.
     Ocp(crate::ocp::OcpArgs),
     /// The paper's experiment: every configuration through every scenario, a results folder with report.md/html.
-    Compare(crate::compare::CompareArgs),
-}
-
-/// Configuration sources shared by the subcommands.
-#[derive(Debug, Args, Clone, Default)]
-pub struct ConfigSource {
-    /// TOML configuration file (see `dnmpc config --print`).
-    #[arg(long, value_name = "FILE")]
-    pub config: Option<PathBuf>,
-    /// Override one setting, dotted key, e.g. `--set quadrotor.m=0.7`; repeatable, applied after --config.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
-    pub set: Vec<String>,
-}
-
-impl ConfigSource {
-    /// The validated settings of these sources.
-    pub fn load(&self) -> Result<Settings, Error> {
-        Settings::load(self.config.as_deref(), &self.set)
-    }
+    Compare(CompareArgs),
 }
 
 /// Arguments of `dnmpc run`.
@@ -123,12 +110,12 @@ pub fn main() -> ExitCode {
 /// Runs a parsed command line.
 pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
-        None => crate::compare::run(crate::compare::CompareArgs::default_run()),
+        None => compare::run(CompareArgs::default_run()),
         Some(Commands::Run(args)) => run(args),
         Some(Commands::Config(args)) => config(args),
         Some(Commands::Codegen(args)) => crate::codegen::run(args),
         Some(Commands::Ocp(args)) => crate::ocp::run(args),
-        Some(Commands::Compare(args)) => crate::compare::run(args),
+        Some(Commands::Compare(args)) => compare::run(args),
     }
 }
 

@@ -1,5 +1,7 @@
-//! The run folder: `summary.json` and `trace.csv`, written under a temporary
-//! name and renamed when complete, so that a failed run leaves nothing.
+//! What dnmpc writes: the run folder of `dnmpc run` (`summary.json` and
+//! `trace.csv`, here) and the results folder of `dnmpc compare`
+//! ([`results`]), each written under a temporary name and renamed when
+//! complete, so that a failed run leaves nothing.
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
@@ -10,6 +12,10 @@ use crate::error::{Error, Result};
 use crate::settings::{Derived, Settings};
 use crate::sim::{Metrics, Run};
 use crate::state::{wrench, STATE_NAMES};
+
+pub mod results;
+
+pub use results::{check_results_dir, summary_json, write_results, DEFAULT_OUT, RESULT_FILES};
 
 /// The content of `summary.json`.
 #[derive(Debug, Serialize)]
