@@ -1,0 +1,328 @@
+//! Validation: every value against its allowed range; an error is one line
+//! naming the field and what is allowed.
+
+use super::schema::Settings;
+use crate::error::{Error, Result};
+
+/// Longest scenario accepted (s): one hour of simulated flight.
+pub const MAX_DURATION: f64 = 3600.0;
+
+impl Settings {
+    /// Checks every value against its allowed range; the error names the
+    /// field and what is allowed.
+    pub fn validate(&self) -> Result<()> {
+        let q = &self.quadrotor;
+        for (k, v) in [
+            ("quadrotor.g", q.g),
+            ("quadrotor.m", q.m),
+            ("quadrotor.l", q.l),
+            ("quadrotor.ixx", q.ixx),
+            ("quadrotor.iyy", q.iyy),
+            ("quadrotor.izz", q.izz),
+            ("quadrotor.rho", q.rho),
+            ("quadrotor.r", q.r),
+            ("quadrotor.ct", q.ct),
+            ("quadrotor.cp", q.cp),
+            ("plant.dt", self.plant.dt),
+            ("mpc.ts", self.mpc.ts),
+            ("attitude_pid.period", self.attitude_pid.period),
+            ("pid.position_period", self.pid.position_period),
+            ("constraints.max_tilt", self.constraints.max_tilt),
+            ("pid.max_tilt_command", self.pid.max_tilt_command),
+            ("pid.vel_max_xy", self.pid.vel_max_xy),
+            ("pid.vel_max_z", self.pid.vel_max_z),
+            ("scenario.step.duration", self.scenario.step.duration),
+            (
+                "scenario.infinity.duration",
+                self.scenario.infinity.duration,
+            ),
+            ("scenario.infinity.period", self.scenario.infinity.period),
+            (
+                "scenario.rectangles.duration",
+                self.scenario.rectangles.duration,
+            ),
+            ("sim.divergence_distance", self.sim.divergence_distance),
+            ("sim.settling_threshold", self.sim.settling_threshold),
+        ] {
+            positive(k, v)?;
+        }
+        for (k, v) in [
+            ("quadrotor.ax", q.ax),
+            ("quadrotor.ay", q.ay),
+            ("quadrotor.az", q.az),
+            ("quadrotor.ar", q.ar),
+            ("quadrotor.jr", q.jr),
+            ("constraints.slack_c1", self.constraints.slack_c1),
+            ("constraints.slack_c2", self.constraints.slack_c2),
+            ("attitude_pid.kp", self.attitude_pid.kp),
+            ("attitude_pid.ki", self.attitude_pid.ki),
+            ("attitude_pid.kd", self.attitude_pid.kd),
+            ("pid.pos_kp_xy", self.pid.pos_kp_xy),
+            ("pid.vel_kp_xy", self.pid.vel_kp_xy),
+            ("pid.vel_ki_xy", self.pid.vel_ki_xy),
+            ("pid.pos_kp_z", self.pid.pos_kp_z),
+            ("pid.vel_kp_z", self.pid.vel_kp_z),
+            ("pid.vel_ki_z", self.pid.vel_ki_z),
+            ("pid.integral_limit", self.pid.integral_limit),
+            ("pid.yaw_kp", self.pid.yaw_kp),
+            ("pid.yaw_kd", self.pid.yaw_kd),
+            (
+                "scenario.trajectory.duration",
+                self.scenario.trajectory.duration,
+            ),
+        ] {
+            non_negative(k, v)?;
+        }
+        for (k, v) in [
+            ("scenario.step.start", self.scenario.step.start),
+            ("scenario.step.target", self.scenario.step.target),
+            ("scenario.infinity.start", self.scenario.infinity.start),
+            ("scenario.rectangles.start", self.scenario.rectangles.start),
+        ] {
+            for (i, x) in v.iter().enumerate() {
+                finite(&format!("{k}[{i}]"), *x)?;
+            }
+        }
+        for (k, v) in [
+            ("scenario.infinity.ax", self.scenario.infinity.ax),
+            ("scenario.infinity.ay", self.scenario.infinity.ay),
+            ("scenario.infinity.z", self.scenario.infinity.z),
+            ("scenario.rectangles.width", self.scenario.rectangles.width),
+            (
+                "scenario.rectangles.height",
+                self.scenario.rectangles.height,
+            ),
+            ("scenario.rectangles.z", self.scenario.rectangles.z),
+        ] {
+            finite(k, v)?;
+        }
+        for (k, v) in [
+            ("scenario.step.duration", self.scenario.step.duration),
+            (
+                "scenario.infinity.duration",
+                self.scenario.infinity.duration,
+            ),
+            (
+                "scenario.rectangles.duration",
+                self.scenario.rectangles.duration,
+            ),
+            (
+                "scenario.trajectory.duration",
+                self.scenario.trajectory.duration,
+            ),
+        ] {
+            if v > MAX_DURATION {
+                return Err(Error::invalid(
+                    k,
+                    format!("got {v}; allowed: at most {MAX_DURATION} s"),
+                ));
+            }
+        }
+        if !(1e-6..=0.1).contains(&self.plant.dt) {
+            return Err(Error::invalid(
+                "plant.dt",
+                format!("got {}; allowed: 1e-6 to 0.1 s", self.plant.dt),
+            ));
+        }
+        if self.sim.settling_threshold >= 1.0 {
+            return Err(Error::invalid(
+                "sim.settling_threshold",
+                format!("got {}; allowed: (0, 1)", self.sim.settling_threshold),
+            ));
+        }
+        if self.mpc.horizon > 10_000 {
+            return Err(Error::invalid(
+                "mpc.horizon",
+                format!("got {}; allowed: 1 to 10000 stages", self.mpc.horizon),
+            ));
+        }
+        if self.scenario.rectangles.count > 1000 {
+            return Err(Error::invalid(
+                "scenario.rectangles.count",
+                format!("got {}; allowed: 1 to 1000", self.scenario.rectangles.count),
+            ));
+        }
+        if self.mpc.horizon == 0 {
+            return Err(Error::invalid(
+                "mpc.horizon",
+                "got 0; allowed: an integer >= 1 (stages)",
+            ));
+        }
+        if self.scenario.rectangles.count == 0 {
+            return Err(Error::invalid(
+                "scenario.rectangles.count",
+                "got 0; allowed: an integer >= 1",
+            ));
+        }
+        if q.thrust_to_weight.is_nan()
+            || q.thrust_to_weight <= 1.0
+            || q.thrust_to_weight.is_infinite()
+        {
+            return Err(Error::invalid(
+                "quadrotor.thrust_to_weight",
+                format!(
+                    "got {}; allowed: a finite number > 1 (must lift its weight)",
+                    q.thrust_to_weight
+                ),
+            ));
+        }
+        let c = &self.constraints;
+        for (k, v) in [
+            ("constraints.thrust_min_fraction", c.thrust_min_fraction),
+            ("constraints.thrust_max_fraction", c.thrust_max_fraction),
+            (
+                "constraints.roll_pitch_moment_fraction",
+                c.roll_pitch_moment_fraction,
+            ),
+            ("constraints.yaw_moment_fraction", c.yaw_moment_fraction),
+        ] {
+            if !(v.is_finite() && (0.0..=1.0).contains(&v)) {
+                return Err(Error::invalid(
+                    k,
+                    format!("got {v}; allowed: a number in [0, 1]"),
+                ));
+            }
+        }
+        let dv = self.derived();
+        if !(dv.input_min[0] < dv.hover_thrust && dv.hover_thrust < dv.input_max[0]) {
+            return Err(Error::invalid(
+                "constraints.thrust_min_fraction",
+                format!(
+                    "the thrust box [{:.4}, {:.4}] N must contain the hover thrust {:.4} N",
+                    dv.input_min[0], dv.input_max[0], dv.hover_thrust
+                ),
+            ));
+        }
+        if self.pid.max_tilt_command > c.max_tilt {
+            return Err(Error::invalid(
+                "pid.max_tilt_command",
+                format!(
+                    "got {}; allowed: (0, constraints.max_tilt = {}]",
+                    self.pid.max_tilt_command, c.max_tilt
+                ),
+            ));
+        }
+        if c.max_tilt >= std::f64::consts::FRAC_PI_2 {
+            return Err(Error::invalid(
+                "constraints.max_tilt",
+                format!("got {}; allowed: (0, pi/2) rad", c.max_tilt),
+            ));
+        }
+        let dt = self.plant.dt;
+        multiple_of("mpc.ts", self.mpc.ts, "plant.dt", dt)?;
+        multiple_of(
+            "attitude_pid.period",
+            self.attitude_pid.period,
+            "plant.dt",
+            dt,
+        )?;
+        multiple_of(
+            "pid.position_period",
+            self.pid.position_period,
+            "attitude_pid.period",
+            self.attitude_pid.period,
+        )?;
+        self.validate_mpc_weights()?;
+        if self.mpc.tilt_first_stage > self.mpc.horizon {
+            return Err(Error::invalid(
+                "mpc.tilt_first_stage",
+                format!(
+                    "got {}; allowed: 0 (the generated default) to mpc.horizon = {}",
+                    self.mpc.tilt_first_stage, self.mpc.horizon
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The weights of the MPC sections: `Q`, `P` finite and `>= 0`, `R`
+    /// finite and `> 0` (the condensed Hessian of (13) must be positive
+    /// definite).
+    fn validate_mpc_weights(&self) -> Result<()> {
+        let weights = |key: &str, v: &[f64], r_from: usize| -> Result<()> {
+            for (i, w) in v.iter().enumerate() {
+                if i >= r_from {
+                    positive(&format!("{key}[{i}]"), *w)?;
+                } else {
+                    non_negative(&format!("{key}[{i}]"), *w)?;
+                }
+            }
+            Ok(())
+        };
+        let f = &self.cnmpc_f;
+        weights("cnmpc_f.q", &f.q, 3)?;
+        weights("cnmpc_f.p", &f.p, 3)?;
+        weights("cnmpc_f.r", &f.r, 0)?;
+        non_negative("cnmpc_f.q_psi", f.q_psi)?;
+        let r = &self.cnmpc_r;
+        weights("cnmpc_r.q", &r.q, 3)?;
+        weights("cnmpc_r.p", &r.p, 3)?;
+        weights("cnmpc_r.r", &r.r, 0)?;
+        let d = &self.dnmpc;
+        for (key, v) in [
+            ("dnmpc.z", &d.z),
+            ("dnmpc.x", &d.x),
+            ("dnmpc.y", &d.y),
+            ("dnmpc.roll", &d.roll),
+            ("dnmpc.pitch", &d.pitch),
+        ] {
+            weights(key, v, 2)?;
+        }
+        let m = &self.mpc_pid;
+        weights("mpc_pid.q", &m.q, 3)?;
+        weights("mpc_pid.p", &m.p, 3)?;
+        weights("mpc_pid.r", &m.r, 0)?;
+        Ok(())
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v > 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            key,
+            format!("got {v}; allowed: a finite number > 0"),
+        ))
+    }
+}
+
+fn non_negative(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() && v >= 0.0 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            key,
+            format!("got {v}; allowed: a finite number >= 0"),
+        ))
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<()> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            key,
+            format!("got {v}; allowed: a finite number"),
+        ))
+    }
+}
+
+fn multiple_of(key: &str, v: f64, base_key: &str, base: f64) -> Result<()> {
+    let ratio = v / base;
+    if ratio.round() >= 1.0 && (ratio - ratio.round()).abs() < 1e-6 {
+        Ok(())
+    } else {
+        Err(Error::invalid(
+            key,
+            format!("got {v}; allowed: a positive integer multiple of {base_key} = {base}"),
+        ))
+    }
+}
+
+/// Ratio `v / base` rounded to an integer (for periods validated by
+/// [`Settings::validate`]).
+pub fn ratio(v: f64, base: f64) -> usize {
+    (v / base).round().max(1.0) as usize
+}
