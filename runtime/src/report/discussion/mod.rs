@@ -1,48 +1,21 @@
 //! The discussion of the report: where dnmpc's numbers differ from the
-//! paper's and why. Every claim about the numbers is computed here from the
-//! runs (orderings, ratios, counts) and stated only when the numbers hold
-//! it; the explanations are SPEC.md's readings, with the values actually
-//! used.
+//! paper's and why. Every claim about the numbers is computed from the runs
+//! (orderings, ratios, counts; the computations over traces are in
+//! `facts`) and stated only when the numbers hold it; the explanations are
+//! SPEC.md's readings, with the values actually used, read from the typed
+//! settings of the plan.
+
+mod facts;
 
 use crate::compare::result::{Comparison, RunResult};
 use crate::report::doc::Doc;
 use crate::report::paper::{self, display_name};
 use crate::report::{num, sig};
-use crate::settings::Settings;
-use crate::state::Z;
+use facts::{agreement, order, paper_configs, range, PROBLEM_SIZE_ORDER};
 
-/// A setting by dotted key, as text (keys of sections other engineers may
-/// not have landed yet are looked up through the serialised tree).
-fn setting(s: &Settings, key: &str) -> Option<String> {
-    let tree = toml::Value::try_from(s).ok()?;
-    let mut node = &tree;
-    for part in key.split('.') {
-        node = node.get(part)?;
-    }
-    Some(match node {
-        toml::Value::String(s) => s.clone(),
-        v => v.to_string(),
-    })
-}
-
-/// The paper's configurations present in this comparison, in paper order.
-fn paper_configs(cmp: &Comparison) -> Vec<&'static str> {
-    paper::CONFIGS
-        .iter()
-        .copied()
-        .filter(|c| cmp.plan.configs.iter().any(|x| x == c))
-        .collect()
-}
-
-/// `configs` sorted by `f` ascending (configurations without a finite
-/// value left out).
-fn order<'a>(configs: &[&'a str], f: impl Fn(&str) -> Option<f64>) -> Vec<(&'a str, f64)> {
-    let mut v: Vec<(&str, f64)> = configs
-        .iter()
-        .filter_map(|c| f(c).filter(|x| x.is_finite()).map(|x| (*c, x)))
-        .collect();
-    v.sort_by(|a, b| a.1.total_cmp(&b.1));
-    v
+/// A number as TOML writes it (as in `settings.toml`).
+fn toml_number(v: f64) -> String {
+    toml::Value::Float(v).to_string()
 }
 
 fn fmt_order(o: &[(&str, f64)], fmt: impl Fn(f64) -> String) -> String {
@@ -50,28 +23,6 @@ fn fmt_order(o: &[(&str, f64)], fmt: impl Fn(f64) -> String) -> String {
         .map(|(c, v)| format!("{} ({})", display_name(c), fmt(*v)))
         .collect::<Vec<_>>()
         .join(" < ")
-}
-
-/// Pairs ordered the same way in both lists, and pairs compared (ties in
-/// either count as disagreement).
-fn agreement(a: &[(&str, f64)], b: &[(&str, f64)]) -> (usize, usize) {
-    let mut same = 0;
-    let mut total = 0;
-    for (i, (ci, ai)) in a.iter().enumerate() {
-        for (cj, aj) in a.iter().skip(i + 1) {
-            let (Some(bi), Some(bj)) = (
-                b.iter().find(|x| x.0 == *ci).map(|x| x.1),
-                b.iter().find(|x| x.0 == *cj).map(|x| x.1),
-            ) else {
-                continue;
-            };
-            total += 1;
-            if (ai - aj) * (bi - bj) > 0.0 {
-                same += 1;
-            }
-        }
-    }
-    (same, total)
 }
 
 fn compare_orders(
@@ -108,24 +59,6 @@ fn times(ours: f64, theirs: f64) -> String {
 
 fn run<'a>(cmp: &'a Comparison, c: &str, s: &str) -> Option<&'a RunResult> {
     cmp.get(c, s)
-}
-
-/// Share of the squared z error accumulated in the first `t1` seconds.
-fn early_z_share(r: &RunResult, t1: f64) -> f64 {
-    let mut early = 0.0;
-    let mut all = 0.0;
-    for row in &r.run.trace {
-        let e = (row.state[Z] - row.reference.position[2]).powi(2);
-        all += e;
-        if row.t < t1 {
-            early += e;
-        }
-    }
-    if all > 0.0 {
-        early / all
-    } else {
-        f64::NAN
-    }
 }
 
 /// Appends the discussion to `doc`.
@@ -309,7 +242,7 @@ fn solve_times(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
         }
     }
     doc.list(items);
-    let mode = setting(&cmp.plan.settings, "mpc.solver_mode").unwrap_or_else(|| "converged".into());
+    let mode = cmp.plan.settings.mpc.solver_mode;
     doc.p(format!(
         "Why the times differ: the paper solves each OCP with Ipopt (a general-purpose interior-point method) through CasADi from MATLAB; dnmpc solves it with a solver generated for each model: condensed Gauss-Newton SQP with a dual active-set QP, warm-started from the previous plan, compiled Rust that allocates nothing (solver mode `{mode}`). The machines differ too. The absolute times are therefore not comparable; the ordering of the configurations is the comparable part. By problem size the order is DNMPC (five problems of 2 states and 1 input) < MPC-PID (6 states, 3 inputs) < CNMPC-R (10, 3) < CNMPC-F (12, 4){}."
     , size_order_note(cmp, pc)));
@@ -318,13 +251,10 @@ fn solve_times(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
 /// Whether dnmpc's solve-time ordering is the problem-size ordering, and a
 /// note on the paper's DNMPC.
 fn size_order_note(cmp: &Comparison, pc: &[&str]) -> String {
-    let size = [
-        ("dnmpc", 1.0),
-        ("mpc-pid", 2.0),
-        ("cnmpc-r", 3.0),
-        ("cnmpc-f", 4.0),
-    ];
-    let size: Vec<(&str, f64)> = size.into_iter().filter(|(c, _)| pc.contains(c)).collect();
+    let size: Vec<(&str, f64)> = PROBLEM_SIZE_ORDER
+        .into_iter()
+        .filter(|(c, _)| pc.contains(c))
+        .collect();
     let ours = order(pc, |c| {
         run(cmp, c, "infinity").map(|r| r.run.metrics.solve_time.mean_ms)
     });
@@ -383,9 +313,7 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
             }
         }
     }
-    if !ratios.is_empty() {
-        let lo = ratios.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = ratios.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    if let Some((lo, hi)) = range(&ratios) {
         items.push(format!(
             "On the infinity shape dnmpc's per-axis RMSE are between {} and {} times the paper's.",
             sig(lo),
@@ -425,7 +353,7 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
             .iter()
             .filter_map(|c| {
                 let r = run(cmp, c, "infinity")?;
-                let s = early_z_share(r, 5.0);
+                let s = facts::early_z_share(&r.run, 5.0);
                 s.is_finite()
                     .then(|| format!("{} {} %", display_name(c), num(100.0 * s, 1)))
             })
@@ -488,7 +416,7 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
         r.count,
         num(r.width, 2),
         num(r.height, 2),
-        sig(r.duration / (4.0 * r.count as f64)),
+        sig(facts::corner_hold(r)),
         num(i.start[0], 1),
         num(i.start[1], 1),
         num(i.start[2], 1),
@@ -501,30 +429,19 @@ fn tracking(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
 /// error in the first half of each corner's hold (the transit to it).
 fn transit_note(cmp: &Comparison, pc: &[&str]) -> String {
     let r = &cmp.plan.settings.scenario.rectangles;
-    let hold = r.duration / (4.0 * r.count as f64);
+    let hold = facts::corner_hold(r);
     let shares: Vec<String> = pc
         .iter()
         .filter_map(|c| {
-            let run = run(cmp, c, "rectangles")?;
-            let (mut early, mut all) = (0.0, 0.0);
-            for row in &run.run.trace {
-                let e = (row.state[crate::state::X] - row.reference.position[0]).powi(2)
-                    + (row.state[crate::state::Y] - row.reference.position[1]).powi(2);
-                all += e;
-                if (row.t % hold) < 0.5 * hold {
-                    early += e;
-                }
-            }
-            (all > 0.0).then(|| format!("{} {} %", display_name(c), num(100.0 * early / all, 0)))
+            let share = facts::transit_percent(&run(cmp, c, "rectangles")?.run, hold)?;
+            Some(format!("{} {} %", display_name(c), num(share, 0)))
         })
         .collect();
     let px: Vec<f64> = pc
         .iter()
         .filter_map(|c| paper::rectangles(c).map(|p| p.rmse_xy[0]))
         .collect();
-    let spread = if px.len() >= 2 {
-        let lo = px.iter().cloned().fold(f64::INFINITY, f64::min);
-        let hi = px.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let spread = if let (true, Some((lo, hi))) = (px.len() >= 2, range(&px)) {
         format!(
             "; the paper's x RMSE of the four configurations differ by {} % at most",
             num(100.0 * (hi - lo) / lo, 1)
@@ -552,13 +469,8 @@ fn preview_note(cmp: &Comparison, pc: &[&str], hold: f64) -> String {
     let at_switch: Vec<String> = pc
         .iter()
         .filter_map(|c| {
-            let r = run(cmp, c, "rectangles")?;
-            let row = r.run.trace.iter().rev().find(|row| row.t <= hold)?;
-            Some(format!(
-                "{} {} m",
-                display_name(c),
-                num(row.state[crate::state::X] - start, 2)
-            ))
+            let x = facts::x_at(&run(cmp, c, "rectangles")?.run, hold)?;
+            Some(format!("{} {} m", display_name(c), num(x - start, 2)))
         })
         .collect();
     if at_switch.is_empty() {
@@ -577,9 +489,7 @@ fn preview_note(cmp: &Comparison, pc: &[&str], hold: f64) -> String {
                 .iter()
                 .filter_map(|c| paper::rectangles(c).map(|p| p.rmse_xy[0]))
                 .collect();
-            if !px.is_empty() {
-                let lo = px.iter().cloned().fold(f64::INFINITY, f64::min);
-                let hi = px.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+            if let Some((lo, hi)) = range(&px) {
                 let x = rb.run.metrics.rmse.x;
                 let near = x >= 0.85 * lo && x <= 1.15 * hi;
                 s.push_str(&format!(
@@ -688,7 +598,7 @@ fn heading(doc: &mut Doc, cmp: &Comparison) {
     if psi.is_empty() {
         return;
     }
-    let q_psi = setting(&cmp.plan.settings, "cnmpc_f.q_psi").unwrap_or_else(|| "0".into());
+    let q_psi = toml_number(cmp.plan.settings.cnmpc_f.q_psi);
     doc.h(2, "5. CNMPC-F's heading");
     doc.p(format!(
         "Max |psi| of CNMPC-F: {}. Its weights Q, P act on x, y, z only (yaw weight `cnmpc_f.q_psi = {q_psi}`), so the optimiser is free to yaw; SPEC.md's explanation is that it turns to tilt along the body diagonal, where the per-angle bounds allow more tilt. The paper does not report the heading.",
@@ -724,7 +634,6 @@ fn readings(doc: &mut Doc, cmp: &Comparison) {
     let s = &cmp.plan.settings;
     let d = s.derived();
     let c = &s.constraints;
-    let get = |k: &str, dflt: &str| setting(s, k).unwrap_or_else(|| dflt.to_string());
     doc.h(2, "7. The readings behind every number");
     doc.p("Where the paper is silent or ambiguous, SPEC.md fixes a reading; these are the values this comparison used.");
     doc.list(vec![
@@ -732,7 +641,7 @@ fn readings(doc: &mut Doc, cmp: &Comparison) {
             "Unprinted limits: w_max = {} rad/s (thrust-to-weight {}; not printed). Input set `{}`: T in [{}, {}] N, |Mphi|, |Mtheta| <= {} N m, |Mpsi| <= {} N m. The obvious reading of the paper (0 <= T <= 4 b w_max^2, |M| <= l b w_max^2) cannot be realised by the rotors: full moment needs one rotor at w_max and its opposite at 0, so the allocation clips, and clipping makes a yaw torque (see `--profile literal`).",
             sig(d.w_max),
             num(s.quadrotor.thrust_to_weight, 2),
-            get("constraints.input_set", "rotor-feasible"),
+            c.input_set,
             sig(d.input_min[0]),
             sig(d.input_max[0]),
             sig(d.input_max[1]),
@@ -741,25 +650,25 @@ fn readings(doc: &mut Doc, cmp: &Comparison) {
         format!(
             "Tilt: |phi|, |theta| <= {} rad; a hard input bound where the angle is an input (X and Y agents, MPC-PID), a `{}` state bound elsewhere (slack penalty c1 = {}, c2 = {}, from stage 2 on under Euler, where the stage-1 angle depends on no input and a hard bound makes the OCP infeasible after any overshoot, from stage 1 on under RK4, where it does).",
             c.max_tilt,
-            get("constraints.tilt_bound", "soft"),
+            c.tilt_bound,
             sig(c.slack_c1),
             sig(c.slack_c2)
         ),
         format!(
             "Attitude PID of MPC-PID: `{}` gains; the tuned ones are KP = {}, KI = {}, KD = {} (natural frequency 20 rad/s, damping 0.9). The printed 25, 0.1, 15 put the attitude loop's slow pole (the slow root of s^2 + KD s + KP) at -1.9 rad/s, slower than the outer MPC that assumes the angles follow at once; in SPEC.md's reference run that cascade oscillates with growing amplitude (`--profile literal` flies it).",
-            get("mpc_pid.pid_gains", "tuned"),
+            s.mpc_pid.pid_gains,
             s.attitude_pid.kp,
             s.attitude_pid.ki,
             s.attitude_pid.kd
         ),
         format!(
             "Gyroscopic term: `{}` sign (standard rigid-body form -Jr wT Q in the P row, +Jr wT P in the Q row; the print has a minus in both rows). CNMPC-F holds wT at its last value over the horizon (the paper does not say).",
-            get("plant.gyroscopic_sign", "standard")
+            s.plant.gyroscopic_sign
         ),
         format!(
             "Cost (13) with the `{}` input term (the paper penalises the absolute input, not its deviation from hover), `{}` prediction models, horizon N = {}, Ts = {} s; weights of Table 2 as SPEC.md reads the garbled table.",
-            get("mpc.cost", "paper"),
-            get("mpc.discretization", "euler"),
+            s.mpc.cost,
+            s.mpc.discretization,
             s.mpc.horizon,
             s.mpc.ts
         ),
