@@ -53,7 +53,7 @@ impl CompareArgs {
     }
 
     /// What these arguments ask the comparison to fly (validated by
-    /// [`compare::plan`]).
+    /// [`compare::plan()`]).
     pub fn request(&self) -> Request {
         Request {
             profile: self.profile.clone(),

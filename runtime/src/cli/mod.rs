@@ -12,17 +12,17 @@ use std::process::ExitCode;
 
 use clap::{Args, Parser, Subcommand};
 
-pub mod compare;
-
-pub use crate::settings::ConfigSource;
-pub use compare::CompareArgs;
-
 use crate::controllers;
 use crate::error::Error;
 use crate::output::write_run;
 use crate::scenario::Scenario;
 use crate::settings::Settings;
 use crate::sim::{simulate, Run};
+
+pub mod compare;
+
+pub use crate::settings::ConfigSource;
+pub use compare::CompareArgs;
 
 /// dnmpc: allocation-free nonlinear MPC solvers and the quadrotor they fly.
 #[derive(Debug, Parser)]

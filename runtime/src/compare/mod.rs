@@ -7,9 +7,9 @@
 //! writes the results folder, [`crate::report`] the report in it, and
 //! [`crate::cli`] holds the command's arguments.
 //!
-//! - [`profile`]: named lists of `key=value` overrides applied before the
+//! - [`profile`](mod@profile): named lists of `key=value` overrides applied before the
 //!   user's `--set` ([`PROFILES`]);
-//! - [`plan`]: a [`Request`] validated into a [`Plan`] (settings,
+//! - [`plan`](mod@plan): a [`Request`] validated into a [`Plan`] (settings,
 //!   configurations, scenarios), nothing flown or written;
 //! - [`runs`]: the runs of a plan on a pool of threads, with a progress bar;
 //! - [`result`]: the finished [`Comparison`] and its [`RunResult`]s, what

@@ -8,7 +8,7 @@
 //!   are errors at every layer;
 //! - [`validate`]: the range checks, one-line errors naming the field;
 //! - [`derived`]: the plant's derived constants ([`Derived`]);
-//! - [`print`]: the settings as commented TOML.
+//! - [`print`](mod@print): the settings as commented TOML.
 //!
 //! # Adding a section
 //! 1. Declare it with `section!` in [`schema`]: each field with its doc

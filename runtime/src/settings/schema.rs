@@ -1,6 +1,10 @@
 //! The schema of the settings: every section, its defaults, and one doc
 //! comment per field, which is also the comment `dnmpc config --print`
 //! writes above the field (unit, meaning, equation).
+//!
+//! The fields' comments are plain text as that command prints them, so
+//! rustdoc is not to read `[...]` or `<...>` in them as links or tags.
+#![allow(rustdoc::broken_intra_doc_links, rustdoc::invalid_html_tags)]
 
 use std::fmt;
 
