@@ -211,13 +211,19 @@ fn solve_times(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
         ));
     }
     let mean = |c: &str| run(cmp, c, "infinity").map(|r| r.run.metrics.solve_time.mean_ms);
+    let paper_mean = |c: &str| paper::infinity(c).map(|p| p.mean_solve_ms);
+    let (paper_f, paper_d, paper_m) = (
+        paper_mean("cnmpc-f").unwrap_or(f64::NAN),
+        paper_mean("dnmpc").unwrap_or(f64::NAN),
+        paper_mean("mpc-pid").unwrap_or(f64::NAN),
+    );
     if let (Some(f), Some(d)) = (mean("cnmpc-f"), mean("dnmpc")) {
         if f > 0.0 && d > 0.0 {
             items.push(format!(
                 "The paper's claim that decomposing the dynamics cuts the computation (DNMPC {} ms against CNMPC-F {} ms, {} times less) {}: dnmpc's DNMPC takes {} ms against CNMPC-F's {} ms ({}).",
-                sig(31.22),
-                sig(85.42),
-                sig(85.42 / 31.22),
+                sig(paper_d),
+                sig(paper_f),
+                sig(paper_f / paper_d),
                 if d < f { "holds here too" } else { "does not hold here" },
                 sig(d),
                 sig(f),
@@ -232,8 +238,8 @@ fn solve_times(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
     if let (Some(f), Some(m)) = (mean("cnmpc-f"), mean("mpc-pid")) {
         if f > 0.0 {
             items.push(format!(
-                "The paper finds MPC-PID's solve {} % shorter than CNMPC-F's (13.54 against 85.42 ms); here it is {} % {} ({} against {} ms).",
-                num(100.0 * (1.0 - 13.54 / 85.42), 0),
+                "The paper finds MPC-PID's solve {} % shorter than CNMPC-F's ({paper_m} against {paper_f} ms); here it is {} % {} ({} against {} ms).",
+                num(100.0 * (1.0 - paper_m / paper_f), 0),
                 num(100.0 * (1.0 - m / f).abs(), 0),
                 if m <= f { "shorter" } else { "longer" },
                 sig(m),
@@ -533,9 +539,11 @@ fn step(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
         ));
     }
     let os = order(pc, |c| si(c).map(|s| s.overshoot));
-    if let Some((worst, v)) = os.last() {
+    let paper_os = order(&paper::CONFIGS, |c| paper::step(c).map(|p| p.overshoot));
+    if let (Some((worst, v)), Some((paper_worst, paper_v))) = (os.last(), paper_os.last()) {
         items.push(format!(
-            "Overshoot: the paper's largest is MPC-PID's 0.3157 %; dnmpc's largest is {}'s {} % ({}).",
+            "Overshoot: the paper's largest is {}'s {paper_v} %; dnmpc's largest is {}'s {} % ({}).",
+            display_name(paper_worst),
             display_name(worst),
             num(*v, 4),
             if *v < 1.0 {
@@ -549,8 +557,8 @@ fn step(doc: &mut Doc, cmp: &Comparison, pc: &[&str]) {
         let slowest = ours_slowest(pc, &si);
         items.push(format!(
             "The paper finds DNMPC slower than the centralised configurations but steadier (rise {} s against CNMPC-F's {} s, no overshoot). Here DNMPC rises in {} s{}; its overshoot is {} %.",
-            num(2.1466, 3),
-            num(1.4207, 3),
+            num(paper::step("dnmpc").map_or(f64::NAN, |p| p.rise_time), 3),
+            num(paper::step("cnmpc-f").map_or(f64::NAN, |p| p.rise_time), 3),
             num(d.rise_time, 3),
             match (slowest, si("cnmpc-f")) {
                 (Some(s), Some(f)) => format!(
