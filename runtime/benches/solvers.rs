@@ -5,12 +5,13 @@
 //! Each problem flies the paper's infinity references (40 s, 800 steps; the
 //! climb from the ground to 4 m included) in closed loop on its own
 //! prediction model: solve, apply the first input, shift. Criterion reports
-//! the median time per solve; after it, a table gives the per-solve
-//! distribution (median, 99th percentile, maximum) over five repetitions of
-//! the run, the same of each step's fastest of the five (the solves without
-//! the shared machine's interruptions), the solves of a run at the SQP
-//! iteration limit and with more than 10 SQP iterations, and Clarabel's time
-//! on the condensed QPs of the same run.
+//! its time per solve first. Then the bench prints, as the Markdown tables of
+//! `docs/benchmarks.md`, the per-solve distribution (median, 99th percentile)
+//! over five repetitions of the run, the same of each step's fastest of the
+//! five (the solves without the shared machine's interruptions), Clarabel's
+//! time on the condensed QPs of the same run, and a second table with the
+//! solves of a run at the SQP iteration limit and those with more than 10
+//! SQP iterations (these counts do not depend on the machine).
 
 use std::time::{Duration, Instant};
 
@@ -174,9 +175,33 @@ const MODELS: [&str; 8] = [
     "Z", "X", "Y", "roll", "pitch", "CNMPC-R", "CNMPC-F", "MPC-PID",
 ];
 
+/// The problems in the order of the printed table (CNMPC-F last, before its
+/// real-time row).
+const TABLE_ORDER: [&str; 8] = [
+    "Z", "X", "Y", "roll", "pitch", "CNMPC-R", "MPC-PID", "CNMPC-F",
+];
+
 fn percentile(sorted: &[f64], p: f64) -> f64 {
     let i = ((sorted.len() as f64 - 1.0) * p).round() as usize;
     sorted[i.min(sorted.len() - 1)]
+}
+
+/// The measured figures of one problem in one mode (times in microseconds).
+struct Row {
+    model: &'static str,
+    mode: Mode,
+    nx: usize,
+    nu: usize,
+    median: f64,
+    p99: f64,
+    min5_median: f64,
+    min5_p99: f64,
+    /// Solves of the first run at the SQP iteration limit, and with more
+    /// than 10 SQP iterations (converged mode only).
+    at_limit: Option<usize>,
+    long: Option<usize>,
+    /// Median of Clarabel's solves of every 20th condensed QP (converged mode).
+    clarabel: Option<f64>,
 }
 
 /// Per-solve distribution over five runs, then (in a sixth run, so that its
@@ -185,9 +210,10 @@ fn percentile(sorted: &[f64], p: f64) -> f64 {
 /// so each step's minimum over the five is its solve time without the
 /// machine's interruptions (a shared machine's other work lands in a few
 /// solves and lifts the raw 99th percentile of the microsecond solves);
-/// both distributions are printed.
-fn distribution(model: &str, mode: Mode) {
+/// both distributions are reported.
+fn distribution(model: &'static str, mode: Mode) -> Row {
     let mut lp = Loop::new(model, mode);
+    let info = lp.solver.info();
     let mut times = Vec::with_capacity(5 * STEPS);
     let mut fastest = vec![f64::INFINITY; STEPS];
     let mut clarabel = Vec::new();
@@ -217,36 +243,179 @@ fn distribution(model: &str, mode: Mode) {
         }
     }
     times.sort_by(f64::total_cmp);
-    let med = percentile(&times, 0.5);
-    let p99 = percentile(&times, 0.99);
-    let max = times[times.len() - 1];
     fastest.sort_by(f64::total_cmp);
-    let (fmed, fp99) = (percentile(&fastest, 0.5), percentile(&fastest, 0.99));
-    let cl = if clarabel.is_empty() {
-        "-".to_string()
-    } else {
-        clarabel.sort_by(f64::total_cmp);
-        format!("{:9.1}", percentile(&clarabel, 0.5))
-    };
-    println!(
-        "{:<10} {:<10} {:>10.2} {:>10.2} {:>10.2} {:>8.2}   {:>10.2} {:>10.2} {:>8.2}   {:>5} {:>5}   {}",
+    let converged = mode == Mode::Converged;
+    Row {
         model,
-        if mode == Mode::Converged {
-            "converged"
+        mode,
+        nx: info.nx,
+        nu: info.nu,
+        median: percentile(&times, 0.5),
+        p99: percentile(&times, 0.99),
+        min5_median: percentile(&fastest, 0.5),
+        min5_p99: percentile(&fastest, 0.99),
+        at_limit: converged.then_some(at_limit),
+        long: converged.then_some(long),
+        clarabel: (!clarabel.is_empty()).then(|| {
+            clarabel.sort_by(f64::total_cmp);
+            percentile(&clarabel, 0.5)
+        }),
+    }
+}
+
+/// The table's name of a problem.
+fn label(row: &Row) -> String {
+    let name = match row.model {
+        "Z" | "X" | "Y" | "roll" | "pitch" => format!("{} agent", row.model),
+        "MPC-PID" => "MPC-PID (outer MPC)".to_string(),
+        other => other.to_string(),
+    };
+    if row.mode == Mode::RealTime {
+        format!("{name}, real-time (one SQP iteration)")
+    } else {
+        name
+    }
+}
+
+/// The median targets of issue 3 (`issues show 3`).
+fn target(row: &Row) -> &'static str {
+    match (row.model, row.mode) {
+        ("Z" | "X" | "Y" | "roll" | "pitch", _) => "10 µs",
+        ("CNMPC-R", _) | ("CNMPC-F", Mode::RealTime) => "1 ms",
+        ("CNMPC-F", Mode::Converged) => "3 ms",
+        _ => "",
+    }
+}
+
+/// A time of a row: in µs (one decimal below 100 µs, none above) or, for a
+/// problem whose converged median is at least 1 ms, in ms with two decimals.
+fn time(us: f64, in_ms: bool) -> String {
+    if in_ms {
+        format!("{:.2}", us / 1e3)
+    } else if us < 100.0 {
+        format!("{us:.1}")
+    } else {
+        format!("{us:.0}")
+    }
+}
+
+/// Clarabel's time, to two significant digits, in µs below 1 ms, else in ms.
+fn two_digits(us: f64) -> String {
+    let (v, unit) = if us < 1e3 {
+        (us, "µs")
+    } else {
+        (us / 1e3, "ms")
+    };
+    if v >= 100.0 {
+        format!("{:.0} {unit}", (v / 10.0).round() * 10.0)
+    } else if v >= 10.0 {
+        format!("{v:.0} {unit}")
+    } else {
+        format!("{v:.1} {unit}")
+    }
+}
+
+/// Today's date and time (UTC) from the system clock, `YYYY-MM-DD HH:MM`.
+fn utc_now() -> String {
+    let secs = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs() as i64)
+        .unwrap_or(0);
+    let (days, rem) = (secs.div_euclid(86_400), secs.rem_euclid(86_400));
+    // Civil date from the day count (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z - era * 146_097;
+    let yoe = (doe - doe / 1_460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let day = doy - (153 * mp + 2) / 5 + 1;
+    let month = if mp < 10 { mp + 3 } else { mp - 9 };
+    let year = yoe + era * 400 + i64::from(month <= 2);
+    format!(
+        "{year:04}-{month:02}-{day:02} {:02}:{:02}",
+        rem / 3_600,
+        rem % 3_600 / 60
+    )
+}
+
+/// A Markdown table row; an empty cell is `| |`.
+fn md_row(cells: &[String]) -> String {
+    let mut line = String::from("|");
+    for c in cells {
+        if c.is_empty() {
+            line.push_str(" |");
         } else {
-            "real-time"
-        },
-        med,
-        p99,
-        max,
-        p99 / med,
-        fmed,
-        fp99,
-        fp99 / fmed,
-        at_limit,
-        long,
-        cl
+            line.push_str(&format!(" {c} |"));
+        }
+    }
+    line
+}
+
+/// Prints the rows as the Markdown tables of `docs/benchmarks.md`.
+fn print_tables(rows: &[Row]) {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    // One unit per problem: ms where its converged median is at least 1 ms.
+    let in_ms = |model: &str| {
+        rows.iter()
+            .any(|r| r.model == model && r.mode == Mode::Converged && r.median >= 1e3)
+    };
+    let unit = |ms: bool| if ms { "ms" } else { "µs" };
+    println!();
+    println!(
+        "Closed-loop solves along the infinity references, 800 steps, five runs \
+         ({} UTC, {cores} cores), converged mode unless noted:",
+        utc_now()
     );
+    println!();
+    println!("| problem | states x inputs | median | p99 | p99 / median | min of 5: median, p99, ratio | target (issue 3) | Clarabel, same QP |");
+    println!("| --- | --- | ---: | ---: | ---: | --- | --- | ---: |");
+    let agents = ["Z", "X", "Y", "roll", "pitch"];
+    for (i, r) in rows.iter().enumerate() {
+        let ms = in_ms(r.model);
+        let u = unit(ms);
+        println!(
+            "{}",
+            md_row(&[
+                label(r),
+                format!("{} x {}", r.nx, r.nu),
+                format!("{} {u}", time(r.median, ms)),
+                format!("{} {u}", time(r.p99, ms)),
+                format!("{:.1}", r.p99 / r.median),
+                format!(
+                    "{}, {} {u}, {:.1}",
+                    time(r.min5_median, ms),
+                    time(r.min5_p99, ms),
+                    r.min5_p99 / r.min5_median
+                ),
+                target(r).to_string(),
+                r.clarabel.map_or(String::new(), two_digits),
+            ])
+        );
+        // After the last agent: the five agents together.
+        let last_agent =
+            agents.contains(&r.model) && rows.get(i + 1).is_none_or(|n| !agents.contains(&n.model));
+        if last_agent {
+            let sum: f64 = rows
+                .iter()
+                .filter(|a| agents.contains(&a.model) && a.mode == Mode::Converged)
+                .map(|a| a.median)
+                .sum();
+            println!(
+                "| five DNMPC agents (sum of medians) | | {} µs | | | | 50 µs | |",
+                time(sum, false)
+            );
+        }
+    }
+    println!();
+    println!(
+        "| problem | solves at the SQP iteration limit | solves with more than 10 SQP iterations |"
+    );
+    println!("| --- | ---: | ---: |");
+    let count = |c: Option<usize>| c.map_or("-".to_string(), |c| c.to_string());
+    for r in rows.iter().filter(|r| r.mode == Mode::Converged) {
+        println!("{}", md_row(&[label(r), count(r.at_limit), count(r.long)]));
+    }
 }
 
 fn main() {
@@ -269,15 +438,10 @@ fn main() {
     group.finish();
     c.final_summary();
 
-    println!();
-    println!("Per-solve distribution over 5 closed-loop runs of 800 steps (microseconds):");
-    println!(
-        "{:<10} {:<10} {:>10} {:>10} {:>10} {:>8}   {:>10} {:>10} {:>8}   {:>5} {:>5}   Clarabel, same condensed QP (median)",
-        "problem", "mode", "median", "p99", "max", "p99/med", "min5 med", "min5 p99", "ratio", "limit", ">10"
-    );
-    println!("(min5: each step's fastest of the five runs; limit, >10: solves of a run at the SQP iteration limit, with more than 10 SQP iterations)");
-    for model in MODELS {
-        distribution(model, Mode::Converged);
-    }
-    distribution("CNMPC-F", Mode::RealTime);
+    let mut rows: Vec<Row> = TABLE_ORDER
+        .iter()
+        .map(|&model| distribution(model, Mode::Converged))
+        .collect();
+    rows.push(distribution("CNMPC-F", Mode::RealTime));
+    print_tables(&rows);
 }
