@@ -128,7 +128,7 @@ impl_solver! {
             j0 + s0 + mu * h0
         };
         // The history stays either way (restarting it on a rejection costs
-        // iterations: measured on CNMPC-F's closed loop).
+        // iterations).
         if phi_aa.is_finite() && phi_aa <= phi_g {
             self.u = self.ut;
         }

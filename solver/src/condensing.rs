@@ -63,7 +63,7 @@ impl_solver! {
             self.factor();
             self.lin_ready = self.factor_ok;
             // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
-            // with most inputs at their bounds (the Z agent's climb) builds
+            // with most inputs at their bounds (a saturated climb) builds
             // the working set's Gram matrix from lookups.
             self.hinv_ok = false;
             if self.factor_ok {

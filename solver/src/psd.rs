@@ -5,8 +5,8 @@ use crate::linalg::*;
 /// The positive part of the symmetric matrix `w`,
 ///   w+ = V max(L, 0) V'  (L, V its eigenvalues and eigenvectors),
 /// into `out`. `w` is split into the blocks its sparsity couples (the
-/// second derivatives of a model couple few of its variables: for a
-/// quadrotor the attitude-thrust block and the body-rate block) and each
+/// second derivatives of a model couple few of its variables, e.g. the
+/// attitude-thrust block and the body-rate block of a rigid body) and each
 /// block is taken on its own: as it is when it is positive definite (an
 /// LDL' factor with positive pivots exists), otherwise by its
 /// eigen-decomposition (cyclic Jacobi rotations:

@@ -81,7 +81,7 @@ impl_solver! {
         // The exact Hessian from the first QP on a warm start (shifted
         // solution and multipliers); a cold start takes one Gauss-Newton QP
         // first (far from a solution, with no multipliers, the convexified
-        // exact Hessian misled CNMPC-F's first solves of a 5 m step).
+        // exact Hessian can point far off).
         self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
         self.reuse_factor = false;
         self.aug_on = false;
@@ -189,9 +189,9 @@ impl_solver! {
                 }
             } else {
                 // The linearisation prepares QP it + 1; in Gauss-Newton mode,
-                // after a small step, with this QP's Hessian and factor (a
-                // frozen exact Hessian stalls CNMPC-F: it moves with the
-                // multipliers; the constant-A path's lags by design, see
+                // after a small step, with this QP's Hessian and factor (not
+                // the exact Hessian, which moves with the multipliers; the
+                // constant-A path's lags by design, see
                 // `Options::exact_hessian`).
                 self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
                 self.reuse_factor = small_step && (!self.exact_now || Self::ACF);
