@@ -1,7 +1,27 @@
 //! Anderson acceleration of the SQP iterates.
 
 use crate::linalg::*;
+use crate::tol::ANDERSON_RIDGE;
 use crate::AA_MAX;
+
+/// The Anderson acceleration's history: the last steps' differences.
+#[derive(Clone, Copy)]
+pub(crate) struct Anderson<const NU: usize, const N: usize, const NV: usize> {
+    /// The iterate the last step started from.
+    pub(crate) from: [[f64; NU]; N],
+    /// Differences of the iterates.
+    pub(crate) du: [[f64; NV]; AA_MAX],
+    /// Differences of the residuals f = G(u) - u.
+    pub(crate) df: [[f64; NV]; AA_MAX],
+    /// Differences held.
+    pub(crate) len: usize,
+    /// The last iterate.
+    pub(crate) last_u: [f64; NV],
+    /// The last residual.
+    pub(crate) last_f: [f64; NV],
+    /// `last_u`, `last_f` hold a step.
+    pub(crate) have_last: bool,
+}
 
 impl_solver! {
     /// Anderson acceleration (see `Options::anderson_depth`) of the step just
@@ -21,27 +41,27 @@ impl_solver! {
         };
         let mut uf = [0.0; NV];
         let mut f = [0.0; NV];
-        uf.copy_from_slice(self.aa_from.as_flattened());
+        uf.copy_from_slice(self.aa.from.as_flattened());
         for v in 0..NV {
             f[v] = self.u[v / NU][v % NU] - uf[v];
         }
-        if self.aa_have_last {
+        if self.aa.have_last {
             // Newest differences first: shift the history by one.
-            let keep = if self.aa_len < depth { self.aa_len } else { depth - 1 };
+            let keep = if self.aa.len < depth { self.aa.len } else { depth - 1 };
             for j in (0..keep).rev() {
-                self.aa_du[j + 1] = self.aa_du[j];
-                self.aa_df[j + 1] = self.aa_df[j];
+                self.aa.du[j + 1] = self.aa.du[j];
+                self.aa.df[j + 1] = self.aa.df[j];
             }
             for v in 0..NV {
-                self.aa_du[0][v] = uf[v] - self.aa_last_u[v];
-                self.aa_df[0][v] = f[v] - self.aa_last_f[v];
+                self.aa.du[0][v] = uf[v] - self.aa.last_u[v];
+                self.aa.df[0][v] = f[v] - self.aa.last_f[v];
             }
-            self.aa_len = keep + 1;
+            self.aa.len = keep + 1;
         }
-        self.aa_last_u = uf;
-        self.aa_last_f = f;
-        self.aa_have_last = true;
-        let m = self.aa_len;
+        self.aa.last_u = uf;
+        self.aa.last_f = f;
+        self.aa.have_last = true;
+        let m = self.aa.len;
         if m == 0 {
             return;
         }
@@ -51,17 +71,17 @@ impl_solver! {
         let mut tr = 0.0;
         for i in 0..m {
             for j in 0..=i {
-                a[i][j] = dot(&self.aa_df[i], &self.aa_df[j]);
+                a[i][j] = dot(&self.aa.df[i], &self.aa.df[j]);
             }
-            b[i] = dot(&self.aa_df[i], &f);
+            b[i] = dot(&self.aa.df[i], &f);
             tr += a[i][i];
         }
         if tr.is_nan() || tr <= 0.0 || !tr.is_finite() {
-            self.aa_len = 0;
+            self.aa.len = 0;
             return;
         }
         for i in 0..m {
-            a[i][i] += 1e-12 * tr;
+            a[i][i] += ANDERSON_RIDGE * tr;
         }
         for j in 0..m {
             let mut d = a[j][j];
@@ -69,7 +89,7 @@ impl_solver! {
                 d -= a[j][k] * a[j][k];
             }
             if d.is_nan() || d <= 0.0 {
-                self.aa_len = 0;
+                self.aa.len = 0;
                 return;
             }
             let d = crate::math::sqrt(d);
@@ -102,14 +122,14 @@ impl_solver! {
         for v in 0..NV {
             let mut c = self.u[v / NU][v % NU];
             for j in 0..m {
-                c -= gam[j] * (self.aa_du[j][v] + self.aa_df[j][v]);
+                c -= gam[j] * (self.aa.du[j][v] + self.aa.df[j][v]);
             }
             let i = v % NU;
             self.ut[v / NU][i] = fmin(fmax(c, d.u_lb[i]), d.u_ub[i]);
         }
         self.trial_lin = false;
         if !Self::rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
-            self.aa_len = 0;
+            self.aa.len = 0;
             return;
         }
         let ic_rows = self.ic;
@@ -121,7 +141,7 @@ impl_solver! {
             self.ls_merit
         } else {
             if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
-                self.aa_len = 0;
+                self.aa.len = 0;
                 return;
             }
             let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.xt, &self.u, reference, ic);

@@ -3,6 +3,27 @@
 
 use crate::linalg::*;
 
+/// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
+#[derive(Clone, Copy)]
+pub(crate) struct ConstantA<const NX: usize, const NU: usize, const NAM: usize, const NAP: usize> {
+    /// The tables M_ab, lower triangle of stage pairs, packed.
+    pub(crate) m: [[[f64; NX]; NX]; NAM],
+    /// The A the tables were built from.
+    pub(crate) a_ref: [[f64; NX]; NX],
+    /// The tables are built.
+    pub(crate) ready: bool,
+    /// The factor in store is this path's, for `jb_factored`.
+    pub(crate) factored: bool,
+    /// The B_k the factor was built from.
+    pub(crate) jb_factored: [[[f64; NU]; NX]; NAP],
+    /// Gauss-Newton diagonal blocks H_kk of the last Hessian, which the exact Hessian's W_uu,k are added to.
+    pub(crate) gn_diag: [[[f64; NU]; NU]; NAP],
+    /// The factor carries the exact Hessian's W_uu,k (a Gauss-Newton QP does not reuse it).
+    pub(crate) w_factored: bool,
+    /// The current linearisation is this path's (no sensitivities formed).
+    pub(crate) lin: bool,
+}
+
 impl_solver! {
     /// The input-constraint rows of the condensed QP are constant: row
     /// `NRB + k * NIC + j` is D_j in the columns of u_k (zero elsewhere).
@@ -42,9 +63,9 @@ impl_solver! {
     pub(crate) fn prepare_constant(&mut self) {
         self.lin_ready = false;
         self.factor_ok = false;
-        self.acf_ready = false;
-        self.acf_factored = false;
-        self.acf_lin = false;
+        self.acf.ready = false;
+        self.acf.factored = false;
+        self.acf.lin = false;
         if M::A_CONSTANT && M::B_CONSTANT {
             let x0 = [0.0; NX];
             let u0 = [0.0; NU];
@@ -72,7 +93,7 @@ impl_solver! {
                 }
                 for a in 0..HINV_N {
                     for b in 0..=a {
-                        let g = dotw(&self.rinv[a][a..], &self.rinv[b][a..], &self.dinv[a..]);
+                        let g = dotw(&self.normals.box_y[a][a..], &self.normals.box_y[b][a..], &self.dinv[a..]);
                         self.hinv[a][b] = g;
                         self.hinv[b][a] = g;
                     }
@@ -122,11 +143,11 @@ impl_solver! {
                         }
                     }
                 }
-                self.amat[ai * (ai + 1) / 2 + bi] = term;
+                self.acf.m[ai * (ai + 1) / 2 + bi] = term;
             }
         }
-        self.a_ref = a;
-        self.acf_ready = true;
+        self.acf.a_ref = a;
+        self.acf.ready = true;
     }
 
     /// The state-bound multipliers' adjoint: nu_N = l_N,
@@ -347,8 +368,8 @@ impl_solver! {
             }
         }
         self.factor_stale = true;
-        self.mrow_ok = [false; NR];
-        self.face_y_ok = [false; NRB];
+        self.normals.row_ok = [false; NR];
+        self.face.y_ok = [false; NRB];
     }
 
     /// Hessian of the QP and its factor H = U' D U (the lazily transformed
@@ -357,12 +378,12 @@ impl_solver! {
     /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
     pub(crate) fn factor(&mut self) {
         self.factor_stale = false;
-        self.aug_on = false;
+        self.aug.on = false;
         self.lm_now = 0.0;
-        self.acf_factored = false;
-        if Self::ACF && self.acf_lin {
-            self.jb_factored.copy_from_slice(&self.jb[..NAP]);
-            self.acf_factored = true;
+        self.acf.factored = false;
+        if Self::ACF && self.acf.lin {
+            self.acf.jb_factored.copy_from_slice(&self.jb[..NAP]);
+            self.acf.factored = true;
             // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
             // One input and B_k nonzero in one state row r only (all k): scalars.
             let mut r0 = NX;
@@ -381,7 +402,7 @@ impl_solver! {
                 for a in 0..N {
                     let ba = bv[a];
                     let base = a * (a + 1) / 2;
-                    let row = &self.amat[base..base + a + 1];
+                    let row = &self.acf.m[base..base + a + 1];
                     for (b, (m, bb)) in row.iter().zip(&bv[..=a]).enumerate() {
                         let h = ba * (m[r0][r0] * bb);
                         self.hess[a][b] = h;
@@ -395,7 +416,7 @@ impl_solver! {
                 }
                 let ba = &self.jb[a];
                 for b in 0..=a {
-                    let m = &self.amat[a * (a + 1) / 2 + b];
+                    let m = &self.acf.m[a * (a + 1) / 2 + b];
                     let bb = &self.jb[b];
                     for cb in 0..NU {
                         let mut t = [0.0; NX];
@@ -423,27 +444,27 @@ impl_solver! {
             for k in 0..NAP {
                 for r in 0..NU {
                     for c in 0..NU {
-                        self.acf_gn_diag[k][r][c] = self.hess[k * NU + r][k * NU + c];
+                        self.acf.gn_diag[k][r][c] = self.hess[k * NU + r][k * NU + c];
                     }
                 }
             }
         }
-        self.rinv_ok = [false; NV];
-        self.mrow_ok = [false; NR];
-        self.face_y_ok = [false; NRB];
-        if Self::ACF && self.acf_lin && !self.exact_now {
+        self.normals.box_ok = [false; NV];
+        self.normals.row_ok = [false; NR];
+        self.face.y_ok = [false; NRB];
+        if Self::ACF && self.acf.lin && !self.exact_now {
             let _ = self.ldl_factor();
-            self.acf_factored &= self.factor_ok;
-            self.acf_w_factored = false;
+            self.acf.factored &= self.factor_ok;
+            self.acf.w_factored = false;
             return;
         }
-        if Self::ACF && self.acf_lin {
+        if Self::ACF && self.acf.lin {
             self.factor_exact();
             // The factor is reused as that of H_GN + the W in it; not with
             // the augmentation (its gradient term follows the working set)
             // or the damping.
-            self.acf_factored &= self.factor_ok && !self.aug_on && self.lm_now == 0.0;
-            self.acf_w_factored = true;
+            self.acf.factored &= self.factor_ok && !self.aug.on && self.lm_now == 0.0;
+            self.acf.w_factored = true;
             return;
         }
         self.factor_exact();
@@ -452,7 +473,7 @@ impl_solver! {
     /// `hess` anew at the current linearisation, with the second-order terms
     /// (W_k+ if `w_projected`, else W_k) or without (Gauss-Newton).
     pub(crate) fn rebuild_hessian(&mut self, exact: bool) {
-        if Self::ACF && self.acf_lin {
+        if Self::ACF && self.acf.lin {
             self.acf_exact(exact);
         } else {
             self.condense(exact);
@@ -476,7 +497,7 @@ impl_solver! {
             for r in 0..NU {
                 for c in 0..NU {
                     let add = if exact { w[NX + r][NX + c] } else { 0.0 };
-                    self.hess[k * NU + r][k * NU + c] = self.acf_gn_diag[k][r][c] + add;
+                    self.hess[k * NU + r][k * NU + c] = self.acf.gn_diag[k][r][c] + add;
                 }
             }
         }
@@ -487,7 +508,7 @@ impl_solver! {
     /// `Options::factor_reuse_across_solves` (see there); one with the exact
     /// Hessian's W_k only for an exact-Hessian QP.
     pub(crate) fn acf_factor_current(&self) -> bool {
-        if !(Self::ACF && self.acf_lin && self.acf_factored && self.factor_ok) {
+        if !(Self::ACF && self.acf.lin && self.acf.factored && self.factor_ok) {
             return false;
         }
         let t = self.opts.factor_reuse_across_solves;
@@ -497,7 +518,7 @@ impl_solver! {
         for k in 0..NAP {
             for r in 0..NX {
                 for c in 0..NU {
-                    let old = self.jb_factored[k][r][c];
+                    let old = self.acf.jb_factored[k][r][c];
                     if fabs(self.jb[k][r][c] - old) > t * fabs(old) {
                         return false;
                     }
@@ -507,7 +528,7 @@ impl_solver! {
         // A Gauss-Newton QP takes only a Gauss-Newton factor; the exact
         // Hessian keeps the factor's W_k, of an earlier iterate (see
         // `Options::exact_hessian`).
-        self.exact_now || !self.acf_w_factored
+        self.exact_now || !self.acf.w_factored
     }
 
     /// Copies the lower triangle of `hess` into its upper one.

@@ -3,7 +3,35 @@
 
 use crate::linalg::*;
 use crate::qp::Kind;
+use crate::tol::{DUAL_STEP_EPS, HESSIAN_PIVOT_MIN, SCHUR_PIVOT_MIN, VIOLATION_TOL};
 use crate::{FACE_COST_RATIO, FACE_STEPS};
+
+/// The face hot start's reduced factor U' D U = H_FF + l I on the free inputs of a box face, and the state rows' transformed normals and Schur complement; kept for the next call on the same face (the second-order correction's re-solve).
+#[derive(Clone, Copy)]
+pub(crate) struct FaceCache<const NV: usize, const NRB: usize> {
+    /// The factor is current (cleared when H is factored again).
+    pub(crate) valid: bool,
+    /// The box face: 0 free, +1 upper, -1 lower bound.
+    pub(crate) side: [i8; NV],
+    /// The damping l of the factor.
+    pub(crate) l: f64,
+    /// Free inputs.
+    pub(crate) nf: usize,
+    /// The free inputs, in descending order.
+    pub(crate) free: [usize; NV],
+    /// The unit upper factor U.
+    pub(crate) c: [[f64; NV]; NV],
+    /// 1 / D.
+    pub(crate) dinv: [f64; NV],
+    /// y_r = U^{-T} c_r,F of state row r (sigma = +1), zero before `y_st[r]`.
+    pub(crate) y: [[f64; NV]; NRB],
+    /// First nonzero entry of `y[r]`.
+    pub(crate) y_st: [usize; NRB],
+    /// `y[r]` is current.
+    pub(crate) y_ok: [bool; NRB],
+    /// The rows' Schur complement Y' D^{-1} Y + Gamma (upper triangle), then its factor.
+    pub(crate) s: [[f64; NRB]; NRB],
+}
 
 impl_solver! {
     /// Hot start on a face: the previous working set (its first `old`
@@ -44,7 +72,7 @@ impl_solver! {
         let mut nr = 0;
         let mut gram_cost = 0;
         for p in 0..old {
-            let id = self.w_id[p];
+            let id = self.ws.id[p];
             if id >= Self::NCON_SB || !self.con_enabled(id) {
                 return false;
             }
@@ -63,7 +91,7 @@ impl_solver! {
                         return false;
                     }
                     rside[idx] = sg;
-                    rows[nr] = (id, self.w_soft[p] && self.row_soft[idx]);
+                    rows[nr] = (id, self.ws.soft[p] && self.row_soft[idx]);
                     nr += 1;
                     gram_cost += NV * NV / 2;
                 }
@@ -100,7 +128,7 @@ impl_solver! {
                 m1 += m;
                 m2 += m * m;
             }
-            let refactor = !(self.face_valid && self.face_l == l && self.face_side == side);
+            let refactor = !(self.face.valid && self.face.l == l && self.face.side == side);
             let mut cost = NV * NV + nf * nf + nr * m1 / 2 + nr * nr * nr / 6;
             if refactor {
                 cost += nf * nf * nf / 6 + m2 / 2;
@@ -128,10 +156,10 @@ impl_solver! {
             }
             let mut y0 = [0.0; NV];
             for p in 0..nf {
-                let v = self.face_free[p];
+                let v = self.face.free[p];
                 y0[p] = -(self.qgrad[v] + dot(&self.hess[v], &du));
             }
-            ut_solve(&self.face_c, &mut y0, 0, nf);
+            ut_solve(&self.face.c, &mut y0, 0, nf);
             // The rows: y_r, S = Y' D^{-1} Y + Gamma (upper triangle) and its
             // right-hand side.
             let mut rhs = [0.0; NRB];
@@ -140,14 +168,14 @@ impl_solver! {
                 let (id, soft) = rows[a];
                 let (_, ra, sa) = Self::con_info(id);
                 self.ensure_face_y(ra);
-                let sta = self.face_y_st[ra];
-                let ya = &self.face_y[ra];
-                let dv = &self.face_dinv;
+                let sta = self.face.y_st[ra];
+                let ya = &self.face.y[ra];
+                let dv = &self.face.dinv;
                 for b in 0..a {
                     let (_, rb, sb) = Self::con_info(rows[b].0);
-                    let st = sta.max(self.face_y_st[rb]);
-                    self.face_s[b][a] =
-                        sa * sb * dotw(&ya[st..nf], &self.face_y[rb][st..nf], &dv[st..nf]);
+                    let st = sta.max(self.face.y_st[rb]);
+                    self.face.s[b][a] =
+                        sa * sb * dotw(&ya[st..nf], &self.face.y[rb][st..nf], &dv[st..nf]);
                 }
                 let mut saa = dotw(&ya[sta..nf], &ya[sta..nf], &dv[sta..nf]);
                 // N_A' du_A - b = -(slack of du_A alone).
@@ -158,35 +186,35 @@ impl_solver! {
                     saa += gamma;
                     r += gamma * self.c1r[ra];
                 }
-                self.face_s[a][a] = saa;
+                self.face.s[a][a] = saa;
                 sref[a] = saa;
                 rhs[a] = r;
             }
             // U_S' D_S U_S lambda_R = rhs (the Gram factor's pivot tolerance).
-            if !udu_factor(&mut self.face_s, nr, &mut sdinv, &sref, 1e-12) {
+            if !udu_factor(&mut self.face.s, nr, &mut sdinv, &sref, SCHUR_PIVOT_MIN) {
                 return false;
             }
-            ut_solve(&self.face_s, &mut rhs, 0, nr);
+            ut_solve(&self.face.s, &mut rhs, 0, nr);
             for a in 0..nr {
                 rhs[a] *= sdinv[a];
             }
-            u_solve(&self.face_s, &mut rhs, nr);
+            u_solve(&self.face.s, &mut rhs, nr);
             lam_r[..nr].copy_from_slice(&rhs[..nr]);
             // du_F = U^{-1} D^{-1} (y0 - sum sigma_a lambda_a y_a); N_R lambda_R in `nl`.
             let mut nl = [0.0; NV];
             for a in 0..nr {
                 let (_, ra, sa) = Self::con_info(rows[a].0);
-                let sta = self.face_y_st[ra];
-                axpy(-sa * lam_r[a], &self.face_y[ra][sta..nf], &mut y0[sta..nf]);
+                let sta = self.face.y_st[ra];
+                axpy(-sa * lam_r[a], &self.face.y[ra][sta..nf], &mut y0[sta..nf]);
                 let (c0, c1) = Self::row_cols(ra);
                 axpy(sa * lam_r[a], &self.cb[ra][c0..c1], &mut nl[c0..c1]);
             }
             for p in 0..nf {
-                y0[p] *= self.face_dinv[p];
+                y0[p] *= self.face.dinv[p];
             }
-            u_solve(&self.face_c, &mut y0, nf);
+            u_solve(&self.face.c, &mut y0, nf);
             for p in 0..nf {
-                du[self.face_free[p]] = y0[p];
+                du[self.face.free[p]] = y0[p];
             }
             // Multipliers on A; dual feasibility as `qp_iterate` tests it,
             // primal feasibility as it tests slacks.
@@ -204,7 +232,7 @@ impl_solver! {
             if !scale.is_finite() || lam_r[..nr].iter().any(|v| v.is_nan()) {
                 return false;
             }
-            let eps_d = 1e-14 * scale;
+            let eps_d = DUAL_STEP_EPS * scale;
             let mut changed = false;
             for v in 0..NV {
                 if side[v] != 0 {
@@ -214,10 +242,10 @@ impl_solver! {
                     }
                 } else if du[v].is_nan() {
                     return false;
-                } else if self.du_ub[v] - du[v] < -1e-11 {
+                } else if self.du_ub[v] - du[v] < -VIOLATION_TOL {
                     side[v] = 1;
                     changed = true;
-                } else if du[v] - self.du_lb[v] < -1e-11 {
+                } else if du[v] - self.du_lb[v] < -VIOLATION_TOL {
                     side[v] = -1;
                     changed = true;
                 }
@@ -260,7 +288,7 @@ impl_solver! {
                     if sl.is_nan() {
                         return false;
                     }
-                    if sl < -1e-11 && rside[r] == 0 {
+                    if sl < -VIOLATION_TOL && rside[r] == 0 {
                         rside[r] = if id < 2 * NV + NRB { 1 } else { -1 };
                         rows[nr] = (id, false);
                         nr += 1;
@@ -292,7 +320,7 @@ impl_solver! {
                 }
                 m += 1;
             }
-            self.w_len = m;
+            self.ws.len = m;
             self.dz = du;
             self.gram_ok = false;
             self.store_qp_solution();
@@ -304,58 +332,58 @@ impl_solver! {
     /// Working-set entry m of `qp_face`'s solution: constraint `id` in mode
     /// `soft` with multiplier `lam`.
     pub(crate) fn face_member(&mut self, m: usize, id: usize, soft: bool, lam: f64) {
-        self.in_w[id] = true;
-        self.w_id[m] = id;
-        self.w_soft[m] = soft;
-        self.w_lam[m] = fmax(lam, 0.0);
-        self.w_lst[m] = lam;
-        self.w_d[m] = self.con_d(id, soft);
+        self.ws.member[id] = true;
+        self.ws.id[m] = id;
+        self.ws.soft[m] = soft;
+        self.ws.lam[m] = fmax(lam, 0.0);
+        self.ws.lst[m] = lam;
+        self.ws.d[m] = self.con_d(id, soft);
     }
 
     /// `qp_face`'s reduced factor for the face `side`: the free inputs last
     /// to first, U' D U = H_FF + l I (`udu_factor`). False if H_FF + l I is
     /// not (numerically) positive definite.
     pub(crate) fn face_factor(&mut self, side: &[i8; NV], l: f64) -> bool {
-        self.face_valid = false;
-        self.face_y_ok = [false; NRB];
+        self.face.valid = false;
+        self.face.y_ok = [false; NRB];
         let mut nf = 0;
         for v in (0..NV).rev() {
             if side[v] == 0 {
-                self.face_free[nf] = v;
+                self.face.free[nf] = v;
                 nf += 1;
             }
         }
-        self.face_nf = nf;
+        self.face.nf = nf;
         let mut dref = [0.0; NV];
         for p in 0..nf {
-            let hrow = &self.hess[self.face_free[p]];
+            let hrow = &self.hess[self.face.free[p]];
             for q in p..nf {
-                self.face_c[p][q] = hrow[self.face_free[q]];
+                self.face.c[p][q] = hrow[self.face.free[q]];
             }
-            dref[p] = self.face_c[p][p];
-            self.face_c[p][p] += l;
+            dref[p] = self.face.c[p][p];
+            self.face.c[p][p] += l;
         }
-        if !udu_factor(&mut self.face_c, nf, &mut self.face_dinv, &dref, 1e-13) {
+        if !udu_factor(&mut self.face.c, nf, &mut self.face.dinv, &dref, HESSIAN_PIVOT_MIN) {
             return false;
         }
-        self.face_side = *side;
-        self.face_l = l;
-        self.face_valid = true;
+        self.face.side = *side;
+        self.face.l = l;
+        self.face.valid = true;
         true
     }
 
     /// Caches y_r = U^{-T} c_r,F of state-bound row r on the current face:
     /// c_r is zero from the inputs of its stage on, which come first.
     pub(crate) fn ensure_face_y(&mut self, r: usize) {
-        if self.face_y_ok[r] {
+        if self.face.y_ok[r] {
             return;
         }
         let end = Self::row_cols(r).1;
-        let nf = self.face_nf;
+        let nf = self.face.nf;
         let mut y = [0.0; NV];
         let mut st = nf;
         for p in 0..nf {
-            let v = self.face_free[p];
+            let v = self.face.free[p];
             if v < end {
                 if st == nf {
                     st = p;
@@ -363,9 +391,9 @@ impl_solver! {
                 y[p] = self.cb[r][v];
             }
         }
-        ut_solve(&self.face_c, &mut y, st, nf);
-        self.face_y[r] = y;
-        self.face_y_st[r] = st;
-        self.face_y_ok[r] = true;
+        ut_solve(&self.face.c, &mut y, st, nf);
+        self.face.y[r] = y;
+        self.face.y_st[r] = st;
+        self.face.y_ok[r] = true;
     }
 }

@@ -3,6 +3,7 @@
 
 use crate::linalg::*;
 use crate::qp::QpStatus;
+use crate::tol::{ARMIJO, MIN_PREDICTED_DECREASE};
 
 impl_solver! {
     /// Backtracking line search on the merit function
@@ -79,13 +80,13 @@ impl_solver! {
         let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic);
         let phi0 = j0 + s0 + *mu * h0;
         // Near a solution the decrease is at round-off level: take the full step.
-        if pred.is_nan() || pred <= 1e-12 * (1.0 + fabs(phi0)) {
+        if pred.is_nan() || pred <= MIN_PREDICTED_DECREASE * (1.0 + fabs(phi0)) {
             return 1.0;
         }
         let mut alpha = 1.0;
         for it in 0..self.opts.max_line_search.max(1) {
             if let Some(phi1) = self.trial_merit(alpha, x0, reference, stage, *mu) {
-                if phi1 <= phi0 - 1e-4 * alpha * pred {
+                if phi1 <= phi0 - ARMIJO * alpha * pred {
                     self.ls_merit = phi1;
                     return alpha;
                 }
@@ -181,7 +182,7 @@ impl_solver! {
         // The QP solution and working set, to restore on rejection.
         let (dz, ds, lam_con, lam_slack) = (self.dz, self.ds, self.lam_con, self.lam_slack);
         let (qp_obj, qp_quad) = (self.qp_obj, self.qp_quad);
-        let (w_id, w_soft, w_len, in_w) = (self.w_id, self.w_soft, self.w_len, self.in_w);
+        let (w_id, w_soft, w_len, in_w) = (self.ws.id, self.ws.soft, self.ws.len, self.ws.member);
         for r in 0..NRB {
             self.row_lb[r] -= shift[r];
             self.row_ub[r] -= shift[r];
@@ -195,7 +196,7 @@ impl_solver! {
         }
         if qs == QpStatus::Optimal {
             if let Some(phi1) = self.trial_merit(1.0, x0, reference, stage, mu) {
-                if phi1 <= phi0 - 1e-4 * pred {
+                if phi1 <= phi0 - ARMIJO * pred {
                     self.ls_merit = phi1;
                     return true;
                 }
@@ -207,10 +208,10 @@ impl_solver! {
         self.lam_slack = lam_slack;
         self.qp_obj = qp_obj;
         self.qp_quad = qp_quad;
-        self.w_id = w_id;
-        self.w_soft = w_soft;
-        self.w_len = w_len;
-        self.in_w = in_w;
+        self.ws.id = w_id;
+        self.ws.soft = w_soft;
+        self.ws.len = w_len;
+        self.ws.member = in_w;
         false
     }
 }

@@ -78,6 +78,7 @@ mod qp;
 mod regularisation;
 mod solver;
 mod sqp;
+pub mod tol;
 
 pub use condensed::CondensedQp;
 pub use model::{InputConstraints, Model, OcpData};

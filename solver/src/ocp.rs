@@ -60,6 +60,15 @@ pub trait Ocp<
     fn default_options() -> Options;
     /// One step of the prediction model.
     fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Self::Params) -> [f64; NX];
+    /// One step with its Jacobians ([`Model::discrete_jacobians`]).
+    fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX];
 
     /// [`Solver::init_in`].
     fn init_in(
@@ -86,6 +95,14 @@ pub trait Ocp<
     fn inputs(&self) -> &[[f64; NU]; N];
     /// [`Solver::states`].
     fn states(&self) -> &[[f64; NX]; N1];
+    /// [`Solver::slacks`].
+    fn slacks(&self) -> &[[f64; NSB]; N1];
+    /// [`Solver::input_multipliers`].
+    fn input_multipliers(&self) -> &[[f64; NU]; N];
+    /// [`Solver::state_bound_multipliers`].
+    fn state_bound_multipliers(&self) -> &[[f64; NSB]; N1];
+    /// [`Solver::input_constraint_multipliers`].
+    fn input_constraint_multipliers(&self) -> &[[f64; NIC]; N];
     /// [`Solver::data`].
     fn data(&self) -> &OcpData<NU, NY, NSB, NIC>;
     /// [`Solver::set_data`].
@@ -221,6 +238,17 @@ impl<
         M::discrete(x, u, sp, p)
     }
 
+    fn discrete_jacobians(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &M::Params,
+        a: &mut [[f64; NX]; NX],
+        b: &mut [[f64; NU]; NX],
+    ) -> [f64; NX] {
+        M::discrete_jacobians(x, u, sp, p, a, b)
+    }
+
     fn init_in(
         slot: &mut MaybeUninit<Self>,
         params: M::Params,
@@ -255,6 +283,22 @@ impl<
 
     fn states(&self) -> &[[f64; NX]; N1] {
         Self::states(self)
+    }
+
+    fn slacks(&self) -> &[[f64; NSB]; N1] {
+        Self::slacks(self)
+    }
+
+    fn input_multipliers(&self) -> &[[f64; NU]; N] {
+        Self::input_multipliers(self)
+    }
+
+    fn state_bound_multipliers(&self) -> &[[f64; NSB]; N1] {
+        Self::state_bound_multipliers(self)
+    }
+
+    fn input_constraint_multipliers(&self) -> &[[f64; NIC]; N] {
+        Self::input_constraint_multipliers(self)
     }
 
     fn data(&self) -> &OcpData<NU, NY, NSB, NIC> {

@@ -1,6 +1,7 @@
 //! The positive part of a stage's second-order term (projection).
 
 use crate::linalg::*;
+use crate::tol::{JACOBI_OFFDIAG_TOL, PSD_PIVOT_MIN};
 
 /// The positive part of the symmetric matrix `w`,
 ///   w+ = V max(L, 0) V'  (L, V its eigenvalues and eigenvectors),
@@ -74,7 +75,7 @@ pub(crate) fn psd_part<const NZ: usize>(
         let mut pd = true;
         for j in 0..n {
             let d = f[j][j];
-            if d.is_nan() || d <= 1e-12 * fabs(a[j][j]) || d <= 0.0 {
+            if d.is_nan() || d <= PSD_PIVOT_MIN * fabs(a[j][j]) || d <= 0.0 {
                 pd = false;
                 break;
             }
@@ -166,8 +167,8 @@ pub(crate) fn psd_part<const NZ: usize>(
                     off += a[p][q] * a[p][q];
                 }
             }
-            // Off-diagonal part below 1e-12 of the diagonal (in norm).
-            if off <= 1e-24 * diag || off == 0.0 {
+            // Off-diagonal part below sqrt(JACOBI_OFFDIAG_TOL) of the diagonal (in norm).
+            if off <= JACOBI_OFFDIAG_TOL * diag || off == 0.0 {
                 break;
             }
             for p in 0..n {

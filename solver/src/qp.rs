@@ -2,6 +2,7 @@
 //! working set and the LDL' factor of its Gram matrix.
 
 use crate::linalg::*;
+use crate::tol::{DUAL_STEP_EPS, GRAM_PIVOT_MIN, HESSIAN_PIVOT_MIN, VIOLATION_TOL};
 use crate::SLACK_C2_MIN;
 
 /// Internal QP outcome.
@@ -21,6 +22,46 @@ pub(crate) enum Kind {
     /// c_r du - s_r <= ub - xbar (sigma = +1) or -c_r du - s_r <= xbar - lb (sigma = -1);
     /// input-constraint rows (r >= NRB) alike, with D_j in u_k's columns, never soft.
     Row,
+}
+
+/// The dual active-set QP's working set and the LDL' factor of its Gram matrix.
+#[derive(Clone, Copy)]
+pub(crate) struct WorkingSet<const NACT: usize, const NCON: usize, const NLDL: usize> {
+    /// Constraint ids of the members, in order.
+    pub(crate) id: [usize; NACT],
+    /// A member row in soft mode (its slack free).
+    pub(crate) soft: [bool; NACT],
+    /// Right-hand sides of the members.
+    pub(crate) d: [f64; NACT],
+    /// Multipliers of the members.
+    pub(crate) lam: [f64; NACT],
+    /// Work: the members' step.
+    pub(crate) lst: [f64; NACT],
+    /// Members.
+    pub(crate) len: usize,
+    /// Whether a constraint id is a member.
+    pub(crate) member: [bool; NCON],
+    /// Unit lower triangle L of the Gram factor, packed by rows.
+    pub(crate) ldl_l: [f64; NLDL],
+    /// Diagonal D of the Gram factor.
+    pub(crate) ldl_d: [f64; NACT],
+}
+
+/// Transformed constraint normals y = U^{-T} n of the boxes and rows (computed when first needed after a factorisation), with D^{-1} y beside them so that Gram entries are plain dots.
+#[derive(Clone, Copy)]
+pub(crate) struct NormalCache<const NV: usize, const NR: usize> {
+    /// y of the box normals e_v.
+    pub(crate) box_y: [[f64; NV]; NV],
+    /// D^{-1} y of the box normals.
+    pub(crate) box_z: [[f64; NV]; NV],
+    /// `box_y[v]` is current.
+    pub(crate) box_ok: [bool; NV],
+    /// y of the row normals.
+    pub(crate) row_y: [[f64; NV]; NR],
+    /// D^{-1} y of the row normals.
+    pub(crate) row_z: [[f64; NV]; NR],
+    /// `row_y[r]` is current.
+    pub(crate) row_ok: [bool; NR],
 }
 
 impl_solver! {
@@ -73,12 +114,12 @@ impl_solver! {
     /// du <= b_i in the working set).
     pub(crate) fn build_qgrad(&mut self) {
         self.qgrad = self.grad;
-        if !self.aug_on {
+        if !self.aug.on {
             return;
         }
-        for q in 0..self.aug_len {
-            let (kind, idx, sigma) = Self::con_info(self.aug_id[q]);
-            let rho = self.aug_rho[q];
+        for q in 0..self.aug.len {
+            let (kind, idx, sigma) = Self::con_info(self.aug.id[q]);
+            let rho = self.aug.rho[q];
             match kind {
                 Kind::Box => {
                     let b = if sigma > 0.0 { self.du_ub[idx] } else { self.du_lb[idx] };
@@ -98,14 +139,14 @@ impl_solver! {
         // H = U' D U (`udu_factor`): U unit upper in the strict upper part of
         // `fac`, 1/D in `dinv`.
         self.factor_ok = false;
-        self.face_valid = false;
+        self.face.valid = false;
         self.fac = self.hess;
         let mut dref = [0.0; NV];
         for v in 0..NV {
             dref[v] = self.hess[v][v];
             self.fac[v][v] += self.lm_now;
         }
-        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref, 1e-13) {
+        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref, HESSIAN_PIVOT_MIN) {
             return false;
         }
         self.factor_ok = true;
@@ -225,14 +266,14 @@ impl_solver! {
         let (kind, idx, _) = Self::con_info(id);
         match kind {
             Kind::Box => {
-                self.rinv[idx] = *y;
-                self.rinvz[idx] = z;
-                self.rinv_ok[idx] = true;
+                self.normals.box_y[idx] = *y;
+                self.normals.box_z[idx] = z;
+                self.normals.box_ok[idx] = true;
             }
             Kind::Row => {
-                self.mrow[idx] = *y;
-                self.mrowz[idx] = z;
-                self.mrow_ok[idx] = true;
+                self.normals.row_y[idx] = *y;
+                self.normals.row_z[idx] = z;
+                self.normals.row_ok[idx] = true;
             }
         }
     }
@@ -241,8 +282,8 @@ impl_solver! {
     pub(crate) fn m_cached(&self, id: usize) -> bool {
         let (kind, idx, _) = Self::con_info(id);
         match kind {
-            Kind::Box => self.rinv_ok[idx],
-            Kind::Row => self.mrow_ok[idx],
+            Kind::Box => self.normals.box_ok[idx],
+            Kind::Row => self.normals.row_ok[idx],
         }
     }
 
@@ -289,16 +330,16 @@ impl_solver! {
             (Kind::Box, Kind::Box) if self.hinv_ok => self.hinv[ia][ib],
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
-                dot(&self.rinv[ia][st..], &self.rinvz[ib][st..])
+                dot(&self.normals.box_y[ia][st..], &self.normals.box_z[ib][st..])
             }
             (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
-                dot(&self.rinv[bi][bi..], &self.mrowz[ri][bi..])
+                dot(&self.normals.box_y[bi][bi..], &self.normals.row_z[ri][bi..])
             }
             (Kind::Row, Kind::Row) => {
                 // y = U^{-T} c is zero before the first column of c.
                 let st = Self::row_cols(ia).0.max(Self::row_cols(ib).0);
-                dot(&self.mrow[ia][st..], &self.mrowz[ib][st..])
+                dot(&self.normals.row_y[ia][st..], &self.normals.row_z[ib][st..])
             }
         };
         g * sa * sb
@@ -380,19 +421,19 @@ impl_solver! {
     /// `work_a`) if the pivot is (numerically) zero.
     pub(crate) fn ldl_append(&mut self, id: usize, soft: bool) -> bool {
         self.ensure_m(id);
-        let m = self.w_len;
+        let m = self.ws.len;
         if m >= NACT {
             return false;
         }
         for p in 0..m {
-            self.work_a[p] = self.gram(self.w_id[p], id);
+            self.work_a[p] = self.gram(self.ws.id[p], id);
         }
         let (kind, idx, _) = Self::con_info(id);
         let mut gjj = match kind {
-            Kind::Box => dot(&self.rinv[idx][idx..], &self.rinvz[idx][idx..]),
+            Kind::Box => dot(&self.normals.box_y[idx][idx..], &self.normals.box_z[idx][idx..]),
             Kind::Row => {
                 let st = Self::row_cols(idx).0;
-                dot(&self.mrow[idx][st..], &self.mrowz[idx][st..])
+                dot(&self.normals.row_y[idx][st..], &self.normals.row_z[idx][st..])
             }
         };
         let gu = gjj;
@@ -412,59 +453,59 @@ impl_solver! {
         }
         for p in (first + 1)..m {
             let base = lidx(p, 0);
-            let s = dot(&self.ldl_l[base + first..base + p], &self.work_a[first..p]);
+            let s = dot(&self.ws.ldl_l[base + first..base + p], &self.work_a[first..p]);
             self.work_a[p] -= s;
         }
         let mut dnew = gjj;
         for c in first..m {
             let y = self.work_a[c];
-            let l = y / self.ldl_d[c];
+            let l = y / self.ws.ldl_d[c];
             dnew -= y * l;
             self.work_a[c] = l;
         }
-        if dnew.is_nan() || dnew <= 1e-12 * gu.max(1e-300) || !dnew.is_finite() {
+        if dnew.is_nan() || dnew <= GRAM_PIVOT_MIN * gu.max(1e-300) || !dnew.is_finite() {
             return false;
         }
         let base = lidx(m, 0);
         for p in 0..m {
-            self.ldl_l[base + p] = self.work_a[p];
+            self.ws.ldl_l[base + p] = self.work_a[p];
         }
-        self.ldl_l[base + m] = 1.0;
-        self.ldl_d[m] = dnew;
-        self.w_id[m] = id;
-        self.w_soft[m] = soft;
-        self.w_lam[m] = 0.0;
-        self.w_lst[m] = 0.0;
-        self.in_w[id] = true;
-        self.w_len = m + 1;
-        self.w_d[m] = self.con_d(id, soft);
+        self.ws.ldl_l[base + m] = 1.0;
+        self.ws.ldl_d[m] = dnew;
+        self.ws.id[m] = id;
+        self.ws.soft[m] = soft;
+        self.ws.lam[m] = 0.0;
+        self.ws.lst[m] = 0.0;
+        self.ws.member[id] = true;
+        self.ws.len = m + 1;
+        self.ws.d[m] = self.con_d(id, soft);
         true
     }
 
     /// Remove position q from the working set: rank-one update of the trailing
     /// block (L22 D2 L22' + D_q l l', l = L[q+1.., q]), then compaction.
     pub(crate) fn ldl_remove(&mut self, q: usize) {
-        let m = self.w_len;
+        let m = self.ws.len;
         if q >= m {
             return;
         }
         for r in (q + 1)..m {
-            self.work_p[r] = self.ldl_l[lidx(r, q)];
+            self.work_p[r] = self.ws.ldl_l[lidx(r, q)];
         }
-        let mut alpha = self.ldl_d[q];
+        let mut alpha = self.ws.ldl_d[q];
         for j in (q + 1)..m {
             let pj = self.work_p[j];
             if pj == 0.0 {
                 continue;
             }
-            let dj = self.ldl_d[j];
+            let dj = self.ws.ldl_d[j];
             let dn = dj + alpha * pj * pj;
             let beta = pj * alpha / dn;
             alpha = dj * alpha / dn;
-            self.ldl_d[j] = dn;
+            self.ws.ldl_d[j] = dn;
             for r in (j + 1)..m {
-                self.work_p[r] -= pj * self.ldl_l[lidx(r, j)];
-                self.ldl_l[lidx(r, j)] += beta * self.work_p[r];
+                self.work_p[r] -= pj * self.ws.ldl_l[lidx(r, j)];
+                self.ws.ldl_l[lidx(r, j)] += beta * self.work_p[r];
             }
         }
         // Compaction: row r > q becomes row r - 1 without column q.
@@ -474,22 +515,22 @@ impl_solver! {
                     continue;
                 }
                 let nc = if c < q { c } else { c - 1 };
-                self.ldl_l[lidx(r - 1, nc)] = self.ldl_l[lidx(r, c)];
+                self.ws.ldl_l[lidx(r - 1, nc)] = self.ws.ldl_l[lidx(r, c)];
             }
         }
-        let id = self.w_id[q];
+        let id = self.ws.id[q];
         if id < NCON {
-            self.in_w[id] = false;
+            self.ws.member[id] = false;
         }
         for p in q..(m - 1) {
-            self.ldl_d[p] = self.ldl_d[p + 1];
-            self.w_id[p] = self.w_id[p + 1];
-            self.w_soft[p] = self.w_soft[p + 1];
-            self.w_d[p] = self.w_d[p + 1];
-            self.w_lam[p] = self.w_lam[p + 1];
-            self.w_lst[p] = self.w_lst[p + 1];
+            self.ws.ldl_d[p] = self.ws.ldl_d[p + 1];
+            self.ws.id[p] = self.ws.id[p + 1];
+            self.ws.soft[p] = self.ws.soft[p + 1];
+            self.ws.d[p] = self.ws.d[p + 1];
+            self.ws.lam[p] = self.ws.lam[p + 1];
+            self.ws.lst[p] = self.ws.lst[p + 1];
         }
-        self.w_len = m - 1;
+        self.ws.len = m - 1;
     }
 
     /// Primal point du = du_unc - U^{-1} D^{-1} sum_W lambda sigma y into `dz`; slacks
@@ -501,10 +542,10 @@ impl_solver! {
             *v = 0.0;
         }
         let mut any = false;
-        for p in 0..self.w_len {
-            let lam = self.w_lam[p];
-            let id = self.w_id[p];
-            if self.w_soft[p] {
+        for p in 0..self.ws.len {
+            let lam = self.ws.lam[p];
+            let id = self.ws.id[p];
+            if self.ws.soft[p] {
                 if let Some(r) = self.soft_row(id) {
                     self.ds[r] = fmax(0.0, (lam - self.c1r[r]) / (2.0 * self.c2r[r]));
                 }
@@ -517,12 +558,12 @@ impl_solver! {
             any = true;
             match kind {
                 Kind::Box => {
-                    let row = &self.rinvz[idx];
+                    let row = &self.normals.box_z[idx];
                     axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
                 }
                 Kind::Row => {
                     let st = Self::row_cols(idx).0;
-                    let row = &self.mrowz[idx];
+                    let row = &self.normals.row_z[idx];
                     axpy(-ls, &row[st..], &mut self.work_v[st..]);
                 }
             }
@@ -560,24 +601,24 @@ impl_solver! {
         // factor of the last QP and renews only the right-hand sides d.
         // (Not after `qp_face`, which leaves no Gram factor.)
         if core::mem::take(&mut self.qp_resolve) && self.gram_ok {
-            for p in 0..self.w_len {
-                let id = self.w_id[p];
-                let soft = self.w_soft[p];
-                self.w_d[p] = self.con_d(id, soft);
-                self.w_lam[p] = match self.soft_row(id) {
+            for p in 0..self.ws.len {
+                let id = self.ws.id[p];
+                let soft = self.ws.soft[p];
+                self.ws.d[p] = self.con_d(id, soft);
+                self.ws.lam[p] = match self.soft_row(id) {
                     Some(r) if soft => self.c1r[r],
                     _ => 0.0,
                 };
-                self.w_lst[p] = 0.0;
+                self.ws.lst[p] = 0.0;
             }
             return self.qp_iterate();
         }
-        let old = self.w_len;
-        self.w_len = 0;
+        let old = self.ws.len;
+        self.ws.len = 0;
         for p in 0..old {
-            let id = self.w_id[p];
+            let id = self.ws.id[p];
             if id < NCON {
-                self.in_w[id] = false;
+                self.ws.member[id] = false;
             }
         }
         if self.qp_face(old) {
@@ -591,7 +632,7 @@ impl_solver! {
         let mut pend = [(0usize, 0usize); NACT];
         let mut np = 0;
         for p in 0..old {
-            let id = self.w_id[p];
+            let id = self.ws.id[p];
             if id >= NCON || !self.con_enabled(id) || self.m_cached(id) {
                 continue;
             }
@@ -621,23 +662,23 @@ impl_solver! {
         }
         for p in 0..old {
             // `w_id[p]`, `w_soft[p]` with p >= w_len are not overwritten before they are read.
-            let id = self.w_id[p];
-            let was_soft = self.w_soft[p];
-            if id >= NCON || self.in_w[id] || !self.con_enabled(id) {
+            let id = self.ws.id[p];
+            let was_soft = self.ws.soft[p];
+            if id >= NCON || self.ws.member[id] || !self.con_enabled(id) {
                 continue;
             }
             if let (Kind::Row, _, _) = Self::con_info(id) {
                 // Never both sides of one row.
                 let other = Self::other_side(id);
-                if other < NCON && self.in_w[other] {
+                if other < NCON && self.ws.member[other] {
                     continue;
                 }
             }
             match self.soft_row(id) {
                 Some(r) if was_soft => {
                     if self.ldl_append(id, true) {
-                        let q = self.w_len - 1;
-                        self.w_lam[q] = self.c1r[r];
+                        let q = self.ws.len - 1;
+                        self.ws.lam[q] = self.c1r[r];
                     }
                 }
                 _ => {
@@ -659,44 +700,44 @@ impl_solver! {
             if it > max_it {
                 return (QpStatus::MaxIterations, it - 1);
             }
-            let m = self.w_len;
+            let m = self.ws.len;
             // lambda* from (L D L') lambda* = -d_W.
             for p in 0..m {
-                self.w_lst[p] = -self.w_d[p];
+                self.ws.lst[p] = -self.ws.d[p];
             }
             // By rows of the packed L (contiguous): y_p -= L[p, ..p] y[..p],
             // then y /= D, then for r = m-1 .. 0: y[..r] -= y_r L[r, ..r].
             for p in 1..m {
                 let base = lidx(p, 0);
-                let s = dot(&self.ldl_l[base..base + p], &self.w_lst[..p]);
-                self.w_lst[p] -= s;
+                let s = dot(&self.ws.ldl_l[base..base + p], &self.ws.lst[..p]);
+                self.ws.lst[p] -= s;
             }
             for p in 0..m {
-                self.w_lst[p] /= self.ldl_d[p];
+                self.ws.lst[p] /= self.ws.ldl_d[p];
             }
             for r in (1..m).rev() {
-                let y = self.w_lst[r];
+                let y = self.ws.lst[r];
                 if y != 0.0 {
                     let base = lidx(r, 0);
-                    axpy(-y, &self.ldl_l[base..base + r], &mut self.w_lst[..r]);
+                    axpy(-y, &self.ws.ldl_l[base..base + r], &mut self.ws.lst[..r]);
                 }
             }
             let mut scale: f64 = 1.0;
             for p in 0..m {
-                scale = fmax(scale, fabs(self.w_lst[p]));
+                scale = fmax(scale, fabs(self.ws.lst[p]));
             }
             if !scale.is_finite() {
                 return (QpStatus::Numerical, it);
             }
-            let eps_d = 1e-14 * scale;
+            let eps_d = DUAL_STEP_EPS * scale;
             // Dual feasibility of lambda* and, if violated, the first breakpoint
             // along lambda + a (lambda* - lambda).
             let mut a_min = f64::INFINITY;
             let mut blk = usize::MAX;
             for p in 0..m {
-                let ls = self.w_lst[p];
-                let l = self.w_lam[p];
-                let c1 = match self.soft_row(self.w_id[p]) {
+                let ls = self.ws.lst[p];
+                let l = self.ws.lam[p];
+                let c1 = match self.soft_row(self.ws.id[p]) {
                     Some(r) => Some(self.c1r[r]),
                     None => None,
                 };
@@ -707,7 +748,7 @@ impl_solver! {
                         blk = p;
                     }
                 };
-                match (c1, self.w_soft[p]) {
+                match (c1, self.ws.soft[p]) {
                     (Some(c1), true) => {
                         // Soft mode needs lambda >= c1.
                         if ls < c1 - eps_d {
@@ -730,7 +771,7 @@ impl_solver! {
             }
             if blk == usize::MAX {
                 for p in 0..m {
-                    self.w_lam[p] = fmax(self.w_lst[p], 0.0);
+                    self.ws.lam[p] = fmax(self.ws.lst[p], 0.0);
                 }
                 self.primal_from_lambda();
                 // Most violated constraint outside W (the input-constraint
@@ -739,18 +780,18 @@ impl_solver! {
                 let mut best_val = 0.0;
                 let ncand = if self.ic_on { NCON } else { Self::NCON_SB };
                 for id in 0..ncand {
-                    if self.in_w[id] || !self.con_enabled(id) {
+                    if self.ws.member[id] || !self.con_enabled(id) {
                         continue;
                     }
                     let sl = self.con_slack(id, &self.dz, &self.ds);
                     if sl.is_nan() {
                         return (QpStatus::Numerical, it);
                     }
-                    if sl < -1e-11 && sl < best_val {
+                    if sl < -VIOLATION_TOL && sl < best_val {
                         let (kind, _, _) = Self::con_info(id);
                         if kind == Kind::Row {
                             let other = Self::other_side(id);
-                            if self.in_w[other] {
+                            if self.ws.member[other] {
                                 continue;
                             }
                         }
@@ -767,7 +808,7 @@ impl_solver! {
                     for p in (0..m).rev() {
                         let mut s = -self.work_a[p];
                         for r in (p + 1)..m {
-                            s -= self.ldl_l[lidx(r, p)] * self.work_p[r];
+                            s -= self.ws.ldl_l[lidx(r, p)] * self.work_p[r];
                         }
                         self.work_p[p] = s;
                     }
@@ -779,16 +820,16 @@ impl_solver! {
                     let mut blk_to_soft = false;
                     for p in 0..m {
                         let pp = self.work_p[p];
-                        if pp < -1e-14 {
-                            let tt = self.w_lam[p] / -pp;
+                        if pp < -DUAL_STEP_EPS {
+                            let tt = self.ws.lam[p] / -pp;
                             if tt < t {
                                 t = tt;
                                 blk = p;
                                 blk_to_soft = false;
                             }
-                        } else if pp > 1e-14 && !self.w_soft[p] {
-                            if let Some(r) = self.soft_row(self.w_id[p]) {
-                                let tt = fmax((self.c1r[r] - self.w_lam[p]) / pp, 0.0);
+                        } else if pp > DUAL_STEP_EPS && !self.ws.soft[p] {
+                            if let Some(r) = self.soft_row(self.ws.id[p]) {
+                                let tt = fmax((self.c1r[r] - self.ws.lam[p]) / pp, 0.0);
                                 if tt < t {
                                     t = tt;
                                     blk = p;
@@ -807,59 +848,59 @@ impl_solver! {
                         // Step to the breakpoint of W's soft row `blk`, switch it
                         // to soft mode (lambda = c1), then add `best` with lambda t.
                         for p in 0..m {
-                            self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
+                            self.ws.lam[p] = fmax(self.ws.lam[p] + t * self.work_p[p], 0.0);
                         }
-                        let id = self.w_id[blk];
+                        let id = self.ws.id[blk];
                         let c1 = match self.soft_row(id) {
                             Some(r) => self.c1r[r],
-                            None => self.w_lam[blk],
+                            None => self.ws.lam[blk],
                         };
                         self.ldl_remove(blk);
                         if !self.ldl_append(id, true) {
                             return (QpStatus::Numerical, it);
                         }
-                        self.w_lam[self.w_len - 1] = c1;
+                        self.ws.lam[self.ws.len - 1] = c1;
                         if !self.ldl_append(best, false) {
                             return (QpStatus::Numerical, it);
                         }
-                        self.w_lam[self.w_len - 1] = t;
+                        self.ws.lam[self.ws.len - 1] = t;
                         continue;
                     }
                     if soft_c1.is_finite() && soft_c1 <= t {
                         for p in 0..m {
-                            self.w_lam[p] = fmax(self.w_lam[p] + soft_c1 * self.work_p[p], 0.0);
+                            self.ws.lam[p] = fmax(self.ws.lam[p] + soft_c1 * self.work_p[p], 0.0);
                         }
                         if !self.ldl_append(best, true) {
                             return (QpStatus::Numerical, it);
                         }
-                        self.w_lam[self.w_len - 1] = soft_c1;
+                        self.ws.lam[self.ws.len - 1] = soft_c1;
                         continue;
                     }
                     if blk == usize::MAX {
                         return (QpStatus::Infeasible, it);
                     }
                     for p in 0..m {
-                        self.w_lam[p] = fmax(self.w_lam[p] + t * self.work_p[p], 0.0);
+                        self.ws.lam[p] = fmax(self.ws.lam[p] + t * self.work_p[p], 0.0);
                     }
-                    self.w_lam[blk] = 0.0;
+                    self.ws.lam[blk] = 0.0;
                     self.ldl_remove(blk);
                     if !self.ldl_append(best, false) {
                         return (QpStatus::Numerical, it);
                     }
-                    self.w_lam[self.w_len - 1] = t;
+                    self.ws.lam[self.ws.len - 1] = t;
                 }
             } else {
                 // Step to the breakpoint, then remove or switch the mode of `blk`.
                 let a = a_min;
                 for p in 0..m {
-                    let l = self.w_lam[p];
-                    self.w_lam[p] = fmax(l + a * (self.w_lst[p] - l), 0.0);
+                    let l = self.ws.lam[p];
+                    self.ws.lam[p] = fmax(l + a * (self.ws.lst[p] - l), 0.0);
                 }
-                let id = self.w_id[blk];
-                let soft = self.w_soft[blk];
-                let lam = self.w_lam[blk];
+                let id = self.ws.id[blk];
+                let soft = self.ws.soft[blk];
+                let lam = self.ws.lam[blk];
                 let to_zero = match self.soft_row(id) {
-                    Some(r) => !soft && self.w_lst[blk] < self.c1r[r],
+                    Some(r) => !soft && self.ws.lst[blk] < self.c1r[r],
                     None => true,
                 };
                 self.ldl_remove(blk);
@@ -870,8 +911,8 @@ impl_solver! {
                         None => lam,
                     };
                     if self.ldl_append(id, !soft) {
-                        let q = self.w_len - 1;
-                        self.w_lam[q] = c1;
+                        let q = self.ws.len - 1;
+                        self.ws.lam[q] = c1;
                     } else if !soft {
                         // Soft mode is never singular.
                         return (QpStatus::Numerical, it);
@@ -881,11 +922,11 @@ impl_solver! {
                         // (lambda_row = c1 - t) keeps the primal point. Stop where
                         // a multiplier reaches zero: the row's (it leaves W) or
                         // another's (removed, then the row is appended).
-                        let m2 = self.w_len;
+                        let m2 = self.ws.len;
                         for p in (0..m2).rev() {
                             let mut s = -self.work_a[p];
                             for r in (p + 1)..m2 {
-                                s -= self.ldl_l[lidx(r, p)] * self.work_p[r];
+                                s -= self.ws.ldl_l[lidx(r, p)] * self.work_p[r];
                             }
                             self.work_p[p] = s;
                         }
@@ -893,8 +934,8 @@ impl_solver! {
                         let mut blk2 = usize::MAX;
                         for p in 0..m2 {
                             let pp = self.work_p[p];
-                            if pp > 1e-14 {
-                                let tt = self.w_lam[p] / pp;
+                            if pp > DUAL_STEP_EPS {
+                                let tt = self.ws.lam[p] / pp;
                                 if tt < t {
                                     t = tt;
                                     blk2 = p;
@@ -902,16 +943,16 @@ impl_solver! {
                             }
                         }
                         for p in 0..m2 {
-                            self.w_lam[p] = fmax(self.w_lam[p] - t * self.work_p[p], 0.0);
+                            self.ws.lam[p] = fmax(self.ws.lam[p] - t * self.work_p[p], 0.0);
                         }
                         if blk2 < m2 {
-                            self.w_lam[blk2] = 0.0;
+                            self.ws.lam[blk2] = 0.0;
                             self.ldl_remove(blk2);
                             if !self.ldl_append(id, false) {
                                 return (QpStatus::Numerical, it);
                             }
-                            let q = self.w_len - 1;
-                            self.w_lam[q] = fmax(c1 - t, 0.0);
+                            let q = self.ws.len - 1;
+                            self.ws.lam[q] = fmax(c1 - t, 0.0);
                         }
                     }
                 }
@@ -939,15 +980,15 @@ impl_solver! {
         for r in 0..NRB {
             self.lam_slack[r] = if self.row_soft[r] { self.c1r[r] } else { 0.0 };
         }
-        for p in 0..self.w_len {
-            let id = self.w_id[p];
+        for p in 0..self.ws.len {
+            let id = self.ws.id[p];
             if id < NCON {
-                self.lam_con[id] = self.w_lam[p];
+                self.lam_con[id] = self.ws.lam[p];
                 if let Some(r) = self.soft_row(id) {
-                    self.lam_slack[r] = if self.w_soft[p] {
+                    self.lam_slack[r] = if self.ws.soft[p] {
                         0.0
                     } else {
-                        fmax(0.0, self.c1r[r] - self.w_lam[p])
+                        fmax(0.0, self.c1r[r] - self.ws.lam[p])
                     };
                 }
             }

@@ -6,6 +6,19 @@ use crate::options::Projection;
 use crate::psd::psd_part;
 use crate::qp::Kind;
 
+/// The working-set augmentation the factored Hessian carries (`Options::working_set_augmentation`).
+#[derive(Clone, Copy)]
+pub(crate) struct Augmentation<const NACT: usize> {
+    /// The factored Hessian carries it.
+    pub(crate) on: bool,
+    /// Members augmented.
+    pub(crate) len: usize,
+    /// Their constraint ids.
+    pub(crate) id: [usize; NACT],
+    /// Their weights rho_i.
+    pub(crate) rho: [f64; NACT],
+}
+
 impl_solver! {
     /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
     /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
@@ -58,7 +71,7 @@ impl_solver! {
         // projected W_k (`Projection`), else (far from a solution)
         // Gauss-Newton; `condense`'s lower triangle, mirrored, or the
         // constant-A path's Gauss-Newton Hessian plus W_uu,k (`acf_exact`).
-        if Self::ACF && self.acf_lin {
+        if Self::ACF && self.acf.lin {
             self.acf_exact(true);
         } else {
             self.mirror_hessian();
@@ -105,11 +118,11 @@ impl_solver! {
             return false;
         }
         let hmax = self.hess_diag_max();
-        self.aug_len = 0;
-        for p in 0..self.w_len {
-            let id = self.w_id[p];
+        self.aug.len = 0;
+        for p in 0..self.ws.len {
+            let id = self.ws.id[p];
             // Soft-mode rows have a free slack: not a face of the QP.
-            if id >= NCON || self.w_soft[p] || !self.con_enabled(id) {
+            if id >= NCON || self.ws.soft[p] || !self.con_enabled(id) {
                 continue;
             }
             let (kind, idx, _) = Self::con_info(id);
@@ -127,19 +140,19 @@ impl_solver! {
             if nn.is_nan() || nn <= 0.0 {
                 continue;
             }
-            self.aug_id[self.aug_len] = id;
-            self.aug_rho[self.aug_len] = sigma * hmax / nn;
-            self.aug_len += 1;
+            self.aug.id[self.aug.len] = id;
+            self.aug.rho[self.aug.len] = sigma * hmax / nn;
+            self.aug.len += 1;
         }
-        if self.aug_len == 0 {
+        if self.aug.len == 0 {
             // Nothing to augment: the exact Hessian itself.
             return self.ldl_factor();
         }
         // hess += rho a a' (lower triangle, then mirrored); a row's a is zero
         // outside `row_cols`.
-        for q in 0..self.aug_len {
-            let (kind, idx, _) = Self::con_info(self.aug_id[q]);
-            let rho = self.aug_rho[q];
+        for q in 0..self.aug.len {
+            let (kind, idx, _) = Self::con_info(self.aug.id[q]);
+            let rho = self.aug.rho[q];
             match kind {
                 Kind::Box => self.hess[idx][idx] += rho,
                 Kind::Row => {
@@ -154,8 +167,8 @@ impl_solver! {
             }
         }
         self.mirror_hessian();
-        self.aug_on = self.ldl_factor();
-        self.aug_on
+        self.aug.on = self.ldl_factor();
+        self.aug.on
     }
 
     /// max_v |H_vv| of `hess`: the scale of the augmentation and the damping.

@@ -5,7 +5,6 @@ use crate::condensed::CondensedQp;
 use crate::model::{InputConstraints, Model, OcpData};
 use crate::options::Options;
 use crate::qp::Kind;
-use crate::AA_MAX;
 use core::marker::PhantomData;
 use core::mem::MaybeUninit;
 
@@ -63,30 +62,11 @@ pub struct Solver<
     pub(crate) ic_row_on: [bool; NIC],
     pub(crate) lam_ic: [[f64; NIC]; N],
     // --- constant-A fast path (`Self::ACF`): tables M_ab, the A they were built from ---
-    pub(crate) amat: [[[f64; NX]; NX]; NAM],
-    pub(crate) a_ref: [[f64; NX]; NX],
-    pub(crate) acf_ready: bool,
     /// H^{-1} of a linear model (`HINV_N` rows), and whether it is current.
     pub(crate) hinv: [[f64; NV]; HINV_N],
     pub(crate) hinv_ok: bool,
-    /// The factor in store is the constant-A path's for `jb_factored`.
-    pub(crate) acf_factored: bool,
-    pub(crate) jb_factored: [[[f64; NU]; NX]; NAP],
-    /// The Gauss-Newton diagonal blocks H_kk of the constant-A path's last
-    /// Hessian, which the exact Hessian's W_uu,k are added to.
-    pub(crate) acf_gn_diag: [[[f64; NU]; NU]; NAP],
-    /// The factor in store carries the exact Hessian's W_uu,k (W_uu,k+), so
-    /// a Gauss-Newton QP does not reuse it (`acf_factor_current`).
-    pub(crate) acf_w_factored: bool,
-    pub(crate) acf_lin: bool,
     /// The sensitivities and Hessian of the current linearisation are formed.
     pub(crate) condensed: bool,
-    /// The factored Hessian carries `Options::working_set_augmentation` on
-    /// the working-set members `aug_id` with weights `aug_rho`.
-    pub(crate) aug_on: bool,
-    pub(crate) aug_len: usize,
-    pub(crate) aug_id: [usize; NACT],
-    pub(crate) aug_rho: [f64; NACT],
     /// The QP's gradient: `grad`, minus the augmentation's linear term.
     pub(crate) qgrad: [f64; NV],
     /// The next `qp_solve` re-solves the last QP with moved bounds only.
@@ -94,26 +74,6 @@ pub struct Solver<
     /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
     /// after `qp_face`, which finds the solution without it).
     pub(crate) gram_ok: bool,
-    /// `qp_face`'s reduced factor U' D U = H_FF + l I (`face_c`: unit upper
-    /// U, 1 / D in `face_dinv`) on the free inputs `face_free` (descending
-    /// order) of the box face `face_side` (0 free, +1 upper, -1 lower bound)
-    /// and damping `face_l`; valid while `face_valid` (cleared when H is
-    /// factored again).
-    pub(crate) face_valid: bool,
-    pub(crate) face_side: [i8; NV],
-    pub(crate) face_l: f64,
-    pub(crate) face_nf: usize,
-    pub(crate) face_free: [usize; NV],
-    pub(crate) face_c: [[f64; NV]; NV],
-    pub(crate) face_dinv: [f64; NV],
-    /// y_r = U^{-T} c_r,F of state-bound row r (sigma = +1) in the face's
-    /// order, zero before `face_y_st[r]`; cached while `face_y_ok[r]`.
-    pub(crate) face_y: [[f64; NV]; NRB],
-    pub(crate) face_y_st: [usize; NRB],
-    pub(crate) face_y_ok: [bool; NRB],
-    /// The rows' Schur complement S = Y' D^{-1} Y + Gamma (upper triangle),
-    /// then its factor U_S (`udu_factor`).
-    pub(crate) face_s: [[f64; NRB]; NRB],
     /// The unprojected exact Hessian was indefinite at an iterate of this solve.
     pub(crate) exact_indefinite: bool,
     /// Levenberg-Marquardt damping (`Options::damping`): relative, and the
@@ -145,27 +105,12 @@ pub struct Solver<
     pub(crate) exact_now: bool,
     pub(crate) reuse_factor: bool,
     // --- Anderson acceleration: the last steps' differences ---
-    pub(crate) aa_from: [[f64; NU]; N],
-    pub(crate) aa_du: [[f64; NV]; AA_MAX],
-    pub(crate) aa_df: [[f64; NV]; AA_MAX],
-    pub(crate) aa_len: usize,
-    pub(crate) aa_last_u: [f64; NV],
-    pub(crate) aa_last_f: [f64; NV],
-    pub(crate) aa_have_last: bool,
     /// Merit of the step the last line search accepted (NaN if it took the
     /// full step without evaluating it).
     pub(crate) ls_merit: f64,
     pub(crate) factor_stale: bool,
     pub(crate) factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
-    pub(crate) rinv: [[f64; NV]; NV],
-    /// D^{-1} y of the cached `rinv` rows (Gram entries y_a' D^{-1} y_b as plain dots).
-    pub(crate) rinvz: [[f64; NV]; NV],
-    pub(crate) rinv_ok: [bool; NV],
-    pub(crate) mrow: [[f64; NV]; NR],
-    /// D^{-1} y of the cached `mrow` rows.
-    pub(crate) mrowz: [[f64; NV]; NR],
-    pub(crate) mrow_ok: [bool; NR],
     // --- QP data ---
     pub(crate) du_lb: [f64; NV],
     pub(crate) du_ub: [f64; NV],
@@ -183,19 +128,22 @@ pub struct Solver<
     pub(crate) qp_obj: f64,
     pub(crate) qp_quad: f64,
     // --- working set and LDL' of its Gram matrix ---
-    pub(crate) w_id: [usize; NACT],
-    pub(crate) w_soft: [bool; NACT],
-    pub(crate) w_d: [f64; NACT],
-    pub(crate) w_lam: [f64; NACT],
-    pub(crate) w_lst: [f64; NACT],
-    pub(crate) w_len: usize,
-    pub(crate) in_w: [bool; NCON],
-    pub(crate) ldl_l: [f64; NLDL],
-    pub(crate) ldl_d: [f64; NACT],
     // --- work vectors ---
     pub(crate) work_v: [f64; NV],
     pub(crate) work_a: [f64; NACT],
     pub(crate) work_p: [f64; NACT],
+    /// The working-set augmentation the factored Hessian carries (`Options::working_set_augmentation`).
+    pub(crate) aug: crate::regularisation::Augmentation<NACT>,
+    /// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
+    pub(crate) acf: crate::condensing::ConstantA<NX, NU, NAM, NAP>,
+    /// Transformed constraint normals y = U^{-T} n of the boxes and rows (computed when first needed after a factorisation), with D^{-1} y beside them so that Gram entries are plain dots.
+    pub(crate) normals: crate::qp::NormalCache<NV, NR>,
+    /// The dual active-set QP's working set and the LDL' factor of its Gram matrix.
+    pub(crate) ws: crate::qp::WorkingSet<NACT, NCON, NLDL>,
+    /// The face hot start's reduced factor U' D U = H_FF + l I on the free inputs of a box face, and the state rows' transformed normals and Schur complement; kept for the next call on the same face (the second-order correction's re-solve).
+    pub(crate) face: crate::face::FaceCache<NV, NRB>,
+    /// The Anderson acceleration's history: the last steps' differences.
+    pub(crate) aa: crate::anderson::Anderson<NU, N, NV>,
 }
 
 impl_solver! {
@@ -391,7 +339,7 @@ impl_solver! {
 
     /// Number of constraints in the QP working set (for tests and diagnostics).
     pub fn working_set_size(&self) -> usize {
-        self.w_len
+        self.ws.len
     }
 
     /// The condensed QP (see `CondensedQp`).
@@ -415,13 +363,13 @@ impl_solver! {
     }
 
     pub(crate) fn clear_working_set(&mut self) {
-        for p in 0..self.w_len {
-            let id = self.w_id[p];
+        for p in 0..self.ws.len {
+            let id = self.ws.id[p];
             if id < NCON {
-                self.in_w[id] = false;
+                self.ws.member[id] = false;
             }
         }
-        self.w_len = 0;
+        self.ws.len = 0;
     }
 
     pub(crate) fn data_is_valid(&self) -> bool {
@@ -451,15 +399,15 @@ impl_solver! {
         }
         let first = self.data.first_bounded_stage;
         // Clear all flags first: a shifted id may equal an old one not yet visited.
-        for p in 0..self.w_len {
-            let id = self.w_id[p];
+        for p in 0..self.ws.len {
+            let id = self.ws.id[p];
             if id < NCON {
-                self.in_w[id] = false;
+                self.ws.member[id] = false;
             }
         }
         let mut n = 0;
-        for p in 0..self.w_len {
-            let id = self.w_id[p];
+        for p in 0..self.ws.len {
+            let id = self.ws.id[p];
             let (kind, idx, _) = Self::con_info(id);
             let new_id = match kind {
                 Kind::Box => {
@@ -486,14 +434,14 @@ impl_solver! {
                 }
             };
             if let Some(nid) = new_id {
-                if nid < NCON && !self.in_w[nid] {
-                    self.w_id[n] = nid;
-                    self.w_soft[n] = self.w_soft[p];
-                    self.in_w[nid] = true;
+                if nid < NCON && !self.ws.member[nid] {
+                    self.ws.id[n] = nid;
+                    self.ws.soft[n] = self.ws.soft[p];
+                    self.ws.member[nid] = true;
                     n += 1;
                 }
             }
         }
-        self.w_len = n;
+        self.ws.len = n;
     }
 }

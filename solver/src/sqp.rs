@@ -84,12 +84,12 @@ impl_solver! {
         // exact Hessian can point far off).
         self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
         self.reuse_factor = false;
-        self.aug_on = false;
+        self.aug.on = false;
         self.exact_indefinite = false;
         self.lm = 0.0;
         self.try_unprojected = false;
-        self.aa_len = 0;
-        self.aa_have_last = false;
+        self.aa.len = 0;
+        self.aa.have_last = false;
         self.trial_lin = false;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
@@ -115,7 +115,7 @@ impl_solver! {
                 } else {
                     // The constant-A path forms the exact Hessian's W_k only
                     // for a factorisation (see `Options::exact_hessian`).
-                    if Self::ACF && self.acf_lin && self.exact_now {
+                    if Self::ACF && self.acf.lin && self.exact_now {
                         self.second_order_terms(stage);
                     }
                     self.factor();
@@ -165,7 +165,7 @@ impl_solver! {
             }
             let mut step: f64 = 0.0;
             let mut umax: f64 = 1.0;
-            self.aa_from = self.u;
+            self.aa.from = self.u;
             for k in 0..N {
                 for i in 0..NU {
                     let v = self.u[k][i] + alpha * self.dz[k * NU + i];
@@ -428,17 +428,17 @@ impl_solver! {
             }
             // Constant A: the exact Hessian's second-order terms are in the
             // inputs only (W_xx = W_xu = 0), so the fast path serves it too.
-            self.acf_lin = Self::ACF && self.ja.iter().all(|a| *a == self.ja[0]);
-            if self.acf_lin && (!self.acf_ready || self.a_ref != self.ja[0]) {
+            self.acf.lin = Self::ACF && self.ja.iter().all(|a| *a == self.ja[0]);
+            if self.acf.lin && (!self.acf.ready || self.acf.a_ref != self.ja[0]) {
                 self.build_acf();
             }
             // The sensitivities, the Hessian and its factor only if a QP is
             // solved at this point (`prepare_qp`): the last linearisation of
             // a converged solve serves only the KKT test.
             self.factor_stale = true;
-            self.mrow_ok = [false; NR];
-            self.face_y_ok = [false; NRB];
-            self.condensed = self.acf_lin && !self.exact_now;
+            self.normals.row_ok = [false; NR];
+            self.face.y_ok = [false; NRB];
+            self.condensed = self.acf.lin && !self.exact_now;
         }
         self.gradient_adjoint(reference);
         self.grad.iter().all(|v| v.is_finite())
@@ -452,7 +452,7 @@ impl_solver! {
         }
         // The constant-A path has its Hessian from tables and forms W_k only
         // when it factors (`solve`, `factor`).
-        if !(Self::ACF && self.acf_lin) {
+        if !(Self::ACF && self.acf.lin) {
             if self.exact_now {
                 self.second_order_terms(stage);
             }

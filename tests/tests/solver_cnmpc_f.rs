@@ -77,7 +77,6 @@ mod model {
     }
 }
 
-use model::cnmpc_f;
 use model::cnmpc_f::*;
 
 fn f(v: &Value) -> f64 {
@@ -384,7 +383,7 @@ struct Twin {
 /// The infinity scenario's first `steps` closed-loop problems from the
 /// ground, flown with `options`; each is also solved by a clone of the
 /// solver (the same warm start) with `without`. Every converged solution
-/// passes the independent KKT check (`kkt_check!`) to 1e-8; where both
+/// passes the independent KKT check (`common::kkt_check`) to 1e-8; where both
 /// converge they must reach the same optimum.
 fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
     let p = spec_params();
@@ -400,7 +399,7 @@ fn twin_solves(options: Options, without: Options, steps: usize) -> Vec<Twin> {
         let a = solver.solve(&x, &reference, &stage);
         for (s, rep) in [(&solver, &a), (&twin, &b)] {
             if rep.status == Status::Converged {
-                let (st, fe, co) = kkt_check!(cnmpc_f, s, &x, &reference, &stage, &p);
+                let (st, fe, co) = common::kkt_check(&**s, &x, &reference, &stage, &p);
                 assert!(
                     st <= 1e-8 && fe <= 1e-8 && co <= 1e-8,
                     "step {t}: KKT {st:e} {fe:e} {co:e}, {rep:?}"

@@ -6,47 +6,66 @@
 #[macro_use]
 mod common;
 
-use common::{nl2, roll_agent, x_agent, z_agent};
+use common::{nl2, roll_agent, x_agent, z_agent, Ocp};
+use dnmpc_solver::Status;
 
-/// Closed loop on the model itself: `steps` warm-started solves, each
-/// converged and KKT-checked; returns the total QP iterations (`.0`), the
-/// total SQP iterations and the final state.
-macro_rules! closed_loop {
-    ($m:ident, $data:expr, $options:expr, $x0:expr, $refn:expr, $stagefn:expr, $steps:expr) => {{
-        use $m::*;
-        let mut solver = Solver::boxed_with_data(Params::default(), $data, $options);
-        let mut x: [f64; NX] = $x0;
-        let mut qp = 0;
-        let mut sqp = 0;
-        let mut worst = (0.0f64, 0.0f64, 0.0f64);
-        for t in 0..$steps {
-            let mut reference = [[0.0; NY]; N + 1];
-            let mut stage = [[0.0; NSP]; N];
-            for k in 0..=N {
-                reference[k] = $refn(t + k);
-            }
-            for k in 0..N {
-                stage[k] = $stagefn(t + k);
-            }
-            let rep = solver.solve(&x, &reference, &stage);
-            assert_eq!(rep.status, Status::Converged, "step {t}: {rep:?}");
-            let (st, fe, co) = kkt_check!($m, &solver, &x, &reference, &stage, &Params::default());
-            assert!(st <= 1e-8 && fe <= 1e-8 && co <= 1e-8, "step {t}: KKT {st:e} {fe:e} {co:e}, {rep:?}");
-            worst = (worst.0.max(st), worst.1.max(fe), worst.2.max(co));
-            qp += rep.qp_iterations;
-            sqp += rep.sqp_iterations;
-            x = discrete(&x, &solver.inputs()[0], &stage[0], &Params::default());
+/// Closed loop on the model itself: `steps` warm-started solves of
+/// `solver`, each converged and KKT-checked; returns the total QP iterations
+/// (`.0`), the total SQP iterations and the final state.
+fn closed_loop<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    solver: &mut S,
+    x0: [f64; NX],
+    refn: impl Fn(usize) -> [f64; NY],
+    stagefn: impl Fn(usize) -> [f64; NSP],
+    steps: usize,
+) -> (usize, usize, [f64; NX])
+where
+    S::Params: Default,
+{
+    let params = S::Params::default();
+    let mut x = x0;
+    let mut qp = 0;
+    let mut sqp = 0;
+    let mut worst = (0.0f64, 0.0f64, 0.0f64);
+    for t in 0..steps {
+        let mut reference = [[0.0; NY]; N1];
+        let mut stage = [[0.0; NSP]; N];
+        for k in 0..=N {
+            reference[k] = refn(t + k);
         }
-        println!(
-            "{}: {} steps, {sqp} SQP / {qp} QP iterations, worst KKT (independent) {:.1e} {:.1e} {:.1e}",
-            stringify!($m),
-            $steps,
-            worst.0,
-            worst.1,
-            worst.2
+        for k in 0..N {
+            stage[k] = stagefn(t + k);
+        }
+        let rep = solver.solve(&x, &reference, &stage);
+        assert_eq!(rep.status, Status::Converged, "step {t}: {rep:?}");
+        let (st, fe, co) = common::kkt_check(solver, &x, &reference, &stage, &params);
+        assert!(
+            st <= 1e-8 && fe <= 1e-8 && co <= 1e-8,
+            "step {t}: KKT {st:e} {fe:e} {co:e}, {rep:?}"
         );
-        (qp, sqp, x)
-    }};
+        worst = (worst.0.max(st), worst.1.max(fe), worst.2.max(co));
+        qp += rep.qp_iterations;
+        sqp += rep.sqp_iterations;
+        x = S::discrete(&x, &solver.inputs()[0], &stage[0], &params);
+    }
+    println!(
+        "{}: {steps} steps, {sqp} SQP / {qp} QP iterations, worst KKT (independent) {:.1e} {:.1e} {:.1e}",
+        S::NAME,
+        worst.0,
+        worst.1,
+        worst.2
+    );
+    (qp, sqp, x)
 }
 
 fn opts(warm: bool) -> z_agent::Options {
@@ -60,24 +79,20 @@ fn opts(warm: bool) -> z_agent::Options {
 fn z_agent_closed_loop_kkt() {
     {
         let d = z_agent::ocp_data(&z_agent::Params::default());
-        let warm = closed_loop!(
-            z_agent,
-            d,
-            opts(true),
+        let warm = closed_loop(
+            &mut *z_agent::Solver::boxed_with_data(z_agent::Params::default(), d, opts(true)),
             [0.0, 0.0],
             |t: usize| [if t < 60 { 4.0 } else { 1.0 }],
             |_t| [],
-            120
+            120,
         )
         .0;
-        let cold = closed_loop!(
-            z_agent,
-            d,
-            opts(false),
+        let cold = closed_loop(
+            &mut *z_agent::Solver::boxed_with_data(z_agent::Params::default(), d, opts(false)),
             [0.0, 0.0],
             |t: usize| [if t < 60 { 4.0 } else { 1.0 }],
             |_t| [],
-            120
+            120,
         )
         .0;
         println!("Z: QP iterations warm {warm}, cold {cold}");
@@ -100,8 +115,20 @@ fn z_agent_face_hot_start_closed_loop_kkt() {
             ..z_agent::default_options()
         };
         let r = |t: usize| [if t < 60 { 4.0 } else { 1.0 }];
-        let (face, _, x_face) = closed_loop!(z_agent, d, o(true), [0.0, 0.0], r, |_t| [], 120);
-        let (dual, _, x_dual) = closed_loop!(z_agent, d, o(false), [0.0, 0.0], r, |_t| [], 120);
+        let (face, _, x_face) = closed_loop(
+            &mut *z_agent::Solver::boxed_with_data(z_agent::Params::default(), d, o(true)),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            120,
+        );
+        let (dual, _, x_dual) = closed_loop(
+            &mut *z_agent::Solver::boxed_with_data(z_agent::Params::default(), d, o(false)),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            120,
+        );
         println!("Z, 120 steps: QP iterations with the face hot start {face}, dual only {dual}");
         for i in 0..2 {
             assert!(
@@ -129,8 +156,22 @@ fn x_agent_closed_loop_kkt() {
             ]
         };
         let thrust = |t: usize| [6.3739 + 2.0 * (t as f64 * 0.1).sin()];
-        let warm = closed_loop!(x_agent, d, o(true), [0.0, 0.0], r, thrust, 120).0;
-        let cold = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 120).0;
+        let warm = closed_loop(
+            &mut *x_agent::Solver::boxed_with_data(x_agent::Params::default(), d, o(true)),
+            [0.0, 0.0],
+            r,
+            thrust,
+            120,
+        )
+        .0;
+        let cold = closed_loop(
+            &mut *x_agent::Solver::boxed_with_data(x_agent::Params::default(), d, o(false)),
+            [0.0, 0.0],
+            r,
+            thrust,
+            120,
+        )
+        .0;
         println!("X: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
     }
@@ -154,8 +195,20 @@ fn x_agent_exact_hessian_closed_loop_kkt() {
         };
         let r = |t: usize| [4.0 * (2.0 * std::f64::consts::PI * t as f64 * 0.05 / 20.0).sin()];
         let thrust = |_t: usize| [common::MASS * 9.806];
-        let (_, exact, x_exact) = closed_loop!(x_agent, d, o(true), [0.0, 0.0], r, thrust, 12);
-        let (_, gn, x_gn) = closed_loop!(x_agent, d, o(false), [0.0, 0.0], r, thrust, 12);
+        let (_, exact, x_exact) = closed_loop(
+            &mut *x_agent::Solver::boxed_with_data(x_agent::Params::default(), d, o(true)),
+            [0.0, 0.0],
+            r,
+            thrust,
+            12,
+        );
+        let (_, gn, x_gn) = closed_loop(
+            &mut *x_agent::Solver::boxed_with_data(x_agent::Params::default(), d, o(false)),
+            [0.0, 0.0],
+            r,
+            thrust,
+            12,
+        );
         println!("X, 12 steps: SQP iterations exact {exact}, Gauss-Newton {gn}");
         for i in 0..NX {
             assert!(
@@ -179,12 +232,48 @@ fn roll_agent_closed_loop_kkt() {
             ..default_options()
         };
         let r = |t: usize| [if t % 80 < 40 { 0.5 } else { -0.4 }];
-        let warm = closed_loop!(roll_agent, soft, o(true), [0.0, 0.0], r, |_t| [], 120).0;
-        let cold = closed_loop!(roll_agent, soft, o(false), [0.0, 0.0], r, |_t| [], 120).0;
+        let warm = closed_loop(
+            &mut *roll_agent::Solver::boxed_with_data(roll_agent::Params::default(), soft, o(true)),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            120,
+        )
+        .0;
+        let cold = closed_loop(
+            &mut *roll_agent::Solver::boxed_with_data(
+                roll_agent::Params::default(),
+                soft,
+                o(false),
+            ),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            120,
+        )
+        .0;
         println!("roll soft: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
-        let warm = closed_loop!(roll_agent, hard, o(true), [0.0, 0.0], r, |_t| [], 120).0;
-        let cold = closed_loop!(roll_agent, hard, o(false), [0.0, 0.0], r, |_t| [], 120).0;
+        let warm = closed_loop(
+            &mut *roll_agent::Solver::boxed_with_data(roll_agent::Params::default(), hard, o(true)),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            120,
+        )
+        .0;
+        let cold = closed_loop(
+            &mut *roll_agent::Solver::boxed_with_data(
+                roll_agent::Params::default(),
+                hard,
+                o(false),
+            ),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            120,
+        )
+        .0;
         println!("roll hard: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
     }
@@ -200,8 +289,22 @@ fn nl2_closed_loop_kkt() {
             ..default_options()
         };
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
-        let warm = closed_loop!(nl2, d, o(true), [0.0, 0.0], r, |_t| [], 100).0;
-        let cold = closed_loop!(nl2, d, o(false), [0.0, 0.0], r, |_t| [], 100).0;
+        let warm = closed_loop(
+            &mut *nl2::Solver::boxed_with_data(nl2::Params::default(), d, o(true)),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            100,
+        )
+        .0;
+        let cold = closed_loop(
+            &mut *nl2::Solver::boxed_with_data(nl2::Params::default(), d, o(false)),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            100,
+        )
+        .0;
         println!("nl2: QP iterations warm {warm}, cold {cold}");
         assert!(warm < cold);
     }
@@ -340,7 +443,14 @@ fn exact_hessian_closed_loop_kkt() {
             ..default_options()
         };
         let r = |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }];
-        let qp = closed_loop!(nl2, d, o, [0.0, 0.0], r, |_t| [], 100).0;
+        let qp = closed_loop(
+            &mut *nl2::Solver::boxed_with_data(nl2::Params::default(), d, o),
+            [0.0, 0.0],
+            r,
+            |_t| [],
+            100,
+        )
+        .0;
         assert!(qp > 0);
     }
 }

@@ -160,7 +160,6 @@ impl Worker {
         let (reply_tx, reply_rx) = sync_channel::<Reply>(1);
         let handle = std::thread::Builder::new()
             .name("dnmpc-agents".into())
-            .stack_size(8 << 20)
             .spawn(move || {
                 while let Ok(job) = job_rx.recv() {
                     if reply_tx.send(side.run(&job)).is_err() {

@@ -3,6 +3,8 @@
 //! is, plus helpers shared by the solver tests.
 #![allow(dead_code)]
 
+pub use dnmpc_solver::Ocp;
+
 /// The binding of a hand-written model module to the solver library: what
 /// `dsl/templates/module.rs.tera` emits after a generated module's model
 /// functions (its `Problem`, `Solver`, data types and sizes).
@@ -90,96 +92,105 @@ macro_rules! library_binding {
 
 /// Independent KKT check of a converged solution (adjoint gradient, the
 /// solver's signed multipliers): returns (stationarity, feasibility,
-/// complementarity). `$m` is the model's module, `$params` its parameters.
-#[allow(unused_macros)]
-macro_rules! kkt_check {
-    ($m:ident, $solver:expr, $x0:expr, $reference:expr, $stage:expr, $params:expr) => {{
-        use $m::*;
-        let params: &Params = $params;
-        let s: &Solver = $solver;
-        let d = *s.data();
-        let (u, x) = (s.inputs(), s.states());
-        let (mu, nu, sl) = (
-            s.input_multipliers(),
-            s.state_bound_multipliers(),
-            s.slacks(),
-        );
-        let reference: &[[f64; NY]; N + 1] = $reference;
-        let stage: &[[f64; NSP]; N] = $stage;
-        let first = d.first_bounded_stage;
-        let (mut stat, mut feas, mut comp) = (0.0f64, 0.0f64, 0.0f64);
-        // Trajectory consistency.
-        let mut xs = *x;
-        xs[0] = *$x0;
-        for k in 0..N {
-            xs[k + 1] = discrete(&xs[k], &u[k], &stage[k], params);
+/// complementarity) of `s`'s solution from `x0` with `reference`, `stage`
+/// and the parameters `params`.
+pub fn kkt_check<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    s: &S,
+    x0: &[f64; NX],
+    reference: &[[f64; NY]; N1],
+    stage: &[[f64; NSP]; N],
+    params: &S::Params,
+) -> (f64, f64, f64) {
+    let d = *s.data();
+    let (u, x) = (s.inputs(), s.states());
+    let (mu, nu, sl) = (
+        s.input_multipliers(),
+        s.state_bound_multipliers(),
+        s.slacks(),
+    );
+    let first = d.first_bounded_stage;
+    let (mut stat, mut feas, mut comp) = (0.0f64, 0.0f64, 0.0f64);
+    // Trajectory consistency.
+    let mut xs = *x;
+    xs[0] = *x0;
+    for k in 0..N {
+        xs[k + 1] = S::discrete(&xs[k], &u[k], &stage[k], params);
+    }
+    for k in 0..=N {
+        for i in 0..NX {
+            feas = feas.max((xs[k][i] - x[k][i]).abs());
         }
-        for k in 0..=N {
-            for i in 0..NX {
-                feas = feas.max((xs[k][i] - x[k][i]).abs());
+    }
+    // Adjoint: lam_N = dl_N/dx + nu_N e_b; lam_k = dl_k/dx + nu_k e_b + A_k' lam_{k+1};
+    // dL/du_k = 2 R (u_k - u_ref) + B_k' lam_{k+1} + mu_k.
+    let mut lam = [0.0; NX];
+    for k in (0..=N).rev() {
+        let mut nl = [0.0; NX];
+        if k < N {
+            let mut a = [[0.0; NX]; NX];
+            let mut b = [[0.0; NU]; NX];
+            let _ = S::discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
+            for j in 0..NU {
+                let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
+                for i in 0..NX {
+                    g += b[i][j] * lam[i];
+                }
+                stat = stat.max(g.abs());
+                feas = feas.max(u[k][j] - d.u_ub[j]).max(d.u_lb[j] - u[k][j]);
+                if mu[k][j] > 0.0 {
+                    comp = comp.max((mu[k][j] * (d.u_ub[j] - u[k][j])).abs());
+                } else if mu[k][j] < 0.0 {
+                    comp = comp.max((mu[k][j] * (u[k][j] - d.u_lb[j])).abs());
+                }
+            }
+            for j in 0..NX {
+                for i in 0..NX {
+                    nl[j] += a[i][j] * lam[i];
+                }
             }
         }
-        // Adjoint: lam_N = dl_N/dx + nu_N e_b; lam_k = dl_k/dx + nu_k e_b + A_k' lam_{k+1};
-        // dL/du_k = 2 R (u_k - u_ref) + B_k' lam_{k+1} + mu_k.
-        let mut lam = [0.0; NX];
-        for k in (0..=N).rev() {
-            let mut nl = [0.0; NX];
-            if k < N {
-                let mut a = [[0.0; NX]; NX];
-                let mut b = [[0.0; NU]; NX];
-                let _ = discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
-                for j in 0..NU {
-                    let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
-                    for i in 0..NX {
-                        g += b[i][j] * lam[i];
-                    }
-                    stat = stat.max(g.abs());
-                    feas = feas.max(u[k][j] - d.u_ub[j]).max(d.u_lb[j] - u[k][j]);
-                    if mu[k][j] > 0.0 {
-                        comp = comp.max((mu[k][j] * (d.u_ub[j] - u[k][j])).abs());
-                    } else if mu[k][j] < 0.0 {
-                        comp = comp.max((mu[k][j] * (u[k][j] - d.u_lb[j])).abs());
-                    }
-                }
-                for j in 0..NX {
-                    for i in 0..NX {
-                        nl[j] += a[i][j] * lam[i];
-                    }
-                }
-            }
-            for i in 0..NY {
-                let w = if k < N { d.q[i] } else { d.p_term[i] };
-                nl[OUTPUT_INDEX[i]] += 2.0 * w * (x[k][OUTPUT_INDEX[i]] - reference[k][i]);
-            }
-            for i in 0..NSB {
-                let v = nu[k][i];
-                if k < first {
-                    assert_eq!(v, 0.0);
-                    continue;
-                }
-                nl[BOUNDED_STATES[i]] += v;
-                let xv = x[k][BOUNDED_STATES[i]];
-                let s = sl[k][i];
-                if d.soft[i] {
-                    // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
-                    let c = d.soft_l1[i] + 2.0 * d.soft_l2[i] * s;
-                    stat = stat.max((v.abs() - c).max(0.0));
-                    if s > 1e-9 {
-                        stat = stat.max((v.abs() - c).abs());
-                    }
-                    feas = feas.max(-s);
-                }
-                feas = feas.max(xv - d.x_ub[i] - s).max(d.x_lb[i] - s - xv);
-                if v > 0.0 {
-                    comp = comp.max((v * (d.x_ub[i] + s - xv)).abs());
-                } else if v < 0.0 {
-                    comp = comp.max((v * (xv - d.x_lb[i] + s)).abs());
-                }
-            }
-            lam = nl;
+        for i in 0..NY {
+            let w = if k < N { d.q[i] } else { d.p_term[i] };
+            nl[S::OUTPUT_INDEX[i]] += 2.0 * w * (x[k][S::OUTPUT_INDEX[i]] - reference[k][i]);
         }
-        (stat, feas, comp)
-    }};
+        for i in 0..NSB {
+            let v = nu[k][i];
+            if k < first {
+                assert_eq!(v, 0.0);
+                continue;
+            }
+            nl[S::BOUNDED_STATES[i]] += v;
+            let xv = x[k][S::BOUNDED_STATES[i]];
+            let s = sl[k][i];
+            if d.soft[i] {
+                // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
+                let c = d.soft_l1[i] + 2.0 * d.soft_l2[i] * s;
+                stat = stat.max((v.abs() - c).max(0.0));
+                if s > 1e-9 {
+                    stat = stat.max((v.abs() - c).abs());
+                }
+                feas = feas.max(-s);
+            }
+            feas = feas.max(xv - d.x_ub[i] - s).max(d.x_lb[i] - s - xv);
+            if v > 0.0 {
+                comp = comp.max((v * (d.x_ub[i] + s - xv)).abs());
+            } else if v < 0.0 {
+                comp = comp.max((v * (xv - d.x_lb[i] + s)).abs());
+            }
+        }
+        lam = nl;
+    }
+    (stat, feas, comp)
 }
 
 /// Model parameters of the paper (Table 1) that the agents use.
