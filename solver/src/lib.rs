@@ -75,12 +75,16 @@ mod options;
 mod psd;
 mod qp;
 mod regularisation;
+pub mod riccati;
 mod solver;
 mod sqp;
 
 pub use condensed::CondensedQp;
 pub use model::{InputConstraints, Model, OcpData};
 pub use options::{Mode, Options, Projection, SolveReport, Status};
+pub use riccati::{
+    KktResiduals, StageQp, StageQpOptions, StageQpReport, StageQpSolver, StageQpStatus,
+};
 pub use solver::Solver;
 
 /// `Solver::qp_face`'s primal hot start is tried when FACE_COST_RATIO of its

@@ -1,0 +1,1408 @@
+//! A QP solver that keeps the stage structure of the SQP's subproblem: a
+//! primal-dual interior-point method whose Newton systems are solved by a
+//! Riccati recursion over the stages.
+//!
+//! The QP ([`StageQp`]), in the states x_k and inputs u_k (the SQP's increments):
+//! ```text
+//! min  sum_{k<N} 1/2 [x_k;u_k]' [Q_k S_k'; S_k R_k] [x_k;u_k] + q_k' x_k + r_k' u_k
+//!      + 1/2 x_N' Q_N x_N + q_N' x_N + sum_{k>=1, i soft} (c1_i s_ki + c2_i s_ki^2)
+//! s.t. x_0 = x0,  x_{k+1} = A_k x_k + B_k u_k + c_k                       (costate pi_k)
+//!      u_lb_k <= u_k <= u_ub_k                                   (k < N)
+//!      d_lb_k <= D u_k <= d_ub_k                                 (k < N)
+//!      x_lb_ki - s_ki <= x_k[idx_i] <= x_ub_ki + s_ki,  s_ki >= 0 (k >= 1; s = 0 if hard)
+//! ```
+//! with the Lagrangian
+//! `f + sum_k pi_k'(A_k x_k + B_k u_k + c_k - x_{k+1}) - sum_i lam_i v_i(x, u, s)`,
+//! every inequality written one-sided as `v_i >= 0` with multiplier `lam_i >= 0`
+//! (the lower and the upper side of a bound are two inequalities). One slack
+//! per soft state bound relaxes both sides, as in the condensed QP.
+//!
+//! Method: Mehrotra's predictor-corrector interior point (as HPIPM). Why an
+//! interior point rather than an active set over the Riccati recursion: its
+//! Newton system has the same structure at every iteration whatever the
+//! constraints do, so one Riccati factorisation per iteration, O(N (NX + NU)^3),
+//! solves it, and dependent or degenerate active constraints (a state bound
+//! active together with the input box that drives it, duplicated rows) only
+//! move the iterate towards the centre of the multiplier set instead of
+//! making a working set cycle. The number of iterations depends weakly on
+//! the size and on the number of active constraints.
+//!
+//! Each iteration: with t_i = v_i + (primal residual) the inequalities'
+//! slacks, eliminating dt and dlam from the linearised KKT conditions adds
+//! the barrier Hessian `sum_i (lam_i / t_i) grad v_i grad v_i'` to the cost
+//! Hessian; for boxes it is diagonal and enters Q_k and R_k, a soft bound's
+//! slack is eliminated per row (a 2 x 2 block onto one diagonal entry of
+//! Q_k), the rows D add D' W D to R_k. The remaining equality-constrained
+//! LQ problem in (dx, du) is solved by the Riccati recursion: backward
+//! `P_N = Q~_N`; for k = N-1..0 the Cholesky factor of
+//! `R~_k + B_k' P_{k+1} B_k`, the feedback `K_k` and `P_k`; forward du_k,
+//! dx_{k+1} and the costates `dpi_k = P_{k+1} dx_{k+1} + p_{k+1}`. The
+//! predictor and the corrector share the factorisation (only the vector
+//! pass is repeated).
+
+use core::mem::MaybeUninit;
+
+/// Fraction of the step to the boundary of the positive orthant taken by
+/// the interior point (keeps slacks and multipliers strictly positive).
+pub const FRACTION_TO_BOUNDARY: f64 = 0.995;
+/// The corrector's centring target sigma mu is kept at least this fraction
+/// of `StageQpOptions::tol_complementarity`: products far below the
+/// tolerance only make the barrier weights lam / t (and the Riccati
+/// recursion's conditioning) worse.
+pub const MU_FLOOR: f64 = 0.1;
+/// Slack and multiplier of every inequality at the start (the barrier
+/// parameter starts at 1 and the slacks at least at 1).
+pub const IPM_START: f64 = 1.0;
+/// A multiplier beyond this many times `1 + ` the largest linear cost term
+/// while the inequalities are still violated is taken as a certificate of
+/// infeasibility (the dual iterates diverge along a Farkas ray).
+pub const INFEASIBLE_MULTIPLIER: f64 = 1e10;
+
+/// The stage-structured QP (see the module doc for its formulation): all
+/// data in fixed-size arrays sized by the states `NX`, inputs `NU`, bounded
+/// states `NSB`, input rows `NIC`, horizon `N` and `N1 = N + 1`.
+/// Matrices are row-major `[row][column]`; Q_k and R_k are symmetric.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageQp<
+    const NX: usize,
+    const NU: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+> {
+    /// Dynamics A_k (NX x NX), k < N.
+    pub a: [[[f64; NX]; NX]; N],
+    /// Dynamics B_k (NX x NU), k < N.
+    pub b: [[[f64; NU]; NX]; N],
+    /// Dynamics offsets c_k, k < N.
+    pub c: [[f64; NX]; N],
+    /// State weights Q_k (NX x NX), k <= N (Q_0 does not enter: x_0 is fixed).
+    pub q: [[[f64; NX]; NX]; N1],
+    /// Cross weights S_k (NU x NX), k < N.
+    pub s: [[[f64; NX]; NU]; N],
+    /// Input weights R_k (NU x NU), k < N.
+    pub r: [[[f64; NU]; NU]; N],
+    /// Linear state cost q_k, k <= N.
+    pub q_lin: [[f64; NX]; N1],
+    /// Linear input cost r_k, k < N.
+    pub r_lin: [[f64; NU]; N],
+    /// The initial state x_0.
+    pub x0: [f64; NX],
+    /// Input lower bounds per stage (-infinity: none).
+    pub u_lb: [[f64; NU]; N],
+    /// Input upper bounds per stage (+infinity: none).
+    pub u_ub: [[f64; NU]; N],
+    /// The bounded state components (indices into x; repeats allowed).
+    pub x_idx: [usize; NSB],
+    /// Lower bounds of the bounded states, k <= N (stage 0 is not used).
+    pub x_lb: [[f64; NSB]; N1],
+    /// Upper bounds of the bounded states, k <= N (stage 0 is not used).
+    pub x_ub: [[f64; NSB]; N1],
+    /// Soft (slack with penalty c1 s + c2 s^2) or hard, per bounded state.
+    pub soft: [bool; NSB],
+    /// Linear slack penalty c1 (>= 0) per bounded state.
+    pub soft_l1: [f64; NSB],
+    /// Quadratic slack penalty c2 (>= 0) per bounded state.
+    pub soft_l2: [f64; NSB],
+    /// Rows D of the general input constraints (NIC x NU), the same at every stage.
+    pub d: [[f64; NU]; NIC],
+    /// Lower bounds of D u_k per stage (-infinity: none).
+    pub d_lb: [[f64; NIC]; N],
+    /// Upper bounds of D u_k per stage (+infinity: none).
+    pub d_ub: [[f64; NIC]; N],
+}
+
+impl<
+        const NX: usize,
+        const NU: usize,
+        const NSB: usize,
+        const NIC: usize,
+        const N: usize,
+        const N1: usize,
+    > StageQp<NX, NU, NSB, NIC, N, N1>
+{
+    /// The derived size agrees (a compile-time check of `N1 == N + 1`).
+    const SIZES: () = assert!(
+        N1 == N + 1 && N >= 1,
+        "dnmpc-solver: StageQp needs N >= 1 and N1 == N + 1"
+    );
+
+    /// Sets up an empty QP (zero data, no bounds, hard bounds on state 0) in
+    /// storage the caller owns and returns it there.
+    pub fn init_in(slot: &mut MaybeUninit<Self>) -> &mut Self {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::SIZES;
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field is plain data (`f64`, `usize`, `bool` and
+        // arrays of them) whose all-zero bit pattern is a valid value.
+        let qp = unsafe {
+            p.write_bytes(0, 1);
+            slot.assume_init_mut()
+        };
+        for v in qp.u_lb.as_flattened_mut() {
+            *v = f64::NEG_INFINITY;
+        }
+        for v in qp.u_ub.as_flattened_mut() {
+            *v = f64::INFINITY;
+        }
+        for v in qp.x_lb.as_flattened_mut() {
+            *v = f64::NEG_INFINITY;
+        }
+        for v in qp.x_ub.as_flattened_mut() {
+            *v = f64::INFINITY;
+        }
+        for v in qp.d_lb.as_flattened_mut() {
+            *v = f64::NEG_INFINITY;
+        }
+        for v in qp.d_ub.as_flattened_mut() {
+            *v = f64::INFINITY;
+        }
+        qp
+    }
+
+    /// Whether the data can be solved: matrices, vectors and penalties
+    /// finite (penalties >= 0), bounds not NaN, state indices below NX.
+    pub fn is_valid(&self) -> bool {
+        let fin = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let not_nan = |v: &[f64]| v.iter().all(|x| !x.is_nan());
+        fin(self.a.as_flattened().as_flattened())
+            && fin(self.b.as_flattened().as_flattened())
+            && fin(self.c.as_flattened())
+            && fin(self.q.as_flattened().as_flattened())
+            && fin(self.s.as_flattened().as_flattened())
+            && fin(self.r.as_flattened().as_flattened())
+            && fin(self.q_lin.as_flattened())
+            && fin(self.r_lin.as_flattened())
+            && fin(&self.x0)
+            && fin(self.d.as_flattened())
+            && not_nan(self.u_lb.as_flattened())
+            && not_nan(self.u_ub.as_flattened())
+            && not_nan(self.x_lb.as_flattened())
+            && not_nan(self.x_ub.as_flattened())
+            && not_nan(self.d_lb.as_flattened())
+            && not_nan(self.d_ub.as_flattened())
+            && self.soft_l1.iter().all(|&c| c.is_finite() && c >= 0.0)
+            && self.soft_l2.iter().all(|&c| c.is_finite() && c >= 0.0)
+            && self.x_idx.iter().all(|&i| i < NX)
+    }
+
+    /// Whether a hard bound pair is inconsistent (lower > upper, or an
+    /// infinite bound on the wrong side): then no point is feasible.
+    fn bounds_inconsistent(&self) -> bool {
+        let bad = |lo: f64, hi: f64| lo > hi || lo == f64::INFINITY || hi == f64::NEG_INFINITY;
+        for k in 0..N {
+            for j in 0..NU {
+                if bad(self.u_lb[k][j], self.u_ub[k][j]) {
+                    return true;
+                }
+            }
+            for j in 0..NIC {
+                if bad(self.d_lb[k][j], self.d_ub[k][j]) {
+                    return true;
+                }
+            }
+        }
+        for k in 1..N1 {
+            for i in 0..NSB {
+                let (lo, hi) = (self.x_lb[k][i], self.x_ub[k][i]);
+                if self.soft[i] {
+                    // A soft pair may cross; only infinite bounds on the
+                    // wrong side cannot be relaxed by a finite slack.
+                    if lo == f64::INFINITY || hi == f64::NEG_INFINITY {
+                        return true;
+                    }
+                } else if bad(lo, hi) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+}
+
+/// Outcome of [`StageQpSolver::solve`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum StageQpStatus {
+    /// The KKT residuals are below the tolerances.
+    Optimal,
+    /// The iteration limit was reached first.
+    MaxIterations,
+    /// No point satisfies the hard constraints (inconsistent bounds, or the
+    /// multipliers diverged while the inequalities stayed violated).
+    Infeasible,
+    /// A Riccati factorisation failed (R_k + B_k' P_{k+1} B_k not positive
+    /// definite) or the iterate became non-finite.
+    NumericalFailure,
+    /// Non-finite data, a NaN bound, a negative penalty or a state index >= NX.
+    InvalidData,
+}
+
+/// KKT residuals of an iterate (infinity norms).
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct KktResiduals {
+    /// Gradient of the Lagrangian in x, u and the slacks.
+    pub stationarity: f64,
+    /// Residual of the dynamics x_{k+1} - A_k x_k - B_k u_k - c_k.
+    pub dynamics: f64,
+    /// Largest violation of an inequality (bound or row) at x, u, s.
+    pub inequality: f64,
+    /// Largest product lam_i v_i of a multiplier and its inequality's value.
+    pub complementarity: f64,
+    /// The barrier parameter: mean of the interior point's products t_i lam_i.
+    pub mu: f64,
+}
+
+/// What a solve returns.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageQpReport {
+    /// Outcome.
+    pub status: StageQpStatus,
+    /// Interior-point iterations (Riccati factorisations).
+    pub iterations: usize,
+    /// KKT residuals of the returned iterate.
+    pub residuals: KktResiduals,
+    /// QP objective at the returned iterate (slack penalties included).
+    pub objective: f64,
+}
+
+/// Options of the interior point.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StageQpOptions {
+    /// Iteration limit (Riccati factorisations).
+    pub max_iterations: usize,
+    /// Tolerance on the gradient of the Lagrangian (infinity norm).
+    pub tol_stationarity: f64,
+    /// Tolerance on the residuals of the dynamics and of the inequalities.
+    pub tol_feasibility: f64,
+    /// Tolerance on every complementarity product lam_i v_i.
+    pub tol_complementarity: f64,
+}
+
+impl StageQpOptions {
+    /// The defaults: 50 iterations, all tolerances 1e-9.
+    pub const DEFAULT: Self = StageQpOptions {
+        max_iterations: 50,
+        tol_stationarity: 1e-9,
+        tol_feasibility: 1e-9,
+        tol_complementarity: 1e-9,
+    };
+}
+
+impl Default for StageQpOptions {
+    fn default() -> Self {
+        Self::DEFAULT
+    }
+}
+
+/// The interior-point variables of one group of two-sided inequalities,
+/// `M` per stage over `K` stages; side 0 is the lower bound
+/// (v = g - lo + s), side 1 the upper (v = hi - g + s).
+#[derive(Clone, Copy)]
+struct Sides<const M: usize, const K: usize> {
+    /// The side is a constraint (its bound is finite).
+    on: [[[bool; M]; K]; 2],
+    /// Slacks t > 0 (1 where off).
+    t: [[[f64; M]; K]; 2],
+    /// Multipliers lam > 0 (0 where off).
+    lam: [[[f64; M]; K]; 2],
+    /// Their Newton steps.
+    dt: [[[f64; M]; K]; 2],
+    dlam: [[[f64; M]; K]; 2],
+    /// Primal residual v - t.
+    rt: [[[f64; M]; K]; 2],
+    /// Complementarity right-hand side (t lam, or Mehrotra's corrected one).
+    rc: [[[f64; M]; K]; 2],
+}
+
+impl<const M: usize, const K: usize> Sides<M, K> {
+    /// Barrier weight lam / t of one side (0 where off).
+    #[inline]
+    fn w(&self, side: usize, k: usize, j: usize) -> f64 {
+        if self.on[side][k][j] {
+            self.lam[side][k][j] / self.t[side][k][j]
+        } else {
+            0.0
+        }
+    }
+
+    /// Barrier gradient term (rc + lam rt) / t of one side (0 where off).
+    #[inline]
+    fn g(&self, side: usize, k: usize, j: usize) -> f64 {
+        if self.on[side][k][j] {
+            (self.rc[side][k][j] + self.lam[side][k][j] * self.rt[side][k][j]) / self.t[side][k][j]
+        } else {
+            0.0
+        }
+    }
+
+    /// Newton steps of one side from the step dv of its value v.
+    #[inline]
+    fn recover(&mut self, side: usize, k: usize, j: usize, dv: f64) {
+        if self.on[side][k][j] {
+            let dt = dv + self.rt[side][k][j];
+            self.dt[side][k][j] = dt;
+            self.dlam[side][k][j] =
+                -(self.rc[side][k][j] + self.lam[side][k][j] * dt) / self.t[side][k][j];
+        } else {
+            self.dt[side][k][j] = 0.0;
+            self.dlam[side][k][j] = 0.0;
+        }
+    }
+}
+
+/// Largest a in (0, amax] with v + a dv >= 0 for all entries.
+fn max_step(v: &[f64], dv: &[f64], mut amax: f64) -> f64 {
+    for (&x, &d) in v.iter().zip(dv) {
+        if d < 0.0 {
+            let a = -x / d;
+            if a < amax {
+                amax = a;
+            }
+        }
+    }
+    amax
+}
+
+/// sum (v + a dv)(w + a dw) over the entries.
+fn product_sum(v: &[f64], dv: &[f64], w: &[f64], dw: &[f64], a: f64) -> f64 {
+    let mut s = 0.0;
+    for i in 0..v.len() {
+        s += (v[i] + a * dv[i]) * (w[i] + a * dw[i]);
+    }
+    s
+}
+
+/// v += a dv.
+fn step(v: &mut [f64], dv: &[f64], a: f64) {
+    for (x, &d) in v.iter_mut().zip(dv) {
+        *x += a * d;
+    }
+}
+
+#[inline]
+fn amax(a: f64, b: f64) -> f64 {
+    if a > b {
+        a
+    } else {
+        b
+    }
+}
+
+#[inline]
+fn aabs(a: f64) -> f64 {
+    if a < 0.0 {
+        -a
+    } else {
+        a
+    }
+}
+
+/// In-place Cholesky factor A = L L' of a symmetric positive definite
+/// matrix (lower triangle read and overwritten, upper set to 0); false if a
+/// pivot is not positive and finite.
+fn cholesky<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
+    for j in 0..M {
+        let mut d = a[j][j];
+        for l in 0..j {
+            d -= a[j][l] * a[j][l];
+        }
+        if !(d > 0.0 && d.is_finite()) {
+            return false;
+        }
+        let ljj = sqrt(d);
+        a[j][j] = ljj;
+        let inv = 1.0 / ljj;
+        for i in j + 1..M {
+            let mut v = a[i][j];
+            for l in 0..j {
+                v -= a[i][l] * a[j][l];
+            }
+            a[i][j] = v * inv;
+        }
+        for i in 0..j {
+            a[i][j] = 0.0;
+        }
+    }
+    true
+}
+
+/// Square root (the library's `core`-only one).
+fn sqrt(x: f64) -> f64 {
+    crate::math::sqrt(x)
+}
+
+/// y <- L^{-1} y for the lower Cholesky factor L.
+fn l_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
+    for i in 0..M {
+        let mut v = y[i];
+        for j in 0..i {
+            v -= l[i][j] * y[j];
+        }
+        y[i] = v / l[i][i];
+    }
+}
+
+/// y <- L^{-T} y for the lower Cholesky factor L.
+fn lt_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
+    for i in (0..M).rev() {
+        let mut v = y[i];
+        for j in i + 1..M {
+            v -= l[j][i] * y[j];
+        }
+        y[i] = v / l[i][i];
+    }
+}
+
+/// The interior-point workspace for [`StageQp`]s of one size: iterate,
+/// Newton step, residuals and the Riccati factors, in fixed-size arrays.
+#[derive(Clone)]
+pub struct StageQpSolver<
+    const NX: usize,
+    const NU: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+> {
+    opts: StageQpOptions,
+    // --- iterate: states (x_0 = x0), inputs, costates, slacks of soft bounds ---
+    x: [[f64; NX]; N1],
+    u: [[f64; NU]; N],
+    pi: [[f64; NX]; N],
+    sl: [[f64; NSB]; N1],
+    /// Multiplier of s >= 0.
+    lam_sl: [[f64; NSB]; N1],
+    /// The state bound has a slack (soft, k >= 1, a finite side).
+    sl_on: [[bool; NSB]; N1],
+    // --- inequalities: input box, state bounds, input rows ---
+    ub: Sides<NU, N>,
+    xb: Sides<NSB, N1>,
+    rb: Sides<NIC, N>,
+    // --- Newton step ---
+    dx: [[f64; NX]; N1],
+    du: [[f64; NU]; N],
+    dpi: [[f64; NX]; N],
+    dsl: [[f64; NSB]; N1],
+    dlam_sl: [[f64; NSB]; N1],
+    /// Complementarity right-hand side of s >= 0.
+    rc_sl: [[f64; NSB]; N1],
+    // --- residuals: gradient of the Lagrangian in x, u, s; dynamics ---
+    rs_x: [[f64; NX]; N1],
+    rs_u: [[f64; NU]; N],
+    rs_s: [[f64; NSB]; N1],
+    rd: [[f64; NX]; N],
+    // --- slack elimination of the soft bounds: the 2 x 2 block's
+    //     off-diagonal wl - wu, slack diagonal, and the slack's gradient ---
+    se_b: [[f64; NSB]; N1],
+    se_d: [[f64; NSB]; N1],
+    se_g: [[f64; NSB]; N1],
+    // --- Riccati factors: P_k, p_k, feedback K_k, Cholesky factor L_k of
+    //     R~_k + B_k' P_{k+1} B_k, feedforward k_k ---
+    rp: [[[f64; NX]; NX]; N1],
+    rpv: [[f64; NX]; N1],
+    rk: [[[f64; NX]; NU]; N],
+    rl: [[[f64; NU]; NU]; N],
+    rkv: [[f64; NU]; N],
+    /// Number of active one-sided inequalities (bound sides and s >= 0).
+    n_ineq: usize,
+}
+
+impl<
+        const NX: usize,
+        const NU: usize,
+        const NSB: usize,
+        const NIC: usize,
+        const N: usize,
+        const N1: usize,
+    > StageQpSolver<NX, NU, NSB, NIC, N, N1>
+{
+    /// The derived size agrees (a compile-time check of `N1 == N + 1`).
+    const SIZES: () = assert!(
+        N1 == N + 1 && N >= 1,
+        "dnmpc-solver: StageQpSolver needs N >= 1 and N1 == N + 1"
+    );
+
+    /// Sets up a solver in storage the caller owns (a `static`, a stack slot
+    /// or a heap block) and returns it there; nothing is copied through the stack.
+    pub fn init_in(slot: &mut MaybeUninit<Self>, options: StageQpOptions) -> &mut Self {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::SIZES;
+        let p = slot.as_mut_ptr();
+        // SAFETY: every field other than `opts` is plain data (`f64`,
+        // `usize`, `bool` and arrays of them) whose all-zero bit pattern is a
+        // valid value; `opts` is written after the zero fill.
+        unsafe {
+            p.write_bytes(0, 1);
+            (&raw mut (*p).opts).write(options);
+            slot.assume_init_mut()
+        }
+    }
+
+    /// Replace the options.
+    pub fn set_options(&mut self, options: StageQpOptions) {
+        self.opts = options;
+    }
+
+    /// The options in use.
+    pub fn options(&self) -> &StageQpOptions {
+        &self.opts
+    }
+
+    /// States x_0 .. x_N of the last solve.
+    pub fn states(&self) -> &[[f64; NX]; N1] {
+        &self.x
+    }
+
+    /// Inputs u_0 .. u_{N-1} of the last solve.
+    pub fn inputs(&self) -> &[[f64; NU]; N] {
+        &self.u
+    }
+
+    /// Slacks s_k of the soft state bounds (0 for hard bounds and at stage 0).
+    pub fn slacks(&self) -> &[[f64; NSB]; N1] {
+        &self.sl
+    }
+
+    /// Costates pi_k, the multipliers of x_{k+1} = A_k x_k + B_k u_k + c_k.
+    pub fn costates(&self) -> &[[f64; NX]; N] {
+        &self.pi
+    }
+
+    /// Multipliers (>= 0) of the lower and the upper input bounds.
+    pub fn input_bound_multipliers(&self) -> (&[[f64; NU]; N], &[[f64; NU]; N]) {
+        (&self.ub.lam[0], &self.ub.lam[1])
+    }
+
+    /// Multipliers (>= 0) of the lower and the upper state bounds.
+    pub fn state_bound_multipliers(&self) -> (&[[f64; NSB]; N1], &[[f64; NSB]; N1]) {
+        (&self.xb.lam[0], &self.xb.lam[1])
+    }
+
+    /// Multipliers (>= 0) of the soft bounds' slacks s >= 0.
+    pub fn slack_multipliers(&self) -> &[[f64; NSB]; N1] {
+        &self.lam_sl
+    }
+
+    /// Multipliers (>= 0) of the lower and the upper input rows D u_k.
+    pub fn row_multipliers(&self) -> (&[[f64; NIC]; N], &[[f64; NIC]; N]) {
+        (&self.rb.lam[0], &self.rb.lam[1])
+    }
+
+    /// Solves the QP from a cold start; the solution and the multipliers
+    /// stay in the workspace (see the accessors).
+    pub fn solve(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> StageQpReport {
+        #[allow(clippy::let_unit_value)]
+        let () = Self::SIZES;
+        let mut report = StageQpReport {
+            status: StageQpStatus::InvalidData,
+            iterations: 0,
+            residuals: KktResiduals::default(),
+            objective: f64::NAN,
+        };
+        if !qp.is_valid() {
+            return report;
+        }
+        self.start(qp);
+        if qp.bounds_inconsistent() {
+            report.status = StageQpStatus::Infeasible;
+            report.residuals = self.residuals(qp);
+            report.objective = self.objective(qp);
+            return report;
+        }
+        let mut lin_scale: f64 = 1.0;
+        for v in qp
+            .q_lin
+            .as_flattened()
+            .iter()
+            .chain(qp.r_lin.as_flattened())
+        {
+            lin_scale = amax(lin_scale, 1.0 + aabs(*v));
+        }
+        for v in qp.soft_l1.iter() {
+            lin_scale = amax(lin_scale, 1.0 + aabs(*v));
+        }
+        let o = self.opts;
+        report.status = StageQpStatus::MaxIterations;
+        loop {
+            let res = self.residuals(qp);
+            report.residuals = res;
+            let fin = res.stationarity.is_finite()
+                && res.dynamics.is_finite()
+                && res.inequality.is_finite()
+                && res.mu.is_finite();
+            if !fin {
+                report.status = StageQpStatus::NumericalFailure;
+                break;
+            }
+            if res.stationarity <= o.tol_stationarity
+                && res.dynamics <= o.tol_feasibility
+                && res.inequality <= o.tol_feasibility
+                && res.complementarity <= o.tol_complementarity
+            {
+                report.status = StageQpStatus::Optimal;
+                break;
+            }
+            if res.inequality > o.tol_feasibility
+                && self.largest_multiplier() > INFEASIBLE_MULTIPLIER * lin_scale
+            {
+                report.status = StageQpStatus::Infeasible;
+                break;
+            }
+            if report.iterations >= o.max_iterations {
+                break;
+            }
+            report.iterations += 1;
+            if !self.factor(qp) {
+                report.status = StageQpStatus::NumericalFailure;
+                break;
+            }
+            // Predictor (affine scaling): rc = t lam.
+            self.set_rc_affine();
+            self.newton_step(qp);
+            if self.n_ineq > 0 {
+                let a_aff = self.step_to_boundary();
+                let a_aff = if a_aff > 1.0 { 1.0 } else { a_aff };
+                let mu = res.mu;
+                let mu_aff = self.products(a_aff) / self.n_ineq as f64;
+                let mut sigma = mu_aff / mu;
+                sigma = if sigma > 1.0 {
+                    1.0
+                } else {
+                    sigma * sigma * sigma
+                };
+                // Corrector: rc = t lam + dt_aff dlam_aff - sigma mu, the
+                // centring target kept above MU_FLOOR tol_complementarity.
+                self.set_rc_corrector(amax(sigma * mu, MU_FLOOR * o.tol_complementarity));
+                self.newton_step(qp);
+            }
+            let amax_ = self.step_to_boundary();
+            let alpha = if FRACTION_TO_BOUNDARY * amax_ > 1.0 {
+                1.0
+            } else {
+                FRACTION_TO_BOUNDARY * amax_
+            };
+            self.take_step(alpha);
+        }
+        report.objective = self.objective(qp);
+        report
+    }
+
+    /// Cold start: x_0 = x0, other states and the costates 0, inputs 0
+    /// clipped into their box; every active slack and multiplier
+    /// `IPM_START` (slacks at least the inequality's value).
+    fn start(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) {
+        self.x = [[0.0; NX]; N1];
+        self.x[0] = qp.x0;
+        self.pi = [[0.0; NX]; N];
+        self.sl = [[0.0; NSB]; N1];
+        self.lam_sl = [[0.0; NSB]; N1];
+        self.sl_on = [[false; NSB]; N1];
+        let mut n = 0;
+        for k in 0..N {
+            for j in 0..NU {
+                let (lo, hi) = (qp.u_lb[k][j], qp.u_ub[k][j]);
+                let mut v = 0.0;
+                if v < lo {
+                    v = lo;
+                }
+                if v > hi {
+                    v = hi;
+                }
+                if !v.is_finite() {
+                    v = 0.0;
+                }
+                self.u[k][j] = v;
+                self.ub.on[0][k][j] = lo > f64::NEG_INFINITY;
+                self.ub.on[1][k][j] = hi < f64::INFINITY;
+            }
+            for j in 0..NIC {
+                self.rb.on[0][k][j] = qp.d_lb[k][j] > f64::NEG_INFINITY;
+                self.rb.on[1][k][j] = qp.d_ub[k][j] < f64::INFINITY;
+            }
+        }
+        for i in 0..NSB {
+            self.xb.on[0][0][i] = false;
+            self.xb.on[1][0][i] = false;
+        }
+        for k in 1..N1 {
+            for i in 0..NSB {
+                let lo_on = qp.x_lb[k][i] > f64::NEG_INFINITY;
+                let hi_on = qp.x_ub[k][i] < f64::INFINITY;
+                self.xb.on[0][k][i] = lo_on;
+                self.xb.on[1][k][i] = hi_on;
+                if qp.soft[i] && (lo_on || hi_on) {
+                    self.sl_on[k][i] = true;
+                    self.sl[k][i] = IPM_START;
+                    self.lam_sl[k][i] = IPM_START;
+                    n += 1;
+                }
+            }
+        }
+        let u = self.u;
+        let x = self.x;
+        let sl = self.sl;
+        init_sides(
+            &mut self.ub,
+            |k, j| (u[k][j], qp.u_lb[k][j], qp.u_ub[k][j], 0.0),
+            &mut n,
+        );
+        init_sides(
+            &mut self.rb,
+            |k, j| {
+                let mut g = 0.0;
+                for l in 0..NU {
+                    g += qp.d[j][l] * u[k][l];
+                }
+                (g, qp.d_lb[k][j], qp.d_ub[k][j], 0.0)
+            },
+            &mut n,
+        );
+        init_sides(
+            &mut self.xb,
+            |k, i| (x[k][qp.x_idx[i]], qp.x_lb[k][i], qp.x_ub[k][i], sl[k][i]),
+            &mut n,
+        );
+        self.n_ineq = n;
+    }
+
+    /// The residuals of the KKT conditions at the iterate into `rs_*`, `rd`
+    /// and the sides' `rt`, and their norms.
+    fn residuals(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> KktResiduals {
+        let mut res = KktResiduals::default();
+        // Gradient of the Lagrangian in u_k and x_k.
+        for k in 0..N1 {
+            let mut gx = [0.0; NX];
+            for i in 0..NX {
+                let mut v = qp.q_lin[k][i];
+                if k > 0 {
+                    for j in 0..NX {
+                        v += qp.q[k][i][j] * self.x[k][j];
+                    }
+                    v -= self.pi[k - 1][i];
+                }
+                gx[i] = v;
+            }
+            if k < N {
+                let mut gu = [0.0; NU];
+                for i in 0..NU {
+                    let mut v = qp.r_lin[k][i];
+                    for j in 0..NU {
+                        v += qp.r[k][i][j] * self.u[k][j];
+                    }
+                    for j in 0..NX {
+                        v += qp.s[k][i][j] * self.x[k][j];
+                    }
+                    gu[i] = v;
+                }
+                for l in 0..NX {
+                    let p = self.pi[k][l];
+                    for i in 0..NX {
+                        gx[i] += qp.a[k][l][i] * p;
+                    }
+                    for i in 0..NU {
+                        gu[i] += qp.b[k][l][i] * p;
+                    }
+                }
+                for i in 0..NU {
+                    for j in 0..NX {
+                        gx[j] += qp.s[k][i][j] * self.u[k][i];
+                    }
+                }
+                for j in 0..NU {
+                    gu[j] -= self.ub.lam[0][k][j] - self.ub.lam[1][k][j];
+                }
+                for j in 0..NIC {
+                    let l = self.rb.lam[0][k][j] - self.rb.lam[1][k][j];
+                    for i in 0..NU {
+                        gu[i] -= qp.d[j][i] * l;
+                    }
+                }
+                // Dynamics.
+                for i in 0..NX {
+                    let mut v = qp.c[k][i] - self.x[k + 1][i];
+                    for j in 0..NX {
+                        v += qp.a[k][i][j] * self.x[k][j];
+                    }
+                    for j in 0..NU {
+                        v += qp.b[k][i][j] * self.u[k][j];
+                    }
+                    self.rd[k][i] = v;
+                    res.dynamics = amax(res.dynamics, aabs(v));
+                }
+                for i in 0..NU {
+                    res.stationarity = amax(res.stationarity, aabs(gu[i]));
+                }
+                self.rs_u[k] = gu;
+            }
+            for i in 0..NSB {
+                gx[qp.x_idx[i]] -= self.xb.lam[0][k][i] - self.xb.lam[1][k][i];
+                self.rs_s[k][i] = if self.sl_on[k][i] {
+                    let g = qp.soft_l1[i] + 2.0 * qp.soft_l2[i] * self.sl[k][i]
+                        - self.xb.lam[0][k][i]
+                        - self.xb.lam[1][k][i]
+                        - self.lam_sl[k][i];
+                    res.stationarity = amax(res.stationarity, aabs(g));
+                    let c = self.lam_sl[k][i] * self.sl[k][i];
+                    res.complementarity = amax(res.complementarity, aabs(c));
+                    res.mu += c;
+                    res.inequality = amax(res.inequality, -self.sl[k][i]);
+                    g
+                } else {
+                    0.0
+                };
+            }
+            if k > 0 {
+                for i in 0..NX {
+                    res.stationarity = amax(res.stationarity, aabs(gx[i]));
+                }
+            }
+            self.rs_x[k] = gx;
+        }
+        // Inequalities: value v, residual v - t, products.
+        let (u, x, sl) = (&self.u, &self.x, &self.sl);
+        side_residuals(
+            &mut self.ub,
+            |k, j| (u[k][j], qp.u_lb[k][j], qp.u_ub[k][j], 0.0),
+            &mut res,
+        );
+        side_residuals(
+            &mut self.rb,
+            |k, j| {
+                let mut g = 0.0;
+                for l in 0..NU {
+                    g += qp.d[j][l] * u[k][l];
+                }
+                (g, qp.d_lb[k][j], qp.d_ub[k][j], 0.0)
+            },
+            &mut res,
+        );
+        side_residuals(
+            &mut self.xb,
+            |k, i| (x[k][qp.x_idx[i]], qp.x_lb[k][i], qp.x_ub[k][i], sl[k][i]),
+            &mut res,
+        );
+        res.mu = if self.n_ineq > 0 {
+            res.mu / self.n_ineq as f64
+        } else {
+            0.0
+        };
+        res
+    }
+
+    /// Largest multiplier of an inequality.
+    fn largest_multiplier(&self) -> f64 {
+        let mut m: f64 = 0.0;
+        for v in self.ub.lam.as_flattened().as_flattened() {
+            m = amax(m, *v);
+        }
+        for v in self.rb.lam.as_flattened().as_flattened() {
+            m = amax(m, *v);
+        }
+        for v in self.xb.lam.as_flattened().as_flattened() {
+            m = amax(m, *v);
+        }
+        for v in self.lam_sl.as_flattened() {
+            m = amax(m, *v);
+        }
+        m
+    }
+
+    /// The QP objective at the iterate.
+    fn objective(&self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> f64 {
+        let mut f = 0.0;
+        for k in 0..N1 {
+            for i in 0..NX {
+                let mut qx = 0.0;
+                for j in 0..NX {
+                    qx += qp.q[k][i][j] * self.x[k][j];
+                }
+                f += self.x[k][i] * (0.5 * qx + qp.q_lin[k][i]);
+            }
+            if k < N {
+                for i in 0..NU {
+                    let mut v = qp.r_lin[k][i];
+                    for j in 0..NU {
+                        v += 0.5 * qp.r[k][i][j] * self.u[k][j];
+                    }
+                    for j in 0..NX {
+                        v += qp.s[k][i][j] * self.x[k][j];
+                    }
+                    f += self.u[k][i] * v;
+                }
+            }
+            for i in 0..NSB {
+                if self.sl_on[k][i] {
+                    let s = self.sl[k][i];
+                    f += qp.soft_l1[i] * s + qp.soft_l2[i] * s * s;
+                }
+            }
+        }
+        f
+    }
+
+    /// The backward Riccati factorisation of the Newton system at the
+    /// iterate: barrier weights into Q~_k, R~_k, then P_k, K_k and the
+    /// Cholesky factors L_k. False if an L_k does not exist.
+    fn factor(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> bool {
+        let mut p = self.barrier_q(qp, N);
+        self.rp[N] = p;
+        for k in (0..N).rev() {
+            let (a, b) = (&qp.a[k], &qp.b[k]);
+            // PA = P_{k+1} A_k, PB = P_{k+1} B_k.
+            let mut pa = [[0.0; NX]; NX];
+            let mut pb = [[0.0; NU]; NX];
+            for i in 0..NX {
+                for l in 0..NX {
+                    let pil = p[i][l];
+                    if pil != 0.0 {
+                        for j in 0..NX {
+                            pa[i][j] += pil * a[l][j];
+                        }
+                        for j in 0..NU {
+                            pb[i][j] += pil * b[l][j];
+                        }
+                    }
+                }
+            }
+            // Re = R~_k + B' P B, Ge = S_k + B' P A.
+            let mut re = qp.r[k];
+            for j in 0..NU {
+                re[j][j] += self.ub.w(0, k, j) + self.ub.w(1, k, j);
+            }
+            for r in 0..NIC {
+                let w = self.rb.w(0, k, r) + self.rb.w(1, k, r);
+                if w != 0.0 {
+                    for i in 0..NU {
+                        for j in 0..NU {
+                            re[i][j] += w * qp.d[r][i] * qp.d[r][j];
+                        }
+                    }
+                }
+            }
+            let mut ge = qp.s[k];
+            for l in 0..NX {
+                for i in 0..NU {
+                    let bli = b[l][i];
+                    for j in 0..NU {
+                        re[i][j] += bli * pb[l][j];
+                    }
+                    for j in 0..NX {
+                        ge[i][j] += bli * pa[l][j];
+                    }
+                }
+            }
+            if !cholesky(&mut re) {
+                return false;
+            }
+            // Y = L^{-1} Ge (column by column), K = -L^{-T} Y.
+            let mut y = [[0.0; NX]; NU];
+            let mut kk = [[0.0; NX]; NU];
+            for j in 0..NX {
+                let mut col = [0.0; NU];
+                for i in 0..NU {
+                    col[i] = ge[i][j];
+                }
+                l_solve(&re, &mut col);
+                for i in 0..NU {
+                    y[i][j] = col[i];
+                }
+                lt_solve(&re, &mut col);
+                for i in 0..NU {
+                    kk[i][j] = -col[i];
+                }
+            }
+            self.rl[k] = re;
+            self.rk[k] = kk;
+            if k > 0 {
+                // P_k = Q~_k + A' P A - Y' Y (lower triangle, mirrored).
+                let mut pn = self.barrier_q(qp, k);
+                for i in 0..NX {
+                    for j in 0..=i {
+                        let mut v = 0.0;
+                        for l in 0..NX {
+                            v += a[l][i] * pa[l][j];
+                        }
+                        for m in 0..NU {
+                            v -= y[m][i] * y[m][j];
+                        }
+                        pn[i][j] += v;
+                    }
+                }
+                sym_from_lower(&mut pn);
+                self.rp[k] = pn;
+                p = pn;
+            }
+        }
+        true
+    }
+
+    /// Q~_k = Q_k + the state bounds' barrier weights on the diagonal (a
+    /// soft bound's slack eliminated); stores the elimination's b and d.
+    fn barrier_q(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>, k: usize) -> [[f64; NX]; NX] {
+        let mut q = qp.q[k];
+        for i in 0..NSB {
+            let wl = self.xb.w(0, k, i);
+            let wu = self.xb.w(1, k, i);
+            let mut w = wl + wu;
+            if self.sl_on[k][i] {
+                // Block [wl + wu, wl - wu; wl - wu, wl + wu + ws + 2 c2] in
+                // (x[idx], s): the slack's Schur complement onto x[idx].
+                let b = wl - wu;
+                let d = wl + wu + self.lam_sl[k][i] / self.sl[k][i] + 2.0 * qp.soft_l2[i];
+                self.se_b[k][i] = b;
+                self.se_d[k][i] = d;
+                w -= b * b / d;
+            }
+            let j = qp.x_idx[i];
+            q[j][j] += w;
+        }
+        q
+    }
+
+    /// rc = t lam (the affine-scaling predictor).
+    fn set_rc_affine(&mut self) {
+        fn sides<const M: usize, const K: usize>(s: &mut Sides<M, K>) {
+            for side in 0..2 {
+                for k in 0..K {
+                    for j in 0..M {
+                        s.rc[side][k][j] = s.t[side][k][j] * s.lam[side][k][j];
+                    }
+                }
+            }
+        }
+        sides(&mut self.ub);
+        sides(&mut self.rb);
+        sides(&mut self.xb);
+        for k in 0..N1 {
+            for i in 0..NSB {
+                self.rc_sl[k][i] = self.sl[k][i] * self.lam_sl[k][i];
+            }
+        }
+    }
+
+    /// rc = t lam + dt_aff dlam_aff - sigma mu (Mehrotra's corrector) on
+    /// the active inequalities, from the predictor's step in store.
+    fn set_rc_corrector(&mut self, sigma_mu: f64) {
+        fn sides<const M: usize, const K: usize>(s: &mut Sides<M, K>, sm: f64) {
+            for side in 0..2 {
+                for k in 0..K {
+                    for j in 0..M {
+                        if s.on[side][k][j] {
+                            s.rc[side][k][j] = s.t[side][k][j] * s.lam[side][k][j]
+                                + s.dt[side][k][j] * s.dlam[side][k][j]
+                                - sm;
+                        }
+                    }
+                }
+            }
+        }
+        sides(&mut self.ub, sigma_mu);
+        sides(&mut self.rb, sigma_mu);
+        sides(&mut self.xb, sigma_mu);
+        for k in 0..N1 {
+            for i in 0..NSB {
+                if self.sl_on[k][i] {
+                    self.rc_sl[k][i] = self.sl[k][i] * self.lam_sl[k][i]
+                        + self.dsl[k][i] * self.dlam_sl[k][i]
+                        - sigma_mu;
+                }
+            }
+        }
+    }
+
+    /// The Newton step for the current `rc`, on the factorisation in store:
+    /// the barrier gradients, the Riccati vector pass backward, the forward
+    /// pass for (dx, du, dpi), then the steps of the slacks and multipliers.
+    fn newton_step(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) {
+        // Linear terms of the LQ step problem.
+        let mut gx = self.rs_x;
+        let mut gu = self.rs_u;
+        for k in 1..N1 {
+            for i in 0..NSB {
+                let gl = self.xb.g(0, k, i);
+                let gh = self.xb.g(1, k, i);
+                let mut gz = gl - gh;
+                if self.sl_on[k][i] {
+                    let gs = self.rs_s[k][i] + gl + gh + self.rc_sl[k][i] / self.sl[k][i];
+                    self.se_g[k][i] = gs;
+                    gz -= self.se_b[k][i] * gs / self.se_d[k][i];
+                }
+                gx[k][qp.x_idx[i]] += gz;
+            }
+        }
+        for k in 0..N {
+            for j in 0..NU {
+                gu[k][j] += self.ub.g(0, k, j) - self.ub.g(1, k, j);
+            }
+            for r in 0..NIC {
+                let g = self.rb.g(0, k, r) - self.rb.g(1, k, r);
+                if g != 0.0 {
+                    for i in 0..NU {
+                        gu[k][i] += qp.d[r][i] * g;
+                    }
+                }
+            }
+        }
+        // Backward vector pass: p_N = g_N; w = P_{k+1} b_k + p_{k+1},
+        // ge = gu_k + B' w, k_k = -Re^{-1} ge, p_k = gx_k + A' w + K_k' ge.
+        self.rpv[N] = gx[N];
+        for k in (0..N).rev() {
+            let p = &self.rp[k + 1];
+            let mut w = self.rpv[k + 1];
+            for i in 0..NX {
+                let mut v = 0.0;
+                for j in 0..NX {
+                    v += p[i][j] * self.rd[k][j];
+                }
+                w[i] += v;
+            }
+            let mut ge = gu[k];
+            for l in 0..NX {
+                for i in 0..NU {
+                    ge[i] += qp.b[k][l][i] * w[l];
+                }
+            }
+            let mut kv = ge;
+            l_solve(&self.rl[k], &mut kv);
+            lt_solve(&self.rl[k], &mut kv);
+            for v in kv.iter_mut() {
+                *v = -*v;
+            }
+            self.rkv[k] = kv;
+            if k > 0 {
+                let mut pv = gx[k];
+                for l in 0..NX {
+                    for i in 0..NX {
+                        pv[i] += qp.a[k][l][i] * w[l];
+                    }
+                }
+                for m in 0..NU {
+                    for i in 0..NX {
+                        pv[i] += self.rk[k][m][i] * ge[m];
+                    }
+                }
+                self.rpv[k] = pv;
+            }
+        }
+        // Forward pass: dx_0 = 0, du_k = K_k dx_k + k_k,
+        // dx_{k+1} = A dx_k + B du_k + rd_k, dpi_k = P_{k+1} dx_{k+1} + p_{k+1}.
+        self.dx[0] = [0.0; NX];
+        for k in 0..N {
+            let mut du = self.rkv[k];
+            for i in 0..NU {
+                for j in 0..NX {
+                    du[i] += self.rk[k][i][j] * self.dx[k][j];
+                }
+            }
+            let mut dxn = self.rd[k];
+            for i in 0..NX {
+                for j in 0..NX {
+                    dxn[i] += qp.a[k][i][j] * self.dx[k][j];
+                }
+                for j in 0..NU {
+                    dxn[i] += qp.b[k][i][j] * du[j];
+                }
+            }
+            let mut dpi = self.rpv[k + 1];
+            for i in 0..NX {
+                for j in 0..NX {
+                    dpi[i] += self.rp[k + 1][i][j] * dxn[j];
+                }
+            }
+            self.du[k] = du;
+            self.dx[k + 1] = dxn;
+            self.dpi[k] = dpi;
+        }
+        // Slacks and multipliers.
+        for k in 0..N {
+            for j in 0..NU {
+                let d = self.du[k][j];
+                self.ub.recover(0, k, j, d);
+                self.ub.recover(1, k, j, -d);
+            }
+            for r in 0..NIC {
+                let mut d = 0.0;
+                for i in 0..NU {
+                    d += qp.d[r][i] * self.du[k][i];
+                }
+                self.rb.recover(0, k, r, d);
+                self.rb.recover(1, k, r, -d);
+            }
+        }
+        for k in 0..N1 {
+            for i in 0..NSB {
+                let dz = self.dx[k][qp.x_idx[i]];
+                let ds = if self.sl_on[k][i] {
+                    let ds = -(self.se_g[k][i] + self.se_b[k][i] * dz) / self.se_d[k][i];
+                    self.dsl[k][i] = ds;
+                    self.dlam_sl[k][i] =
+                        -(self.rc_sl[k][i] + self.lam_sl[k][i] * ds) / self.sl[k][i];
+                    ds
+                } else {
+                    self.dsl[k][i] = 0.0;
+                    self.dlam_sl[k][i] = 0.0;
+                    0.0
+                };
+                self.xb.recover(0, k, i, dz + ds);
+                self.xb.recover(1, k, i, -dz + ds);
+            }
+        }
+    }
+
+    /// Largest step keeping every slack and multiplier nonnegative (not capped at 1).
+    fn step_to_boundary(&self) -> f64 {
+        let mut a = f64::INFINITY;
+        a = max_step(
+            self.ub.t.as_flattened().as_flattened(),
+            self.ub.dt.as_flattened().as_flattened(),
+            a,
+        );
+        a = max_step(
+            self.ub.lam.as_flattened().as_flattened(),
+            self.ub.dlam.as_flattened().as_flattened(),
+            a,
+        );
+        a = max_step(
+            self.rb.t.as_flattened().as_flattened(),
+            self.rb.dt.as_flattened().as_flattened(),
+            a,
+        );
+        a = max_step(
+            self.rb.lam.as_flattened().as_flattened(),
+            self.rb.dlam.as_flattened().as_flattened(),
+            a,
+        );
+        a = max_step(
+            self.xb.t.as_flattened().as_flattened(),
+            self.xb.dt.as_flattened().as_flattened(),
+            a,
+        );
+        a = max_step(
+            self.xb.lam.as_flattened().as_flattened(),
+            self.xb.dlam.as_flattened().as_flattened(),
+            a,
+        );
+        a = max_step(self.sl.as_flattened(), self.dsl.as_flattened(), a);
+        a = max_step(self.lam_sl.as_flattened(), self.dlam_sl.as_flattened(), a);
+        a
+    }
+
+    /// Sum of the complementarity products after a step a.
+    fn products(&self, a: f64) -> f64 {
+        fn sides<const M: usize, const K: usize>(s: &Sides<M, K>, a: f64) -> f64 {
+            product_sum(
+                s.t.as_flattened().as_flattened(),
+                s.dt.as_flattened().as_flattened(),
+                s.lam.as_flattened().as_flattened(),
+                s.dlam.as_flattened().as_flattened(),
+                a,
+            )
+        }
+        sides(&self.ub, a)
+            + sides(&self.rb, a)
+            + sides(&self.xb, a)
+            + product_sum(
+                self.sl.as_flattened(),
+                self.dsl.as_flattened(),
+                self.lam_sl.as_flattened(),
+                self.dlam_sl.as_flattened(),
+                a,
+            )
+    }
+
+    /// Moves the iterate by a times the Newton step.
+    fn take_step(&mut self, a: f64) {
+        fn sides<const M: usize, const K: usize>(s: &mut Sides<M, K>, a: f64) {
+            step(
+                s.t.as_flattened_mut().as_flattened_mut(),
+                s.dt.as_flattened().as_flattened(),
+                a,
+            );
+            step(
+                s.lam.as_flattened_mut().as_flattened_mut(),
+                s.dlam.as_flattened().as_flattened(),
+                a,
+            );
+        }
+        step(self.x.as_flattened_mut(), self.dx.as_flattened(), a);
+        step(self.u.as_flattened_mut(), self.du.as_flattened(), a);
+        step(self.pi.as_flattened_mut(), self.dpi.as_flattened(), a);
+        step(self.sl.as_flattened_mut(), self.dsl.as_flattened(), a);
+        step(
+            self.lam_sl.as_flattened_mut(),
+            self.dlam_sl.as_flattened(),
+            a,
+        );
+        sides(&mut self.ub, a);
+        sides(&mut self.rb, a);
+        sides(&mut self.xb, a);
+    }
+}
+
+/// Mirrors the lower triangle onto the upper.
+fn sym_from_lower<const M: usize>(p: &mut [[f64; M]; M]) {
+    for i in 0..M {
+        for j in 0..i {
+            p[j][i] = p[i][j];
+        }
+    }
+}
+
+/// Starting slacks and multipliers of one group: `val(k, j)` gives the
+/// constrained quantity g, its bounds and the soft slack s; t = max(v,
+/// IPM_START), lam = IPM_START on the active sides (t = 1, lam = 0 off);
+/// counts the active sides into `n`.
+fn init_sides<const M: usize, const K: usize>(
+    s: &mut Sides<M, K>,
+    val: impl Fn(usize, usize) -> (f64, f64, f64, f64),
+    n: &mut usize,
+) {
+    for k in 0..K {
+        for j in 0..M {
+            let (g, lo, hi, sl) = val(k, j);
+            let v = [g - lo + sl, hi - g + sl];
+            for side in 0..2 {
+                s.dt[side][k][j] = 0.0;
+                s.dlam[side][k][j] = 0.0;
+                s.rc[side][k][j] = 0.0;
+                s.rt[side][k][j] = 0.0;
+                if s.on[side][k][j] {
+                    s.t[side][k][j] = amax(v[side], IPM_START);
+                    s.lam[side][k][j] = IPM_START;
+                    *n += 1;
+                } else {
+                    s.t[side][k][j] = 1.0;
+                    s.lam[side][k][j] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// The residuals v - t of one group into `rt`, its violations and products
+/// into `res` (`mu` summed, not yet divided).
+fn side_residuals<const M: usize, const K: usize>(
+    s: &mut Sides<M, K>,
+    val: impl Fn(usize, usize) -> (f64, f64, f64, f64),
+    res: &mut KktResiduals,
+) {
+    for k in 0..K {
+        for j in 0..M {
+            if !(s.on[0][k][j] || s.on[1][k][j]) {
+                continue;
+            }
+            let (g, lo, hi, sl) = val(k, j);
+            let v = [g - lo + sl, hi - g + sl];
+            for side in 0..2 {
+                if s.on[side][k][j] {
+                    s.rt[side][k][j] = v[side] - s.t[side][k][j];
+                    res.inequality = amax(res.inequality, -v[side]);
+                    let lam = s.lam[side][k][j];
+                    res.complementarity = amax(res.complementarity, aabs(lam * v[side]));
+                    res.mu += lam * s.t[side][k][j];
+                }
+            }
+        }
+    }
+}
