@@ -34,12 +34,13 @@
 //! slack is eliminated per row (a 2 x 2 block onto one diagonal entry of
 //! Q_k), the rows D add D' W D to R_k. The remaining equality-constrained
 //! LQ problem in (dx, du) is solved by the Riccati recursion: backward
-//! `P_N = Q~_N`; for k = N-1..0 the Cholesky factor of
+//! `P_N = Q~_N`; for k = N-1..0 the L D L' factor of
 //! `R~_k + B_k' P_{k+1} B_k`, the feedback `K_k` and `P_k`; forward du_k,
 //! dx_{k+1} and the costates `dpi_k = P_{k+1} dx_{k+1} + p_{k+1}`. The
 //! predictor and the corrector share the factorisation (only the vector
 //! pass is repeated).
 
+use crate::linalg::dot;
 use core::mem::MaybeUninit;
 
 /// Fraction of the step to the boundary of the positive orthant taken by
@@ -398,28 +399,32 @@ fn aabs(a: f64) -> f64 {
     }
 }
 
-/// In-place Cholesky factor A = L L' of a symmetric positive definite
-/// matrix (lower triangle read and overwritten, upper set to 0); false if a
-/// pivot is not positive and finite.
-fn cholesky<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
+/// In-place square-root-free factor A = L D L' of a symmetric positive
+/// definite matrix: unit lower L in the strict lower triangle, 1 / D on the
+/// diagonal, upper triangle zeroed (the lower triangle of A is read); false
+/// if a pivot is not positive and finite.
+fn ldl<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
+    let mut dv = [0.0; M];
     for j in 0..M {
-        let mut d = a[j][j];
+        let mut dj = a[j][j];
         for l in 0..j {
-            d -= a[j][l] * a[j][l];
+            dj -= a[j][l] * a[j][l] * dv[l];
         }
-        if !(d > 0.0 && d.is_finite()) {
+        if !(dj > 0.0 && dj.is_finite()) {
             return false;
         }
-        let ljj = sqrt(d);
-        a[j][j] = ljj;
-        let inv = 1.0 / ljj;
+        dv[j] = dj;
+        let inv = 1.0 / dj;
         for i in j + 1..M {
             let mut v = a[i][j];
             for l in 0..j {
-                v -= a[i][l] * a[j][l];
+                v -= a[i][l] * a[j][l] * dv[l];
             }
             a[i][j] = v * inv;
         }
+    }
+    for j in 0..M {
+        a[j][j] = 1.0 / dv[j];
         for i in 0..j {
             a[i][j] = 0.0;
         }
@@ -427,31 +432,35 @@ fn cholesky<const M: usize>(a: &mut [[f64; M]; M]) -> bool {
     true
 }
 
-/// Square root (the library's `core`-only one).
-fn sqrt(x: f64) -> f64 {
-    crate::math::sqrt(x)
-}
-
-/// y <- L^{-1} y for the lower Cholesky factor L.
+/// y <- L^{-1} y for the unit lower factor of `ldl`.
 fn l_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
     for i in 0..M {
         let mut v = y[i];
         for j in 0..i {
             v -= l[i][j] * y[j];
         }
-        y[i] = v / l[i][i];
+        y[i] = v;
     }
 }
 
-/// y <- L^{-T} y for the lower Cholesky factor L.
+/// y <- L^{-T} y for the unit lower factor of `ldl`.
 fn lt_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
     for i in (0..M).rev() {
         let mut v = y[i];
         for j in i + 1..M {
             v -= l[j][i] * y[j];
         }
-        y[i] = v / l[i][i];
+        y[i] = v;
     }
+}
+
+/// y <- R^{-1} y with R = L D L' factored by `ldl`.
+fn ldl_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
+    l_solve(l, y);
+    for i in 0..M {
+        y[i] *= l[i][i];
+    }
+    lt_solve(l, y);
 }
 
 /// The interior-point workspace for [`StageQp`]s of one size: iterate,
@@ -497,8 +506,8 @@ pub struct StageQpSolver<
     se_b: [[f64; NSB]; N1],
     se_d: [[f64; NSB]; N1],
     se_g: [[f64; NSB]; N1],
-    // --- Riccati factors: P_k, p_k, feedback K_k, Cholesky factor L_k of
-    //     R~_k + B_k' P_{k+1} B_k, feedforward k_k ---
+    // --- Riccati factors: P_k, p_k, feedback K_k, LDL' factor of
+    //     R~_k + B_k' P_{k+1} B_k (unit L, 1 / D on the diagonal), feedforward k_k ---
     rp: [[[f64; NX]; NX]; N1],
     rpv: [[f64; NX]; N1],
     rk: [[[f64; NX]; NU]; N],
@@ -776,24 +785,16 @@ impl<
             for i in 0..NX {
                 let mut v = qp.q_lin[k][i];
                 if k > 0 {
-                    for j in 0..NX {
-                        v += qp.q[k][i][j] * self.x[k][j];
-                    }
-                    v -= self.pi[k - 1][i];
+                    v += dot(&qp.q[k][i], &self.x[k]) - self.pi[k - 1][i];
                 }
                 gx[i] = v;
             }
             if k < N {
                 let mut gu = [0.0; NU];
                 for i in 0..NU {
-                    let mut v = qp.r_lin[k][i];
-                    for j in 0..NU {
-                        v += qp.r[k][i][j] * self.u[k][j];
-                    }
-                    for j in 0..NX {
-                        v += qp.s[k][i][j] * self.x[k][j];
-                    }
-                    gu[i] = v;
+                    gu[i] = qp.r_lin[k][i]
+                        + dot(&qp.r[k][i], &self.u[k])
+                        + dot(&qp.s[k][i], &self.x[k]);
                 }
                 for l in 0..NX {
                     let p = self.pi[k][l];
@@ -820,13 +821,9 @@ impl<
                 }
                 // Dynamics.
                 for i in 0..NX {
-                    let mut v = qp.c[k][i] - self.x[k + 1][i];
-                    for j in 0..NX {
-                        v += qp.a[k][i][j] * self.x[k][j];
-                    }
-                    for j in 0..NU {
-                        v += qp.b[k][i][j] * self.u[k][j];
-                    }
+                    let v = qp.c[k][i] - self.x[k + 1][i]
+                        + dot(&qp.a[k][i], &self.x[k])
+                        + dot(&qp.b[k][i], &self.u[k]);
                     self.rd[k][i] = v;
                     res.dynamics = amax(res.dynamics, aabs(v));
                 }
@@ -943,25 +940,24 @@ impl<
 
     /// The backward Riccati factorisation of the Newton system at the
     /// iterate: barrier weights into Q~_k, R~_k, then P_k, K_k and the
-    /// Cholesky factors L_k. False if an L_k does not exist.
+    /// L D L' factors of R~_k + B_k' P_{k+1} B_k. False if one is not positive definite.
     fn factor(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> bool {
         let mut p = self.barrier_q(qp, N);
         self.rp[N] = p;
         for k in (0..N).rev() {
             let (a, b) = (&qp.a[k], &qp.b[k]);
-            // PA = P_{k+1} A_k, PB = P_{k+1} B_k.
+            // PA = P_{k+1} A_k, PB = P_{k+1} B_k (row combinations: every
+            // inner loop a contiguous axpy).
             let mut pa = [[0.0; NX]; NX];
             let mut pb = [[0.0; NU]; NX];
             for i in 0..NX {
                 for l in 0..NX {
                     let pil = p[i][l];
-                    if pil != 0.0 {
-                        for j in 0..NX {
-                            pa[i][j] += pil * a[l][j];
-                        }
-                        for j in 0..NU {
-                            pb[i][j] += pil * b[l][j];
-                        }
+                    for j in 0..NX {
+                        pa[i][j] += pil * a[l][j];
+                    }
+                    for j in 0..NU {
+                        pb[i][j] += pil * b[l][j];
                     }
                 }
             }
@@ -992,44 +988,66 @@ impl<
                     }
                 }
             }
-            if !cholesky(&mut re) {
+            if !ldl(&mut re) {
                 return false;
             }
-            // Y = L^{-1} Ge (column by column), K = -L^{-T} Y.
-            let mut y = [[0.0; NX]; NU];
-            let mut kk = [[0.0; NX]; NU];
-            for j in 0..NX {
-                let mut col = [0.0; NU];
-                for i in 0..NU {
-                    col[i] = ge[i][j];
+            // Re = L D L': Y = L^{-1} Ge, Z = D^{-1} Y, K = -L^{-T} Z (by rows).
+            let mut y = ge;
+            for i in 0..NU {
+                for l in 0..i {
+                    let f = re[i][l];
+                    for j in 0..NX {
+                        y[i][j] -= f * y[l][j];
+                    }
                 }
-                l_solve(&re, &mut col);
-                for i in 0..NU {
-                    y[i][j] = col[i];
+            }
+            let mut z = y;
+            for i in 0..NU {
+                let dinv = re[i][i];
+                for j in 0..NX {
+                    z[i][j] *= dinv;
                 }
-                lt_solve(&re, &mut col);
-                for i in 0..NU {
-                    kk[i][j] = -col[i];
+            }
+            let mut kk = z;
+            for i in (0..NU).rev() {
+                for l in i + 1..NU {
+                    let f = re[l][i];
+                    for j in 0..NX {
+                        kk[i][j] -= f * kk[l][j];
+                    }
                 }
+            }
+            for v in kk.as_flattened_mut() {
+                *v = -*v;
             }
             self.rl[k] = re;
             self.rk[k] = kk;
             if k > 0 {
-                // P_k = Q~_k + A' P A - Y' Y (lower triangle, mirrored).
+                // P_k = Q~_k + A' P A - Y' Z (row combinations, then symmetrised).
                 let mut pn = self.barrier_q(qp, k);
-                for i in 0..NX {
-                    for j in 0..=i {
-                        let mut v = 0.0;
-                        for l in 0..NX {
-                            v += a[l][i] * pa[l][j];
+                for l in 0..NX {
+                    for i in 0..NX {
+                        let ali = a[l][i];
+                        for j in 0..NX {
+                            pn[i][j] += ali * pa[l][j];
                         }
-                        for m in 0..NU {
-                            v -= y[m][i] * y[m][j];
-                        }
-                        pn[i][j] += v;
                     }
                 }
-                sym_from_lower(&mut pn);
+                for m in 0..NU {
+                    for i in 0..NX {
+                        let ymi = y[m][i];
+                        for j in 0..NX {
+                            pn[i][j] -= ymi * z[m][j];
+                        }
+                    }
+                }
+                for i in 0..NX {
+                    for j in 0..i {
+                        let v = 0.5 * (pn[i][j] + pn[j][i]);
+                        pn[i][j] = v;
+                        pn[j][i] = v;
+                    }
+                }
                 self.rp[k] = pn;
                 p = pn;
             }
@@ -1151,11 +1169,7 @@ impl<
             let p = &self.rp[k + 1];
             let mut w = self.rpv[k + 1];
             for i in 0..NX {
-                let mut v = 0.0;
-                for j in 0..NX {
-                    v += p[i][j] * self.rd[k][j];
-                }
-                w[i] += v;
+                w[i] += dot(&p[i], &self.rd[k]);
             }
             let mut ge = gu[k];
             for l in 0..NX {
@@ -1164,8 +1178,7 @@ impl<
                 }
             }
             let mut kv = ge;
-            l_solve(&self.rl[k], &mut kv);
-            lt_solve(&self.rl[k], &mut kv);
+            ldl_solve(&self.rl[k], &mut kv);
             for v in kv.iter_mut() {
                 *v = -*v;
             }
@@ -1191,24 +1204,15 @@ impl<
         for k in 0..N {
             let mut du = self.rkv[k];
             for i in 0..NU {
-                for j in 0..NX {
-                    du[i] += self.rk[k][i][j] * self.dx[k][j];
-                }
+                du[i] += dot(&self.rk[k][i], &self.dx[k]);
             }
             let mut dxn = self.rd[k];
             for i in 0..NX {
-                for j in 0..NX {
-                    dxn[i] += qp.a[k][i][j] * self.dx[k][j];
-                }
-                for j in 0..NU {
-                    dxn[i] += qp.b[k][i][j] * du[j];
-                }
+                dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
             }
             let mut dpi = self.rpv[k + 1];
             for i in 0..NX {
-                for j in 0..NX {
-                    dpi[i] += self.rp[k + 1][i][j] * dxn[j];
-                }
+                dpi[i] += dot(&self.rp[k + 1][i], &dxn);
             }
             self.du[k] = du;
             self.dx[k + 1] = dxn;
@@ -1337,15 +1341,6 @@ impl<
         sides(&mut self.ub, a);
         sides(&mut self.rb, a);
         sides(&mut self.xb, a);
-    }
-}
-
-/// Mirrors the lower triangle onto the upper.
-fn sym_from_lower<const M: usize>(p: &mut [[f64; M]; M]) {
-    for i in 0..M {
-        for j in 0..i {
-            p[j][i] = p[i][j];
-        }
     }
 }
 
