@@ -881,32 +881,130 @@ fn random_qps_agree_with_the_dense_condensed_qp() {
     );
 }
 
-#[test]
-fn cnmpc_f_sizes() {
-    // 12 states, 4 inputs, N = 40, 10 bounded states (and no input rows).
-    let mut rng = Rng(12_440);
-    let mut ws = with_options::<12, 4, 10, 0, 40, 41>(TIGHT);
-    let mut iters = Vec::new();
-    for trial in 0..10 {
-        let mut qp = random_qp::<12, 4, 10, 0, 40, 41>(&mut rng);
+/// Random QPs at CNMPC-F's sizes (12 states, 4 inputs, N = 40, 10 bounded
+/// states) with `NIC` input rows: the KKT conditions with the default
+/// options, the agreement with the dense condensed QP with `TIGHT`.
+fn cnmpc_f_trials<const NIC: usize>(seed: u64, trials: usize) {
+    let mut rng = Rng(seed);
+    let mut ws = new_solver::<12, 4, 10, NIC, 40, 41>();
+    let mut tight = with_options::<12, 4, 10, NIC, 40, 41>(TIGHT);
+    for trial in 0..trials {
+        let mut qp = random_qp::<12, 4, 10, NIC, 40, 41>(&mut rng);
         for i in 0..10 {
             qp.x_idx[i] = i + 2 * (i >= 6) as usize;
         }
         let (xu, uu) = unconstrained(&qp, &mut ws);
         add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
         let rep = solve_checked(&qp, &mut ws, 1e-7, &format!("trial {trial}"));
-        let (a, b, _) = active_sides(&qp, &ws);
+        let (a, b, c) = active_sides(&qp, &ws);
         assert!(
-            a > 0 && b > 0,
-            "trial {trial}: active inputs {a}, states {b}"
+            a > 0 && b > 0 && (NIC == 0 || c > 0),
+            "trial {trial}: active inputs {a}, states {b}, rows {c}"
         );
-        let err = compare_with_dense(&qp, &ws);
+        let rep_t = solve_checked(&qp, &mut tight, 1e-9, &format!("tight, trial {trial}"));
+        let err = compare_with_dense(&qp, &tight);
         eprintln!(
-            "CNMPC-F sizes trial {trial}: {} iterations, {a} input and {b} state bound sides active, |u - u_dense| = {err:.2e}",
+            "CNMPC-F sizes, {NIC} rows, trial {trial}: {} iterations ({} tight), {a} input, {b} state and {c} row bound sides active, |u - u_dense| = {err:.2e}",
+            rep.iterations, rep_t.iterations
+        );
+        assert!(err < 1e-6, "trial {trial}: {err}");
+    }
+}
+
+#[test]
+fn cnmpc_f_sizes() {
+    cnmpc_f_trials::<0>(12_440, 8);
+}
+
+#[test]
+fn cnmpc_f_sizes_with_input_rows() {
+    cnmpc_f_trials::<4>(4_412, 4);
+}
+
+/// Q_k positive semidefinite and singular (weights on 4 of the 12 states
+/// only, no cross terms), as a Gauss-Newton Hessian of outputs gives.
+#[test]
+fn singular_state_weights() {
+    let mut rng = Rng(31);
+    let mut ws = new_solver::<12, 4, 10, 0, 40, 41>();
+    let mut tight = with_options::<12, 4, 10, 0, 40, 41>(TIGHT);
+    for trial in 0..4 {
+        let mut qp = random_qp::<12, 4, 10, 0, 40, 41>(&mut rng);
+        for k in 0..41 {
+            qp.q[k] = [[0.0; 12]; 12];
+            for i in [0, 1, 2, 8] {
+                qp.q[k][i][i] = rng.uniform(0.5, 2.0);
+            }
+            if k < 40 {
+                qp.s[k] = [[0.0; 12]; 4];
+            }
+        }
+        for i in 0..10 {
+            qp.x_idx[i] = i + 2 * (i >= 6) as usize;
+        }
+        let (xu, uu) = unconstrained(&qp, &mut ws);
+        add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
+        let rep = solve_checked(&qp, &mut ws, 1e-7, &format!("trial {trial}"));
+        solve_checked(&qp, &mut tight, 1e-9, &format!("tight, trial {trial}"));
+        let err = compare_with_dense(&qp, &tight);
+        eprintln!(
+            "singular Q trial {trial}: {} iterations, |u - u_dense| = {err:.2e}",
             rep.iterations
         );
         assert!(err < 1e-6, "trial {trial}: {err}");
-        iters.push(rep.iterations);
+    }
+}
+
+/// A corner with more active constraints than inputs: the box u in [-1, 1]^2
+/// and the rows u_1 + u_2 <= 2, u_1 - u_2 <= 0 all active at (1, 1), where a
+/// strong linear cost pushes the inputs; the same inputs as with the box alone.
+#[test]
+fn corner_with_more_active_constraints_than_inputs() {
+    let mut rng = Rng(17);
+    let mut ws = with_options::<3, 2, 0, 2, 6, 7>(TIGHT);
+    let mut ws_box = with_options::<3, 2, 0, 0, 6, 7>(TIGHT);
+    for trial in 0..10 {
+        let base = random_qp::<3, 2, 0, 0, 6, 7>(&mut rng);
+        let mut boxed = base.clone();
+        for k in 0..6 {
+            boxed.u_lb[k] = [-1.0; 2];
+            boxed.u_ub[k] = [1.0; 2];
+            boxed.r_lin[k] = [-60.0, -50.0];
+        }
+        solve_checked(&*boxed, &mut ws_box, 1e-9, &format!("box, trial {trial}"));
+        let mut rows = new_qp::<3, 2, 0, 2, 6, 7>();
+        rows.a = boxed.a;
+        rows.b = boxed.b;
+        rows.c = boxed.c;
+        rows.q = boxed.q;
+        rows.s = boxed.s;
+        rows.r = boxed.r;
+        rows.q_lin = boxed.q_lin;
+        rows.r_lin = boxed.r_lin;
+        rows.x0 = boxed.x0;
+        rows.u_lb = boxed.u_lb;
+        rows.u_ub = boxed.u_ub;
+        rows.d = [[1.0, 1.0], [1.0, -1.0]];
+        for k in 0..6 {
+            rows.d_ub[k] = [2.0, 0.0];
+        }
+        let rep = solve_checked(&*rows, &mut ws, 1e-9, &format!("rows, trial {trial}"));
+        let (a, _, c) = active_sides(&*rows, &ws);
+        let err = (0..6)
+            .flat_map(|k| (0..2).map(move |j| (k, j)))
+            .map(|(k, j)| (ws.inputs()[k][j] - ws_box.inputs()[k][j]).abs())
+            .fold(0.0, f64::max);
+        if trial < 3 {
+            eprintln!(
+                "corner trial {trial}: {} iterations, {a} box and {c} row sides active, |u - u_box| = {err:.2e}",
+                rep.iterations
+            );
+        }
+        assert!(
+            a == 12 && c == 12,
+            "trial {trial}: {a} box, {c} rows active"
+        );
+        assert!(err < 1e-6, "trial {trial}: {err}");
     }
 }
 
