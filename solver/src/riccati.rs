@@ -24,8 +24,7 @@
 //! solves it, and dependent or degenerate active constraints (a state bound
 //! active together with the input box that drives it, duplicated rows) only
 //! move the iterate towards the centre of the multiplier set instead of
-//! making a working set cycle. The number of iterations depends weakly on
-//! the size and on the number of active constraints.
+//! making a working set cycle.
 //!
 //! Each iteration: with t_i = v_i + (primal residual) the inequalities'
 //! slacks, eliminating dt and dlam from the linearised KKT conditions adds
@@ -38,7 +37,18 @@
 //! `R~_k + B_k' P_{k+1} B_k`, the feedback `K_k` and `P_k`; forward du_k,
 //! dx_{k+1} and the costates `dpi_k = P_{k+1} dx_{k+1} + p_{k+1}`. The
 //! predictor and the corrector share the factorisation (only the vector
-//! pass is repeated).
+//! pass is repeated). The Riccati pivots R~_k + B_k' P_{k+1} B_k are
+//! positive definite exactly when the QP's reduced (condensed) Hessian is,
+//! so Q_k may be singular (a Gauss-Newton Hessian of a few outputs).
+//!
+//! For the SQP (in the increments about the iterate (x, u)): A_k, B_k the
+//! Jacobians of the discrete dynamics, c_k = F(x_k, u_k) - x_{k+1} (zero
+//! along a single-shooting trajectory), x0 = 0, the Hessian blocks and the
+//! cost gradients in Q, S, R, q, r, the bounds minus the iterate (infinite
+//! bounds at the stages before the first bounded one). The signed
+//! multipliers follow [`crate::Solver`]'s convention; the costates are the
+//! adjoints an exact Hessian needs. All memory is the two structs
+//! [`StageQp`] and [`StageQpSolver`], set up in place by their `init_in`.
 
 use crate::linalg::dot;
 use core::mem::MaybeUninit;
@@ -51,12 +61,12 @@ pub const FRACTION_TO_BOUNDARY: f64 = 0.995;
 /// tolerance only make the barrier weights lam / t (and the Riccati
 /// recursion's conditioning) worse.
 pub const MU_FLOOR: f64 = 0.1;
-/// Slack and multiplier of every inequality at the start (the barrier
-/// parameter starts at 1 and the slacks at least at 1).
+/// Multiplier of every inequality at the start, and the least starting
+/// slack (a slack starts at its inequality's value if that is larger).
 pub const IPM_START: f64 = 1.0;
-/// A multiplier beyond this many times `1 + ` the largest linear cost term
-/// while the inequalities are still violated is taken as a certificate of
-/// infeasibility (the dual iterates diverge along a Farkas ray).
+/// Infeasibility test: a multiplier above this times (1 + the largest
+/// |linear cost term| or c1) while an inequality is still violated (the
+/// dual iterates of an infeasible QP diverge along a ray of infeasibility).
 pub const INFEASIBLE_MULTIPLIER: f64 = 1e10;
 
 /// The stage-structured QP (see the module doc for its formulation): all
@@ -596,6 +606,22 @@ impl<
     /// Multipliers (>= 0) of the lower and the upper input rows D u_k.
     pub fn row_multipliers(&self) -> (&[[f64; NIC]; N], &[[f64; NIC]; N]) {
         (&self.rb.lam[0], &self.rb.lam[1])
+    }
+
+    /// Signed input-bound multipliers, upper minus lower (positive: the
+    /// upper bound is active; the convention of [`crate::Solver`]).
+    pub fn signed_input_multipliers(&self) -> [[f64; NU]; N] {
+        signed(&self.ub)
+    }
+
+    /// Signed state-bound multipliers, upper minus lower.
+    pub fn signed_state_bound_multipliers(&self) -> [[f64; NSB]; N1] {
+        signed(&self.xb)
+    }
+
+    /// Signed input-row multipliers, upper minus lower.
+    pub fn signed_row_multipliers(&self) -> [[f64; NIC]; N] {
+        signed(&self.rb)
     }
 
     /// Solves the QP from a cold start; the solution and the multipliers
@@ -1342,6 +1368,17 @@ impl<
         sides(&mut self.rb, a);
         sides(&mut self.xb, a);
     }
+}
+
+/// Upper minus lower multipliers of one group.
+fn signed<const M: usize, const K: usize>(s: &Sides<M, K>) -> [[f64; M]; K] {
+    let mut out = s.lam[1];
+    for k in 0..K {
+        for j in 0..M {
+            out[k][j] -= s.lam[0][k][j];
+        }
+    }
+    out
 }
 
 /// Starting slacks and multipliers of one group: `val(k, j)` gives the

@@ -1043,6 +1043,14 @@ fn state_bound_and_input_box_active_together() {
             rep.iterations, luu[0][0], lxu[1][0]
         );
         assert!(luu[0][0] + lxu[1][0] > 1.0);
+        assert_eq!(
+            ws.signed_input_multipliers()[0][0],
+            luu[0][0] - ws.input_bound_multipliers().0[0][0]
+        );
+        assert_eq!(
+            ws.signed_state_bound_multipliers()[1][0],
+            lxu[1][0] - ws.state_bound_multipliers().0[1][0]
+        );
     }
 }
 
