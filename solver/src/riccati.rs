@@ -1002,9 +1002,10 @@ impl<
                     }
                 }
             }
+            // (Output row outermost: its accumulators stay in registers.)
             let mut ge = qp.s[k];
-            for l in 0..NX {
-                for i in 0..NU {
+            for i in 0..NU {
+                for l in 0..NX {
                     let bli = b[l][i];
                     for j in 0..NU {
                         re[i][j] += bli * pb[l][j];
@@ -1051,19 +1052,18 @@ impl<
             if k > 0 {
                 // P_k = Q~_k + A' P A - Y' Z (row combinations, then symmetrised).
                 let mut pn = self.barrier_q(qp, k);
-                for l in 0..NX {
-                    for i in 0..NX {
+                for i in 0..NX {
+                    let row = &mut pn[i];
+                    for l in 0..NX {
                         let ali = a[l][i];
                         for j in 0..NX {
-                            pn[i][j] += ali * pa[l][j];
+                            row[j] += ali * pa[l][j];
                         }
                     }
-                }
-                for m in 0..NU {
-                    for i in 0..NX {
+                    for m in 0..NU {
                         let ymi = y[m][i];
                         for j in 0..NX {
-                            pn[i][j] -= ymi * z[m][j];
+                            row[j] -= ymi * z[m][j];
                         }
                     }
                 }
