@@ -8,6 +8,34 @@
 
 use dnmpc_solver::{StageQp, StageQpOptions, StageQpReport, StageQpSolver, StageQpStatus};
 
+/// The global allocator, counting this thread's allocations (to check that
+/// a solve allocates nothing).
+struct Counting;
+
+thread_local! {
+    static ALLOCATIONS: std::cell::Cell<usize> = const { std::cell::Cell::new(0) };
+}
+
+// SAFETY: forwards to the system allocator; the counter is a plain
+// thread-local cell without a destructor.
+unsafe impl std::alloc::GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        let _ = ALLOCATIONS.try_with(|c| c.set(c.get() + 1));
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> usize {
+    ALLOCATIONS.with(|c| c.get())
+}
+
 /// A small deterministic generator (splitmix64), so the tests need no crate.
 struct Rng(u64);
 
@@ -1178,4 +1206,36 @@ fn invalid_data_is_a_status() {
     qp.b[2] = [[0.0; 2]; 3];
     let rep = ws.solve(&qp);
     assert_eq!(rep.status, StageQpStatus::NumericalFailure, "{rep:?}");
+}
+
+#[test]
+fn a_solve_does_not_allocate() {
+    let mut rng = Rng(1);
+    let mut ws = new_solver::<12, 4, 10, 4, 40, 41>();
+    let mut qp = random_qp::<12, 4, 10, 4, 40, 41>(&mut rng);
+    let (xu, uu) = unconstrained(&qp, &mut ws);
+    add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
+    let mut bad = qp.clone();
+    bad.a[3][2][1] = f64::NAN;
+    let mut crossed = qp.clone();
+    crossed.u_lb[5][0] = crossed.u_ub[5][0] + 1.0;
+    let before = allocations();
+    let statuses = [
+        ws.solve(&qp).status,
+        ws.solve(&bad).status,
+        ws.solve(&crossed).status,
+    ];
+    let after = allocations();
+    assert_eq!(
+        statuses,
+        [
+            StageQpStatus::Optimal,
+            StageQpStatus::InvalidData,
+            StageQpStatus::Infeasible
+        ]
+    );
+    assert_eq!(after - before, 0, "allocations during the solves");
+    // The counter does count.
+    drop(std::hint::black_box(Box::new(after)));
+    assert!(allocations() > after);
 }
