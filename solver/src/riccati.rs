@@ -64,6 +64,10 @@ pub const MU_FLOOR: f64 = 0.1;
 /// Multiplier of every inequality at the start, and the least starting
 /// slack (a slack starts at its inequality's value if that is larger).
 pub const IPM_START: f64 = 1.0;
+/// Least slack and multiplier of a warm start
+/// ([`StageQpSolver::solve_warm`]): the previous solution's active
+/// constraints start this far inside the positive orthant.
+pub const WARM_START_MIN: f64 = 1e-2;
 /// Infeasibility test: a multiplier above this times (1 + the largest
 /// |linear cost term| or c1) while an inequality is still violated (the
 /// dual iterates of an infeasible QP diverge along a ray of infeasibility).
@@ -627,6 +631,27 @@ impl<
     /// Solves the QP from a cold start; the solution and the multipliers
     /// stay in the workspace (see the accessors).
     pub fn solve(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> StageQpReport {
+        self.solve_from(qp, false)
+    }
+
+    /// Solves the QP from the primal-dual iterate in store (the last
+    /// solve's, e.g. of the previous SQP iteration's QP): slacks and
+    /// multipliers are moved to at least `WARM_START_MIN`; a cold start if
+    /// that iterate is not finite.
+    pub fn solve_warm(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> StageQpReport {
+        let fin = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let warm = fin(self.x.as_flattened())
+            && fin(self.u.as_flattened())
+            && fin(self.pi.as_flattened())
+            && fin(self.sl.as_flattened())
+            && fin(self.lam_sl.as_flattened())
+            && fin(self.ub.lam.as_flattened().as_flattened())
+            && fin(self.rb.lam.as_flattened().as_flattened())
+            && fin(self.xb.lam.as_flattened().as_flattened());
+        self.solve_from(qp, warm)
+    }
+
+    fn solve_from(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>, warm: bool) -> StageQpReport {
         #[allow(clippy::let_unit_value)]
         let () = Self::SIZES;
         let mut report = StageQpReport {
@@ -638,7 +663,7 @@ impl<
         if !qp.is_valid() {
             return report;
         }
-        self.start(qp);
+        self.start(qp, warm);
         if qp.bounds_inconsistent() {
             report.status = StageQpStatus::Infeasible;
             report.residuals = self.residuals(qp);
@@ -723,31 +748,41 @@ impl<
         report
     }
 
-    /// Cold start: x_0 = x0, other states and the costates 0, inputs 0
-    /// clipped into their box; every active slack and multiplier
-    /// `IPM_START` (slacks at least the inequality's value).
-    fn start(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) {
-        self.x = [[0.0; NX]; N1];
+    /// The starting iterate. Cold: x_0 = x0, other states and the costates
+    /// 0, inputs 0 clipped into their box; every active multiplier
+    /// `IPM_START`, every slack at least that. Warm: states, inputs and
+    /// costates kept (x_0 = x0), slacks and multipliers at least
+    /// `WARM_START_MIN`.
+    fn start(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>, warm: bool) {
+        let floor = if warm { WARM_START_MIN } else { IPM_START };
+        if !warm {
+            self.x = [[0.0; NX]; N1];
+            self.pi = [[0.0; NX]; N];
+            self.sl = [[0.0; NSB]; N1];
+            self.lam_sl = [[0.0; NSB]; N1];
+            self.ub.lam = [[[0.0; NU]; N]; 2];
+            self.rb.lam = [[[0.0; NIC]; N]; 2];
+            self.xb.lam = [[[0.0; NSB]; N1]; 2];
+        }
         self.x[0] = qp.x0;
-        self.pi = [[0.0; NX]; N];
-        self.sl = [[0.0; NSB]; N1];
-        self.lam_sl = [[0.0; NSB]; N1];
         self.sl_on = [[false; NSB]; N1];
         let mut n = 0;
         for k in 0..N {
             for j in 0..NU {
                 let (lo, hi) = (qp.u_lb[k][j], qp.u_ub[k][j]);
-                let mut v = 0.0;
-                if v < lo {
-                    v = lo;
+                if !warm {
+                    let mut v = 0.0;
+                    if v < lo {
+                        v = lo;
+                    }
+                    if v > hi {
+                        v = hi;
+                    }
+                    if !v.is_finite() {
+                        v = 0.0;
+                    }
+                    self.u[k][j] = v;
                 }
-                if v > hi {
-                    v = hi;
-                }
-                if !v.is_finite() {
-                    v = 0.0;
-                }
-                self.u[k][j] = v;
                 self.ub.on[0][k][j] = lo > f64::NEG_INFINITY;
                 self.ub.on[1][k][j] = hi < f64::INFINITY;
             }
@@ -768,9 +803,12 @@ impl<
                 self.xb.on[1][k][i] = hi_on;
                 if qp.soft[i] && (lo_on || hi_on) {
                     self.sl_on[k][i] = true;
-                    self.sl[k][i] = IPM_START;
-                    self.lam_sl[k][i] = IPM_START;
+                    self.sl[k][i] = amax(self.sl[k][i], floor);
+                    self.lam_sl[k][i] = amax(self.lam_sl[k][i], floor);
                     n += 1;
+                } else {
+                    self.sl[k][i] = 0.0;
+                    self.lam_sl[k][i] = 0.0;
                 }
             }
         }
@@ -780,6 +818,7 @@ impl<
         init_sides(
             &mut self.ub,
             |k, j| (u[k][j], qp.u_lb[k][j], qp.u_ub[k][j], 0.0),
+            floor,
             &mut n,
         );
         init_sides(
@@ -791,11 +830,13 @@ impl<
                 }
                 (g, qp.d_lb[k][j], qp.d_ub[k][j], 0.0)
             },
+            floor,
             &mut n,
         );
         init_sides(
             &mut self.xb,
             |k, i| (x[k][qp.x_idx[i]], qp.x_lb[k][i], qp.x_ub[k][i], sl[k][i]),
+            floor,
             &mut n,
         );
         self.n_ineq = n;
@@ -1382,12 +1423,13 @@ fn signed<const M: usize, const K: usize>(s: &Sides<M, K>) -> [[f64; M]; K] {
 }
 
 /// Starting slacks and multipliers of one group: `val(k, j)` gives the
-/// constrained quantity g, its bounds and the soft slack s; t = max(v,
-/// IPM_START), lam = IPM_START on the active sides (t = 1, lam = 0 off);
+/// constrained quantity g, its bounds and the soft slack s; on the active
+/// sides t = max(v, floor) and lam = max(lam, floor) (t = 1, lam = 0 off);
 /// counts the active sides into `n`.
 fn init_sides<const M: usize, const K: usize>(
     s: &mut Sides<M, K>,
     val: impl Fn(usize, usize) -> (f64, f64, f64, f64),
+    floor: f64,
     n: &mut usize,
 ) {
     for k in 0..K {
@@ -1400,8 +1442,8 @@ fn init_sides<const M: usize, const K: usize>(
                 s.rc[side][k][j] = 0.0;
                 s.rt[side][k][j] = 0.0;
                 if s.on[side][k][j] {
-                    s.t[side][k][j] = amax(v[side], IPM_START);
-                    s.lam[side][k][j] = IPM_START;
+                    s.t[side][k][j] = amax(v[side], floor);
+                    s.lam[side][k][j] = amax(s.lam[side][k][j], floor);
                     *n += 1;
                 } else {
                     s.t[side][k][j] = 1.0;

@@ -1239,3 +1239,62 @@ fn a_solve_does_not_allocate() {
     drop(std::hint::black_box(Box::new(after)));
     assert!(allocations() > after);
 }
+
+/// A warm start from the previous QP's solution, on a QP perturbed as an
+/// SQP's next one is (linear terms, x0 and bounds moved slightly): the same
+/// solution as a cold start.
+#[test]
+fn warm_start_from_a_neighbouring_qp() {
+    let mut rng = Rng(404);
+    let mut cold = with_options::<12, 4, 10, 0, 40, 41>(TIGHT);
+    let mut warm = with_options::<12, 4, 10, 0, 40, 41>(TIGHT);
+    let (mut n_cold, mut n_warm) = (0, 0);
+    for trial in 0..4 {
+        let mut qp = random_qp::<12, 4, 10, 0, 40, 41>(&mut rng);
+        for i in 0..10 {
+            qp.x_idx[i] = i + 2 * (i >= 6) as usize;
+        }
+        let (xu, uu) = unconstrained(&qp, &mut cold);
+        add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
+        solve_checked(&qp, &mut warm, 1e-9, "first");
+        for step in 0..3 {
+            let scale = 0.02 / (1 + step) as f64;
+            for v in qp
+                .q_lin
+                .as_flattened_mut()
+                .iter_mut()
+                .chain(qp.r_lin.as_flattened_mut())
+            {
+                *v += scale * rng.uniform(-1.0, 1.0);
+            }
+            for v in qp.x0.iter_mut() {
+                *v += scale * rng.uniform(-1.0, 1.0);
+            }
+            for v in qp
+                .u_ub
+                .as_flattened_mut()
+                .iter_mut()
+                .chain(qp.x_ub.as_flattened_mut())
+            {
+                *v += scale * rng.uniform(0.0, 1.0);
+            }
+            let rc = solve_checked(&qp, &mut cold, 1e-9, "cold");
+            let rw = warm.solve_warm(&qp);
+            assert_eq!(rw.status, StageQpStatus::Optimal, "{rw:?}");
+            let r = kkt(&qp, &warm);
+            assert!(r.iter().all(|v| *v <= 1e-9), "warm: KKT {r:?}");
+            let err = (0..40)
+                .flat_map(|k| (0..4).map(move |j| (k, j)))
+                .map(|(k, j)| (cold.inputs()[k][j] - warm.inputs()[k][j]).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-6, "trial {trial}, step {step}: {err}");
+            eprintln!(
+                "warm start trial {trial} step {step}: {} iterations cold, {} warm",
+                rc.iterations, rw.iterations
+            );
+            n_cold += rc.iterations;
+            n_warm += rw.iterations;
+        }
+    }
+    eprintln!("warm start: {n_cold} iterations cold, {n_warm} warm");
+}
