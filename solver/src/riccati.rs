@@ -328,27 +328,37 @@ struct Sides<const M: usize, const K: usize> {
     rt: [[[f64; M]; K]; 2],
     /// Complementarity right-hand side (t lam, or Mehrotra's corrected one).
     rc: [[[f64; M]; K]; 2],
+    /// 1 / t of the current iterate (0 where off), set by `invert`.
+    tinv: [[[f64; M]; K]; 2],
 }
 
 impl<const M: usize, const K: usize> Sides<M, K> {
+    /// 1 / t of every active side, once per iteration (the predictor and
+    /// the corrector then multiply instead of dividing).
+    fn invert(&mut self) {
+        for side in 0..2 {
+            for k in 0..K {
+                for j in 0..M {
+                    self.tinv[side][k][j] = if self.on[side][k][j] {
+                        1.0 / self.t[side][k][j]
+                    } else {
+                        0.0
+                    };
+                }
+            }
+        }
+    }
+
     /// Barrier weight lam / t of one side (0 where off).
     #[inline]
     fn w(&self, side: usize, k: usize, j: usize) -> f64 {
-        if self.on[side][k][j] {
-            self.lam[side][k][j] / self.t[side][k][j]
-        } else {
-            0.0
-        }
+        self.lam[side][k][j] * self.tinv[side][k][j]
     }
 
     /// Barrier gradient term (rc + lam rt) / t of one side (0 where off).
     #[inline]
     fn g(&self, side: usize, k: usize, j: usize) -> f64 {
-        if self.on[side][k][j] {
-            (self.rc[side][k][j] + self.lam[side][k][j] * self.rt[side][k][j]) / self.t[side][k][j]
-        } else {
-            0.0
-        }
+        (self.rc[side][k][j] + self.lam[side][k][j] * self.rt[side][k][j]) * self.tinv[side][k][j]
     }
 
     /// Newton steps of one side from the step dv of its value v.
@@ -358,7 +368,7 @@ impl<const M: usize, const K: usize> Sides<M, K> {
             let dt = dv + self.rt[side][k][j];
             self.dt[side][k][j] = dt;
             self.dlam[side][k][j] =
-                -(self.rc[side][k][j] + self.lam[side][k][j] * dt) / self.t[side][k][j];
+                -(self.rc[side][k][j] + self.lam[side][k][j] * dt) * self.tinv[side][k][j];
         } else {
             self.dt[side][k][j] = 0.0;
             self.dlam[side][k][j] = 0.0;
@@ -369,11 +379,9 @@ impl<const M: usize, const K: usize> Sides<M, K> {
 /// Largest a in (0, amax] with v + a dv >= 0 for all entries.
 fn max_step(v: &[f64], dv: &[f64], mut amax: f64) -> f64 {
     for (&x, &d) in v.iter().zip(dv) {
-        if d < 0.0 {
-            let a = -x / d;
-            if a < amax {
-                amax = a;
-            }
+        // Divide only where the entry limits the step.
+        if d < 0.0 && x + amax * d < 0.0 {
+            amax = -x / d;
         }
     }
     amax
@@ -510,6 +518,8 @@ pub struct StageQpSolver<
     dlam_sl: [[f64; NSB]; N1],
     /// Complementarity right-hand side of s >= 0.
     rc_sl: [[f64; NSB]; N1],
+    /// 1 / s of the current iterate (soft bounds with a slack), set by `factor`.
+    sl_inv: [[f64; NSB]; N1],
     // --- residuals: gradient of the Lagrangian in x, u, s; dynamics ---
     rs_x: [[f64; NX]; N1],
     rs_u: [[f64; NU]; N],
@@ -1009,6 +1019,9 @@ impl<
     /// iterate: barrier weights into Q~_k, R~_k, then P_k, K_k and the
     /// L D L' factors of R~_k + B_k' P_{k+1} B_k. False if one is not positive definite.
     fn factor(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> bool {
+        self.ub.invert();
+        self.rb.invert();
+        self.xb.invert();
         let mut p = self.barrier_q(qp, N);
         self.rp[N] = p;
         for k in (0..N).rev() {
@@ -1134,7 +1147,9 @@ impl<
                 // Block [wl + wu, wl - wu; wl - wu, wl + wu + ws + 2 c2] in
                 // (x[idx], s): the slack's Schur complement onto x[idx].
                 let b = wl - wu;
-                let d = wl + wu + self.lam_sl[k][i] / self.sl[k][i] + 2.0 * qp.soft_l2[i];
+                let sinv = 1.0 / self.sl[k][i];
+                self.sl_inv[k][i] = sinv;
+                let d = wl + wu + self.lam_sl[k][i] * sinv + 2.0 * qp.soft_l2[i];
                 self.se_b[k][i] = b;
                 self.se_d[k][i] = d;
                 w -= b * b / d;
@@ -1209,7 +1224,7 @@ impl<
                 let gh = self.xb.g(1, k, i);
                 let mut gz = gl - gh;
                 if self.sl_on[k][i] {
-                    let gs = self.rs_s[k][i] + gl + gh + self.rc_sl[k][i] / self.sl[k][i];
+                    let gs = self.rs_s[k][i] + gl + gh + self.rc_sl[k][i] * self.sl_inv[k][i];
                     self.se_g[k][i] = gs;
                     gz -= self.se_b[k][i] * gs / self.se_d[k][i];
                 }
@@ -1308,7 +1323,7 @@ impl<
                     let ds = -(self.se_g[k][i] + self.se_b[k][i] * dz) / self.se_d[k][i];
                     self.dsl[k][i] = ds;
                     self.dlam_sl[k][i] =
-                        -(self.rc_sl[k][i] + self.lam_sl[k][i] * ds) / self.sl[k][i];
+                        -(self.rc_sl[k][i] + self.lam_sl[k][i] * ds) * self.sl_inv[k][i];
                     ds
                 } else {
                     self.dsl[k][i] = 0.0;
