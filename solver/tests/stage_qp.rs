@@ -1298,3 +1298,56 @@ fn warm_start_from_a_neighbouring_qp() {
     }
     eprintln!("warm start: {n_cold} iterations cold, {n_warm} warm");
 }
+
+/// The cost scaled by 1e-3 and by 1e3 (multipliers and gradients scale
+/// with it; the tolerances are absolute): still optimal, and the same
+/// inputs to the accuracy the absolute tolerances give (relatively 1000
+/// times looser at 1e-3, where the complementarity tolerance allows an
+/// error of the order sqrt(1e-9 / 1e-3) at weakly active bounds).
+#[test]
+fn scaled_costs() {
+    let mut rng = Rng(6);
+    let mut ws = with_options::<12, 4, 10, 0, 40, 41>(TIGHT);
+    let mut ws_s = new_solver::<12, 4, 10, 0, 40, 41>();
+    for trial in 0..3 {
+        let mut qp = random_qp::<12, 4, 10, 0, 40, 41>(&mut rng);
+        for i in 0..10 {
+            qp.x_idx[i] = i + 2 * (i >= 6) as usize;
+        }
+        let (xu, uu) = unconstrained(&qp, &mut ws);
+        add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
+        solve_checked(&qp, &mut ws, 1e-9, "unscaled");
+        for scale in [1e-3, 1e3] {
+            let mut sq = qp.clone();
+            for v in
+                sq.q.as_flattened_mut()
+                    .as_flattened_mut()
+                    .iter_mut()
+                    .chain(sq.s.as_flattened_mut().as_flattened_mut())
+                    .chain(sq.r.as_flattened_mut().as_flattened_mut())
+                    .chain(sq.q_lin.as_flattened_mut())
+                    .chain(sq.r_lin.as_flattened_mut())
+                    .chain(sq.soft_l1.iter_mut())
+                    .chain(sq.soft_l2.iter_mut())
+            {
+                *v *= scale;
+            }
+            let rep = ws_s.solve(&sq);
+            assert_eq!(rep.status, StageQpStatus::Optimal, "scale {scale}: {rep:?}");
+            let r = kkt(&sq, &ws_s);
+            assert!(
+                r.iter().all(|v| *v <= 1e-7 * scale.max(1.0)),
+                "scale {scale}: KKT {r:?}"
+            );
+            let err = (0..40)
+                .flat_map(|k| (0..4).map(move |j| (k, j)))
+                .map(|(k, j)| (ws.inputs()[k][j] - ws_s.inputs()[k][j]).abs())
+                .fold(0.0, f64::max);
+            eprintln!(
+                "scaled costs trial {trial}, scale {scale:e}: {} iterations, |u - u_unscaled| = {err:.2e}",
+                rep.iterations
+            );
+            assert!(err < 1e-4, "scale {scale}: {err}");
+        }
+    }
+}
