@@ -1,9 +1,11 @@
 //! `cargo bench -p dnmpc-solver --bench stage_qp`: the stage-structured QP
 //! (`dnmpc_solver::riccati`) at CNMPC-F's sizes (12 states, 4 inputs,
 //! N = 40, 10 bounded states) on random QPs whose input boxes are active in
-//! about 30 % of the inputs. Criterion reports the median per solve; the
-//! lines before it give each QP's iterations, its active bounds and the
-//! median per solve and per interior-point iteration over repeated solves.
+//! about 30 % of the inputs, cold, and warm from the solution of a
+//! neighbouring QP (the data moved by up to 1 %, as between an SQP's
+//! subproblems). Criterion reports the time per solve; the lines before it
+//! give each QP's iterations, its active bounds and the median per solve
+//! and per interior-point iteration over repeated solves.
 
 use std::time::Instant;
 
@@ -139,6 +141,49 @@ fn main() {
             m / rep.iterations as f64
         );
     }
+    // Neighbouring QPs, as an SQP's consecutive subproblems: linear terms,
+    // x0 and the upper bounds moved by up to 1 %.
+    let neighbours: Vec<Box<Qp>> = qps
+        .iter()
+        .map(|qp| {
+            let mut q = qp.clone();
+            for v in q
+                .q_lin
+                .as_flattened_mut()
+                .iter_mut()
+                .chain(q.r_lin.as_flattened_mut())
+            {
+                *v += 0.01 * rng.uniform(-1.0, 1.0);
+            }
+            for v in q.x0.iter_mut() {
+                *v += 0.01 * rng.uniform(-1.0, 1.0);
+            }
+            for v in q.u_ub.as_flattened_mut() {
+                *v += 0.01 * rng.uniform(0.0, 1.0);
+            }
+            q
+        })
+        .collect();
+    for (i, (qp, nb)) in qps.iter().zip(&neighbours).enumerate() {
+        ws.solve(qp);
+        let mut iters = 0;
+        let times: Vec<f64> = (0..200)
+            .map(|r| {
+                let q = if r & 1 == 0 { nb } else { qp };
+                let t = Instant::now();
+                let rep = black_box(ws.solve_warm(black_box(q)));
+                let dt = t.elapsed().as_secs_f64() * 1e6;
+                assert_eq!(rep.status, StageQpStatus::Optimal);
+                iters += rep.iterations;
+                dt
+            })
+            .collect();
+        println!(
+            "QP {i}, warm from its neighbour's solution: {:.1} iterations, median {:.1} us per solve",
+            iters as f64 / 200.0,
+            median(times)
+        );
+    }
     let mut c = Criterion::default().configure_from_args();
     c.bench_function("stage_qp 12x4 N=40 (5 random QPs, per solve)", |b| {
         let mut i = 0;
@@ -147,5 +192,23 @@ fn main() {
             black_box(ws.solve(black_box(&qps[i])))
         })
     });
+    c.bench_function(
+        "stage_qp 12x4 N=40 warm (neighbouring QPs alternately)",
+        |b| {
+            // A QP and its neighbour alternately; the pair changes every 64
+            // solves (only that solve starts from an unrelated QP's solution).
+            let mut i = 0usize;
+            b.iter(|| {
+                i += 1;
+                let pair = (i / 64) % qps.len();
+                let q = if i & 1 == 0 {
+                    &qps[pair]
+                } else {
+                    &neighbours[pair]
+                };
+                black_box(ws.solve_warm(black_box(q)))
+            })
+        },
+    );
     c.final_summary();
 }
