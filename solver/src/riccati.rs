@@ -77,7 +77,7 @@ pub const INFEASIBLE_MULTIPLIER: f64 = 1e10;
 /// data in fixed-size arrays sized by the states `NX`, inputs `NU`, bounded
 /// states `NSB`, input rows `NIC`, horizon `N` and `N1 = N + 1`.
 /// Matrices are row-major `[row][column]`; Q_k and R_k are symmetric.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct StageQp<
     const NX: usize,
     const NU: usize,
@@ -98,7 +98,7 @@ pub struct StageQp<
     pub s: [[[f64; NX]; NU]; N],
     /// Input weights R_k (NU x NU), k < N.
     pub r: [[[f64; NU]; NU]; N],
-    /// Linear state cost q_k, k <= N.
+    /// Linear state cost q_k, k <= N (q_0 does not enter).
     pub q_lin: [[f64; NX]; N1],
     /// Linear input cost r_k, k < N.
     pub r_lin: [[f64; NU]; N],
@@ -236,7 +236,7 @@ impl<
     }
 }
 
-/// Outcome of [`StageQpSolver::solve`].
+/// Outcome of [`StageQpSolver::solve`] and [`StageQpSolver::solve_warm`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum StageQpStatus {
     /// The KKT residuals are below the tolerances.
@@ -246,8 +246,8 @@ pub enum StageQpStatus {
     /// No point satisfies the hard constraints (inconsistent bounds, or the
     /// multipliers diverged while the inequalities stayed violated).
     Infeasible,
-    /// A Riccati factorisation failed (R_k + B_k' P_{k+1} B_k not positive
-    /// definite) or the iterate became non-finite.
+    /// A Riccati pivot R~_k + B_k' P_{k+1} B_k was not positive definite
+    /// (the reduced Hessian is not) or the iterate became non-finite.
     NumericalFailure,
     /// Non-finite data, a NaN bound, a negative penalty or a state index >= NX.
     InvalidData,
