@@ -1351,3 +1351,29 @@ fn scaled_costs() {
         }
     }
 }
+
+#[test]
+fn iteration_limit_is_a_status() {
+    let mut rng = Rng(13);
+    let mut ws = new_solver::<4, 2, 3, 1, 10, 11>();
+    let mut qp = random_qp::<4, 2, 3, 1, 10, 11>(&mut rng);
+    let (xu, uu) = unconstrained(&qp, &mut ws);
+    add_bounds(&mut rng, &mut qp, &xu, &uu, 0.2, 0.4);
+    ws.set_options(StageQpOptions {
+        max_iterations: 2,
+        ..StageQpOptions::default()
+    });
+    let rep = ws.solve(&qp);
+    assert_eq!(
+        (rep.status, rep.iterations),
+        (StageQpStatus::MaxIterations, 2),
+        "{rep:?}"
+    );
+    assert!(rep.residuals.stationarity.is_finite() && rep.residuals.stationarity > 1e-9);
+    // From there, a warm start finishes the solve.
+    ws.set_options(StageQpOptions::default());
+    let rep = ws.solve_warm(&qp);
+    assert_eq!(rep.status, StageQpStatus::Optimal, "{rep:?}");
+    let r = kkt(&qp, &ws);
+    assert!(r.iter().all(|v| *v <= 1e-7), "{r:?}");
+}
