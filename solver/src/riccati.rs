@@ -176,6 +176,15 @@ impl<
         qp
     }
 
+    /// [`Self::init_in`] on the heap: the memory is allocated once, here.
+    #[cfg(feature = "alloc")]
+    pub fn boxed() -> alloc::boxed::Box<Self> {
+        let mut b = alloc::boxed::Box::<Self>::new_uninit();
+        Self::init_in(&mut b);
+        // SAFETY: `init_in` initialised every field.
+        unsafe { b.assume_init() }
+    }
+
     /// Whether the data can be solved: matrices, vectors and penalties
     /// finite (penalties >= 0), bounds not NaN, state indices below NX.
     pub fn is_valid(&self) -> bool {
@@ -570,6 +579,15 @@ impl<
             (&raw mut (*p).opts).write(options);
             slot.assume_init_mut()
         }
+    }
+
+    /// [`Self::init_in`] on the heap: the memory is allocated once, here.
+    #[cfg(feature = "alloc")]
+    pub fn boxed(options: StageQpOptions) -> alloc::boxed::Box<Self> {
+        let mut b = alloc::boxed::Box::<Self>::new_uninit();
+        Self::init_in(&mut b, options);
+        // SAFETY: `init_in` initialised every field.
+        unsafe { b.assume_init() }
     }
 
     /// Replace the options.

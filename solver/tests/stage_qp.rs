@@ -1377,3 +1377,18 @@ fn iteration_limit_is_a_status() {
     let r = kkt(&qp, &ws);
     assert!(r.iter().all(|v| *v <= 1e-7), "{r:?}");
 }
+
+/// The heap constructors (feature `alloc`): the same solution as `init_in`'s.
+#[cfg(feature = "alloc")]
+#[test]
+fn boxed_constructors() {
+    let mut rng = Rng(2);
+    let qp = random_qp::<3, 2, 1, 0, 5, 6>(&mut rng);
+    let mut copy = StageQp::<3, 2, 1, 0, 5, 6>::boxed();
+    *copy = (*qp).clone();
+    let mut ws = StageQpSolver::<3, 2, 1, 0, 5, 6>::boxed(StageQpOptions::default());
+    let mut ws_ref = new_solver::<3, 2, 1, 0, 5, 6>();
+    assert_eq!(ws.solve(&copy).status, StageQpStatus::Optimal);
+    assert_eq!(ws_ref.solve(&qp).status, StageQpStatus::Optimal);
+    assert_eq!(ws.inputs(), ws_ref.inputs());
+}
