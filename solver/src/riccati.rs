@@ -61,15 +61,16 @@ pub const FRACTION_TO_BOUNDARY: f64 = 0.995;
 /// tolerance only make the barrier weights lam / t (and the Riccati
 /// recursion's conditioning) worse.
 pub const MU_FLOOR: f64 = 0.1;
-/// Multiplier of every inequality at the start, and the least starting
-/// slack (a slack starts at its inequality's value if that is larger).
+/// Multiplier of every inequality at a cold start (times max(1, the largest
+/// |linear cost term q_k, r_k|), the multipliers' scale), and the least
+/// starting slack (a slack starts at its inequality's value if larger).
 pub const IPM_START: f64 = 1.0;
 /// Least slack and multiplier of a warm start
 /// ([`StageQpSolver::solve_warm`]): the previous solution's active
 /// constraints start this far inside the positive orthant.
 pub const WARM_START_MIN: f64 = 1e-2;
-/// Infeasibility test: a multiplier above this times (1 + the largest
-/// |linear cost term| or c1) while an inequality is still violated (the
+/// Infeasibility test: a multiplier above this times max(1, the largest
+/// |linear cost term q_k, r_k|) while an inequality is still violated (the
 /// dual iterates of an infeasible QP diverge along a ray of infeasibility).
 pub const INFEASIBLE_MULTIPLIER: f64 = 1e10;
 
@@ -691,24 +692,22 @@ impl<
         if !qp.is_valid() {
             return report;
         }
-        self.start(qp, warm);
-        if qp.bounds_inconsistent() {
-            report.status = StageQpStatus::Infeasible;
-            report.residuals = self.residuals(qp);
-            report.objective = self.objective(qp);
-            return report;
-        }
-        let mut lin_scale: f64 = 1.0;
+        // The scale of the multipliers: the largest linear cost term.
+        let mut cost_scale: f64 = 1.0;
         for v in qp
             .q_lin
             .as_flattened()
             .iter()
             .chain(qp.r_lin.as_flattened())
         {
-            lin_scale = amax(lin_scale, 1.0 + aabs(*v));
+            cost_scale = amax(cost_scale, aabs(*v));
         }
-        for v in qp.soft_l1.iter() {
-            lin_scale = amax(lin_scale, 1.0 + aabs(*v));
+        self.start(qp, warm, cost_scale);
+        if qp.bounds_inconsistent() {
+            report.status = StageQpStatus::Infeasible;
+            report.residuals = self.residuals(qp);
+            report.objective = self.objective(qp);
+            return report;
         }
         let o = self.opts;
         report.status = StageQpStatus::MaxIterations;
@@ -732,7 +731,7 @@ impl<
                 break;
             }
             if res.inequality > o.tol_feasibility
-                && self.largest_multiplier() > INFEASIBLE_MULTIPLIER * lin_scale
+                && self.largest_multiplier() > INFEASIBLE_MULTIPLIER * cost_scale
             {
                 report.status = StageQpStatus::Infeasible;
                 break;
@@ -778,11 +777,16 @@ impl<
 
     /// The starting iterate. Cold: x_0 = x0, other states and the costates
     /// 0, inputs 0 clipped into their box; every active multiplier
-    /// `IPM_START`, every slack at least that. Warm: states, inputs and
-    /// costates kept (x_0 = x0), slacks and multipliers at least
-    /// `WARM_START_MIN`.
-    fn start(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>, warm: bool) {
+    /// `IPM_START` times `cost_scale` (the multipliers' scale), every slack
+    /// at least `IPM_START`. Warm: states, inputs and costates kept
+    /// (x_0 = x0), slacks and multipliers at least `WARM_START_MIN`.
+    fn start(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>, warm: bool, cost_scale: f64) {
         let floor = if warm { WARM_START_MIN } else { IPM_START };
+        let lam_floor = if warm {
+            WARM_START_MIN
+        } else {
+            IPM_START * cost_scale
+        };
         if !warm {
             self.x = [[0.0; NX]; N1];
             self.pi = [[0.0; NX]; N];
@@ -832,7 +836,7 @@ impl<
                 if qp.soft[i] && (lo_on || hi_on) {
                     self.sl_on[k][i] = true;
                     self.sl[k][i] = amax(self.sl[k][i], floor);
-                    self.lam_sl[k][i] = amax(self.lam_sl[k][i], floor);
+                    self.lam_sl[k][i] = amax(self.lam_sl[k][i], lam_floor);
                     n += 1;
                 } else {
                     self.sl[k][i] = 0.0;
@@ -847,6 +851,7 @@ impl<
             &mut self.ub,
             |k, j| (u[k][j], qp.u_lb[k][j], qp.u_ub[k][j], 0.0),
             floor,
+            lam_floor,
             &mut n,
         );
         init_sides(
@@ -859,12 +864,14 @@ impl<
                 (g, qp.d_lb[k][j], qp.d_ub[k][j], 0.0)
             },
             floor,
+            lam_floor,
             &mut n,
         );
         init_sides(
             &mut self.xb,
             |k, i| (x[k][qp.x_idx[i]], qp.x_lb[k][i], qp.x_ub[k][i], sl[k][i]),
             floor,
+            lam_floor,
             &mut n,
         );
         self.n_ineq = n;
@@ -1457,12 +1464,13 @@ fn signed<const M: usize, const K: usize>(s: &Sides<M, K>) -> [[f64; M]; K] {
 
 /// Starting slacks and multipliers of one group: `val(k, j)` gives the
 /// constrained quantity g, its bounds and the soft slack s; on the active
-/// sides t = max(v, floor) and lam = max(lam, floor) (t = 1, lam = 0 off);
+/// sides t = max(v, floor) and lam = max(lam, lam_floor) (t = 1, lam = 0 off);
 /// counts the active sides into `n`.
 fn init_sides<const M: usize, const K: usize>(
     s: &mut Sides<M, K>,
     val: impl Fn(usize, usize) -> (f64, f64, f64, f64),
     floor: f64,
+    lam_floor: f64,
     n: &mut usize,
 ) {
     for k in 0..K {
@@ -1476,7 +1484,7 @@ fn init_sides<const M: usize, const K: usize>(
                 s.rt[side][k][j] = 0.0;
                 if s.on[side][k][j] {
                     s.t[side][k][j] = amax(v[side], floor);
-                    s.lam[side][k][j] = amax(s.lam[side][k][j], floor);
+                    s.lam[side][k][j] = amax(s.lam[side][k][j], lam_floor);
                     *n += 1;
                 } else {
                     s.t[side][k][j] = 1.0;
