@@ -549,6 +549,9 @@ pub struct StageQpSolver<
     rkv: [[f64; NU]; N],
     /// Number of active one-sided inequalities (bound sides and s >= 0).
     n_ineq: usize,
+    /// The iterate in store can start a warm solve (the last solve ended
+    /// optimal or at its iteration limit).
+    warm_ok: bool,
 }
 
 impl<
@@ -664,19 +667,11 @@ impl<
     }
 
     /// Solves the QP from the primal-dual iterate in store (the last
-    /// solve's, e.g. of the previous SQP iteration's QP): slacks and
-    /// multipliers are moved to at least `WARM_START_MIN`; a cold start if
-    /// that iterate is not finite.
+    /// solve's, e.g. of the previous SQP iteration's QP), slacks and
+    /// multipliers moved to at least `WARM_START_MIN`; cold if that solve
+    /// was not optimal or at its iteration limit, or there was none.
     pub fn solve_warm(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) -> StageQpReport {
-        let fin = |v: &[f64]| v.iter().all(|x| x.is_finite());
-        let warm = fin(self.x.as_flattened())
-            && fin(self.u.as_flattened())
-            && fin(self.pi.as_flattened())
-            && fin(self.sl.as_flattened())
-            && fin(self.lam_sl.as_flattened())
-            && fin(self.ub.lam.as_flattened().as_flattened())
-            && fin(self.rb.lam.as_flattened().as_flattened())
-            && fin(self.xb.lam.as_flattened().as_flattened());
+        let warm = self.warm_ok;
         self.solve_from(qp, warm)
     }
 
@@ -689,6 +684,7 @@ impl<
             residuals: KktResiduals::default(),
             objective: f64::NAN,
         };
+        self.warm_ok = false;
         if !qp.is_valid() {
             return report;
         }
@@ -772,6 +768,10 @@ impl<
             self.take_step(alpha);
         }
         report.objective = self.objective(qp);
+        self.warm_ok = matches!(
+            report.status,
+            StageQpStatus::Optimal | StageQpStatus::MaxIterations
+        );
         report
     }
 

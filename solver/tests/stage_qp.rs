@@ -1392,3 +1392,22 @@ fn boxed_constructors() {
     assert_eq!(ws_ref.solve(&qp).status, StageQpStatus::Optimal);
     assert_eq!(ws.inputs(), ws_ref.inputs());
 }
+
+/// After an infeasible solve (diverged multipliers) a warm start starts cold.
+#[test]
+fn warm_start_after_a_failed_solve_is_cold() {
+    let mut rng = Rng(8);
+    let mut ws = new_solver::<3, 2, 1, 0, 5, 6>();
+    let mut fresh = new_solver::<3, 2, 1, 0, 5, 6>();
+    let mut qp = coupled_qp(&mut rng);
+    qp.u_lb[0][0] = -1.0;
+    qp.u_ub[0][0] = 1.0;
+    qp.x_lb[1][0] = 2.0;
+    qp.x_ub[1][0] = 3.0;
+    assert_eq!(ws.solve_warm(&qp).status, StageQpStatus::Infeasible);
+    qp.soft[0] = true;
+    let warm = ws.solve_warm(&qp);
+    let cold = fresh.solve(&qp);
+    assert_eq!(warm, cold);
+    assert_eq!(ws.inputs(), fresh.inputs());
+}
