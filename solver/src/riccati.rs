@@ -883,20 +883,29 @@ impl<
         let mut res = KktResiduals::default();
         // Gradient of the Lagrangian in u_k and x_k.
         for k in 0..N1 {
-            let mut gx = [0.0; NX];
-            for i in 0..NX {
-                let mut v = qp.q_lin[k][i];
-                if k > 0 {
-                    v += dot(&qp.q[k][i], &self.x[k]) - self.pi[k - 1][i];
+            // Q_k and R_k symmetric: Q_k x_k, R_k u_k as combinations of rows.
+            let mut gx = qp.q_lin[k];
+            if k > 0 {
+                for j in 0..NX {
+                    let f = self.x[k][j];
+                    for i in 0..NX {
+                        gx[i] += qp.q[k][j][i] * f;
+                    }
                 }
-                gx[i] = v;
+                for i in 0..NX {
+                    gx[i] -= self.pi[k - 1][i];
+                }
             }
             if k < N {
-                let mut gu = [0.0; NU];
+                let mut gu = qp.r_lin[k];
+                for j in 0..NU {
+                    let f = self.u[k][j];
+                    for i in 0..NU {
+                        gu[i] += qp.r[k][j][i] * f;
+                    }
+                }
                 for i in 0..NU {
-                    gu[i] = qp.r_lin[k][i]
-                        + dot(&qp.r[k][i], &self.u[k])
-                        + dot(&qp.s[k][i], &self.x[k]);
+                    gu[i] += dot(&qp.s[k][i], &self.x[k]);
                 }
                 for l in 0..NX {
                     let p = self.pi[k][l];
@@ -1275,8 +1284,12 @@ impl<
         for k in (0..N).rev() {
             let p = &self.rp[k + 1];
             let mut w = self.rpv[k + 1];
-            for i in 0..NX {
-                w[i] += dot(&p[i], &self.rd[k]);
+            // P symmetric: P rd as a combination of its rows (contiguous axpys).
+            for j in 0..NX {
+                let f = self.rd[k][j];
+                for i in 0..NX {
+                    w[i] += p[j][i] * f;
+                }
             }
             let mut ge = gu[k];
             for l in 0..NX {
@@ -1318,8 +1331,11 @@ impl<
                 dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
             }
             let mut dpi = self.rpv[k + 1];
-            for i in 0..NX {
-                dpi[i] += dot(&self.rp[k + 1][i], &dxn);
+            for j in 0..NX {
+                let f = dxn[j];
+                for i in 0..NX {
+                    dpi[i] += self.rp[k + 1][j][i] * f;
+                }
             }
             self.du[k] = du;
             self.dx[k + 1] = dxn;
