@@ -76,6 +76,7 @@ mod options;
 mod psd;
 mod qp;
 mod regularisation;
+pub mod riccati;
 mod solver;
 mod sqp;
 pub mod tol;
@@ -84,6 +85,9 @@ pub use condensed::CondensedQp;
 pub use model::{InputConstraints, Model, OcpData};
 pub use ocp::{FlatQp, Ocp};
 pub use options::{Mode, Options, Projection, SolveReport, Status};
+pub use riccati::{
+    KktResiduals, StageQp, StageQpOptions, StageQpReport, StageQpSolver, StageQpStatus,
+};
 pub use solver::Solver;
 
 /// `Solver::qp_face`'s primal hot start is tried when FACE_COST_RATIO of its
