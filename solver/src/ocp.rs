@@ -115,6 +115,8 @@ pub trait Ocp<
     fn set_initial_guess(&mut self, u: &[[f64; NU]; N]);
     /// [`Solver::reset`].
     fn reset(&mut self);
+    /// [`Solver::working_set_size`].
+    fn working_set_size(&self) -> usize;
     /// [`Solver::condensed_qp`], its arrays flattened row-major (`nv`
     /// variables, `nr` rows).
     fn condensed_qp_flat(&self) -> FlatQp<'_>;
@@ -323,6 +325,10 @@ impl<
 
     fn reset(&mut self) {
         Self::reset(self)
+    }
+
+    fn working_set_size(&self) -> usize {
+        Self::working_set_size(self)
     }
 
     fn condensed_qp_flat(&self) -> FlatQp<'_> {

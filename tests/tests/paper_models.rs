@@ -2,9 +2,12 @@
 //! evaluations of (4), (15) and (16), and their Jacobians against central
 //! finite differences of the generated dynamics.
 
+use std::marker::PhantomData;
+
 use dnmpc_generated::{
     cnmpc_f, cnmpc_r, mpc_pid, pitch_agent, roll_agent, x_agent, y_agent, z_agent,
 };
+use dnmpc_solver::Model;
 
 const G: f64 = 9.806;
 const M: f64 = 0.65;
@@ -43,106 +46,120 @@ fn euler<const K: usize>(x: [f64; K], f: [f64; K]) -> [f64; K] {
 }
 
 /// Checks `discrete_jacobians` against central differences of `discrete`.
-macro_rules! check_jacobians {
-    ($m:ident, $params:expr, $rng:expr, $xs:expr, $us:expr, $sps:expr) => {{
-        let p = $params;
-        for _ in 0..50 {
-            let x: [f64; $m::NX] = $rng.array($xs);
-            let u: [f64; $m::NU] = $rng.array($us);
-            let sp: [f64; $m::NSP] = $rng.array($sps);
-            let mut a = [[0.0; $m::NX]; $m::NX];
-            let mut b = [[0.0; $m::NU]; $m::NX];
-            let f = $m::discrete_jacobians(&x, &u, &sp, &p, &mut a, &mut b);
-            assert_eq!(f, $m::discrete(&x, &u, &sp, &p));
-            for j in 0..$m::NX + $m::NU {
-                let h = 1e-6
-                    * if j < $m::NX {
-                        x[j].abs().max(1.0)
-                    } else {
-                        u[j - $m::NX].abs().max(1.0)
-                    };
-                let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
-                if j < $m::NX {
-                    xp[j] += h;
-                    xm[j] -= h;
+fn check_jacobians<
+    M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const NZ: usize,
+>(
+    _model: PhantomData<M>,
+    p: M::Params,
+    rng: &mut Rng,
+    xs: f64,
+    us: f64,
+    sps: f64,
+) {
+    for _ in 0..50 {
+        let x: [f64; NX] = rng.array(xs);
+        let u: [f64; NU] = rng.array(us);
+        let sp: [f64; NSP] = rng.array(sps);
+        let mut a = [[0.0; NX]; NX];
+        let mut b = [[0.0; NU]; NX];
+        let f = M::discrete_jacobians(&x, &u, &sp, &p, &mut a, &mut b);
+        assert_eq!(f, M::discrete(&x, &u, &sp, &p));
+        for j in 0..NX + NU {
+            let h = 1e-6
+                * if j < NX {
+                    x[j].abs().max(1.0)
                 } else {
-                    up[j - $m::NX] += h;
-                    um[j - $m::NX] -= h;
-                }
-                let fp = $m::discrete(&xp, &up, &sp, &p);
-                let fm = $m::discrete(&xm, &um, &sp, &p);
-                for i in 0..$m::NX {
-                    let fd = (fp[i] - fm[i]) / (2.0 * h);
-                    let exact = if j < $m::NX {
-                        a[i][j]
-                    } else {
-                        b[i][j - $m::NX]
-                    };
-                    assert!(
-                        (fd - exact).abs() <= 1e-6 * exact.abs().max(1.0),
-                        "{}: dF{i}/dv{j}: exact {exact}, central differences {fd}",
-                        stringify!($m)
-                    );
-                }
+                    u[j - NX].abs().max(1.0)
+                };
+            let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
+            if j < NX {
+                xp[j] += h;
+                xm[j] -= h;
+            } else {
+                up[j - NX] += h;
+                um[j - NX] -= h;
+            }
+            let fp = M::discrete(&xp, &up, &sp, &p);
+            let fm = M::discrete(&xm, &um, &sp, &p);
+            for i in 0..NX {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                let exact = if j < NX { a[i][j] } else { b[i][j - NX] };
+                assert!(
+                    (fd - exact).abs() <= 1e-6 * exact.abs().max(1.0),
+                    "{}: dF{i}/dv{j}: exact {exact}, central differences {fd}",
+                    M::NAME
+                );
             }
         }
-    }};
+    }
 }
 
 /// Checks `discrete_hessian` (sum_i adj_i d^2 F_i / dz^2) against central
 /// differences of `adj' dF/dz` from `discrete_jacobians`.
-macro_rules! check_hessian {
-    ($m:ident, $params:expr, $rng:expr, $xs:expr, $us:expr, $sps:expr) => {{
-        let p = $params;
-        const NZ: usize = $m::NX + $m::NU;
-        for _ in 0..30 {
-            let x: [f64; $m::NX] = $rng.array($xs);
-            let u: [f64; $m::NU] = $rng.array($us);
-            let sp: [f64; $m::NSP] = $rng.array($sps);
-            let adj: [f64; $m::NX] = $rng.array(1.0);
-            let mut w = [[0.0; NZ]; NZ];
-            $m::discrete_hessian(&x, &u, &sp, &p, &adj, &mut w);
-            // g(z) = adj' dF/dz
-            let grad = |x: &[f64; $m::NX], u: &[f64; $m::NU]| -> [f64; NZ] {
-                let mut a = [[0.0; $m::NX]; $m::NX];
-                let mut b = [[0.0; $m::NU]; $m::NX];
-                $m::discrete_jacobians(x, u, &sp, &p, &mut a, &mut b);
-                core::array::from_fn(|j| {
-                    (0..$m::NX)
-                        .map(|i| {
-                            adj[i]
-                                * if j < $m::NX {
-                                    a[i][j]
-                                } else {
-                                    b[i][j - $m::NX]
-                                }
-                        })
-                        .sum()
-                })
-            };
-            for j in 0..NZ {
-                let h = 1e-6;
-                let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
-                if j < $m::NX {
-                    xp[j] += h;
-                    xm[j] -= h;
-                } else {
-                    up[j - $m::NX] += h;
-                    um[j - $m::NX] -= h;
-                }
-                let (gp, gm) = (grad(&xp, &up), grad(&xm, &um));
-                for a in 0..NZ {
-                    let fd = (gp[a] - gm[a]) / (2.0 * h);
-                    assert!(
-                        (fd - w[a][j]).abs() <= 1e-6 * w[a][j].abs().max(1.0),
-                        "{}: d2L/dz{a}dz{j}: exact {}, central differences {fd}",
-                        stringify!($m),
-                        w[a][j]
-                    );
-                }
+fn check_hessian<
+    M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const NZ: usize,
+>(
+    _model: PhantomData<M>,
+    p: M::Params,
+    rng: &mut Rng,
+    xs: f64,
+    us: f64,
+    sps: f64,
+) {
+    for _ in 0..30 {
+        let x: [f64; NX] = rng.array(xs);
+        let u: [f64; NU] = rng.array(us);
+        let sp: [f64; NSP] = rng.array(sps);
+        let adj: [f64; NX] = rng.array(1.0);
+        let mut w = [[0.0; NZ]; NZ];
+        M::discrete_hessian(&x, &u, &sp, &p, &adj, &mut w);
+        // g(z) = adj' dF/dz
+        let grad = |x: &[f64; NX], u: &[f64; NU]| -> [f64; NZ] {
+            let mut a = [[0.0; NX]; NX];
+            let mut b = [[0.0; NU]; NX];
+            M::discrete_jacobians(x, u, &sp, &p, &mut a, &mut b);
+            core::array::from_fn(|j| {
+                (0..NX)
+                    .map(|i| adj[i] * if j < NX { a[i][j] } else { b[i][j - NX] })
+                    .sum()
+            })
+        };
+        for j in 0..NZ {
+            let h = 1e-6;
+            let (mut xp, mut xm, mut up, mut um) = (x, x, u, u);
+            if j < NX {
+                xp[j] += h;
+                xm[j] -= h;
+            } else {
+                up[j - NX] += h;
+                um[j - NX] -= h;
+            }
+            let (gp, gm) = (grad(&xp, &up), grad(&xm, &um));
+            for a in 0..NZ {
+                let fd = (gp[a] - gm[a]) / (2.0 * h);
+                assert!(
+                    (fd - w[a][j]).abs() <= 1e-6 * w[a][j].abs().max(1.0),
+                    "{}: d2L/dz{a}dz{j}: exact {}, central differences {fd}",
+                    M::NAME,
+                    w[a][j]
+                );
             }
         }
-    }};
+    }
 }
 
 fn z_params() -> z_agent::Params {
@@ -473,26 +490,131 @@ fn translational_model_matches_equation_15() {
 #[test]
 fn jacobians_match_central_differences() {
     let mut rng = Rng(19);
-    check_jacobians!(z_agent, z_params(), rng, 3.0, 8.0, 1.0);
-    check_jacobians!(x_agent, x_params(), rng, 3.0, 0.3, 8.0);
-    check_jacobians!(y_agent, y_params(), rng, 3.0, 0.3, 8.0);
-    check_jacobians!(roll_agent, roll_params(), rng, 0.5, 0.3, 1.0);
-    check_jacobians!(pitch_agent, pitch_params(), rng, 0.5, 0.3, 1.0);
-    check_jacobians!(cnmpc_r, r_params(), rng, 0.5, 0.3, 1.0);
-    check_jacobians!(cnmpc_f, f_params(1.0), rng, 1.0, 0.3, 20.0);
-    check_jacobians!(mpc_pid, pid_params(), rng, 2.0, 0.3, 1.0);
+    check_jacobians(
+        PhantomData::<z_agent::Problem>,
+        z_params(),
+        &mut rng,
+        3.0,
+        8.0,
+        1.0,
+    );
+    check_jacobians(
+        PhantomData::<x_agent::Problem>,
+        x_params(),
+        &mut rng,
+        3.0,
+        0.3,
+        8.0,
+    );
+    check_jacobians(
+        PhantomData::<y_agent::Problem>,
+        y_params(),
+        &mut rng,
+        3.0,
+        0.3,
+        8.0,
+    );
+    check_jacobians(
+        PhantomData::<roll_agent::Problem>,
+        roll_params(),
+        &mut rng,
+        0.5,
+        0.3,
+        1.0,
+    );
+    check_jacobians(
+        PhantomData::<pitch_agent::Problem>,
+        pitch_params(),
+        &mut rng,
+        0.5,
+        0.3,
+        1.0,
+    );
+    check_jacobians(
+        PhantomData::<cnmpc_r::Problem>,
+        r_params(),
+        &mut rng,
+        0.5,
+        0.3,
+        1.0,
+    );
+    check_jacobians(
+        PhantomData::<cnmpc_f::Problem>,
+        f_params(1.0),
+        &mut rng,
+        1.0,
+        0.3,
+        20.0,
+    );
+    check_jacobians(
+        PhantomData::<mpc_pid::Problem>,
+        pid_params(),
+        &mut rng,
+        2.0,
+        0.3,
+        1.0,
+    );
 }
 
 #[test]
 fn second_order_terms_match_central_differences() {
     let mut rng = Rng(23);
-    check_hessian!(z_agent, z_params(), rng, 3.0, 8.0, 1.0);
-    check_hessian!(x_agent, x_params(), rng, 3.0, 0.3, 8.0);
-    check_hessian!(y_agent, y_params(), rng, 3.0, 0.3, 8.0);
-    check_hessian!(roll_agent, roll_params(), rng, 0.5, 0.3, 1.0);
-    check_hessian!(cnmpc_r, r_params(), rng, 0.5, 0.3, 1.0);
-    check_hessian!(cnmpc_f, f_params(1.0), rng, 1.0, 0.3, 20.0);
-    check_hessian!(mpc_pid, pid_params(), rng, 2.0, 0.3, 1.0);
+    check_hessian(
+        PhantomData::<z_agent::Problem>,
+        z_params(),
+        &mut rng,
+        3.0,
+        8.0,
+        1.0,
+    );
+    check_hessian(
+        PhantomData::<x_agent::Problem>,
+        x_params(),
+        &mut rng,
+        3.0,
+        0.3,
+        8.0,
+    );
+    check_hessian(
+        PhantomData::<y_agent::Problem>,
+        y_params(),
+        &mut rng,
+        3.0,
+        0.3,
+        8.0,
+    );
+    check_hessian(
+        PhantomData::<roll_agent::Problem>,
+        roll_params(),
+        &mut rng,
+        0.5,
+        0.3,
+        1.0,
+    );
+    check_hessian(
+        PhantomData::<cnmpc_r::Problem>,
+        r_params(),
+        &mut rng,
+        0.5,
+        0.3,
+        1.0,
+    );
+    check_hessian(
+        PhantomData::<cnmpc_f::Problem>,
+        f_params(1.0),
+        &mut rng,
+        1.0,
+        0.3,
+        20.0,
+    );
+    check_hessian(
+        PhantomData::<mpc_pid::Problem>,
+        pid_params(),
+        &mut rng,
+        2.0,
+        0.3,
+        1.0,
+    );
 }
 
 #[test]

@@ -3,8 +3,10 @@
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
-use common::{nl2, roll_agent, x_agent, z_agent};
+use common::{nl2, roll_agent, x_agent, z_agent, Ocp};
+use dnmpc_solver::{Mode, Options, Status};
 use std::alloc::{GlobalAlloc, Layout, System};
+use std::marker::PhantomData;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 struct Counting;
@@ -40,35 +42,53 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-macro_rules! count_closed_loop {
-    ($m:ident, $mode:expr, $refn:expr, $stagefn:expr) => {{
-        use $m::*;
-        let options = Options {
-            mode: $mode,
-            ..default_options()
-        };
-        let mut solver = Solver::boxed(Params::default(), options);
-        let mut x = [0.0; NX];
-        let mut reference = [[0.0; NY]; N + 1];
-        let mut stage = [[0.0; NSP]; N];
-        let mut converged = 0usize;
-        COUNTING.with(|c| c.set(true));
-        let before = ALLOCS.load(Ordering::SeqCst);
-        for t in 0..100usize {
-            for k in 0..=N {
-                reference[k] = $refn(t + k);
-            }
-            for k in 0..N {
-                stage[k] = $stagefn(t + k);
-            }
-            let rep = solver.solve(&x, &reference, &stage);
-            converged += usize::from(rep.status == Status::Converged);
-            x = discrete(&x, &solver.inputs()[0], &stage[0], &Params::default());
+/// Allocations counted during 100 closed-loop solves of `S` in `mode` on
+/// its own model (the solver built before counting), and the converged ones.
+fn count_closed_loop<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    _solver: PhantomData<S>,
+    mode: Mode,
+    refn: impl Fn(usize) -> [f64; NY],
+    stagefn: impl Fn(usize) -> [f64; NSP],
+) -> (usize, usize)
+where
+    S::Params: Default,
+{
+    let options = Options {
+        mode,
+        ..S::default_options()
+    };
+    let params = S::Params::default();
+    let mut solver = S::boxed_with_data(params, S::ocp_data(&params), options);
+    let mut x = [0.0; NX];
+    let mut reference = [[0.0; NY]; N1];
+    let mut stage = [[0.0; NSP]; N];
+    let mut converged = 0usize;
+    COUNTING.with(|c| c.set(true));
+    let before = ALLOCS.load(Ordering::SeqCst);
+    for t in 0..100usize {
+        for k in 0..=N {
+            reference[k] = refn(t + k);
         }
-        let after = ALLOCS.load(Ordering::SeqCst);
-        COUNTING.with(|c| c.set(false));
-        (after - before, converged)
-    }};
+        for k in 0..N {
+            stage[k] = stagefn(t + k);
+        }
+        let rep = solver.solve(&x, &reference, &stage);
+        converged += usize::from(rep.status == Status::Converged);
+        x = S::discrete(&x, &solver.inputs()[0], &stage[0], &params);
+    }
+    let after = ALLOCS.load(Ordering::SeqCst);
+    COUNTING.with(|c| c.set(false));
+    (after - before, converged)
 }
 
 #[test]
@@ -105,29 +125,29 @@ fn no_allocation_in_closed_loop() {
                 } else {
                     nl2::Mode::RealTime
                 };
-                results[4 * i] = count_closed_loop!(
-                    z_agent,
+                results[4 * i] = count_closed_loop(
+                    PhantomData::<z_agent::Solver>,
                     mode,
                     |t: usize| [if t < 50 { 4.0 } else { 2.0 }],
-                    |_t| []
+                    |_t| [],
                 );
-                results[4 * i + 1] = count_closed_loop!(
-                    x_agent,
+                results[4 * i + 1] = count_closed_loop(
+                    PhantomData::<x_agent::Solver>,
                     xm,
                     |t: usize| [(t as f64 * 0.05).sin() * 3.0],
-                    |_t| [6.3739]
+                    |_t| [6.3739],
                 );
-                results[4 * i + 2] = count_closed_loop!(
-                    roll_agent,
+                results[4 * i + 2] = count_closed_loop(
+                    PhantomData::<roll_agent::Solver>,
                     rm,
                     |t: usize| [if t % 60 < 30 { 0.5 } else { -0.5 }],
-                    |_t| []
+                    |_t| [],
                 );
-                results[4 * i + 3] = count_closed_loop!(
-                    nl2,
+                results[4 * i + 3] = count_closed_loop(
+                    PhantomData::<nl2::Solver>,
                     nm,
                     |t: usize| [if t % 60 < 30 { 1.5 } else { -1.0 }],
-                    |_t| []
+                    |_t| [],
                 );
             }
             for (i, (allocs, conv)) in results.iter().enumerate() {

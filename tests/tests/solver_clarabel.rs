@@ -7,7 +7,10 @@ use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
     DefaultSettingsBuilder, DefaultSolver, IPSolver, NonnegativeConeT, SolverStatus,
 };
-use common::{nl2, roll_agent, x_agent, z_agent, Rng};
+use std::marker::PhantomData;
+
+use common::{nl2, roll_agent, x_agent, z_agent, Ocp, Rng};
+use dnmpc_solver::{FlatQp, Mode, OcpData, Options, Status};
 
 /// A condensed QP copied out of a solver (model independent).
 struct Qp {
@@ -26,25 +29,24 @@ struct Qp {
     du: Vec<f64>,
 }
 
-macro_rules! copy_qp {
-    ($qp:expr) => {{
-        let q = $qp;
-        Qp {
-            h: q.h.iter().map(|r| r.to_vec()).collect(),
-            g: q.g.to_vec(),
-            du_lb: q.du_lb.to_vec(),
-            du_ub: q.du_ub.to_vec(),
-            rows: q.rows.iter().map(|r| r.to_vec()).collect(),
-            row_lb: q.row_lb.to_vec(),
-            row_ub: q.row_ub.to_vec(),
-            enabled: q.row_enabled.to_vec(),
-            soft: q.row_soft.to_vec(),
-            c1: q.slack_l1.to_vec(),
-            c2: q.slack_l2.to_vec(),
-            objective: q.objective,
-            du: q.du.to_vec(),
-        }
-    }};
+/// The condensed QP of a solver, copied out.
+fn copy_qp(q: FlatQp<'_>) -> Qp {
+    let nv = q.nv.max(1);
+    Qp {
+        h: q.h.chunks(nv).take(q.nv).map(|r| r.to_vec()).collect(),
+        g: q.g.to_vec(),
+        du_lb: q.du_lb.to_vec(),
+        du_ub: q.du_ub.to_vec(),
+        rows: q.rows.chunks(nv).take(q.nr).map(|r| r.to_vec()).collect(),
+        row_lb: q.row_lb.to_vec(),
+        row_ub: q.row_ub.to_vec(),
+        enabled: q.row_enabled.to_vec(),
+        soft: q.row_soft.to_vec(),
+        c1: q.slack_l1.to_vec(),
+        c2: q.slack_l2.to_vec(),
+        objective: q.objective,
+        du: q.du.to_vec(),
+    }
 }
 
 /// Dense column-major data to CSC; `upper` keeps only the upper triangle.
@@ -183,139 +185,199 @@ fn compare(label: &str, qp: &Qp, ours_infeasible: bool) -> bool {
     }
 }
 
-macro_rules! random_qps {
-    ($m:ident, $name:expr, $seed:expr, $count:expr, $make:expr) => {{
-        use $m::*;
-        let mut rng = Rng($seed);
-        let mut feasible = 0;
-        let mut active = 0;
-        for inst in 0..$count {
-            let (mut data, x0, reference, stage): (
-                OcpData,
-                [f64; NX],
-                [[f64; NY]; N + 1],
-                [[f64; NSP]; N],
-            ) = $make(&mut rng);
-            let _ = &mut data;
-            let options = Options {
-                mode: Mode::RealTime,
-                ..default_options()
-            };
-            let mut s = Solver::boxed_with_data(Params::default(), data, options);
-            let mut guess = [[0.0; NU]; N];
-            for k in 0..N {
-                for i in 0..NU {
-                    guess[k][i] = rng.uniform(data.u_lb[i], data.u_ub[i]);
-                }
-            }
-            s.set_initial_guess(&guess);
-            let rep = s.solve(&x0, &reference, &stage);
-            assert!(
-                matches!(
-                    rep.status,
-                    Status::Converged | Status::MaxIterations | Status::Infeasible
-                ),
-                "{rep:?}"
-            );
-            let qp = copy_qp!(s.condensed_qp());
-            if compare(
-                &format!("{} #{inst}", $name),
-                &qp,
-                rep.status == Status::Infeasible,
-            ) {
-                feasible += 1;
-                active += usize::from(s.working_set_size() > 0);
+/// Instance data of a random QP: OCP data, initial state, reference, stage parameters.
+type Instance<
+    const NU: usize,
+    const NY: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const NX: usize,
+    const NSP: usize,
+    const N: usize,
+    const N1: usize,
+> = (
+    OcpData<NU, NY, NSB, NIC>,
+    [f64; NX],
+    [[f64; NY]; N1],
+    [[f64; NSP]; N],
+);
+
+/// `count` random condensed QPs of the solver `S`, each linearised at a
+/// random initial guess (one real-time SQP iteration from `make`'s data),
+/// solved by the dual active-set method and compared with Clarabel.
+fn random_qps<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    _solver: PhantomData<S>,
+    name: &str,
+    seed: u64,
+    count: usize,
+    mut make: impl FnMut(&mut Rng) -> Instance<NU, NY, NSB, NIC, NX, NSP, N, N1>,
+) where
+    S::Params: Default,
+{
+    let mut rng = Rng(seed);
+    let mut feasible = 0;
+    let mut active = 0;
+    for inst in 0..count {
+        let (data, x0, reference, stage) = make(&mut rng);
+        let options = Options {
+            mode: Mode::RealTime,
+            ..S::default_options()
+        };
+        let mut s = S::boxed_with_data(S::Params::default(), data, options);
+        let mut guess = [[0.0; NU]; N];
+        for k in 0..N {
+            for i in 0..NU {
+                guess[k][i] = rng.uniform(data.u_lb[i], data.u_ub[i]);
             }
         }
-        println!(
-            "{}: {feasible}/{} feasible QPs matched Clarabel, {active} with active constraints",
-            $name, $count
+        s.set_initial_guess(&guess);
+        let rep = s.solve(&x0, &reference, &stage);
+        assert!(
+            matches!(
+                rep.status,
+                Status::Converged | Status::MaxIterations | Status::Infeasible
+            ),
+            "{rep:?}"
         );
-        assert!(feasible > 0);
-    }};
+        let qp = copy_qp(s.condensed_qp_flat());
+        if compare(
+            &format!("{name} #{inst}"),
+            &qp,
+            rep.status == Status::Infeasible,
+        ) {
+            feasible += 1;
+            active += usize::from(s.working_set_size() > 0);
+        }
+    }
+    println!("{name}: {feasible}/{count} feasible QPs matched Clarabel, {active} with active constraints");
+    assert!(feasible > 0);
 }
 
 #[test]
 fn z_agent_qp_matches_clarabel() {
     {
-        random_qps!(z_agent, "Z", 11, 30, |rng: &mut Rng| {
-            let mut d = ocp_data(&Params::default());
-            d.q[0] = rng.uniform(1.0, 100.0);
-            d.p_term[0] = rng.uniform(1.0, 100.0);
-            d.r[0] = rng.uniform(0.01, 1.0);
-            let x0 = [rng.uniform(0.0, 8.0), rng.uniform(-3.0, 3.0)];
-            let mut r = [[0.0]; N + 1];
-            let level = rng.uniform(0.0, 8.0);
-            for (k, rk) in r.iter_mut().enumerate() {
-                rk[0] = level + rng.uniform(-1.0, 1.0) * (k as f64 * 0.1).sin();
-            }
-            (d, x0, r, [[]; N])
-        });
+        use z_agent::*;
+        random_qps(
+            PhantomData::<z_agent::Solver>,
+            "Z",
+            11,
+            30,
+            |rng: &mut Rng| {
+                let mut d = ocp_data(&Params::default());
+                d.q[0] = rng.uniform(1.0, 100.0);
+                d.p_term[0] = rng.uniform(1.0, 100.0);
+                d.r[0] = rng.uniform(0.01, 1.0);
+                let x0 = [rng.uniform(0.0, 8.0), rng.uniform(-3.0, 3.0)];
+                let mut r = [[0.0]; N + 1];
+                let level = rng.uniform(0.0, 8.0);
+                for (k, rk) in r.iter_mut().enumerate() {
+                    rk[0] = level + rng.uniform(-1.0, 1.0) * (k as f64 * 0.1).sin();
+                }
+                (d, x0, r, [[]; N])
+            },
+        );
     }
 }
 
 #[test]
 fn x_agent_qp_matches_clarabel() {
     {
-        random_qps!(x_agent, "X", 12, 30, |rng: &mut Rng| {
-            let d = ocp_data(&Params::default());
-            let x0 = [rng.uniform(-3.0, 3.0), rng.uniform(-2.0, 2.0)];
-            let mut r = [[0.0]; N + 1];
-            let level = rng.uniform(-6.0, 6.0);
-            for rk in r.iter_mut() {
-                rk[0] = level;
-            }
-            let mut sp = [[0.0]; N];
-            for t in sp.iter_mut() {
-                t[0] = rng.uniform(4.0, 9.0);
-            }
-            (d, x0, r, sp)
-        });
+        use x_agent::*;
+        random_qps(
+            PhantomData::<x_agent::Solver>,
+            "X",
+            12,
+            30,
+            |rng: &mut Rng| {
+                let d = ocp_data(&Params::default());
+                let x0 = [rng.uniform(-3.0, 3.0), rng.uniform(-2.0, 2.0)];
+                let mut r = [[0.0]; N + 1];
+                let level = rng.uniform(-6.0, 6.0);
+                for rk in r.iter_mut() {
+                    rk[0] = level;
+                }
+                let mut sp = [[0.0]; N];
+                for t in sp.iter_mut() {
+                    t[0] = rng.uniform(4.0, 9.0);
+                }
+                (d, x0, r, sp)
+            },
+        );
     }
 }
 
 #[test]
 fn roll_agent_qp_matches_clarabel() {
     {
-        random_qps!(roll_agent, "roll soft", 13, 30, |rng: &mut Rng| {
-            let mut d = ocp_data(&Params::default());
-            d.soft_l1[0] = rng.uniform(10.0, 1e4);
-            d.soft_l2[0] = rng.uniform(10.0, 1e4);
-            let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.0, 1.0)];
-            let mut r = [[0.0]; N + 1];
-            let level = rng.uniform(-0.6, 0.6);
-            for rk in r.iter_mut() {
-                rk[0] = level;
-            }
-            (d, x0, r, [[]; N])
-        });
-        random_qps!(roll_agent, "roll hard", 14, 30, |rng: &mut Rng| {
-            let mut d = ocp_data(&Params::default());
-            d.soft = [false];
-            d.first_bounded_stage = 1 + (rng.next_u64() % 2) as usize;
-            let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.5, 1.5)];
-            let mut r = [[0.0]; N + 1];
-            let level = rng.uniform(-0.6, 0.6);
-            for rk in r.iter_mut() {
-                rk[0] = level;
-            }
-            (d, x0, r, [[]; N])
-        });
+        use roll_agent::*;
+        random_qps(
+            PhantomData::<roll_agent::Solver>,
+            "roll soft",
+            13,
+            30,
+            |rng: &mut Rng| {
+                let mut d = ocp_data(&Params::default());
+                d.soft_l1[0] = rng.uniform(10.0, 1e4);
+                d.soft_l2[0] = rng.uniform(10.0, 1e4);
+                let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.0, 1.0)];
+                let mut r = [[0.0]; N + 1];
+                let level = rng.uniform(-0.6, 0.6);
+                for rk in r.iter_mut() {
+                    rk[0] = level;
+                }
+                (d, x0, r, [[]; N])
+            },
+        );
+        random_qps(
+            PhantomData::<roll_agent::Solver>,
+            "roll hard",
+            14,
+            30,
+            |rng: &mut Rng| {
+                let mut d = ocp_data(&Params::default());
+                d.soft = [false];
+                d.first_bounded_stage = 1 + (rng.next_u64() % 2) as usize;
+                let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.5, 1.5)];
+                let mut r = [[0.0]; N + 1];
+                let level = rng.uniform(-0.6, 0.6);
+                for rk in r.iter_mut() {
+                    rk[0] = level;
+                }
+                (d, x0, r, [[]; N])
+            },
+        );
     }
 }
 
 #[test]
 fn nl2_qp_matches_clarabel() {
     {
-        random_qps!(nl2, "nl2", 15, 30, |rng: &mut Rng| {
-            let d = ocp_data(&Params::default());
-            let x0 = [rng.uniform(-1.0, 1.0), rng.uniform(-1.2, 1.2)];
-            let mut r = [[0.0]; N + 1];
-            let level = rng.uniform(-2.0, 2.0);
-            for rk in r.iter_mut() {
-                rk[0] = level;
-            }
-            (d, x0, r, [[]; N])
-        });
+        use nl2::*;
+        random_qps(
+            PhantomData::<nl2::Solver>,
+            "nl2",
+            15,
+            30,
+            |rng: &mut Rng| {
+                let d = ocp_data(&Params::default());
+                let x0 = [rng.uniform(-1.0, 1.0), rng.uniform(-1.2, 1.2)];
+                let mut r = [[0.0]; N + 1];
+                let level = rng.uniform(-2.0, 2.0);
+                for rk in r.iter_mut() {
+                    rk[0] = level;
+                }
+                (d, x0, r, [[]; N])
+            },
+        );
     }
 }

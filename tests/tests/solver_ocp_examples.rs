@@ -4,8 +4,10 @@
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
 mod common;
 
-use common::{cnmpc_r, roll_agent, x_agent, z_agent};
+use common::{cnmpc_r, roll_agent, x_agent, z_agent, Ocp};
+use dnmpc_solver::Status;
 use serde_json::Value;
+use std::marker::PhantomData;
 use std::path::PathBuf;
 
 fn load(name: &str) -> Option<Value> {
@@ -65,77 +67,92 @@ fn file_ocp(doc: &Value) -> FileOcp {
     }
 }
 
-macro_rules! check_file {
-    ($m:ident, $name:expr, $params:expr, $stage:expr) => {{
-        use $m::*;
-        let Some(doc) = load($name) else { return };
-        let fo = file_ocp(&doc);
-        let params: Params = $params(&fo);
-        let mut data = ocp_data(&params);
-        data.q.copy_from_slice(&fo.q);
-        data.p_term.copy_from_slice(&fo.p);
-        data.r.copy_from_slice(&fo.r);
-        data.u_ref.copy_from_slice(&fo.u_ref);
-        data.u_lb.copy_from_slice(&fo.u_lb);
-        data.u_ub.copy_from_slice(&fo.u_ub);
-        let idx: Vec<usize> = doc["model"]["state_bounds"]["index"]
-            .as_array()
-            .expect("index")
-            .iter()
-            .map(|v| v.as_u64().expect("index") as usize)
-            .collect();
-        assert_eq!(idx, BOUNDED_STATES.to_vec());
-        for i in 0..NSB {
-            data.x_lb[i] = fo.x_lb;
-            data.x_ub[i] = fo.x_ub;
-            data.soft[i] = false;
+/// Solves every instance of the file `name` with the solver `S`, its
+/// parameters from `params` and its stage parameters from `stage`, from a
+/// cold start: each reaches the stored optimum and holds every bound.
+fn check_file<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    _solver: PhantomData<S>,
+    name: &str,
+    params: impl Fn(&FileOcp) -> S::Params,
+    stage: impl Fn(&Value) -> [[f64; NSP]; N],
+) {
+    let Some(doc) = load(name) else { return };
+    let fo = file_ocp(&doc);
+    let params = params(&fo);
+    let mut data = S::ocp_data(&params);
+    data.q.copy_from_slice(&fo.q);
+    data.p_term.copy_from_slice(&fo.p);
+    data.r.copy_from_slice(&fo.r);
+    data.u_ref.copy_from_slice(&fo.u_ref);
+    data.u_lb.copy_from_slice(&fo.u_lb);
+    data.u_ub.copy_from_slice(&fo.u_ub);
+    let idx: Vec<usize> = doc["model"]["state_bounds"]["index"]
+        .as_array()
+        .expect("index")
+        .iter()
+        .map(|v| v.as_u64().expect("index") as usize)
+        .collect();
+    assert_eq!(idx, S::BOUNDED_STATES.to_vec());
+    for i in 0..NSB {
+        data.x_lb[i] = fo.x_lb;
+        data.x_ub[i] = fo.x_ub;
+        data.soft[i] = false;
+    }
+    data.first_bounded_stage = 1;
+    let mut solver = S::boxed_with_data(params, data, S::default_options());
+    for inst in doc["instances"].as_array().expect("instances") {
+        let id = inst["id"].as_u64().unwrap_or(0);
+        let x0v = vecf(&inst["x0"]);
+        let mut x0 = [0.0; NX];
+        x0.copy_from_slice(&x0v);
+        let mut reference = [[0.0; NY]; N1];
+        for (k, r) in inst["ref"].as_array().expect("ref").iter().enumerate() {
+            reference[k].copy_from_slice(&vecf(r));
         }
-        data.first_bounded_stage = 1;
-        let mut solver = Solver::boxed_with_data(params, data, default_options());
-        for inst in doc["instances"].as_array().expect("instances") {
-            let id = inst["id"].as_u64().unwrap_or(0);
-            let x0v = vecf(&inst["x0"]);
-            let mut x0 = [0.0; NX];
-            x0.copy_from_slice(&x0v);
-            let mut reference = [[0.0; NY]; N + 1];
-            for (k, r) in inst["ref"].as_array().expect("ref").iter().enumerate() {
-                reference[k].copy_from_slice(&vecf(r));
+        let stage: [[f64; NSP]; N] = stage(inst);
+        let j_star = f(&inst["solution"]["cost"]);
+        solver.reset();
+        let t = std::time::Instant::now();
+        let rep = solver.solve(&x0, &reference, &stage);
+        let dt = t.elapsed();
+        assert_eq!(rep.status, Status::Converged, "{} #{id}: {rep:?}", name);
+        let gap = (rep.cost - j_star) / j_star;
+        let mut worst: f64 = 0.0;
+        for u in solver.inputs() {
+            for i in 0..NU {
+                worst = worst.max(u[i] - fo.u_ub[i]).max(fo.u_lb[i] - u[i]);
             }
-            let stage: [[f64; NSP]; N] = $stage(inst);
-            let j_star = f(&inst["solution"]["cost"]);
-            solver.reset();
-            let t = std::time::Instant::now();
-            let rep = solver.solve(&x0, &reference, &stage);
-            let dt = t.elapsed();
-            assert_eq!(rep.status, Status::Converged, "{} #{id}: {rep:?}", $name);
-            let gap = (rep.cost - j_star) / j_star;
-            let mut worst: f64 = 0.0;
-            for u in solver.inputs() {
-                for i in 0..NU {
-                    worst = worst.max(u[i] - fo.u_ub[i]).max(fo.u_lb[i] - u[i]);
-                }
-            }
-            for x in &solver.states()[1..] {
-                for &b in BOUNDED_STATES.iter() {
-                    worst = worst.max(x[b] - fo.x_ub).max(fo.x_lb - x[b]);
-                }
-            }
-            println!(
-                "{} #{id}: J = {:.12}, J* = {:.12}, gap {gap:+.3e}, worst bound violation {worst:.1e}, \
-                 {} SQP / {} QP iterations, {:?} (cold start)",
-                $name, rep.cost, j_star, rep.sqp_iterations, rep.qp_iterations, dt
-            );
-            assert!(gap <= 1e-6, "{} #{id}: gap {gap:e}", $name);
-            assert!(worst <= 1e-8, "{} #{id}: bound violation {worst:e}", $name);
         }
-    }};
+        for x in &solver.states()[1..] {
+            for &b in S::BOUNDED_STATES.iter() {
+                worst = worst.max(x[b] - fo.x_ub).max(fo.x_lb - x[b]);
+            }
+        }
+        println!(
+            "{} #{id}: J = {:.12}, J* = {:.12}, gap {gap:+.3e}, worst bound violation {worst:.1e}, \
+             {} SQP / {} QP iterations, {:?} (cold start)",
+            name, rep.cost, j_star, rep.sqp_iterations, rep.qp_iterations, dt
+        );
+        assert!(gap <= 1e-6, "{} #{id}: gap {gap:e}", name);
+        assert!(worst <= 1e-8, "{} #{id}: bound violation {worst:e}", name);
+    }
 }
 
 #[test]
 fn z_instances_reach_ipopt_optimum() {
     {
-        check_file!(
-            z_agent,
+        check_file(
+            PhantomData::<z_agent::Solver>,
             "Z",
             |fo: &FileOcp| z_agent::Params {
                 g: f(&fo.params["g"]),
@@ -143,7 +160,7 @@ fn z_instances_reach_ipopt_optimum() {
                 az: f(&fo.params["Az"]),
                 ts: fo.ts,
             },
-            |_inst: &Value| [[]; z_agent::N]
+            |_inst: &Value| [[]; z_agent::N],
         );
     }
 }
@@ -151,8 +168,8 @@ fn z_instances_reach_ipopt_optimum() {
 #[test]
 fn x_instances_reach_ipopt_optimum() {
     {
-        check_file!(
-            x_agent,
+        check_file(
+            PhantomData::<x_agent::Solver>,
             "X",
             |fo: &FileOcp| x_agent::Params {
                 m: f(&fo.params["m"]),
@@ -166,7 +183,7 @@ fn x_instances_reach_ipopt_optimum() {
                     s[0] = t[k];
                 }
                 sp
-            }
+            },
         );
     }
 }
@@ -174,15 +191,15 @@ fn x_instances_reach_ipopt_optimum() {
 #[test]
 fn roll_instances_reach_ipopt_optimum() {
     {
-        check_file!(
-            roll_agent,
+        check_file(
+            PhantomData::<roll_agent::Solver>,
             "roll",
             |fo: &FileOcp| roll_agent::Params {
                 ixx: f(&fo.params["Ixx"]),
                 ar: f(&fo.params["Ar"]),
                 ts: fo.ts,
             },
-            |_inst: &Value| [[]; roll_agent::N]
+            |_inst: &Value| [[]; roll_agent::N],
         );
     }
 }
@@ -190,8 +207,8 @@ fn roll_instances_reach_ipopt_optimum() {
 #[test]
 fn cnmpc_r_instances_reach_ipopt_optimum() {
     {
-        check_file!(
-            cnmpc_r,
+        check_file(
+            PhantomData::<cnmpc_r::Solver>,
             "CNMPC-R",
             |fo: &FileOcp| cnmpc_r::Params {
                 g: f(&fo.params["g"]),
@@ -204,7 +221,7 @@ fn cnmpc_r_instances_reach_ipopt_optimum() {
                 iyy: f(&fo.params["Iyy"]),
                 ts: fo.ts,
             },
-            |_inst: &Value| [[]; cnmpc_r::N]
+            |_inst: &Value| [[]; cnmpc_r::N],
         );
     }
 }
