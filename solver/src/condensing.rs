@@ -24,6 +24,23 @@ pub(crate) struct ConstantA<const NX: usize, const NU: usize, const NAM: usize, 
     pub(crate) lin: bool,
 }
 
+/// The factor U' D U of the condensed Hessian the QP uses, and H^{-1} of a linear model.
+#[derive(Clone, Copy)]
+pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
+    /// The unit upper factor U.
+    pub(crate) u: [[f64; NV]; NV],
+    /// 1 / D.
+    pub(crate) dinv: [f64; NV],
+    /// The factor is that of the current Hessian.
+    pub(crate) ok: bool,
+    /// The Hessian changed since the factor was made.
+    pub(crate) stale: bool,
+    /// H^{-1} of a linear model (`HINV_N` rows).
+    pub(crate) hinv: [[f64; NV]; HINV_N],
+    /// `hinv` is current.
+    pub(crate) hinv_ok: bool,
+}
+
 impl_solver! {
     /// The input-constraint rows of the condensed QP are constant: row
     /// `NRB + k * NIC + j` is D_j in the columns of u_k (zero elsewhere).
@@ -62,7 +79,7 @@ impl_solver! {
     /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
     pub(crate) fn prepare_constant(&mut self) {
         self.lin_ready = false;
-        self.factor_ok = false;
+        self.hfac.ok = false;
         self.acf.ready = false;
         self.acf.factored = false;
         self.acf.lin = false;
@@ -82,23 +99,23 @@ impl_solver! {
             }
             self.condense(false);
             self.factor();
-            self.lin_ready = self.factor_ok;
+            self.lin_ready = self.hfac.ok;
             // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
             // with most inputs at their bounds (a saturated climb) builds
             // the working set's Gram matrix from lookups.
-            self.hinv_ok = false;
-            if self.factor_ok {
+            self.hfac.hinv_ok = false;
+            if self.hfac.ok {
                 for v in 0..NV {
                     self.ensure_m(v);
                 }
                 for a in 0..HINV_N {
                     for b in 0..=a {
-                        let g = dotw(&self.normals.box_y[a][a..], &self.normals.box_y[b][a..], &self.dinv[a..]);
-                        self.hinv[a][b] = g;
-                        self.hinv[b][a] = g;
+                        let g = dotw(&self.normals.box_y[a][a..], &self.normals.box_y[b][a..], &self.hfac.dinv[a..]);
+                        self.hfac.hinv[a][b] = g;
+                        self.hfac.hinv[b][a] = g;
                     }
                 }
-                self.hinv_ok = HINV_N == NV;
+                self.hfac.hinv_ok = HINV_N == NV;
             }
         }
     }
@@ -281,10 +298,10 @@ impl_solver! {
                 dd[c][c] += 2.0 * d.r[c];
             }
             if exact {
-                let w = if self.w_projected {
-                    &self.wpos[k]
+                let w = if self.exact.projected {
+                    &self.exact.w_pos[k]
                 } else {
-                    &self.wsec[k]
+                    &self.exact.w[k]
                 };
                 for r in 0..NX {
                     for c in 0..NU {
@@ -367,7 +384,7 @@ impl_solver! {
                 self.cb[(k + 1) * NSB + i] = self.sx[cur][M::BOUNDED_STATES[i]];
             }
         }
-        self.factor_stale = true;
+        self.hfac.stale = true;
         self.normals.row_ok = [false; NR];
         self.face.y_ok = [false; NRB];
     }
@@ -377,9 +394,9 @@ impl_solver! {
     ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab (+ blockdiag(W_uu,k) if exact),
     /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
     pub(crate) fn factor(&mut self) {
-        self.factor_stale = false;
+        self.hfac.stale = false;
         self.aug.on = false;
-        self.lm_now = 0.0;
+        self.lm.now = 0.0;
         self.acf.factored = false;
         if Self::ACF && self.acf.lin {
             self.acf.jb_factored.copy_from_slice(&self.jb[..NAP]);
@@ -452,9 +469,9 @@ impl_solver! {
         self.normals.box_ok = [false; NV];
         self.normals.row_ok = [false; NR];
         self.face.y_ok = [false; NRB];
-        if Self::ACF && self.acf.lin && !self.exact_now {
+        if Self::ACF && self.acf.lin && !self.exact.now {
             let _ = self.ldl_factor();
-            self.acf.factored &= self.factor_ok;
+            self.acf.factored &= self.hfac.ok;
             self.acf.w_factored = false;
             return;
         }
@@ -463,7 +480,7 @@ impl_solver! {
             // The factor is reused as that of H_GN + the W in it; not with
             // the augmentation (its gradient term follows the working set)
             // or the damping.
-            self.acf.factored &= self.factor_ok && !self.aug.on && self.lm_now == 0.0;
+            self.acf.factored &= self.hfac.ok && !self.aug.on && self.lm.now == 0.0;
             self.acf.w_factored = true;
             return;
         }
@@ -477,7 +494,7 @@ impl_solver! {
             self.acf_exact(exact);
         } else {
             self.condense(exact);
-            self.factor_stale = false;
+            self.hfac.stale = false;
             self.mirror_hessian();
         }
     }
@@ -489,10 +506,10 @@ impl_solver! {
     /// the Gauss-Newton ones (`acf_gn_diag`) plus W_uu,k (if `exact`).
     pub(crate) fn acf_exact(&mut self, exact: bool) {
         for k in 0..NAP {
-            let w = if self.w_projected {
-                &self.wpos[k]
+            let w = if self.exact.projected {
+                &self.exact.w_pos[k]
             } else {
-                &self.wsec[k]
+                &self.exact.w[k]
             };
             for r in 0..NU {
                 for c in 0..NU {
@@ -508,7 +525,7 @@ impl_solver! {
     /// `Options::factor_reuse_across_solves` (see there); one with the exact
     /// Hessian's W_k only for an exact-Hessian QP.
     pub(crate) fn acf_factor_current(&self) -> bool {
-        if !(Self::ACF && self.acf.lin && self.acf.factored && self.factor_ok) {
+        if !(Self::ACF && self.acf.lin && self.acf.factored && self.hfac.ok) {
             return false;
         }
         let t = self.opts.factor_reuse_across_solves;
@@ -528,7 +545,7 @@ impl_solver! {
         // A Gauss-Newton QP takes only a Gauss-Newton factor; the exact
         // Hessian keeps the factor's W_k, of an earlier iterate (see
         // `Options::exact_hessian`).
-        self.exact_now || !self.acf.w_factored
+        self.exact.now || !self.acf.w_factored
     }
 
     /// Copies the lower triangle of `hess` into its upper one.

@@ -99,13 +99,13 @@ impl_solver! {
         }
         // The Gram entries (box-box ones are read from H^{-1} where it is
         // stored) and the factor of the working set.
-        let pairs = if self.hinv_ok {
+        let pairs = if self.hfac.hinv_ok {
             old * old - (old - nr) * (old - nr)
         } else {
             old * old
         };
         gram_cost += pairs * NV / 4 + old * old * old / 6;
-        let l = self.lm_now;
+        let l = self.lm.now;
         let mut du = [0.0; NV];
         let mut lam = [0.0; NV];
         let mut lam_r = [0.0; NRB];

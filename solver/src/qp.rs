@@ -138,18 +138,18 @@ impl_solver! {
     pub(crate) fn ldl_factor(&mut self) -> bool {
         // H = U' D U (`udu_factor`): U unit upper in the strict upper part of
         // `fac`, 1/D in `dinv`.
-        self.factor_ok = false;
+        self.hfac.ok = false;
         self.face.valid = false;
-        self.fac = self.hess;
+        self.hfac.u = self.hess;
         let mut dref = [0.0; NV];
         for v in 0..NV {
             dref[v] = self.hess[v][v];
-            self.fac[v][v] += self.lm_now;
+            self.hfac.u[v][v] += self.lm.now;
         }
-        if !udu_factor(&mut self.fac, NV, &mut self.dinv, &dref, HESSIAN_PIVOT_MIN) {
+        if !udu_factor(&mut self.hfac.u, NV, &mut self.hfac.dinv, &dref, HESSIAN_PIVOT_MIN) {
             return false;
         }
-        self.factor_ok = true;
+        self.hfac.ok = true;
         true
     }
 
@@ -234,7 +234,7 @@ impl_solver! {
         }
         let mut y = [0.0; NV];
         let start = self.normal_seed(id, &mut y);
-        ut_solve(&self.fac, &mut y, start, NV);
+        ut_solve(&self.hfac.u, &mut y, start, NV);
         self.store_m(id, &y, start);
     }
 
@@ -261,7 +261,7 @@ impl_solver! {
     pub(crate) fn store_m(&mut self, id: usize, y: &[f64; NV], start: usize) {
         let mut z = [0.0; NV];
         for j in start..NV {
-            z[j] = y[j] * self.dinv[j];
+            z[j] = y[j] * self.hfac.dinv[j];
         }
         let (kind, idx, _) = Self::con_info(id);
         match kind {
@@ -299,7 +299,7 @@ impl_solver! {
         // y_r[j] is final when row j is reached (zero before y_r's start).
         let [y0, y1, y2, y3] = &mut y;
         for j in s0..NV {
-            let urow = &self.fac[j][j + 1..];
+            let urow = &self.hfac.u[j][j + 1..];
             let (a0, a1, a2, a3) = (y0[j], y1[j], y2[j], y3[j]);
             if a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0 {
                 continue;
@@ -327,7 +327,7 @@ impl_solver! {
         let (ka, ia, sa) = Self::con_info(a);
         let (kb, ib, sb) = Self::con_info(b);
         let g = match (ka, kb) {
-            (Kind::Box, Kind::Box) if self.hinv_ok => self.hinv[ia][ib],
+            (Kind::Box, Kind::Box) if self.hfac.hinv_ok => self.hfac.hinv[ia][ib],
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
                 dot(&self.normals.box_y[ia][st..], &self.normals.box_z[ib][st..])
@@ -574,7 +574,7 @@ impl_solver! {
             return;
         }
         // (the rows are D^{-1} y already: work_v = D^{-1} w)
-        u_solve(&self.fac, &mut self.work_v, NV);
+        u_solve(&self.hfac.u, &mut self.work_v, NV);
         for j in 0..NV {
             self.dz[j] = self.zu_unc[j] + self.work_v[j];
         }
@@ -587,11 +587,11 @@ impl_solver! {
         for j in 0..NV {
             self.zu_unc[j] = -self.qgrad[j];
         }
-        ut_solve(&self.fac, &mut self.zu_unc, 0, NV);
+        ut_solve(&self.hfac.u, &mut self.zu_unc, 0, NV);
         for j in 0..NV {
-            self.zu_unc[j] *= self.dinv[j];
+            self.zu_unc[j] *= self.hfac.dinv[j];
         }
-        u_solve(&self.fac, &mut self.zu_unc, NV);
+        u_solve(&self.hfac.u, &mut self.zu_unc, NV);
         self.clear_multipliers();
 
         // Hot start: refactor the previous working set with its modes; the dual
@@ -997,8 +997,8 @@ impl_solver! {
         // of H (half the work of H du); kept for the line search.
         let mut quad = 0.0;
         for v in 0..NV {
-            let w = self.dz[v] + dot(&self.fac[v][v + 1..], &self.dz[v + 1..]);
-            quad += self.qgrad[v] * self.dz[v] + 0.5 * w * w / self.dinv[v];
+            let w = self.dz[v] + dot(&self.hfac.u[v][v + 1..], &self.dz[v + 1..]);
+            quad += self.qgrad[v] * self.dz[v] + 0.5 * w * w / self.hfac.dinv[v];
         }
         self.qp_quad = quad;
         let mut obj = quad;

@@ -19,6 +19,36 @@ pub(crate) struct Augmentation<const NACT: usize> {
     pub(crate) rho: [f64; NACT],
 }
 
+/// The exact Hessian's second-order terms W_k per stage, their positive parts and what decides which is used.
+#[derive(Clone, Copy)]
+pub(crate) struct ExactHessian<const NZ: usize, const N: usize> {
+    /// The second-order terms W_k.
+    pub(crate) w: [[[f64; NZ]; NZ]; N],
+    /// Their positive parts W_k+ (if `projected`).
+    pub(crate) w_pos: [[[f64; NZ]; NZ]; N],
+    /// `w_pos` holds the projection of `w`.
+    pub(crate) projected: bool,
+    /// The last SQP step was small enough to try the unprojected Hessian.
+    pub(crate) try_unprojected: bool,
+    /// Eigenvectors of the last W_k (`psd_part`).
+    pub(crate) basis: [[[f64; NZ]; NZ]; N],
+    /// Block labels of the last W_k (`psd_part`).
+    pub(crate) label: [[usize; NZ]; N],
+    /// The unprojected exact Hessian was indefinite at an iterate of this solve.
+    pub(crate) indefinite: bool,
+    /// The current linearisation uses the exact Hessian.
+    pub(crate) now: bool,
+}
+
+/// The Levenberg-Marquardt damping (`Options::damping`).
+#[derive(Clone, Copy)]
+pub(crate) struct Damping {
+    /// Relative damping lambda.
+    pub(crate) lambda: f64,
+    /// The absolute value added to the diagonal of the factored Hessian.
+    pub(crate) now: f64,
+}
+
 impl_solver! {
     /// Second-order terms of the Lagrangian (see `Options::exact_hessian`):
     /// adjoint mu_N = 2 C' P (y_N - r_N) + nu_N,
@@ -42,12 +72,12 @@ impl_solver! {
             if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
                 w = [[0.0; NZ]; NZ];
             }
-            self.wsec[k] = w;
+            self.exact.w[k] = w;
         }
-        self.w_projected = false;
+        self.exact.projected = false;
         let project = match self.opts.projection {
             Projection::Always => true,
-            Projection::IfIndefinite => !self.try_unprojected,
+            Projection::IfIndefinite => !self.exact.try_unprojected,
             Projection::Never => false,
         };
         if project {
@@ -59,9 +89,9 @@ impl_solver! {
     /// H_GN + sum S~_k' W_k+ S~_k is positive definite (acados' `PROJECT`).
     pub(crate) fn project_stages(&mut self) {
         for k in 0..N {
-            psd_part(&self.wsec[k], &mut self.wpos[k], &mut self.wbasis[k], &mut self.wlabel[k]);
+            psd_part(&self.exact.w[k], &mut self.exact.w_pos[k], &mut self.exact.basis[k], &mut self.exact.label[k]);
         }
-        self.w_projected = true;
+        self.exact.projected = true;
     }
 
     /// `factor`'s exact-Hessian part: `hess` holds the Gauss-Newton Hessian
@@ -76,29 +106,29 @@ impl_solver! {
         } else {
             self.mirror_hessian();
         }
-        if self.lm > 0.0 {
-            self.lm_now = self.lm * self.hess_diag_max();
+        if self.lm.lambda > 0.0 {
+            self.lm.now = self.lm.lambda * self.hess_diag_max();
         }
-        let exact = self.exact_now && !(M::A_CONSTANT && M::B_CONSTANT);
+        let exact = self.exact.now && !(M::A_CONSTANT && M::B_CONSTANT);
         // The augmented Hessian dominates the exact one (H + rho A'A >= H):
         // once the exact one was indefinite in this solve, the augmented one
         // is tried first, which saves the factorisation that would fail.
         let augment_first = exact
-            && self.exact_indefinite
-            && !self.w_projected
+            && self.exact.indefinite
+            && !self.exact.projected
             && self.opts.working_set_augmentation > 0.0;
         if !augment_first {
             if self.ldl_factor() || !exact {
                 return;
             }
-            if !self.w_projected {
-                self.exact_indefinite = true;
+            if !self.exact.projected {
+                self.exact.indefinite = true;
             }
         }
-        if !self.w_projected && self.augment_on_working_set() {
+        if !self.exact.projected && self.augment_on_working_set() {
             return;
         }
-        if !self.w_projected && self.opts.projection != Projection::Never {
+        if !self.exact.projected && self.opts.projection != Projection::Never {
             self.project_stages();
             self.rebuild_hessian(true);
             if self.ldl_factor() {

@@ -62,9 +62,6 @@ pub struct Solver<
     pub(crate) ic_row_on: [bool; NIC],
     pub(crate) lam_ic: [[f64; NIC]; N],
     // --- constant-A fast path (`Self::ACF`): tables M_ab, the A they were built from ---
-    /// H^{-1} of a linear model (`HINV_N` rows), and whether it is current.
-    pub(crate) hinv: [[f64; NV]; HINV_N],
-    pub(crate) hinv_ok: bool,
     /// The sensitivities and Hessian of the current linearisation are formed.
     pub(crate) condensed: bool,
     /// The QP's gradient: `grad`, minus the augmentation's linear term.
@@ -74,42 +71,21 @@ pub struct Solver<
     /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
     /// after `qp_face`, which finds the solution without it).
     pub(crate) gram_ok: bool,
-    /// The unprojected exact Hessian was indefinite at an iterate of this solve.
-    pub(crate) exact_indefinite: bool,
-    /// Levenberg-Marquardt damping (`Options::damping`): relative, and the
-    /// absolute value added to the diagonal of the factored Hessian.
-    pub(crate) lm: f64,
-    pub(crate) lm_now: f64,
     pub(crate) trial_lin: bool,
     pub(crate) hess: [[f64; NV]; NV],
     /// The cost's adjoint dJ/dx_k of the current linearisation
     /// (`gradient_adjoint`, k >= 1).
     pub(crate) adj: [[f64; NX]; N1],
-    /// Second-order terms W_k of the exact Hessian and their positive parts
-    /// W_k+ (if `w_projected`), per stage.
-    pub(crate) wsec: [[[f64; NZ]; NZ]; N],
-    pub(crate) wpos: [[[f64; NZ]; NZ]; N],
-    pub(crate) w_projected: bool,
-    /// The last SQP step was small enough to try the unprojected Hessian.
-    pub(crate) try_unprojected: bool,
-    /// Eigenvectors of the last W_k and its block labels (`psd_part`).
-    pub(crate) wbasis: [[[f64; NZ]; NZ]; N],
-    pub(crate) wlabel: [[usize; NZ]; N],
     /// Stage blocks of the condensed Hessian (`stage_hessians`): K_k, D_k.
     pub(crate) hk: [[[f64; NU]; NX]; N],
     pub(crate) hd: [[[f64; NU]; NU]; N],
-    pub(crate) fac: [[f64; NV]; NV],
-    pub(crate) dinv: [f64; NV],
     pub(crate) grad: [f64; NV],
     pub(crate) lin_ready: bool,
-    pub(crate) exact_now: bool,
     pub(crate) reuse_factor: bool,
     // --- Anderson acceleration: the last steps' differences ---
     /// Merit of the step the last line search accepted (NaN if it took the
     /// full step without evaluating it).
     pub(crate) ls_merit: f64,
-    pub(crate) factor_stale: bool,
-    pub(crate) factor_ok: bool,
     // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
     // --- QP data ---
     pub(crate) du_lb: [f64; NV],
@@ -132,6 +108,12 @@ pub struct Solver<
     pub(crate) work_v: [f64; NV],
     pub(crate) work_a: [f64; NACT],
     pub(crate) work_p: [f64; NACT],
+    /// The Levenberg-Marquardt damping (`Options::damping`).
+    pub(crate) lm: crate::regularisation::Damping,
+    /// The exact Hessian's second-order terms W_k per stage, their positive parts and what decides which is used.
+    pub(crate) exact: crate::regularisation::ExactHessian<NZ, N>,
+    /// The factor U' D U of the condensed Hessian the QP uses, and H^{-1} of a linear model.
+    pub(crate) hfac: crate::condensing::HessianFactor<NV, HINV_N>,
     /// The working-set augmentation the factored Hessian carries (`Options::working_set_augmentation`).
     pub(crate) aug: crate::regularisation::Augmentation<NACT>,
     /// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
@@ -217,11 +199,11 @@ impl_solver! {
             (&raw mut (*p).ic).write(M::input_constraints(&params));
             slot.assume_init_mut()
         };
-        for labels in s.wlabel.iter_mut() {
+        for labels in s.exact.label.iter_mut() {
             labels.fill(usize::MAX - 1);
         }
         s.ls_merit = f64::NAN;
-        s.factor_stale = true;
+        s.hfac.stale = true;
         s.write_input_rows();
         s.prepare_constant();
         s

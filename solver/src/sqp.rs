@@ -82,12 +82,12 @@ impl_solver! {
         // solution and multipliers); a cold start takes one Gauss-Newton QP
         // first (far from a solution, with no multipliers, the convexified
         // exact Hessian can point far off).
-        self.exact_now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
+        self.exact.now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
         self.reuse_factor = false;
         self.aug.on = false;
-        self.exact_indefinite = false;
-        self.lm = 0.0;
-        self.try_unprojected = false;
+        self.exact.indefinite = false;
+        self.lm.lambda = 0.0;
+        self.exact.try_unprojected = false;
         self.aa.len = 0;
         self.aa.have_last = false;
         self.trial_lin = false;
@@ -109,19 +109,19 @@ impl_solver! {
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
             self.prepare_qp(stage);
-            if self.factor_stale && !(it > 0 && self.reuse_factor) {
+            if self.hfac.stale && !(it > 0 && self.reuse_factor) {
                 if it == 0 && self.acf_factor_current() {
-                    self.factor_stale = false;
+                    self.hfac.stale = false;
                 } else {
                     // The constant-A path forms the exact Hessian's W_k only
                     // for a factorisation (see `Options::exact_hessian`).
-                    if Self::ACF && self.acf.lin && self.exact_now {
+                    if Self::ACF && self.acf.lin && self.exact.now {
                         self.second_order_terms(stage);
                     }
                     self.factor();
                 }
             }
-            if !self.factor_ok {
+            if !self.hfac.ok {
                 self.clear_working_set();
                 let mut r = self.finish_report(Status::NumericalFailure, reference);
                 r.sqp_iterations = it;
@@ -155,11 +155,11 @@ impl_solver! {
             };
             if !realtime && self.opts.damping > 0.0 && !(M::A_CONSTANT && M::B_CONSTANT) {
                 if alpha < 1.0 {
-                    self.lm = fmax(4.0 * self.lm, self.opts.damping);
+                    self.lm.lambda = fmax(4.0 * self.lm.lambda, self.opts.damping);
                 } else {
-                    self.lm *= 0.125;
-                    if self.lm < self.opts.damping / 64.0 {
-                        self.lm = 0.0;
+                    self.lm.lambda *= 0.125;
+                    if self.lm.lambda < self.opts.damping / 64.0 {
+                        self.lm.lambda = 0.0;
                     }
                 }
             }
@@ -176,8 +176,8 @@ impl_solver! {
                 }
             }
             small_step = step <= self.opts.hessian_reuse_step * umax;
-            self.try_unprojected = step <= self.opts.unprojected_step * umax;
-            if !realtime && self.exact_now && self.opts.anderson_depth > 0 {
+            self.exact.try_unprojected = step <= self.opts.unprojected_step * umax;
+            if !realtime && self.exact.now && self.opts.anderson_depth > 0 {
                 self.anderson(x0, reference, stage, mu);
             }
 
@@ -193,8 +193,8 @@ impl_solver! {
                 // the exact Hessian, which moves with the multipliers; the
                 // constant-A path's lags by design, see
                 // `Options::exact_hessian`).
-                self.exact_now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
-                self.reuse_factor = small_step && (!self.exact_now || Self::ACF);
+                self.exact.now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                self.reuse_factor = small_step && (!self.exact.now || Self::ACF);
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
@@ -435,10 +435,10 @@ impl_solver! {
             // The sensitivities, the Hessian and its factor only if a QP is
             // solved at this point (`prepare_qp`): the last linearisation of
             // a converged solve serves only the KKT test.
-            self.factor_stale = true;
+            self.hfac.stale = true;
             self.normals.row_ok = [false; NR];
             self.face.y_ok = [false; NRB];
-            self.condensed = self.acf.lin && !self.exact_now;
+            self.condensed = self.acf.lin && !self.exact.now;
         }
         self.gradient_adjoint(reference);
         self.grad.iter().all(|v| v.is_finite())
@@ -453,10 +453,10 @@ impl_solver! {
         // The constant-A path has its Hessian from tables and forms W_k only
         // when it factors (`solve`, `factor`).
         if !(Self::ACF && self.acf.lin) {
-            if self.exact_now {
+            if self.exact.now {
                 self.second_order_terms(stage);
             }
-            self.condense(self.exact_now);
+            self.condense(self.exact.now);
         }
         self.condensed = true;
     }
