@@ -127,7 +127,7 @@ impl_solver! {
             let i = v % NU;
             self.ut[v / NU][i] = fmin(fmax(c, d.u_lb[i]), d.u_ub[i]);
         }
-        self.trial_lin = false;
+        self.lin.from_trial = false;
         if !Self::rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
             self.aa.len = 0;
             return;

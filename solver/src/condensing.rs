@@ -41,13 +41,48 @@ pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
     pub(crate) hinv_ok: bool,
 }
 
+/// The linearisation at the current iterate: the Jacobians, the sensitivities, the condensed Hessian and gradient, and what of them is formed.
+#[derive(Clone, Copy)]
+pub(crate) struct Linearisation<
+    const NX: usize,
+    const NU: usize,
+    const N: usize,
+    const N1: usize,
+    const NV: usize,
+> {
+    /// Jacobians A_k = dF/dx.
+    pub(crate) a: [[[f64; NX]; NX]; N],
+    /// Jacobians B_k = dF/du.
+    pub(crate) b: [[[f64; NU]; NX]; N],
+    /// Two stages of sensitivities dx_k/du, propagated stage by stage.
+    pub(crate) s: [[[f64; NV]; NX]; 2],
+    /// The condensed Hessian H (factor 1/2 convention).
+    pub(crate) h: [[f64; NV]; NV],
+    /// The exact gradient of the objective in the increments.
+    pub(crate) g: [f64; NV],
+    /// The cost's adjoint dJ/dx_k (`gradient_adjoint`, k >= 1).
+    pub(crate) adj: [[f64; NX]; N1],
+    /// Stage blocks K_k of the Hessian recursion (`stage_hessians`).
+    pub(crate) hk: [[[f64; NU]; NX]; N],
+    /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
+    pub(crate) hd: [[[f64; NU]; NU]; N],
+    /// A linear model's constant linearisation is formed (at set-up).
+    pub(crate) constant: bool,
+    /// The sensitivities and Hessian of the current linearisation are formed.
+    pub(crate) condensed: bool,
+    /// The line search's accepted trial supplied the Jacobians (constant-A path).
+    pub(crate) from_trial: bool,
+    /// The next QP keeps the Hessian and factor in store.
+    pub(crate) reuse_factor: bool,
+}
+
 impl_solver! {
     /// The input-constraint rows of the condensed QP are constant: row
     /// `NRB + k * NIC + j` is D_j in the columns of u_k (zero elsewhere).
     pub(crate) fn write_input_rows(&mut self) {
         for k in 0..N {
             for j in 0..NIC {
-                let row = &mut self.cb[NRB + k * NIC + j];
+                let row = &mut self.qp.rows[NRB + k * NIC + j];
                 row[k * NU..(k + 1) * NU].copy_from_slice(&self.ic.rows[j]);
             }
         }
@@ -65,9 +100,9 @@ impl_solver! {
         }
         if was_on && !self.ic_on {
             for r in NRB..NR {
-                self.row_on[r] = false;
+                self.qp.row_on[r] = false;
             }
-            for l in self.lam_con[Self::NCON_SB..].iter_mut() {
+            for l in self.qp.lam[Self::NCON_SB..].iter_mut() {
                 *l = 0.0;
             }
             self.lam_ic = [[0.0; NIC]; N];
@@ -78,7 +113,7 @@ impl_solver! {
     /// condensed Hessian and its Cholesky factor do not depend on the iterate:
     /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
     pub(crate) fn prepare_constant(&mut self) {
-        self.lin_ready = false;
+        self.lin.constant = false;
         self.hfac.ok = false;
         self.acf.ready = false;
         self.acf.factored = false;
@@ -93,13 +128,13 @@ impl_solver! {
                     &u0,
                     &sp0,
                     &self.params,
-                    &mut self.ja[k],
-                    &mut self.jb[k],
+                    &mut self.lin.a[k],
+                    &mut self.lin.b[k],
                 );
             }
             self.condense(false);
             self.factor();
-            self.lin_ready = self.hfac.ok;
+            self.lin.constant = self.hfac.ok;
             // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
             // with most inputs at their bounds (a saturated climb) builds
             // the working set's Gram matrix from lookups.
@@ -125,7 +160,7 @@ impl_solver! {
     ///   M_ab = 2 sum_{i < m} Q P_i' P_{i+d} + 2 P P_m' P_{m+d},  m = N - 1 - a
     /// (the k = N term carries the terminal weight), accumulated over m.
     pub(crate) fn build_acf(&mut self) {
-        let a = self.ja[0];
+        let a = self.lin.a[0];
         let mut p = [[[0.0; NX]; NY]; NAP];
         for i in 0..NAP {
             for y in 0..NY {
@@ -176,13 +211,13 @@ impl_solver! {
         let mut nu = [[0.0; NX]; N1];
         for k in (1..=N).rev() {
             if k < N {
-                nu[k] = mul_transposed(&self.ja[k], &nu[k + 1]);
+                nu[k] = mul_transposed(&self.lin.a[k], &nu[k + 1]);
             }
             if k >= first {
                 for i in 0..NSB {
                     let r = k * NSB + i;
                     nu[k][M::BOUNDED_STATES[i]] +=
-                        self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                        self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
                 }
             }
         }
@@ -197,7 +232,7 @@ impl_solver! {
         let mut mu = [0.0; NX];
         for j in (0..N).rev() {
             let mut nm = if j + 1 < N {
-                mul_transposed(&self.ja[j + 1], &mu)
+                mul_transposed(&self.lin.a[j + 1], &mu)
             } else {
                 [0.0; NX]
             };
@@ -212,14 +247,14 @@ impl_solver! {
                 nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
             }
             mu = nm;
-            self.adj[k] = mu;
-            let b = &self.jb[j];
+            self.lin.adj[k] = mu;
+            let b = &self.lin.b[j];
             for c in 0..NU {
                 let mut s = 0.0;
                 for r in 0..NX {
                     s += b[r][c] * mu[r];
                 }
-                self.grad[j * NU + c] =
+                self.lin.g[j * NU + c] =
                     s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
             }
         }
@@ -244,8 +279,8 @@ impl_solver! {
             p[o][o] += 2.0 * d.p_term[i];
         }
         for k in (0..N).rev() {
-            let a = &self.ja[k];
-            let b = &self.jb[k];
+            let a = &self.lin.a[k];
+            let b = &self.lin.b[k];
             // PA = P_{k+1} A_k, PB = P_{k+1} B_k over the nonzeros of A_k
             // and B_k (P symmetric: column m of P is its row m).
             let mut pa = [[0.0; NX]; NX];
@@ -325,8 +360,8 @@ impl_solver! {
                     np[o][o] += 2.0 * d.q[i];
                 }
             }
-            self.hk[k] = kk;
-            self.hd[k] = dd;
+            self.lin.hk[k] = kk;
+            self.lin.hd[k] = dd;
             p = np;
         }
     }
@@ -344,14 +379,14 @@ impl_solver! {
         //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
         // by row combinations over the nonzeros of A_k; only its bounded rows
         // (C) are kept.
-        self.sx = [[[0.0; NV]; NX]; 2];
+        self.lin.s = [[[0.0; NV]; NX]; 2];
         for i in 0..NSB {
-            self.cb[i] = [0.0; NV];
+            self.qp.rows[i] = [0.0; NV];
         }
         let mut cur = 0;
         for k in 0..N {
             let ncol = k * NU;
-            let (s0, s1) = self.sx.split_at_mut(1);
+            let (s0, s1) = self.lin.s.split_at_mut(1);
             let (src, dst) = if cur == 0 {
                 (&s0[0], &mut s1[0])
             } else {
@@ -359,29 +394,29 @@ impl_solver! {
             };
             // Rows k NU + c of H: (K_k' X_k)[c, <kNU], then D_k[c, <=c].
             for c in 0..NU {
-                let row = &mut self.hess[k * NU + c];
+                let row = &mut self.lin.h[k * NU + c];
                 for v in row[..ncol].iter_mut() {
                     *v = 0.0;
                 }
                 let mut kc = [0.0; NX];
                 for r in 0..NX {
-                    kc[r] = self.hk[k][r][c];
+                    kc[r] = self.lin.hk[k][r][c];
                 }
                 comb_rows(&kc, src, &mut row[..ncol]);
-                row[ncol..=ncol + c].copy_from_slice(&self.hd[k][c][..=c]);
+                row[ncol..=ncol + c].copy_from_slice(&self.lin.hd[k][c][..=c]);
             }
-            let a = &self.ja[k];
+            let a = &self.lin.a[k];
             for r in 0..NX {
                 let drow = &mut dst[r];
                 for c in drow[..ncol].iter_mut() {
                     *c = 0.0;
                 }
                 comb_rows(&a[r], src, &mut drow[..ncol]);
-                drow[ncol..ncol + NU].copy_from_slice(&self.jb[k][r]);
+                drow[ncol..ncol + NU].copy_from_slice(&self.lin.b[k][r]);
             }
             cur = 1 - cur;
             for i in 0..NSB {
-                self.cb[(k + 1) * NSB + i] = self.sx[cur][M::BOUNDED_STATES[i]];
+                self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
             }
         }
         self.hfac.stale = true;
@@ -399,14 +434,14 @@ impl_solver! {
         self.lm.now = 0.0;
         self.acf.factored = false;
         if Self::ACF && self.acf.lin {
-            self.acf.jb_factored.copy_from_slice(&self.jb[..NAP]);
+            self.acf.jb_factored.copy_from_slice(&self.lin.b[..NAP]);
             self.acf.factored = true;
             // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
             // One input and B_k nonzero in one state row r only (all k): scalars.
             let mut r0 = NX;
             let mut single = NU == 1;
             for r in 0..NX {
-                if self.jb.iter().any(|b| b[r].iter().any(|&v| v != 0.0)) {
+                if self.lin.b.iter().any(|b| b[r].iter().any(|&v| v != 0.0)) {
                     single = single && r0 == NX;
                     r0 = r;
                 }
@@ -414,7 +449,7 @@ impl_solver! {
             if single && r0 < NX {
                 let mut bv = [0.0; N];
                 for a in 0..N {
-                    bv[a] = self.jb[a][r0][0];
+                    bv[a] = self.lin.b[a][r0][0];
                 }
                 for a in 0..N {
                     let ba = bv[a];
@@ -422,8 +457,8 @@ impl_solver! {
                     let row = &self.acf.m[base..base + a + 1];
                     for (b, (m, bb)) in row.iter().zip(&bv[..=a]).enumerate() {
                         let h = ba * (m[r0][r0] * bb);
-                        self.hess[a][b] = h;
-                        self.hess[b][a] = h;
+                        self.lin.h[a][b] = h;
+                        self.lin.h[b][a] = h;
                     }
                 }
             }
@@ -431,10 +466,10 @@ impl_solver! {
                 if single && r0 < NX {
                     break;
                 }
-                let ba = &self.jb[a];
+                let ba = &self.lin.b[a];
                 for b in 0..=a {
                     let m = &self.acf.m[a * (a + 1) / 2 + b];
-                    let bb = &self.jb[b];
+                    let bb = &self.lin.b[b];
                     for cb in 0..NU {
                         let mut t = [0.0; NX];
                         for r in 0..NX {
@@ -449,19 +484,19 @@ impl_solver! {
                             for r in 0..NX {
                                 h += ba[r][ca] * t[r];
                             }
-                            self.hess[a * NU + ca][b * NU + cb] = h;
-                            self.hess[b * NU + cb][a * NU + ca] = h;
+                            self.lin.h[a * NU + ca][b * NU + cb] = h;
+                            self.lin.h[b * NU + cb][a * NU + ca] = h;
                         }
                     }
                 }
             }
             for v in 0..NV {
-                self.hess[v][v] += 2.0 * self.data.r[v % NU];
+                self.lin.h[v][v] += 2.0 * self.data.r[v % NU];
             }
             for k in 0..NAP {
                 for r in 0..NU {
                     for c in 0..NU {
-                        self.acf.gn_diag[k][r][c] = self.hess[k * NU + r][k * NU + c];
+                        self.acf.gn_diag[k][r][c] = self.lin.h[k * NU + r][k * NU + c];
                     }
                 }
             }
@@ -514,7 +549,7 @@ impl_solver! {
             for r in 0..NU {
                 for c in 0..NU {
                     let add = if exact { w[NX + r][NX + c] } else { 0.0 };
-                    self.hess[k * NU + r][k * NU + c] = self.acf.gn_diag[k][r][c] + add;
+                    self.lin.h[k * NU + r][k * NU + c] = self.acf.gn_diag[k][r][c] + add;
                 }
             }
         }
@@ -536,7 +571,7 @@ impl_solver! {
             for r in 0..NX {
                 for c in 0..NU {
                     let old = self.acf.jb_factored[k][r][c];
-                    if fabs(self.jb[k][r][c] - old) > t * fabs(old) {
+                    if fabs(self.lin.b[k][r][c] - old) > t * fabs(old) {
                         return false;
                     }
                 }
@@ -552,7 +587,7 @@ impl_solver! {
     pub(crate) fn mirror_hessian(&mut self) {
         for a in 0..NV {
             for b in 0..a {
-                self.hess[b][a] = self.hess[a][b];
+                self.lin.h[b][a] = self.lin.h[a][b];
             }
         }
     }

@@ -91,7 +91,7 @@ impl_solver! {
                         return false;
                     }
                     rside[idx] = sg;
-                    rows[nr] = (id, self.ws.soft[p] && self.row_soft[idx]);
+                    rows[nr] = (id, self.ws.soft[p] && self.qp.row_soft[idx]);
                     nr += 1;
                     gram_cost += NV * NV / 2;
                 }
@@ -150,14 +150,14 @@ impl_solver! {
             for v in 0..NV {
                 du[v] = match side[v] {
                     0 => 0.0,
-                    1 => self.du_ub[v],
-                    _ => self.du_lb[v],
+                    1 => self.qp.du_ub[v],
+                    _ => self.qp.du_lb[v],
                 };
             }
             let mut y0 = [0.0; NV];
             for p in 0..nf {
                 let v = self.face.free[p];
-                y0[p] = -(self.qgrad[v] + dot(&self.hess[v], &du));
+                y0[p] = -(self.qp.g[v] + dot(&self.lin.h[v], &du));
             }
             ut_solve(&self.face.c, &mut y0, 0, nf);
             // The rows: y_r, S = Y' D^{-1} Y + Gamma (upper triangle) and its
@@ -182,9 +182,9 @@ impl_solver! {
                 let mut r = sa * dotw(&ya[sta..nf], &y0[sta..nf], &dv[sta..nf])
                     - self.con_slack_with(id, &du, 0.0);
                 if soft {
-                    let gamma = 1.0 / (2.0 * self.c2r[ra]);
+                    let gamma = 1.0 / (2.0 * self.qp.c2[ra]);
                     saa += gamma;
-                    r += gamma * self.c1r[ra];
+                    r += gamma * self.qp.c1[ra];
                 }
                 self.face.s[a][a] = saa;
                 sref[a] = saa;
@@ -207,7 +207,7 @@ impl_solver! {
                 let sta = self.face.y_st[ra];
                 axpy(-sa * lam_r[a], &self.face.y[ra][sta..nf], &mut y0[sta..nf]);
                 let (c0, c1) = Self::row_cols(ra);
-                axpy(sa * lam_r[a], &self.cb[ra][c0..c1], &mut nl[c0..c1]);
+                axpy(sa * lam_r[a], &self.qp.rows[ra][c0..c1], &mut nl[c0..c1]);
             }
             for p in 0..nf {
                 y0[p] *= self.face.dinv[p];
@@ -221,7 +221,7 @@ impl_solver! {
             let mut scale: f64 = 1.0;
             for v in 0..NV {
                 if side[v] != 0 {
-                    let r = self.qgrad[v] + l * du[v] + dot(&self.hess[v], &du) + nl[v];
+                    let r = self.qp.g[v] + l * du[v] + dot(&self.lin.h[v], &du) + nl[v];
                     lam[v] = -f64::from(side[v]) * r;
                     scale = fmax(scale, fabs(lam[v]));
                 }
@@ -242,10 +242,10 @@ impl_solver! {
                     }
                 } else if du[v].is_nan() {
                     return false;
-                } else if self.du_ub[v] - du[v] < -VIOLATION_TOL {
+                } else if self.qp.du_ub[v] - du[v] < -VIOLATION_TOL {
                     side[v] = 1;
                     changed = true;
-                } else if du[v] - self.du_lb[v] < -VIOLATION_TOL {
+                } else if du[v] - self.qp.du_lb[v] < -VIOLATION_TOL {
                     side[v] = -1;
                     changed = true;
                 }
@@ -256,8 +256,8 @@ impl_solver! {
                 let (id, soft) = rows[a];
                 let (_, r, _) = Self::con_info(id);
                 let lr = lam_r[a];
-                let c1 = if self.row_soft[r] {
-                    self.c1r[r]
+                let c1 = if self.qp.row_soft[r] {
+                    self.qp.c1[r]
                 } else {
                     f64::INFINITY
                 };
@@ -280,7 +280,7 @@ impl_solver! {
             }
             nr = kept;
             for r in 0..NRB {
-                if rside[r] != 0 || !self.row_on[r] {
+                if rside[r] != 0 || !self.qp.row_on[r] {
                     continue;
                 }
                 for id in [2 * NV + r, 2 * NV + NRB + r] {
@@ -300,7 +300,7 @@ impl_solver! {
                 continue;
             }
             // The solution: the working set is A (in input order), then R.
-            for v in self.ds[..NRB].iter_mut() {
+            for v in self.qp.slack[..NRB].iter_mut() {
                 *v = 0.0;
             }
             let mut m = 0;
@@ -316,13 +316,13 @@ impl_solver! {
                 self.face_member(m, id, soft, lam_r[a]);
                 if soft {
                     let (_, r, _) = Self::con_info(id);
-                    self.ds[r] = fmax(0.0, (lam_r[a] - self.c1r[r]) / (2.0 * self.c2r[r]));
+                    self.qp.slack[r] = fmax(0.0, (lam_r[a] - self.qp.c1[r]) / (2.0 * self.qp.c2[r]));
                 }
                 m += 1;
             }
             self.ws.len = m;
-            self.dz = du;
-            self.gram_ok = false;
+            self.qp.du = du;
+            self.qp.gram_ok = false;
             self.store_qp_solution();
             return true;
         }
@@ -356,7 +356,7 @@ impl_solver! {
         self.face.nf = nf;
         let mut dref = [0.0; NV];
         for p in 0..nf {
-            let hrow = &self.hess[self.face.free[p]];
+            let hrow = &self.lin.h[self.face.free[p]];
             for q in p..nf {
                 self.face.c[p][q] = hrow[self.face.free[q]];
             }
@@ -388,7 +388,7 @@ impl_solver! {
                 if st == nf {
                     st = p;
                 }
-                y[p] = self.cb[r][v];
+                y[p] = self.qp.rows[r][v];
             }
         }
         ut_solve(&self.face.c, &mut y, st, nf);

@@ -28,26 +28,26 @@ impl_solver! {
             for i in 0..NSB {
                 if !d.soft[i] {
                     let r = k * NSB + i;
-                    lmax = fmax(lmax, self.lam_con[2 * NV + r]);
-                    lmax = fmax(lmax, self.lam_con[2 * NV + NRB + r]);
+                    lmax = fmax(lmax, self.qp.lam[2 * NV + r]);
+                    lmax = fmax(lmax, self.qp.lam[2 * NV + NRB + r]);
                 }
             }
         }
         if self.ic_on {
-            for l in &self.lam_con[Self::NCON_SB..] {
+            for l in &self.qp.lam[Self::NCON_SB..] {
                 lmax = fmax(lmax, *l);
             }
         }
         *mu = fmax(*mu, 2.0 * lmax);
         // Model decrease: g' du + 1/2 du' H du of the QP just solved.
-        let lin = self.qp_quad;
+        let lin = self.qp.quad;
         let mut pen0 = 0.0;
         let mut pen1 = 0.0;
         for k in first..=N {
             for i in 0..NSB {
                 let r = k * NSB + i;
                 let xv = self.x[k][M::BOUNDED_STATES[i]];
-                let xl = xv + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
+                let xl = xv + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
                 let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
                 let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
                 if d.soft[i] {
@@ -68,7 +68,7 @@ impl_solver! {
                         continue;
                     }
                     let c0 = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
-                    let c1 = c0 + dot(&self.ic.rows[j], &self.dz[k * NU..(k + 1) * NU]);
+                    let c1 = c0 + dot(&self.ic.rows[j], &self.qp.du[k * NU..(k + 1) * NU]);
                     pen0 += *mu * violation(c0, d.ic_lb[j], d.ic_ub[j]);
                     pen1 += *mu * violation(c1, d.ic_lb[j], d.ic_ub[j]);
                 }
@@ -112,14 +112,14 @@ impl_solver! {
         let d = self.data;
         for k in 0..N {
             for i in 0..NU {
-                let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                let v = self.u[k][i] + alpha * self.qp.du[k * NU + i];
                 self.ut[k][i] = fmin(fmax(v, d.u_lb[i]), d.u_ub[i]);
             }
         }
         // Constant-A fast path: the trial's Jacobians too (the next
         // linearisation, at the accepted trial, reuses them).
         let ok = if Self::ACF {
-            self.trial_lin = false;
+            self.lin.from_trial = false;
             self.xt[0] = *x0;
             for k in 0..N {
                 self.xt[k + 1] = M::discrete_jacobians(
@@ -127,12 +127,12 @@ impl_solver! {
                     &self.ut[k],
                     &stage[k],
                     &self.params,
-                    &mut self.ja[k],
-                    &mut self.jb[k],
+                    &mut self.lin.a[k],
+                    &mut self.lin.b[k],
                 );
             }
             let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
-            self.trial_lin = f;
+            self.lin.from_trial = f;
             f
         } else {
             Self::rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
@@ -170,7 +170,7 @@ impl_solver! {
             for i in 0..NSB {
                 let r = k * NSB + i;
                 let b = M::BOUNDED_STATES[i];
-                let lin = self.x[k][b] + dot(&self.cb[r][..k * NU], &self.dz[..k * NU]);
+                let lin = self.x[k][b] + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
                 let e = self.xt[k][b] - lin;
                 shift[r] = e;
                 any |= e != 0.0;
@@ -180,19 +180,19 @@ impl_solver! {
             return false;
         }
         // The QP solution and working set, to restore on rejection.
-        let (dz, ds, lam_con, lam_slack) = (self.dz, self.ds, self.lam_con, self.lam_slack);
-        let (qp_obj, qp_quad) = (self.qp_obj, self.qp_quad);
+        let (dz, ds, lam_con, lam_slack) = (self.qp.du, self.qp.slack, self.qp.lam, self.qp.lam_slack);
+        let (qp_obj, qp_quad) = (self.qp.obj, self.qp.quad);
         let (w_id, w_soft, w_len, in_w) = (self.ws.id, self.ws.soft, self.ws.len, self.ws.member);
         for r in 0..NRB {
-            self.row_lb[r] -= shift[r];
-            self.row_ub[r] -= shift[r];
+            self.qp.row_lb[r] -= shift[r];
+            self.qp.row_ub[r] -= shift[r];
         }
         // Same Hessian and working set as the QP just solved: its Gram factor holds.
-        self.qp_resolve = true;
+        self.qp.resolve = true;
         let (qs, _) = self.qp_solve();
         for r in 0..NRB {
-            self.row_lb[r] += shift[r];
-            self.row_ub[r] += shift[r];
+            self.qp.row_lb[r] += shift[r];
+            self.qp.row_ub[r] += shift[r];
         }
         if qs == QpStatus::Optimal {
             if let Some(phi1) = self.trial_merit(1.0, x0, reference, stage, mu) {
@@ -202,12 +202,12 @@ impl_solver! {
                 }
             }
         }
-        self.dz = dz;
-        self.ds = ds;
-        self.lam_con = lam_con;
-        self.lam_slack = lam_slack;
-        self.qp_obj = qp_obj;
-        self.qp_quad = qp_quad;
+        self.qp.du = dz;
+        self.qp.slack = ds;
+        self.qp.lam = lam_con;
+        self.qp.lam_slack = lam_slack;
+        self.qp.obj = qp_obj;
+        self.qp.quad = qp_quad;
         self.ws.id = w_id;
         self.ws.soft = w_soft;
         self.ws.len = w_len;

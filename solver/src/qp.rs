@@ -64,6 +64,49 @@ pub(crate) struct NormalCache<const NV: usize, const NR: usize> {
     pub(crate) row_ok: [bool; NR],
 }
 
+/// The condensed QP in the increments: its bounds, rows, gradient and penalties, and its solution with multipliers.
+#[derive(Clone, Copy)]
+pub(crate) struct QpData<const NV: usize, const NR: usize, const NCON: usize> {
+    /// The QP's gradient: the linearisation's, minus the augmentation's linear term.
+    pub(crate) g: [f64; NV],
+    /// Lower bounds of the increments.
+    pub(crate) du_lb: [f64; NV],
+    /// Upper bounds of the increments.
+    pub(crate) du_ub: [f64; NV],
+    /// State-bound rows C_k (bounded rows of the sensitivities), then the input-constraint rows.
+    pub(crate) rows: [[f64; NV]; NR],
+    /// Row lower bounds.
+    pub(crate) row_lb: [f64; NR],
+    /// Row upper bounds.
+    pub(crate) row_ub: [f64; NR],
+    /// Whether a row belongs to the QP.
+    pub(crate) row_on: [bool; NR],
+    /// Whether a row has a slack.
+    pub(crate) row_soft: [bool; NR],
+    /// Linear slack penalty per row.
+    pub(crate) c1: [f64; NR],
+    /// Quadratic slack penalty per row.
+    pub(crate) c2: [f64; NR],
+    /// U^{-T} of the unconstrained minimiser's right-hand side (`primal_from_lambda`).
+    pub(crate) du_free: [f64; NV],
+    /// Solution: the increments.
+    pub(crate) du: [f64; NV],
+    /// Solution: the slacks.
+    pub(crate) slack: [f64; NR],
+    /// Multipliers of the one-sided constraints.
+    pub(crate) lam: [f64; NCON],
+    /// Multipliers of the slacks' nonnegativity.
+    pub(crate) lam_slack: [f64; NR],
+    /// Objective at the solution.
+    pub(crate) obj: f64,
+    /// Its quadratic part.
+    pub(crate) quad: f64,
+    /// The next `qp_solve` re-solves the last QP with moved bounds only.
+    pub(crate) resolve: bool,
+    /// The Gram factor is that of the working set (not after `qp_face`, which finds the solution without it).
+    pub(crate) gram_ok: bool,
+}
+
 impl_solver! {
     /// Decode a constraint id into (kind, index, sigma).
     #[inline]
@@ -113,7 +156,7 @@ impl_solver! {
     /// term -sum_W rho_i b_i a_i at the current bounds b_i (the side of a_i'
     /// du <= b_i in the working set).
     pub(crate) fn build_qgrad(&mut self) {
-        self.qgrad = self.grad;
+        self.qp.g = self.lin.g;
         if !self.aug.on {
             return;
         }
@@ -122,13 +165,13 @@ impl_solver! {
             let rho = self.aug.rho[q];
             match kind {
                 Kind::Box => {
-                    let b = if sigma > 0.0 { self.du_ub[idx] } else { self.du_lb[idx] };
-                    self.qgrad[idx] -= rho * b;
+                    let b = if sigma > 0.0 { self.qp.du_ub[idx] } else { self.qp.du_lb[idx] };
+                    self.qp.g[idx] -= rho * b;
                 }
                 Kind::Row => {
-                    let b = if sigma > 0.0 { self.row_ub[idx] } else { self.row_lb[idx] };
+                    let b = if sigma > 0.0 { self.qp.row_ub[idx] } else { self.qp.row_lb[idx] };
                     let (a, e) = Self::row_cols(idx);
-                    axpy(-rho * b, &self.cb[idx][a..e], &mut self.qgrad[a..e]);
+                    axpy(-rho * b, &self.qp.rows[idx][a..e], &mut self.qp.g[a..e]);
                 }
             }
         }
@@ -140,10 +183,10 @@ impl_solver! {
         // `fac`, 1/D in `dinv`.
         self.hfac.ok = false;
         self.face.valid = false;
-        self.hfac.u = self.hess;
+        self.hfac.u = self.lin.h;
         let mut dref = [0.0; NV];
         for v in 0..NV {
-            dref[v] = self.hess[v][v];
+            dref[v] = self.lin.h[v][v];
             self.hfac.u[v][v] += self.lm.now;
         }
         if !udu_factor(&mut self.hfac.u, NV, &mut self.hfac.dinv, &dref, HESSIAN_PIVOT_MIN) {
@@ -160,20 +203,20 @@ impl_solver! {
         for k in 0..N {
             for i in 0..NU {
                 let v = k * NU + i;
-                self.du_lb[v] = self.data.u_lb[i] - self.u[k][i];
-                self.du_ub[v] = self.data.u_ub[i] - self.u[k][i];
+                self.qp.du_lb[v] = self.data.u_lb[i] - self.u[k][i];
+                self.qp.du_ub[v] = self.data.u_ub[i] - self.u[k][i];
             }
         }
         for k in 0..=N {
             for i in 0..NSB {
                 let r = k * NSB + i;
                 let xv = self.x[k][M::BOUNDED_STATES[i]];
-                self.row_on[r] = k >= self.data.first_bounded_stage;
-                self.row_soft[r] = self.row_on[r] && self.data.soft[i];
-                self.row_lb[r] = self.data.x_lb[i] - xv;
-                self.row_ub[r] = self.data.x_ub[i] - xv;
-                self.c1r[r] = self.data.soft_l1[i];
-                self.c2r[r] = fmax(self.data.soft_l2[i], SLACK_C2_MIN);
+                self.qp.row_on[r] = k >= self.data.first_bounded_stage;
+                self.qp.row_soft[r] = self.qp.row_on[r] && self.data.soft[i];
+                self.qp.row_lb[r] = self.data.x_lb[i] - xv;
+                self.qp.row_ub[r] = self.data.x_ub[i] - xv;
+                self.qp.c1[r] = self.data.soft_l1[i];
+                self.qp.c2[r] = fmax(self.data.soft_l2[i], SLACK_C2_MIN);
             }
         }
         if self.ic_on {
@@ -183,12 +226,12 @@ impl_solver! {
                 for j in 0..NIC {
                     let r = NRB + k * NIC + j;
                     let c = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
-                    self.row_on[r] = self.ic_row_on[j];
-                    self.row_soft[r] = false;
-                    self.row_lb[r] = self.data.ic_lb[j] - c;
-                    self.row_ub[r] = self.data.ic_ub[j] - c;
-                    self.c1r[r] = 0.0;
-                    self.c2r[r] = SLACK_C2_MIN;
+                    self.qp.row_on[r] = self.ic_row_on[j];
+                    self.qp.row_soft[r] = false;
+                    self.qp.row_lb[r] = self.data.ic_lb[j] - c;
+                    self.qp.row_ub[r] = self.data.ic_ub[j] - c;
+                    self.qp.c1[r] = 0.0;
+                    self.qp.c2[r] = SLACK_C2_MIN;
                 }
             }
         }
@@ -251,7 +294,7 @@ impl_solver! {
             }
             Kind::Row => {
                 let (a, b) = Self::row_cols(idx);
-                y[a..b].copy_from_slice(&self.cb[idx][a..b]);
+                y[a..b].copy_from_slice(&self.qp.rows[idx][a..b]);
                 a
             }
         }
@@ -349,7 +392,7 @@ impl_solver! {
     #[inline]
     pub(crate) fn soft_row(&self, id: usize) -> Option<usize> {
         let (kind, idx, _) = Self::con_info(id);
-        if kind == Kind::Row && self.row_soft[idx] {
+        if kind == Kind::Row && self.qp.row_soft[idx] {
             Some(idx)
         } else {
             None
@@ -360,7 +403,7 @@ impl_solver! {
     #[inline]
     pub(crate) fn con_slack(&self, id: usize, du: &[f64; NV], s: &[f64; NR]) -> f64 {
         let (kind, idx, sigma) = Self::con_info(id);
-        let sr = if kind == Kind::Row && self.row_soft[idx] {
+        let sr = if kind == Kind::Row && self.qp.row_soft[idx] {
             s[idx]
         } else {
             0.0
@@ -381,18 +424,18 @@ impl_solver! {
         match kind {
             Kind::Box => {
                 if sigma > 0.0 {
-                    self.du_ub[idx] - du[idx]
+                    self.qp.du_ub[idx] - du[idx]
                 } else {
-                    du[idx] - self.du_lb[idx]
+                    du[idx] - self.qp.du_lb[idx]
                 }
             }
             Kind::Row => {
                 let (a, b) = Self::row_cols(idx);
-                let cz = dot(&self.cb[idx][a..b], &du[a..b]);
+                let cz = dot(&self.qp.rows[idx][a..b], &du[a..b]);
                 if sigma > 0.0 {
-                    self.row_ub[idx] - cz + sr
+                    self.qp.row_ub[idx] - cz + sr
                 } else {
-                    cz + sr - self.row_lb[idx]
+                    cz + sr - self.qp.row_lb[idx]
                 }
             }
         }
@@ -400,9 +443,9 @@ impl_solver! {
 
     /// Least-distance right-hand side d = b - n' du_unc, minus c1 gamma^2 in soft mode.
     pub(crate) fn con_d(&self, id: usize, soft: bool) -> f64 {
-        let d = self.con_slack_with(id, &self.zu_unc, 0.0);
+        let d = self.con_slack_with(id, &self.qp.du_free, 0.0);
         match self.soft_row(id) {
-            Some(r) if soft => d - self.c1r[r] / (2.0 * self.c2r[r]),
+            Some(r) if soft => d - self.qp.c1[r] / (2.0 * self.qp.c2[r]),
             _ => d,
         }
     }
@@ -412,7 +455,7 @@ impl_solver! {
         let (kind, idx, _) = Self::con_info(id);
         match kind {
             Kind::Box => true,
-            Kind::Row => self.row_on[idx],
+            Kind::Row => self.qp.row_on[idx],
         }
     }
 
@@ -438,7 +481,7 @@ impl_solver! {
         };
         let gu = gjj;
         if let (true, Some(r)) = (soft, self.soft_row(id)) {
-            gjj += 1.0 / (2.0 * self.c2r[r]);
+            gjj += 1.0 / (2.0 * self.qp.c2[r]);
         }
         // Forward substitution with the unit lower L, by rows (contiguous in
         // the packed storage): y_p = col_p - L[p, ..p] y[..p]; then
@@ -538,7 +581,7 @@ impl_solver! {
     pub(crate) fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
         // Only soft rows (state-bound rows) have slacks; the rest stay 0.
-        for v in self.ds[..NRB].iter_mut() {
+        for v in self.qp.slack[..NRB].iter_mut() {
             *v = 0.0;
         }
         let mut any = false;
@@ -547,7 +590,7 @@ impl_solver! {
             let id = self.ws.id[p];
             if self.ws.soft[p] {
                 if let Some(r) = self.soft_row(id) {
-                    self.ds[r] = fmax(0.0, (lam - self.c1r[r]) / (2.0 * self.c2r[r]));
+                    self.qp.slack[r] = fmax(0.0, (lam - self.qp.c1[r]) / (2.0 * self.qp.c2[r]));
                 }
             }
             if lam == 0.0 {
@@ -570,13 +613,13 @@ impl_solver! {
         }
         // du = du_unc + U^{-1} D^{-1} w, w = -sum lambda sigma U^{-T} n (in work_v).
         if !any {
-            self.dz = self.zu_unc;
+            self.qp.du = self.qp.du_free;
             return;
         }
         // (the rows are D^{-1} y already: work_v = D^{-1} w)
         u_solve(&self.hfac.u, &mut self.work_v, NV);
         for j in 0..NV {
-            self.dz[j] = self.zu_unc[j] + self.work_v[j];
+            self.qp.du[j] = self.qp.du_free[j] + self.work_v[j];
         }
     }
 
@@ -585,13 +628,13 @@ impl_solver! {
         // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
         self.build_qgrad();
         for j in 0..NV {
-            self.zu_unc[j] = -self.qgrad[j];
+            self.qp.du_free[j] = -self.qp.g[j];
         }
-        ut_solve(&self.hfac.u, &mut self.zu_unc, 0, NV);
+        ut_solve(&self.hfac.u, &mut self.qp.du_free, 0, NV);
         for j in 0..NV {
-            self.zu_unc[j] *= self.hfac.dinv[j];
+            self.qp.du_free[j] *= self.hfac.dinv[j];
         }
-        u_solve(&self.hfac.u, &mut self.zu_unc, NV);
+        u_solve(&self.hfac.u, &mut self.qp.du_free, NV);
         self.clear_multipliers();
 
         // Hot start: refactor the previous working set with its modes; the dual
@@ -600,13 +643,13 @@ impl_solver! {
         // second-order correction: only the bounds moved) keeps the Gram
         // factor of the last QP and renews only the right-hand sides d.
         // (Not after `qp_face`, which leaves no Gram factor.)
-        if core::mem::take(&mut self.qp_resolve) && self.gram_ok {
+        if core::mem::take(&mut self.qp.resolve) && self.qp.gram_ok {
             for p in 0..self.ws.len {
                 let id = self.ws.id[p];
                 let soft = self.ws.soft[p];
                 self.ws.d[p] = self.con_d(id, soft);
                 self.ws.lam[p] = match self.soft_row(id) {
-                    Some(r) if soft => self.c1r[r],
+                    Some(r) if soft => self.qp.c1[r],
                     _ => 0.0,
                 };
                 self.ws.lst[p] = 0.0;
@@ -624,7 +667,7 @@ impl_solver! {
         if self.qp_face(old) {
             return (QpStatus::Optimal, 1);
         }
-        self.gram_ok = true;
+        self.qp.gram_ok = true;
         // The transformed normals of the members, four at a time in one pass
         // over the factor (`ensure_m_block`), in the order of their first
         // nonzero (so that a block's substitutions start together);
@@ -678,7 +721,7 @@ impl_solver! {
                 Some(r) if was_soft => {
                     if self.ldl_append(id, true) {
                         let q = self.ws.len - 1;
-                        self.ws.lam[q] = self.c1r[r];
+                        self.ws.lam[q] = self.qp.c1[r];
                     }
                 }
                 _ => {
@@ -738,7 +781,7 @@ impl_solver! {
                 let ls = self.ws.lst[p];
                 let l = self.ws.lam[p];
                 let c1 = match self.soft_row(self.ws.id[p]) {
-                    Some(r) => Some(self.c1r[r]),
+                    Some(r) => Some(self.qp.c1[r]),
                     None => None,
                 };
                 let mut consider = |a: f64| {
@@ -783,7 +826,7 @@ impl_solver! {
                     if self.ws.member[id] || !self.con_enabled(id) {
                         continue;
                     }
-                    let sl = self.con_slack(id, &self.dz, &self.ds);
+                    let sl = self.con_slack(id, &self.qp.du, &self.qp.slack);
                     if sl.is_nan() {
                         return (QpStatus::Numerical, it);
                     }
@@ -829,7 +872,7 @@ impl_solver! {
                             }
                         } else if pp > DUAL_STEP_EPS && !self.ws.soft[p] {
                             if let Some(r) = self.soft_row(self.ws.id[p]) {
-                                let tt = fmax((self.c1r[r] - self.ws.lam[p]) / pp, 0.0);
+                                let tt = fmax((self.qp.c1[r] - self.ws.lam[p]) / pp, 0.0);
                                 if tt < t {
                                     t = tt;
                                     blk = p;
@@ -841,7 +884,7 @@ impl_solver! {
                     // A soft row's multiplier reaches its breakpoint c1 at t = c1:
                     // there it switches to soft mode, which is never singular.
                     let soft_c1 = match self.soft_row(best) {
-                        Some(r) => self.c1r[r],
+                        Some(r) => self.qp.c1[r],
                         None => f64::INFINITY,
                     };
                     if blk_to_soft && !(soft_c1.is_finite() && soft_c1 <= t) {
@@ -852,7 +895,7 @@ impl_solver! {
                         }
                         let id = self.ws.id[blk];
                         let c1 = match self.soft_row(id) {
-                            Some(r) => self.c1r[r],
+                            Some(r) => self.qp.c1[r],
                             None => self.ws.lam[blk],
                         };
                         self.ldl_remove(blk);
@@ -900,14 +943,14 @@ impl_solver! {
                 let soft = self.ws.soft[blk];
                 let lam = self.ws.lam[blk];
                 let to_zero = match self.soft_row(id) {
-                    Some(r) => !soft && self.ws.lst[blk] < self.c1r[r],
+                    Some(r) => !soft && self.ws.lst[blk] < self.qp.c1[r],
                     None => true,
                 };
                 self.ldl_remove(blk);
                 if !to_zero {
                     // Mode switch at lambda = c1: re-append with the other mode.
                     let c1 = match self.soft_row(id) {
-                        Some(r) => self.c1r[r],
+                        Some(r) => self.qp.c1[r],
                         None => lam,
                     };
                     if self.ldl_append(id, !soft) {
@@ -964,10 +1007,10 @@ impl_solver! {
     /// when one is on: it stays 0 otherwise, see `refresh_input_rows`).
     pub(crate) fn clear_multipliers(&mut self) {
         let n = if self.ic_on { NCON } else { Self::NCON_SB };
-        for l in self.lam_con[..n].iter_mut() {
+        for l in self.qp.lam[..n].iter_mut() {
             *l = 0.0;
         }
-        for l in self.lam_slack[..NRB].iter_mut() {
+        for l in self.qp.lam_slack[..NRB].iter_mut() {
             *l = 0.0;
         }
     }
@@ -978,17 +1021,17 @@ impl_solver! {
         // Slack nonnegativity multipliers: c1 for rows outside W, c1 - lambda in
         // hard mode, 0 in soft mode.
         for r in 0..NRB {
-            self.lam_slack[r] = if self.row_soft[r] { self.c1r[r] } else { 0.0 };
+            self.qp.lam_slack[r] = if self.qp.row_soft[r] { self.qp.c1[r] } else { 0.0 };
         }
         for p in 0..self.ws.len {
             let id = self.ws.id[p];
             if id < NCON {
-                self.lam_con[id] = self.ws.lam[p];
+                self.qp.lam[id] = self.ws.lam[p];
                 if let Some(r) = self.soft_row(id) {
-                    self.lam_slack[r] = if self.ws.soft[p] {
+                    self.qp.lam_slack[r] = if self.ws.soft[p] {
                         0.0
                     } else {
-                        fmax(0.0, self.c1r[r] - self.ws.lam[p])
+                        fmax(0.0, self.qp.c1[r] - self.ws.lam[p])
                     };
                 }
             }
@@ -997,16 +1040,16 @@ impl_solver! {
         // of H (half the work of H du); kept for the line search.
         let mut quad = 0.0;
         for v in 0..NV {
-            let w = self.dz[v] + dot(&self.hfac.u[v][v + 1..], &self.dz[v + 1..]);
-            quad += self.qgrad[v] * self.dz[v] + 0.5 * w * w / self.hfac.dinv[v];
+            let w = self.qp.du[v] + dot(&self.hfac.u[v][v + 1..], &self.qp.du[v + 1..]);
+            quad += self.qp.g[v] * self.qp.du[v] + 0.5 * w * w / self.hfac.dinv[v];
         }
-        self.qp_quad = quad;
+        self.qp.quad = quad;
         let mut obj = quad;
         for r in 0..NRB {
-            if self.row_soft[r] {
-                obj += self.c1r[r] * self.ds[r] + self.c2r[r] * self.ds[r] * self.ds[r];
+            if self.qp.row_soft[r] {
+                obj += self.qp.c1[r] * self.qp.slack[r] + self.qp.c2[r] * self.qp.slack[r] * self.qp.slack[r];
             }
         }
-        self.qp_obj = obj;
+        self.qp.obj = obj;
     }
 }

@@ -61,7 +61,7 @@ impl_solver! {
         // mu_{k+1} = the cost adjoint (`gradient_adjoint`) + the multipliers'.
         let nu = self.bound_adjoint();
         for k in (0..N).rev() {
-            let mut mu = self.adj[k + 1];
+            let mut mu = self.lin.adj[k + 1];
             for (m, n) in mu.iter_mut().zip(&nu[k + 1]) {
                 *m += n;
             }
@@ -164,7 +164,7 @@ impl_solver! {
                 Kind::Row if idx >= NRB => continue,
                 Kind::Row => {
                     let (a, b) = Self::row_cols(idx);
-                    dot(&self.cb[idx][a..b], &self.cb[idx][a..b])
+                    dot(&self.qp.rows[idx][a..b], &self.qp.rows[idx][a..b])
                 }
             };
             if nn.is_nan() || nn <= 0.0 {
@@ -184,13 +184,13 @@ impl_solver! {
             let (kind, idx, _) = Self::con_info(self.aug.id[q]);
             let rho = self.aug.rho[q];
             match kind {
-                Kind::Box => self.hess[idx][idx] += rho,
+                Kind::Box => self.lin.h[idx][idx] += rho,
                 Kind::Row => {
                     let (a, b) = Self::row_cols(idx);
                     for i in a..b {
-                        let f = rho * self.cb[idx][i];
+                        let f = rho * self.qp.rows[idx][i];
                         if f != 0.0 {
-                            axpy(f, &self.cb[idx][a..=i], &mut self.hess[i][a..=i]);
+                            axpy(f, &self.qp.rows[idx][a..=i], &mut self.lin.h[i][a..=i]);
                         }
                     }
                 }
@@ -205,7 +205,7 @@ impl_solver! {
     pub(crate) fn hess_diag_max(&self) -> f64 {
         let mut hmax: f64 = 0.0;
         for v in 0..NV {
-            hmax = fmax(hmax, fabs(self.hess[v][v]));
+            hmax = fmax(hmax, fabs(self.lin.h[v][v]));
         }
         hmax
     }

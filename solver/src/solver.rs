@@ -8,10 +8,11 @@ use crate::qp::Kind;
 use core::marker::PhantomData;
 use core::mem::MaybeUninit;
 
-/// The solver: all workspace in fixed-size arrays (see `core::mem::size_of::<Solver>()`;
-/// for large models construct it on a thread with a large stack or in a `static`).
-/// `Clone` copies the whole state (warm start, working set, factors): a
-/// snapshot to solve one problem two ways from the same start.
+/// The solver of a problem `M` at its sizes (name it with [`crate::solver_type!`]):
+/// all workspace in fixed-size arrays, `size_of::<Self>()` bytes, set up
+/// in place by [`Self::init_in`] or, with the `alloc` feature, on the heap
+/// by [`Self::boxed`]. `Clone` copies the whole state (warm start, working
+/// set, factors): a snapshot to solve one problem two ways from the same start.
 #[derive(Clone)]
 pub struct Solver<
     M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
@@ -36,96 +37,75 @@ pub struct Solver<
     const NAP: usize,
 > {
     pub(crate) model: PhantomData<M>,
+    /// The set-up parameters.
     pub(crate) params: M::Params,
+    /// Weights, bounds and penalties.
     pub(crate) data: OcpData<NU, NY, NSB, NIC>,
+    /// The options.
     pub(crate) opts: Options,
-    // --- iterate ---
+    // --- the iterate ---
+    /// Inputs u_0 .. u_{N-1}.
     pub(crate) u: [[f64; NU]; N],
+    /// States x_0 .. x_N along `u`.
     pub(crate) x: [[f64; NX]; N1],
+    /// Slacks of the bounded states.
     pub(crate) slack: [[f64; NSB]; N1],
+    /// Signed multipliers of the input bounds.
     pub(crate) lam_u: [[f64; NU]; N],
+    /// Signed multipliers of the state bounds.
     pub(crate) lam_x: [[f64; NSB]; N1],
-    pub(crate) ut: [[f64; NU]; N],
-    pub(crate) xt: [[f64; NX]; N1],
-    pub(crate) guess: [[f64; NU]; N],
-    pub(crate) has_guess: bool,
-    pub(crate) has_solution: bool,
-    // --- linearisation and condensing ---
-    pub(crate) ja: [[[f64; NX]; NX]; N],
-    pub(crate) jb: [[[f64; NU]; NX]; N],
-    pub(crate) sx: [[[f64; NV]; NX]; 2],
-    pub(crate) cb: [[f64; NV]; NR],
-    // --- input constraints: rows D, offsets e (from `params`); whether one is on,
-    //     and which rows ---
-    pub(crate) ic: InputConstraints<NU, NIC>,
-    pub(crate) ic_on: bool,
-    pub(crate) ic_row_on: [bool; NIC],
+    /// Signed multipliers of the input constraints.
     pub(crate) lam_ic: [[f64; NIC]; N],
-    // --- constant-A fast path (`Self::ACF`): tables M_ab, the A they were built from ---
-    /// The sensitivities and Hessian of the current linearisation are formed.
-    pub(crate) condensed: bool,
-    /// The QP's gradient: `grad`, minus the augmentation's linear term.
-    pub(crate) qgrad: [f64; NV],
-    /// The next `qp_solve` re-solves the last QP with moved bounds only.
-    pub(crate) qp_resolve: bool,
-    /// The Gram factor in `ldl_l`, `ldl_d` is that of the working set (not
-    /// after `qp_face`, which finds the solution without it).
-    pub(crate) gram_ok: bool,
-    pub(crate) trial_lin: bool,
-    pub(crate) hess: [[f64; NV]; NV],
-    /// The cost's adjoint dJ/dx_k of the current linearisation
-    /// (`gradient_adjoint`, k >= 1).
-    pub(crate) adj: [[f64; NX]; N1],
-    /// Stage blocks of the condensed Hessian (`stage_hessians`): K_k, D_k.
-    pub(crate) hk: [[[f64; NU]; NX]; N],
-    pub(crate) hd: [[[f64; NU]; NU]; N],
-    pub(crate) grad: [f64; NV],
-    pub(crate) lin_ready: bool,
-    pub(crate) reuse_factor: bool,
-    // --- Anderson acceleration: the last steps' differences ---
+    /// The line search's trial inputs and states.
+    pub(crate) ut: [[f64; NU]; N],
+    /// States along `ut`.
+    pub(crate) xt: [[f64; NX]; N1],
+    /// The caller's initial guess of the inputs.
+    pub(crate) guess: [[f64; NU]; N],
+    /// `guess` replaces the warm start of the next solve.
+    pub(crate) has_guess: bool,
+    /// `u` is a solution to warm-start from.
+    pub(crate) has_solution: bool,
     /// Merit of the step the last line search accepted (NaN if it took the
     /// full step without evaluating it).
     pub(crate) ls_merit: f64,
-    // --- transformed constraint normals y = U^{-T} n (lazily computed) ---
-    // --- QP data ---
-    pub(crate) du_lb: [f64; NV],
-    pub(crate) du_ub: [f64; NV],
-    pub(crate) row_lb: [f64; NR],
-    pub(crate) row_ub: [f64; NR],
-    pub(crate) row_on: [bool; NR],
-    pub(crate) row_soft: [bool; NR],
-    pub(crate) c1r: [f64; NR],
-    pub(crate) c2r: [f64; NR],
-    pub(crate) zu_unc: [f64; NV],
-    pub(crate) dz: [f64; NV],
-    pub(crate) ds: [f64; NR],
-    pub(crate) lam_con: [f64; NCON],
-    pub(crate) lam_slack: [f64; NR],
-    pub(crate) qp_obj: f64,
-    pub(crate) qp_quad: f64,
-    // --- working set and LDL' of its Gram matrix ---
-    // --- work vectors ---
-    pub(crate) work_v: [f64; NV],
-    pub(crate) work_a: [f64; NACT],
-    pub(crate) work_p: [f64; NACT],
-    /// The Levenberg-Marquardt damping (`Options::damping`).
-    pub(crate) lm: crate::regularisation::Damping,
-    /// The exact Hessian's second-order terms W_k per stage, their positive parts and what decides which is used.
-    pub(crate) exact: crate::regularisation::ExactHessian<NZ, N>,
-    /// The factor U' D U of the condensed Hessian the QP uses, and H^{-1} of a linear model.
-    pub(crate) hfac: crate::condensing::HessianFactor<NV, HINV_N>,
-    /// The working-set augmentation the factored Hessian carries (`Options::working_set_augmentation`).
-    pub(crate) aug: crate::regularisation::Augmentation<NACT>,
-    /// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
+    // --- the input constraints: rows D, offsets e (from `params`) ---
+    /// Rows, offsets and declared bounds.
+    pub(crate) ic: InputConstraints<NU, NIC>,
+    /// One of them is on (a finite bound).
+    pub(crate) ic_on: bool,
+    /// Which are on.
+    pub(crate) ic_row_on: [bool; NIC],
+    // --- the parts of the method, each with its own state ---
+    /// The linearisation: Jacobians, sensitivities, condensed Hessian and gradient.
+    pub(crate) lin: crate::condensing::Linearisation<NX, NU, N, N1, NV>,
+    /// The constant-A path's tables and what its factor was built from.
     pub(crate) acf: crate::condensing::ConstantA<NX, NU, NAM, NAP>,
-    /// Transformed constraint normals y = U^{-T} n of the boxes and rows (computed when first needed after a factorisation), with D^{-1} y beside them so that Gram entries are plain dots.
+    /// The factor of the condensed Hessian, and H^{-1} of a linear model.
+    pub(crate) hfac: crate::condensing::HessianFactor<NV, HINV_N>,
+    /// The exact Hessian's second-order terms and their projection.
+    pub(crate) exact: crate::regularisation::ExactHessian<NZ, N>,
+    /// The working-set augmentation the factored Hessian carries.
+    pub(crate) aug: crate::regularisation::Augmentation<NACT>,
+    /// The Levenberg-Marquardt damping.
+    pub(crate) lm: crate::regularisation::Damping,
+    /// The condensed QP and its solution.
+    pub(crate) qp: crate::qp::QpData<NV, NR, NCON>,
+    /// The QP's transformed constraint normals.
     pub(crate) normals: crate::qp::NormalCache<NV, NR>,
-    /// The dual active-set QP's working set and the LDL' factor of its Gram matrix.
+    /// The QP's working set and its Gram factor.
     pub(crate) ws: crate::qp::WorkingSet<NACT, NCON, NLDL>,
-    /// The face hot start's reduced factor U' D U = H_FF + l I on the free inputs of a box face, and the state rows' transformed normals and Schur complement; kept for the next call on the same face (the second-order correction's re-solve).
+    /// The face hot start's reduced factor and rows.
     pub(crate) face: crate::face::FaceCache<NV, NRB>,
-    /// The Anderson acceleration's history: the last steps' differences.
+    /// The Anderson acceleration's history.
     pub(crate) aa: crate::anderson::Anderson<NU, N, NV>,
+    // --- work vectors ---
+    /// Work: one increment vector.
+    pub(crate) work_v: [f64; NV],
+    /// Work: one value per working-set member.
+    pub(crate) work_a: [f64; NACT],
+    /// Work: one value per working-set member.
+    pub(crate) work_p: [f64; NACT],
 }
 
 impl_solver! {
@@ -327,20 +307,20 @@ impl_solver! {
     /// The condensed QP (see `CondensedQp`).
     pub fn condensed_qp(&self) -> CondensedQp<'_, NV, NR> {
         CondensedQp {
-            h: &self.hess,
-            g: &self.qgrad,
-            du_lb: &self.du_lb,
-            du_ub: &self.du_ub,
-            rows: &self.cb,
-            row_lb: &self.row_lb,
-            row_ub: &self.row_ub,
-            row_enabled: &self.row_on,
-            row_soft: &self.row_soft,
-            slack_l1: &self.c1r,
-            slack_l2: &self.c2r,
-            du: &self.dz,
-            slack: &self.ds,
-            objective: self.qp_obj,
+            h: &self.lin.h,
+            g: &self.qp.g,
+            du_lb: &self.qp.du_lb,
+            du_ub: &self.qp.du_ub,
+            rows: &self.qp.rows,
+            row_lb: &self.qp.row_lb,
+            row_ub: &self.qp.row_ub,
+            row_enabled: &self.qp.row_on,
+            row_soft: &self.qp.row_soft,
+            slack_l1: &self.qp.c1,
+            slack_l2: &self.qp.c2,
+            du: &self.qp.du,
+            slack: &self.qp.slack,
+            objective: self.qp.obj,
         }
     }
 

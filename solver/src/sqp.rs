@@ -47,7 +47,7 @@ impl_solver! {
                 return SolveReport::failed(Status::NumericalFailure);
             }
         }
-        if M::A_CONSTANT && M::B_CONSTANT && !self.lin_ready {
+        if M::A_CONSTANT && M::B_CONSTANT && !self.lin.constant {
             return SolveReport::failed(Status::NumericalFailure);
         }
 
@@ -83,14 +83,14 @@ impl_solver! {
         // first (far from a solution, with no multipliers, the convexified
         // exact Hessian can point far off).
         self.exact.now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
-        self.reuse_factor = false;
+        self.lin.reuse_factor = false;
         self.aug.on = false;
         self.exact.indefinite = false;
         self.lm.lambda = 0.0;
         self.exact.try_unprojected = false;
         self.aa.len = 0;
         self.aa.have_last = false;
-        self.trial_lin = false;
+        self.lin.from_trial = false;
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
             return SolveReport::failed(Status::NumericalFailure);
@@ -109,7 +109,7 @@ impl_solver! {
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
             self.prepare_qp(stage);
-            if self.hfac.stale && !(it > 0 && self.reuse_factor) {
+            if self.hfac.stale && !(it > 0 && self.lin.reuse_factor) {
                 if it == 0 && self.acf_factor_current() {
                     self.hfac.stale = false;
                 } else {
@@ -168,7 +168,7 @@ impl_solver! {
             self.aa.from = self.u;
             for k in 0..N {
                 for i in 0..NU {
-                    let v = self.u[k][i] + alpha * self.dz[k * NU + i];
+                    let v = self.u[k][i] + alpha * self.qp.du[k * NU + i];
                     let v = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
                     step = fmax(step, fabs(v - self.u[k][i]));
                     umax = fmax(umax, fabs(v));
@@ -194,7 +194,7 @@ impl_solver! {
                 // constant-A path's lags by design, see
                 // `Options::exact_hessian`).
                 self.exact.now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
-                self.reuse_factor = small_step && (!self.exact.now || Self::ACF);
+                self.lin.reuse_factor = small_step && (!self.exact.now || Self::ACF);
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
@@ -242,20 +242,20 @@ impl_solver! {
                 } else {
                     0.0
                 };
-                self.lam_x[k][i] = self.lam_con[2 * NV + r] - self.lam_con[2 * NV + NRB + r];
+                self.lam_x[k][i] = self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
             }
         }
         for k in 0..N {
             for i in 0..NU {
                 let v = k * NU + i;
-                self.lam_u[k][i] = self.lam_con[v] - self.lam_con[NV + v];
+                self.lam_u[k][i] = self.qp.lam[v] - self.qp.lam[NV + v];
             }
         }
         if self.ic_on {
             for k in 0..N {
                 for j in 0..NIC {
                     let q = k * NIC + j;
-                    self.lam_ic[k][j] = self.lam_con[Self::NCON_SB + q] - self.lam_con[Self::NCON_SB + NRI + q];
+                    self.lam_ic[k][j] = self.qp.lam[Self::NCON_SB + q] - self.qp.lam[Self::NCON_SB + NRI + q];
                 }
             }
         }
@@ -284,14 +284,14 @@ impl_solver! {
         let first = d.first_bounded_stage;
         let mut st = [0.0; NV];
         for v in 0..NV {
-            st[v] = self.grad[v] + self.lam_con[v] - self.lam_con[NV + v];
+            st[v] = self.lin.g[v] + self.qp.lam[v] - self.qp.lam[NV + v];
         }
         // + sum_r l_r dx_r/du (l the signed state-bound multipliers): the
         // u_j columns get B_j' nu_{j+1} (`bound_adjoint`).
         if NSB > 0 {
             let nu = self.bound_adjoint();
             for j in 0..N {
-                let b = &self.jb[j];
+                let b = &self.lin.b[j];
                 for c in 0..NU {
                     let mut t = 0.0;
                     for r in 0..NX {
@@ -304,10 +304,10 @@ impl_solver! {
         if self.ic_on {
             // + sum_{k, j} lambda_kj D_j in the columns of u_k.
             for q in 0..NRI {
-                let l = self.lam_con[Self::NCON_SB + q] - self.lam_con[Self::NCON_SB + NRI + q];
+                let l = self.qp.lam[Self::NCON_SB + q] - self.qp.lam[Self::NCON_SB + NRI + q];
                 if l != 0.0 {
                     let (a, b) = Self::row_cols(NRB + q);
-                    axpy(l, &self.cb[NRB + q][a..b], &mut st[a..b]);
+                    axpy(l, &self.qp.rows[NRB + q][a..b], &mut st[a..b]);
                 }
             }
         }
@@ -322,11 +322,11 @@ impl_solver! {
                 let v = k * NU + i;
                 let uu = self.u[k][i];
                 prim = fmax(prim, fmax(uu - d.u_ub[i], d.u_lb[i] - uu));
-                let lu = self.lam_con[v];
+                let lu = self.qp.lam[v];
                 if lu != 0.0 {
                     comp = fmax(comp, fabs(lu * (d.u_ub[i] - uu)));
                 }
-                let ll = self.lam_con[NV + v];
+                let ll = self.qp.lam[NV + v];
                 if ll != 0.0 {
                     comp = fmax(comp, fabs(ll * (uu - d.u_lb[i])));
                 }
@@ -336,11 +336,11 @@ impl_solver! {
             for i in 0..NSB {
                 let r = k * NSB + i;
                 let xv = self.x[k][M::BOUNDED_STATES[i]];
-                let lru = self.lam_con[2 * NV + r];
-                let lrl = self.lam_con[2 * NV + NRB + r];
+                let lru = self.qp.lam[2 * NV + r];
+                let lrl = self.qp.lam[2 * NV + NRB + r];
                 let s = if d.soft[i] {
                     let s = violation(xv, d.x_lb[i], d.x_ub[i]);
-                    let ls = self.lam_slack[r];
+                    let ls = self.qp.lam_slack[r];
                     let c2 = fmax(d.soft_l2[i], SLACK_C2_MIN);
                     stat = fmax(stat, fabs(d.soft_l1[i] + 2.0 * c2 * s - lru - lrl - ls));
                     if ls != 0.0 {
@@ -369,11 +369,11 @@ impl_solver! {
                     let q = k * NIC + j;
                     let c = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
                     prim = fmax(prim, violation(c, d.ic_lb[j], d.ic_ub[j]));
-                    let lru = self.lam_con[Self::NCON_SB + q];
+                    let lru = self.qp.lam[Self::NCON_SB + q];
                     if lru != 0.0 {
                         comp = fmax(comp, fabs(lru * (d.ic_ub[j] - c)));
                     }
-                    let lrl = self.lam_con[Self::NCON_SB + NRI + q];
+                    let lrl = self.qp.lam[Self::NCON_SB + NRI + q];
                     if lrl != 0.0 {
                         comp = fmax(comp, fabs(lrl * (c - d.ic_lb[j])));
                     }
@@ -391,11 +391,11 @@ impl_solver! {
         reference: &[[f64; NY]; N1],
         stage: &[[f64; NSP]; N],
     ) -> bool {
-        if M::A_CONSTANT && M::B_CONSTANT && self.lin_ready {
+        if M::A_CONSTANT && M::B_CONSTANT && self.lin.constant {
             if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.x) {
                 return false;
             }
-        } else if Self::ACF && self.trial_lin && self.u == self.ut {
+        } else if Self::ACF && self.lin.from_trial && self.u == self.ut {
             // The line search's last trial is the new iterate: its trajectory
             // and Jacobians are already in `xt`, `ja`, `jb`.
             self.x = self.xt;
@@ -407,20 +407,22 @@ impl_solver! {
                     &self.u[k],
                     &stage[k],
                     &self.params,
-                    &mut self.ja[k],
-                    &mut self.jb[k],
+                    &mut self.lin.a[k],
+                    &mut self.lin.b[k],
                 );
             }
         }
-        self.trial_lin = false;
-        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin_ready) {
+        self.lin.from_trial = false;
+        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin.constant) {
             let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
                 && self
-                    .ja
+                    .lin
+                    .a
                     .iter()
                     .all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())))
                 && self
-                    .jb
+                    .lin
+                    .b
                     .iter()
                     .all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())));
             if !fin {
@@ -428,8 +430,8 @@ impl_solver! {
             }
             // Constant A: the exact Hessian's second-order terms are in the
             // inputs only (W_xx = W_xu = 0), so the fast path serves it too.
-            self.acf.lin = Self::ACF && self.ja.iter().all(|a| *a == self.ja[0]);
-            if self.acf.lin && (!self.acf.ready || self.acf.a_ref != self.ja[0]) {
+            self.acf.lin = Self::ACF && self.lin.a.iter().all(|a| *a == self.lin.a[0]);
+            if self.acf.lin && (!self.acf.ready || self.acf.a_ref != self.lin.a[0]) {
                 self.build_acf();
             }
             // The sensitivities, the Hessian and its factor only if a QP is
@@ -438,16 +440,16 @@ impl_solver! {
             self.hfac.stale = true;
             self.normals.row_ok = [false; NR];
             self.face.y_ok = [false; NRB];
-            self.condensed = self.acf.lin && !self.exact.now;
+            self.lin.condensed = self.acf.lin && !self.exact.now;
         }
         self.gradient_adjoint(reference);
-        self.grad.iter().all(|v| v.is_finite())
+        self.lin.g.iter().all(|v| v.is_finite())
     }
 
     /// Before a QP at the current linearisation: the second-order terms (if
     /// exact), the sensitivities and the Hessian (`condense`), once.
     pub(crate) fn prepare_qp(&mut self, stage: &[[f64; NSP]; N]) {
-        if (M::A_CONSTANT && M::B_CONSTANT) || self.condensed {
+        if (M::A_CONSTANT && M::B_CONSTANT) || self.lin.condensed {
             return;
         }
         // The constant-A path has its Hessian from tables and forms W_k only
@@ -458,7 +460,7 @@ impl_solver! {
             }
             self.condense(self.exact.now);
         }
-        self.condensed = true;
+        self.lin.condensed = true;
     }
 
     /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
