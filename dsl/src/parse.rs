@@ -83,10 +83,103 @@ const RESERVED: &[&str] = &[
     "InputConstraints",
 ];
 
+/// Names the generated module defines or imports besides [`RESERVED`]; the
+/// declaration's `name` (a type of the module) may not take them.
+const MODULE_ITEMS: &[&str] = &[
+    "NV",
+    "NRB",
+    "NRI",
+    "NR",
+    "STATE_NAMES",
+    "INPUT_NAMES",
+    "PARAM_NAMES",
+    "STAGE_PARAM_NAMES",
+    "INPUT_CONSTRAINT_NAMES",
+    "OUTPUT_INDEX",
+    "BOUNDED_STATES",
+    "FIRST_BOUNDED_STAGE",
+    "A_CONSTANT",
+    "B_CONSTANT",
+    "HESSIAN_EXACT",
+    "EXACT_HESSIAN_AFTER",
+    "SOLVER_BYTES",
+    "CondensedQp",
+    "Problem",
+    "Mode",
+    "Options",
+    "Projection",
+    "SolveReport",
+    "Status",
+];
+
+/// Rust's keywords (strict, reserved, and of the 2018 and 2024 editions): a
+/// name whose module (its snake case) is one cannot name a module.
+const KEYWORDS: &[&str] = &[
+    "as", "async", "await", "break", "const", "continue", "crate", "dyn", "else", "enum", "extern",
+    "false", "fn", "for", "gen", "if", "impl", "in", "let", "loop", "match", "mod", "move", "mut",
+    "pub", "ref", "return", "self", "static", "struct", "super", "trait", "true", "try", "type",
+    "unsafe", "use", "where", "while", "abstract", "become", "box", "do", "final", "macro",
+    "override", "priv", "typeof", "unsized", "virtual", "yield", "union",
+];
+
+/// The longest horizon a declaration may have (as `mpc.horizon` of the
+/// runtime's settings).
+pub const MAX_HORIZON: usize = 10_000;
+
 /// Parses and checks a declaration from the macro's tokens.
 pub fn parse_tokens(tokens: TokenStream) -> syn::Result<Ocp> {
+    check_size(&tokens, 0)?;
     let raw: RawDecl = syn::parse2(tokens)?;
     raw.check()
+}
+
+/// The deepest nesting of brackets a declaration may use.
+pub const MAX_NESTING: usize = 32;
+
+/// The largest size of one entry (an equation, a weight, a bound): its
+/// tokens at one bracket level plus, recursively, the size of its largest
+/// bracketed part. It bounds the depth of the expression trees, so that
+/// parsing, lowering and differentiating them stays far from the end of the
+/// stack (a 2 MiB thread) and their work bounded.
+pub const MAX_ENTRY_SIZE: usize = 1000;
+
+/// Rejects declarations nested deeper than [`MAX_NESTING`] or with an entry
+/// larger than [`MAX_ENTRY_SIZE`], at the offending token, before syn builds
+/// (recursively) the expression trees. Returns the size of the stream.
+fn check_size(tokens: &TokenStream, level: usize) -> syn::Result<usize> {
+    use proc_macro2::TokenTree;
+    let mut worst = 0;
+    let (mut run, mut inner) = (0usize, 0usize);
+    for tt in tokens.clone() {
+        match &tt {
+            TokenTree::Punct(p) if matches!(p.as_char(), ',' | ';') => {
+                worst = worst.max(run + inner);
+                (run, inner) = (0, 0);
+                continue;
+            }
+            TokenTree::Group(g) => {
+                if level >= MAX_NESTING {
+                    return Err(syn::Error::new(
+                        g.span_open(),
+                        format!("brackets nested deeper than {MAX_NESTING} levels"),
+                    ));
+                }
+                inner = inner.max(check_size(&g.stream(), level + 1)?);
+            }
+            _ => {}
+        }
+        run += 1;
+        if run + inner > MAX_ENTRY_SIZE {
+            return Err(syn::Error::new(
+                tt.span(),
+                format!(
+                    "this entry is too long ({MAX_ENTRY_SIZE} tokens at most, counting nested \
+                     brackets); split the expression"
+                ),
+            ));
+        }
+    }
+    Ok(worst.max(run + inner))
 }
 
 /// Parses and checks a declaration from source text (a `.ocp` file).
@@ -175,7 +268,13 @@ fn docs_of(attrs: &[Attribute]) -> syn::Result<Vec<String>> {
                 ..
             }) = &nv.value
             {
-                out.push(s.value().trim().to_string());
+                // One entry per line: a line break (from `/** ... */` or
+                // `#[doc = "a\nb"]`) would end the generated `///` comment.
+                out.extend(
+                    s.value()
+                        .split(['\n', '\r'])
+                        .map(|line| line.trim().to_string()),
+                );
             }
         }
     }
@@ -439,6 +538,12 @@ impl Parse for RawDecl {
                             "the horizon must be at least 1 stage",
                         ));
                     }
+                    if n > MAX_HORIZON {
+                        return Err(syn::Error::new(
+                            lit.span(),
+                            format!("horizon {n}; allowed: 1 to {MAX_HORIZON} stages"),
+                        ));
+                    }
                     decl.horizon = Some((n, lit.span()));
                 }
                 "hessian" => {
@@ -683,6 +788,25 @@ impl RawDecl {
             return Err(syn::Error::new(
                 name.span,
                 "the name is a Rust type name in UpperCamelCase, e.g. `ZAgent`",
+            ));
+        }
+        if RESERVED.contains(&name.text.as_str()) || MODULE_ITEMS.contains(&name.text.as_str()) {
+            return Err(syn::Error::new(
+                name.span,
+                format!(
+                    "`{}` is a name of the generated module; choose another name",
+                    name.text
+                ),
+            ));
+        }
+        let module = snake_case(&name.text);
+        if KEYWORDS.contains(&module.as_str()) {
+            return Err(syn::Error::new(
+                name.span,
+                format!(
+                    "`{}` would name its module `{module}`, a Rust keyword; choose another name",
+                    name.text
+                ),
             ));
         }
         if states.is_empty() {
@@ -1104,6 +1228,35 @@ mod tests {
         cost: { q: [qz], r: [rt], p: [pz] },
         bounds: { T: [t_min, t_max] },
     "#;
+
+    #[test]
+    fn every_item_of_the_template_is_reserved() {
+        let template = include_str!("../templates/module.rs.tera");
+        for line in template.lines() {
+            let line = line.trim_start();
+            for kw in [
+                "pub const ",
+                "pub type ",
+                "pub struct ",
+                "pub fn ",
+                "pub const fn ",
+            ] {
+                if let Some(rest) = line.strip_prefix(kw) {
+                    let item: String = rest
+                        .chars()
+                        .take_while(|c| c.is_alphanumeric() || *c == '_')
+                        .collect();
+                    if item.starts_with(|c: char| c.is_ascii_uppercase()) {
+                        assert!(
+                            super::RESERVED.contains(&item.as_str())
+                                || super::MODULE_ITEMS.contains(&item.as_str()),
+                            "`{item}` of the template is not reserved"
+                        );
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn parses_the_z_agent() {

@@ -727,7 +727,14 @@ impl Pool {
                 Node::Powi(a, k) => {
                     let da = d(self, a);
                     let c = self.num(f64::from(k));
-                    let p = self.powi(a, k - 1);
+                    // a^(k-1), also for k = i32::MIN (as a^k / a)
+                    let p = match k.checked_sub(1) {
+                        Some(k1) => self.powi(a, k1),
+                        None => {
+                            let ak = self.powi(a, k);
+                            self.div(ak, a)
+                        }
+                    };
                     let cp = self.mul(c, p);
                     self.mul(cp, da)
                 }
