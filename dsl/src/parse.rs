@@ -140,8 +140,9 @@ pub const MAX_NESTING: usize = 32;
 /// tokens at one bracket level plus, recursively, the size of its largest
 /// bracketed part. It bounds the depth of the expression trees, so that
 /// parsing, lowering and differentiating them stays far from the end of the
-/// stack (a 2 MiB thread) and their work bounded.
-pub const MAX_ENTRY_SIZE: usize = 1000;
+/// stack (a 2 MiB thread, also unoptimised as a proc macro runs) and their
+/// work bounded.
+pub const MAX_ENTRY_SIZE: usize = 300;
 
 /// Rejects declarations nested deeper than [`MAX_NESTING`] or with an entry
 /// larger than [`MAX_ENTRY_SIZE`], at the offending token, before syn builds

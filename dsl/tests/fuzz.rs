@@ -447,7 +447,8 @@ fn rejected_with(source: String, needle: &str) {
 /// the stack (an abort, not even a panic) in syn's recursive parser, in
 /// dropping the expression tree and in lowering it. Now bounded before syn
 /// parses, with an error at the offending token; the largest accepted
-/// entries go through on a 2 MiB thread.
+/// entries go through on a 2 MiB thread, also in a debug build (the `ocp!`
+/// macro runs the parser unoptimised).
 #[test]
 fn deep_or_long_expressions_are_errors_not_stack_overflows() {
     let max = dnmpc_dsl::parse::MAX_ENTRY_SIZE;
@@ -463,6 +464,24 @@ fn deep_or_long_expressions_are_errors_not_stack_overflows() {
     let r = check(z_with_rhs(&minus));
     assert!(matches!(r, Ok(Outcome::Accepted)), "{r:?}");
     rejected_with(z_with_rhs(&format!("{}W", "- ".repeat(5000))), "too long");
+    let signs_in_brackets = format!(
+        "{}{}W{}",
+        "(".repeat(depth - 3),
+        "- ".repeat(max - 60),
+        ")".repeat(depth - 3)
+    );
+    assert!(matches!(
+        check(z_with_rhs(&signs_in_brackets)),
+        Ok(Outcome::Accepted)
+    ));
+    let mut signed_levels = "W".to_string();
+    for _ in 0..depth - 3 {
+        signed_levels = format!("(- - - - - - - {signed_levels})");
+    }
+    assert!(matches!(
+        check(z_with_rhs(&signed_levels)),
+        Ok(Outcome::Accepted)
+    ));
     let sum = format!("W{}", " + W".repeat((max - 20) / 2));
     assert!(matches!(check(z_with_rhs(&sum)), Ok(Outcome::Accepted)));
     rejected_with(z_with_rhs(&format!("W{}", " * W".repeat(5000))), "too long");
