@@ -215,6 +215,14 @@ impl Reference for Scenario {
     }
 }
 
+/// The largest magnitude of a trajectory file's value (s, m, rad): the
+/// differences and slopes of the interpolation stay finite.
+pub const MAX_TRAJECTORY_VALUE: f64 = 1e9;
+
+/// The smallest time step between two rows of a trajectory file (s), the
+/// smallest `plant.dt`: the reference's velocity stays finite.
+pub const MIN_TRAJECTORY_STEP: f64 = 1e-6;
+
 /// A user trajectory: samples `(t, x, y, z, psi)`, strictly increasing `t`,
 /// interpolated linearly, held constant outside `[t_first, t_last]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -251,7 +259,12 @@ impl Trajectory {
         let mut records = rdr.records();
         let header = match records.next() {
             None => return Err(err(1, "empty file; expected a header t,x,y,z[,psi]".into())),
-            Some(Err(e)) => return Err(err(1, format!("unreadable CSV: {e}"))),
+            Some(Err(e)) => {
+                return Err(err(
+                    1,
+                    format!("unreadable CSV: {}", e.to_string().escape_debug()),
+                ))
+            }
             Some(Ok(h)) => h,
         };
         let names: Vec<&str> = header.iter().collect();
@@ -263,7 +276,7 @@ impl Trajectory {
                     1,
                     format!(
                         "header '{}'; allowed: t,x,y,z or t,x,y,z,psi",
-                        names.join(",")
+                        names.join(",").escape_debug()
                     ),
                 ))
             }
@@ -278,7 +291,10 @@ impl Trajectory {
         for rec in records {
             let rec = rec.map_err(|e| {
                 let line = e.position().map(|p| p.line() as usize).unwrap_or(0);
-                err(line, format!("unreadable CSV: {e}"))
+                err(
+                    line,
+                    format!("unreadable CSV: {}", e.to_string().escape_debug()),
+                )
             })?;
             let line = rec.position().map(|p| p.line() as usize).unwrap_or(0);
             if rec.len() == 1 && rec.get(0) == Some("") {
@@ -297,11 +313,15 @@ impl Trajectory {
             let mut v = [0.0; 5];
             for (i, f) in rec.iter().enumerate() {
                 v[i] = match f.parse::<f64>() {
-                    Ok(x) if x.is_finite() => x,
+                    Ok(x) if x.is_finite() && x.abs() <= MAX_TRAJECTORY_VALUE => x,
                     _ => {
                         return Err(err(
                             line,
-                            format!("column '{}' is '{f}'; allowed: a finite number", names[i]),
+                            format!(
+                                "column '{}' is '{}'; allowed: a finite number of magnitude at most {MAX_TRAJECTORY_VALUE:e}",
+                                names[i],
+                                f.escape_debug()
+                            ),
                         ))
                     }
                 };
@@ -312,6 +332,15 @@ impl Trajectory {
                         line,
                         format!(
                             "t = {} is not after the previous t = {last}; t must increase strictly",
+                            v[0]
+                        ),
+                    ));
+                }
+                if v[0] - last < MIN_TRAJECTORY_STEP {
+                    return Err(err(
+                        line,
+                        format!(
+                            "t = {} is less than {MIN_TRAJECTORY_STEP:e} s after the previous t = {last}; allowed: steps of at least {MIN_TRAJECTORY_STEP:e} s",
                             v[0]
                         ),
                     ));

@@ -903,6 +903,25 @@ impl Settings {
         ] {
             positive(k, v)?;
         }
+        // fuzz fix: ordinary magnitudes, so that b, d, w_max and the inverse of
+        // the allocation (5) are finite and nonsingular in f64
+        for (k, v) in [
+            ("quadrotor.g", q.g),
+            ("quadrotor.m", q.m),
+            ("quadrotor.l", q.l),
+            ("quadrotor.ixx", q.ixx),
+            ("quadrotor.iyy", q.iyy),
+            ("quadrotor.izz", q.izz),
+            ("quadrotor.rho", q.rho),
+            ("quadrotor.r", q.r),
+            ("quadrotor.ct", q.ct),
+            ("quadrotor.cp", q.cp),
+            ("quadrotor.thrust_to_weight", q.thrust_to_weight),
+        ] {
+            if !(1e-6..=1e6).contains(&v) {
+                return Err(Error::invalid(k, format!("got {v}; allowed: 1e-6 to 1e6")));
+            }
+        }
         for (k, v) in [
             ("quadrotor.ax", q.ax),
             ("quadrotor.ay", q.ay),
@@ -952,6 +971,42 @@ impl Settings {
             ("scenario.rectangles.z", self.scenario.rectangles.z),
         ] {
             finite(k, v)?;
+        }
+        // fuzz fix: scenario geometry of ordinary magnitudes, so that the
+        // references and their derivatives stay finite
+        let sc = &self.scenario;
+        let mut lengths = vec![
+            ("scenario.infinity.ax".to_string(), sc.infinity.ax),
+            ("scenario.infinity.ay".to_string(), sc.infinity.ay),
+            ("scenario.infinity.z".to_string(), sc.infinity.z),
+            ("scenario.rectangles.width".to_string(), sc.rectangles.width),
+            (
+                "scenario.rectangles.height".to_string(),
+                sc.rectangles.height,
+            ),
+            ("scenario.rectangles.z".to_string(), sc.rectangles.z),
+        ];
+        for (k, v) in [
+            ("scenario.step.start", sc.step.start),
+            ("scenario.step.target", sc.step.target),
+            ("scenario.infinity.start", sc.infinity.start),
+            ("scenario.rectangles.start", sc.rectangles.start),
+        ] {
+            lengths.extend(v.iter().enumerate().map(|(i, x)| (format!("{k}[{i}]"), *x)));
+        }
+        for (k, v) in lengths {
+            if v.abs() > 1e6 {
+                return Err(Error::invalid(
+                    k,
+                    format!("got {v}; allowed: -1e6 to 1e6 m"),
+                ));
+            }
+        }
+        if sc.infinity.period < 0.01 {
+            return Err(Error::invalid(
+                "scenario.infinity.period",
+                format!("got {}; allowed: at least 0.01 s", sc.infinity.period),
+            ));
         }
         for (k, v) in [
             ("scenario.step.duration", self.scenario.step.duration),

@@ -353,13 +353,70 @@ fn starts(solver: &dyn OcpSolver, f: &OcpFile) -> Vec<Vec<f64>> {
 pub fn solve_file(path: &Path) -> Result<SolveOutput, String> {
     let file = path.display().to_string();
     let text = std::fs::read_to_string(path).map_err(|e| format!("{file}: {e}"))?;
-    let f: OcpFile = serde_json::from_str(&text).map_err(|e| format!("{file}: {e}"))?;
+    solve_str(&file, &text)
+}
+
+/// Checks the numbers of the model part: the step positive, every value
+/// finite, weights `Q, P >= 0` and `R > 0` (the condensed Hessian must be
+/// positive definite), bounds ordered.
+fn check_model(file: &str, m: &ModelSpec) -> Result<(), String> {
+    let bad = |field: &str, allowed: &str| {
+        model_error(file, format!("model.{field}: allowed: {allowed}"))
+    };
+    if !(m.ts.is_finite() && m.ts > 0.0) {
+        return Err(bad("Ts", "a finite number > 0"));
+    }
+    if let Some((k, _)) = m.params.iter().find(|(_, v)| !v.is_finite()) {
+        return Err(bad(&format!("params.{k}"), "a finite number"));
+    }
+    for (field, v, min_r) in [("Q", &m.q, false), ("P", &m.p, false), ("R", &m.r, true)] {
+        if let Some(i) = v
+            .iter()
+            .position(|&w| !(w.is_finite() && if min_r { w > 0.0 } else { w >= 0.0 }))
+        {
+            let allowed = if min_r {
+                "a finite number > 0"
+            } else {
+                "a finite number >= 0"
+            };
+            return Err(bad(&format!("{field}[{i}]"), allowed));
+        }
+    }
+    for (field, v) in [("u_ref", &m.u_ref), ("u_lb", &m.u_lb), ("u_ub", &m.u_ub)] {
+        if let Some(i) = v.iter().position(|w| !w.is_finite()) {
+            return Err(bad(&format!("{field}[{i}]"), "a finite number"));
+        }
+    }
+    if let Some(i) = (0..m.u_lb.len().min(m.u_ub.len())).find(|&i| m.u_lb[i] > m.u_ub[i]) {
+        return Err(bad(&format!("u_lb[{i}]"), "at most u_ub"));
+    }
+    let sb = &m.state_bounds;
+    if !(sb.lb.is_finite() && sb.ub.is_finite() && sb.lb <= sb.ub) {
+        return Err(bad("state_bounds", "finite lb <= ub"));
+    }
+    Ok(())
+}
+
+/// Whether every number of a result is finite (a result with a NaN or an
+/// infinity is not written: it is an error naming the instance).
+fn all_finite(r: &InstanceResult) -> bool {
+    r.cost.is_finite()
+        && r.max_bound_violation.is_finite()
+        && r.u.iter().chain(&r.x).flatten().all(|v| v.is_finite())
+}
+
+/// Solves every instance of an instance file's text; `file` names it in
+/// the errors.
+pub fn solve_str(file: &str, text: &str) -> Result<SolveOutput, String> {
+    let file = file.to_string();
+    let f: OcpFile = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
     if f.schema_version != 1 {
         return Err(format!(
             "{file}: schema_version {} (only 1 is known)",
             f.schema_version
         ));
     }
+    check_model(&file, &f.model)?;
     let mut solver = build(&file, &f)?;
     let info = solver.info();
     let mut results = Vec::new();
@@ -452,7 +509,7 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, String> {
             return Err(at("no start was tried"));
         };
         let reference_cost = inst.solution.as_ref().map(|s| s.cost);
-        results.push(InstanceResult {
+        let result = InstanceResult {
             id: inst.id.clone(),
             cost,
             u: u.chunks(info.nu).map(<[f64]>::to_vec).collect(),
@@ -461,9 +518,18 @@ pub fn solve_file(path: &Path) -> Result<SolveOutput, String> {
             iterations,
             solve_time_us,
             reference_cost,
-            relative_gap: reference_cost.map(|r| (cost - r) / r.abs()),
+            // undefined (None) for a stored optimum of 0
+            relative_gap: reference_cost
+                .map(|r| (cost - r) / r.abs())
+                .filter(|g| g.is_finite()),
             max_bound_violation: viol,
-        });
+        };
+        if !all_finite(&result) {
+            return Err(at(
+                "the solution is not finite (NaN or infinity): x0, ref and model.params too large for the model",
+            ));
+        }
+        results.push(result);
     }
     Ok(SolveOutput {
         name: f.name.clone(),
