@@ -54,7 +54,7 @@ pub struct ConfigSource {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Override one setting, dotted key, e.g. `--set quadrotor.m=0.7`; repeatable, applied after --config.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
 }
 
@@ -102,7 +102,22 @@ pub fn main() -> ExitCode {
     let cli = match Cli::try_parse() {
         Ok(c) => c,
         Err(e) => {
-            let _ = e.print();
+            use clap::error::ErrorKind;
+            if matches!(e.kind(), ErrorKind::DisplayHelp | ErrorKind::DisplayVersion)
+                || e.kind() == ErrorKind::DisplayHelpOnMissingArgumentOrSubcommand
+            {
+                let _ = e.print();
+            } else {
+                // a usage mistake is one line, as every bad input
+                let text = e.render().to_string();
+                let message: Vec<&str> = text
+                    .lines()
+                    .take_while(|l| !l.starts_with("Usage:"))
+                    .map(str::trim)
+                    .filter(|l| !l.is_empty())
+                    .collect();
+                eprintln!("{} (see dnmpc --help)", message.join(" "));
+            }
             return ExitCode::from(e.exit_code().clamp(0, 255) as u8);
         }
     };

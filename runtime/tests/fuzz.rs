@@ -231,10 +231,66 @@ fn settings_property((toml, sets): (Option<String>, Vec<String>)) -> Result<bool
             check_scenario(&sc)?;
         }
     }
-    for name in dnmpc_runtime::controller::CONTROLLER_NAMES {
-        let _ = dnmpc_runtime::controller::build(name, &s);
-    }
+    fly(&s)?;
     Ok(true)
+}
+
+/// Flies every controller that builds for 0.3 s of the step (and the PID
+/// baseline through every scenario), writes the step run folders as `dnmpc
+/// run` does, and checks that they hold no NaN or infinity (besides the
+/// `stepinfo` entries that are undefined for so short a run: `null` by
+/// definition).
+fn fly(s: &Settings) -> Result<(), String> {
+    let mut short = s.clone();
+    let sc = &mut short.scenario;
+    sc.step.duration = sc.step.duration.min(0.3);
+    sc.infinity.duration = sc.infinity.duration.min(0.3);
+    sc.rectangles.duration = sc.rectangles.duration.min(0.3);
+    let dir = scratch("fly");
+    let result = (|| {
+        for name in dnmpc_runtime::controller::CONTROLLER_NAMES {
+            let Ok(mut ctrl) = dnmpc_runtime::controller::build(name, &short) else {
+                continue;
+            };
+            let scenarios: &[&str] = if *name == "pid" {
+                &["step", "infinity", "rectangles"]
+            } else {
+                &["step"]
+            };
+            for scenario in scenarios {
+                let sc = Scenario::from_name(scenario, &short).map_err(|e| e.to_string())?;
+                let run = dnmpc_runtime::simulate(&short, ctrl.as_mut(), &sc);
+                let out = dir.join(format!("{name}-{scenario}"));
+                dnmpc_runtime::output::write_run(&out, &run, &short)
+                    .map_err(|e| format!("{name} {scenario}: not written: {e}"))?;
+                let trace =
+                    std::fs::read_to_string(out.join("trace.csv")).map_err(|e| e.to_string())?;
+                if let Some(line) = trace.lines().find(|l| {
+                    l.split(',')
+                        .any(|c| c.parse::<f64>().is_ok_and(|v| !v.is_finite()))
+                }) {
+                    return Err(format!("{name} {scenario}: trace.csv holds {line}"));
+                }
+                let summary: serde_json::Value = serde_json::from_str(
+                    &std::fs::read_to_string(out.join("summary.json"))
+                        .map_err(|e| e.to_string())?,
+                )
+                .map_err(|e| e.to_string())?;
+                let mut metrics = summary["metrics"].clone();
+                metrics["stepinfo"] = serde_json::Value::Bool(false);
+                for part in [&metrics, &summary["derived"], &summary["settings"]] {
+                    if part.to_string().contains("null") {
+                        return Err(format!(
+                            "{name} {scenario}: summary.json holds a null: {part}"
+                        ));
+                    }
+                }
+            }
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    result
 }
 
 /// A scenario's duration and initial state are finite and its reference is
@@ -956,4 +1012,324 @@ fn trajectory_values_and_steps_are_bounded() {
     );
     let t = Trajectory::parse(p, "t,x,y,z\n-1e9,-1e9,0,0\n1e9,1e9,0,0\n").unwrap();
     assert!(t.sample(0.5).velocity[0].is_finite());
+}
+
+// ---- end to end through the binary -----------------------------------------
+
+fn dnmpc(args: &[&str], cwd: &Path) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dnmpc"))
+        .args(args)
+        .current_dir(cwd)
+        .output()
+        .expect("run dnmpc")
+}
+
+/// The files left in `dir`, besides `keep`.
+fn left_in(dir: &Path, keep: &[&str]) -> Vec<String> {
+    std::fs::read_dir(dir)
+        .expect("read scratch")
+        .map(|e| e.expect("entry").file_name().to_string_lossy().into_owned())
+        .filter(|n| !keep.contains(&n.as_str()))
+        .collect()
+}
+
+/// One command on one input file: exit 0 with `out` written and free of
+/// NaN, or exit 2 with one line on stderr and nothing written.
+fn cli_case(file: &str, text: &str, args: &[&str], out: &str) -> Result<bool, String> {
+    let dir = scratch("cli");
+    std::fs::write(dir.join(file), text).map_err(|e| e.to_string())?;
+    let o = dnmpc(args, &dir);
+    let err = String::from_utf8_lossy(&o.stderr).into_owned();
+    let result = match o.status.code() {
+        Some(0) => {
+            let path = dir.join(out);
+            if !path.exists() {
+                Err(format!("exit 0 but {out} not written"))
+            } else if path.is_file() {
+                let written = std::fs::read_to_string(&path).map_err(|e| e.to_string())?;
+                let v: serde_json::Value =
+                    serde_json::from_str(&written).map_err(|e| e.to_string())?;
+                let numbers = v["instances"]
+                    .as_array()
+                    .into_iter()
+                    .flatten()
+                    .flat_map(|i| [&i["cost"], &i["u"], &i["x"], &i["max_bound_violation"]])
+                    .map(|n| n.to_string())
+                    .collect::<String>();
+                if numbers.contains("null") {
+                    Err(format!("{out} holds a null: {numbers}"))
+                } else {
+                    Ok(true)
+                }
+            } else {
+                let trace =
+                    std::fs::read_to_string(path.join("trace.csv")).map_err(|e| e.to_string())?;
+                let summary = std::fs::read_to_string(path.join("summary.json"))
+                    .map_err(|e| e.to_string())?;
+                if trace.contains("NaN") || trace.contains("inf") {
+                    Err(format!("{out}/trace.csv holds a NaN or an infinity"))
+                } else if summary.replace("null", "").len() != summary.len()
+                    && !summary.contains("\"stepinfo\"")
+                {
+                    Err(format!("{out}/summary.json holds a null"))
+                } else {
+                    Ok(true)
+                }
+            }
+        }
+        Some(2) => {
+            let left = left_in(&dir, &[file]);
+            if err.trim_end().lines().count() != 1 || !err.starts_with("error: ") {
+                Err(format!("not one error line: {err:?}"))
+            } else if !left.is_empty() {
+                Err(format!("a rejected input left {left:?} ({err})"))
+            } else {
+                Ok(false)
+            }
+        }
+        other => Err(format!("exit status {other:?}: {err}")),
+    };
+    let _ = std::fs::remove_dir_all(&dir);
+    result
+}
+
+#[test]
+fn fuzz_cli_ocp_solve() {
+    run(
+        "cli ocp solve",
+        40,
+        Duration::from_secs(60),
+        (
+            prop_oneof![Just(0usize), Just(1usize)],
+            proptest::collection::vec(json_mutation(), 1..4),
+        )
+            .prop_map(|(f, m)| apply_json(OCP_FILES[f], &m)),
+        |text| {
+            cli_case(
+                "in.json",
+                &text,
+                &["ocp", "solve", "in.json", "--out", "out.json"],
+                "out.json",
+            )
+        },
+    );
+}
+
+#[test]
+fn fuzz_cli_run_trajectory() {
+    run(
+        "cli run --trajectory",
+        40,
+        Duration::from_secs(60),
+        proptest::collection::vec(csv_mutation(), 1..4).prop_map(|m| apply_csv(TRAJECTORY, &m)),
+        |text| {
+            cli_case(
+                "t.csv",
+                &text,
+                &[
+                    "run",
+                    "--controller",
+                    "pid",
+                    "--scenario",
+                    "trajectory",
+                    "--trajectory",
+                    "t.csv",
+                    "--set",
+                    "scenario.trajectory.duration=0.5",
+                    "--out",
+                    "run",
+                ],
+                "run",
+            )
+        },
+    );
+}
+
+#[test]
+fn fuzz_cli_run_config() {
+    let base = Settings::default().to_commented_toml();
+    run(
+        "cli run --config --set",
+        40,
+        Duration::from_secs(60),
+        (
+            proptest::collection::vec(toml_mutation(), 0..3),
+            prop_oneof![set_arg(), Just("sim.settling_threshold=0.05".to_string())],
+        )
+            .prop_map(move |(m, set)| (apply_toml(&base, &m), set)),
+        |(toml, set)| {
+            cli_case(
+                "c.toml",
+                &toml,
+                &[
+                    "run",
+                    "--controller",
+                    "pid",
+                    "--scenario",
+                    "step",
+                    "--config",
+                    "c.toml",
+                    "--set",
+                    &set,
+                    "--set",
+                    "scenario.step.duration=0.3",
+                    "--out",
+                    "run",
+                ],
+                "run",
+            )
+        },
+    );
+}
+
+/// The crashes found, end to end: exit status 2, one line naming the
+/// field or `file:line`, nothing written.
+#[test]
+fn cli_regressions_exit_2_and_write_nothing() {
+    let z = OCP_FILES[0];
+    for (file, text, args, needle) in [
+        (
+            "c.toml",
+            "[quadrotor]\ncp = 1e-308\n",
+            &[
+                "run",
+                "--controller",
+                "cnmpc-f",
+                "--scenario",
+                "step",
+                "--config",
+                "c.toml",
+                "--out",
+                "run",
+            ][..],
+            "quadrotor.cp",
+        ),
+        (
+            "c.toml",
+            "",
+            &[
+                "run",
+                "--controller",
+                "pid",
+                "--scenario",
+                "infinity",
+                "--config",
+                "c.toml",
+                "--set",
+                "scenario.infinity.period=1e-258",
+                "--out",
+                "run",
+            ][..],
+            "scenario.infinity.period",
+        ),
+        (
+            "t.csv",
+            "t,x,y,z\n0,1e308,0,0\n1,0,0,0\n",
+            &[
+                "run",
+                "--controller",
+                "pid",
+                "--scenario",
+                "trajectory",
+                "--trajectory",
+                "t.csv",
+                "--out",
+                "run",
+            ][..],
+            "t.csv:2:",
+        ),
+        (
+            "t.csv",
+            "\"t\nx\",y,z\n0,0,0\n",
+            &[
+                "run",
+                "--controller",
+                "pid",
+                "--scenario",
+                "trajectory",
+                "--trajectory",
+                "t.csv",
+                "--out",
+                "run",
+            ][..],
+            "t.csv:1:",
+        ),
+        (
+            "in.json",
+            &z.replacen("\"R\":[0.09]", "\"R\":[0]", 1),
+            &["ocp", "solve", "in.json", "--out", "out.json"][..],
+            "model.R[0]",
+        ),
+        (
+            "in.json",
+            "{\"name\": \"Z\"",
+            &["ocp", "solve", "in.json", "--out", "out.json"][..],
+            "in.json: EOF",
+        ),
+    ] {
+        let dir = scratch("cli-regression");
+        std::fs::write(dir.join(file), text).unwrap();
+        let o = dnmpc(args, &dir);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(
+            left_in(&dir, &[file]).is_empty(),
+            "{args:?} wrote something"
+        );
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+}
+
+/// Found: `--set -A` (a value starting with `-`) was taken by clap for an
+/// option, and clap's usage error ran to five lines. `--set` now takes any
+/// value (the settings reject it in one line), and every usage mistake is
+/// one line.
+#[test]
+fn cli_usage_mistakes_are_one_line() {
+    for (args, needle) in [
+        (
+            &[
+                "run",
+                "--controller",
+                "pid",
+                "--scenario",
+                "step",
+                "--set",
+                "-A",
+                "--out",
+                "run",
+            ][..],
+            "invalid --set '-A'",
+        ),
+        (
+            &[
+                "run",
+                "--controller",
+                "pid",
+                "--scenario",
+                "step",
+                "--bogus",
+            ][..],
+            "--bogus",
+        ),
+        (&["ocp", "solve"][..], "FILE"),
+        (&["run", "--scenario", "step"][..], "--controller"),
+    ] {
+        let dir = scratch("usage");
+        let o = dnmpc(args, &dir);
+        let err = String::from_utf8_lossy(&o.stderr).into_owned();
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: ") && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(left_in(&dir, &[]).is_empty());
+        let _ = std::fs::remove_dir_all(&dir);
+    }
 }

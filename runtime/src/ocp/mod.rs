@@ -34,9 +34,13 @@ pub enum OcpCommand {
 pub fn run(args: OcpArgs) -> anyhow::Result<()> {
     match args.command {
         OcpCommand::Solve { file, out } => {
-            let result = solve::solve_file(&file).map_err(|reason| crate::error::Error::Io {
-                file: file.clone(),
-                reason,
+            let result = solve::solve_file(&file).map_err(|reason| {
+                // the reason names the file already
+                let named = format!("{}: ", file.display());
+                crate::error::Error::Io {
+                    file: file.clone(),
+                    reason: reason.strip_prefix(&named).unwrap_or(&reason).to_string(),
+                }
             })?;
             let json = serde_json::to_string_pretty(&result)?;
             match out {
