@@ -1333,3 +1333,64 @@ fn cli_usage_mistakes_are_one_line() {
         let _ = std::fs::remove_dir_all(&dir);
     }
 }
+/// The message of `ocp solve` on the Z instance with one text replaced.
+fn z_instance_error(from: &str, to: &str) -> String {
+    let t = OCP_FILES[0].replacen(from, to, 1);
+    assert_ne!(t, OCP_FILES[0], "{from}");
+    within(Duration::from_secs(30), move || {
+        match solve_str("f.json", &t) {
+            Ok(out) => format!("accepted: {:?}", out.instances.first().map(|r| r.cost)),
+            Err(e) => e,
+        }
+    })
+    .expect("no panic")
+}
+
+/// Found: `u_lb` above `u_ub` panicked in `f64::clamp` ("min > max")
+/// building the hover start; a reference near 1e308 (or `m = 0`, `Ts =
+/// 1e300`) gave an infinite or NaN cost, written as `null`; `R <= 0`, `Q <
+/// 0`, `Ts <= 0` went to the solver. The model's numbers are now checked,
+/// and a solution that is not finite is an error naming the instance.
+#[test]
+fn ocp_bad_numbers_are_errors() {
+    for (from, to, needle) in [
+        (
+            "\"u_lb\":[0.0]",
+            "\"u_lb\":[20.0]",
+            "model.u_lb[0]: allowed: at most u_ub",
+        ),
+        (
+            "\"R\":[0.09]",
+            "\"R\":[0]",
+            "model.R[0]: allowed: a finite number > 0",
+        ),
+        (
+            "\"Q\":[10]",
+            "\"Q\":[-10]",
+            "model.Q[0]: allowed: a finite number >= 0",
+        ),
+        (
+            "\"Ts\":0.05",
+            "\"Ts\":0",
+            "model.Ts: allowed: a finite number > 0",
+        ),
+        ("\"Ts\":0.05", "\"Ts\":1e300", "not finite"),
+        ("\"m\":0.65", "\"m\":0", "not finite"),
+        (
+            "\"ref\":[[7.690084785534503]",
+            "\"ref\":[[1e308]",
+            "instance 0 (0): the solution is not finite",
+        ),
+        ("\"x0\":[7.952390597384914", "\"x0\":[1e200", "not finite"),
+    ] {
+        let e = z_instance_error(from, to);
+        assert!(e.starts_with("f.json: ") && e.contains(needle), "{to}: {e}");
+    }
+    // a stored optimum of 0: the relative gap is undefined, not NaN or inf
+    let t = OCP_FILES[0].replacen("\"cost\":132.24382068888374", "\"cost\":0", 1);
+    let out = within(Duration::from_secs(30), move || {
+        solve_str("f.json", &t).unwrap()
+    })
+    .unwrap();
+    assert_eq!(out.instances[0].relative_gap, None);
+}
