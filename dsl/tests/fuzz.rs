@@ -295,6 +295,9 @@ enum Mutation {
     DuplicateLine(usize),
     /// Wrap a token in `depth` parentheses, or prefix `depth` minus signs.
     Nest(usize, usize, bool),
+    /// Replace an identifier (a name, a field, a keyword of the DSL) by a
+    /// dictionary entry or by another identifier of the declaration.
+    Ident(usize, usize, bool),
     /// Repeat `+ token` after a token `count` times (a long flat sum).
     Chain(usize, usize),
 }
@@ -313,6 +316,7 @@ fn mutation() -> impl Strategy<Value = Mutation> {
         1 => (i, prop_oneof![1..40usize, 100..3000usize], any::<bool>())
             .prop_map(|(a, d, p)| Mutation::Nest(a, d, p)),
         1 => (i, prop_oneof![1..40usize, 100..5000usize]).prop_map(|(a, n)| Mutation::Chain(a, n)),
+        4 => (i, i, any::<bool>()).prop_map(|(a, b, d)| Mutation::Ident(a, b, d)),
     ]
 }
 
@@ -355,6 +359,19 @@ fn apply(seed: &str, muts: &[Mutation]) -> String {
                 } else {
                     format!("{}{}", "-".repeat(depth), t[k])
                 };
+            }
+            Mutation::Ident(a, b, from_dictionary) => {
+                let idents: Vec<usize> = (0..n)
+                    .filter(|&k| t[k].starts_with(|c: char| c.is_alphabetic() || c == '_'))
+                    .collect();
+                if !idents.is_empty() {
+                    let k = idents[a % idents.len()];
+                    t[k] = if from_dictionary {
+                        DICTIONARY[b % DICTIONARY.len()].to_string()
+                    } else {
+                        t[idents[b % idents.len()]].clone()
+                    };
+                }
             }
             Mutation::Chain(a, count) => {
                 let k = a % n;
