@@ -1144,6 +1144,16 @@ impl Settings {
                 ),
             ));
         }
+        // fuzz fix: every number of an ordinary magnitude, so that the
+        // controllers' arithmetic stays finite (pid.pos_kp_xy = 1e308 gave
+        // NaN moments)
+        let tree = Value::try_from(self.clone()).expect("settings serialise");
+        if let Some((key, v)) = first_huge(&tree, "") {
+            return Err(Error::invalid(
+                key,
+                format!("got {v}; allowed: a magnitude of at most {MAX_MAGNITUDE:e}"),
+            ));
+        }
         Ok(())
     }
 
@@ -1442,6 +1452,23 @@ fn find_bad_leaf(tree: &Value, default: &Value, prefix: &str) -> Option<String> 
         }
     }
     None
+}
+
+/// The largest magnitude of any number of the settings (fuzz fix).
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// The first number of a settings tree above [`MAX_MAGNITUDE`], with its
+/// dotted key (fuzz fix).
+fn first_huge(v: &Value, key: &str) -> Option<(String, f64)> {
+    match v {
+        Value::Float(f) if f.abs() > MAX_MAGNITUDE => Some((key.to_string(), *f)),
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| first_huge(x, &format!("{key}[{i}]"))),
+        Value::Table(t) => t.iter().find_map(|(k, x)| first_huge(x, &join(key, k))),
+        _ => None,
+    }
 }
 
 fn default_root() -> Value {

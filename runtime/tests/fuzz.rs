@@ -959,6 +959,24 @@ fn tiny_rotor_constants_are_errors_not_a_singular_allocation() {
     assert!(e.contains("quadrotor.thrust_to_weight"), "{e}");
 }
 
+/// Found (end to end, `run --config`): `pid.pos_kp_xy = 1e308` overflowed
+/// the velocity setpoint to infinity and the PID baseline wrote NaN moments
+/// into trace.csv. Every number of the settings is now at most 1e9 in
+/// magnitude.
+#[test]
+fn huge_gains_are_errors_not_nan_commands() {
+    for set in [
+        "pid.pos_kp_xy=1e308",
+        "attitude_pid.kd=1e300",
+        "cnmpc_f.q=[1e12, 1, 1]",
+        "sim.divergence_distance=1e10",
+    ] {
+        let e = settings_error(&[set]);
+        let key = set.split('=').next().unwrap();
+        assert!(e.contains(key) && e.contains("at most 1e9"), "{set}: {e}");
+    }
+}
+
 /// Found: `--set scenario.infinity.period=1e-258` (or amplitudes near
 /// 1e308) gave an infinite reference acceleration, fed forward by the PID
 /// baseline into NaN commands.
@@ -1221,6 +1239,22 @@ fn cli_regressions_exit_2_and_write_nothing() {
                 "run",
             ][..],
             "scenario.infinity.period",
+        ),
+        (
+            "c.toml",
+            "[pid]\npos_kp_xy = 1e308\n",
+            &[
+                "run",
+                "--controller",
+                "pid",
+                "--scenario",
+                "step",
+                "--config",
+                "c.toml",
+                "--out",
+                "run",
+            ][..],
+            "pid.pos_kp_xy",
         ),
         (
             "t.csv",
