@@ -1151,7 +1151,7 @@ impl Settings {
         if let Some((key, v)) = first_huge(&tree, "") {
             return Err(Error::invalid(
                 key,
-                format!("got {v}; allowed: a magnitude of at most {MAX_MAGNITUDE:e}"),
+                format!("got {v:e}; allowed: 0 or a magnitude of 1e-300 to {MAX_MAGNITUDE:e} (not subnormal)"),
             ));
         }
         Ok(())
@@ -1457,11 +1457,13 @@ fn find_bad_leaf(tree: &Value, default: &Value, prefix: &str) -> Option<String> 
 /// The largest magnitude of any number of the settings (fuzz fix).
 pub const MAX_MAGNITUDE: f64 = 1e9;
 
-/// The first number of a settings tree above [`MAX_MAGNITUDE`], with its
-/// dotted key (fuzz fix).
+/// The first number of a settings tree above [`MAX_MAGNITUDE`] or below
+/// 1e-300 but not 0 (subnormal, or nearly), with its dotted key (fuzz fix).
 fn first_huge(v: &Value, key: &str) -> Option<(String, f64)> {
     match v {
-        Value::Float(f) if f.abs() > MAX_MAGNITUDE => Some((key.to_string(), *f)),
+        Value::Float(f) if f.abs() > MAX_MAGNITUDE || (*f != 0.0 && f.abs() < 1e-300) => {
+            Some((key.to_string(), *f))
+        }
         Value::Array(items) => items
             .iter()
             .enumerate()

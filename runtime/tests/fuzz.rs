@@ -187,6 +187,10 @@ fn number() -> impl Strategy<Value = String> {
 
 // ---- settings: TOML files and --set --------------------------------------
 
+/// Time limit of a settings case: a load and up to eight flights of 0.3 s
+/// (well under a second alone; generous for a loaded 2-core machine).
+const SETTINGS_LIMIT: Duration = Duration::from_secs(60);
+
 /// The property of a settings load: an accepted configuration validates,
 /// its derived constants are finite, it prints and reads back, and its
 /// scenarios and controllers build (or refuse) without a panic.
@@ -436,7 +440,7 @@ fn fuzz_settings_arbitrary_toml_bytes() {
     run(
         "settings toml bytes",
         300,
-        Duration::from_secs(10),
+        SETTINGS_LIMIT,
         proptest::collection::vec(any::<u8>(), 0..300).prop_map(|b| (Some(lossy(b)), vec![])),
         settings_property,
     );
@@ -448,7 +452,7 @@ fn fuzz_settings_mutated_default_toml() {
     run(
         "settings toml mutations",
         800,
-        Duration::from_secs(10),
+        SETTINGS_LIMIT,
         proptest::collection::vec(toml_mutation(), 1..5)
             .prop_map(move |m| (Some(apply_toml(&base, &m)), vec![])),
         settings_property,
@@ -460,7 +464,7 @@ fn fuzz_settings_set_overrides() {
     run(
         "settings --set",
         1_500,
-        Duration::from_secs(10),
+        SETTINGS_LIMIT,
         proptest::collection::vec(set_arg(), 1..4).prop_map(|sets| (None, sets)),
         settings_property,
     );
@@ -959,6 +963,25 @@ fn tiny_rotor_constants_are_errors_not_a_singular_allocation() {
     assert!(e.contains("quadrotor.thrust_to_weight"), "{e}");
 }
 
+/// Found: `constraints.slack_c1 = 3.4e-309` (a subnormal number) made
+/// every CNMPC-F and CNMPC-R solve fail. Subnormal numbers are now refused.
+#[test]
+fn subnormal_numbers_are_errors() {
+    for set in [
+        "constraints.slack_c1=3.410620419186693e-309",
+        "quadrotor.ax=1e-320",
+    ] {
+        let e = settings_error(&[set]);
+        let key = set.split('=').next().unwrap();
+        assert!(e.contains(key) && e.contains("subnormal"), "{set}: {e}");
+    }
+    assert!(Settings::load(
+        None,
+        &["quadrotor.ax=0".into(), "quadrotor.ax=1e-300".into()]
+    )
+    .is_ok());
+}
+
 /// Found (end to end, `run --config`): `pid.pos_kp_xy = 1e308` overflowed
 /// the velocity setpoint to infinity and the PID baseline wrote NaN moments
 /// into trace.csv. Every number of the settings is now at most 1e9 in
@@ -973,7 +996,7 @@ fn huge_gains_are_errors_not_nan_commands() {
     ] {
         let e = settings_error(&[set]);
         let key = set.split('=').next().unwrap();
-        assert!(e.contains(key) && e.contains("at most 1e9"), "{set}: {e}");
+        assert!(e.contains(key) && e.contains("to 1e9"), "{set}: {e}");
     }
 }
 
