@@ -423,7 +423,7 @@ fn run(name: &str, ci: u32, strategy: impl Strategy<Value = String>) {
 fn fuzz_dsl_arbitrary_bytes() {
     run(
         "dsl bytes",
-        2_000,
+        3_000,
         proptest::collection::vec(any::<u8>(), 0..400)
             .prop_map(|b| String::from_utf8_lossy(&b).into_owned()),
     );
@@ -431,12 +431,12 @@ fn fuzz_dsl_arbitrary_bytes() {
 
 #[test]
 fn fuzz_dsl_arbitrary_text() {
-    run("dsl text", 2_000, dsl_alphabet());
+    run("dsl text", 3_000, dsl_alphabet());
 }
 
 #[test]
 fn fuzz_dsl_mutated_declarations() {
-    run("dsl mutations", 3_000, mutated());
+    run("dsl mutations", 10_000, mutated());
 }
 
 #[test]

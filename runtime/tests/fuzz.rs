@@ -439,7 +439,7 @@ fn set_arg() -> impl Strategy<Value = String> {
 fn fuzz_settings_arbitrary_toml_bytes() {
     run(
         "settings toml bytes",
-        300,
+        1_000,
         SETTINGS_LIMIT,
         proptest::collection::vec(any::<u8>(), 0..300).prop_map(|b| (Some(lossy(b)), vec![])),
         settings_property,
@@ -451,7 +451,7 @@ fn fuzz_settings_mutated_default_toml() {
     let base = Settings::default().to_commented_toml();
     run(
         "settings toml mutations",
-        800,
+        1_200,
         SETTINGS_LIMIT,
         proptest::collection::vec(toml_mutation(), 1..5)
             .prop_map(move |m| (Some(apply_toml(&base, &m)), vec![])),
@@ -463,7 +463,7 @@ fn fuzz_settings_mutated_default_toml() {
 fn fuzz_settings_set_overrides() {
     run(
         "settings --set",
-        1_500,
+        2_500,
         SETTINGS_LIMIT,
         proptest::collection::vec(set_arg(), 1..4).prop_map(|sets| (None, sets)),
         settings_property,
@@ -623,7 +623,7 @@ fn apply_csv(base: &str, muts: &[CsvMutation]) -> String {
 fn fuzz_trajectory_arbitrary_bytes() {
     run(
         "trajectory bytes",
-        1_000,
+        2_000,
         Duration::from_secs(10),
         proptest::collection::vec(any::<u8>(), 0..300).prop_map(lossy),
         trajectory_property,
@@ -634,9 +634,46 @@ fn fuzz_trajectory_arbitrary_bytes() {
 fn fuzz_trajectory_csv_alphabet() {
     run(
         "trajectory text",
-        1_000,
+        2_000,
         Duration::from_secs(10),
-        "t,x,y,z(,psi)?\n([-0-9.e, \"]{0,20}\n){0,12}",
+        (
+            any::<bool>(),
+            proptest::collection::vec(
+                (
+                    prop_oneof![3 => Just(true), 1 => Just(false)],
+                    proptest::collection::vec(
+                        prop_oneof![
+                            4 => (-100.0..100.0f64).prop_map(|v| v.to_string()),
+                            1 => number(),
+                            1 => "[-0-9.e \"]{0,6}",
+                        ],
+                        6,
+                    ),
+                    0u8..10,
+                ),
+                0..12,
+            ),
+        )
+            .prop_map(|(psi, rows)| {
+                // mostly increasing times and the header's width, so that
+                // more files get past the first rows
+                let ncol = if psi { 5 } else { 4 };
+                let mut text = if psi { "t,x,y,z,psi\n" } else { "t,x,y,z\n" }.to_string();
+                for (k, (counted, cells, odd)) in rows.into_iter().enumerate() {
+                    let t = if counted {
+                        (k as f64 * 0.1).to_string()
+                    } else {
+                        cells[0].clone()
+                    };
+                    let n = match odd {
+                        0 => ncol - 1,
+                        1 => ncol + 1,
+                        _ => ncol,
+                    };
+                    text += &format!("{t},{}\n", cells[1..n].join(","));
+                }
+                text
+            }),
         trajectory_property,
     );
 }
@@ -649,7 +686,7 @@ fn fuzz_trajectory_mutated_file() {
         .collect();
     run(
         "trajectory mutations",
-        2_000,
+        4_000,
         Duration::from_secs(10),
         (
             any::<bool>(),
@@ -871,7 +908,7 @@ fn apply_json(base: &str, muts: &[JsonMutation]) -> String {
 fn fuzz_ocp_arbitrary_bytes() {
     run(
         "ocp bytes",
-        1_000,
+        2_000,
         Duration::from_secs(30),
         proptest::collection::vec(any::<u8>(), 0..300).prop_map(lossy),
         ocp_property,
@@ -882,7 +919,7 @@ fn fuzz_ocp_arbitrary_bytes() {
 fn fuzz_ocp_truncated_and_spliced_text() {
     run(
         "ocp text cuts",
-        300,
+        600,
         Duration::from_secs(30),
         (
             0..OCP_FILES.len(),
@@ -904,7 +941,7 @@ fn fuzz_ocp_truncated_and_spliced_text() {
 fn fuzz_ocp_mutated_instances() {
     run(
         "ocp mutations",
-        400,
+        1_000,
         Duration::from_secs(30),
         (
             prop_oneof![3 => Just(0usize), 3 => Just(1usize), 1 => Just(2usize)],
@@ -1138,7 +1175,7 @@ fn cli_case(file: &str, text: &str, args: &[&str], out: &str) -> Result<bool, St
 fn fuzz_cli_ocp_solve() {
     run(
         "cli ocp solve",
-        40,
+        60,
         Duration::from_secs(60),
         (
             prop_oneof![Just(0usize), Just(1usize)],
@@ -1160,7 +1197,7 @@ fn fuzz_cli_ocp_solve() {
 fn fuzz_cli_run_trajectory() {
     run(
         "cli run --trajectory",
-        40,
+        60,
         Duration::from_secs(60),
         proptest::collection::vec(csv_mutation(), 1..4).prop_map(|m| apply_csv(TRAJECTORY, &m)),
         |text| {
@@ -1191,7 +1228,7 @@ fn fuzz_cli_run_config() {
     let base = Settings::default().to_commented_toml();
     run(
         "cli run --config --set",
-        40,
+        60,
         Duration::from_secs(60),
         (
             proptest::collection::vec(toml_mutation(), 0..3),
