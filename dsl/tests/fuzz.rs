@@ -198,6 +198,16 @@ const DICTIONARY: &[&str] = &[
     "type",
     "Type",
     "Match",
+    "Impl",
+    "Struct",
+    "Crate",
+    "Status",
+    "Params",
+    "Solver",
+    "Problem",
+    "Options",
+    "OcpData",
+    "NX",
     "Fn",
     "Loop",
     "Mod",
@@ -384,8 +394,12 @@ fn apply(seed: &str, muts: &[Mutation]) -> String {
 }
 
 fn mutated() -> impl Strategy<Value = String> {
-    (0..SEEDS.len(), proptest::collection::vec(mutation(), 1..6))
-        .prop_map(|(s, muts)| apply(SEEDS[s], &muts))
+    // mostly one or two mutations: more of them still parse, and reach the checks
+    let mutations = prop_oneof![
+        3 => proptest::collection::vec(mutation(), 1..3),
+        1 => proptest::collection::vec(mutation(), 3..7),
+    ];
+    (0..SEEDS.len(), mutations).prop_map(|(s, muts)| apply(SEEDS[s], &muts))
 }
 
 /// Text from the DSL's alphabet (more of it lexes than of arbitrary text).
