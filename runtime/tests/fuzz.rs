@@ -490,7 +490,7 @@ fn trajectory_property(text: String) -> Result<bool, String> {
         }
         Ok(t) => t,
     };
-    if traj.t.windows(2).any(|w| !(w[0] < w[1])) || traj.t.iter().any(|t| !t.is_finite()) {
+    if traj.t.iter().any(|t| !t.is_finite()) || traj.t.windows(2).any(|w| w[0] >= w[1]) {
         return Err(format!("times not finite and increasing: {:?}", traj.t));
     }
     let dir = scratch("traj");
