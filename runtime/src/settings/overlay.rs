@@ -17,7 +17,7 @@ pub struct ConfigSource {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Override one setting, dotted key, e.g. `--set quadrotor.m=0.7`; repeatable, applied after --config.
-    #[arg(long = "set", value_name = "KEY=VALUE")]
+    #[arg(long = "set", value_name = "KEY=VALUE", allow_hyphen_values = true)]
     pub set: Vec<String>,
 }
 

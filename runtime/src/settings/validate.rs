@@ -3,6 +3,9 @@
 
 use super::schema::Settings;
 use crate::error::{Error, Result};
+use toml::Value;
+
+use super::overlay::join;
 
 /// Longest scenario accepted (s): one hour of simulated flight.
 pub const MAX_DURATION: f64 = 3600.0;
@@ -45,6 +48,25 @@ impl Settings {
             ("sim.settling_threshold", self.sim.settling_threshold),
         ] {
             positive(k, v)?;
+        }
+        // ordinary magnitudes, so that b, d, w_max and the inverse of
+        // the allocation (5) are finite and nonsingular in f64
+        for (k, v) in [
+            ("quadrotor.g", q.g),
+            ("quadrotor.m", q.m),
+            ("quadrotor.l", q.l),
+            ("quadrotor.ixx", q.ixx),
+            ("quadrotor.iyy", q.iyy),
+            ("quadrotor.izz", q.izz),
+            ("quadrotor.rho", q.rho),
+            ("quadrotor.r", q.r),
+            ("quadrotor.ct", q.ct),
+            ("quadrotor.cp", q.cp),
+            ("quadrotor.thrust_to_weight", q.thrust_to_weight),
+        ] {
+            if !(1e-6..=1e6).contains(&v) {
+                return Err(Error::invalid(k, format!("got {v}; allowed: 1e-6 to 1e6")));
+            }
         }
         for (k, v) in [
             ("quadrotor.ax", q.ax),
@@ -95,6 +117,42 @@ impl Settings {
             ("scenario.rectangles.z", self.scenario.rectangles.z),
         ] {
             finite(k, v)?;
+        }
+        // scenario geometry of ordinary magnitudes, so that the
+        // references and their derivatives stay finite
+        let sc = &self.scenario;
+        let mut lengths = vec![
+            ("scenario.infinity.ax".to_string(), sc.infinity.ax),
+            ("scenario.infinity.ay".to_string(), sc.infinity.ay),
+            ("scenario.infinity.z".to_string(), sc.infinity.z),
+            ("scenario.rectangles.width".to_string(), sc.rectangles.width),
+            (
+                "scenario.rectangles.height".to_string(),
+                sc.rectangles.height,
+            ),
+            ("scenario.rectangles.z".to_string(), sc.rectangles.z),
+        ];
+        for (k, v) in [
+            ("scenario.step.start", sc.step.start),
+            ("scenario.step.target", sc.step.target),
+            ("scenario.infinity.start", sc.infinity.start),
+            ("scenario.rectangles.start", sc.rectangles.start),
+        ] {
+            lengths.extend(v.iter().enumerate().map(|(i, x)| (format!("{k}[{i}]"), *x)));
+        }
+        for (k, v) in lengths {
+            if v.abs() > 1e6 {
+                return Err(Error::invalid(
+                    k,
+                    format!("got {v}; allowed: -1e6 to 1e6 m"),
+                ));
+            }
+        }
+        if sc.infinity.period < 0.01 {
+            return Err(Error::invalid(
+                "scenario.infinity.period",
+                format!("got {}; allowed: at least 0.01 s", sc.infinity.period),
+            ));
         }
         for (k, v) in [
             ("scenario.step.duration", self.scenario.step.duration),
@@ -232,6 +290,16 @@ impl Settings {
                 ),
             ));
         }
+        // every number of an ordinary magnitude, so that the
+        // controllers' arithmetic stays finite (pid.pos_kp_xy = 1e308 gave
+        // NaN moments)
+        let tree = Value::try_from(self.clone()).expect("settings serialise");
+        if let Some((key, v)) = first_huge(&tree, "") {
+            return Err(Error::invalid(
+                key,
+                format!("got {v:e}; allowed: 0 or a magnitude of 1e-300 to {MAX_MAGNITUDE:e} (not subnormal)"),
+            ));
+        }
         Ok(())
     }
 
@@ -325,4 +393,23 @@ fn multiple_of(key: &str, v: f64, base_key: &str, base: f64) -> Result<()> {
 /// [`Settings::validate`]).
 pub fn ratio(v: f64, base: f64) -> usize {
     (v / base).round().max(1.0) as usize
+}
+
+/// The largest magnitude of any number of the settings (so that the arithmetic stays finite).
+pub const MAX_MAGNITUDE: f64 = 1e9;
+
+/// The first number of a settings tree above [`MAX_MAGNITUDE`] or below
+/// 1e-300 but not 0 (subnormal, or nearly), with its dotted key (so that the arithmetic stays finite).
+fn first_huge(v: &Value, key: &str) -> Option<(String, f64)> {
+    match v {
+        Value::Float(f) if f.abs() > MAX_MAGNITUDE || (*f != 0.0 && f.abs() < 1e-300) => {
+            Some((key.to_string(), *f))
+        }
+        Value::Array(items) => items
+            .iter()
+            .enumerate()
+            .find_map(|(i, x)| first_huge(x, &format!("{key}[{i}]"))),
+        Value::Table(t) => t.iter().find_map(|(k, x)| first_huge(x, &join(key, k))),
+        _ => None,
+    }
 }
