@@ -22,6 +22,7 @@ pub mod codegen;
 pub mod compare;
 pub mod controller;
 pub mod controllers;
+pub mod disturbance;
 pub mod error;
 pub mod metrics;
 pub mod ocp;

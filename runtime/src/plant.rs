@@ -1,7 +1,9 @@
 //! The quadrotor plant, written by hand from the paper (independent of the
 //! DSL and of the generated prediction models, so that it cross-checks them):
 //! the allocation (5) and its inverse, rotor-speed saturation, the full
-//! dynamics (4) with gyroscopic term and drag, and RK4 integration.
+//! dynamics (4) with gyroscopic term and drag, and RK4 integration; the
+//! model error of `[disturbances]` (mass, inertia, drag scaled), drag on the
+//! air-relative velocity in a wind, and a first-order motor lag.
 
 use nalgebra::{Matrix4, Vector4};
 
@@ -83,17 +85,19 @@ pub struct PerRotorSet {
 /// dynamics (4); the state itself is passed in and returned.
 #[derive(Debug, Clone)]
 pub struct Plant {
-    /// Mass `m` (kg).
+    /// Mass `m` (kg): `quadrotor.m` times `disturbances.mass_scale`.
     pub m: f64,
     /// Gravity `g` (m/s^2).
     pub g: f64,
-    /// Linear drag `[Ax, Ay, Az]` (N s/m).
+    /// Linear drag `[Ax, Ay, Az]` (N s/m) on the air-relative velocity: the
+    /// scaled Table 1 values plus `disturbances.unmodelled_drag`.
     pub drag: [f64; 3],
     /// Rotational drag `Ar` (N m s/rad).
     pub ar: f64,
     /// Rotor inertia `Jr` (kg m^2).
     pub jr: f64,
-    /// Inertia `[Ixx, Iyy, Izz]` (kg m^2).
+    /// Inertia `[Ixx, Iyy, Izz]` (kg m^2), scaled by
+    /// `disturbances.inertia_scale`.
     pub inertia: [f64; 3],
     /// Sign of the gyroscopic term in the Q row: +1 standard, -1 printed.
     pub gyro_q_sign: f64,
@@ -105,6 +109,12 @@ pub struct Plant {
     pub allocation: Allocation,
     /// Number of [`Plant::rotor_speeds`] calls that clipped a rotor.
     pub clipped_steps: u64,
+    /// Wind (m/s, earth frame) the drag acts against; zero by default.
+    pub wind: [f64; 3],
+    /// Motor time constant `tau` (s) of [`Plant::step`]; 0 = no lag.
+    pub motor_time_constant: f64,
+    /// The rotor speeds (rad/s) under motor lag, the hover speed at first.
+    pub rotors: [f64; 4],
 }
 
 impl Plant {
@@ -112,13 +122,16 @@ impl Plant {
     pub fn new(s: &Settings) -> Plant {
         let q = &s.quadrotor;
         let derived = s.derived();
+        let e = &s.disturbances;
+        let nominal_drag = [q.ax, q.ay, q.az];
+        let nominal_inertia = [q.ixx, q.iyy, q.izz];
         Plant {
-            m: q.m,
+            m: q.m * e.mass_scale,
             g: q.g,
-            drag: [q.ax, q.ay, q.az],
+            drag: std::array::from_fn(|i| nominal_drag[i] * e.drag_scale[i] + e.unmodelled_drag[i]),
             ar: q.ar,
             jr: q.jr,
-            inertia: [q.ixx, q.iyy, q.izz],
+            inertia: std::array::from_fn(|i| nominal_inertia[i] * e.inertia_scale[i]),
             gyro_q_sign: match s.plant.gyroscopic_sign {
                 GyroscopicSign::Standard => 1.0,
                 GyroscopicSign::Printed => -1.0,
@@ -127,6 +140,9 @@ impl Plant {
             allocation: Allocation::new(derived.b, derived.d, q.l),
             derived,
             clipped_steps: 0,
+            wind: [0.0; 3],
+            motor_time_constant: e.motor_time_constant,
+            rotors: [derived.hover_rotor_speed; 4],
         }
     }
 
@@ -168,9 +184,15 @@ impl Plant {
         dx[0] = x[U];
         dx[1] = x[V];
         dx[2] = x[W];
-        dx[U] = (sphi * spsi + cphi * sth * cpsi) * t / self.m - self.drag[0] / self.m * x[U];
-        dx[V] = (-sphi * cpsi + cphi * sth * spsi) * t / self.m - self.drag[1] / self.m * x[V];
-        dx[W] = -self.g + cphi * cth * t / self.m - self.drag[2] / self.m * x[W];
+        // drag on the air-relative velocity (the inertial one in calm air)
+        let air = [
+            x[U] - self.wind[0],
+            x[V] - self.wind[1],
+            x[W] - self.wind[2],
+        ];
+        dx[U] = (sphi * spsi + cphi * sth * cpsi) * t / self.m - self.drag[0] / self.m * air[0];
+        dx[V] = (-sphi * cpsi + cphi * sth * spsi) * t / self.m - self.drag[1] / self.m * air[1];
+        dx[W] = -self.g + cphi * cth * t / self.m - self.drag[2] / self.m * air[2];
         dx[PHI] = pp;
         dx[THETA] = qq;
         dx[PSI] = rr;
@@ -184,6 +206,12 @@ impl Plant {
 
     /// One classical RK4 step of length `h` with the rotor speeds held.
     pub fn rk4_step(&self, x: &State, w: &[f64; 4], h: f64) -> State {
+        self.rk4_nodes(x, [w, w, w], h)
+    }
+
+    /// One RK4 step with the rotor speeds `w[0]` at the start, `w[1]` at
+    /// the midpoint and `w[2]` at the end of the step.
+    fn rk4_nodes(&self, x: &State, w: [&[f64; 4]; 3], h: f64) -> State {
         let add = |a: &State, k: &State, s: f64| -> State {
             let mut o = *a;
             for i in 0..NX {
@@ -191,15 +219,36 @@ impl Plant {
             }
             o
         };
-        let k1 = self.derivative(x, w);
-        let k2 = self.derivative(&add(x, &k1, h / 2.0), w);
-        let k3 = self.derivative(&add(x, &k2, h / 2.0), w);
-        let k4 = self.derivative(&add(x, &k3, h), w);
+        let k1 = self.derivative(x, w[0]);
+        let k2 = self.derivative(&add(x, &k1, h / 2.0), w[1]);
+        let k3 = self.derivative(&add(x, &k2, h / 2.0), w[1]);
+        let k4 = self.derivative(&add(x, &k3, h), w[2]);
         let mut o = *x;
         for i in 0..NX {
             o[i] += h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
         }
         o
+    }
+
+    /// One RK4 step of length `h` towards the commanded rotor speeds
+    /// `w_cmd`: held without motor lag; under lag [`Plant::rotors`] follow
+    /// the exact response `w_cmd + (w0 - w_cmd) exp(-t / tau)`, taken at
+    /// the RK4 nodes.
+    pub fn step(&mut self, x: &State, w_cmd: &[f64; 4], h: f64) -> State {
+        if self.motor_time_constant > 0.0 {
+            let at = |w0: &[f64; 4], t: f64| -> [f64; 4] {
+                let decay = (-t / self.motor_time_constant).exp();
+                std::array::from_fn(|i| w_cmd[i] + (w0[i] - w_cmd[i]) * decay)
+            };
+            let w0 = self.rotors;
+            let (mid, end) = (at(&w0, h / 2.0), at(&w0, h));
+            let out = self.rk4_nodes(x, [&w0, &mid, &end], h);
+            self.rotors = end;
+            out
+        } else {
+            self.rotors = *w_cmd;
+            self.rk4_step(x, w_cmd, h)
+        }
     }
 
     /// Integrates over `duration` with RK4 steps of [`Plant::dt`] (the last

@@ -3,6 +3,7 @@
 use serde::Serialize;
 
 use crate::controller::{Controller, SolveStatus};
+use crate::disturbance::{SensorNoise, Wind};
 use crate::metrics::{rmse, stepinfo, time_stats, Health, Rmse, StepInfo, TimeStats};
 use crate::plant::Plant;
 use crate::scenario::{RefSample, Reference, Scenario};
@@ -14,13 +15,16 @@ use crate::state::{wrench::Wrench, State, PHI, PSI, THETA, X, Y, Z};
 pub struct TraceRow {
     /// Time of the step (s).
     pub t: f64,
-    /// Measured state at `t` (state order of [`crate::state`]).
+    /// True state at `t` (state order of [`crate::state`]); the controller
+    /// saw it with the sensor noise of `[disturbances]`, if any.
     pub state: State,
     /// Reference at `t`.
     pub reference: RefSample,
-    /// Controller output `[T, Mphi, Mtheta, Mpsi]`.
+    /// Controller output `[T, Mphi, Mtheta, Mpsi]` (applied one period late
+    /// under `disturbances.computation_delay`).
     pub wrench: Wrench,
-    /// Rotor speeds applied over `[t, t + period)` after saturation (rad/s).
+    /// Rotor speeds commanded over `[t, t + period)` after saturation
+    /// (rad/s); the rotors follow them through the motor lag, if any.
     pub rotor_speeds: [f64; 4],
     /// Solve time of this step (s); 0 when no optimisation ran.
     pub solve_time: f64,
@@ -68,12 +72,17 @@ pub struct Run {
 }
 
 /// Flies `controller` through `scenario` on the plant of `settings`: every
-/// `controller.period()` the controller sees the measured state, its wrench
-/// is allocated to rotor speeds (clipped), and the plant is integrated with
-/// RK4 at `plant.dt` with those speeds held. Stops early if the run
-/// diverges.
+/// `controller.period()` the controller sees the measured state (the true
+/// one plus sensor noise), its wrench is allocated to rotor speeds
+/// (clipped; one period late under a computation delay), and the plant is
+/// integrated with RK4 at `plant.dt` with those speeds commanded and the
+/// wind held over each step. Stops early if the run diverges.
 pub fn simulate(settings: &Settings, controller: &mut dyn Controller, scenario: &Scenario) -> Run {
     let mut plant = Plant::new(settings);
+    let mut wind = Wind::new(settings);
+    let mut noise = SensorNoise::new(settings);
+    let delay = settings.disturbances.computation_delay;
+    let mut pending: Wrench = [plant.derived.hover_thrust, 0.0, 0.0, 0.0];
     let period = controller.period();
     let steps = (scenario.duration / period - 1e-9).ceil().max(0.0) as usize;
     let mut state = scenario.initial_state;
@@ -101,8 +110,14 @@ pub fn simulate(settings: &Settings, controller: &mut dyn Controller, scenario: 
             .max(state[PHI].abs())
             .max(state[THETA].abs());
         health.max_abs_psi = health.max_abs_psi.max(state[PSI].abs());
-        let out = controller.step(t, &state, scenario);
-        let w = plant.rotor_speeds(out.wrench);
+        let measured = noise.measure(&state);
+        let out = controller.step(t, &measured, scenario);
+        let applied = if delay {
+            std::mem::replace(&mut pending, out.wrench)
+        } else {
+            out.wrench
+        };
+        let w = plant.rotor_speeds(applied);
         let solve = out.solve;
         if let Some(s) = solve {
             if !matches!(s.status, SolveStatus::Solved | SolveStatus::ClosedForm) {
@@ -121,7 +136,13 @@ pub fn simulate(settings: &Settings, controller: &mut dyn Controller, scenario: 
             status: solve.map(|s| s.status),
         });
         let h = period.min(scenario.duration - t);
-        state = plant.advance(&state, &w, h);
+        // as Plant::advance: RK4 steps of plant.dt, the last shortened
+        let n = (h / plant.dt - 1e-9).ceil().max(1.0) as usize;
+        let hs = h / n as f64;
+        for _ in 0..n {
+            plant.wind = wind.next(hs);
+            state = plant.step(&state, &w, hs);
+        }
     }
     health.rotor_clipped_steps = plant.clipped_steps;
     health.within_tilt_bound =

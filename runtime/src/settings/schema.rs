@@ -22,6 +22,7 @@ pub(crate) trait Documented {
 
 impl Documented for f64 {}
 impl Documented for u32 {}
+impl Documented for u64 {}
 impl Documented for bool {}
 impl Documented for String {}
 impl<const N: usize> Documented for [f64; N] {}
@@ -142,6 +143,10 @@ section! {
         /// theta_d (hard tilt bound), over the attitude PID at attitude_pid.period (Mpsi
         /// = 0); Table 2 (our reading).
         pub mpc_pid: MpcPidSettings = MpcPidSettings::default(),
+        /// Disturbances and model error of the plant: wind, turbulence, sensor noise, plant
+        /// parameters against the controllers' model, motor lag, computation delay; all off by
+        /// default (the paper's experiment).
+        pub disturbances: Disturbances = Disturbances::default(),
     }
 }
 
@@ -556,5 +561,57 @@ section! {
         pub divergence_distance: f64 = 100.0,
         /// settling-time threshold of stepinfo (fraction), MATLAB default 0.02
         pub settling_threshold: f64 = 0.02,
+    }
+}
+
+section! {
+    /// Disturbances and model error of the plant; every one off at its default, so that a
+    /// run is the paper's experiment bit for bit.
+    pub struct Disturbances {
+        /// seed of the random generator (-): turbulence and sensor noise each draw from their
+        /// own xoshiro256++ stream seeded from it; the same seed, the same trace bit for bit
+        pub seed: u64 = 0,
+        /// sensor noise: standard deviation of the measured x, y, z (m), Gaussian, white at the
+        /// control rate; the controllers see the measured state, the plant integrates the true
+        /// one and the trace records the true one; >= 0, 0 = off
+        pub noise_position: f64 = 0.0,
+        /// sensor noise: standard deviation of the measured U, V, W (m/s); >= 0, 0 = off
+        pub noise_velocity: f64 = 0.0,
+        /// sensor noise: standard deviation of the measured phi, theta, psi (rad); >= 0, 0 = off
+        pub noise_angle: f64 = 0.0,
+        /// sensor noise: standard deviation of the measured P, Q, R (rad/s); >= 0, 0 = off
+        pub noise_rate: f64 = 0.0,
+        /// model error: the plant's mass as a factor of quadrotor.m (-); the controllers keep
+        /// quadrotor.m; > 0, 1 = none
+        pub mass_scale: f64 = 1.0,
+        /// model error: the plant's [Ixx, Iyy, Izz] as factors of quadrotor.ixx, iyy, izz (-);
+        /// > 0, 1 = none
+        pub inertia_scale: [f64; 3] = [1.0, 1.0, 1.0],
+        /// model error: the plant's linear drag [Ax, Ay, Az] as factors of quadrotor.ax, ay, az
+        /// (-); > 0, 1 = none
+        pub drag_scale: [f64; 3] = [1.0, 1.0, 1.0],
+        /// model error: linear drag [x, y, z] the plant adds on its air-relative velocity (N s/m),
+        /// which the controllers do not model (rotor drag; Table 1's drag of 1e-14 leaves wind
+        /// nothing to act through); >= 0, 0 = none
+        pub unmodelled_drag: [f64; 3] = [0.0, 0.0, 0.0],
+        /// motor time constant tau (s): first-order lag of each rotor speed on its command,
+        /// dw/dt = (w_cmd - w) / tau, from the hover speed at t = 0; 0 to 1 s, 0 = off
+        pub motor_time_constant: f64 = 0.0,
+        /// mean wind [x, y, z] in the earth frame (m/s), acting through the drag terms on the
+        /// air-relative velocity; each component within +-50 m/s
+        pub mean_wind: [f64; 3] = [0.0, 0.0, 0.0],
+        /// Dryden turbulence (MIL-F-8785C) intensities [sigma_u, sigma_v, sigma_w] (m/s): u along
+        /// the mean wind's horizontal direction (earth x if none), v lateral, w vertical; 0 to
+        /// 50 m/s, 0 = off
+        pub turbulence_intensity: [f64; 3] = [0.0, 0.0, 0.0],
+        /// Dryden length scales [L_u, L_v, L_w] (m); default MIL-F-8785C low altitude at h = 4 m
+        /// (13.1 ft): L_w = h, L_u = L_v = h / (0.177 + 0.000823 h)^1.2 (h in ft); > 0
+        pub turbulence_length_scale: [f64; 3] = [29.76, 29.76, 4.0],
+        /// airspeed V (m/s) turning the length scales into the filters' time constants L / V
+        /// (frozen turbulence); 0 = the mean wind's speed, at least 1 m/s; 0 to 100 m/s
+        pub turbulence_airspeed: f64 = 0.0,
+        /// computation delay: each controller output is applied one control period late (the
+        /// nominal hover thrust over the first period); true/false
+        pub computation_delay: bool = false,
     }
 }

@@ -223,6 +223,7 @@ impl Settings {
             self.attitude_pid.period,
         )?;
         self.validate_mpc_weights()?;
+        self.validate_disturbances()?;
         if self.mpc.tilt_first_stage > self.mpc.horizon {
             return Err(Error::invalid(
                 "mpc.tilt_first_stage",
@@ -274,6 +275,90 @@ impl Settings {
         weights("mpc_pid.r", &m.r, 0)?;
         Ok(())
     }
+}
+
+impl Settings {
+    /// The `[disturbances]` section: standard deviations and unmodelled drag
+    /// `>= 0`, scale factors and length scales `> 0`, the rest within bounds.
+    fn validate_disturbances(&self) -> Result<()> {
+        let d = &self.disturbances;
+        for (k, v) in [
+            ("disturbances.noise_position", d.noise_position),
+            ("disturbances.noise_velocity", d.noise_velocity),
+            ("disturbances.noise_angle", d.noise_angle),
+            ("disturbances.noise_rate", d.noise_rate),
+        ] {
+            non_negative(k, v)?;
+        }
+        positive("disturbances.mass_scale", d.mass_scale)?;
+        for (k, v, lo, hi, unit) in [
+            (
+                "disturbances.motor_time_constant",
+                [d.motor_time_constant],
+                0.0,
+                1.0,
+                "s",
+            ),
+            (
+                "disturbances.turbulence_airspeed",
+                [d.turbulence_airspeed],
+                0.0,
+                100.0,
+                "m/s",
+            ),
+        ] {
+            within(k, &v, lo, hi, unit, false)?;
+        }
+        for (k, v) in [
+            ("disturbances.inertia_scale", d.inertia_scale),
+            ("disturbances.drag_scale", d.drag_scale),
+            (
+                "disturbances.turbulence_length_scale",
+                d.turbulence_length_scale,
+            ),
+        ] {
+            for (i, x) in v.iter().enumerate() {
+                positive(&format!("{k}[{i}]"), *x)?;
+            }
+        }
+        for (i, x) in d.unmodelled_drag.iter().enumerate() {
+            non_negative(&format!("disturbances.unmodelled_drag[{i}]"), *x)?;
+        }
+        within(
+            "disturbances.mean_wind",
+            &d.mean_wind,
+            -50.0,
+            50.0,
+            "m/s",
+            true,
+        )?;
+        within(
+            "disturbances.turbulence_intensity",
+            &d.turbulence_intensity,
+            0.0,
+            50.0,
+            "m/s",
+            true,
+        )
+    }
+}
+
+/// Each of `v` finite and within `[lo, hi]`; `indexed` names the element.
+fn within(key: &str, v: &[f64], lo: f64, hi: f64, unit: &str, indexed: bool) -> Result<()> {
+    for (i, x) in v.iter().enumerate() {
+        if !(x.is_finite() && (lo..=hi).contains(x)) {
+            let key = if indexed {
+                format!("{key}[{i}]")
+            } else {
+                key.to_string()
+            };
+            return Err(Error::invalid(
+                key,
+                format!("got {x}; allowed: {lo} to {hi} {unit}"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn positive(key: &str, v: f64) -> Result<()> {
