@@ -10,7 +10,7 @@ pub use dryden::Dryden;
 pub use rng::Rng;
 
 use crate::settings::Settings;
-use crate::state::{State, NX};
+use crate::state::State;
 
 /// The stream of the seed the turbulence draws from.
 const TURBULENCE_STREAM: u64 = 1;
@@ -45,9 +45,9 @@ impl SensorNoise {
     /// whose deviation is not 0 (`x` itself when every deviation is 0).
     pub fn measure(&mut self, x: &State) -> State {
         let mut out = *x;
-        for i in 0..NX {
-            if self.std[i] != 0.0 {
-                out[i] += self.std[i] * self.rng.normal();
+        for (v, sd) in out.iter_mut().zip(self.std) {
+            if sd != 0.0 {
+                *v += sd * self.rng.normal();
             }
         }
         out
