@@ -252,7 +252,8 @@ impl Plant {
     }
 
     /// Integrates over `duration` with RK4 steps of [`Plant::dt`] (the last
-    /// step shortened if needed), rotor speeds held.
+    /// step shortened if needed), rotor speeds and [`Plant::wind`] held, no
+    /// motor lag (the simulation loop steps with [`Plant::step`]).
     pub fn advance(&self, x: &State, w: &[f64; 4], duration: f64) -> State {
         let n = (duration / self.dt - 1e-9).ceil().max(1.0) as usize;
         let h = duration / n as f64;

@@ -372,3 +372,43 @@ fn out_of_range_values_are_one_line_errors_naming_the_field() {
         assert!(!e.contains('\n'), "{e}");
     }
 }
+
+#[test]
+fn wind_is_the_mean_plus_gusts_along_the_mean_winds_axes() {
+    let s = Settings::load(
+        None,
+        &[
+            "disturbances.seed=3".into(),
+            "disturbances.mean_wind=[3, 4, 0]".into(),
+            "disturbances.turbulence_intensity=[1, 0.5, 0.25]".into(),
+        ],
+    )
+    .unwrap();
+    let mut wind = Wind::new(&s);
+    // longitudinal along (3, 4) / 5, lateral to its left, vertical up
+    assert_eq!(
+        wind.axes,
+        [[0.6, 0.8, 0.0], [-0.8, 0.6, 0.0], [0.0, 0.0, 1.0]]
+    );
+    let h = 0.05;
+    let n = 400_000; // 20,000 s; T_u = 29.76 m / 5 m/s = 6 s
+    let (mut sum, mut sq) = ([0.0; 3], [0.0; 3]);
+    for _ in 0..n {
+        let v = wind.next(h);
+        let d = [v[0] - 3.0, v[1] - 4.0, v[2]];
+        // back into the gust axes
+        for (k, axis) in wind.axes.iter().enumerate() {
+            let g: f64 = axis.iter().zip(&d).map(|(a, b)| a * b).sum();
+            sum[k] += g;
+            sq[k] += g * g;
+        }
+    }
+    let nf = n as f64;
+    for (k, sigma) in [1.0, 0.5, 0.25].into_iter().enumerate() {
+        let mean = sum[k] / nf;
+        let std = (sq[k] / nf - mean * mean).sqrt();
+        eprintln!("gust axis {k}: mean {mean:.4}, std {std:.4} vs {sigma}");
+        assert!(mean.abs() < 0.1 * sigma, "axis {k}: mean {mean}");
+        assert!((std / sigma - 1.0).abs() < 0.1, "axis {k}: std {std}");
+    }
+}
