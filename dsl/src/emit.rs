@@ -588,16 +588,28 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),
     );
-    ctx.insert("continuous_body", &array_body(ocp, &s.pool, &s.continuous));
-    ctx.insert("discrete_body", &array_body(ocp, &s.pool, &s.discrete));
-    ctx.insert("jacobians_body", &jacobians_body(ocp, &s));
-    ctx.insert("hessian_body", &hessian_body(ocp, &s));
+    let bodies = [
+        ("continuous_body", array_body(ocp, &s.pool, &s.continuous)),
+        ("discrete_body", array_body(ocp, &s.pool, &s.discrete)),
+        ("jacobians_body", jacobians_body(ocp, &s)),
+        ("hessian_body", hessian_body(ocp, &s)),
+    ];
+    // The elementary functions are imported only where the model calls one.
+    let ocp_data = ocp_data_body(ocp, first_stage);
+    let input_constraints = input_constraints_body(ocp);
+    let uses_math = bodies.iter().any(|(_, b)| b.contains("math::"))
+        || ocp_data.contains("math::")
+        || input_constraints.contains("math::");
+    ctx.insert("uses_math", &uses_math);
+    for (key, body) in &bodies {
+        ctx.insert(*key, body);
+    }
     ctx.insert("hessian_entries", &s.hessian.len());
     ctx.insert(
         "output_body",
         &join(&mut ocp.outputs.iter().map(|i| format!("state[{i}]"))),
     );
-    ctx.insert("ocp_data_body", &ocp_data_body(ocp, first_stage));
+    ctx.insert("ocp_data_body", &ocp_data);
     ctx.insert("nic", &ocp.input_constraints.len());
     let ic_names: Vec<String> = ocp
         .input_constraints
@@ -625,14 +637,9 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         })
         .collect();
     ctx.insert("input_constraint_docs", &ic_docs);
-    ctx.insert("input_constraints_body", &input_constraints_body(ocp));
+    ctx.insert("input_constraints_body", &input_constraints);
     let mut text = tera::Tera::one_off(MODULE_TEMPLATE, &ctx, false)
         .map_err(|e| RenderError(format!("{e:?}")))?;
-    // The elementary functions are imported only where the model uses one.
-    let math_use = "use dnmpc_solver::math;\n";
-    if !text.contains("math::") {
-        text = text.replacen(math_use, "", 1);
-    }
     if !text.ends_with('\n') {
         text.push('\n');
     }

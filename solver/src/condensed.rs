@@ -3,10 +3,12 @@
 /// The condensed QP of the current linearisation point, for testing and for
 /// external QP solvers (e.g. Clarabel):
 ///
+/// ```text
 ///   min 1/2 du' h du + g' du + sum_{r soft, enabled} (slack_l1[r] s_r + slack_l2[r] s_r^2)
 ///   s.t. du_lb <= du <= du_ub,
 ///        for enabled rows r: row_lb[r] - s_r <= rows[r] du <= row_ub[r] + s_r,
 ///        s_r >= 0 for soft rows, s_r = 0 for hard rows.
+/// ```
 ///
 /// `h` is the factored Hessian without the Levenberg-Marquardt term
 /// (`Options::damping`, zero in `RealTime` mode) and `g` the QP's gradient

@@ -28,9 +28,13 @@
 #[cfg(feature = "alloc")]
 extern crate alloc;
 
-/// An `impl` block of [`Solver`] over all its generic parameters.
+/// An `impl` block of [`Solver`] over all its generic parameters (with a
+/// leading `trait Path;`, an impl of that trait).
 macro_rules! impl_solver {
-    ($($body:tt)*) => {
+    (trait $tr:path; $($body:tt)*) => {
+        impl_solver!(@impl [$tr for] $($body)*);
+    };
+    (@impl [$($tr:tt)*] $($body:tt)*) => {
         impl<
             M: $crate::model::Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
             const NX: usize,
@@ -52,7 +56,7 @@ macro_rules! impl_solver {
             const HINV_N: usize,
             const NAM: usize,
             const NAP: usize,
-        >
+        > $($tr)*
             $crate::solver::Solver<
                 M, NX, NU, NY, NSP, NSB, NIC, N, N1, NZ, NV, NRB, NRI, NR, NCON, NACT, NLDL,
                 HINV_N, NAM, NAP,
@@ -60,6 +64,9 @@ macro_rules! impl_solver {
         {
             $($body)*
         }
+    };
+    ($($body:tt)*) => {
+        impl_solver!(@impl [] $($body)*);
     };
 }
 

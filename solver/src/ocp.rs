@@ -6,9 +6,10 @@
 
 use core::mem::MaybeUninit;
 
-use crate::model::{InputConstraints, Model, OcpData};
+use crate::model::{InputConstraints, OcpData};
 use crate::options::{Options, SolveReport};
-use crate::solver::Solver;
+#[cfg(doc)]
+use crate::{model::Model, solver::Solver};
 
 /// A solver of an optimal control problem with `NX` states, `NU` inputs,
 /// `NY` outputs, `NSP` stage parameters, `NSB` bounded states, `NIC` input
@@ -160,51 +161,9 @@ pub struct FlatQp<'a> {
     pub objective: f64,
 }
 
-impl<
-        M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
-        const NX: usize,
-        const NU: usize,
-        const NY: usize,
-        const NSP: usize,
-        const NSB: usize,
-        const NIC: usize,
-        const N: usize,
-        const N1: usize,
-        const NZ: usize,
-        const NV: usize,
-        const NRB: usize,
-        const NRI: usize,
-        const NR: usize,
-        const NCON: usize,
-        const NACT: usize,
-        const NLDL: usize,
-        const HINV_N: usize,
-        const NAM: usize,
-        const NAP: usize,
-    > Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>
-    for Solver<
-        M,
-        NX,
-        NU,
-        NY,
-        NSP,
-        NSB,
-        NIC,
-        N,
-        N1,
-        NZ,
-        NV,
-        NRB,
-        NRI,
-        NR,
-        NCON,
-        NACT,
-        NLDL,
-        HINV_N,
-        NAM,
-        NAP,
-    >
-{
+impl_solver! {
+    trait Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>;
+
     type Params = M::Params;
     const NAME: &'static str = M::NAME;
     const STATE_NAMES: [&'static str; NX] = M::STATE_NAMES;

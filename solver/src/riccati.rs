@@ -1379,37 +1379,22 @@ impl<
 
     /// Largest step keeping every slack and multiplier nonnegative (not capped at 1).
     fn step_to_boundary(&self) -> f64 {
+        fn sides<const M: usize, const K: usize>(s: &Sides<M, K>, a: f64) -> f64 {
+            let a = max_step(
+                s.t.as_flattened().as_flattened(),
+                s.dt.as_flattened().as_flattened(),
+                a,
+            );
+            max_step(
+                s.lam.as_flattened().as_flattened(),
+                s.dlam.as_flattened().as_flattened(),
+                a,
+            )
+        }
         let mut a = f64::INFINITY;
-        a = max_step(
-            self.ub.t.as_flattened().as_flattened(),
-            self.ub.dt.as_flattened().as_flattened(),
-            a,
-        );
-        a = max_step(
-            self.ub.lam.as_flattened().as_flattened(),
-            self.ub.dlam.as_flattened().as_flattened(),
-            a,
-        );
-        a = max_step(
-            self.rb.t.as_flattened().as_flattened(),
-            self.rb.dt.as_flattened().as_flattened(),
-            a,
-        );
-        a = max_step(
-            self.rb.lam.as_flattened().as_flattened(),
-            self.rb.dlam.as_flattened().as_flattened(),
-            a,
-        );
-        a = max_step(
-            self.xb.t.as_flattened().as_flattened(),
-            self.xb.dt.as_flattened().as_flattened(),
-            a,
-        );
-        a = max_step(
-            self.xb.lam.as_flattened().as_flattened(),
-            self.xb.dlam.as_flattened().as_flattened(),
-            a,
-        );
+        a = sides(&self.ub, a);
+        a = sides(&self.rb, a);
+        a = sides(&self.xb, a);
         a = max_step(self.sl.as_flattened(), self.dsl.as_flattened(), a);
         a = max_step(self.lam_sl.as_flattened(), self.dlam_sl.as_flattened(), a);
         a

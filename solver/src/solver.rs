@@ -11,7 +11,7 @@ use core::mem::MaybeUninit;
 /// The solver of a problem `M` at its sizes (name it with [`crate::solver_type!`]):
 /// all workspace in fixed-size arrays, `size_of::<Self>()` bytes, set up
 /// in place by [`Self::init_in`] or, with the `alloc` feature, on the heap
-/// by [`Self::boxed`]. `Clone` copies the whole state (warm start, working
+/// by `Self::boxed`. `Clone` copies the whole state (warm start, working
 /// set, factors): a snapshot to solve one problem two ways from the same start.
 #[derive(Clone)]
 pub struct Solver<
@@ -146,7 +146,7 @@ impl_solver! {
 
     /// A solver with user-supplied OCP data (e.g. soft bounds made hard),
     /// returned by value: for a large problem see [`Self::init_in`] and,
-    /// with the `alloc` feature, [`Self::boxed_with_data`].
+    /// with the `alloc` feature, `Self::boxed_with_data`.
     pub fn with_data(params: M::Params, data: OcpData<NU, NY, NSB, NIC>, options: Options) -> Self {
         let mut slot = MaybeUninit::uninit();
         Self::init_in(&mut slot, params, data, options);
@@ -219,12 +219,6 @@ impl_solver! {
             core::ptr::copy_nonoverlapping(self as *const Self, b.as_mut_ptr(), 1);
             b.assume_init()
         }
-    }
-
-    /// Overwrites this solver's whole state with `other`'s, in place.
-    pub fn copy_from(&mut self, other: &Self) {
-        // SAFETY: as in `clone_boxed`; `self` and `other` cannot overlap.
-        unsafe { core::ptr::copy_nonoverlapping(other as *const Self, self as *mut Self, 1) }
     }
 
     /// Replace the OCP data (weights, bounds); recomputes what depends on them.
