@@ -75,6 +75,7 @@ mod condensed;
 mod condensing;
 mod face;
 mod globalisation;
+mod lifted;
 mod linalg;
 pub mod math;
 mod model;

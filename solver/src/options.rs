@@ -96,6 +96,15 @@ pub struct Options {
     /// set's Gram factor; the dual iterations take over if it does not
     /// settle. Not with input-constraint rows on. Default true.
     pub face_hot_start: bool,
+    /// A cold start (not warm-started, no initial guess given) first takes
+    /// up to this many lifted Gauss-Newton steps: the states carried as
+    /// iterates, each QP condensed with the dynamics' defects (multiple
+    /// shooting, see `docs/solver.md`), before single shooting goes on from
+    /// their inputs. Converged mode, models whose A_k vary. Default 0 (off).
+    pub lifted_iterations: usize,
+    /// The lifted phase ends after a step max |du| <= lifted_step_tol *
+    /// max(1, max |u|). Default 1e-6.
+    pub lifted_step_tol: f64,
 }
 
 impl Options {
@@ -130,6 +139,8 @@ impl Options {
             working_set_augmentation: 1.0,
             damping: if hessian_exact { 1e-6 } else { 0.0 },
             face_hot_start: true,
+            lifted_iterations: 0,
+            lifted_step_tol: 1e-6,
         }
     }
 }

@@ -53,6 +53,7 @@ impl_solver! {
 
         // --- 1. initial guess: shifted solution, user guess, or u_ref ---
         let shifted = !self.has_guess && self.has_solution && self.opts.warm_start;
+        let cold = !self.has_guess && !shifted;
         if self.has_guess {
             self.u = self.guess;
             self.has_guess = false;
@@ -76,6 +77,20 @@ impl_solver! {
             }
         }
         self.has_solution = false;
+        let realtime = self.opts.mode == Mode::RealTime;
+
+        // --- 1b. a cold start's lifted (multiple-shooting) phase ---
+        let mut lifted = (0, 0);
+        if cold && !realtime && !M::A_CONSTANT && self.opts.lifted_iterations > 0 {
+            let start = self.u;
+            match self.lifted_phase(x0, reference, stage) {
+                Some(done) => lifted = done,
+                None => {
+                    self.u = start;
+                    self.clear_working_set();
+                }
+            }
+        }
 
         // --- 2. linearise at the initial iterate ---
         // The exact Hessian from the first QP on a warm start (shifted
@@ -96,7 +111,6 @@ impl_solver! {
             return SolveReport::failed(Status::NumericalFailure);
         }
 
-        let realtime = self.opts.mode == Mode::RealTime;
         let max_it = if realtime {
             1
         } else {
@@ -104,7 +118,7 @@ impl_solver! {
         };
         let mut mu: f64 = 0.0;
         let mut small_step;
-        let mut qp_total = 0;
+        let mut qp_total = lifted.1;
         let mut report = SolveReport::failed(Status::MaxIterations);
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
@@ -124,7 +138,7 @@ impl_solver! {
             if !self.hfac.ok {
                 self.clear_working_set();
                 let mut r = self.finish_report(Status::NumericalFailure, reference);
-                r.sqp_iterations = it;
+                r.sqp_iterations = lifted.0 + it;
                 r.qp_iterations = qp_total;
                 return r;
             }
@@ -141,7 +155,7 @@ impl_solver! {
                     };
                     self.clear_working_set();
                     let mut r = self.finish_report(st, reference);
-                    r.sqp_iterations = it + 1;
+                    r.sqp_iterations = lifted.0 + it + 1;
                     r.qp_iterations = qp_total;
                     return r;
                 }
@@ -202,7 +216,7 @@ impl_solver! {
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
             report = self.finish_report(Status::MaxIterations, reference);
-            report.sqp_iterations = it + 1;
+            report.sqp_iterations = lifted.0 + it + 1;
             report.qp_iterations = qp_total;
             report.stationarity = stat;
             report.primal_feasibility = prim;

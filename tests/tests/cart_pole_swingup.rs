@@ -1,0 +1,272 @@
+//! A cold start of a swing-up: the cart-pole of `cart_pole.rs` from hanging
+//! (theta = pi, at rest), the force saturated, with the lifted phase
+//! (`Options::lifted_iterations`) reaches the optimum Ipopt reaches from the
+//! same initial guess (`tests/ocp/cart_pole_swingup.json`, made by
+//! `tests/ocp/cart_pole_swingup.py`), and allocates nothing.
+#![allow(clippy::needless_range_loop)]
+mod common;
+
+use serde_json::Value;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Counts the allocations of threads that asked for it.
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+dnmpc_codegen_macro::ocp! {
+    /// A cart-pole (`theta = 0` upright) over a horizon long enough to swing
+    /// the pole up from hanging.
+    name: CartPoleSwingUp,
+    states: [s, theta, v, omega],
+    inputs: [F],
+    params: [mc, mp, l, g, ts, q_s, q_theta, q_v, q_omega, p_s, p_theta, p_v, p_omega, r_F, F_max, s_max, c1, c2],
+    dynamics: {
+        d(s)/dt = v;
+        d(theta)/dt = omega;
+        d(v)/dt = (F + mp * sin(theta) * (l * powi(omega, 2) - g * cos(theta)))
+            / (mc + mp * powi(sin(theta), 2));
+        d(omega)/dt = (-F * cos(theta) - mp * l * powi(omega, 2) * cos(theta) * sin(theta)
+            + (mc + mp) * g * sin(theta)) / (l * (mc + mp * powi(sin(theta), 2)));
+    },
+    discretization: rk4(ts),
+    horizon: 50,
+    outputs: [s, theta, v, omega],
+    cost: { q: [q_s, q_theta, q_v, q_omega], r: [r_F], p: [p_s, p_theta, p_v, p_omega] },
+    bounds: {
+        F: [-F_max, F_max],
+        s: soft [-s_max, s_max] penalty(c1, c2),
+    },
+}
+
+use cart_pole_swing_up as cp;
+
+/// The values of `tests/ocp/cart_pole_swingup.py`'s `PARAMS`
+/// (`reference_matches_the_declaration` compares them).
+fn params() -> cp::Params {
+    cp::Params {
+        mc: 1.0,
+        mp: 0.1,
+        l: 0.5,
+        g: 9.81,
+        ts: 0.03,
+        q_s: 0.1,
+        q_theta: 0.1,
+        q_v: 0.01,
+        q_omega: 0.01,
+        p_s: 100.0,
+        p_theta: 1000.0,
+        p_v: 100.0,
+        p_omega: 100.0,
+        r_F: 0.01,
+        F_max: 10.0,
+        s_max: 0.5,
+        c1: 100.0,
+        c2: 100.0,
+    }
+}
+
+/// Hanging at rest: `theta = pi` (`theta = 0` is upright).
+const X0: [f64; cp::NX] = [0.0, std::f64::consts::PI, 0.0, 0.0];
+
+/// Lifted steps of the tests' cold starts.
+const LIFTED: usize = 30;
+
+fn reference_file() -> Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/ocp/cart_pole_swingup.json");
+    let text = std::fs::read_to_string(path).expect("the committed reference");
+    serde_json::from_str(&text).expect("valid JSON")
+}
+
+/// Ipopt's cost, from the reference file.
+fn ipopt_cost(doc: &Value) -> f64 {
+    let sol = &doc["instances"][0]["solution"];
+    assert_eq!(sol["status"], "Solve_Succeeded");
+    sol["cost"].as_f64().expect("cost")
+}
+
+fn options(lifted: usize) -> cp::Options {
+    let mut o = cp::default_options();
+    o.lifted_iterations = lifted;
+    o
+}
+
+/// A cold solve on a thread of its own (the solver's working arrays are
+/// large for the test harness's stack): the report, the inputs and states,
+/// the KKT residuals (`common::kkt_check`) and the allocations during the solve.
+fn cold_solve(
+    opts: cp::Options,
+) -> (
+    cp::SolveReport,
+    Vec<f64>,
+    Vec<[f64; cp::NX]>,
+    (f64, f64, f64),
+    usize,
+) {
+    std::thread::Builder::new()
+        .stack_size(16 << 20)
+        .spawn(move || {
+            let p = params();
+            let mut solver = cp::CartPoleSwingUp::boxed(p, opts);
+            let reference = [[0.0; cp::NY]; cp::N + 1];
+            let stage = [[]; cp::N];
+            COUNTING.with(|c| c.set(true));
+            let before = ALLOCS.load(Ordering::SeqCst);
+            let report = solver.solve(&X0, &reference, &stage);
+            let allocs = ALLOCS.load(Ordering::SeqCst) - before;
+            COUNTING.with(|c| c.set(false));
+            let kkt = common::kkt_check(&*solver, &X0, &reference, &stage, &p);
+            let u = solver.inputs().iter().map(|u| u[0]).collect();
+            (report, u, solver.states().to_vec(), kkt, allocs)
+        })
+        .expect("thread")
+        .join()
+        .expect("no panic")
+}
+
+#[test]
+fn reference_matches_the_declaration() {
+    let doc = reference_file();
+    let m = &doc["model"];
+    assert_eq!(m["N"].as_u64(), Some(cp::N as u64));
+    let p = params();
+    let want = [
+        ("mc", p.mc),
+        ("mp", p.mp),
+        ("l", p.l),
+        ("g", p.g),
+        ("ts", p.ts),
+        ("q_s", p.q_s),
+        ("q_theta", p.q_theta),
+        ("q_v", p.q_v),
+        ("q_omega", p.q_omega),
+        ("p_s", p.p_s),
+        ("p_theta", p.p_theta),
+        ("p_v", p.p_v),
+        ("p_omega", p.p_omega),
+        ("r_F", p.r_F),
+        ("F_max", p.F_max),
+        ("s_max", p.s_max),
+        ("c1", p.c1),
+        ("c2", p.c2),
+    ];
+    for (name, v) in want {
+        assert_eq!(m["params"][name].as_f64(), Some(v), "parameter {name}");
+    }
+    let inst = &doc["instances"][0];
+    let x0: Vec<f64> = inst["x0"]
+        .as_array()
+        .expect("x0")
+        .iter()
+        .map(|v| v.as_f64().expect("number"))
+        .collect();
+    assert_eq!(x0, X0);
+    assert_eq!(
+        cp::ocp_data(&p).first_bounded_stage,
+        1,
+        "the script bounds s from stage 1"
+    );
+    // The stored cost is that of the stored inputs under the declaration's
+    // own RK4 step (the solver's objective, slacks at their optimum).
+    let u: Vec<f64> = inst["solution"]["u"]
+        .as_array()
+        .expect("u")
+        .iter()
+        .map(|v| v[0].as_f64().expect("number"))
+        .collect();
+    let mut x = X0;
+    let mut j = 0.0;
+    let d = cp::ocp_data(&p);
+    for k in 0..=cp::N {
+        let w = if k < cp::N { d.q } else { d.p_term };
+        j += (0..4).map(|i| w[i] * x[i] * x[i]).sum::<f64>();
+        if k >= 1 {
+            let v = (x[0].abs() - p.s_max).max(0.0);
+            j += p.c1 * v + p.c2 * v * v;
+        }
+        if k < cp::N {
+            j += p.r_F * u[k] * u[k];
+            x = cp::discrete(&x, &[u[k]], &[], &p);
+        }
+    }
+    let stored = ipopt_cost(&doc);
+    assert!((j - stored).abs() <= 1e-9 * stored, "{j} vs {stored}");
+}
+
+#[test]
+fn cold_start_reaches_ipopts_optimum() {
+    let j_ipopt = ipopt_cost(&reference_file());
+    let (report, u, x, (st, fe, co), allocs) = cold_solve(options(LIFTED));
+    assert_eq!(report.status, cp::Status::Converged, "{report:?}");
+    assert!(
+        report.cost <= j_ipopt * (1.0 + 1e-6),
+        "cost {} against Ipopt's {j_ipopt}",
+        report.cost
+    );
+    assert!(
+        st <= 1e-7 && fe <= 1e-9 && co <= 1e-8,
+        "KKT {st:e} {fe:e} {co:e}"
+    );
+    assert_eq!(allocs, 0, "allocations during the solve");
+    let p = params();
+    assert!(u.iter().all(|f| f.abs() <= p.F_max), "force within its box");
+    assert!(
+        u.iter().filter(|f| f.abs() >= p.F_max - 1e-9).count() >= 10,
+        "the force saturates: the pole must swing"
+    );
+    // It swings: the pole goes past hanging the other way first, then up.
+    assert!(x.iter().any(|x| x[1] > 3.5), "swings out first");
+    let end = x[cp::N];
+    assert!(end[1].abs() < 0.01, "ends upright: theta_N = {}", end[1]);
+    assert!(end[3].abs() < 0.1, "nearly at rest: omega_N = {}", end[3]);
+}
+
+#[test]
+fn the_lifted_phase_saves_iterations() {
+    // Single shooting alone reaches the same optimum, in more iterations
+    // (docs/benchmarks.md); the lifted phase is off by default.
+    assert_eq!(cp::default_options().lifted_iterations, 0);
+    let mut plain = options(0);
+    plain.max_sqp_iterations = 300;
+    let (a, ..) = cold_solve(plain);
+    let (b, ..) = cold_solve(options(LIFTED));
+    assert_eq!(a.status, cp::Status::Converged, "{a:?}");
+    assert!(
+        (a.cost - b.cost).abs() <= 1e-9 * b.cost,
+        "{} vs {}",
+        a.cost,
+        b.cost
+    );
+    assert!(
+        b.sqp_iterations < a.sqp_iterations,
+        "lifted {} QPs, single shooting {}",
+        b.sqp_iterations,
+        a.sqp_iterations
+    );
+}
