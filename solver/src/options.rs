@@ -58,7 +58,8 @@ pub struct Options {
     pub factor_reuse_across_solves: f64,
     /// The exact Hessian of the Lagrangian, H_GN + sum_k S~_k' W_k S~_k with
     /// W_k from the generated `discrete_hessian`, regularised as `projection`
-    /// says; a solve not warm-started takes its first QP with Gauss-Newton.
+    /// says; a solve not warm-started takes its first QP with Gauss-Newton
+    /// (unless a lifted phase led it, `lifted_iterations`).
     /// On the constant-A path it is formed only where the factor is rebuilt.
     /// Default: the declaration's `hessian:`.
     pub exact_hessian: bool,
@@ -96,14 +97,16 @@ pub struct Options {
     /// set's Gram factor; the dual iterations take over if it does not
     /// settle. Not with input-constraint rows on. Default true.
     pub face_hot_start: bool,
-    /// A cold start (not warm-started, no initial guess given) first takes
-    /// up to this many lifted Gauss-Newton steps: the states carried as
-    /// iterates, each QP condensed with the dynamics' defects (multiple
-    /// shooting, see `docs/solver.md`), before single shooting goes on from
-    /// their inputs. Converged mode, models whose A_k vary. Default 0 (off).
+    /// A cold start (not warm-started, no initial guess given; Converged
+    /// mode, models whose A_k vary) first takes up to this many lifted
+    /// Gauss-Newton steps: the states carried as iterates of their own, each
+    /// QP condensed with the dynamics' defects (multiple shooting, see
+    /// `docs/solver.md`); single shooting then goes on from their inputs,
+    /// with the exact Hessian from its first QP. A lifted phase that meets a
+    /// non-finite value or a failed QP is dropped. Default 0 (off).
     pub lifted_iterations: usize,
-    /// The lifted phase ends after a step max |du| <= lifted_step_tol *
-    /// max(1, max |u|). Default 1e-6.
+    /// The lifted phase hands over to single shooting after a step
+    /// max |du| <= lifted_step_tol * max(1, max |u|). Default 1e-3.
     pub lifted_step_tol: f64,
 }
 
@@ -140,7 +143,7 @@ impl Options {
             damping: if hessian_exact { 1e-6 } else { 0.0 },
             face_hot_start: true,
             lifted_iterations: 0,
-            lifted_step_tol: 1e-6,
+            lifted_step_tol: 1e-3,
         }
     }
 }

@@ -97,7 +97,10 @@ impl_solver! {
         // solution and multipliers); a cold start takes one Gauss-Newton QP
         // first (far from a solution, with no multipliers, the convexified
         // exact Hessian can point far off).
-        self.exact.now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
+        // After a lifted phase the iterate and multipliers are near a
+        // solution: the exact Hessian from the first QP, as on a warm start.
+        let after_lifted = lifted.0 > 0;
+        self.exact.now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0 || after_lifted;
         self.lin.reuse_factor = false;
         self.aug.on = false;
         self.exact.indefinite = false;
@@ -207,7 +210,7 @@ impl_solver! {
                 // the exact Hessian, which moves with the multipliers; the
                 // constant-A path's lags by design, see
                 // `Options::exact_hessian`).
-                self.exact.now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
+                self.exact.now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after || after_lifted;
                 self.lin.reuse_factor = small_step && (!self.exact.now || Self::ACF);
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();

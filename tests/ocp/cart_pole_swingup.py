@@ -14,8 +14,11 @@ Install and run (the Rust tests read the committed JSON and need no Python):
 
     pip install casadi          # 3.8.2 made the committed file (Ipopt 3.14)
     python3 tests/ocp/cart_pole_swingup.py
+    python3 tests/ocp/cart_pole_swingup.py --sweep   # prints Ipopt's costs of the
+        # bench's sweep (tests/benches/cold_start.rs, docs/benchmarks.md); writes nothing
 
-Each value of `PARAMS` below is the test's `params()`; change both together.
+`PARAMS` below is the test's `params()` (the test compares them); each
+instance stores the parameters it was solved with.
 """
 import json
 import math
@@ -30,6 +33,13 @@ PARAMS = dict(mc=1.0, mp=0.1, l=0.5, g=9.81, ts=0.03,
               q_s=0.1, q_theta=0.1, q_v=0.01, q_omega=0.01,
               p_s=100.0, p_theta=1000.0, p_v=100.0, p_omega=100.0,
               r_F=0.01, F_max=10.0, s_max=0.5, c1=100.0, c2=100.0)
+# The instances: PARAMS with these changes. 0: 1.5 s of horizon, the cart
+# bound active; 1: one second, a stronger force, the cart bound slack.
+INSTANCES = [
+    ("swing-up from hanging at rest, 1.5 s (ts = 0.03), |F| <= 10, |s| <= 0.5 soft", {}),
+    ("swing-up from hanging at rest, 1 s (ts = 0.02), |F| <= 20, |s| <= 1 soft",
+     dict(ts=0.02, F_max=20.0, s_max=1.0)),
+]
 X0 = [0.0, math.pi, 0.0, 0.0]          # hanging at rest; theta = 0 is upright
 FIRST_BOUNDED_STAGE = 1                # RK4: s_1 depends on F_0
 IPOPT = {"ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12, "ipopt.max_iter": 3000,
@@ -120,10 +130,36 @@ def solve(p):
     return uu, float(sol.value(j)), st, seconds, np.array(sol.value(x))
 
 
-def main():
-    p = PARAMS
+def instance(i, kind, changes):
+    p = dict(PARAMS, **changes)
     uu, j_ipopt, st, seconds, x_nlp = solve(p)
     j, xs = cost_of(uu, p)
+    print(f"instance {i}: {st['return_status']} after {st['iter_count']} iterations, cost {j:.12g}")
+    return {
+        "id": i, "kind": kind,
+        "params": p,
+        "x0": X0,
+        "ref": [[0.0] * 4 for _ in range(N + 1)],
+        "solution": {
+            "cost": j,
+            "cost_ipopt": j_ipopt,
+            "u": [[float(v)] for v in uu],
+            "x": xs.tolist(),
+            "max_abs_x_nlp_minus_rollout": float(np.max(np.abs(x_nlp.T - xs))),
+            "status": st["return_status"],
+            "iterations": st["iter_count"],
+            "seconds": seconds,
+            "active": {
+                "input_lower": int(np.sum(uu <= -p["F_max"] + 1e-8)),
+                "input_upper": int(np.sum(uu >= p["F_max"] - 1e-8)),
+                "state_bound": int(np.sum(np.abs(xs[FIRST_BOUNDED_STAGE:, 0]) >= p["s_max"] - 1e-8)),
+            },
+        },
+    }
+
+
+def main():
+    p = PARAMS
     q, pt = weights(p)
     doc = {
         "name": "cart_pole_swingup",
@@ -134,7 +170,6 @@ def main():
             "ipopt_options": IPOPT,
             "transcription": "multiple shooting (x_0 .. x_N, u, slacks as NLP variables)",
             "initial_guess": "u = 0, x_k = x0 (the zero-force rollout of the hanging pole), slacks 0",
-            "seconds": seconds,
         },
         "model": {
             "states": ["s", "theta", "v", "omega"], "inputs": ["F"],
@@ -151,33 +186,36 @@ def main():
             "stage_parameter": None, "global_parameter": None,
             "cost": "J = sum_{k=0}^{N-1} [ y_k' Q y_k + u_k' R u_k ] + y_N' P y_N"
                     " + sum_{k=1}^{N} (c1 s_k + c2 s_k^2), y = x, reference 0",
+            "instance_params": "each instance's `params` (Ts, bounds and weights as there)",
         },
-        "instances": [{
-            "id": 0, "kind": "swing-up from hanging at rest, cold start",
-            "x0": X0,
-            "ref": [[0.0] * 4 for _ in range(N + 1)],
-            "solution": {
-                "cost": j,
-                "cost_ipopt": j_ipopt,
-                "u": [[float(v)] for v in uu],
-                "x": xs.tolist(),
-                "max_abs_x_nlp_minus_rollout": float(np.max(np.abs(x_nlp.T - xs))),
-                "status": st["return_status"],
-                "iterations": st["iter_count"],
-                "active": {
-                    "input_lower": int(np.sum(uu <= -p["F_max"] + 1e-8)),
-                    "input_upper": int(np.sum(uu >= p["F_max"] - 1e-8)),
-                    "state_bound": int(np.sum(np.abs(xs[FIRST_BOUNDED_STAGE:, 0]) >= p["s_max"] - 1e-8)),
-                },
-            },
-        }],
+        "instances": [instance(i, kind, ch) for i, (kind, ch) in enumerate(INSTANCES)],
     }
     out = os.path.join(os.path.dirname(os.path.abspath(__file__)), "cart_pole_swingup.json")
     with open(out, "w") as f:
         json.dump(doc, f, indent=1)
         f.write("\n")
-    print(f"{out}: {st['return_status']} after {st['iter_count']} iterations, cost {j:.12g}")
+    print(f"wrote {out}")
+
+
+# The bench's sweep of horizons and bounds: (ts, F_max, s_max).
+SWEEP = [(0.02, 15.0, 1.0), (0.02, 20.0, 1.0), (0.025, 15.0, 0.5), (0.03, 10.0, 0.5),
+         (0.03, 10.0, 1.0), (0.03, 20.0, 0.5), (0.04, 10.0, 0.5), (0.04, 10.0, 1.0),
+         (0.04, 20.0, 1.0)]
+
+
+def sweep():
+    print("| ts | F_max | s_max | Ipopt status | iterations | cost |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for ts, f, sm in SWEEP:
+        p = dict(PARAMS, ts=ts, F_max=f, s_max=sm)
+        uu, _, st, _, _ = solve(p)
+        j, _ = cost_of(uu, p)
+        print(f"| {ts} | {f} | {sm} | {st['return_status']} | {st['iter_count']} | {j:.9f} |")
 
 
 if __name__ == "__main__":
-    main()
+    import sys
+    if sys.argv[1:] == ["--sweep"]:
+        sweep()
+    else:
+        main()

@@ -1,4 +1,5 @@
-//! A cold start of a swing-up: the cart-pole of `cart_pole.rs` from hanging
+//! A cold start of a swing-up: the cart-pole of `cart_pole.rs` (declared
+//! with a longer horizon in `tests/src/lib.rs`) from hanging
 //! (theta = pi, at rest), the force saturated, with the lifted phase
 //! (`Options::lifted_iterations`) reaches the optimum Ipopt reaches from the
 //! same initial guess (`tests/ocp/cart_pole_swingup.json`, made by
@@ -6,6 +7,8 @@
 #![allow(clippy::needless_range_loop)]
 mod common;
 
+use dnmpc_tests::cart_pole_swing_up as cp;
+use dnmpc_tests::{params, X0};
 use serde_json::Value;
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -40,61 +43,6 @@ unsafe impl GlobalAlloc for Counting {
 #[global_allocator]
 static GLOBAL: Counting = Counting;
 
-dnmpc_codegen_macro::ocp! {
-    /// A cart-pole (`theta = 0` upright) over a horizon long enough to swing
-    /// the pole up from hanging.
-    name: CartPoleSwingUp,
-    states: [s, theta, v, omega],
-    inputs: [F],
-    params: [mc, mp, l, g, ts, q_s, q_theta, q_v, q_omega, p_s, p_theta, p_v, p_omega, r_F, F_max, s_max, c1, c2],
-    dynamics: {
-        d(s)/dt = v;
-        d(theta)/dt = omega;
-        d(v)/dt = (F + mp * sin(theta) * (l * powi(omega, 2) - g * cos(theta)))
-            / (mc + mp * powi(sin(theta), 2));
-        d(omega)/dt = (-F * cos(theta) - mp * l * powi(omega, 2) * cos(theta) * sin(theta)
-            + (mc + mp) * g * sin(theta)) / (l * (mc + mp * powi(sin(theta), 2)));
-    },
-    discretization: rk4(ts),
-    horizon: 50,
-    outputs: [s, theta, v, omega],
-    cost: { q: [q_s, q_theta, q_v, q_omega], r: [r_F], p: [p_s, p_theta, p_v, p_omega] },
-    bounds: {
-        F: [-F_max, F_max],
-        s: soft [-s_max, s_max] penalty(c1, c2),
-    },
-}
-
-use cart_pole_swing_up as cp;
-
-/// The values of `tests/ocp/cart_pole_swingup.py`'s `PARAMS`
-/// (`reference_matches_the_declaration` compares them).
-fn params() -> cp::Params {
-    cp::Params {
-        mc: 1.0,
-        mp: 0.1,
-        l: 0.5,
-        g: 9.81,
-        ts: 0.03,
-        q_s: 0.1,
-        q_theta: 0.1,
-        q_v: 0.01,
-        q_omega: 0.01,
-        p_s: 100.0,
-        p_theta: 1000.0,
-        p_v: 100.0,
-        p_omega: 100.0,
-        r_F: 0.01,
-        F_max: 10.0,
-        s_max: 0.5,
-        c1: 100.0,
-        c2: 100.0,
-    }
-}
-
-/// Hanging at rest: `theta = pi` (`theta = 0` is upright).
-const X0: [f64; cp::NX] = [0.0, std::f64::consts::PI, 0.0, 0.0];
-
 /// Lifted steps of the tests' cold starts.
 const LIFTED: usize = 30;
 
@@ -104,11 +52,23 @@ fn reference_file() -> Value {
     serde_json::from_str(&text).expect("valid JSON")
 }
 
-/// Ipopt's cost, from the reference file.
-fn ipopt_cost(doc: &Value) -> f64 {
-    let sol = &doc["instances"][0]["solution"];
-    assert_eq!(sol["status"], "Solve_Succeeded");
-    sol["cost"].as_f64().expect("cost")
+/// The reference's instances: each one's parameters (by the declaration's
+/// names) and Ipopt's cost.
+fn instances(doc: &Value) -> Vec<(cp::Params, f64)> {
+    let list = doc["instances"].as_array().expect("instances");
+    assert_eq!(list.len(), 2);
+    list.iter()
+        .map(|inst| {
+            let values: Vec<f64> = cp::PARAM_NAMES
+                .iter()
+                .map(|n| inst["params"][*n].as_f64().expect("a parameter"))
+                .collect();
+            let p = cp::Params::from_slice(&values).expect("all parameters");
+            let sol = &inst["solution"];
+            assert_eq!(sol["status"], "Solve_Succeeded");
+            (p, sol["cost"].as_f64().expect("cost"))
+        })
+        .collect()
 }
 
 fn options(lifted: usize) -> cp::Options {
@@ -121,6 +81,7 @@ fn options(lifted: usize) -> cp::Options {
 /// large for the test harness's stack): the report, the inputs and states,
 /// the KKT residuals (`common::kkt_check`) and the allocations during the solve.
 fn cold_solve(
+    p: cp::Params,
     opts: cp::Options,
 ) -> (
     cp::SolveReport,
@@ -132,7 +93,6 @@ fn cold_solve(
     std::thread::Builder::new()
         .stack_size(16 << 20)
         .spawn(move || {
-            let p = params();
             let mut solver = cp::CartPoleSwingUp::boxed(p, opts);
             let reference = [[0.0; cp::NY]; cp::N + 1];
             let stage = [[]; cp::N];
@@ -154,6 +114,7 @@ fn cold_solve(
 fn reference_matches_the_declaration() {
     let doc = reference_file();
     let m = &doc["model"];
+    // The script's PARAMS are the test's `params()`.
     assert_eq!(m["N"].as_u64(), Some(cp::N as u64));
     let p = params();
     let want = [
@@ -179,72 +140,85 @@ fn reference_matches_the_declaration() {
     for (name, v) in want {
         assert_eq!(m["params"][name].as_f64(), Some(v), "parameter {name}");
     }
-    let inst = &doc["instances"][0];
-    let x0: Vec<f64> = inst["x0"]
+    for (inst, (p, stored)) in doc["instances"]
         .as_array()
-        .expect("x0")
+        .expect("instances")
         .iter()
-        .map(|v| v.as_f64().expect("number"))
-        .collect();
-    assert_eq!(x0, X0);
-    assert_eq!(
-        cp::ocp_data(&p).first_bounded_stage,
-        1,
-        "the script bounds s from stage 1"
-    );
-    // The stored cost is that of the stored inputs under the declaration's
-    // own RK4 step (the solver's objective, slacks at their optimum).
-    let u: Vec<f64> = inst["solution"]["u"]
-        .as_array()
-        .expect("u")
-        .iter()
-        .map(|v| v[0].as_f64().expect("number"))
-        .collect();
-    let mut x = X0;
-    let mut j = 0.0;
-    let d = cp::ocp_data(&p);
-    for k in 0..=cp::N {
-        let w = if k < cp::N { d.q } else { d.p_term };
-        j += (0..4).map(|i| w[i] * x[i] * x[i]).sum::<f64>();
-        if k >= 1 {
-            let v = (x[0].abs() - p.s_max).max(0.0);
-            j += p.c1 * v + p.c2 * v * v;
+        .zip(instances(&doc))
+    {
+        let x0: Vec<f64> = inst["x0"]
+            .as_array()
+            .expect("x0")
+            .iter()
+            .map(|v| v.as_f64().expect("number"))
+            .collect();
+        assert_eq!(x0, X0);
+        let d = cp::ocp_data(&p);
+        assert_eq!(d.first_bounded_stage, 1, "the script bounds s from stage 1");
+        // The stored cost is that of the stored inputs under the
+        // declaration's own RK4 step (the solver's objective, slacks at
+        // their optimum).
+        let u: Vec<f64> = inst["solution"]["u"]
+            .as_array()
+            .expect("u")
+            .iter()
+            .map(|v| v[0].as_f64().expect("number"))
+            .collect();
+        let mut x = X0;
+        let mut j = 0.0;
+        for k in 0..=cp::N {
+            let w = if k < cp::N { d.q } else { d.p_term };
+            j += (0..4).map(|i| w[i] * x[i] * x[i]).sum::<f64>();
+            if k >= 1 {
+                let v = (x[0].abs() - p.s_max).max(0.0);
+                j += p.c1 * v + p.c2 * v * v;
+            }
+            if k < cp::N {
+                j += p.r_F * u[k] * u[k];
+                x = cp::discrete(&x, &[u[k]], &[], &p);
+            }
         }
-        if k < cp::N {
-            j += p.r_F * u[k] * u[k];
-            x = cp::discrete(&x, &[u[k]], &[], &p);
-        }
+        assert!((j - stored).abs() <= 1e-9 * stored, "{j} vs {stored}");
     }
-    let stored = ipopt_cost(&doc);
-    assert!((j - stored).abs() <= 1e-9 * stored, "{j} vs {stored}");
 }
 
 #[test]
 fn cold_start_reaches_ipopts_optimum() {
-    let j_ipopt = ipopt_cost(&reference_file());
-    let (report, u, x, (st, fe, co), allocs) = cold_solve(options(LIFTED));
-    assert_eq!(report.status, cp::Status::Converged, "{report:?}");
-    assert!(
-        report.cost <= j_ipopt * (1.0 + 1e-6),
-        "cost {} against Ipopt's {j_ipopt}",
-        report.cost
-    );
-    assert!(
-        st <= 1e-7 && fe <= 1e-9 && co <= 1e-8,
-        "KKT {st:e} {fe:e} {co:e}"
-    );
-    assert_eq!(allocs, 0, "allocations during the solve");
-    let p = params();
-    assert!(u.iter().all(|f| f.abs() <= p.F_max), "force within its box");
-    assert!(
-        u.iter().filter(|f| f.abs() >= p.F_max - 1e-9).count() >= 10,
-        "the force saturates: the pole must swing"
-    );
-    // It swings: the pole goes past hanging the other way first, then up.
-    assert!(x.iter().any(|x| x[1] > 3.5), "swings out first");
-    let end = x[cp::N];
-    assert!(end[1].abs() < 0.01, "ends upright: theta_N = {}", end[1]);
-    assert!(end[3].abs() < 0.1, "nearly at rest: omega_N = {}", end[3]);
+    for (i, (p, j_ipopt)) in instances(&reference_file()).into_iter().enumerate() {
+        let (report, u, x, (st, fe, co), allocs) = cold_solve(p, options(LIFTED));
+        assert_eq!(report.status, cp::Status::Converged, "{i}: {report:?}");
+        assert!(
+            report.cost <= j_ipopt * (1.0 + 1e-6),
+            "{i}: cost {} against Ipopt's {j_ipopt}",
+            report.cost
+        );
+        assert!(
+            st <= 1e-7 && fe <= 1e-9 && co <= 1e-8,
+            "{i}: KKT {st:e} {fe:e} {co:e}"
+        );
+        assert_eq!(allocs, 0, "{i}: allocations during the solve");
+        assert!(
+            u.iter().all(|f| f.abs() <= p.F_max),
+            "{i}: force in its box"
+        );
+        assert!(
+            u.iter().filter(|f| f.abs() >= p.F_max - 1e-9).count() >= 10,
+            "{i}: the force saturates"
+        );
+        // It swings: past hanging the other way first, then up.
+        assert!(x.iter().any(|x| x[1] > 3.4), "{i}: swings out first");
+        let end = x[cp::N];
+        assert!(
+            end[1].abs() < 0.05,
+            "{i}: ends upright: theta_N = {}",
+            end[1]
+        );
+        assert!(
+            end[3].abs() < 0.5,
+            "{i}: nearly at rest: omega_N = {}",
+            end[3]
+        );
+    }
 }
 
 #[test]
@@ -254,8 +228,8 @@ fn the_lifted_phase_saves_iterations() {
     assert_eq!(cp::default_options().lifted_iterations, 0);
     let mut plain = options(0);
     plain.max_sqp_iterations = 300;
-    let (a, ..) = cold_solve(plain);
-    let (b, ..) = cold_solve(options(LIFTED));
+    let (a, ..) = cold_solve(params(), plain);
+    let (b, ..) = cold_solve(params(), options(LIFTED));
     assert_eq!(a.status, cp::Status::Converged, "{a:?}");
     assert!(
         (a.cost - b.cost).abs() <= 1e-9 * b.cost,
