@@ -23,10 +23,7 @@ fn instances() -> [(&'static str, cp::Params); 2] {
     one_second.ts = 0.02;
     one_second.F_max = 20.0;
     one_second.s_max = 1.0;
-    [
-        ("1.5 s, |F| <= 10", params()),
-        ("1 s, |F| <= 20", one_second),
-    ]
+    [("1.5 s, F_max 10", params()), ("1 s, F_max 20", one_second)]
 }
 
 /// The variants compared: (name, options).

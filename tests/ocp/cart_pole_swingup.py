@@ -12,7 +12,7 @@ version 1, plus the soft bound's penalties and the initial guess).
 
 Install and run (the Rust tests read the committed JSON and need no Python):
 
-    pip install casadi          # 3.8.2 made the committed file (Ipopt 3.14)
+    pip install casadi          # 3.8.2 made the committed file (Ipopt 3.14.19, MUMPS)
     python3 tests/ocp/cart_pole_swingup.py
     python3 tests/ocp/cart_pole_swingup.py --sweep   # prints Ipopt's costs of the
         # bench's sweep (tests/benches/cold_start.rs, docs/benchmarks.md); writes nothing
@@ -23,6 +23,8 @@ instance stores the parameters it was solved with.
 import json
 import math
 import os
+import re
+import tempfile
 import time
 
 import casadi as ca
@@ -130,6 +132,20 @@ def solve(p):
     return uu, float(sol.value(j)), st, seconds, np.array(sol.value(x))
 
 
+def ipopt_version():
+    """Ipopt's version and linear solver, from the banner of a tiny solve."""
+    x = ca.MX.sym("x")
+    with tempfile.TemporaryDirectory() as d:
+        out = os.path.join(d, "ipopt.out")
+        s = ca.nlpsol("v", "ipopt", {"x": x, "f": (x - 1) ** 2},
+                      {"print_time": False, "ipopt.print_level": 0, "ipopt.sb": "yes",
+                       "ipopt.output_file": out, "ipopt.file_print_level": 5})
+        s(x0=0)
+        m = re.search(r"Ipopt version ([0-9.]+), running with linear solver (\S+ [0-9]+(?:\.[0-9]+)*)",
+                      open(out).read())
+    return (m.group(1), m.group(2)) if m else ("unknown", "unknown")
+
+
 def instance(i, kind, changes):
     p = dict(PARAMS, **changes)
     uu, j_ipopt, st, seconds, x_nlp = solve(p)
@@ -161,12 +177,15 @@ def instance(i, kind, changes):
 def main():
     p = PARAMS
     q, pt = weights(p)
+    version, linear = ipopt_version()
     doc = {
         "name": "cart_pole_swingup",
         "schema_version": 1,
         "generator": {
             "script": "tests/ocp/cart_pole_swingup.py",
             "casadi": ca.__version__,
+            "ipopt": version,
+            "linear_solver": linear,
             "ipopt_options": IPOPT,
             "transcription": "multiple shooting (x_0 .. x_N, u, slacks as NLP variables)",
             "initial_guess": "u = 0, x_k = x0 (the zero-force rollout of the hanging pole), slacks 0",
