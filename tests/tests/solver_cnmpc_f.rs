@@ -374,6 +374,38 @@ fn take_off_converges_with_second_order_correction() {
     }
 }
 
+#[test]
+fn lifted_phase_on_the_take_off() {
+    // The lifted phase (`Options::lifted_iterations`) on the take-off, whose
+    // hard tilt bounds the QPs meet: the same optimum, at a price in
+    // iterations (docs/benchmarks.md), which is why it is off by default.
+    let p = spec_params();
+    let reference = infinity_reference(0, p.ts);
+    let mut reports = Vec::new();
+    for lifted in [0, 30] {
+        let mut solver = Solver::boxed(
+            p,
+            Options {
+                max_sqp_iterations: 400,
+                exact_hessian: true,
+                lifted_iterations: lifted,
+                ..default_options()
+            },
+        );
+        let rep = solver.solve(&[0.0; NX], &reference, &[[0.0]; N]);
+        println!("take-off, lifted_iterations {lifted}: {rep:?}");
+        assert_eq!(rep.status, Status::Converged, "{rep:?}");
+        let (st, fe, co) = common::kkt_check(&*solver, &[0.0; NX], &reference, &[[0.0]; N], &p);
+        assert!(
+            st <= 1e-8 && fe <= 1e-8 && co <= 1e-8,
+            "KKT {st:e} {fe:e} {co:e}"
+        );
+        reports.push(rep);
+    }
+    let (a, b) = (reports[0].cost, reports[1].cost);
+    assert!((a - b).abs() <= 1e-9 * a, "{a} vs {b}");
+}
+
 /// The two reports of one problem of `twin_solves`.
 struct Twin {
     with: SolveReport,

@@ -110,7 +110,17 @@ fn check_file<
     }
     data.first_bounded_stage = 1;
     let mut solver = S::boxed_with_data(params, data, S::default_options());
-    for inst in doc["instances"].as_array().expect("instances") {
+    // Each instance by the defaults and with a lifted phase (used by the
+    // nonlinear models only, `Options::lifted_iterations`).
+    let mut lifted = S::default_options();
+    lifted.lifted_iterations = 30;
+    for (inst, options) in doc["instances"]
+        .as_array()
+        .expect("instances")
+        .iter()
+        .flat_map(|inst| [(inst, S::default_options()), (inst, lifted)])
+    {
+        solver.set_options(options);
         let id = inst["id"].as_u64().unwrap_or(0);
         let x0v = vecf(&inst["x0"]);
         let mut x0 = [0.0; NX];
@@ -140,8 +150,14 @@ fn check_file<
         }
         println!(
             "{} #{id}: J = {:.12}, J* = {:.12}, gap {gap:+.3e}, worst bound violation {worst:.1e}, \
-             {} SQP / {} QP iterations, {:?} (cold start)",
-            name, rep.cost, j_star, rep.sqp_iterations, rep.qp_iterations, dt
+             {} SQP / {} QP iterations, {:?} (cold start{})",
+            name,
+            rep.cost,
+            j_star,
+            rep.sqp_iterations,
+            rep.qp_iterations,
+            dt,
+            if options.lifted_iterations > 0 { ", lifted" } else { "" }
         );
         assert!(gap <= 1e-6, "{} #{id}: gap {gap:e}", name);
         assert!(worst <= 1e-8, "{} #{id}: bound violation {worst:e}", name);
