@@ -77,19 +77,22 @@ fn options(lifted: usize) -> cp::Options {
     o
 }
 
+/// What a cold solve leaves.
+struct Solved {
+    report: cp::SolveReport,
+    /// The forces F_0 .. F_{N-1}.
+    u: Vec<f64>,
+    /// The states x_0 .. x_N.
+    x: Vec<[f64; cp::NX]>,
+    /// `common::kkt_check`'s (stationarity, feasibility, complementarity).
+    kkt: (f64, f64, f64),
+    /// Allocations during the solve.
+    allocs: usize,
+}
+
 /// A cold solve on a thread of its own (the solver's working arrays are
-/// large for the test harness's stack): the report, the inputs and states,
-/// the KKT residuals (`common::kkt_check`) and the allocations during the solve.
-fn cold_solve(
-    p: cp::Params,
-    opts: cp::Options,
-) -> (
-    cp::SolveReport,
-    Vec<f64>,
-    Vec<[f64; cp::NX]>,
-    (f64, f64, f64),
-    usize,
-) {
+/// large for the test harness's stack).
+fn cold_solve(p: cp::Params, opts: cp::Options) -> Solved {
     std::thread::Builder::new()
         .stack_size(16 << 20)
         .spawn(move || {
@@ -103,7 +106,13 @@ fn cold_solve(
             COUNTING.with(|c| c.set(false));
             let kkt = common::kkt_check(&*solver, &X0, &reference, &stage, &p);
             let u = solver.inputs().iter().map(|u| u[0]).collect();
-            (report, u, solver.states().to_vec(), kkt, allocs)
+            Solved {
+                report,
+                u,
+                x: solver.states().to_vec(),
+                kkt,
+                allocs,
+            }
         })
         .expect("thread")
         .join()
@@ -185,7 +194,13 @@ fn reference_matches_the_declaration() {
 #[test]
 fn cold_start_reaches_ipopts_optimum() {
     for (i, (p, j_ipopt)) in instances(&reference_file()).into_iter().enumerate() {
-        let (report, u, x, (st, fe, co), allocs) = cold_solve(p, options(LIFTED));
+        let Solved {
+            report,
+            u,
+            x,
+            kkt: (st, fe, co),
+            allocs,
+        } = cold_solve(p, options(LIFTED));
         assert_eq!(report.status, cp::Status::Converged, "{i}: {report:?}");
         assert!(
             report.cost <= j_ipopt * (1.0 + 1e-6),
@@ -228,8 +243,8 @@ fn the_lifted_phase_saves_iterations() {
     assert_eq!(cp::default_options().lifted_iterations, 0);
     let mut plain = options(0);
     plain.max_sqp_iterations = 300;
-    let (a, ..) = cold_solve(params(), plain);
-    let (b, ..) = cold_solve(params(), options(LIFTED));
+    let a = cold_solve(params(), plain).report;
+    let b = cold_solve(params(), options(LIFTED)).report;
     assert_eq!(a.status, cp::Status::Converged, "{a:?}");
     assert!(
         (a.cost - b.cost).abs() <= 1e-9 * b.cost,
