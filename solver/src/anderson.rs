@@ -1,6 +1,7 @@
 //! Anderson acceleration of the SQP iterates.
 
 use crate::linalg::*;
+use crate::state::Validity;
 use crate::tol::ANDERSON_RIDGE;
 use crate::AA_MAX;
 
@@ -19,8 +20,16 @@ pub(crate) struct Anderson<const NU: usize, const N: usize, const NV: usize> {
     pub(crate) last_u: [f64; NV],
     /// The last residual.
     pub(crate) last_f: [f64; NV],
-    /// `last_u`, `last_f` hold a step.
-    pub(crate) have_last: bool,
+    /// Whether `last_u`, `last_f` hold a step of this solve.
+    last: Validity,
+}
+
+impl<const NU: usize, const N: usize, const NV: usize> Anderson<NU, N, NV> {
+    /// A new solve: no history.
+    pub(crate) fn clear(&mut self) {
+        self.len = 0;
+        self.last.invalidate();
+    }
 }
 
 impl_solver! {
@@ -45,7 +54,7 @@ impl_solver! {
         for v in 0..NV {
             f[v] = self.u[v / NU][v % NU] - uf[v];
         }
-        if self.aa.have_last {
+        if self.aa.last.is_current() {
             // Newest differences first: shift the history by one.
             let keep = if self.aa.len < depth { self.aa.len } else { depth - 1 };
             for j in (0..keep).rev() {
@@ -60,7 +69,7 @@ impl_solver! {
         }
         self.aa.last_u = uf;
         self.aa.last_f = f;
-        self.aa.have_last = true;
+        self.aa.last.mark_current();
         let m = self.aa.len;
         if m == 0 {
             return;
@@ -127,7 +136,7 @@ impl_solver! {
             let i = v % NU;
             self.ut[v / NU][i] = fmin(fmax(c, d.u_lb[i]), d.u_ub[i]);
         }
-        self.lin.from_trial = false;
+        self.lin.set_trial(false);
         if !Self::rollout(&self.params, x0, &self.ut, stage, &mut self.xt) {
             self.aa.len = 0;
             return;

@@ -2,6 +2,7 @@
 //! increments (general, constant-A and linear models), and its factor.
 
 use crate::linalg::*;
+use crate::state::{AcfFactor, FactorState, Validity};
 
 /// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
 #[derive(Clone, Copy)]
@@ -10,18 +11,17 @@ pub(crate) struct ConstantA<const NX: usize, const NU: usize, const NAM: usize, 
     pub(crate) m: [[[f64; NX]; NX]; NAM],
     /// The A the tables were built from.
     pub(crate) a_ref: [[f64; NX]; NX],
-    /// The tables are built.
-    pub(crate) ready: bool,
-    /// The factor in store is this path's, for `jb_factored`.
-    pub(crate) factored: bool,
+    /// The tables are those of `a_ref` and the current weights.
+    tables: Validity,
+    /// Which of this path's factors is in store, for `jb_factored` (a
+    /// Gauss-Newton QP does not reuse one that carries W_uu,k).
+    factor: AcfFactor,
     /// The B_k the factor was built from.
     pub(crate) jb_factored: [[[f64; NU]; NX]; NAP],
     /// Gauss-Newton diagonal blocks H_kk of the last Hessian, which the exact Hessian's W_uu,k are added to.
     pub(crate) gn_diag: [[[f64; NU]; NU]; NAP],
-    /// The factor carries the exact Hessian's W_uu,k (a Gauss-Newton QP does not reuse it).
-    pub(crate) w_factored: bool,
-    /// The current linearisation is this path's (no sensitivities formed).
-    pub(crate) lin: bool,
+    /// The current linearisation takes this path (no sensitivities formed).
+    active: bool,
 }
 
 /// The factor U' D U of the condensed Hessian the QP uses, and H^{-1} of a linear model.
@@ -31,14 +31,12 @@ pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
     pub(crate) u: [[f64; NV]; NV],
     /// 1 / D.
     pub(crate) dinv: [f64; NV],
-    /// The factor is that of the current Hessian.
-    pub(crate) ok: bool,
-    /// The Hessian changed since the factor was made.
-    pub(crate) stale: bool,
+    /// Whether a factor is in store and whether it is the current Hessian's.
+    pub(crate) state: FactorState,
     /// H^{-1} of a linear model (`HINV_N` rows).
     pub(crate) hinv: [[f64; NV]; HINV_N],
-    /// `hinv` is current.
-    pub(crate) hinv_ok: bool,
+    /// `hinv` is that of the factor.
+    hinv_state: Validity,
 }
 
 /// The linearisation at the current iterate: the Jacobians, the sensitivities, the condensed Hessian and gradient, and what of them is formed.
@@ -66,14 +64,79 @@ pub(crate) struct Linearisation<
     pub(crate) hk: [[[f64; NU]; NX]; N],
     /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
     pub(crate) hd: [[[f64; NU]; NU]; N],
-    /// A linear model's constant linearisation is formed (at set-up).
-    pub(crate) constant: bool,
+    /// A linear model's constant linearisation (at set-up).
+    constant: Validity,
+    /// The sensitivities and Hessian of the current linearisation.
+    condensed: Validity,
+    /// Whether `a`, `b` are the Jacobians along the line search's trial
+    /// (constant-A path), for the next linearisation if it is at the trial.
+    trial: Validity,
+}
+
+impl<const NX: usize, const NU: usize, const NAM: usize, const NAP: usize>
+    ConstantA<NX, NU, NAM, NAP>
+{
+    /// The tables are those of `a_ref` and the current weights.
+    pub(crate) fn tables_current(&self) -> bool {
+        self.tables.is_current()
+    }
+
+    /// The current linearisation takes this path.
+    #[inline]
+    pub(crate) fn is_active(&self) -> bool {
+        self.active
+    }
+
+    /// Whether a new linearisation takes this path (A_k all equal).
+    pub(crate) fn set_active(&mut self, active: bool) {
+        self.active = active;
+    }
+
+    /// The tables and the factor are dropped (the weights changed), no
+    /// linearisation is this path's yet.
+    pub(crate) fn invalidate(&mut self) {
+        self.tables.invalidate();
+        self.factor = AcfFactor::None;
+        self.active = false;
+    }
+}
+
+impl<const NV: usize, const HINV_N: usize> HessianFactor<NV, HINV_N> {
+    /// `hinv` is that of the factor.
+    pub(crate) fn hinv_current(&self) -> bool {
+        self.hinv_state.is_current()
+    }
+}
+
+impl<const NX: usize, const NU: usize, const N: usize, const N1: usize, const NV: usize>
+    Linearisation<NX, NU, N, N1, NV>
+{
+    /// A linear model's constant linearisation is formed.
+    pub(crate) fn is_constant(&self) -> bool {
+        self.constant.is_current()
+    }
+
     /// The sensitivities and Hessian of the current linearisation are formed.
-    pub(crate) condensed: bool,
-    /// The line search's accepted trial supplied the Jacobians (constant-A path).
-    pub(crate) from_trial: bool,
-    /// The next QP keeps the Hessian and factor in store.
-    pub(crate) reuse_factor: bool,
+    pub(crate) fn is_condensed(&self) -> bool {
+        self.condensed.is_current()
+    }
+
+    /// Whether the sensitivities and Hessian of a new linearisation are
+    /// formed (the constant-A path's Gauss-Newton Hessian needs none), or
+    /// now they are.
+    pub(crate) fn set_condensed(&mut self, formed: bool) {
+        self.condensed = Validity::when(formed);
+    }
+
+    /// Whether `a`, `b` now hold the Jacobians along the line search's trial.
+    pub(crate) fn set_trial(&mut self, formed: bool) {
+        self.trial = Validity::when(formed);
+    }
+
+    /// Whether `a`, `b` hold the trial's Jacobians; they will not after this.
+    pub(crate) fn take_trial(&mut self) -> bool {
+        core::mem::replace(&mut self.trial, Validity::Stale).is_current()
+    }
 }
 
 impl_solver! {
@@ -113,11 +176,9 @@ impl_solver! {
     /// condensed Hessian and its Cholesky factor do not depend on the iterate:
     /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
     pub(crate) fn prepare_constant(&mut self) {
-        self.lin.constant = false;
-        self.hfac.ok = false;
-        self.acf.ready = false;
-        self.acf.factored = false;
-        self.acf.lin = false;
+        self.lin.constant.invalidate();
+        self.hfac.state.discard();
+        self.acf.invalidate();
         if M::A_CONSTANT && M::B_CONSTANT {
             let x0 = [0.0; NX];
             let u0 = [0.0; NU];
@@ -134,12 +195,14 @@ impl_solver! {
             }
             self.condense(false);
             self.factor();
-            self.lin.constant = self.hfac.ok;
+            if self.hfac.state.is_usable() {
+                self.lin.constant.mark_current();
+            }
             // The box-box Gram entries e_a' H^{-1} e_b, once: a hot start
             // with most inputs at their bounds (a saturated climb) builds
             // the working set's Gram matrix from lookups.
-            self.hfac.hinv_ok = false;
-            if self.hfac.ok {
+            self.hfac.hinv_state.invalidate();
+            if self.hfac.state.is_usable() {
                 for v in 0..NV {
                     self.ensure_m(v);
                 }
@@ -150,7 +213,9 @@ impl_solver! {
                         self.hfac.hinv[b][a] = g;
                     }
                 }
-                self.hfac.hinv_ok = HINV_N == NV;
+                if HINV_N == NV {
+                    self.hfac.hinv_state.mark_current();
+                }
             }
         }
     }
@@ -199,7 +264,7 @@ impl_solver! {
             }
         }
         self.acf.a_ref = a;
-        self.acf.ready = true;
+        self.acf.tables.mark_current();
     }
 
     /// The state-bound multipliers' adjoint: nu_N = l_N,
@@ -333,7 +398,7 @@ impl_solver! {
                 dd[c][c] += 2.0 * d.r[c];
             }
             if exact {
-                let w = if self.exact.projected {
+                let w = if self.exact.is_projected() {
                     &self.exact.w_pos[k]
                 } else {
                     &self.exact.w[k]
@@ -419,9 +484,9 @@ impl_solver! {
                 self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
             }
         }
-        self.hfac.stale = true;
-        self.normals.row_ok = [false; NR];
-        self.face.y_ok = [false; NRB];
+        self.hfac.state.hessian_changed();
+        self.normals.invalidate_rows();
+        self.face.invalidate_rows();
     }
 
     /// Hessian of the QP and its factor H = U' D U (the lazily transformed
@@ -429,13 +494,12 @@ impl_solver! {
     ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab (+ blockdiag(W_uu,k) if exact),
     /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
     pub(crate) fn factor(&mut self) {
-        self.hfac.stale = false;
-        self.aug.on = false;
+        self.hfac.state.mark_current();
+        self.aug.clear();
         self.lm.now = 0.0;
-        self.acf.factored = false;
-        if Self::ACF && self.acf.lin {
+        self.acf.factor = AcfFactor::None;
+        if Self::ACF && self.acf.is_active() {
             self.acf.jb_factored.copy_from_slice(&self.lin.b[..NAP]);
-            self.acf.factored = true;
             // H_ab = 2 B_a' M_ab B_b (a >= b), the factor 2 and the weights in M.
             // One input and B_k nonzero in one state row r only (all k): scalars.
             let mut r0 = NX;
@@ -501,22 +565,23 @@ impl_solver! {
                 }
             }
         }
-        self.normals.box_ok = [false; NV];
-        self.normals.row_ok = [false; NR];
-        self.face.y_ok = [false; NRB];
-        if Self::ACF && self.acf.lin && !self.exact.now {
+        self.normals.invalidate();
+        self.face.invalidate_rows();
+        if Self::ACF && self.acf.is_active() && !self.exact.in_use() {
             let _ = self.ldl_factor();
-            self.acf.factored &= self.hfac.ok;
-            self.acf.w_factored = false;
+            if self.hfac.state.is_usable() {
+                self.acf.factor = AcfFactor::GaussNewton;
+            }
             return;
         }
-        if Self::ACF && self.acf.lin {
+        if Self::ACF && self.acf.is_active() {
             self.factor_exact();
             // The factor is reused as that of H_GN + the W in it; not with
             // the augmentation (its gradient term follows the working set)
             // or the damping.
-            self.acf.factored &= self.hfac.ok && !self.aug.on && self.lm.now == 0.0;
-            self.acf.w_factored = true;
+            if self.hfac.state.is_usable() && !self.aug.is_on() && self.lm.now == 0.0 {
+                self.acf.factor = AcfFactor::Exact;
+            }
             return;
         }
         self.factor_exact();
@@ -525,11 +590,11 @@ impl_solver! {
     /// `hess` anew at the current linearisation, with the second-order terms
     /// (W_k+ if `w_projected`, else W_k) or without (Gauss-Newton).
     pub(crate) fn rebuild_hessian(&mut self, exact: bool) {
-        if Self::ACF && self.acf.lin {
+        if Self::ACF && self.acf.is_active() {
             self.acf_exact(exact);
         } else {
             self.condense(exact);
-            self.hfac.stale = false;
+            self.hfac.state.mark_current();
             self.mirror_hessian();
         }
     }
@@ -541,7 +606,7 @@ impl_solver! {
     /// the Gauss-Newton ones (`acf_gn_diag`) plus W_uu,k (if `exact`).
     pub(crate) fn acf_exact(&mut self, exact: bool) {
         for k in 0..NAP {
-            let w = if self.exact.projected {
+            let w = if self.exact.is_projected() {
                 &self.exact.w_pos[k]
             } else {
                 &self.exact.w[k]
@@ -560,7 +625,8 @@ impl_solver! {
     /// `Options::factor_reuse_across_solves` (see there); one with the exact
     /// Hessian's W_k only for an exact-Hessian QP.
     pub(crate) fn acf_factor_current(&self) -> bool {
-        if !(Self::ACF && self.acf.lin && self.acf.factored && self.hfac.ok) {
+        let factor = self.acf.factor;
+        if !(Self::ACF && self.acf.is_active() && factor != AcfFactor::None && self.hfac.state.is_usable()) {
             return false;
         }
         let t = self.opts.factor_reuse_across_solves;
@@ -580,7 +646,7 @@ impl_solver! {
         // A Gauss-Newton QP takes only a Gauss-Newton factor; the exact
         // Hessian keeps the factor's W_k, of an earlier iterate (see
         // `Options::exact_hessian`).
-        self.exact.now || !self.acf.w_factored
+        self.exact.in_use() || factor == AcfFactor::GaussNewton
     }
 
     /// Copies the lower triangle of `hess` into its upper one.

@@ -3,14 +3,15 @@
 
 use crate::linalg::*;
 use crate::qp::Kind;
+use crate::state::Validity;
 use crate::tol::{DUAL_STEP_EPS, HESSIAN_PIVOT_MIN, SCHUR_PIVOT_MIN, VIOLATION_TOL};
 use crate::{FACE_COST_RATIO, FACE_STEPS};
 
 /// The face hot start's reduced factor U' D U = H_FF + l I on the free inputs of a box face, and the state rows' transformed normals and Schur complement; kept for the next call on the same face (the second-order correction's re-solve).
 #[derive(Clone, Copy)]
 pub(crate) struct FaceCache<const NV: usize, const NRB: usize> {
-    /// The factor is current (cleared when H is factored again).
-    pub(crate) valid: bool,
+    /// Whether the factor is that of H's (stale when H is factored again).
+    factor: Validity,
     /// The box face: 0 free, +1 upper, -1 lower bound.
     pub(crate) side: [i8; NV],
     /// The damping l of the factor.
@@ -27,10 +28,22 @@ pub(crate) struct FaceCache<const NV: usize, const NRB: usize> {
     pub(crate) y: [[f64; NV]; NRB],
     /// First nonzero entry of `y[r]`.
     pub(crate) y_st: [usize; NRB],
-    /// `y[r]` is current.
-    pub(crate) y_ok: [bool; NRB],
+    /// Whether `y[r]` is that of the factor and the rows.
+    y_state: [Validity; NRB],
     /// The rows' Schur complement Y' D^{-1} Y + Gamma (upper triangle), then its factor.
     pub(crate) s: [[f64; NRB]; NRB],
+}
+
+impl<const NV: usize, const NRB: usize> FaceCache<NV, NRB> {
+    /// H was factored again: the reduced factor is to be made anew.
+    pub(crate) fn invalidate_factor(&mut self) {
+        self.factor.invalidate();
+    }
+
+    /// The rows or the face changed: the rows' `y` are to be made anew.
+    pub(crate) fn invalidate_rows(&mut self) {
+        self.y_state = [Validity::Stale; NRB];
+    }
 }
 
 impl_solver! {
@@ -51,8 +64,8 @@ impl_solver! {
     /// free inputs outside their bounds and violated rows join. Where
     /// nothing changes (to the dual iterations' tolerances) the KKT
     /// conditions of the strictly convex QP hold: that is its solution,
-    /// found without the Gram factor of the working set (`gram_ok` is
-    /// cleared). The free inputs are ordered last to first, so that y_r of a
+    /// found without the Gram factor of the working set (the Gram state is
+    /// stale). The free inputs are ordered last to first, so that y_r of a
     /// row of stage k (columns before u_k) is zero on the free inputs of
     /// stages k and later, which come first. The reduced factor and the y_r are kept for the next
     /// call on the same face (the second-order correction's re-solve, which
@@ -99,7 +112,7 @@ impl_solver! {
         }
         // The Gram entries (box-box ones are read from H^{-1} where it is
         // stored) and the factor of the working set.
-        let pairs = if self.hfac.hinv_ok {
+        let pairs = if self.hfac.hinv_current() {
             old * old - (old - nr) * (old - nr)
         } else {
             old * old
@@ -128,7 +141,7 @@ impl_solver! {
                 m1 += m;
                 m2 += m * m;
             }
-            let refactor = !(self.face.valid && self.face.l == l && self.face.side == side);
+            let refactor = !(self.face.factor.is_current() && self.face.l == l && self.face.side == side);
             let mut cost = NV * NV + nf * nf + nr * m1 / 2 + nr * nr * nr / 6;
             if refactor {
                 cost += nf * nf * nf / 6 + m2 / 2;
@@ -322,7 +335,7 @@ impl_solver! {
             }
             self.ws.len = m;
             self.qp.du = du;
-            self.qp.gram_ok = false;
+            self.qp.gram_dropped();
             self.store_qp_solution();
             return true;
         }
@@ -344,8 +357,8 @@ impl_solver! {
     /// to first, U' D U = H_FF + l I (`udu_factor`). False if H_FF + l I is
     /// not (numerically) positive definite.
     pub(crate) fn face_factor(&mut self, side: &[i8; NV], l: f64) -> bool {
-        self.face.valid = false;
-        self.face.y_ok = [false; NRB];
+        self.face.invalidate_factor();
+        self.face.invalidate_rows();
         let mut nf = 0;
         for v in (0..NV).rev() {
             if side[v] == 0 {
@@ -368,14 +381,14 @@ impl_solver! {
         }
         self.face.side = *side;
         self.face.l = l;
-        self.face.valid = true;
+        self.face.factor.mark_current();
         true
     }
 
     /// Caches y_r = U^{-T} c_r,F of state-bound row r on the current face:
     /// c_r is zero from the inputs of its stage on, which come first.
     pub(crate) fn ensure_face_y(&mut self, r: usize) {
-        if self.face.y_ok[r] {
+        if self.face.y_state[r].is_current() {
             return;
         }
         let end = Self::row_cols(r).1;
@@ -394,6 +407,6 @@ impl_solver! {
         ut_solve(&self.face.c, &mut y, st, nf);
         self.face.y[r] = y;
         self.face.y_st[r] = st;
-        self.face.y_ok[r] = true;
+        self.face.y_state[r].mark_current();
     }
 }

@@ -119,7 +119,7 @@ impl_solver! {
         // Constant-A fast path: the trial's Jacobians too (the next
         // linearisation, at the accepted trial, reuses them).
         let ok = if Self::ACF {
-            self.lin.from_trial = false;
+            self.lin.set_trial(false);
             self.xt[0] = *x0;
             for k in 0..N {
                 self.xt[k + 1] = M::discrete_jacobians(
@@ -132,7 +132,7 @@ impl_solver! {
                 );
             }
             let f = self.xt.iter().all(|x| x.iter().all(|v| v.is_finite()));
-            self.lin.from_trial = f;
+            self.lin.set_trial(f);
             f
         } else {
             Self::rollout(&self.params, x0, &self.ut, stage, &mut self.xt)
@@ -188,7 +188,7 @@ impl_solver! {
             self.qp.row_ub[r] -= shift[r];
         }
         // Same Hessian and working set as the QP just solved: its Gram factor holds.
-        self.qp.resolve = true;
+        self.qp.request_resolve();
         let (qs, _) = self.qp_solve();
         for r in 0..NRB {
             self.qp.row_lb[r] += shift[r];

@@ -86,6 +86,7 @@ mod regularisation;
 pub mod riccati;
 mod solver;
 mod sqp;
+mod state;
 pub mod tol;
 
 pub use condensed::CondensedQp;

@@ -2,6 +2,7 @@
 //! working set and the LDL' factor of its Gram matrix.
 
 use crate::linalg::*;
+use crate::state::Validity;
 use crate::tol::{DUAL_STEP_EPS, GRAM_PIVOT_MIN, HESSIAN_PIVOT_MIN, VIOLATION_TOL};
 use crate::SLACK_C2_MIN;
 
@@ -54,14 +55,14 @@ pub(crate) struct NormalCache<const NV: usize, const NR: usize> {
     pub(crate) box_y: [[f64; NV]; NV],
     /// D^{-1} y of the box normals.
     pub(crate) box_z: [[f64; NV]; NV],
-    /// `box_y[v]` is current.
-    pub(crate) box_ok: [bool; NV],
+    /// Whether `box_y[v]` is that of the factor.
+    box_state: [Validity; NV],
     /// y of the row normals.
     pub(crate) row_y: [[f64; NV]; NR],
     /// D^{-1} y of the row normals.
     pub(crate) row_z: [[f64; NV]; NR],
-    /// `row_y[r]` is current.
-    pub(crate) row_ok: [bool; NR],
+    /// Whether `row_y[r]` is that of the factor and the rows.
+    row_state: [Validity; NR],
 }
 
 /// The condensed QP in the increments: its bounds, rows, gradient and penalties, and its solution with multipliers.
@@ -102,9 +103,41 @@ pub(crate) struct QpData<const NV: usize, const NR: usize, const NCON: usize> {
     /// Its quadratic part.
     pub(crate) quad: f64,
     /// The next `qp_solve` re-solves the last QP with moved bounds only.
-    pub(crate) resolve: bool,
-    /// The Gram factor is that of the working set (not after `qp_face`, which finds the solution without it).
-    pub(crate) gram_ok: bool,
+    resolve: bool,
+    /// Whether the Gram factor is that of the working set (not after `qp_face`, which finds the solution without it).
+    gram: Validity,
+}
+
+impl<const NV: usize, const NR: usize> NormalCache<NV, NR> {
+    /// The factor changed: every transformed normal is to be made anew.
+    pub(crate) fn invalidate(&mut self) {
+        self.box_state = [Validity::Stale; NV];
+        self.row_state = [Validity::Stale; NR];
+    }
+
+    /// The rows changed: the rows' transformed normals are to be made anew.
+    pub(crate) fn invalidate_rows(&mut self) {
+        self.row_state = [Validity::Stale; NR];
+    }
+}
+
+impl<const NV: usize, const NR: usize, const NCON: usize> QpData<NV, NR, NCON> {
+    /// The next `qp_solve` re-solves this QP with moved bounds only (if the
+    /// Gram factor is the working set's).
+    pub(crate) fn request_resolve(&mut self) {
+        self.resolve = true;
+    }
+
+    /// Whether a re-solve was requested and can be done; clears the request.
+    pub(crate) fn take_resolve(&mut self) -> bool {
+        core::mem::take(&mut self.resolve) && self.gram.is_current()
+    }
+
+    /// The Gram factor in store is not the working set's (`qp_face` found
+    /// the solution without it).
+    pub(crate) fn gram_dropped(&mut self) {
+        self.gram.invalidate();
+    }
 }
 
 impl_solver! {
@@ -157,7 +190,7 @@ impl_solver! {
     /// du <= b_i in the working set).
     pub(crate) fn build_qgrad(&mut self) {
         self.qp.g = self.lin.g;
-        if !self.aug.on {
+        if !self.aug.is_on() {
             return;
         }
         for q in 0..self.aug.len {
@@ -177,12 +210,12 @@ impl_solver! {
         }
     }
 
-    /// Factor the current `hess`; sets and returns `factor_ok`.
+    /// Factor the current `hess`; true (and the factor usable) if it is positive definite.
     pub(crate) fn ldl_factor(&mut self) -> bool {
         // H = U' D U (`udu_factor`): U unit upper in the strict upper part of
         // `fac`, 1/D in `dinv`.
-        self.hfac.ok = false;
-        self.face.valid = false;
+        self.hfac.state.discard();
+        self.face.invalidate_factor();
         self.hfac.u = self.lin.h;
         let mut dref = [0.0; NV];
         for v in 0..NV {
@@ -192,7 +225,7 @@ impl_solver! {
         if !udu_factor(&mut self.hfac.u, NV, &mut self.hfac.dinv, &dref, HESSIAN_PIVOT_MIN) {
             return false;
         }
-        self.hfac.ok = true;
+        self.hfac.state.factored();
         true
     }
 
@@ -311,12 +344,12 @@ impl_solver! {
             Kind::Box => {
                 self.normals.box_y[idx] = *y;
                 self.normals.box_z[idx] = z;
-                self.normals.box_ok[idx] = true;
+                self.normals.box_state[idx].mark_current();
             }
             Kind::Row => {
                 self.normals.row_y[idx] = *y;
                 self.normals.row_z[idx] = z;
-                self.normals.row_ok[idx] = true;
+                self.normals.row_state[idx].mark_current();
             }
         }
     }
@@ -325,8 +358,8 @@ impl_solver! {
     pub(crate) fn m_cached(&self, id: usize) -> bool {
         let (kind, idx, _) = Self::con_info(id);
         match kind {
-            Kind::Box => self.normals.box_ok[idx],
-            Kind::Row => self.normals.row_ok[idx],
+            Kind::Box => self.normals.box_state[idx].is_current(),
+            Kind::Row => self.normals.row_state[idx].is_current(),
         }
     }
 
@@ -370,7 +403,7 @@ impl_solver! {
         let (ka, ia, sa) = Self::con_info(a);
         let (kb, ib, sb) = Self::con_info(b);
         let g = match (ka, kb) {
-            (Kind::Box, Kind::Box) if self.hfac.hinv_ok => self.hfac.hinv[ia][ib],
+            (Kind::Box, Kind::Box) if self.hfac.hinv_current() => self.hfac.hinv[ia][ib],
             (Kind::Box, Kind::Box) => {
                 let st = if ia > ib { ia } else { ib };
                 dot(&self.normals.box_y[ia][st..], &self.normals.box_z[ib][st..])
@@ -643,7 +676,7 @@ impl_solver! {
         // second-order correction: only the bounds moved) keeps the Gram
         // factor of the last QP and renews only the right-hand sides d.
         // (Not after `qp_face`, which leaves no Gram factor.)
-        if core::mem::take(&mut self.qp.resolve) && self.qp.gram_ok {
+        if self.qp.take_resolve() {
             for p in 0..self.ws.len {
                 let id = self.ws.id[p];
                 let soft = self.ws.soft[p];
@@ -667,7 +700,7 @@ impl_solver! {
         if self.qp_face(old) {
             return (QpStatus::Optimal, 1);
         }
-        self.qp.gram_ok = true;
+        self.qp.gram.mark_current();
         // The transformed normals of the members, four at a time in one pass
         // over the factor (`ensure_m_block`), in the order of their first
         // nonzero (so that a block's substitutions start together);

@@ -5,12 +5,13 @@ use crate::linalg::*;
 use crate::options::Projection;
 use crate::psd::psd_part;
 use crate::qp::Kind;
+use crate::state::Validity;
 
 /// The working-set augmentation the factored Hessian carries (`Options::working_set_augmentation`).
 #[derive(Clone, Copy)]
 pub(crate) struct Augmentation<const NACT: usize> {
     /// The factored Hessian carries it.
-    pub(crate) on: bool,
+    on: bool,
     /// Members augmented.
     pub(crate) len: usize,
     /// Their constraint ids.
@@ -26,18 +27,18 @@ pub(crate) struct ExactHessian<const NZ: usize, const N: usize> {
     pub(crate) w: [[[f64; NZ]; NZ]; N],
     /// Their positive parts W_k+ (if `projected`).
     pub(crate) w_pos: [[[f64; NZ]; NZ]; N],
-    /// `w_pos` holds the projection of `w`.
-    pub(crate) projected: bool,
+    /// Whether `w_pos` holds the projection of `w`.
+    projection: Validity,
     /// The last SQP step was small enough to try the unprojected Hessian.
-    pub(crate) try_unprojected: bool,
+    try_unprojected: bool,
     /// Eigenvectors of the last W_k (`psd_part`).
     pub(crate) basis: [[[f64; NZ]; NZ]; N],
     /// Block labels of the last W_k (`psd_part`).
     pub(crate) label: [[usize; NZ]; N],
     /// The unprojected exact Hessian was indefinite at an iterate of this solve.
-    pub(crate) indefinite: bool,
+    indefinite: bool,
     /// The current linearisation uses the exact Hessian.
-    pub(crate) now: bool,
+    now: bool,
 }
 
 /// The Levenberg-Marquardt damping (`Options::damping`).
@@ -47,6 +48,50 @@ pub(crate) struct Damping {
     pub(crate) lambda: f64,
     /// The absolute value added to the diagonal of the factored Hessian.
     pub(crate) now: f64,
+}
+
+impl<const NACT: usize> Augmentation<NACT> {
+    /// The factored Hessian carries the augmentation.
+    pub(crate) fn is_on(&self) -> bool {
+        self.on
+    }
+
+    /// The factored Hessian does not carry it (a new factorisation or solve).
+    pub(crate) fn clear(&mut self) {
+        self.on = false;
+    }
+}
+
+impl<const NZ: usize, const N: usize> ExactHessian<NZ, N> {
+    /// `w_pos` holds the projection of `w` (W_k+ is used).
+    pub(crate) fn is_projected(&self) -> bool {
+        self.projection.is_current()
+    }
+
+    /// The current linearisation uses the exact Hessian.
+    #[inline]
+    pub(crate) fn in_use(&self) -> bool {
+        self.now
+    }
+
+    /// A solve starts, with the exact Hessian from its first QP or not:
+    /// nothing of an earlier solve's is known.
+    pub(crate) fn start_solve(&mut self, in_use: bool) {
+        self.now = in_use;
+        self.indefinite = false;
+        self.try_unprojected = false;
+    }
+
+    /// Whether the next linearisation uses the exact Hessian.
+    pub(crate) fn set_in_use(&mut self, in_use: bool) {
+        self.now = in_use;
+    }
+
+    /// An SQP step was taken; `small`: small enough to try the unprojected
+    /// Hessian (`Options::unprojected_step`).
+    pub(crate) fn step_taken(&mut self, small: bool) {
+        self.try_unprojected = small;
+    }
 }
 
 impl_solver! {
@@ -74,7 +119,7 @@ impl_solver! {
             }
             self.exact.w[k] = w;
         }
-        self.exact.projected = false;
+        self.exact.projection.invalidate();
         let project = match self.opts.projection {
             Projection::Always => true,
             Projection::IfIndefinite => !self.exact.try_unprojected,
@@ -91,7 +136,7 @@ impl_solver! {
         for k in 0..N {
             psd_part(&self.exact.w[k], &mut self.exact.w_pos[k], &mut self.exact.basis[k], &mut self.exact.label[k]);
         }
-        self.exact.projected = true;
+        self.exact.projection.mark_current();
     }
 
     /// `factor`'s exact-Hessian part: `hess` holds the Gauss-Newton Hessian
@@ -101,7 +146,7 @@ impl_solver! {
         // projected W_k (`Projection`), else (far from a solution)
         // Gauss-Newton; `condense`'s lower triangle, mirrored, or the
         // constant-A path's Gauss-Newton Hessian plus W_uu,k (`acf_exact`).
-        if Self::ACF && self.acf.lin {
+        if Self::ACF && self.acf.is_active() {
             self.acf_exact(true);
         } else {
             self.mirror_hessian();
@@ -109,26 +154,26 @@ impl_solver! {
         if self.lm.lambda > 0.0 {
             self.lm.now = self.lm.lambda * self.hess_diag_max();
         }
-        let exact = self.exact.now && !(M::A_CONSTANT && M::B_CONSTANT);
+        let exact = self.exact.in_use() && !(M::A_CONSTANT && M::B_CONSTANT);
         // The augmented Hessian dominates the exact one (H + rho A'A >= H):
         // once the exact one was indefinite in this solve, the augmented one
         // is tried first, which saves the factorisation that would fail.
         let augment_first = exact
             && self.exact.indefinite
-            && !self.exact.projected
+            && !self.exact.is_projected()
             && self.opts.working_set_augmentation > 0.0;
         if !augment_first {
             if self.ldl_factor() || !exact {
                 return;
             }
-            if !self.exact.projected {
+            if !self.exact.is_projected() {
                 self.exact.indefinite = true;
             }
         }
-        if !self.exact.projected && self.augment_on_working_set() {
+        if !self.exact.is_projected() && self.augment_on_working_set() {
             return;
         }
-        if !self.exact.projected && self.opts.projection != Projection::Never {
+        if !self.exact.is_projected() && self.opts.projection != Projection::Never {
             self.project_stages();
             self.rebuild_hessian(true);
             if self.ldl_factor() {
@@ -198,7 +243,7 @@ impl_solver! {
         }
         self.mirror_hessian();
         self.aug.on = self.ldl_factor();
-        self.aug.on
+        self.aug.is_on()
     }
 
     /// max_v |H_vv| of `hess`: the scale of the augmentation and the damping.

@@ -5,6 +5,7 @@ use crate::condensed::CondensedQp;
 use crate::model::{InputConstraints, Model, OcpData};
 use crate::options::Options;
 use crate::qp::Kind;
+use crate::state::WarmStart;
 use core::marker::PhantomData;
 use core::mem::MaybeUninit;
 
@@ -62,10 +63,9 @@ pub struct Solver<
     pub(crate) xt: [[f64; NX]; N1],
     /// The caller's initial guess of the inputs.
     pub(crate) guess: [[f64; NU]; N],
-    /// `guess` replaces the warm start of the next solve.
-    pub(crate) has_guess: bool,
-    /// `u` is a solution to warm-start from.
-    pub(crate) has_solution: bool,
+    /// Where the next solve starts: `u` shifted (a solution), `guess` or
+    /// the reference inputs.
+    pub(crate) start: WarmStart,
     /// Merit of the step the last line search accepted (NaN if it took the
     /// full step without evaluating it).
     pub(crate) ls_merit: f64,
@@ -168,9 +168,10 @@ impl_solver! {
         let () = Self::SIZES;
         let p = slot.as_mut_ptr();
         // SAFETY: every field other than the four written here is plain data
-        // (`f64`, `usize`, `bool`, `i8`, arrays of them, `PhantomData`) whose
-        // all-zero bit pattern is a valid value, so after the zero fill and
-        // the writes the whole value is initialised.
+        // (`f64`, `usize`, `bool`, `i8`, the `#[repr(u8)]` states of `state`
+        // with a variant at 0, arrays of them, `PhantomData`) whose all-zero
+        // bit pattern is a valid value, so after the zero fill and the writes
+        // the whole value is initialised.
         let s = unsafe {
             p.write_bytes(0, 1);
             (&raw mut (*p).params).write(params);
@@ -183,7 +184,7 @@ impl_solver! {
             labels.fill(usize::MAX - 1);
         }
         s.ls_merit = f64::NAN;
-        s.hfac.stale = true;
+        s.hfac.state.hessian_changed();
         s.write_input_rows();
         s.prepare_constant();
         s
@@ -282,14 +283,12 @@ impl_solver! {
     /// Initial guess of the inputs for the next solve (replaces the warm start once).
     pub fn set_initial_guess(&mut self, u: &[[f64; NU]; N]) {
         self.guess = *u;
-        self.has_guess = true;
-        self.has_solution = false;
+        self.start = WarmStart::Guess;
     }
 
     /// Forget the previous solution, the working set and any initial guess.
     pub fn reset(&mut self) {
-        self.has_guess = false;
-        self.has_solution = false;
+        self.start = WarmStart::Cold;
         self.clear_working_set();
     }
 

@@ -5,6 +5,7 @@ use crate::linalg::*;
 use crate::model::{InputConstraints, OcpData};
 use crate::options::{Mode, SolveReport, Status};
 use crate::qp::QpStatus;
+use crate::state::WarmStart;
 use crate::SLACK_C2_MIN;
 
 impl_solver! {
@@ -21,7 +22,7 @@ impl_solver! {
             && reference.iter().all(|r| r.iter().all(|v| v.is_finite()))
             && stage.iter().all(|r| r.iter().all(|v| v.is_finite()));
         if !finite_in || !self.data_is_valid() {
-            self.has_solution = false;
+            self.start.forget_solution();
             self.clear_working_set();
             return SolveReport::failed(Status::NumericalFailure);
         }
@@ -42,24 +43,24 @@ impl_solver! {
             }
             let fin = self.ic.rows[j].iter().all(|v| v.is_finite()) && self.ic.offset[j].is_finite();
             if self.ic_row_on[j] && !fin {
-                self.has_solution = false;
+                self.start.forget_solution();
                 self.clear_working_set();
                 return SolveReport::failed(Status::NumericalFailure);
             }
         }
-        if M::A_CONSTANT && M::B_CONSTANT && !self.lin.constant {
+        if M::A_CONSTANT && M::B_CONSTANT && !self.lin.is_constant() {
             return SolveReport::failed(Status::NumericalFailure);
         }
 
         // --- 1. initial guess: shifted solution, user guess, or u_ref ---
-        let shifted = !self.has_guess && self.has_solution && self.opts.warm_start;
-        if self.has_guess {
+        let start = core::mem::replace(&mut self.start, WarmStart::Cold);
+        let shifted = start == WarmStart::Solution && self.opts.warm_start;
+        if start == WarmStart::Guess {
             self.u = self.guess;
-            self.has_guess = false;
             if !self.opts.warm_start {
                 self.clear_working_set();
             }
-        } else if self.has_solution && self.opts.warm_start {
+        } else if shifted {
             self.shift();
         } else {
             self.clear_working_set();
@@ -75,22 +76,20 @@ impl_solver! {
                 self.u[k][i] = fmin(fmax(v, self.data.u_lb[i]), self.data.u_ub[i]);
             }
         }
-        self.has_solution = false;
 
         // --- 2. linearise at the initial iterate ---
         // The exact Hessian from the first QP on a warm start (shifted
         // solution and multipliers); a cold start takes one Gauss-Newton QP
         // first (far from a solution, with no multipliers, the convexified
         // exact Hessian can point far off).
-        self.exact.now = (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0;
-        self.lin.reuse_factor = false;
-        self.aug.on = false;
-        self.exact.indefinite = false;
+        self.exact
+            .start_solve((self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0);
+        // The next QP keeps the Hessian and factor in store.
+        let mut reuse_factor = false;
+        self.aug.clear();
         self.lm.lambda = 0.0;
-        self.exact.try_unprojected = false;
-        self.aa.len = 0;
-        self.aa.have_last = false;
-        self.lin.from_trial = false;
+        self.aa.clear();
+        self.lin.set_trial(false);
         if !self.linearize(x0, reference, stage) {
             self.clear_working_set();
             return SolveReport::failed(Status::NumericalFailure);
@@ -109,19 +108,19 @@ impl_solver! {
         for it in 0..max_it {
             // --- 3. condensed QP at the current iterate and its solution ---
             self.prepare_qp(stage);
-            if self.hfac.stale && !(it > 0 && self.lin.reuse_factor) {
+            if self.hfac.state.is_stale() && !(it > 0 && reuse_factor) {
                 if it == 0 && self.acf_factor_current() {
-                    self.hfac.stale = false;
+                    self.hfac.state.mark_current();
                 } else {
                     // The constant-A path forms the exact Hessian's W_k only
                     // for a factorisation (see `Options::exact_hessian`).
-                    if Self::ACF && self.acf.lin && self.exact.now {
+                    if Self::ACF && self.acf.is_active() && self.exact.in_use() {
                         self.second_order_terms(stage);
                     }
                     self.factor();
                 }
             }
-            if !self.hfac.ok {
+            if !self.hfac.state.is_usable() {
                 self.clear_working_set();
                 let mut r = self.finish_report(Status::NumericalFailure, reference);
                 r.sqp_iterations = it;
@@ -176,8 +175,8 @@ impl_solver! {
                 }
             }
             small_step = step <= self.opts.hessian_reuse_step * umax;
-            self.exact.try_unprojected = step <= self.opts.unprojected_step * umax;
-            if !realtime && self.exact.now && self.opts.anderson_depth > 0 {
+            self.exact.step_taken(step <= self.opts.unprojected_step * umax);
+            if !realtime && self.exact.in_use() && self.opts.anderson_depth > 0 {
                 self.anderson(x0, reference, stage, mu);
             }
 
@@ -193,8 +192,9 @@ impl_solver! {
                 // the exact Hessian, which moves with the multipliers; the
                 // constant-A path's lags by design, see
                 // `Options::exact_hessian`).
-                self.exact.now = self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after;
-                self.lin.reuse_factor = small_step && (!self.exact.now || Self::ACF);
+                self.exact
+                    .set_in_use(self.opts.exact_hessian || it + 1 >= self.opts.exact_hessian_after);
+                reuse_factor = small_step && (!self.exact.in_use() || Self::ACF);
                 if !self.linearize(x0, reference, stage) {
                     self.clear_working_set();
                     return SolveReport::failed(Status::NumericalFailure);
@@ -221,7 +221,7 @@ impl_solver! {
                 break;
             }
         }
-        self.has_solution = true;
+        self.start = WarmStart::Solution;
         report
     }
 
@@ -391,11 +391,12 @@ impl_solver! {
         reference: &[[f64; NY]; N1],
         stage: &[[f64; NSP]; N],
     ) -> bool {
-        if M::A_CONSTANT && M::B_CONSTANT && self.lin.constant {
+        let from_trial = self.lin.take_trial();
+        if M::A_CONSTANT && M::B_CONSTANT && self.lin.is_constant() {
             if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.x) {
                 return false;
             }
-        } else if Self::ACF && self.lin.from_trial && self.u == self.ut {
+        } else if Self::ACF && from_trial && self.u == self.ut {
             // The line search's last trial is the new iterate: its trajectory
             // and Jacobians are already in `xt`, `ja`, `jb`.
             self.x = self.xt;
@@ -412,8 +413,7 @@ impl_solver! {
                 );
             }
         }
-        self.lin.from_trial = false;
-        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin.constant) {
+        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin.is_constant()) {
             let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
                 && self
                     .lin
@@ -430,17 +430,18 @@ impl_solver! {
             }
             // Constant A: the exact Hessian's second-order terms are in the
             // inputs only (W_xx = W_xu = 0), so the fast path serves it too.
-            self.acf.lin = Self::ACF && self.lin.a.iter().all(|a| *a == self.lin.a[0]);
-            if self.acf.lin && (!self.acf.ready || self.acf.a_ref != self.lin.a[0]) {
+            self.acf
+                .set_active(Self::ACF && self.lin.a.iter().all(|a| *a == self.lin.a[0]));
+            if self.acf.is_active() && (!self.acf.tables_current() || self.acf.a_ref != self.lin.a[0]) {
                 self.build_acf();
             }
             // The sensitivities, the Hessian and its factor only if a QP is
             // solved at this point (`prepare_qp`): the last linearisation of
             // a converged solve serves only the KKT test.
-            self.hfac.stale = true;
-            self.normals.row_ok = [false; NR];
-            self.face.y_ok = [false; NRB];
-            self.lin.condensed = self.acf.lin && !self.exact.now;
+            self.hfac.state.hessian_changed();
+            self.normals.invalidate_rows();
+            self.face.invalidate_rows();
+            self.lin.set_condensed(self.acf.is_active() && !self.exact.in_use());
         }
         self.gradient_adjoint(reference);
         self.lin.g.iter().all(|v| v.is_finite())
@@ -449,18 +450,18 @@ impl_solver! {
     /// Before a QP at the current linearisation: the second-order terms (if
     /// exact), the sensitivities and the Hessian (`condense`), once.
     pub(crate) fn prepare_qp(&mut self, stage: &[[f64; NSP]; N]) {
-        if (M::A_CONSTANT && M::B_CONSTANT) || self.lin.condensed {
+        if (M::A_CONSTANT && M::B_CONSTANT) || self.lin.is_condensed() {
             return;
         }
         // The constant-A path has its Hessian from tables and forms W_k only
         // when it factors (`solve`, `factor`).
-        if !(Self::ACF && self.acf.lin) {
-            if self.exact.now {
+        if !(Self::ACF && self.acf.is_active()) {
+            if self.exact.in_use() {
                 self.second_order_terms(stage);
             }
-            self.condense(self.exact.now);
+            self.condense(self.exact.in_use());
         }
-        self.lin.condensed = true;
+        self.lin.set_condensed(true);
     }
 
     /// x_{k+1} = F(x_k, u_k, sp_k) from x0; false if a state is not finite.
