@@ -87,6 +87,7 @@ mod regularisation;
 pub mod riccati;
 mod solver;
 mod sqp;
+mod state;
 pub mod tol;
 
 pub use condensed::CondensedQp;

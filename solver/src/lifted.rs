@@ -29,7 +29,7 @@ impl_solver! {
             return None;
         }
         let (mut qps, mut qp_its) = (0, 0);
-        self.exact.now = false;
+        self.exact.start_solve(false);
         self.lm.lambda = 0.0;
         for _ in 0..self.opts.lifted_iterations {
             // Linearise at the lifted iterate; the predicted trajectory xbar.
@@ -58,18 +58,17 @@ impl_solver! {
             if !fin {
                 return None;
             }
-            self.hfac.stale = true;
-            self.normals.row_ok = [false; NR];
-            self.face.y_ok = [false; NRB];
-            self.lin.condensed = false;
-            self.lin.reuse_factor = false;
+            self.hfac.state.hessian_changed();
+            self.normals.invalidate_rows();
+            self.face.invalidate_rows();
+            self.lin.set_condensed(false);
             self.gradient_adjoint(reference);
             if !self.lin.g.iter().all(|v| v.is_finite()) {
                 return None;
             }
             self.prepare_qp(stage);
             self.factor();
-            if !self.hfac.ok {
+            if !self.hfac.state.is_usable() {
                 return None;
             }
             self.build_qp_bounds();
