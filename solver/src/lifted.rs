@@ -16,19 +16,20 @@ impl_solver! {
     /// which takes the place of x(u) in the gradient and the rows' bounds;
     /// the full step is then u += du, xl_k = xbar_k + S_k du. Stops after a
     /// step max |du| <= `Options::lifted_step_tol` * max(1, max |u|).
-    /// Returns (QPs solved, active-set iterations), or None where a value is
-    /// not finite or a QP fails: the caller then starts single shooting from
-    /// its initial guess. `xt` holds xl; `x` ends as xbar.
+    /// Returns (QPs solved, active-set iterations, whether the phase holds):
+    /// it does not where a value is not finite or a QP fails, and the caller
+    /// then starts single shooting from its initial guess. `xt` holds xl;
+    /// `x` ends as xbar.
     pub(crate) fn lifted_phase(
         &mut self,
         x0: &[f64; NX],
         reference: &[[f64; NY]; N1],
         stage: &[[f64; NSP]; N],
-    ) -> Option<(usize, usize)> {
-        if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
-            return None;
-        }
+    ) -> (usize, usize, bool) {
         let (mut qps, mut qp_its) = (0, 0);
+        if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.xt) {
+            return (qps, qp_its, false);
+        }
         self.exact.start_solve(false);
         self.lm.lambda = 0.0;
         for _ in 0..self.opts.lifted_iterations {
@@ -56,7 +57,7 @@ impl_solver! {
                 && self.lin.a.iter().all(|a| a.iter().all(|r| r.iter().all(|v| v.is_finite())))
                 && self.lin.b.iter().all(|b| b.iter().all(|r| r.iter().all(|v| v.is_finite())));
             if !fin {
-                return None;
+                return (qps, qp_its, false);
             }
             self.hfac.state.hessian_changed();
             self.normals.invalidate_rows();
@@ -64,19 +65,19 @@ impl_solver! {
             self.lin.set_condensed(false);
             self.gradient_adjoint(reference);
             if !self.lin.g.iter().all(|v| v.is_finite()) {
-                return None;
+                return (qps, qp_its, false);
             }
             self.prepare_qp(stage);
             self.factor();
             if !self.hfac.state.is_usable() {
-                return None;
+                return (qps, qp_its, false);
             }
             self.build_qp_bounds();
             let (qs, qit) = self.qp_solve();
             qps += 1;
             qp_its += qit;
             if qs != QpStatus::Optimal {
-                return None;
+                return (qps, qp_its, false);
             }
             // The full step: u += du (in the box), xl = xbar + S du by the
             // linearised dynamics.
@@ -110,12 +111,12 @@ impl_solver! {
                 self.xt[N][r] += p[r];
             }
             if !self.u.iter().all(|u| u.iter().all(|v| v.is_finite())) {
-                return None;
+                return (qps, qp_its, false);
             }
             if step <= self.opts.lifted_step_tol * umax {
                 break;
             }
         }
-        Some((qps, qp_its))
+        (qps, qp_its, true)
     }
 }

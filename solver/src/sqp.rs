@@ -80,15 +80,14 @@ impl_solver! {
         let realtime = self.opts.mode == Mode::RealTime;
 
         // --- 1b. a cold start's lifted (multiple-shooting) phase ---
-        let mut lifted = (0, 0);
+        // (QPs solved, active-set iterations, whether its iterate is kept)
+        let mut lifted = (0, 0, false);
         if cold && !realtime && !M::A_CONSTANT && self.opts.lifted_iterations > 0 {
             let initial = self.u;
-            match self.lifted_phase(x0, reference, stage) {
-                Some(done) => lifted = done,
-                None => {
-                    self.u = initial;
-                    self.clear_working_set();
-                }
+            lifted = self.lifted_phase(x0, reference, stage);
+            if !lifted.2 {
+                self.u = initial;
+                self.clear_working_set();
             }
         }
 
@@ -99,7 +98,7 @@ impl_solver! {
         // exact Hessian can point far off).
         // After a lifted phase the iterate and multipliers are near a
         // solution: the exact Hessian from the first QP, as on a warm start.
-        let after_lifted = lifted.0 > 0;
+        let after_lifted = lifted.2;
         self.exact.start_solve(
             (self.opts.exact_hessian && shifted) || self.opts.exact_hessian_after == 0 || after_lifted,
         );

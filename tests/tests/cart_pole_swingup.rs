@@ -259,3 +259,44 @@ fn the_lifted_phase_saves_iterations() {
         a.sqp_iterations
     );
 }
+
+#[test]
+fn the_lifted_phase_takes_only_cold_converged_solves() {
+    std::thread::Builder::new()
+        .stack_size(16 << 20)
+        .spawn(|| {
+            let p = params();
+            let reference = [[0.0; cp::NY]; cp::N + 1];
+            let stage = [[]; cp::N];
+            let run = |opts: cp::Options, guess: bool| {
+                let mut solver = cp::CartPoleSwingUp::boxed(p, opts);
+                if guess {
+                    solver.set_initial_guess(&[[0.0]; cp::N]);
+                }
+                let r = solver.solve(&X0, &reference, &stage);
+                (r, *solver.inputs())
+            };
+            // A solve given an initial guess, and a real-time iteration, are
+            // the same with the option as without.
+            let mut rti = cp::default_options();
+            rti.mode = cp::Mode::RealTime;
+            let mut rti_lifted = rti;
+            rti_lifted.lifted_iterations = LIFTED;
+            assert_eq!(run(rti, false), run(rti_lifted, false));
+            assert_eq!(run(options(0), true), run(options(LIFTED), true));
+            // A lifted QP that fails (here at its iteration limit) drops the
+            // phase: single shooting from the initial guess, the QP counted.
+            let mut tight = options(0);
+            tight.max_qp_iterations = 1;
+            let mut tight_lifted = tight;
+            tight_lifted.lifted_iterations = LIFTED;
+            let (a, _) = run(tight, false);
+            let (b, _) = run(tight_lifted, false);
+            assert_eq!(a.status, cp::Status::MaxIterations, "{a:?}");
+            assert_eq!(b.status, a.status, "{b:?}");
+            assert_eq!(b.sqp_iterations, a.sqp_iterations + 1, "{a:?} {b:?}");
+        })
+        .expect("thread")
+        .join()
+        .expect("no panic");
+}
