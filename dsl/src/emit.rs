@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::model::{infix, Ast, BinOp, Discretization, Ocp};
+use crate::model::{infix, Ast, BinOp, Discretization, Ocp, Output};
 use crate::sym::{self, Id, Pool};
 
 /// The module template.
@@ -261,10 +261,20 @@ fn bindings(ocp: &Ocp, used: &BTreeSet<String>, with_inputs: bool) -> Vec<String
 /// arguments silenced), temporaries, and one Rust expression per output;
 /// also the set of symbols used.
 fn code(ocp: &Ocp, pool: &Pool, outputs: &[Id]) -> (Vec<String>, Vec<String>, BTreeSet<String>) {
+    code_with(ocp, pool, outputs, true)
+}
+
+/// [`code`], for a function of `state, params` only when `with_inputs` is false.
+fn code_with(
+    ocp: &Ocp,
+    pool: &Pool,
+    outputs: &[Id],
+    with_inputs: bool,
+) -> (Vec<String>, Vec<String>, BTreeSet<String>) {
     let used = used_symbols(pool, outputs);
     let c = sym::emit(pool, outputs, &|s: &str| s.to_string(), "tmp", MAX_LINE);
-    let mut lines = bindings(ocp, &used, true);
-    silence_unused(ocp, &mut lines, &used);
+    let mut lines = bindings(ocp, &used, with_inputs);
+    silence_unused(ocp, &mut lines, &used, with_inputs);
     for (name, expr) in &c.temps {
         lines.push(format!("let {name} = {expr};"));
     }
@@ -272,15 +282,15 @@ fn code(ocp: &Ocp, pool: &Pool, outputs: &[Id]) -> (Vec<String>, Vec<String>, BT
 }
 
 /// Marks the unused function arguments so that the code compiles warning-free.
-fn silence_unused(ocp: &Ocp, lines: &mut Vec<String>, used: &BTreeSet<String>) {
+fn silence_unused(ocp: &Ocp, lines: &mut Vec<String>, used: &BTreeSet<String>, with_inputs: bool) {
     let any = |names: &[String]| names.iter().any(|n| used.contains(n));
     if !any(&ocp.states) {
         lines.insert(0, "let _ = state;".into());
     }
-    if !any(&ocp.inputs) {
+    if with_inputs && !any(&ocp.inputs) {
         lines.insert(0, "let _ = input;".into());
     }
-    if !any(&ocp.stage_params) {
+    if with_inputs && !any(&ocp.stage_params) {
         lines.insert(0, "let _ = stage;".into());
     }
     if !any(&ocp.params) {
@@ -349,6 +359,83 @@ fn hessian_body(ocp: &Ocp, s: &Symbolic) -> String {
         }
     }
     indent(&lines.join("\n"), 4)
+}
+
+/// The bodies of the output functions of outputs that are expressions
+/// (`with_inputs`: the stage outputs, of `state, input, stage, params`;
+/// else the terminal ones, of `state, params`): the values, the values
+/// with the Jacobian `jac[i][j] = dy_i/dz_j` (z = (x, u)), and the
+/// second-order term `lag_hess[a][b] += sum_i weight_i d2y_i/dz_a dz_b`.
+fn output_bodies(ocp: &Ocp, outputs: &[Output], with_inputs: bool) -> [String; 3] {
+    let mut pool = Pool::new();
+    let ys: Vec<Id> = outputs.iter().map(|o| lower(&mut pool, &o.expr)).collect();
+    let vars: Vec<&String> = if with_inputs {
+        ocp.states.iter().chain(&ocp.inputs).collect()
+    } else {
+        ocp.states.iter().collect()
+    };
+    let jac: Vec<Vec<Id>> = ys
+        .iter()
+        .map(|&y| vars.iter().map(|v| pool.diff(y, v)).collect())
+        .collect();
+    let mut weighted = pool.num(0.0);
+    for (i, &y) in ys.iter().enumerate() {
+        let w = pool.sym(&adjoint_name(i));
+        let term = pool.mul(w, y);
+        weighted = pool.add(weighted, term);
+    }
+    let mut hess = Vec::new();
+    for (a, va) in vars.iter().enumerate() {
+        let da = pool.diff(weighted, va);
+        for (b, vb) in vars.iter().enumerate().skip(a) {
+            let e = pool.diff(da, vb);
+            if pool.as_num(e) != Some(0.0) {
+                hess.push((a, b, e));
+            }
+        }
+    }
+    // Values.
+    let (mut lines, exprs, _) = code_with(ocp, &pool, &ys, with_inputs);
+    lines.push(format!("[{}]", exprs.join(", ")));
+    let values = indent(&lines.join("\n"), 4);
+    // Values and Jacobian.
+    let mut ids = ys.clone();
+    ids.extend(jac.iter().flatten());
+    let (mut lines, exprs, _) = code_with(ocp, &pool, &ids, with_inputs);
+    let (y, j) = exprs.split_at(ys.len());
+    lines.push("*jac = [[0.0; NX + NU]; NY];".into());
+    let nv = vars.len();
+    for (k, e) in j.iter().enumerate() {
+        if pool.as_num(jac[k / nv][k % nv]) != Some(0.0) {
+            lines.push(format!("jac[{}][{}] = {e};", k / nv, k % nv));
+        }
+    }
+    lines.push(format!("[{}]", y.join(", ")));
+    let jacobian = indent(&lines.join("\n"), 4);
+    // Second-order term.
+    let ids: Vec<Id> = hess.iter().map(|&(_, _, e)| e).collect();
+    let (mut lines, exprs, used) = code_with(ocp, &pool, &ids, with_inputs);
+    let w: Vec<String> = (0..ys.len()).map(adjoint_name).collect();
+    if w.iter().any(|a| used.contains(a)) {
+        let pats: Vec<&str> = w
+            .iter()
+            .map(|a| if used.contains(a) { a.as_str() } else { "_" })
+            .collect();
+        lines.insert(0, format!("let [{}] = *weight;", pats.join(", ")));
+    } else {
+        lines.insert(0, "let _ = weight;".into());
+    }
+    if hess.is_empty() {
+        lines.insert(0, "let _ = lag_hess;".into());
+    }
+    for (&(a, b, _), e) in hess.iter().zip(&exprs) {
+        lines.push(format!("lag_hess[{a}][{b}] += {e};"));
+        if a != b {
+            lines.push(format!("lag_hess[{b}][{a}] += {e};"));
+        }
+    }
+    let hessian = indent(&lines.join("\n"), 4);
+    [values, jacobian, hessian]
 }
 
 fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
@@ -551,8 +638,15 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("inputs", &ocp.inputs);
     ctx.insert("params", &ocp.params);
     ctx.insert("stage_params", &ocp.stage_params);
-    let outputs: Vec<&String> = ocp.outputs.iter().map(|&i| &ocp.states[i]).collect();
+    let describe = |o: &Output| match o.state {
+        Some(_) => o.name.clone(),
+        None => format!("{} = {}", o.name, infix(&o.expr)),
+    };
+    let outputs: Vec<String> = ocp.output_exprs.iter().map(describe).collect();
     ctx.insert("outputs", &outputs);
+    let terminal: Vec<String> = ocp.terminal_outputs.iter().map(describe).collect();
+    ctx.insert("terminal_outputs", &terminal);
+    ctx.insert("state_outputs", &ocp.state_outputs);
     ctx.insert("horizon", &ocp.horizon);
     ctx.insert("equations", &equations);
     ctx.insert("discretization_doc", &discretization_doc);
@@ -597,11 +691,27 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     // The elementary functions are imported only where the model calls one.
     let ocp_data = ocp_data_body(ocp, first_stage);
     let input_constraints = input_constraints_body(ocp);
-    let uses_math = bodies.iter().any(|(_, b)| b.contains("math::"))
+    let mut output_fns = Vec::new();
+    if !ocp.state_outputs {
+        let [v, j, h] = output_bodies(ocp, &ocp.output_exprs, true);
+        let [tv, tj, th] = output_bodies(ocp, &ocp.terminal_outputs, false);
+        output_fns = vec![
+            ("output_value_body", v),
+            ("output_jacobian_body", j),
+            ("output_hessian_body", h),
+            ("terminal_value_body", tv),
+            ("terminal_jacobian_body", tj),
+            ("terminal_hessian_body", th),
+        ];
+    }
+    let uses_math = bodies
+        .iter()
+        .chain(&output_fns)
+        .any(|(_, b)| b.contains("math::"))
         || ocp_data.contains("math::")
         || input_constraints.contains("math::");
     ctx.insert("uses_math", &uses_math);
-    for (key, body) in &bodies {
+    for (key, body) in bodies.iter().chain(&output_fns) {
         ctx.insert(*key, body);
     }
     ctx.insert("hessian_entries", &s.hessian.len());

@@ -121,6 +121,17 @@ pub struct InputConstraint {
     pub off: bool,
 }
 
+/// One output: a state, or `name = expression`.
+#[derive(Clone, Debug)]
+pub struct Output {
+    /// Its name (the state's, or the one declared).
+    pub name: String,
+    /// Its expression (a state output: the state's symbol).
+    pub expr: Ast,
+    /// The state it is, for a plain state output.
+    pub state: Option<usize>,
+}
+
 /// The least-squares cost: `sum_k ||y_k - r_k||_Q^2 + ||u_k - u_ref||_R^2`
 /// plus the terminal `||y_N - r_N||_P^2` (the paper's (13)).
 #[derive(Clone, Debug)]
@@ -167,8 +178,19 @@ pub struct Ocp {
     /// optional, default [`DEFAULT_EXACT_HESSIAN_AFTER`]): the default of
     /// the generated `Options::exact_hessian_after`.
     pub exact_hessian_after: usize,
-    /// Indices of the output states.
+    /// Indices of the output states (`states.len()` for an output that is
+    /// an expression).
     pub outputs: Vec<usize>,
+    /// Every output is a state and no terminal outputs are declared: the
+    /// generated module keeps `y = x[OUTPUT_INDEX]` (and the solver its
+    /// linear and constant-A paths).
+    pub state_outputs: bool,
+    /// The stage outputs `y_k = h(x_k, u_k, s_k)`, in order (a state output
+    /// is its symbol).
+    pub output_exprs: Vec<Output>,
+    /// The terminal outputs `y_N = h_N(x_N)` (`terminal: { outputs: [...] }`,
+    /// else the stage outputs), as many as the stage outputs.
+    pub terminal_outputs: Vec<Output>,
     /// The cost.
     pub cost: Cost,
     /// Input bounds (inputs not listed are unbounded).

@@ -53,7 +53,7 @@ use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
     snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, Hessian, InputBound,
-    InputConstraint, Ocp, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
+    InputConstraint, Ocp, Output, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
@@ -81,6 +81,8 @@ const RESERVED: &[&str] = &[
     "lag_hess",
     "NIC",
     "InputConstraints",
+    "jac",
+    "weight",
 ];
 
 /// Names the generated module defines or imports besides [`RESERVED`]; the
@@ -232,6 +234,19 @@ struct RawConstraint {
     expr: Expr,
 }
 
+/// One entry of `outputs: [...]`: a state name, or `name = expression`.
+struct RawOutput {
+    name: Name,
+    expr: Option<Expr>,
+}
+
+/// `terminal: { outputs: [...], p: [...] }`, each part optional.
+#[derive(Default)]
+struct RawTerminal {
+    outputs: Option<(Vec<RawOutput>, Span)>,
+    p: Option<(Vec<Expr>, Span)>,
+}
+
 /// The cost entries by key (`q`, `r`, `p`, `u_ref`), each with its span.
 type CostEntries = HashMap<String, (Vec<Expr>, Span)>;
 
@@ -248,7 +263,8 @@ struct RawDecl {
     horizon: Option<(usize, Span)>,
     hessian: Hessian,
     exact_hessian_after: Option<usize>,
-    outputs: Option<Vec<Name>>,
+    outputs: Option<(Vec<RawOutput>, Span)>,
+    terminal: Option<RawTerminal>,
     cost: Option<(CostEntries, Span)>,
     bounds: Vec<RawBound>,
     constraints: Vec<RawConstraint>,
@@ -287,6 +303,64 @@ fn parse_name_list(input: ParseStream) -> syn::Result<Vec<Name>> {
     bracketed!(content in input);
     let names = Punctuated::<Ident, Token![,]>::parse_terminated(&content)?;
     Ok(names.into_iter().map(Name::from).collect())
+}
+
+/// `[z, tip_x = x + l * sin(theta), ...]`.
+fn parse_outputs(input: ParseStream) -> syn::Result<(Vec<RawOutput>, Span)> {
+    let content;
+    let bracket = bracketed!(content in input);
+    let mut out = Vec::new();
+    while !content.is_empty() {
+        let name: Ident = content.parse()?;
+        let expr = if content.peek(Token![=]) {
+            content.parse::<Token![=]>()?;
+            Some(content.parse::<Expr>()?)
+        } else {
+            None
+        };
+        out.push(RawOutput {
+            name: name.into(),
+            expr,
+        });
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok((out, bracket.span.join()))
+}
+
+/// `{ outputs: [...], p: [...] }`.
+fn parse_terminal(input: ParseStream) -> syn::Result<RawTerminal> {
+    let content;
+    syn::braced!(content in input);
+    let mut t = RawTerminal::default();
+    while !content.is_empty() {
+        let key: Ident = content.parse()?;
+        content.parse::<Token![:]>()?;
+        let k = key.to_string();
+        let dup = match k.as_str() {
+            "outputs" => t.outputs.replace(parse_outputs(&content)?).is_some(),
+            "p" => t.p.replace(parse_expr_list(&content)?).is_some(),
+            _ => {
+                return Err(syn::Error::new(
+                    key.span(),
+                    format!("unknown terminal entry `{k}`; expected `outputs` or `p`"),
+                ))
+            }
+        };
+        if dup {
+            return Err(syn::Error::new(
+                key.span(),
+                format!("duplicate terminal entry `{k}`"),
+            ));
+        }
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok(t)
 }
 
 fn parse_expr_list(input: ParseStream) -> syn::Result<(Vec<Expr>, Span)> {
@@ -566,7 +640,8 @@ impl Parse for RawDecl {
                     let lit: LitInt = input.parse()?;
                     decl.exact_hessian_after = Some(lit.base10_parse::<usize>()?);
                 }
-                "outputs" => decl.outputs = Some(parse_name_list(input)?),
+                "outputs" => decl.outputs = Some(parse_outputs(input)?),
+                "terminal" => decl.terminal = Some(parse_terminal(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
                 "bounds" => decl.bounds = parse_bounds(input)?,
                 "constraints" => decl.constraints = parse_constraints(input)?,
@@ -576,7 +651,7 @@ impl Parse for RawDecl {
                         format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
-                             exact_hessian_after, outputs, cost, bounds, constraints"
+                             exact_hessian_after, outputs, terminal, cost, bounds, constraints"
                     ),
                     ))
                 }
@@ -913,36 +988,36 @@ impl RawDecl {
 
         let step = symbols.lower(&step, Scope::SetUp)?;
 
+        let (outputs, _) = outputs;
         let mut output_index = Vec::new();
+        let mut output_exprs = Vec::new();
+        let mut expression_outputs = false;
         for o in &outputs {
-            match symbols.kinds.get(&o.text) {
-                Some((Kind::State, i)) => {
-                    if output_index.contains(i) {
+            match &o.expr {
+                None => {
+                    let i = state_output(&symbols, &o.name)?;
+                    if output_index.contains(&i) {
                         return Err(syn::Error::new(
-                            o.span,
-                            format!("output `{}` listed twice", o.text),
+                            o.name.span,
+                            format!("output `{}` listed twice", o.name.text),
                         ));
                     }
-                    output_index.push(*i)
+                    output_index.push(i);
+                    output_exprs.push(Output {
+                        name: o.name.text.clone(),
+                        expr: Ast::Sym(o.name.text.clone(), o.name.span),
+                        state: Some(i),
+                    });
                 }
-                Some((kind, _)) => {
-                    return Err(syn::Error::new(
-                        o.span,
-                        format!(
-                            "output `{}` is {}; outputs are states",
-                            o.text,
-                            kind.describe()
-                        ),
-                    ))
-                }
-                None => {
-                    return Err(syn::Error::new(
-                        o.span,
-                        format!(
-                            "undeclared symbol `{}`: outputs are declared states",
-                            o.text
-                        ),
-                    ))
+                Some(e) => {
+                    expression_outputs = true;
+                    output_name(&symbols, &output_exprs, &o.name)?;
+                    output_index.push(states.len());
+                    output_exprs.push(Output {
+                        name: o.name.text.clone(),
+                        expr: symbols.lower(e, Scope::Dynamics)?,
+                        state: None,
+                    });
                 }
             }
         }
@@ -952,6 +1027,79 @@ impl RawDecl {
                 "declare at least one output",
             ));
         }
+        let ny = output_index.len();
+        let terminal = self.terminal.unwrap_or_default();
+        let terminal_outputs = match &terminal.outputs {
+            None => {
+                // The stage outputs at k = N, where there is no input.
+                for o in &output_exprs {
+                    if let Some((name, span, kind)) =
+                        dependence(&symbols, &o.expr, &[Kind::Input, Kind::StageParam])
+                    {
+                        return Err(syn::Error::new(
+                            span,
+                            format!(
+                                "output `{}` depends on `{name}`, which is {}: the terminal \
+                                 outputs depend on states and parameters only; declare them \
+                                 (`terminal: {{ outputs: [...] }}`)",
+                                o.name,
+                                kind.describe()
+                            ),
+                        ));
+                    }
+                }
+                output_exprs.clone()
+            }
+            Some((list, span)) => {
+                expression_outputs = true;
+                if list.len() != ny {
+                    return Err(syn::Error::new(
+                        *span,
+                        format!(
+                            "{} terminal outputs; the reference r_N has one entry per output ({ny})",
+                            list.len()
+                        ),
+                    ));
+                }
+                let mut t: Vec<Output> = Vec::new();
+                for o in list {
+                    let out = match &o.expr {
+                        None => {
+                            let i = state_output(&symbols, &o.name)?;
+                            Output {
+                                name: o.name.text.clone(),
+                                expr: Ast::Sym(o.name.text.clone(), o.name.span),
+                                state: Some(i),
+                            }
+                        }
+                        Some(e) => {
+                            output_name(&symbols, &t, &o.name)?;
+                            let expr = symbols.lower(e, Scope::Dynamics)?;
+                            if let Some((name, span, kind)) =
+                                dependence(&symbols, &expr, &[Kind::Input, Kind::StageParam])
+                            {
+                                return Err(syn::Error::new(
+                                    span,
+                                    format!(
+                                        "terminal output `{}` depends on `{name}`, which is {}: \
+                                         terminal outputs depend on states and parameters only",
+                                        o.name.text,
+                                        kind.describe()
+                                    ),
+                                ));
+                            }
+                            Output {
+                                name: o.name.text.clone(),
+                                expr,
+                                state: None,
+                            }
+                        }
+                    };
+                    t.push(out);
+                }
+                t
+            }
+        };
 
         let lower_list = |key: &str, len: usize, what: &str| -> syn::Result<Option<Vec<Ast>>> {
             match cost.get(key) {
@@ -976,12 +1124,35 @@ impl RawDecl {
         };
         let missing =
             |key: &str| syn::Error::new(cost_span, format!("the cost needs `{key}: [...]`"));
-        let ny = output_index.len();
         let nu = inputs.len();
+        let p = match (&terminal.p, cost.get("p")) {
+            (Some(_), Some((_, span))) => {
+                return Err(syn::Error::new(
+                    *span,
+                    "the terminal weight is given twice: in `terminal: { p: [...] }` and here",
+                ))
+            }
+            (Some((exprs, span)), None) => {
+                if exprs.len() != ny {
+                    return Err(syn::Error::new(
+                        *span,
+                        format!(
+                            "`p` has {} entries; it needs one per output ({ny})",
+                            exprs.len()
+                        ),
+                    ));
+                }
+                exprs
+                    .iter()
+                    .map(|e| symbols.lower(e, Scope::SetUp))
+                    .collect::<syn::Result<Vec<_>>>()?
+            }
+            (None, _) => lower_list("p", ny, "output")?.ok_or_else(|| missing("p"))?,
+        };
         let cost = Cost {
             q: lower_list("q", ny, "output")?.ok_or_else(|| missing("q"))?,
             r: lower_list("r", nu, "input")?.ok_or_else(|| missing("r"))?,
-            p: lower_list("p", ny, "output")?.ok_or_else(|| missing("p"))?,
+            p,
             u_ref: lower_list("u_ref", nu, "input")?.unwrap_or_else(|| vec![Ast::Num(0.0); nu]),
         };
 
@@ -1103,12 +1274,74 @@ impl RawDecl {
                 .exact_hessian_after
                 .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
             outputs: output_index,
+            state_outputs: !expression_outputs,
+            output_exprs,
+            terminal_outputs,
             cost,
             input_bounds,
             state_bounds,
             bounded_from,
             input_constraints,
         })
+    }
+}
+
+/// A plain output entry: the state it names.
+fn state_output(symbols: &Symbols, o: &Name) -> syn::Result<usize> {
+    match symbols.kinds.get(&o.text) {
+        Some((Kind::State, i)) => Ok(*i),
+        Some((kind, _)) => Err(syn::Error::new(
+            o.span,
+            format!(
+                "output `{}` is {}; an output is a state or `name = expression`",
+                o.text,
+                kind.describe()
+            ),
+        )),
+        None => Err(syn::Error::new(
+            o.span,
+            format!(
+                "undeclared symbol `{}`: an output is a declared state or `name = expression`",
+                o.text
+            ),
+        )),
+    }
+}
+
+/// The name of an output `name = expression`: not a declared name, not
+/// reserved, not another output's.
+fn output_name(symbols: &Symbols, earlier: &[Output], o: &Name) -> syn::Result<()> {
+    if symbols.kinds.contains_key(&o.text) {
+        return Err(syn::Error::new(
+            o.span,
+            format!(
+                "output name `{}` is already a declared name; choose another",
+                o.text
+            ),
+        ));
+    }
+    if earlier.iter().any(|e| e.name == o.text) {
+        return Err(syn::Error::new(
+            o.span,
+            format!("duplicate output `{}`", o.text),
+        ));
+    }
+    Ok(())
+}
+
+/// The first symbol of `ast` of one of `kinds`: its name, where it is written
+/// and its kind.
+fn dependence(symbols: &Symbols, ast: &Ast, kinds: &[Kind]) -> Option<(String, Span, Kind)> {
+    match ast {
+        Ast::Num(_) => None,
+        Ast::Sym(name, span) => match symbols.kinds.get(name) {
+            Some((k, _)) if kinds.contains(k) => Some((name.clone(), *span, *k)),
+            _ => None,
+        },
+        Ast::Bin(_, a, b) => {
+            dependence(symbols, a, kinds).or_else(|| dependence(symbols, b, kinds))
+        }
+        Ast::Neg(a) | Ast::Call(_, a) | Ast::Powi(a, _) => dependence(symbols, a, kinds),
     }
 }
 

@@ -46,9 +46,12 @@ pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
 pub(crate) struct Linearisation<
     const NX: usize,
     const NU: usize,
+    const NY: usize,
     const N: usize,
     const N1: usize,
+    const NZ: usize,
     const NV: usize,
+    const NYS: usize,
 > {
     /// Jacobians A_k = dF/dx.
     pub(crate) a: [[[f64; NX]; NX]; N],
@@ -62,6 +65,11 @@ pub(crate) struct Linearisation<
     pub(crate) g: [f64; NV],
     /// The cost's adjoint dJ/dx_k (`gradient_adjoint`, k >= 1).
     pub(crate) adj: [[f64; NX]; N1],
+    /// Output Jacobians dy_k/dz_k, z = (x, u), k = 0 .. N (outputs that
+    /// are expressions only: `NYS = N + 1`, else 0).
+    pub(crate) oj: [[[f64; NZ]; NY]; NYS],
+    /// Weighted output residuals 2 W_k (y_k - r_k), W_k = Q (k < N) or P.
+    pub(crate) oe: [[f64; NY]; NYS],
     /// Stage blocks K_k of the Hessian recursion (`stage_hessians`).
     pub(crate) hk: [[[f64; NU]; NX]; N],
     /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
@@ -109,7 +117,7 @@ impl_solver! {
         }
     }
 
-    /// For a linear model (M::A_CONSTANT && M::B_CONSTANT) the sensitivities, the
+    /// For a linear model (`Self::LINEAR`) the sensitivities, the
     /// condensed Hessian and its Cholesky factor do not depend on the iterate:
     /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
     pub(crate) fn prepare_constant(&mut self) {
@@ -118,7 +126,7 @@ impl_solver! {
         self.acf.ready = false;
         self.acf.factored = false;
         self.acf.lin = false;
-        if M::A_CONSTANT && M::B_CONSTANT {
+        if Self::LINEAR {
             let x0 = [0.0; NX];
             let u0 = [0.0; NU];
             let sp0 = [0.0; NSP];
@@ -229,6 +237,10 @@ impl_solver! {
     ///   g_j = B_j' mu_j + 2 R (u_j - u_ref);
     /// mu_j (= dJ/dx_{j+1}) is kept in `adj[j + 1]`.
     pub(crate) fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N1]) {
+        if !M::STATE_OUTPUTS {
+            self.gradient_adjoint_outputs();
+            return;
+        }
         let mut mu = [0.0; NX];
         for j in (0..N).rev() {
             let mut nm = if j + 1 < N {
@@ -260,12 +272,92 @@ impl_solver! {
         }
     }
 
+    /// `gradient_adjoint` for outputs that are expressions, from their
+    /// Jacobians J_k = [Jx_k Ju_k] and weighted residuals e_k (`oj`, `oe`):
+    ///   mu_N = Jx_N' e_N,  mu_k = A_k' mu_{k+1} + Jx_k' e_k,
+    ///   g_j = B_j' mu_{j+1} + Ju_j' e_j + 2 R (u_j - u_ref).
+    pub(crate) fn gradient_adjoint_outputs(&mut self) {
+        let mut mu = [0.0; NX];
+        for j in (0..N).rev() {
+            let k = j + 1;
+            let mut nm = if k < N {
+                mul_transposed(&self.lin.a[k], &mu)
+            } else {
+                [0.0; NX]
+            };
+            for i in 0..NY {
+                let e = self.lin.oe[k][i];
+                for c in 0..NX {
+                    nm[c] += self.lin.oj[k][i][c] * e;
+                }
+            }
+            mu = nm;
+            self.lin.adj[k] = mu;
+            let b = &self.lin.b[j];
+            for c in 0..NU {
+                let mut s = 0.0;
+                for r in 0..NX {
+                    s += b[r][c] * mu[r];
+                }
+                for i in 0..NY {
+                    s += self.lin.oj[j][i][NX + c] * self.lin.oe[j][i];
+                }
+                self.lin.g[j * NU + c] =
+                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+            }
+        }
+    }
+
+    /// Adds 2 J' W J of the outputs of stage k (W = Q, or P at k = N) to the
+    /// blocks of the Hessian recursion: `pxx` (k >= 1), `kxu`, `duu` (k < N).
+    pub(crate) fn output_gauss_newton(
+        &self,
+        k: usize,
+        pxx: &mut [[f64; NX]; NX],
+        kxu: &mut [[f64; NU]; NX],
+        duu: &mut [[f64; NU]; NU],
+    ) {
+        let jac = &self.lin.oj[k];
+        for i in 0..NY {
+            let w = 2.0 * if k < N { self.data.q[i] } else { self.data.p_term[i] };
+            let ji = &jac[i];
+            for r in 0..NX {
+                let a = w * ji[r];
+                if a == 0.0 {
+                    continue;
+                }
+                if k > 0 {
+                    for c in 0..NX {
+                        pxx[r][c] += a * ji[c];
+                    }
+                }
+                if k < N {
+                    for c in 0..NU {
+                        kxu[r][c] += a * ji[NX + c];
+                    }
+                }
+            }
+            if k < N {
+                for r in 0..NU {
+                    let a = w * ji[NX + r];
+                    if a != 0.0 {
+                        for c in 0..NU {
+                            duu[r][c] += a * ji[NX + c];
+                        }
+                    }
+                }
+            }
+        }
+    }
+
     /// Stage blocks of the condensed Hessian by a backward recursion over the
     /// stages (Riccati-like condensing, O(N NX^3 + N^2 NX NU^2) in all):
     ///   P_N = 2 C' P C,
     ///   P_k = 2 C' Q C + W_xx,k + A_k' P_{k+1} A_k   (k = N-1 .. 1),
     ///   K_k = A_k' P_{k+1} B_k + W_xu,k,
     ///   D_k = 2 R + W_uu,k + B_k' P_{k+1} B_k,
+    /// (outputs that are expressions: 2 J_k' W J_k in place of 2 C' Q C, its
+    /// blocks also in K_k and D_k, and at k = 0; `output_gauss_newton`),
     /// with W_k the second-order terms (`exact` only: W_k+ if `w_projected`,
     /// else W_k).
     /// The Hessian of the cost in the inputs is then
@@ -274,9 +366,26 @@ impl_solver! {
     pub(crate) fn stage_hessians(&mut self, exact: bool) {
         let d = self.data;
         let mut p = [[0.0; NX]; NX];
-        for i in 0..NY {
-            let o = M::OUTPUT_INDEX[i];
-            p[o][o] += 2.0 * d.p_term[i];
+        if M::STATE_OUTPUTS {
+            for i in 0..NY {
+                let o = M::OUTPUT_INDEX[i];
+                p[o][o] += 2.0 * d.p_term[i];
+            }
+        } else {
+            let (mut ku, mut du) = ([[0.0; NU]; NX], [[0.0; NU]; NU]);
+            self.output_gauss_newton(N, &mut p, &mut ku, &mut du);
+            if exact {
+                // The terminal outputs' second-order term, in x_N.
+                let mut w = [[0.0; NZ]; NZ];
+                M::terminal_output_hessian(&self.x[N], &self.params, &self.lin.oe[N], &mut w);
+                if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                    for r in 0..NX {
+                        for c in 0..NX {
+                            p[r][c] += w[r][c];
+                        }
+                    }
+                }
+            }
         }
         for k in (0..N).rev() {
             let a = &self.lin.a[k];
@@ -354,7 +463,9 @@ impl_solver! {
                     }
                 }
             }
-            if k > 0 {
+            if !M::STATE_OUTPUTS {
+                self.output_gauss_newton(k, &mut np, &mut kk, &mut dd);
+            } else if k > 0 {
                 for i in 0..NY {
                     let o = M::OUTPUT_INDEX[i];
                     np[o][o] += 2.0 * d.q[i];

@@ -56,10 +56,11 @@ macro_rules! impl_solver {
             const HINV_N: usize,
             const NAM: usize,
             const NAP: usize,
+            const NYS: usize,
         > $($tr)*
             $crate::solver::Solver<
                 M, NX, NU, NY, NSP, NSB, NIC, N, N1, NZ, NV, NRB, NRI, NR, NCON, NACT, NLDL,
-                HINV_N, NAM, NAP,
+                HINV_N, NAM, NAP, NYS,
             >
         {
             $($body)*
@@ -116,11 +117,13 @@ pub const AA_MAX: usize = 4;
 /// working set, the tables of the linear and constant-A paths) are computed
 /// here, once for every generated module, and checked by the solver at
 /// compile time.
+/// A model whose outputs are expressions (not `Model::STATE_OUTPUTS`) adds
+/// `state_outputs = false` after `b_constant`.
 #[macro_export]
 macro_rules! solver_type {
     ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
      nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
-     a_constant = $a:expr, b_constant = $b:expr $(,)?) => {
+     a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr $(,)?) => {
         $crate::Solver<
             $model,
             { $nx },
@@ -139,10 +142,19 @@ macro_rules! solver_type {
             { 2 * ($n * $nu) + 2 * ($nsb * ($n + 1)) + 2 * ($nic * $n) },
             { $n * $nu + $nsb * ($n + 1) },
             { ($n * $nu + $nsb * ($n + 1)) * ($n * $nu + $nsb * ($n + 1) + 1) / 2 },
-            { if $a && $b { $n * $nu } else { 0 } },
-            { if $crate::constant_a_path($a, $b, $nsb, $nx) { $n * ($n + 1) / 2 } else { 0 } },
-            { if $crate::constant_a_path($a, $b, $nsb, $nx) { $n } else { 0 } },
+            { if $a && $b && $so { $n * $nu } else { 0 } },
+            { if $so && $crate::constant_a_path($a, $b, $nsb, $nx) { $n * ($n + 1) / 2 } else { 0 } },
+            { if $so && $crate::constant_a_path($a, $b, $nsb, $nx) { $n } else { 0 } },
+            { if $so { 0 } else { $n + 1 } },
         >
+    };
+    ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
+     nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
+     a_constant = $a:expr, b_constant = $b:expr $(,)?) => {
+        $crate::solver_type!(
+            $model; nx = $nx, nu = $nu, ny = $ny, nsp = $nsp, nsb = $nsb, nic = $nic, n = $n,
+            a_constant = $a, b_constant = $b, state_outputs = true,
+        )
     };
 }
 

@@ -34,8 +34,15 @@ pub trait Model<
     const INPUT_CONSTRAINT_NAMES: [&'static str; NIC];
     /// The first stage at which the state bounds hold by default.
     const FIRST_BOUNDED_STAGE: usize;
-    /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
+    /// The outputs: `y_i = x[OUTPUT_INDEX[i]]` (with [`Model::STATE_OUTPUTS`];
+    /// otherwise `NX` for an output that is not a state).
     const OUTPUT_INDEX: [usize; NY];
+    /// The outputs are the states `OUTPUT_INDEX`, at every stage and the
+    /// terminal one (`y = C x`); `false`: expressions of the states, inputs
+    /// and stage parameters, evaluated by [`Model::output`] and
+    /// [`Model::terminal_output`] (the solver then takes neither the linear
+    /// nor the constant-A path).
+    const STATE_OUTPUTS: bool = true;
     /// The bounded state components, indices into `x`.
     const BOUNDED_STATES: [usize; NSB];
     /// `A = dF/dx` does not depend on x, u or the stage parameters.
@@ -68,6 +75,47 @@ pub trait Model<
         adjoint: &[f64; NX],
         lag_hess: &mut [[f64; NZ]; NZ],
     );
+    /// The stage outputs `y_k = h(x_k, u_k, sp_k)` with their Jacobian
+    /// `jac[i][j] = dh_i/dz_j`, `z = (x, u)`; by default `x[OUTPUT_INDEX]`.
+    fn output(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        jac: &mut [[f64; NZ]; NY],
+    ) -> [f64; NY] {
+        let _ = (u, sp, p);
+        state_outputs::<NX, NY, NZ>(&Self::OUTPUT_INDEX, x, jac)
+    }
+    /// Adds the outputs' second-order term `sum_i weight_i d^2 h_i / dz^2`
+    /// to `lag_hess` (the exact Hessian's); by default nothing (linear outputs).
+    fn output_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        weight: &[f64; NY],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    ) {
+        let _ = (x, u, sp, p, weight, lag_hess);
+    }
+    /// The terminal outputs `y_N = h_N(x_N)` with their Jacobian
+    /// `jac[i][j] = dh_N,i/dx_j` (the columns `NX..NZ` zero); by default
+    /// `x[OUTPUT_INDEX]`.
+    fn terminal_output(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NZ]; NY]) -> [f64; NY] {
+        let _ = p;
+        state_outputs::<NX, NY, NZ>(&Self::OUTPUT_INDEX, x, jac)
+    }
+    /// Adds `sum_i weight_i d^2 h_N,i / dx^2` to the first `NX` rows and
+    /// columns of `lag_hess`; by default nothing.
+    fn terminal_output_hessian(
+        x: &[f64; NX],
+        p: &Self::Params,
+        weight: &[f64; NY],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    ) {
+        let _ = (x, p, weight, lag_hess);
+    }
     /// The parameters from values in `PARAM_NAMES` order; `None` unless
     /// `values` holds exactly one value per name.
     fn params_from_slice(values: &[f64]) -> Option<Self::Params>;
@@ -78,6 +126,23 @@ pub trait Model<
     fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC>;
     /// The general linear input constraints' rows, offsets and bounds.
     fn input_constraints(p: &Self::Params) -> InputConstraints<NU, NIC>;
+}
+
+/// `y = x[index]` with its Jacobian (the unit rows `e_index`).
+fn state_outputs<const NX: usize, const NY: usize, const NZ: usize>(
+    index: &[usize; NY],
+    x: &[f64; NX],
+    jac: &mut [[f64; NZ]; NY],
+) -> [f64; NY] {
+    let mut y = [0.0; NY];
+    *jac = [[0.0; NZ]; NY];
+    for i in 0..NY {
+        if index[i] < NX {
+            y[i] = x[index[i]];
+            jac[i][index[i]] = 1.0;
+        }
+    }
+    y
 }
 
 /// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).

@@ -69,6 +69,10 @@ impl_solver! {
             // `discrete_hessian` (symmetric).
             let mut w = [[0.0; NZ]; NZ];
             M::discrete_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &mu, &mut w);
+            if !M::STATE_OUTPUTS {
+                // + sum_i 2 Q_i (y_ki - r_ki) d2y_ki/dz2 (the outputs' own curvature).
+                M::output_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &self.lin.oe[k], &mut w);
+            }
             if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
                 w = [[0.0; NZ]; NZ];
             }
@@ -109,7 +113,7 @@ impl_solver! {
         if self.lm.lambda > 0.0 {
             self.lm.now = self.lm.lambda * self.hess_diag_max();
         }
-        let exact = self.exact.now && !(M::A_CONSTANT && M::B_CONSTANT);
+        let exact = self.exact.now && !Self::LINEAR;
         // The augmented Hessian dominates the exact one (H + rho A'A >= H):
         // once the exact one was indefinite in this solve, the augmented one
         // is tried first, which saves the factorisation that would fail.

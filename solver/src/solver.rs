@@ -35,6 +35,7 @@ pub struct Solver<
     const HINV_N: usize,
     const NAM: usize,
     const NAP: usize,
+    const NYS: usize,
 > {
     pub(crate) model: PhantomData<M>,
     /// The set-up parameters.
@@ -78,7 +79,7 @@ pub struct Solver<
     pub(crate) ic_row_on: [bool; NIC],
     // --- the parts of the method, each with its own state ---
     /// The linearisation: Jacobians, sensitivities, condensed Hessian and gradient.
-    pub(crate) lin: crate::condensing::Linearisation<NX, NU, N, N1, NV>,
+    pub(crate) lin: crate::condensing::Linearisation<NX, NU, NY, N, N1, NZ, NV, NYS>,
     /// The constant-A path's tables and what its factor was built from.
     pub(crate) acf: crate::condensing::ConstantA<NX, NU, NAM, NAP>,
     /// The factor of the condensed Hessian, and H^{-1} of a linear model.
@@ -110,7 +111,12 @@ pub struct Solver<
 
 impl_solver! {
     /// The problem takes the constant-A path (see [`crate::constant_a_path`]).
-    pub(crate) const ACF: bool = crate::constant_a_path(M::A_CONSTANT, M::B_CONSTANT, NSB, NX);
+    pub(crate) const ACF: bool =
+        M::STATE_OUTPUTS && crate::constant_a_path(M::A_CONSTANT, M::B_CONSTANT, NSB, NX);
+
+    /// A linear model: A and B constant and the outputs states, so that the
+    /// condensed Hessian does not depend on the iterate.
+    pub(crate) const LINEAR: bool = M::A_CONSTANT && M::B_CONSTANT && M::STATE_OUTPUTS;
 
     /// The constraint ids before the input-constraint rows (all of them when none is on).
     pub(crate) const NCON_SB: usize = 2 * NV + 2 * NRB;
@@ -127,9 +133,10 @@ impl_solver! {
             && NCON == 2 * NV + 2 * NRB + 2 * NRI
             && NACT == NV + NRB
             && NLDL == NACT * (NACT + 1) / 2
-            && HINV_N == if M::A_CONSTANT && M::B_CONSTANT { NV } else { 0 }
+            && HINV_N == if Self::LINEAR { NV } else { 0 }
             && NAM == if Self::ACF { N * (N + 1) / 2 } else { 0 }
-            && NAP == if Self::ACF { N } else { 0 },
+            && NAP == if Self::ACF { N } else { 0 }
+            && NYS == if M::STATE_OUTPUTS { 0 } else { N + 1 },
         "dnmpc-solver: the derived sizes do not match the problem (use solver_type!)"
     );
 

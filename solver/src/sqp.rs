@@ -47,7 +47,7 @@ impl_solver! {
                 return SolveReport::failed(Status::NumericalFailure);
             }
         }
-        if M::A_CONSTANT && M::B_CONSTANT && !self.lin.constant {
+        if Self::LINEAR && !self.lin.constant {
             return SolveReport::failed(Status::NumericalFailure);
         }
 
@@ -123,7 +123,7 @@ impl_solver! {
             }
             if !self.hfac.ok {
                 self.clear_working_set();
-                let mut r = self.finish_report(Status::NumericalFailure, reference);
+                let mut r = self.finish_report(Status::NumericalFailure, reference, stage);
                 r.sqp_iterations = it;
                 r.qp_iterations = qp_total;
                 return r;
@@ -140,7 +140,7 @@ impl_solver! {
                         _ => Status::NumericalFailure,
                     };
                     self.clear_working_set();
-                    let mut r = self.finish_report(st, reference);
+                    let mut r = self.finish_report(st, reference, stage);
                     r.sqp_iterations = it + 1;
                     r.qp_iterations = qp_total;
                     return r;
@@ -153,7 +153,7 @@ impl_solver! {
             } else {
                 self.line_search(x0, reference, stage, &mut mu)
             };
-            if !realtime && self.opts.damping > 0.0 && !(M::A_CONSTANT && M::B_CONSTANT) {
+            if !realtime && self.opts.damping > 0.0 && !Self::LINEAR {
                 if alpha < 1.0 {
                     self.lm.lambda = fmax(4.0 * self.lm.lambda, self.opts.damping);
                 } else {
@@ -201,7 +201,7 @@ impl_solver! {
                 }
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
-            report = self.finish_report(Status::MaxIterations, reference);
+            report = self.finish_report(Status::MaxIterations, reference, stage);
             report.sqp_iterations = it + 1;
             report.qp_iterations = qp_total;
             report.stationarity = stat;
@@ -226,9 +226,14 @@ impl_solver! {
     }
 
     /// Cost, slacks and signed multipliers of the current iterate.
-    pub(crate) fn finish_report(&mut self, status: Status, reference: &[[f64; NY]; N1]) -> SolveReport {
+    pub(crate) fn finish_report(
+        &mut self,
+        status: Status,
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+    ) -> SolveReport {
         let ic = self.ic_on.then_some(&self.ic);
-        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic);
+        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic, (&self.params, stage));
         let first = self.data.first_bounded_stage;
         for k in 0..=N {
             for i in 0..NSB {
@@ -391,7 +396,7 @@ impl_solver! {
         reference: &[[f64; NY]; N1],
         stage: &[[f64; NSP]; N],
     ) -> bool {
-        if M::A_CONSTANT && M::B_CONSTANT && self.lin.constant {
+        if Self::LINEAR && self.lin.constant {
             if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.x) {
                 return false;
             }
@@ -413,7 +418,7 @@ impl_solver! {
             }
         }
         self.lin.from_trial = false;
-        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin.constant) {
+        if !(Self::LINEAR && self.lin.constant) {
             let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
                 && self
                     .lin
@@ -442,14 +447,33 @@ impl_solver! {
             self.face.y_ok = [false; NRB];
             self.lin.condensed = self.acf.lin && !self.exact.now;
         }
+        if !M::STATE_OUTPUTS {
+            self.linearise_outputs(reference, stage);
+        }
         self.gradient_adjoint(reference);
         self.lin.g.iter().all(|v| v.is_finite())
+    }
+
+    /// Outputs that are expressions: their Jacobians `oj` and weighted
+    /// residuals `oe` = 2 W_k (y_k - r_k) at the current iterate.
+    pub(crate) fn linearise_outputs(&mut self, reference: &[[f64; NY]; N1], stage: &[[f64; NSP]; N]) {
+        for k in 0..=N {
+            let (y, w) = if k < N {
+                let y = M::output(&self.x[k], &self.u[k], &stage[k], &self.params, &mut self.lin.oj[k]);
+                (y, &self.data.q)
+            } else {
+                (M::terminal_output(&self.x[N], &self.params, &mut self.lin.oj[N]), &self.data.p_term)
+            };
+            for i in 0..NY {
+                self.lin.oe[k][i] = 2.0 * w[i] * (y[i] - reference[k][i]);
+            }
+        }
     }
 
     /// Before a QP at the current linearisation: the second-order terms (if
     /// exact), the sensitivities and the Hessian (`condense`), once.
     pub(crate) fn prepare_qp(&mut self, stage: &[[f64; NSP]; N]) {
-        if (M::A_CONSTANT && M::B_CONSTANT) || self.lin.condensed {
+        if Self::LINEAR || self.lin.condensed {
             return;
         }
         // The constant-A path has its Hessian from tables and forms W_k only
@@ -487,11 +511,23 @@ impl_solver! {
         us: &[[f64; NU]; N],
         reference: &[[f64; NY]; N1],
         ic: Option<&InputConstraints<NU, NIC>>,
+        sp: (&M::Params, &[[f64; NSP]; N]),
     ) -> (f64, f64, f64, f64) {
         let mut j = 0.0;
+        let mut jac = [[0.0; NZ]; NY];
         for k in 0..=N {
+            // Outputs that are expressions: evaluated (with their Jacobian,
+            // unused here) from the stage's x, u, sp.
+            let y = if M::STATE_OUTPUTS {
+                [0.0; NY]
+            } else if k < N {
+                M::output(&xs[k], &us[k], &sp.1[k], sp.0, &mut jac)
+            } else {
+                M::terminal_output(&xs[N], sp.0, &mut jac)
+            };
             for i in 0..NY {
-                let e = xs[k][M::OUTPUT_INDEX[i]] - reference[k][i];
+                let yi = if M::STATE_OUTPUTS { xs[k][M::OUTPUT_INDEX[i]] } else { y[i] };
+                let e = yi - reference[k][i];
                 let w = if k < N { d.q[i] } else { d.p_term[i] };
                 j += w * e * e;
             }
