@@ -170,6 +170,20 @@ fn symbolic(ocp: &Ocp) -> Symbolic {
     }
 }
 
+/// The bodies of `path_constraints` and `path_constraint_hessian`: every
+/// bounded row, the state bounds (`c = x_b`) then the path constraints.
+fn path_constraint_bodies(ocp: &Ocp) -> [String; 2] {
+    let rows: Vec<Ast> = ocp
+        .state_bounds
+        .iter()
+        .map(|b| Ast::Sym(ocp.states[b.state].clone(), proc_macro2::Span::call_site()))
+        .chain(ocp.path_constraints.iter().map(|c| c.expr.clone()))
+        .collect();
+    let refs: Vec<&Ast> = rows.iter().collect();
+    let [_, jac, hess] = function_bodies(ocp, &refs, false, "*jac = [[0.0; NX]; NSB];");
+    [jac, hess]
+}
+
 /// Whether every entry depends on set-up parameters only.
 fn constant(pool: &Pool, entries: &[Vec<Id>], params: &[String]) -> bool {
     entries.iter().flatten().all(|&e| {
@@ -197,9 +211,24 @@ fn relative_stage(ocp: &Ocp, s: &Symbolic) -> usize {
             .map(|i| (0..nx).any(|j| reach[j] && nz(s.jac_x[i][j])))
             .collect();
     }
+    // A path constraint's row is nonzero from the first stage at which one
+    // of its states depends on an input.
+    let path = ocp.path_constraints.iter().map(|c| {
+        let mut pool = Pool::new();
+        let e = lower(&mut pool, &c.expr);
+        (0..nx)
+            .filter(|&i| {
+                let d = pool.diff(e, &ocp.states[i]);
+                pool.as_num(d) != Some(0.0)
+            })
+            .filter_map(|i| first[i])
+            .min()
+            .unwrap_or(1)
+    });
     ocp.state_bounds
         .iter()
         .map(|b| first[b.state].unwrap_or(1))
+        .chain(path)
         .max()
         .unwrap_or(1)
 }
@@ -367,8 +396,14 @@ fn hessian_body(ocp: &Ocp, s: &Symbolic) -> String {
 /// with the Jacobian `jac[i][j] = dy_i/dz_j` (z = (x, u)), and the
 /// second-order term `lag_hess[a][b] += sum_i weight_i d2y_i/dz_a dz_b`.
 fn output_bodies(ocp: &Ocp, outputs: &[Output], with_inputs: bool) -> [String; 3] {
+    let exprs: Vec<&Ast> = outputs.iter().map(|o| &o.expr).collect();
+    function_bodies(ocp, &exprs, with_inputs, "*jac = [[0.0; NX + NU]; NY];")
+}
+
+/// [`output_bodies`] for any expressions, `jac_init` zeroing the Jacobian.
+fn function_bodies(ocp: &Ocp, exprs: &[&Ast], with_inputs: bool, jac_init: &str) -> [String; 3] {
     let mut pool = Pool::new();
-    let ys: Vec<Id> = outputs.iter().map(|o| lower(&mut pool, &o.expr)).collect();
+    let ys: Vec<Id> = exprs.iter().map(|e| lower(&mut pool, e)).collect();
     let vars: Vec<&String> = if with_inputs {
         ocp.states.iter().chain(&ocp.inputs).collect()
     } else {
@@ -403,7 +438,7 @@ fn output_bodies(ocp: &Ocp, outputs: &[Output], with_inputs: bool) -> [String; 3
     ids.extend(jac.iter().flatten());
     let (mut lines, exprs, _) = code_with(ocp, &pool, &ids, with_inputs);
     let (y, j) = exprs.split_at(ys.len());
-    lines.push("*jac = [[0.0; NX + NU]; NY];".into());
+    lines.push(jac_init.into());
     let nv = vars.len();
     for (k, e) in j.iter().enumerate() {
         if pool.as_num(jac[k / nv][k % nv]) != Some(0.0) {
@@ -466,18 +501,25 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
                 .map(|b| (push(&mut pool, &b.lower), push(&mut pool, &b.upper)))
         })
         .collect();
-    let xb: Vec<(usize, usize)> = ocp
+    // The bounded rows: the state bounds, then the path constraints.
+    let rows: Vec<(&Ast, &Ast, Option<&(Ast, Ast)>)> = ocp
         .state_bounds
         .iter()
-        .map(|b| (push(&mut pool, &b.lower), push(&mut pool, &b.upper)))
+        .map(|b| (&b.lower, &b.upper, b.soft.as_ref()))
+        .chain(
+            ocp.path_constraints
+                .iter()
+                .map(|c| (&c.lower, &c.upper, c.soft.as_ref())),
+        )
         .collect();
-    let soft: Vec<Option<(usize, usize)>> = ocp
-        .state_bounds
+    let xb: Vec<(usize, usize)> = rows
+        .iter()
+        .map(|b| (push(&mut pool, b.0), push(&mut pool, b.1)))
+        .collect();
+    let soft: Vec<Option<(usize, usize)>> = rows
         .iter()
         .map(|b| {
-            b.soft
-                .as_ref()
-                .map(|(c1, c2)| (push(&mut pool, c1), push(&mut pool, c2)))
+            b.2.map(|(c1, c2)| (push(&mut pool, c1), push(&mut pool, c2)))
         })
         .collect();
     // Input constraints: the declared bounds, or none (infinite) when `off`.
@@ -655,7 +697,9 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("ny", &ocp.outputs.len());
     ctx.insert("np", &ocp.params.len());
     ctx.insert("nsp", &ocp.stage_params.len());
-    ctx.insert("nsb", &ocp.state_bounds.len());
+    let nsb = ocp.state_bounds.len() + ocp.path_constraints.len();
+    ctx.insert("nsb", &nsb);
+    ctx.insert("plain_bounds", &ocp.path_constraints.is_empty());
     ctx.insert("state_names", &quoted(&ocp.states));
     ctx.insert("input_names", &quoted(&ocp.inputs));
     ctx.insert("param_names", &quoted(&ocp.params));
@@ -667,8 +711,50 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     );
     ctx.insert(
         "bounded_states",
-        &join(&mut ocp.state_bounds.iter().map(|b| b.state.to_string())),
+        &join(
+            &mut ocp
+                .state_bounds
+                .iter()
+                .map(|b| b.state.to_string())
+                .chain(ocp.path_constraints.iter().map(|_| "NX".to_string())),
+        ),
     );
+    ctx.insert(
+        "bound_stages",
+        &join(
+            &mut ocp
+                .state_bounds
+                .iter()
+                .map(|_| "(0, usize::MAX)".to_string())
+                .chain(
+                    ocp.path_constraints
+                        .iter()
+                        .map(|c| format!("({}, {})", c.stages.0, c.stages.1)),
+                ),
+        ),
+    );
+    let path_docs: Vec<String> = ocp
+        .path_constraints
+        .iter()
+        .map(|c| {
+            let kind = if c.soft.is_some() { "soft" } else { "hard" };
+            let text = format!(
+                "{} <= {} = {} <= {}  ({kind}, stages {}..={})",
+                infix(&c.lower),
+                c.name,
+                infix(&c.expr),
+                infix(&c.upper),
+                c.stages.0,
+                c.stages.1
+            );
+            if c.doc.is_empty() {
+                text
+            } else {
+                format!("{text}    {}", c.doc.join(" "))
+            }
+        })
+        .collect();
+    ctx.insert("path_constraint_docs", &path_docs);
     ctx.insert("bounded_from_declared", &ocp.bounded_from.is_some());
     ctx.insert("first_bounded_stage", &first_stage);
     ctx.insert("a_constant", &constant(&s.pool, &s.jac_x, &ocp.params));
@@ -703,6 +789,11 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
             ("terminal_jacobian_body", tj),
             ("terminal_hessian_body", th),
         ];
+    }
+    if !ocp.path_constraints.is_empty() {
+        let [j, h] = path_constraint_bodies(ocp);
+        output_fns.push(("path_jacobian_body", j));
+        output_fns.push(("path_hessian_body", h));
     }
     let uses_math = bodies
         .iter()

@@ -132,6 +132,27 @@ pub struct Output {
     pub state: Option<usize>,
 }
 
+/// A path constraint `lower <= c(x_k) <= upper` of the states (and set-up
+/// parameters), hard or soft, on the stages `stages.0 ..= stages.1`; a row
+/// of the solver's bounded rows beside the state bounds.
+#[derive(Clone, Debug)]
+pub struct PathConstraint {
+    /// Its name.
+    pub name: String,
+    /// The doc comments written above it.
+    pub doc: Vec<String>,
+    /// The constrained expression, of the states and set-up parameters.
+    pub expr: Ast,
+    /// Lower bound, an expression of set-up parameters.
+    pub lower: Ast,
+    /// Upper bound.
+    pub upper: Ast,
+    /// `Some((c1, c2))` for a soft constraint with slack penalty `c1 s + c2 s^2`.
+    pub soft: Option<(Ast, Ast)>,
+    /// The first and last stage (1 ..= N; `at`, default all).
+    pub stages: (usize, usize),
+}
+
 /// The least-squares cost: `sum_k ||y_k - r_k||_Q^2 + ||u_k - u_ref||_R^2`
 /// plus the terminal `||y_N - r_N||_P^2` (the paper's (13)).
 #[derive(Clone, Debug)]
@@ -199,6 +220,9 @@ pub struct Ocp {
     pub state_bounds: Vec<StateBound>,
     /// General linear input constraints, in the order written.
     pub input_constraints: Vec<InputConstraint>,
+    /// Path constraints of the states, in the order written (bounded rows
+    /// after the state bounds).
+    pub path_constraints: Vec<PathConstraint>,
     /// The first stage at which the state bounds hold, when the declaration
     /// fixes it (`from k`); otherwise the generator takes the first stage at
     /// which the bounded states depend on an input.

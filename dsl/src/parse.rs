@@ -53,7 +53,7 @@ use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
     snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, Hessian, InputBound,
-    InputConstraint, Ocp, Output, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
+    InputConstraint, Ocp, Output, PathConstraint, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
@@ -99,6 +99,7 @@ const MODULE_ITEMS: &[&str] = &[
     "INPUT_CONSTRAINT_NAMES",
     "OUTPUT_INDEX",
     "BOUNDED_STATES",
+    "BOUND_STAGES",
     "FIRST_BOUNDED_STAGE",
     "A_CONSTANT",
     "B_CONSTANT",
@@ -231,7 +232,34 @@ struct RawConstraint {
     lower: Expr,
     upper: Expr,
     off: bool,
+    /// `soft [lower, upper] penalty(c1, c2)`: the penalties.
+    soft: Option<(Expr, Expr)>,
     expr: Expr,
+    /// `at K` or `at A..=B` (`N` the horizon): the stages, with their spans.
+    at: Option<(StageSpec, Span, StageSpec, Span)>,
+}
+
+/// A stage in `at`: a number or `N`.
+#[derive(Clone, Copy)]
+enum StageSpec {
+    At(usize),
+    Horizon,
+}
+
+fn parse_stage(input: ParseStream) -> syn::Result<(StageSpec, Span)> {
+    if input.peek(Ident) {
+        let id: Ident = input.parse()?;
+        if id != "N" {
+            return Err(syn::Error::new(
+                id.span(),
+                "a stage is an integer literal or `N` (the horizon)",
+            ));
+        }
+        Ok((StageSpec::Horizon, id.span()))
+    } else {
+        let lit: LitInt = input.parse()?;
+        Ok((StageSpec::At(lit.base10_parse::<usize>()?), lit.span()))
+    }
 }
 
 /// One entry of `outputs: [...]`: a state name, or `name = expression`.
@@ -523,17 +551,44 @@ fn parse_constraints(input: ParseStream) -> syn::Result<Vec<RawConstraint>> {
         let name: Ident = content.parse()?;
         content.parse::<Token![:]>()?;
         let mut off = false;
+        let mut soft_kw = false;
         if content.peek(Ident) {
             let kw: Ident = content.parse()?;
-            if kw != "off" {
+            if kw == "off" {
+                off = true;
+            } else if kw == "soft" {
+                soft_kw = true;
+            } else {
                 return Err(syn::Error::new(
                     kw.span(),
-                    "expected `[lower, upper] = expression` or `off [lower, upper] = expression`",
+                    "expected `[lower, upper] = expression`, `off [lower, upper] = expression` \
+                     or `soft [lower, upper] penalty(c1, c2) = expression`",
                 ));
             }
-            off = true;
         }
         let (list, span) = parse_expr_list(&content)?;
+        let soft = if soft_kw {
+            let kw: Ident = content.parse()?;
+            if kw != "penalty" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "a soft constraint's bounds are followed by `penalty(c1, c2)`: the slack costs c1 s + c2 s^2",
+                ));
+            }
+            let inner;
+            let paren = parenthesized!(inner in content);
+            let args = Punctuated::<Expr, Token![,]>::parse_terminated(&inner)?;
+            let mut it = args.into_iter();
+            let (Some(c1), Some(c2), None) = (it.next(), it.next(), it.next()) else {
+                return Err(syn::Error::new(
+                    paren.span.join(),
+                    "`penalty(c1, c2)` takes two expressions",
+                ));
+            };
+            Some((c1, c2))
+        } else {
+            None
+        };
         let mut it = list.into_iter();
         let (Some(lower), Some(upper), None) = (it.next(), it.next(), it.next()) else {
             return Err(syn::Error::new(
@@ -543,13 +598,34 @@ fn parse_constraints(input: ParseStream) -> syn::Result<Vec<RawConstraint>> {
         };
         content.parse::<Token![=]>()?;
         let expr: Expr = content.parse()?;
+        let at = if content.peek(Ident) {
+            let kw: Ident = content.parse()?;
+            if kw != "at" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "expected `at STAGE`, `at FIRST..=LAST` or `,`",
+                ));
+            }
+            let (a, sa) = parse_stage(&content)?;
+            if content.peek(Token![..=]) {
+                content.parse::<Token![..=]>()?;
+                let (b, sb) = parse_stage(&content)?;
+                Some((a, sa, b, sb))
+            } else {
+                Some((a, sa, a, sa))
+            }
+        } else {
+            None
+        };
         out.push(RawConstraint {
             doc,
             name: name.into(),
             lower,
             upper,
             off,
+            soft,
             expr,
+            at,
         });
         if content.is_empty() {
             break;
@@ -1248,12 +1324,13 @@ impl RawDecl {
         }
         input_bounds.sort_by_key(|b| b.input);
 
-        let input_constraints = check_constraints(
+        let (input_constraints, path_constraints) = check_constraints(
             &self.constraints,
             &symbols,
             &states,
             &inputs,
             &self.stage_params,
+            horizon,
         )?;
 
         let texts = |v: &[Name]| v.iter().map(|n| n.text.clone()).collect::<Vec<_>>();
@@ -1282,6 +1359,7 @@ impl RawDecl {
             state_bounds,
             bounded_from,
             input_constraints,
+            path_constraints,
         })
     }
 }
@@ -1354,8 +1432,10 @@ fn check_constraints(
     states: &[Name],
     inputs: &[Name],
     stage_params: &[Name],
-) -> syn::Result<Vec<InputConstraint>> {
+    horizon: usize,
+) -> syn::Result<(Vec<InputConstraint>, Vec<PathConstraint>)> {
     let mut out: Vec<InputConstraint> = Vec::new();
+    let mut path: Vec<PathConstraint> = Vec::new();
     for c in constraints {
         if symbols.kinds.contains_key(&c.name.text) {
             return Err(syn::Error::new(
@@ -1366,7 +1446,7 @@ fn check_constraints(
                 ),
             ));
         }
-        if out.iter().any(|o| o.name == c.name.text) {
+        if out.iter().any(|o| o.name == c.name.text) || path.iter().any(|o| o.name == c.name.text) {
             return Err(syn::Error::new(
                 c.name.span,
                 format!("duplicate constraint `{}`", c.name.text),
@@ -1377,20 +1457,96 @@ fn check_constraints(
         let expr = symbols.lower(&c.expr, Scope::Dynamics)?;
         let mut pool = crate::sym::Pool::new();
         let e = crate::emit::lower(&mut pool, &expr);
-        // No state and no stage parameter: d expr / d s = 0.
-        let stage: Vec<&Name> = stage_params.iter().collect();
-        for (n, what) in states
-            .iter()
-            .map(|n| (n, "a state"))
-            .chain(stage.into_iter().map(|n| (n, "a stage parameter")))
-        {
+        let depends = |pool: &mut crate::sym::Pool, n: &Name| {
             let de = pool.diff(e, &n.text);
-            if pool.as_num(de) != Some(0.0) {
+            pool.as_num(de) != Some(0.0)
+        };
+        let state_dep = states.iter().find(|n| depends(&mut pool, n)).cloned();
+        let use_span = |n: &Name| first_use(&expr, &n.text).unwrap_or_else(|| c.expr.span());
+        if let Some(s) = state_dep {
+            // A path constraint c(x_k) of the states and set-up parameters.
+            for (n, what) in inputs
+                .iter()
+                .map(|n| (n, "an input"))
+                .chain(stage_params.iter().map(|n| (n, "a stage parameter")))
+            {
+                if depends(&mut pool, n) {
+                    return Err(syn::Error::new(
+                        use_span(n),
+                        format!(
+                            "constraint `{}` depends on `{}`, a state, and on `{}`, which is \
+                             {what}: a constraint is of the states and set-up parameters \
+                             (a path constraint), or affine in the inputs with coefficients \
+                             of set-up parameters",
+                            c.name.text, s.text, n.text
+                        ),
+                    ));
+                }
+            }
+            if c.off {
                 return Err(syn::Error::new(
-                    first_use(&expr, &n.text).unwrap_or_else(|| c.expr.span()),
+                    c.name.span,
+                    "`off` applies to input constraints; a path constraint is on (give infinite \
+                     bounds in `OcpData` to drop it)",
+                ));
+            }
+            let stage = |spec: StageSpec| match spec {
+                StageSpec::At(k) => k,
+                StageSpec::Horizon => horizon,
+            };
+            let stages = match c.at {
+                None => (1, horizon),
+                Some((a, sa, b, sb)) => {
+                    let (a, b) = (stage(a), stage(b));
+                    if a == 0 || a > b || b > horizon {
+                        let span = if b > horizon { sb } else { sa };
+                        return Err(syn::Error::new(
+                            span,
+                            format!(
+                                "`at` takes stages in 1..={horizon}, the first at most the last \
+                                 (x_0 is measured)"
+                            ),
+                        ));
+                    }
+                    (a, b)
+                }
+            };
+            let soft = match &c.soft {
+                None => None,
+                Some((a, b)) => Some((
+                    symbols.lower(a, Scope::SetUp)?,
+                    symbols.lower(b, Scope::SetUp)?,
+                )),
+            };
+            path.push(PathConstraint {
+                name: c.name.text.clone(),
+                doc: c.doc.clone(),
+                expr,
+                lower,
+                upper,
+                soft,
+                stages,
+            });
+            continue;
+        }
+        if c.soft.is_some() || c.at.is_some() {
+            return Err(syn::Error::new(
+                c.name.span,
+                format!(
+                    "constraint `{}` does not depend on a state: `soft` and `at` apply to path \
+                     constraints (of the states); an input constraint is hard at every stage",
+                    c.name.text
+                ),
+            ));
+        }
+        // No stage parameter: d expr / d s = 0.
+        for n in stage_params {
+            if depends(&mut pool, n) {
+                return Err(syn::Error::new(
+                    use_span(n),
                     format!(
-                        "constraint `{}` depends on `{}`, which is {what}: a constraint is \
-                         affine in the inputs, with coefficients of set-up parameters",
+                        "constraint `{}` depends on `{}`, which is a stage parameter: a \
+                         constraint is affine in the inputs, with coefficients of set-up parameters",
                         c.name.text, n.text
                     ),
                 ));
@@ -1422,7 +1578,7 @@ fn check_constraints(
             off: c.off,
         });
     }
-    Ok(out)
+    Ok((out, path))
 }
 
 /// Where `name` is first written in `ast`.

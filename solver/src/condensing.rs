@@ -47,11 +47,13 @@ pub(crate) struct Linearisation<
     const NX: usize,
     const NU: usize,
     const NY: usize,
+    const NSB: usize,
     const N: usize,
     const N1: usize,
     const NZ: usize,
     const NV: usize,
     const NYS: usize,
+    const NCS: usize,
 > {
     /// Jacobians A_k = dF/dx.
     pub(crate) a: [[[f64; NX]; NX]; N],
@@ -70,6 +72,11 @@ pub(crate) struct Linearisation<
     pub(crate) oj: [[[f64; NZ]; NY]; NYS],
     /// Weighted output residuals 2 W_k (y_k - r_k), W_k = Q (k < N) or P.
     pub(crate) oe: [[f64; NY]; NYS],
+    /// Path constraints (not `Model::PLAIN_BOUNDS`, `NCS = N + 1`): the
+    /// bounded rows' values c(x_k), k = 0 .. N.
+    pub(crate) cv: [[f64; NSB]; NCS],
+    /// Their Jacobians dc/dx_k.
+    pub(crate) cj: [[[f64; NX]; NSB]; NCS],
     /// Stage blocks K_k of the Hessian recursion (`stage_hessians`).
     pub(crate) hk: [[[f64; NU]; NX]; N],
     /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
@@ -224,12 +231,30 @@ impl_solver! {
             if k >= first {
                 for i in 0..NSB {
                     let r = k * NSB + i;
-                    nu[k][M::BOUNDED_STATES[i]] +=
-                        self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
+                    let l = self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
+                    if M::PLAIN_BOUNDS {
+                        nu[k][M::BOUNDED_STATES[i]] += l;
+                    } else if l != 0.0 {
+                        axpy(l, &self.lin.cj[k][i], &mut nu[k]);
+                    }
                 }
             }
         }
         nu
+    }
+
+    /// The signed multipliers of the last QP's bounded rows at stage k
+    /// (0 where a row is off).
+    pub(crate) fn bound_multipliers(&self, k: usize) -> [f64; NSB] {
+        let first = self.data.first_bounded_stage;
+        core::array::from_fn(|i| {
+            let r = k * NSB + i;
+            if Self::bound_on(k, i, first) {
+                self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r]
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Exact gradient of J by the adjoint recursion:
@@ -375,7 +400,8 @@ impl_solver! {
             let (mut ku, mut du) = ([[0.0; NU]; NX], [[0.0; NU]; NU]);
             self.output_gauss_newton(N, &mut p, &mut ku, &mut du);
             if exact {
-                // The terminal outputs' second-order term, in x_N.
+                // The terminal outputs' second-order term, in x_N (the path
+                // constraints' below).
                 let mut w = [[0.0; NZ]; NZ];
                 M::terminal_output_hessian(&self.x[N], &self.params, &self.lin.oe[N], &mut w);
                 if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
@@ -383,6 +409,20 @@ impl_solver! {
                         for c in 0..NX {
                             p[r][c] += w[r][c];
                         }
+                    }
+                }
+            }
+        }
+        if !M::PLAIN_BOUNDS && exact {
+            // The path constraints' curvature at x_N, weighted by their
+            // signed multipliers.
+            let l = self.bound_multipliers(N);
+            let mut w = [[0.0; NZ]; NZ];
+            M::path_constraint_hessian(&self.x[N], &self.params, &l, &mut w);
+            if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                for r in 0..NX {
+                    for c in 0..NX {
+                        p[r][c] += w[r][c];
                     }
                 }
             }
@@ -527,7 +567,14 @@ impl_solver! {
             }
             cur = 1 - cur;
             for i in 0..NSB {
-                self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
+                if M::PLAIN_BOUNDS {
+                    self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
+                } else {
+                    // Path constraint: dc/dx_{k+1} X_{k+1}.
+                    let row = &mut self.qp.rows[(k + 1) * NSB + i];
+                    *row = [0.0; NV];
+                    comb_rows(&self.lin.cj[k + 1][i], &self.lin.s[cur], &mut row[..(k + 1) * NU]);
+                }
             }
         }
         self.hfac.stale = true;

@@ -45,8 +45,11 @@ impl_solver! {
         let mut pen1 = 0.0;
         for k in first..=N {
             for i in 0..NSB {
+                if !Self::bound_on(k, i, first) {
+                    continue;
+                }
                 let r = k * NSB + i;
-                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                let xv = self.bound_value(k, i);
                 let xl = xv + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
                 let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
                 let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
@@ -160,7 +163,7 @@ impl_solver! {
         phi0: f64,
         pred: f64,
     ) -> bool {
-        if !self.opts.second_order_correction || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) {
+        if !self.opts.second_order_correction || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) || !M::PLAIN_BOUNDS {
             return false;
         }
         let first = self.data.first_bounded_stage;

@@ -57,10 +57,11 @@ macro_rules! impl_solver {
             const NAM: usize,
             const NAP: usize,
             const NYS: usize,
+            const NCS: usize,
         > $($tr)*
             $crate::solver::Solver<
                 M, NX, NU, NY, NSP, NSB, NIC, N, N1, NZ, NV, NRB, NRI, NR, NCON, NACT, NLDL,
-                HINV_N, NAM, NAP, NYS,
+                HINV_N, NAM, NAP, NYS, NCS,
             >
         {
             $($body)*
@@ -118,12 +119,14 @@ pub const AA_MAX: usize = 4;
 /// here, once for every generated module, and checked by the solver at
 /// compile time.
 /// A model whose outputs are expressions (not `Model::STATE_OUTPUTS`) adds
-/// `state_outputs = false` after `b_constant`.
+/// `state_outputs = false` after `b_constant`, one with path constraints
+/// (not `Model::PLAIN_BOUNDS`) `plain_bounds = false`.
 #[macro_export]
 macro_rules! solver_type {
     ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
      nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
-     a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr $(,)?) => {
+     a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr,
+     plain_bounds = $pb:expr $(,)?) => {
         $crate::Solver<
             $model,
             { $nx },
@@ -142,18 +145,35 @@ macro_rules! solver_type {
             { 2 * ($n * $nu) + 2 * ($nsb * ($n + 1)) + 2 * ($nic * $n) },
             { $n * $nu + $nsb * ($n + 1) },
             { ($n * $nu + $nsb * ($n + 1)) * ($n * $nu + $nsb * ($n + 1) + 1) / 2 },
-            { if $a && $b && $so { $n * $nu } else { 0 } },
+            { if $a && $b && $so && $pb { $n * $nu } else { 0 } },
             { if $so && $crate::constant_a_path($a, $b, $nsb, $nx) { $n * ($n + 1) / 2 } else { 0 } },
             { if $so && $crate::constant_a_path($a, $b, $nsb, $nx) { $n } else { 0 } },
             { if $so { 0 } else { $n + 1 } },
+            { if $pb { 0 } else { $n + 1 } },
         >
+    };
+    ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
+     nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
+     a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr $(,)?) => {
+        $crate::solver_type!(
+            $model; nx = $nx, nu = $nu, ny = $ny, nsp = $nsp, nsb = $nsb, nic = $nic, n = $n,
+            a_constant = $a, b_constant = $b, state_outputs = $so, plain_bounds = true,
+        )
+    };
+    ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
+     nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
+     a_constant = $a:expr, b_constant = $b:expr, plain_bounds = $pb:expr $(,)?) => {
+        $crate::solver_type!(
+            $model; nx = $nx, nu = $nu, ny = $ny, nsp = $nsp, nsb = $nsb, nic = $nic, n = $n,
+            a_constant = $a, b_constant = $b, state_outputs = true, plain_bounds = $pb,
+        )
     };
     ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
      nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
      a_constant = $a:expr, b_constant = $b:expr $(,)?) => {
         $crate::solver_type!(
             $model; nx = $nx, nu = $nu, ny = $ny, nsp = $nsp, nsb = $nsb, nic = $nic, n = $n,
-            a_constant = $a, b_constant = $b, state_outputs = true,
+            a_constant = $a, b_constant = $b, state_outputs = true, plain_bounds = true,
         )
     };
 }

@@ -45,6 +45,16 @@ pub trait Model<
     const STATE_OUTPUTS: bool = true;
     /// The bounded state components, indices into `x`.
     const BOUNDED_STATES: [usize; NSB];
+    /// Every bounded row is a state component, `x[BOUNDED_STATES[i]]`;
+    /// `false`: some are path constraints `c_i(x)` of the states
+    /// ([`Model::path_constraints`], `BOUNDED_STATES[i] = NX` for them), each
+    /// on its stages [`Model::BOUND_STAGES`] (the solver then takes neither
+    /// the linear path nor the second-order correction).
+    const PLAIN_BOUNDS: bool = true;
+    /// With `PLAIN_BOUNDS` false: the stages `(first, last)` of each bounded
+    /// row, `usize::MAX` for `N`; a row holds at `k` in both this range and
+    /// `OcpData::first_bounded_stage ..= N`.
+    const BOUND_STAGES: [(usize, usize); NSB] = [(0, usize::MAX); NSB];
     /// `A = dF/dx` does not depend on x, u or the stage parameters.
     const A_CONSTANT: bool;
     /// `B = dF/du` does not depend on x, u or the stage parameters.
@@ -112,6 +122,31 @@ pub trait Model<
         x: &[f64; NX],
         p: &Self::Params,
         weight: &[f64; NY],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    ) {
+        let _ = (x, p, weight, lag_hess);
+    }
+    /// The bounded rows' values `c(x)` with their Jacobian `jac[i][j] =
+    /// dc_i/dx_j`; by default `x[BOUNDED_STATES]`.
+    fn path_constraints(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NX]; NSB]) -> [f64; NSB] {
+        let _ = p;
+        let mut c = [0.0; NSB];
+        *jac = [[0.0; NX]; NSB];
+        for i in 0..NSB {
+            let b = Self::BOUNDED_STATES[i];
+            if b < NX {
+                c[i] = x[b];
+                jac[i][b] = 1.0;
+            }
+        }
+        c
+    }
+    /// Adds `sum_i weight_i d^2 c_i / dx^2` to the first `NX` rows and
+    /// columns of `lag_hess`; by default nothing (state bounds are linear).
+    fn path_constraint_hessian(
+        x: &[f64; NX],
+        p: &Self::Params,
+        weight: &[f64; NSB],
         lag_hess: &mut [[f64; NZ]; NZ],
     ) {
         let _ = (x, p, weight, lag_hess);

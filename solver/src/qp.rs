@@ -210,8 +210,8 @@ impl_solver! {
         for k in 0..=N {
             for i in 0..NSB {
                 let r = k * NSB + i;
-                let xv = self.x[k][M::BOUNDED_STATES[i]];
-                self.qp.row_on[r] = k >= self.data.first_bounded_stage;
+                let xv = self.bound_value(k, i);
+                self.qp.row_on[r] = Self::bound_on(k, i, self.data.first_bounded_stage);
                 self.qp.row_soft[r] = self.qp.row_on[r] && self.data.soft[i];
                 self.qp.row_lb[r] = self.data.x_lb[i] - xv;
                 self.qp.row_ub[r] = self.data.x_ub[i] - xv;

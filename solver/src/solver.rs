@@ -36,6 +36,7 @@ pub struct Solver<
     const NAM: usize,
     const NAP: usize,
     const NYS: usize,
+    const NCS: usize,
 > {
     pub(crate) model: PhantomData<M>,
     /// The set-up parameters.
@@ -79,7 +80,7 @@ pub struct Solver<
     pub(crate) ic_row_on: [bool; NIC],
     // --- the parts of the method, each with its own state ---
     /// The linearisation: Jacobians, sensitivities, condensed Hessian and gradient.
-    pub(crate) lin: crate::condensing::Linearisation<NX, NU, NY, N, N1, NZ, NV, NYS>,
+    pub(crate) lin: crate::condensing::Linearisation<NX, NU, NY, NSB, N, N1, NZ, NV, NYS, NCS>,
     /// The constant-A path's tables and what its factor was built from.
     pub(crate) acf: crate::condensing::ConstantA<NX, NU, NAM, NAP>,
     /// The factor of the condensed Hessian, and H^{-1} of a linear model.
@@ -116,10 +117,32 @@ impl_solver! {
 
     /// A linear model: A and B constant and the outputs states, so that the
     /// condensed Hessian does not depend on the iterate.
-    pub(crate) const LINEAR: bool = M::A_CONSTANT && M::B_CONSTANT && M::STATE_OUTPUTS;
+    pub(crate) const LINEAR: bool =
+        M::A_CONSTANT && M::B_CONSTANT && M::STATE_OUTPUTS && M::PLAIN_BOUNDS;
 
     /// The constraint ids before the input-constraint rows (all of them when none is on).
     pub(crate) const NCON_SB: usize = 2 * NV + 2 * NRB;
+
+    /// The value of bounded row `i` at stage `k` of the current iterate:
+    /// `x_k[BOUNDED_STATES[i]]`, or the path constraint's `c_i(x_k)`.
+    #[inline]
+    pub(crate) fn bound_value(&self, k: usize, i: usize) -> f64 {
+        if M::PLAIN_BOUNDS {
+            self.x[k][M::BOUNDED_STATES[i]]
+        } else {
+            self.lin.cv[k][i]
+        }
+    }
+
+    /// Whether bounded row `i` holds at stage `k` (`first` the data's
+    /// `first_bounded_stage`; path constraints also by `BOUND_STAGES`).
+    #[inline]
+    pub(crate) fn bound_on(k: usize, i: usize, first: usize) -> bool {
+        k >= first && (M::PLAIN_BOUNDS || {
+            let (a, b) = M::BOUND_STAGES[i];
+            k >= a.min(N) && k <= b.min(N)
+        })
+    }
 
     /// The derived sizes agree with the problem's (a compile-time check of
     /// the const parameters; [`crate::solver_type!`] computes them so).
@@ -136,7 +159,8 @@ impl_solver! {
             && HINV_N == if Self::LINEAR { NV } else { 0 }
             && NAM == if Self::ACF { N * (N + 1) / 2 } else { 0 }
             && NAP == if Self::ACF { N } else { 0 }
-            && NYS == if M::STATE_OUTPUTS { 0 } else { N + 1 },
+            && NYS == if M::STATE_OUTPUTS { 0 } else { N + 1 }
+            && NCS == if M::PLAIN_BOUNDS { 0 } else { N + 1 },
         "dnmpc-solver: the derived sizes do not match the problem (use solver_type!)"
     );
 

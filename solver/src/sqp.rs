@@ -238,12 +238,8 @@ impl_solver! {
         for k in 0..=N {
             for i in 0..NSB {
                 let r = k * NSB + i;
-                self.slack[k][i] = if k >= first && self.data.soft[i] {
-                    violation(
-                        self.x[k][M::BOUNDED_STATES[i]],
-                        self.data.x_lb[i],
-                        self.data.x_ub[i],
-                    )
+                self.slack[k][i] = if Self::bound_on(k, i, first) && self.data.soft[i] {
+                    violation(self.bound_value(k, i), self.data.x_lb[i], self.data.x_ub[i])
                 } else {
                     0.0
                 };
@@ -339,8 +335,11 @@ impl_solver! {
         }
         for k in first..=N {
             for i in 0..NSB {
+                if !Self::bound_on(k, i, first) {
+                    continue;
+                }
                 let r = k * NSB + i;
-                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                let xv = self.bound_value(k, i);
                 let lru = self.qp.lam[2 * NV + r];
                 let lrl = self.qp.lam[2 * NV + NRB + r];
                 let s = if d.soft[i] {
@@ -450,6 +449,16 @@ impl_solver! {
         if !M::STATE_OUTPUTS {
             self.linearise_outputs(reference, stage);
         }
+        if !M::PLAIN_BOUNDS {
+            for k in 0..=N {
+                self.lin.cv[k] = M::path_constraints(&self.x[k], &self.params, &mut self.lin.cj[k]);
+            }
+            let fin = self.lin.cv.iter().all(|c| c.iter().all(|v| v.is_finite()))
+                && self.lin.cj.iter().all(|j| j.iter().all(|r| r.iter().all(|v| v.is_finite())));
+            if !fin {
+                return false;
+            }
+        }
         self.gradient_adjoint(reference);
         self.lin.g.iter().all(|v| v.is_finite())
     }
@@ -541,9 +550,19 @@ impl_solver! {
         let mut soft = 0.0;
         let mut hard = 0.0;
         let mut hard_max: f64 = 0.0;
+        let mut cjac = [[0.0; NX]; NSB];
         for k in d.first_bounded_stage..=N {
+            let c = if M::PLAIN_BOUNDS {
+                [0.0; NSB]
+            } else {
+                M::path_constraints(&xs[k], sp.0, &mut cjac)
+            };
             for i in 0..NSB {
-                let v = violation(xs[k][M::BOUNDED_STATES[i]], d.x_lb[i], d.x_ub[i]);
+                if !Self::bound_on(k, i, d.first_bounded_stage) {
+                    continue;
+                }
+                let cv = if M::PLAIN_BOUNDS { xs[k][M::BOUNDED_STATES[i]] } else { c[i] };
+                let v = violation(cv, d.x_lb[i], d.x_ub[i]);
                 if d.soft[i] {
                     soft += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
                 } else {

@@ -1,4 +1,4 @@
-// An input constraint that depends on a state: `W` is a state.
+// A constraint of a state and an input: `W` is a state, `T` an input.
 dnmpc_codegen_macro::ocp! {
     name: ZAgent,
     states: [z, W],

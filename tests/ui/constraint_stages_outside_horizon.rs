@@ -1,0 +1,18 @@
+// A path constraint on stages beyond the horizon (40).
+dnmpc_codegen_macro::ocp! {
+    name: ZAgent,
+    states: [z, W],
+    inputs: [T],
+    params: [g, m, Az, ts, q_z, p_z, r_T, T_min, T_max],
+    dynamics: {
+        d(z)/dt = W;
+        d(W)/dt = -g + (T - Az * W) / m;
+    },
+    discretization: euler(ts),
+    horizon: 40,
+    outputs: [z],
+    cost: { q: [q_z], r: [r_T], p: [p_z] },
+    constraints: { climb: [0.0, 5.0] = W * W at 2..=50 },
+}
+
+fn main() {}

@@ -1,0 +1,18 @@
+// `off` on a path constraint (of the states).
+dnmpc_codegen_macro::ocp! {
+    name: ZAgent,
+    states: [z, W],
+    inputs: [T],
+    params: [g, m, Az, ts, q_z, p_z, r_T, T_min, T_max],
+    dynamics: {
+        d(z)/dt = W;
+        d(W)/dt = -g + (T - Az * W) / m;
+    },
+    discretization: euler(ts),
+    horizon: 40,
+    outputs: [z],
+    cost: { q: [q_z], r: [r_T], p: [p_z] },
+    constraints: { climb: off [0.0, 5.0] = W * W },
+}
+
+fn main() {}
