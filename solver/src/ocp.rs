@@ -46,6 +46,12 @@ pub trait Ocp<
     const BOUNDED_STATES: [usize; NSB];
     /// The first stage at which the state bounds hold by default.
     const FIRST_BOUNDED_STAGE: usize;
+    /// [`Model::STATE_OUTPUTS`].
+    const STATE_OUTPUTS: bool;
+    /// [`Model::PLAIN_BOUNDS`].
+    const PLAIN_BOUNDS: bool;
+    /// [`Model::BOUND_STAGES`].
+    const BOUND_STAGES: [(usize, usize); NSB];
     /// Bytes of the solver's memory.
     const BYTES: usize = core::mem::size_of::<Self>();
 
@@ -70,6 +76,18 @@ pub trait Ocp<
         a: &mut [[f64; NX]; NX],
         b: &mut [[f64; NU]; NX],
     ) -> [f64; NX];
+
+    /// The stage outputs with their Jacobians in x and u ([`Model::output`]).
+    fn output(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+    ) -> ([f64; NY], [[f64; NX]; NY], [[f64; NU]; NY]);
+    /// The terminal outputs with their Jacobian ([`Model::terminal_output`]).
+    fn terminal_output(x: &[f64; NX], p: &Self::Params) -> ([f64; NY], [[f64; NX]; NY]);
+    /// The bounded rows' values with their Jacobian ([`Model::path_constraints`]).
+    fn path_constraints(x: &[f64; NX], p: &Self::Params) -> ([f64; NSB], [[f64; NX]; NSB]);
 
     /// [`Solver::init_in`].
     fn init_in(
@@ -174,6 +192,9 @@ impl_solver! {
     const OUTPUT_INDEX: [usize; NY] = M::OUTPUT_INDEX;
     const BOUNDED_STATES: [usize; NSB] = M::BOUNDED_STATES;
     const FIRST_BOUNDED_STAGE: usize = M::FIRST_BOUNDED_STAGE;
+    const STATE_OUTPUTS: bool = M::STATE_OUTPUTS;
+    const PLAIN_BOUNDS: bool = M::PLAIN_BOUNDS;
+    const BOUND_STAGES: [(usize, usize); NSB] = M::BOUND_STAGES;
 
     fn params_from_slice(values: &[f64]) -> Option<M::Params> {
         M::params_from_slice(values)
@@ -208,6 +229,31 @@ impl_solver! {
         b: &mut [[f64; NU]; NX],
     ) -> [f64; NX] {
         M::discrete_jacobians(x, u, sp, p, a, b)
+    }
+
+    fn output(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &M::Params,
+    ) -> ([f64; NY], [[f64; NX]; NY], [[f64; NU]; NY]) {
+        let mut jac = [[0.0; NZ]; NY];
+        let y = M::output(x, u, sp, p, &mut jac);
+        let jx = core::array::from_fn(|i| core::array::from_fn(|c| jac[i][c]));
+        let ju = core::array::from_fn(|i| core::array::from_fn(|c| jac[i][NX + c]));
+        (y, jx, ju)
+    }
+
+    fn terminal_output(x: &[f64; NX], p: &M::Params) -> ([f64; NY], [[f64; NX]; NY]) {
+        let mut jac = [[0.0; NZ]; NY];
+        let y = M::terminal_output(x, p, &mut jac);
+        (y, core::array::from_fn(|i| core::array::from_fn(|c| jac[i][c])))
+    }
+
+    fn path_constraints(x: &[f64; NX], p: &M::Params) -> ([f64; NSB], [[f64; NX]; NSB]) {
+        let mut jac = [[0.0; NX]; NSB];
+        let c = M::path_constraints(x, p, &mut jac);
+        (c, jac)
     }
 
     fn init_in(

@@ -2,7 +2,8 @@
 //! terminal output list of their own (`terminal: { outputs, p }`): the
 //! generated Jacobians and second-order terms against central finite
 //! differences at random points, and the solver's optimum against an
-//! independent KKT check built from the generated functions; the same
+//! independent KKT check (`common::kkt_check`, through the generated output
+//! Jacobians); the same
 //! problem with plain state outputs written as expressions reaches the
 //! optimum of the state-output solver.
 
@@ -59,6 +60,8 @@ dnmpc_codegen_macro::ocp! {
     cost: { q: [qa, qb], r: [rf], p: [qa, qb] },
     bounds: { f: [-1.0, 1.0] },
 }
+
+mod common;
 
 use tip_pendulum as tp;
 
@@ -169,73 +172,6 @@ fn generated_output_jacobians_and_hessians_match_finite_differences() {
     }
 }
 
-/// Stationarity, feasibility and complementarity of a solution from the
-/// generated functions only: the adjoint of the dynamics with the output
-/// Jacobians, lam_N = Jx_N' e_N, lam_k = Jx_k' e_k + A_k' lam_{k+1},
-/// dL/du_k = Ju_k' e_k + B_k' lam_{k+1} + 2 R (u_k - u_ref) + mu_k.
-fn kkt(
-    s: &tp::Solver,
-    x0: &[f64; tp::NX],
-    r: &[[f64; tp::NY]; tp::N + 1],
-    sp: &[[f64; 1]; tp::N],
-) -> (f64, f64) {
-    let p = params();
-    let d = *s.data();
-    let (u, x, mu) = (s.inputs(), s.states(), s.input_multipliers());
-    let mut xs = [*x0; tp::N + 1];
-    for k in 0..tp::N {
-        xs[k + 1] = tp::discrete(&xs[k], &u[k], &sp[k], &p);
-    }
-    let mut feas = 0.0f64;
-    for k in 0..=tp::N {
-        for i in 0..tp::NX {
-            feas = feas.max((xs[k][i] - x[k][i]).abs());
-        }
-    }
-    let mut stat = 0.0f64;
-    let mut jn = [[0.0; tp::NX + tp::NU]; tp::NY];
-    let yn = tp::terminal_output_jacobian(&x[tp::N], &p, &mut jn);
-    let mut lam = [0.0; tp::NX];
-    for i in 0..tp::NY {
-        let e = 2.0 * d.p_term[i] * (yn[i] - r[tp::N][i]);
-        for c in 0..tp::NX {
-            lam[c] += jn[i][c] * e;
-        }
-    }
-    for k in (0..tp::N).rev() {
-        let (mut a, mut b) = ([[0.0; tp::NX]; tp::NX], [[0.0; tp::NU]; tp::NX]);
-        tp::discrete_jacobians(&x[k], &u[k], &sp[k], &p, &mut a, &mut b);
-        let mut j = [[0.0; tp::NX + tp::NU]; tp::NY];
-        let y = tp::output_jacobian(&x[k], &u[k], &sp[k], &p, &mut j);
-        let e: [f64; tp::NY] = core::array::from_fn(|i| 2.0 * d.q[i] * (y[i] - r[k][i]));
-        let mut g = 2.0 * d.r[0] * (u[k][0] - d.u_ref[0]) + mu[k][0];
-        for i in 0..tp::NX {
-            g += b[i][0] * lam[i];
-        }
-        for i in 0..tp::NY {
-            g += j[i][tp::NX] * e[i];
-        }
-        stat = stat.max(g.abs());
-        let mut nl = [0.0; tp::NX];
-        for c in 0..tp::NX {
-            for i in 0..tp::NX {
-                nl[c] += a[i][c] * lam[i];
-            }
-            for i in 0..tp::NY {
-                nl[c] += j[i][c] * e[i];
-            }
-        }
-        lam = nl;
-        // Multipliers only at an active bound, with the bound's sign.
-        let m = mu[k][0];
-        if m != 0.0 {
-            let bound = if m > 0.0 { d.u_ub[0] } else { d.u_lb[0] };
-            feas = feas.max((u[k][0] - bound).abs());
-        }
-    }
-    (stat, feas)
-}
-
 #[test]
 fn the_optimum_passes_the_kkt_check_in_both_hessians() {
     let p = params();
@@ -254,10 +190,10 @@ fn the_optimum_passes_the_kkt_check_in_both_hessians() {
             tp::Status::Converged,
             "exact = {exact}: {rep:?}"
         );
-        let (stat, feas) = kkt(&s, &x0, &r, &sp);
+        let (stat, feas, comp) = common::kkt_check(&*s, &x0, &r, &sp, &p);
         assert!(
-            stat < 1e-6 && feas < 1e-9,
-            "exact = {exact}: stationarity {stat}, feasibility {feas}"
+            stat < 1e-6 && feas < 1e-9 && comp < 1e-9,
+            "exact = {exact}: stationarity {stat}, feasibility {feas}, complementarity {comp}"
         );
     }
 }

@@ -2,8 +2,8 @@
 //! [lo, hi] penalty(c1, c2) = ..., speed: [lo, hi] = ... at 2..=N }`): the
 //! generated Jacobians and second-order terms against central finite
 //! differences at random points; the solver's optimum, hard and soft, in
-//! Gauss-Newton and exact-Hessian mode, against an independent KKT check
-//! built from the generated functions; a state bound written as a path
+//! Gauss-Newton and exact-Hessian mode, against the independent KKT check
+//! (`common::kkt_check`, through the generated constraint Jacobians); a state bound written as a path
 //! constraint reaches the optimum of the plain state bound.
 
 dnmpc_codegen_macro::ocp! {
@@ -58,6 +58,8 @@ dnmpc_codegen_macro::ocp! {
     bounds: { f: [-3.0, 3.0] },
     constraints: { speed: [-v_max, v_max] = 1.0 * v },
 }
+
+mod common;
 
 use point_mass as pm;
 
@@ -148,81 +150,6 @@ fn generated_constraint_jacobians_and_hessians_match_finite_differences() {
     }
 }
 
-/// Stationarity and feasibility of a solution from the generated
-/// functions and the solver's signed multipliers and slacks:
-/// lam_k = 2 C' W (y_k - r_k) + dc/dx_k' nu_k + A' lam_{k+1},
-/// dL/du_k = 2 R u_k + B' lam_{k+1} + mu_k; soft rows |nu| <= c1 + 2 c2 s,
-/// equal where s > 0; rows off their stages carry no multiplier.
-fn kkt(s: &pm::Solver, x0: &[f64; pm::NX], r: &[[f64; pm::NY]; pm::N + 1]) -> (f64, f64) {
-    let p = params();
-    let d = *s.data();
-    let (u, x, mu, nu, sl) = (
-        s.inputs(),
-        s.states(),
-        s.input_multipliers(),
-        s.state_bound_multipliers(),
-        s.slacks(),
-    );
-    let (mut stat, mut feas) = (0.0f64, 0.0f64);
-    for i in 0..pm::NX {
-        feas = feas.max((x[0][i] - x0[i]).abs());
-    }
-    let mut lam = [0.0; pm::NX];
-    for k in (0..=pm::N).rev() {
-        let mut nl = [0.0; pm::NX];
-        if k < pm::N {
-            let (mut a, mut b) = ([[0.0; pm::NX]; pm::NX], [[0.0; pm::NU]; pm::NX]);
-            let next = pm::discrete_jacobians(&x[k], &u[k], &[], &p, &mut a, &mut b);
-            for i in 0..pm::NX {
-                feas = feas.max((next[i] - x[k + 1][i]).abs());
-            }
-            for j in 0..pm::NU {
-                let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
-                for i in 0..pm::NX {
-                    g += b[i][j] * lam[i];
-                }
-                stat = stat.max(g.abs());
-                feas = feas.max(u[k][j] - d.u_ub[j]).max(d.u_lb[j] - u[k][j]);
-            }
-            for c in 0..pm::NX {
-                for i in 0..pm::NX {
-                    nl[c] += a[i][c] * lam[i];
-                }
-            }
-        }
-        for i in 0..pm::NY {
-            let w = if k < pm::N { d.q[i] } else { d.p_term[i] };
-            let o = pm::OUTPUT_INDEX[i];
-            nl[o] += 2.0 * w * (x[k][o] - r[k][i]);
-        }
-        let mut jac = [[0.0; pm::NX]; pm::NSB];
-        let c = pm::path_constraints(&x[k], &p, &mut jac);
-        for i in 0..pm::NSB {
-            let (a, b) = pm::BOUND_STAGES[i];
-            let on = k >= d.first_bounded_stage && k >= a.min(pm::N) && k <= b.min(pm::N);
-            let v = nu[k][i];
-            if !on {
-                assert_eq!(v, 0.0, "a multiplier off the row's stages");
-                continue;
-            }
-            for col in 0..pm::NX {
-                nl[col] += v * jac[i][col];
-            }
-            let sk = sl[k][i];
-            if d.soft[i] {
-                let cap = d.soft_l1[i] + 2.0 * d.soft_l2[i] * sk;
-                stat = stat.max((v.abs() - cap).max(0.0));
-                if sk > 1e-9 {
-                    stat = stat.max((v.abs() - cap).abs());
-                }
-            }
-            feas = feas.max(c[i] - d.x_ub[i] - sk).max(d.x_lb[i] - sk - c[i]);
-        }
-        lam = nl;
-    }
-    (stat, feas)
-}
-
 #[test]
 fn the_optimum_around_the_disc_passes_the_kkt_check() {
     let p = params();
@@ -243,7 +170,11 @@ fn the_optimum_around_the_disc_passes_the_kkt_check() {
                 pm::Status::Converged,
                 "hard {hard}, exact {exact}: {rep:?}"
             );
-            let (stat, feas) = kkt(&s, &x0, &r);
+            let (stat, feas, comp) = common::kkt_check(&*s, &x0, &r, &[[]; pm::N], &p);
+            assert!(
+                comp < 1e-8,
+                "hard {hard}, exact {exact}: complementarity {comp}"
+            );
             assert!(
                 stat < 1e-6,
                 "hard {hard}, exact {exact}: stationarity {stat}"

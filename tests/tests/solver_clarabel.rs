@@ -10,6 +10,25 @@ use clarabel::solver::{
 use std::marker::PhantomData;
 
 use common::{nl2, roll_agent, x_agent, z_agent, Ocp, Rng};
+
+dnmpc_codegen_macro::ocp! {
+    /// A point mass in the plane kept out of a disc by a nonlinear path
+    /// constraint (soft or hard) and under a speed limit from stage 2.
+    name: PointMass,
+    states: [px, py, vx, vy],
+    inputs: [ax, ay],
+    params: [ts, xo, yo, ro, big, c1, c2],
+    dynamics: { d(px)/dt = vx; d(py)/dt = vy; d(vx)/dt = ax; d(vy)/dt = ay; },
+    discretization: euler(ts),
+    horizon: 12,
+    outputs: [px, py],
+    cost: { q: [1.0, 1.0], r: [0.05, 0.05], p: [5.0, 5.0] },
+    bounds: { ax: [-2.0, 2.0], ay: [-2.0, 2.0] },
+    constraints: {
+        keep_out: soft [ro * ro, big] penalty(c1, c2) = powi(px - xo, 2) + powi(py - yo, 2),
+        speed: [0.0, 2.0] = vx * vx + vy * vy at 2..=N,
+    },
+}
 use dnmpc_solver::{FlatQp, Mode, OcpData, Options, Status};
 
 /// A condensed QP copied out of a solver (model independent).
@@ -216,14 +235,36 @@ fn random_qps<
     const N: usize,
     const N1: usize,
 >(
+    solver: PhantomData<S>,
+    name: &str,
+    seed: u64,
+    count: usize,
+    make: impl FnMut(&mut Rng) -> Instance<NU, NY, NSB, NIC, NX, NSP, N, N1>,
+) where
+    S::Params: Default,
+{
+    random_qps_with(solver, S::Params::default(), name, seed, count, make)
+}
+
+/// [`random_qps`] with the set-up parameters `params`.
+fn random_qps_with<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
     _solver: PhantomData<S>,
+    params: S::Params,
     name: &str,
     seed: u64,
     count: usize,
     mut make: impl FnMut(&mut Rng) -> Instance<NU, NY, NSB, NIC, NX, NSP, N, N1>,
-) where
-    S::Params: Default,
-{
+) {
     let mut rng = Rng(seed);
     let mut feasible = 0;
     let mut active = 0;
@@ -233,7 +274,7 @@ fn random_qps<
             mode: Mode::RealTime,
             ..S::default_options()
         };
-        let mut s = S::boxed_with_data(S::Params::default(), data, options);
+        let mut s = S::boxed_with_data(params, data, options);
         let mut guess = [[0.0; NU]; N];
         for k in 0..N {
             for i in 0..NU {
@@ -377,6 +418,46 @@ fn nl2_qp_matches_clarabel() {
                     rk[0] = level;
                 }
                 (d, x0, r, [[]; N])
+            },
+        );
+    }
+}
+
+#[test]
+fn path_constraint_qp_matches_clarabel() {
+    use point_mass::*;
+    let params = Params {
+        ts: 0.1,
+        xo: 1.0,
+        yo: 0.0,
+        ro: 0.5,
+        big: 100.0,
+        c1: 10.0,
+        c2: 100.0,
+    };
+    // The hard disc further out: a random initial guess that drives the
+    // mass into it leaves no feasible QP.
+    let far = Params { xo: 2.2, ..params };
+    for (label, seed, soft, params) in [
+        ("disc soft", 16, true, params),
+        ("disc hard", 17, false, far),
+    ] {
+        random_qps_with(
+            PhantomData::<point_mass::Solver>,
+            params,
+            label,
+            seed,
+            30,
+            |rng: &mut Rng| {
+                let mut d = ocp_data(&params);
+                d.soft[0] = soft;
+                let x0 = [
+                    rng.uniform(-0.5, 0.2),
+                    rng.uniform(-0.3, 0.3),
+                    rng.uniform(0.0, 1.0),
+                    0.0,
+                ];
+                (d, x0, [[2.0, rng.uniform(-0.2, 0.2)]; N + 1], [[]; N])
             },
         );
     }

@@ -90,8 +90,9 @@ macro_rules! library_binding {
     };
 }
 
-/// Independent KKT check of a converged solution (adjoint gradient, the
-/// solver's signed multipliers): returns (stationarity, feasibility,
+/// Independent KKT check of a converged solution (adjoint gradient through
+/// the model's output and bounded-row Jacobians, the solver's signed
+/// multipliers; outputs that are expressions and path constraints too): returns (stationarity, feasibility,
 /// complementarity) of `s`'s solution from `x0` with `reference`, `stage`
 /// and the parameters `params`.
 pub fn kkt_check<
@@ -136,6 +137,18 @@ pub fn kkt_check<
     let mut lam = [0.0; NX];
     for k in (0..=N).rev() {
         let mut nl = [0.0; NX];
+        // Outputs y_k = h(x_k, u_k, sp_k) (y_N = h_N(x_N)) with their
+        // Jacobians (unit rows for state outputs) and weighted residuals.
+        let (y, jx, ju) = if k < N {
+            S::output(&x[k], &u[k], &stage[k], params)
+        } else {
+            let (y, jx) = S::terminal_output(&x[k], params);
+            (y, jx, [[0.0; NU]; NY])
+        };
+        let e: [f64; NY] = core::array::from_fn(|i| {
+            let w = if k < N { d.q[i] } else { d.p_term[i] };
+            2.0 * w * (y[i] - reference[k][i])
+        });
         if k < N {
             let mut a = [[0.0; NX]; NX];
             let mut b = [[0.0; NU]; NX];
@@ -144,6 +157,9 @@ pub fn kkt_check<
                 let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
                 for i in 0..NX {
                     g += b[i][j] * lam[i];
+                }
+                for i in 0..NY {
+                    g += ju[i][j] * e[i];
                 }
                 stat = stat.max(g.abs());
                 feas = feas.max(u[k][j] - d.u_ub[j]).max(d.u_lb[j] - u[k][j]);
@@ -160,17 +176,25 @@ pub fn kkt_check<
             }
         }
         for i in 0..NY {
-            let w = if k < N { d.q[i] } else { d.p_term[i] };
-            nl[S::OUTPUT_INDEX[i]] += 2.0 * w * (x[k][S::OUTPUT_INDEX[i]] - reference[k][i]);
+            for c in 0..NX {
+                nl[c] += jx[i][c] * e[i];
+            }
         }
+        // Bounded rows c(x_k): the state components, or path constraints
+        // on their stages.
+        let (cv, cj) = S::path_constraints(&x[k], params);
         for i in 0..NSB {
             let v = nu[k][i];
-            if k < first {
+            let (lo, hi) = S::BOUND_STAGES[i];
+            let on = k >= first && (S::PLAIN_BOUNDS || (k >= lo.min(N) && k <= hi.min(N)));
+            if !on {
                 assert_eq!(v, 0.0);
                 continue;
             }
-            nl[S::BOUNDED_STATES[i]] += v;
-            let xv = x[k][S::BOUNDED_STATES[i]];
+            for c in 0..NX {
+                nl[c] += v * cj[i][c];
+            }
+            let xv = cv[i];
             let s = sl[k][i];
             if d.soft[i] {
                 // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
