@@ -689,6 +689,7 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     let terminal: Vec<String> = ocp.terminal_outputs.iter().map(describe).collect();
     ctx.insert("terminal_outputs", &terminal);
     ctx.insert("state_outputs", &ocp.state_outputs);
+    ctx.insert("stage_weights", &ocp.stage_weights);
     ctx.insert("horizon", &ocp.horizon);
     ctx.insert("equations", &equations);
     ctx.insert("discretization_doc", &discretization_doc);

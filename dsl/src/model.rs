@@ -202,6 +202,9 @@ pub struct Ocp {
     /// Indices of the output states (`states.len()` for an output that is
     /// an expression).
     pub outputs: Vec<usize>,
+    /// `stage_weights: true`: the solver keeps the weights of every stage,
+    /// settable at run time (`Solver::set_stage_weights`).
+    pub stage_weights: bool,
     /// Every output is a state and no terminal outputs are declared: the
     /// generated module keeps `y = x[OUTPUT_INDEX]` (and the solver its
     /// linear and constant-A paths).

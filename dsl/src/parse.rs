@@ -291,6 +291,7 @@ struct RawDecl {
     horizon: Option<(usize, Span)>,
     hessian: Hessian,
     exact_hessian_after: Option<usize>,
+    stage_weights: bool,
     outputs: Option<(Vec<RawOutput>, Span)>,
     terminal: Option<RawTerminal>,
     cost: Option<(CostEntries, Span)>,
@@ -712,6 +713,10 @@ impl Parse for RawDecl {
                         }
                     };
                 }
+                "stage_weights" => {
+                    let lit: syn::LitBool = input.parse()?;
+                    decl.stage_weights = lit.value;
+                }
                 "exact_hessian_after" => {
                     let lit: LitInt = input.parse()?;
                     decl.exact_hessian_after = Some(lit.base10_parse::<usize>()?);
@@ -727,7 +732,8 @@ impl Parse for RawDecl {
                         format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
-                             exact_hessian_after, outputs, terminal, cost, bounds, constraints"
+                             exact_hessian_after, outputs, terminal, cost, stage_weights, bounds, \
+                             constraints"
                     ),
                     ))
                 }
@@ -1351,6 +1357,7 @@ impl RawDecl {
                 .exact_hessian_after
                 .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
             outputs: output_index,
+            stage_weights: self.stage_weights,
             state_outputs: !expression_outputs,
             output_exprs,
             terminal_outputs,

@@ -143,7 +143,7 @@ impl_solver! {
         }
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
-        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic, (&self.params, stage));
+        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic, (&self.params, stage, &self.sw));
         let phi_aa = j1 + s1 + mu * h1;
         // The merit of G(u): the line search's, when it evaluated the step it took.
         let phi_g = if self.ls_merit.is_finite() {
@@ -153,7 +153,7 @@ impl_solver! {
                 self.aa.len = 0;
                 return;
             }
-            let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.xt, &self.u, reference, ic, (&self.params, stage));
+            let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.xt, &self.u, reference, ic, (&self.params, stage, &self.sw));
             j0 + s0 + mu * h0
         };
         // The history stays either way (restarting it on a rejection costs

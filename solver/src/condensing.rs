@@ -350,11 +350,7 @@ impl_solver! {
             };
             let k = j + 1;
             for i in 0..NY {
-                let w = if k < N {
-                    self.data.q[i]
-                } else {
-                    self.data.p_term[i]
-                };
+                let w = self.wq(k, i);
                 let o = M::OUTPUT_INDEX[i];
                 nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
             }
@@ -367,7 +363,7 @@ impl_solver! {
                     s += b[r][c] * mu[r];
                 }
                 self.lin.g[j * NU + c] =
-                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+                    s + 2.0 * self.wr(j, c) * (self.u[j][c] - self.wu(j, c));
             }
         }
     }
@@ -403,7 +399,7 @@ impl_solver! {
                     s += self.lin.oj[j][i][NX + c] * self.lin.oe[j][i];
                 }
                 self.lin.g[j * NU + c] =
-                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+                    s + 2.0 * self.wr(j, c) * (self.u[j][c] - self.wu(j, c));
             }
         }
     }
@@ -419,7 +415,7 @@ impl_solver! {
     ) {
         let jac = &self.lin.oj[k];
         for i in 0..NY {
-            let w = 2.0 * if k < N { self.data.q[i] } else { self.data.p_term[i] };
+            let w = 2.0 * self.wq(k, i);
             let ji = &jac[i];
             for r in 0..NX {
                 let a = w * ji[r];
@@ -464,12 +460,11 @@ impl_solver! {
     ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
     /// (`condense` forms it along its forward sweep of the sensitivities).
     pub(crate) fn stage_hessians(&mut self, exact: bool) {
-        let d = self.data;
         let mut p = [[0.0; NX]; NX];
         if M::STATE_OUTPUTS {
             for i in 0..NY {
                 let o = M::OUTPUT_INDEX[i];
-                p[o][o] += 2.0 * d.p_term[i];
+                p[o][o] += 2.0 * self.wq(N, i);
             }
         } else {
             let (mut ku, mut du) = ([[0.0; NU]; NX], [[0.0; NU]; NU]);
@@ -554,7 +549,7 @@ impl_solver! {
                 }
             }
             for c in 0..NU {
-                dd[c][c] += 2.0 * d.r[c];
+                dd[c][c] += 2.0 * self.wr(k, c);
             }
             if exact {
                 let w = if self.exact.is_projected() {
@@ -583,7 +578,7 @@ impl_solver! {
             } else if k > 0 {
                 for i in 0..NY {
                     let o = M::OUTPUT_INDEX[i];
-                    np[o][o] += 2.0 * d.q[i];
+                    np[o][o] += 2.0 * self.wq(k, i);
                 }
             }
             self.lin.hk[k] = kk;

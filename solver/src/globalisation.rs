@@ -80,7 +80,7 @@ impl_solver! {
         let pred = -lin + pen0 - pen1;
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
-        let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic, (&self.params, stage));
+        let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic, (&self.params, stage, &self.sw));
         let phi0 = j0 + s0 + *mu * h0;
         // Near a solution the decrease is at round-off level: take the full step.
         if pred.is_nan() || pred <= MIN_PREDICTED_DECREASE * (1.0 + fabs(phi0)) {
@@ -145,7 +145,7 @@ impl_solver! {
         }
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
-        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic, (&self.params, stage));
+        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic, (&self.params, stage, &self.sw));
         Some(j1 + s1 + mu * h1)
     }
 

@@ -58,10 +58,11 @@ macro_rules! impl_solver {
             const NAP: usize,
             const NYS: usize,
             const NCS: usize,
+            const NWS: usize,
         > $($tr)*
             $crate::solver::Solver<
                 M, NX, NU, NY, NSP, NSB, NIC, N, N1, NZ, NV, NRB, NRI, NR, NCON, NACT, NLDL,
-                HINV_N, NAM, NAP, NYS, NCS,
+                HINV_N, NAM, NAP, NYS, NCS, NWS,
             >
         {
             $($body)*
@@ -147,11 +148,17 @@ macro_rules! solver_type {
             { $n * $nu + $nsb * ($n + 1) },
             { ($n * $nu + $nsb * ($n + 1)) * ($n * $nu + $nsb * ($n + 1) + 1) / 2 },
             { if $a && $b && $so && $pb { $n * $nu } else { 0 } },
-            { if $so && $crate::constant_a_path($a, $b, $nsb, $nx) { $n * ($n + 1) / 2 } else { 0 } },
-            { if $so && $crate::constant_a_path($a, $b, $nsb, $nx) { $n } else { 0 } },
+            { if $so && !$crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic)
+                && $crate::constant_a_path($a, $b, $nsb, $nx) { $n * ($n + 1) / 2 } else { 0 } },
+            { if $so && !$crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic)
+                && $crate::constant_a_path($a, $b, $nsb, $nx) { $n } else { 0 } },
             { if $so { 0 } else { $n + 1 } },
             { if $pb { 0 } else { $n + 1 } },
+            { if $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic) { $n + 1 } else { 0 } },
         >
+    };
+    (@stage_weights $model:ty; $nx:expr, $nu:expr, $ny:expr, $nsp:expr, $nsb:expr, $nic:expr) => {
+        <$model as $crate::Model<{ $nx }, { $nu }, { $ny }, { $nsp }, { $nsb }, { $nic }, { $nx + $nu }>>::STAGE_WEIGHTS
     };
     ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
      nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,

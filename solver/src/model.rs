@@ -55,6 +55,10 @@ pub trait Model<
     /// row, `usize::MAX` for `N`; a row holds at `k` in both this range and
     /// `OcpData::first_bounded_stage ..= N`.
     const BOUND_STAGES: [(usize, usize); NSB] = [(0, usize::MAX); NSB];
+    /// The weights may differ per stage: the solver keeps Q_k, R_k,
+    /// u_ref,k for every stage (`Solver::set_stage_weights`), set from
+    /// `OcpData` by `set_data` (the declaration's `stage_weights: true`).
+    const STAGE_WEIGHTS: bool = false;
     /// `A = dF/dx` does not depend on x, u or the stage parameters.
     const A_CONSTANT: bool;
     /// `B = dF/du` does not depend on x, u or the stage parameters.

@@ -52,6 +52,8 @@ pub trait Ocp<
     const PLAIN_BOUNDS: bool;
     /// [`Model::BOUND_STAGES`].
     const BOUND_STAGES: [(usize, usize); NSB];
+    /// [`Model::STAGE_WEIGHTS`].
+    const STAGE_WEIGHTS: bool;
     /// Bytes of the solver's memory.
     const BYTES: usize = core::mem::size_of::<Self>();
 
@@ -126,6 +128,16 @@ pub trait Ocp<
     fn data(&self) -> &OcpData<NU, NY, NSB, NIC>;
     /// [`Solver::set_data`].
     fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>);
+    /// [`Solver::set_stage_weights`].
+    fn set_stage_weights(
+        &mut self,
+        k: usize,
+        q: &[f64; NY],
+        r: &[f64; NU],
+        u_ref: &[f64; NU],
+    ) -> bool;
+    /// [`Solver::stage_weights`].
+    fn stage_weights(&self, k: usize) -> Option<([f64; NY], [f64; NU], [f64; NU])>;
     /// [`Solver::options`].
     fn options(&self) -> &Options;
     /// [`Solver::set_options`].
@@ -195,6 +207,7 @@ impl_solver! {
     const STATE_OUTPUTS: bool = M::STATE_OUTPUTS;
     const PLAIN_BOUNDS: bool = M::PLAIN_BOUNDS;
     const BOUND_STAGES: [(usize, usize); NSB] = M::BOUND_STAGES;
+    const STAGE_WEIGHTS: bool = M::STAGE_WEIGHTS;
 
     fn params_from_slice(values: &[f64]) -> Option<M::Params> {
         M::params_from_slice(values)
@@ -314,6 +327,14 @@ impl_solver! {
 
     fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>) {
         Self::set_data(self, data)
+    }
+
+    fn set_stage_weights(&mut self, k: usize, q: &[f64; NY], r: &[f64; NU], u_ref: &[f64; NU]) -> bool {
+        Self::set_stage_weights(self, k, q, r, u_ref)
+    }
+
+    fn stage_weights(&self, k: usize) -> Option<([f64; NY], [f64; NU], [f64; NU])> {
+        Self::stage_weights(self, k)
     }
 
     fn options(&self) -> &Options {

@@ -38,6 +38,7 @@ pub struct Solver<
     const NAP: usize,
     const NYS: usize,
     const NCS: usize,
+    const NWS: usize,
 > {
     pub(crate) model: PhantomData<M>,
     /// The set-up parameters.
@@ -46,6 +47,9 @@ pub struct Solver<
     pub(crate) data: OcpData<NU, NY, NSB, NIC>,
     /// The options.
     pub(crate) opts: Options,
+    /// Per-stage weights (`Model::STAGE_WEIGHTS`, `NWS = N + 1`, else 0):
+    /// Q_k (P at k = N), R_k and u_ref,k.
+    pub(crate) sw: StageWeights<NY, NU, NWS>,
     // --- the iterate ---
     /// Inputs u_0 .. u_{N-1}.
     pub(crate) u: [[f64; NU]; N],
@@ -110,10 +114,36 @@ pub struct Solver<
     pub(crate) work_p: [f64; NACT],
 }
 
+/// The weights of every stage, for a model with `Model::STAGE_WEIGHTS`.
+#[derive(Clone, Copy)]
+pub(crate) struct StageWeights<const NY: usize, const NU: usize, const NWS: usize> {
+    /// Output weights Q_k (k < N) and P (k = N).
+    pub(crate) q: [[f64; NY]; NWS],
+    /// Input weights R_k (k < N; the entry of N unused).
+    pub(crate) r: [[f64; NU]; NWS],
+    /// Input references u_ref,k.
+    pub(crate) u_ref: [[f64; NU]; NWS],
+}
+
+impl<const NY: usize, const NU: usize, const NWS: usize> StageWeights<NY, NU, NWS> {
+    /// Every stage's weights from `data`'s.
+    pub(crate) fn fill<const NSB: usize, const NIC: usize>(
+        &mut self,
+        data: &OcpData<NU, NY, NSB, NIC>,
+    ) {
+        for k in 0..NWS {
+            self.q[k] = if k + 1 < NWS { data.q } else { data.p_term };
+            self.r[k] = data.r;
+            self.u_ref[k] = data.u_ref;
+        }
+    }
+}
+
 impl_solver! {
     /// The problem takes the constant-A path (see [`crate::constant_a_path`]).
-    pub(crate) const ACF: bool =
-        M::STATE_OUTPUTS && crate::constant_a_path(M::A_CONSTANT, M::B_CONSTANT, NSB, NX);
+    pub(crate) const ACF: bool = M::STATE_OUTPUTS
+        && !M::STAGE_WEIGHTS
+        && crate::constant_a_path(M::A_CONSTANT, M::B_CONSTANT, NSB, NX);
 
     /// A linear model: A and B constant and the outputs states, so that the
     /// condensed Hessian does not depend on the iterate.
@@ -122,6 +152,39 @@ impl_solver! {
 
     /// The constraint ids before the input-constraint rows (all of them when none is on).
     pub(crate) const NCON_SB: usize = 2 * NV + 2 * NRB;
+
+    /// The output weight of output `i` at stage `k` (Q, P at `k = N`; per
+    /// stage with `Model::STAGE_WEIGHTS`).
+    #[inline]
+    pub(crate) fn wq(&self, k: usize, i: usize) -> f64 {
+        if M::STAGE_WEIGHTS {
+            self.sw.q[k][i]
+        } else if k < N {
+            self.data.q[i]
+        } else {
+            self.data.p_term[i]
+        }
+    }
+
+    /// The input weight of input `i` at stage `k`.
+    #[inline]
+    pub(crate) fn wr(&self, k: usize, i: usize) -> f64 {
+        if M::STAGE_WEIGHTS {
+            self.sw.r[k][i]
+        } else {
+            self.data.r[i]
+        }
+    }
+
+    /// The input reference of input `i` at stage `k`.
+    #[inline]
+    pub(crate) fn wu(&self, k: usize, i: usize) -> f64 {
+        if M::STAGE_WEIGHTS {
+            self.sw.u_ref[k][i]
+        } else {
+            self.data.u_ref[i]
+        }
+    }
 
     /// The value of bounded row `i` at stage `k` of the current iterate:
     /// `x_k[BOUNDED_STATES[i]]`, or the path constraint's `c_i(x_k)`.
@@ -160,7 +223,8 @@ impl_solver! {
             && NAM == if Self::ACF { N * (N + 1) / 2 } else { 0 }
             && NAP == if Self::ACF { N } else { 0 }
             && NYS == if M::STATE_OUTPUTS { 0 } else { N + 1 }
-            && NCS == if M::PLAIN_BOUNDS { 0 } else { N + 1 },
+            && NCS == if M::PLAIN_BOUNDS { 0 } else { N + 1 }
+            && NWS == if M::STAGE_WEIGHTS { N + 1 } else { 0 },
         "dnmpc-solver: the derived sizes do not match the problem (use solver_type!)"
     );
 
@@ -216,6 +280,7 @@ impl_solver! {
         }
         s.ls_merit = f64::NAN;
         s.hfac.state.hessian_changed();
+        s.sw.fill(&data);
         s.write_input_rows();
         s.prepare_constant();
         s
@@ -256,7 +321,43 @@ impl_solver! {
     /// Replace the OCP data (weights, bounds); recomputes what depends on them.
     pub fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>) {
         self.data = data;
+        self.sw.fill(&data);
         self.prepare_constant();
+    }
+
+    /// Sets the weights of stage `k` (`Model::STAGE_WEIGHTS` only; the
+    /// declaration's `stage_weights: true`): the output weights `q` (at
+    /// `k = N` the terminal weight P), and for `k < N` the input weights `r`
+    /// and reference `u_ref`. Takes effect at the next solve, without
+    /// re-creating the solver; `set_data` resets every stage to its data.
+    /// `false` (nothing changed) for `k > N`, a weight that is negative or
+    /// not finite, or a model without per-stage weights.
+    pub fn set_stage_weights(&mut self, k: usize, q: &[f64; NY], r: &[f64; NU], u_ref: &[f64; NU]) -> bool {
+        let ok = |v: &[f64]| v.iter().all(|w| w.is_finite() && *w >= 0.0);
+        if !M::STAGE_WEIGHTS || k > N || !ok(q) || !ok(r) || !u_ref.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        self.sw.q[k] = *q;
+        if k < N {
+            self.sw.r[k] = *r;
+            self.sw.u_ref[k] = *u_ref;
+        }
+        self.prepare_constant();
+        true
+    }
+
+    /// The weights of stage `k` (`q`, `r`, `u_ref`; at `k = N` the terminal
+    /// weight and the data's `r`, `u_ref`); `None` for `k > N`.
+    pub fn stage_weights(&self, k: usize) -> Option<([f64; NY], [f64; NU], [f64; NU])> {
+        if k > N {
+            return None;
+        }
+        let kr = if k < N { k } else { N - 1 };
+        Some((
+            core::array::from_fn(|i| self.wq(k, i)),
+            core::array::from_fn(|i| if k < N { self.wr(kr, i) } else { self.data.r[i] }),
+            core::array::from_fn(|i| if k < N { self.wu(kr, i) } else { self.data.u_ref[i] }),
+        ))
     }
 
     /// Replace the options.

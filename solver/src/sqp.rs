@@ -233,7 +233,7 @@ impl_solver! {
         stage: &[[f64; NSP]; N],
     ) -> SolveReport {
         let ic = self.ic_on.then_some(&self.ic);
-        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic, (&self.params, stage));
+        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic, (&self.params, stage, &self.sw));
         let first = self.data.first_bounded_stage;
         for k in 0..=N {
             for i in 0..NSB {
@@ -468,14 +468,13 @@ impl_solver! {
     /// residuals `oe` = 2 W_k (y_k - r_k) at the current iterate.
     pub(crate) fn linearise_outputs(&mut self, reference: &[[f64; NY]; N1], stage: &[[f64; NSP]; N]) {
         for k in 0..=N {
-            let (y, w) = if k < N {
-                let y = M::output(&self.x[k], &self.u[k], &stage[k], &self.params, &mut self.lin.oj[k]);
-                (y, &self.data.q)
+            let y = if k < N {
+                M::output(&self.x[k], &self.u[k], &stage[k], &self.params, &mut self.lin.oj[k])
             } else {
-                (M::terminal_output(&self.x[N], &self.params, &mut self.lin.oj[N]), &self.data.p_term)
+                M::terminal_output(&self.x[N], &self.params, &mut self.lin.oj[N])
             };
             for i in 0..NY {
-                self.lin.oe[k][i] = 2.0 * w[i] * (y[i] - reference[k][i]);
+                self.lin.oe[k][i] = 2.0 * self.wq(k, i) * (y[i] - reference[k][i]);
             }
         }
     }
@@ -521,7 +520,11 @@ impl_solver! {
         us: &[[f64; NU]; N],
         reference: &[[f64; NY]; N1],
         ic: Option<&InputConstraints<NU, NIC>>,
-        sp: (&M::Params, &[[f64; NSP]; N]),
+        sp: (
+            &M::Params,
+            &[[f64; NSP]; N],
+            &crate::solver::StageWeights<NY, NU, NWS>,
+        ),
     ) -> (f64, f64, f64, f64) {
         let mut j = 0.0;
         let mut jac = [[0.0; NZ]; NY];
@@ -538,13 +541,24 @@ impl_solver! {
             for i in 0..NY {
                 let yi = if M::STATE_OUTPUTS { xs[k][M::OUTPUT_INDEX[i]] } else { y[i] };
                 let e = yi - reference[k][i];
-                let w = if k < N { d.q[i] } else { d.p_term[i] };
+                let w = if M::STAGE_WEIGHTS {
+                    sp.2.q[k][i]
+                } else if k < N {
+                    d.q[i]
+                } else {
+                    d.p_term[i]
+                };
                 j += w * e * e;
             }
             if k < N {
                 for i in 0..NU {
-                    let e = us[k][i] - d.u_ref[i];
-                    j += d.r[i] * e * e;
+                    let (r, ur) = if M::STAGE_WEIGHTS {
+                        (sp.2.r[k][i], sp.2.u_ref[k][i])
+                    } else {
+                        (d.r[i], d.u_ref[i])
+                    };
+                    let e = us[k][i] - ur;
+                    j += r * e * e;
                 }
             }
         }

@@ -145,16 +145,15 @@ pub fn kkt_check<
             let (y, jx) = S::terminal_output(&x[k], params);
             (y, jx, [[0.0; NU]; NY])
         };
-        let e: [f64; NY] = core::array::from_fn(|i| {
-            let w = if k < N { d.q[i] } else { d.p_term[i] };
-            2.0 * w * (y[i] - reference[k][i])
-        });
+        // The weights of stage k (the data's, or per stage).
+        let (wq, wr, wu) = s.stage_weights(k).expect("a stage of the horizon");
+        let e: [f64; NY] = core::array::from_fn(|i| 2.0 * wq[i] * (y[i] - reference[k][i]));
         if k < N {
             let mut a = [[0.0; NX]; NX];
             let mut b = [[0.0; NU]; NX];
             let _ = S::discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
             for j in 0..NU {
-                let mut g = 2.0 * d.r[j] * (u[k][j] - d.u_ref[j]) + mu[k][j];
+                let mut g = 2.0 * wr[j] * (u[k][j] - wu[j]) + mu[k][j];
                 for i in 0..NX {
                     g += b[i][j] * lam[i];
                 }
