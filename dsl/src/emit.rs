@@ -473,6 +473,9 @@ fn function_bodies(ocp: &Ocp, exprs: &[&Ast], with_inputs: bool, jac_init: &str)
     [values, jacobian, hessian]
 }
 
+/// A bounded row's lower and upper bound and soft penalties.
+type BoundedRow<'a> = (&'a Ast, &'a Ast, Option<&'a (Ast, Ast)>);
+
 fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
     let mut pool = Pool::new();
     let inf = |lower: bool| {
@@ -502,7 +505,7 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
         })
         .collect();
     // The bounded rows: the state bounds, then the path constraints.
-    let rows: Vec<(&Ast, &Ast, Option<&(Ast, Ast)>)> = ocp
+    let rows: Vec<BoundedRow> = ocp
         .state_bounds
         .iter()
         .map(|b| (&b.lower, &b.upper, b.soft.as_ref()))

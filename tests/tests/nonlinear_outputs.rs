@@ -6,6 +6,7 @@
 //! Jacobians); the same
 //! problem with plain state outputs written as expressions reaches the
 //! optimum of the state-output solver.
+#![allow(clippy::needless_range_loop)]
 
 dnmpc_codegen_macro::ocp! {
     /// A pendulum on a cart whose tip position is tracked; the stage
@@ -212,7 +213,7 @@ fn state_outputs_written_as_expressions_reach_the_same_optimum() {
         qb: 0.5,
         rf: 0.2,
     };
-    assert!(state_tracked::SOLVER_BYTES < expr_tracked::SOLVER_BYTES);
+    const { assert!(state_tracked::SOLVER_BYTES < expr_tracked::SOLVER_BYTES) };
     let mut o = state_tracked::default_options();
     o.max_sqp_iterations = 100;
     let mut a = state_tracked::Solver::boxed(ps, o);

@@ -5,6 +5,7 @@
 //! Gauss-Newton and exact-Hessian mode, against the independent KKT check
 //! (`common::kkt_check`, through the generated constraint Jacobians); a state bound written as a path
 //! constraint reaches the optimum of the plain state bound.
+#![allow(clippy::needless_range_loop)]
 
 dnmpc_codegen_macro::ocp! {
     /// A point mass in the plane steered around a disc.
