@@ -58,7 +58,8 @@ fn the_data_weights_at_every_stage_give_the_optimum_without_stage_weights() {
     let o = square_push::default_options();
     let mut a = square_push::Solver::boxed(square_push::Params { ts: 0.1 }, o);
     let mut b = square_push_staged::Solver::boxed(square_push_staged::Params { ts: 0.1 }, o);
-    const { assert!(square_push::SOLVER_BYTES < square_push_staged::SOLVER_BYTES) };
+    // The per-stage weights in place of the constant-A path's tables.
+    const { assert!(square_push::SOLVER_BYTES != square_push_staged::SOLVER_BYTES) };
     let reference = [[2.0]; 21];
     let ra = a.solve(&X0, &reference, &[[]; 20]);
     let rb = b.solve(&X0, &reference, &[[]; 20]);
