@@ -7,7 +7,7 @@
 
 use std::collections::{BTreeSet, HashMap};
 
-use crate::model::{infix, Ast, BinOp, Discretization, Ocp};
+use crate::model::{infix, Ast, BinOp, Discretization, Ocp, Output};
 use crate::sym::{self, Id, Pool};
 
 /// The module template.
@@ -170,6 +170,20 @@ fn symbolic(ocp: &Ocp) -> Symbolic {
     }
 }
 
+/// The bodies of `path_constraints` and `path_constraint_hessian`: every
+/// bounded row, the state bounds (`c = x_b`) then the path constraints.
+fn path_constraint_bodies(ocp: &Ocp) -> [String; 2] {
+    let rows: Vec<Ast> = ocp
+        .state_bounds
+        .iter()
+        .map(|b| Ast::Sym(ocp.states[b.state].clone(), proc_macro2::Span::call_site()))
+        .chain(ocp.path_constraints.iter().map(|c| c.expr.clone()))
+        .collect();
+    let refs: Vec<&Ast> = rows.iter().collect();
+    let [_, jac, hess] = function_bodies(ocp, &refs, false, "*jac = [[0.0; NX]; NSB];");
+    [jac, hess]
+}
+
 /// Whether every entry depends on set-up parameters only.
 fn constant(pool: &Pool, entries: &[Vec<Id>], params: &[String]) -> bool {
     entries.iter().flatten().all(|&e| {
@@ -197,9 +211,24 @@ fn relative_stage(ocp: &Ocp, s: &Symbolic) -> usize {
             .map(|i| (0..nx).any(|j| reach[j] && nz(s.jac_x[i][j])))
             .collect();
     }
+    // A path constraint's row is nonzero from the first stage at which one
+    // of its states depends on an input.
+    let path = ocp.path_constraints.iter().map(|c| {
+        let mut pool = Pool::new();
+        let e = lower(&mut pool, &c.expr);
+        (0..nx)
+            .filter(|&i| {
+                let d = pool.diff(e, &ocp.states[i]);
+                pool.as_num(d) != Some(0.0)
+            })
+            .filter_map(|i| first[i])
+            .min()
+            .unwrap_or(1)
+    });
     ocp.state_bounds
         .iter()
         .map(|b| first[b.state].unwrap_or(1))
+        .chain(path)
         .max()
         .unwrap_or(1)
 }
@@ -261,10 +290,20 @@ fn bindings(ocp: &Ocp, used: &BTreeSet<String>, with_inputs: bool) -> Vec<String
 /// arguments silenced), temporaries, and one Rust expression per output;
 /// also the set of symbols used.
 fn code(ocp: &Ocp, pool: &Pool, outputs: &[Id]) -> (Vec<String>, Vec<String>, BTreeSet<String>) {
+    code_with(ocp, pool, outputs, true)
+}
+
+/// [`code`], for a function of `state, params` only when `with_inputs` is false.
+fn code_with(
+    ocp: &Ocp,
+    pool: &Pool,
+    outputs: &[Id],
+    with_inputs: bool,
+) -> (Vec<String>, Vec<String>, BTreeSet<String>) {
     let used = used_symbols(pool, outputs);
     let c = sym::emit(pool, outputs, &|s: &str| s.to_string(), "tmp", MAX_LINE);
-    let mut lines = bindings(ocp, &used, true);
-    silence_unused(ocp, &mut lines, &used);
+    let mut lines = bindings(ocp, &used, with_inputs);
+    silence_unused(ocp, &mut lines, &used, with_inputs);
     for (name, expr) in &c.temps {
         lines.push(format!("let {name} = {expr};"));
     }
@@ -272,15 +311,15 @@ fn code(ocp: &Ocp, pool: &Pool, outputs: &[Id]) -> (Vec<String>, Vec<String>, BT
 }
 
 /// Marks the unused function arguments so that the code compiles warning-free.
-fn silence_unused(ocp: &Ocp, lines: &mut Vec<String>, used: &BTreeSet<String>) {
+fn silence_unused(ocp: &Ocp, lines: &mut Vec<String>, used: &BTreeSet<String>, with_inputs: bool) {
     let any = |names: &[String]| names.iter().any(|n| used.contains(n));
     if !any(&ocp.states) {
         lines.insert(0, "let _ = state;".into());
     }
-    if !any(&ocp.inputs) {
+    if with_inputs && !any(&ocp.inputs) {
         lines.insert(0, "let _ = input;".into());
     }
-    if !any(&ocp.stage_params) {
+    if with_inputs && !any(&ocp.stage_params) {
         lines.insert(0, "let _ = stage;".into());
     }
     if !any(&ocp.params) {
@@ -351,6 +390,92 @@ fn hessian_body(ocp: &Ocp, s: &Symbolic) -> String {
     indent(&lines.join("\n"), 4)
 }
 
+/// The bodies of the output functions of outputs that are expressions
+/// (`with_inputs`: the stage outputs, of `state, input, stage, params`;
+/// else the terminal ones, of `state, params`): the values, the values
+/// with the Jacobian `jac[i][j] = dy_i/dz_j` (z = (x, u)), and the
+/// second-order term `lag_hess[a][b] += sum_i weight_i d2y_i/dz_a dz_b`.
+fn output_bodies(ocp: &Ocp, outputs: &[Output], with_inputs: bool) -> [String; 3] {
+    let exprs: Vec<&Ast> = outputs.iter().map(|o| &o.expr).collect();
+    function_bodies(ocp, &exprs, with_inputs, "*jac = [[0.0; NX + NU]; NY];")
+}
+
+/// [`output_bodies`] for any expressions, `jac_init` zeroing the Jacobian.
+fn function_bodies(ocp: &Ocp, exprs: &[&Ast], with_inputs: bool, jac_init: &str) -> [String; 3] {
+    let mut pool = Pool::new();
+    let ys: Vec<Id> = exprs.iter().map(|e| lower(&mut pool, e)).collect();
+    let vars: Vec<&String> = if with_inputs {
+        ocp.states.iter().chain(&ocp.inputs).collect()
+    } else {
+        ocp.states.iter().collect()
+    };
+    let jac: Vec<Vec<Id>> = ys
+        .iter()
+        .map(|&y| vars.iter().map(|v| pool.diff(y, v)).collect())
+        .collect();
+    let mut weighted = pool.num(0.0);
+    for (i, &y) in ys.iter().enumerate() {
+        let w = pool.sym(&adjoint_name(i));
+        let term = pool.mul(w, y);
+        weighted = pool.add(weighted, term);
+    }
+    let mut hess = Vec::new();
+    for (a, va) in vars.iter().enumerate() {
+        let da = pool.diff(weighted, va);
+        for (b, vb) in vars.iter().enumerate().skip(a) {
+            let e = pool.diff(da, vb);
+            if pool.as_num(e) != Some(0.0) {
+                hess.push((a, b, e));
+            }
+        }
+    }
+    // Values.
+    let (mut lines, exprs, _) = code_with(ocp, &pool, &ys, with_inputs);
+    lines.push(format!("[{}]", exprs.join(", ")));
+    let values = indent(&lines.join("\n"), 4);
+    // Values and Jacobian.
+    let mut ids = ys.clone();
+    ids.extend(jac.iter().flatten());
+    let (mut lines, exprs, _) = code_with(ocp, &pool, &ids, with_inputs);
+    let (y, j) = exprs.split_at(ys.len());
+    lines.push(jac_init.into());
+    let nv = vars.len();
+    for (k, e) in j.iter().enumerate() {
+        if pool.as_num(jac[k / nv][k % nv]) != Some(0.0) {
+            lines.push(format!("jac[{}][{}] = {e};", k / nv, k % nv));
+        }
+    }
+    lines.push(format!("[{}]", y.join(", ")));
+    let jacobian = indent(&lines.join("\n"), 4);
+    // Second-order term.
+    let ids: Vec<Id> = hess.iter().map(|&(_, _, e)| e).collect();
+    let (mut lines, exprs, used) = code_with(ocp, &pool, &ids, with_inputs);
+    let w: Vec<String> = (0..ys.len()).map(adjoint_name).collect();
+    if w.iter().any(|a| used.contains(a)) {
+        let pats: Vec<&str> = w
+            .iter()
+            .map(|a| if used.contains(a) { a.as_str() } else { "_" })
+            .collect();
+        lines.insert(0, format!("let [{}] = *weight;", pats.join(", ")));
+    } else {
+        lines.insert(0, "let _ = weight;".into());
+    }
+    if hess.is_empty() {
+        lines.insert(0, "let _ = lag_hess;".into());
+    }
+    for (&(a, b, _), e) in hess.iter().zip(&exprs) {
+        lines.push(format!("lag_hess[{a}][{b}] += {e};"));
+        if a != b {
+            lines.push(format!("lag_hess[{b}][{a}] += {e};"));
+        }
+    }
+    let hessian = indent(&lines.join("\n"), 4);
+    [values, jacobian, hessian]
+}
+
+/// A bounded row's lower and upper bound and soft penalties.
+type BoundedRow<'a> = (&'a Ast, &'a Ast, Option<&'a (Ast, Ast)>);
+
 fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
     let mut pool = Pool::new();
     let inf = |lower: bool| {
@@ -379,18 +504,25 @@ fn ocp_data_body(ocp: &Ocp, first_stage: usize) -> String {
                 .map(|b| (push(&mut pool, &b.lower), push(&mut pool, &b.upper)))
         })
         .collect();
-    let xb: Vec<(usize, usize)> = ocp
+    // The bounded rows: the state bounds, then the path constraints.
+    let rows: Vec<BoundedRow> = ocp
         .state_bounds
         .iter()
-        .map(|b| (push(&mut pool, &b.lower), push(&mut pool, &b.upper)))
+        .map(|b| (&b.lower, &b.upper, b.soft.as_ref()))
+        .chain(
+            ocp.path_constraints
+                .iter()
+                .map(|c| (&c.lower, &c.upper, c.soft.as_ref())),
+        )
         .collect();
-    let soft: Vec<Option<(usize, usize)>> = ocp
-        .state_bounds
+    let xb: Vec<(usize, usize)> = rows
+        .iter()
+        .map(|b| (push(&mut pool, b.0), push(&mut pool, b.1)))
+        .collect();
+    let soft: Vec<Option<(usize, usize)>> = rows
         .iter()
         .map(|b| {
-            b.soft
-                .as_ref()
-                .map(|(c1, c2)| (push(&mut pool, c1), push(&mut pool, c2)))
+            b.2.map(|(c1, c2)| (push(&mut pool, c1), push(&mut pool, c2)))
         })
         .collect();
     // Input constraints: the declared bounds, or none (infinite) when `off`.
@@ -551,8 +683,16 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("inputs", &ocp.inputs);
     ctx.insert("params", &ocp.params);
     ctx.insert("stage_params", &ocp.stage_params);
-    let outputs: Vec<&String> = ocp.outputs.iter().map(|&i| &ocp.states[i]).collect();
+    let describe = |o: &Output| match o.state {
+        Some(_) => o.name.clone(),
+        None => format!("{} = {}", o.name, infix(&o.expr)),
+    };
+    let outputs: Vec<String> = ocp.output_exprs.iter().map(describe).collect();
     ctx.insert("outputs", &outputs);
+    let terminal: Vec<String> = ocp.terminal_outputs.iter().map(describe).collect();
+    ctx.insert("terminal_outputs", &terminal);
+    ctx.insert("state_outputs", &ocp.state_outputs);
+    ctx.insert("stage_weights", &ocp.stage_weights);
     ctx.insert("horizon", &ocp.horizon);
     ctx.insert("equations", &equations);
     ctx.insert("discretization_doc", &discretization_doc);
@@ -561,7 +701,9 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("ny", &ocp.outputs.len());
     ctx.insert("np", &ocp.params.len());
     ctx.insert("nsp", &ocp.stage_params.len());
-    ctx.insert("nsb", &ocp.state_bounds.len());
+    let nsb = ocp.state_bounds.len() + ocp.path_constraints.len();
+    ctx.insert("nsb", &nsb);
+    ctx.insert("plain_bounds", &ocp.path_constraints.is_empty());
     ctx.insert("state_names", &quoted(&ocp.states));
     ctx.insert("input_names", &quoted(&ocp.inputs));
     ctx.insert("param_names", &quoted(&ocp.params));
@@ -573,8 +715,50 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     );
     ctx.insert(
         "bounded_states",
-        &join(&mut ocp.state_bounds.iter().map(|b| b.state.to_string())),
+        &join(
+            &mut ocp
+                .state_bounds
+                .iter()
+                .map(|b| b.state.to_string())
+                .chain(ocp.path_constraints.iter().map(|_| "NX".to_string())),
+        ),
     );
+    ctx.insert(
+        "bound_stages",
+        &join(
+            &mut ocp
+                .state_bounds
+                .iter()
+                .map(|_| "(0, usize::MAX)".to_string())
+                .chain(
+                    ocp.path_constraints
+                        .iter()
+                        .map(|c| format!("({}, {})", c.stages.0, c.stages.1)),
+                ),
+        ),
+    );
+    let path_docs: Vec<String> = ocp
+        .path_constraints
+        .iter()
+        .map(|c| {
+            let kind = if c.soft.is_some() { "soft" } else { "hard" };
+            let text = format!(
+                "{} <= {} = {} <= {}  ({kind}, stages {}..={})",
+                infix(&c.lower),
+                c.name,
+                infix(&c.expr),
+                infix(&c.upper),
+                c.stages.0,
+                c.stages.1
+            );
+            if c.doc.is_empty() {
+                text
+            } else {
+                format!("{text}    {}", c.doc.join(" "))
+            }
+        })
+        .collect();
+    ctx.insert("path_constraint_docs", &path_docs);
     ctx.insert("bounded_from_declared", &ocp.bounded_from.is_some());
     ctx.insert("first_bounded_stage", &first_stage);
     ctx.insert("a_constant", &constant(&s.pool, &s.jac_x, &ocp.params));
@@ -597,11 +781,32 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     // The elementary functions are imported only where the model calls one.
     let ocp_data = ocp_data_body(ocp, first_stage);
     let input_constraints = input_constraints_body(ocp);
-    let uses_math = bodies.iter().any(|(_, b)| b.contains("math::"))
+    let mut output_fns = Vec::new();
+    if !ocp.state_outputs {
+        let [v, j, h] = output_bodies(ocp, &ocp.output_exprs, true);
+        let [tv, tj, th] = output_bodies(ocp, &ocp.terminal_outputs, false);
+        output_fns = vec![
+            ("output_value_body", v),
+            ("output_jacobian_body", j),
+            ("output_hessian_body", h),
+            ("terminal_value_body", tv),
+            ("terminal_jacobian_body", tj),
+            ("terminal_hessian_body", th),
+        ];
+    }
+    if !ocp.path_constraints.is_empty() {
+        let [j, h] = path_constraint_bodies(ocp);
+        output_fns.push(("path_jacobian_body", j));
+        output_fns.push(("path_hessian_body", h));
+    }
+    let uses_math = bodies
+        .iter()
+        .chain(&output_fns)
+        .any(|(_, b)| b.contains("math::"))
         || ocp_data.contains("math::")
         || input_constraints.contains("math::");
     ctx.insert("uses_math", &uses_math);
-    for (key, body) in &bodies {
+    for (key, body) in bodies.iter().chain(&output_fns) {
         ctx.insert(*key, body);
     }
     ctx.insert("hessian_entries", &s.hessian.len());

@@ -121,6 +121,38 @@ pub struct InputConstraint {
     pub off: bool,
 }
 
+/// One output: a state, or `name = expression`.
+#[derive(Clone, Debug)]
+pub struct Output {
+    /// Its name (the state's, or the one declared).
+    pub name: String,
+    /// Its expression (a state output: the state's symbol).
+    pub expr: Ast,
+    /// The state it is, for a plain state output.
+    pub state: Option<usize>,
+}
+
+/// A path constraint `lower <= c(x_k) <= upper` of the states (and set-up
+/// parameters), hard or soft, on the stages `stages.0 ..= stages.1`; a row
+/// of the solver's bounded rows beside the state bounds.
+#[derive(Clone, Debug)]
+pub struct PathConstraint {
+    /// Its name.
+    pub name: String,
+    /// The doc comments written above it.
+    pub doc: Vec<String>,
+    /// The constrained expression, of the states and set-up parameters.
+    pub expr: Ast,
+    /// Lower bound, an expression of set-up parameters.
+    pub lower: Ast,
+    /// Upper bound.
+    pub upper: Ast,
+    /// `Some((c1, c2))` for a soft constraint with slack penalty `c1 s + c2 s^2`.
+    pub soft: Option<(Ast, Ast)>,
+    /// The first and last stage (1 ..= N; `at`, default all).
+    pub stages: (usize, usize),
+}
+
 /// The least-squares cost: `sum_k ||y_k - r_k||_Q^2 + ||u_k - u_ref||_R^2`
 /// plus the terminal `||y_N - r_N||_P^2` (the paper's (13)).
 #[derive(Clone, Debug)]
@@ -167,8 +199,22 @@ pub struct Ocp {
     /// optional, default [`DEFAULT_EXACT_HESSIAN_AFTER`]): the default of
     /// the generated `Options::exact_hessian_after`.
     pub exact_hessian_after: usize,
-    /// Indices of the output states.
+    /// Indices of the output states (`states.len()` for an output that is
+    /// an expression).
     pub outputs: Vec<usize>,
+    /// `stage_weights: true`: the solver keeps the weights of every stage,
+    /// settable at run time (`Solver::set_stage_weights`).
+    pub stage_weights: bool,
+    /// Every output is a state and no terminal outputs are declared: the
+    /// generated module keeps `y = x[OUTPUT_INDEX]` (and the solver its
+    /// linear and constant-A paths).
+    pub state_outputs: bool,
+    /// The stage outputs `y_k = h(x_k, u_k, s_k)`, in order (a state output
+    /// is its symbol).
+    pub output_exprs: Vec<Output>,
+    /// The terminal outputs `y_N = h_N(x_N)` (`terminal: { outputs: [...] }`,
+    /// else the stage outputs), as many as the stage outputs.
+    pub terminal_outputs: Vec<Output>,
     /// The cost.
     pub cost: Cost,
     /// Input bounds (inputs not listed are unbounded).
@@ -177,6 +223,9 @@ pub struct Ocp {
     pub state_bounds: Vec<StateBound>,
     /// General linear input constraints, in the order written.
     pub input_constraints: Vec<InputConstraint>,
+    /// Path constraints of the states, in the order written (bounded rows
+    /// after the state bounds).
+    pub path_constraints: Vec<PathConstraint>,
     /// The first stage at which the state bounds hold, when the declaration
     /// fixes it (`from k`); otherwise the generator takes the first stage at
     /// which the bounded states depend on an input.

@@ -53,7 +53,7 @@ use syn::{bracketed, parenthesized, Attribute, Expr, Ident, LitInt, Token};
 
 use crate::model::{
     snake_case, Ast, BinOp, Cost, Discretization, Equation, Func, Hessian, InputBound,
-    InputConstraint, Ocp, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
+    InputConstraint, Ocp, Output, PathConstraint, StateBound, DEFAULT_EXACT_HESSIAN_AFTER,
 };
 
 /// Names the generated code uses itself; a declaration may not take them.
@@ -81,6 +81,8 @@ const RESERVED: &[&str] = &[
     "lag_hess",
     "NIC",
     "InputConstraints",
+    "jac",
+    "weight",
 ];
 
 /// Names the generated module defines or imports besides [`RESERVED`]; the
@@ -97,6 +99,7 @@ const MODULE_ITEMS: &[&str] = &[
     "INPUT_CONSTRAINT_NAMES",
     "OUTPUT_INDEX",
     "BOUNDED_STATES",
+    "BOUND_STAGES",
     "FIRST_BOUNDED_STAGE",
     "A_CONSTANT",
     "B_CONSTANT",
@@ -229,7 +232,47 @@ struct RawConstraint {
     lower: Expr,
     upper: Expr,
     off: bool,
+    /// `soft [lower, upper] penalty(c1, c2)`: the penalties.
+    soft: Option<(Expr, Expr)>,
     expr: Expr,
+    /// `at K` or `at A..=B` (`N` the horizon): the stages, with their spans.
+    at: Option<(StageSpec, Span, StageSpec, Span)>,
+}
+
+/// A stage in `at`: a number or `N`.
+#[derive(Clone, Copy)]
+enum StageSpec {
+    At(usize),
+    Horizon,
+}
+
+fn parse_stage(input: ParseStream) -> syn::Result<(StageSpec, Span)> {
+    if input.peek(Ident) {
+        let id: Ident = input.parse()?;
+        if id != "N" {
+            return Err(syn::Error::new(
+                id.span(),
+                "a stage is an integer literal or `N` (the horizon)",
+            ));
+        }
+        Ok((StageSpec::Horizon, id.span()))
+    } else {
+        let lit: LitInt = input.parse()?;
+        Ok((StageSpec::At(lit.base10_parse::<usize>()?), lit.span()))
+    }
+}
+
+/// One entry of `outputs: [...]`: a state name, or `name = expression`.
+struct RawOutput {
+    name: Name,
+    expr: Option<Expr>,
+}
+
+/// `terminal: { outputs: [...], p: [...] }`, each part optional.
+#[derive(Default)]
+struct RawTerminal {
+    outputs: Option<(Vec<RawOutput>, Span)>,
+    p: Option<(Vec<Expr>, Span)>,
 }
 
 /// The cost entries by key (`q`, `r`, `p`, `u_ref`), each with its span.
@@ -248,7 +291,9 @@ struct RawDecl {
     horizon: Option<(usize, Span)>,
     hessian: Hessian,
     exact_hessian_after: Option<usize>,
-    outputs: Option<Vec<Name>>,
+    stage_weights: bool,
+    outputs: Option<(Vec<RawOutput>, Span)>,
+    terminal: Option<RawTerminal>,
     cost: Option<(CostEntries, Span)>,
     bounds: Vec<RawBound>,
     constraints: Vec<RawConstraint>,
@@ -287,6 +332,64 @@ fn parse_name_list(input: ParseStream) -> syn::Result<Vec<Name>> {
     bracketed!(content in input);
     let names = Punctuated::<Ident, Token![,]>::parse_terminated(&content)?;
     Ok(names.into_iter().map(Name::from).collect())
+}
+
+/// `[z, tip_x = x + l * sin(theta), ...]`.
+fn parse_outputs(input: ParseStream) -> syn::Result<(Vec<RawOutput>, Span)> {
+    let content;
+    let bracket = bracketed!(content in input);
+    let mut out = Vec::new();
+    while !content.is_empty() {
+        let name: Ident = content.parse()?;
+        let expr = if content.peek(Token![=]) {
+            content.parse::<Token![=]>()?;
+            Some(content.parse::<Expr>()?)
+        } else {
+            None
+        };
+        out.push(RawOutput {
+            name: name.into(),
+            expr,
+        });
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok((out, bracket.span.join()))
+}
+
+/// `{ outputs: [...], p: [...] }`.
+fn parse_terminal(input: ParseStream) -> syn::Result<RawTerminal> {
+    let content;
+    syn::braced!(content in input);
+    let mut t = RawTerminal::default();
+    while !content.is_empty() {
+        let key: Ident = content.parse()?;
+        content.parse::<Token![:]>()?;
+        let k = key.to_string();
+        let dup = match k.as_str() {
+            "outputs" => t.outputs.replace(parse_outputs(&content)?).is_some(),
+            "p" => t.p.replace(parse_expr_list(&content)?).is_some(),
+            _ => {
+                return Err(syn::Error::new(
+                    key.span(),
+                    format!("unknown terminal entry `{k}`; expected `outputs` or `p`"),
+                ))
+            }
+        };
+        if dup {
+            return Err(syn::Error::new(
+                key.span(),
+                format!("duplicate terminal entry `{k}`"),
+            ));
+        }
+        if content.is_empty() {
+            break;
+        }
+        content.parse::<Token![,]>()?;
+    }
+    Ok(t)
 }
 
 fn parse_expr_list(input: ParseStream) -> syn::Result<(Vec<Expr>, Span)> {
@@ -449,17 +552,44 @@ fn parse_constraints(input: ParseStream) -> syn::Result<Vec<RawConstraint>> {
         let name: Ident = content.parse()?;
         content.parse::<Token![:]>()?;
         let mut off = false;
+        let mut soft_kw = false;
         if content.peek(Ident) {
             let kw: Ident = content.parse()?;
-            if kw != "off" {
+            if kw == "off" {
+                off = true;
+            } else if kw == "soft" {
+                soft_kw = true;
+            } else {
                 return Err(syn::Error::new(
                     kw.span(),
-                    "expected `[lower, upper] = expression` or `off [lower, upper] = expression`",
+                    "expected `[lower, upper] = expression`, `off [lower, upper] = expression` \
+                     or `soft [lower, upper] penalty(c1, c2) = expression`",
                 ));
             }
-            off = true;
         }
         let (list, span) = parse_expr_list(&content)?;
+        let soft = if soft_kw {
+            let kw: Ident = content.parse()?;
+            if kw != "penalty" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "a soft constraint's bounds are followed by `penalty(c1, c2)`: the slack costs c1 s + c2 s^2",
+                ));
+            }
+            let inner;
+            let paren = parenthesized!(inner in content);
+            let args = Punctuated::<Expr, Token![,]>::parse_terminated(&inner)?;
+            let mut it = args.into_iter();
+            let (Some(c1), Some(c2), None) = (it.next(), it.next(), it.next()) else {
+                return Err(syn::Error::new(
+                    paren.span.join(),
+                    "`penalty(c1, c2)` takes two expressions",
+                ));
+            };
+            Some((c1, c2))
+        } else {
+            None
+        };
         let mut it = list.into_iter();
         let (Some(lower), Some(upper), None) = (it.next(), it.next(), it.next()) else {
             return Err(syn::Error::new(
@@ -469,13 +599,34 @@ fn parse_constraints(input: ParseStream) -> syn::Result<Vec<RawConstraint>> {
         };
         content.parse::<Token![=]>()?;
         let expr: Expr = content.parse()?;
+        let at = if content.peek(Ident) {
+            let kw: Ident = content.parse()?;
+            if kw != "at" {
+                return Err(syn::Error::new(
+                    kw.span(),
+                    "expected `at STAGE`, `at FIRST..=LAST` or `,`",
+                ));
+            }
+            let (a, sa) = parse_stage(&content)?;
+            if content.peek(Token![..=]) {
+                content.parse::<Token![..=]>()?;
+                let (b, sb) = parse_stage(&content)?;
+                Some((a, sa, b, sb))
+            } else {
+                Some((a, sa, a, sa))
+            }
+        } else {
+            None
+        };
         out.push(RawConstraint {
             doc,
             name: name.into(),
             lower,
             upper,
             off,
+            soft,
             expr,
+            at,
         });
         if content.is_empty() {
             break;
@@ -562,11 +713,16 @@ impl Parse for RawDecl {
                         }
                     };
                 }
+                "stage_weights" => {
+                    let lit: syn::LitBool = input.parse()?;
+                    decl.stage_weights = lit.value;
+                }
                 "exact_hessian_after" => {
                     let lit: LitInt = input.parse()?;
                     decl.exact_hessian_after = Some(lit.base10_parse::<usize>()?);
                 }
-                "outputs" => decl.outputs = Some(parse_name_list(input)?),
+                "outputs" => decl.outputs = Some(parse_outputs(input)?),
+                "terminal" => decl.terminal = Some(parse_terminal(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
                 "bounds" => decl.bounds = parse_bounds(input)?,
                 "constraints" => decl.constraints = parse_constraints(input)?,
@@ -576,7 +732,8 @@ impl Parse for RawDecl {
                         format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
-                             exact_hessian_after, outputs, cost, bounds, constraints"
+                             exact_hessian_after, outputs, terminal, cost, stage_weights, bounds, \
+                             constraints"
                     ),
                     ))
                 }
@@ -913,36 +1070,36 @@ impl RawDecl {
 
         let step = symbols.lower(&step, Scope::SetUp)?;
 
+        let (outputs, _) = outputs;
         let mut output_index = Vec::new();
+        let mut output_exprs = Vec::new();
+        let mut expression_outputs = false;
         for o in &outputs {
-            match symbols.kinds.get(&o.text) {
-                Some((Kind::State, i)) => {
-                    if output_index.contains(i) {
+            match &o.expr {
+                None => {
+                    let i = state_output(&symbols, &o.name)?;
+                    if output_index.contains(&i) {
                         return Err(syn::Error::new(
-                            o.span,
-                            format!("output `{}` listed twice", o.text),
+                            o.name.span,
+                            format!("output `{}` listed twice", o.name.text),
                         ));
                     }
-                    output_index.push(*i)
+                    output_index.push(i);
+                    output_exprs.push(Output {
+                        name: o.name.text.clone(),
+                        expr: Ast::Sym(o.name.text.clone(), o.name.span),
+                        state: Some(i),
+                    });
                 }
-                Some((kind, _)) => {
-                    return Err(syn::Error::new(
-                        o.span,
-                        format!(
-                            "output `{}` is {}; outputs are states",
-                            o.text,
-                            kind.describe()
-                        ),
-                    ))
-                }
-                None => {
-                    return Err(syn::Error::new(
-                        o.span,
-                        format!(
-                            "undeclared symbol `{}`: outputs are declared states",
-                            o.text
-                        ),
-                    ))
+                Some(e) => {
+                    expression_outputs = true;
+                    output_name(&symbols, &output_exprs, &o.name)?;
+                    output_index.push(states.len());
+                    output_exprs.push(Output {
+                        name: o.name.text.clone(),
+                        expr: symbols.lower(e, Scope::Dynamics)?,
+                        state: None,
+                    });
                 }
             }
         }
@@ -952,6 +1109,79 @@ impl RawDecl {
                 "declare at least one output",
             ));
         }
+        let ny = output_index.len();
+        let terminal = self.terminal.unwrap_or_default();
+        let terminal_outputs = match &terminal.outputs {
+            None => {
+                // The stage outputs at k = N, where there is no input.
+                for o in &output_exprs {
+                    if let Some((name, span, kind)) =
+                        dependence(&symbols, &o.expr, &[Kind::Input, Kind::StageParam])
+                    {
+                        return Err(syn::Error::new(
+                            span,
+                            format!(
+                                "output `{}` depends on `{name}`, which is {}: the terminal \
+                                 outputs depend on states and parameters only; declare them \
+                                 (`terminal: {{ outputs: [...] }}`)",
+                                o.name,
+                                kind.describe()
+                            ),
+                        ));
+                    }
+                }
+                output_exprs.clone()
+            }
+            Some((list, span)) => {
+                expression_outputs = true;
+                if list.len() != ny {
+                    return Err(syn::Error::new(
+                        *span,
+                        format!(
+                            "{} terminal outputs; the reference r_N has one entry per output ({ny})",
+                            list.len()
+                        ),
+                    ));
+                }
+                let mut t: Vec<Output> = Vec::new();
+                for o in list {
+                    let out = match &o.expr {
+                        None => {
+                            let i = state_output(&symbols, &o.name)?;
+                            Output {
+                                name: o.name.text.clone(),
+                                expr: Ast::Sym(o.name.text.clone(), o.name.span),
+                                state: Some(i),
+                            }
+                        }
+                        Some(e) => {
+                            output_name(&symbols, &t, &o.name)?;
+                            let expr = symbols.lower(e, Scope::Dynamics)?;
+                            if let Some((name, span, kind)) =
+                                dependence(&symbols, &expr, &[Kind::Input, Kind::StageParam])
+                            {
+                                return Err(syn::Error::new(
+                                    span,
+                                    format!(
+                                        "terminal output `{}` depends on `{name}`, which is {}: \
+                                         terminal outputs depend on states and parameters only",
+                                        o.name.text,
+                                        kind.describe()
+                                    ),
+                                ));
+                            }
+                            Output {
+                                name: o.name.text.clone(),
+                                expr,
+                                state: None,
+                            }
+                        }
+                    };
+                    t.push(out);
+                }
+                t
+            }
+        };
 
         let lower_list = |key: &str, len: usize, what: &str| -> syn::Result<Option<Vec<Ast>>> {
             match cost.get(key) {
@@ -976,12 +1206,35 @@ impl RawDecl {
         };
         let missing =
             |key: &str| syn::Error::new(cost_span, format!("the cost needs `{key}: [...]`"));
-        let ny = output_index.len();
         let nu = inputs.len();
+        let p = match (&terminal.p, cost.get("p")) {
+            (Some(_), Some((_, span))) => {
+                return Err(syn::Error::new(
+                    *span,
+                    "the terminal weight is given twice: in `terminal: { p: [...] }` and here",
+                ))
+            }
+            (Some((exprs, span)), None) => {
+                if exprs.len() != ny {
+                    return Err(syn::Error::new(
+                        *span,
+                        format!(
+                            "`p` has {} entries; it needs one per output ({ny})",
+                            exprs.len()
+                        ),
+                    ));
+                }
+                exprs
+                    .iter()
+                    .map(|e| symbols.lower(e, Scope::SetUp))
+                    .collect::<syn::Result<Vec<_>>>()?
+            }
+            (None, _) => lower_list("p", ny, "output")?.ok_or_else(|| missing("p"))?,
+        };
         let cost = Cost {
             q: lower_list("q", ny, "output")?.ok_or_else(|| missing("q"))?,
             r: lower_list("r", nu, "input")?.ok_or_else(|| missing("r"))?,
-            p: lower_list("p", ny, "output")?.ok_or_else(|| missing("p"))?,
+            p,
             u_ref: lower_list("u_ref", nu, "input")?.unwrap_or_else(|| vec![Ast::Num(0.0); nu]),
         };
 
@@ -1077,12 +1330,13 @@ impl RawDecl {
         }
         input_bounds.sort_by_key(|b| b.input);
 
-        let input_constraints = check_constraints(
+        let (input_constraints, path_constraints) = check_constraints(
             &self.constraints,
             &symbols,
             &states,
             &inputs,
             &self.stage_params,
+            horizon,
         )?;
 
         let texts = |v: &[Name]| v.iter().map(|n| n.text.clone()).collect::<Vec<_>>();
@@ -1103,12 +1357,76 @@ impl RawDecl {
                 .exact_hessian_after
                 .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
             outputs: output_index,
+            stage_weights: self.stage_weights,
+            state_outputs: !expression_outputs,
+            output_exprs,
+            terminal_outputs,
             cost,
             input_bounds,
             state_bounds,
             bounded_from,
             input_constraints,
+            path_constraints,
         })
+    }
+}
+
+/// A plain output entry: the state it names.
+fn state_output(symbols: &Symbols, o: &Name) -> syn::Result<usize> {
+    match symbols.kinds.get(&o.text) {
+        Some((Kind::State, i)) => Ok(*i),
+        Some((kind, _)) => Err(syn::Error::new(
+            o.span,
+            format!(
+                "output `{}` is {}; an output is a state or `name = expression`",
+                o.text,
+                kind.describe()
+            ),
+        )),
+        None => Err(syn::Error::new(
+            o.span,
+            format!(
+                "undeclared symbol `{}`: an output is a declared state or `name = expression`",
+                o.text
+            ),
+        )),
+    }
+}
+
+/// The name of an output `name = expression`: not a declared name, not
+/// reserved, not another output's.
+fn output_name(symbols: &Symbols, earlier: &[Output], o: &Name) -> syn::Result<()> {
+    if symbols.kinds.contains_key(&o.text) {
+        return Err(syn::Error::new(
+            o.span,
+            format!(
+                "output name `{}` is already a declared name; choose another",
+                o.text
+            ),
+        ));
+    }
+    if earlier.iter().any(|e| e.name == o.text) {
+        return Err(syn::Error::new(
+            o.span,
+            format!("duplicate output `{}`", o.text),
+        ));
+    }
+    Ok(())
+}
+
+/// The first symbol of `ast` of one of `kinds`: its name, where it is written
+/// and its kind.
+fn dependence(symbols: &Symbols, ast: &Ast, kinds: &[Kind]) -> Option<(String, Span, Kind)> {
+    match ast {
+        Ast::Num(_) => None,
+        Ast::Sym(name, span) => match symbols.kinds.get(name) {
+            Some((k, _)) if kinds.contains(k) => Some((name.clone(), *span, *k)),
+            _ => None,
+        },
+        Ast::Bin(_, a, b) => {
+            dependence(symbols, a, kinds).or_else(|| dependence(symbols, b, kinds))
+        }
+        Ast::Neg(a) | Ast::Call(_, a) | Ast::Powi(a, _) => dependence(symbols, a, kinds),
     }
 }
 
@@ -1121,8 +1439,10 @@ fn check_constraints(
     states: &[Name],
     inputs: &[Name],
     stage_params: &[Name],
-) -> syn::Result<Vec<InputConstraint>> {
+    horizon: usize,
+) -> syn::Result<(Vec<InputConstraint>, Vec<PathConstraint>)> {
     let mut out: Vec<InputConstraint> = Vec::new();
+    let mut path: Vec<PathConstraint> = Vec::new();
     for c in constraints {
         if symbols.kinds.contains_key(&c.name.text) {
             return Err(syn::Error::new(
@@ -1133,7 +1453,7 @@ fn check_constraints(
                 ),
             ));
         }
-        if out.iter().any(|o| o.name == c.name.text) {
+        if out.iter().any(|o| o.name == c.name.text) || path.iter().any(|o| o.name == c.name.text) {
             return Err(syn::Error::new(
                 c.name.span,
                 format!("duplicate constraint `{}`", c.name.text),
@@ -1144,20 +1464,96 @@ fn check_constraints(
         let expr = symbols.lower(&c.expr, Scope::Dynamics)?;
         let mut pool = crate::sym::Pool::new();
         let e = crate::emit::lower(&mut pool, &expr);
-        // No state and no stage parameter: d expr / d s = 0.
-        let stage: Vec<&Name> = stage_params.iter().collect();
-        for (n, what) in states
-            .iter()
-            .map(|n| (n, "a state"))
-            .chain(stage.into_iter().map(|n| (n, "a stage parameter")))
-        {
+        let depends = |pool: &mut crate::sym::Pool, n: &Name| {
             let de = pool.diff(e, &n.text);
-            if pool.as_num(de) != Some(0.0) {
+            pool.as_num(de) != Some(0.0)
+        };
+        let state_dep = states.iter().find(|n| depends(&mut pool, n)).cloned();
+        let use_span = |n: &Name| first_use(&expr, &n.text).unwrap_or_else(|| c.expr.span());
+        if let Some(s) = state_dep {
+            // A path constraint c(x_k) of the states and set-up parameters.
+            for (n, what) in inputs
+                .iter()
+                .map(|n| (n, "an input"))
+                .chain(stage_params.iter().map(|n| (n, "a stage parameter")))
+            {
+                if depends(&mut pool, n) {
+                    return Err(syn::Error::new(
+                        use_span(n),
+                        format!(
+                            "constraint `{}` depends on `{}`, a state, and on `{}`, which is \
+                             {what}: a constraint is of the states and set-up parameters \
+                             (a path constraint), or affine in the inputs with coefficients \
+                             of set-up parameters",
+                            c.name.text, s.text, n.text
+                        ),
+                    ));
+                }
+            }
+            if c.off {
                 return Err(syn::Error::new(
-                    first_use(&expr, &n.text).unwrap_or_else(|| c.expr.span()),
+                    c.name.span,
+                    "`off` applies to input constraints; a path constraint is on (give infinite \
+                     bounds in `OcpData` to drop it)",
+                ));
+            }
+            let stage = |spec: StageSpec| match spec {
+                StageSpec::At(k) => k,
+                StageSpec::Horizon => horizon,
+            };
+            let stages = match c.at {
+                None => (1, horizon),
+                Some((a, sa, b, sb)) => {
+                    let (a, b) = (stage(a), stage(b));
+                    if a == 0 || a > b || b > horizon {
+                        let span = if b > horizon { sb } else { sa };
+                        return Err(syn::Error::new(
+                            span,
+                            format!(
+                                "`at` takes stages in 1..={horizon}, the first at most the last \
+                                 (x_0 is measured)"
+                            ),
+                        ));
+                    }
+                    (a, b)
+                }
+            };
+            let soft = match &c.soft {
+                None => None,
+                Some((a, b)) => Some((
+                    symbols.lower(a, Scope::SetUp)?,
+                    symbols.lower(b, Scope::SetUp)?,
+                )),
+            };
+            path.push(PathConstraint {
+                name: c.name.text.clone(),
+                doc: c.doc.clone(),
+                expr,
+                lower,
+                upper,
+                soft,
+                stages,
+            });
+            continue;
+        }
+        if c.soft.is_some() || c.at.is_some() {
+            return Err(syn::Error::new(
+                c.name.span,
+                format!(
+                    "constraint `{}` does not depend on a state: `soft` and `at` apply to path \
+                     constraints (of the states); an input constraint is hard at every stage",
+                    c.name.text
+                ),
+            ));
+        }
+        // No stage parameter: d expr / d s = 0.
+        for n in stage_params {
+            if depends(&mut pool, n) {
+                return Err(syn::Error::new(
+                    use_span(n),
                     format!(
-                        "constraint `{}` depends on `{}`, which is {what}: a constraint is \
-                         affine in the inputs, with coefficients of set-up parameters",
+                        "constraint `{}` depends on `{}`, which is a stage parameter: a \
+                         constraint is affine in the inputs, with coefficients of set-up parameters",
                         c.name.text, n.text
                     ),
                 ));
@@ -1189,7 +1585,7 @@ fn check_constraints(
             off: c.off,
         });
     }
-    Ok(out)
+    Ok((out, path))
 }
 
 /// Where `name` is first written in `ast`.

@@ -44,9 +44,14 @@ pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
 pub(crate) struct Linearisation<
     const NX: usize,
     const NU: usize,
+    const NY: usize,
+    const NSB: usize,
     const N: usize,
     const N1: usize,
+    const NZ: usize,
     const NV: usize,
+    const NYS: usize,
+    const NCS: usize,
 > {
     /// Jacobians A_k = dF/dx.
     pub(crate) a: [[[f64; NX]; NX]; N],
@@ -60,6 +65,16 @@ pub(crate) struct Linearisation<
     pub(crate) g: [f64; NV],
     /// The cost's adjoint dJ/dx_k (`gradient_adjoint`, k >= 1).
     pub(crate) adj: [[f64; NX]; N1],
+    /// Output Jacobians dy_k/dz_k, z = (x, u), k = 0 .. N (outputs that
+    /// are expressions only: `NYS = N + 1`, else 0).
+    pub(crate) oj: [[[f64; NZ]; NY]; NYS],
+    /// Weighted output residuals 2 W_k (y_k - r_k), W_k = Q (k < N) or P.
+    pub(crate) oe: [[f64; NY]; NYS],
+    /// Path constraints (not `Model::PLAIN_BOUNDS`, `NCS = N + 1`): the
+    /// bounded rows' values c(x_k), k = 0 .. N.
+    pub(crate) cv: [[f64; NSB]; NCS],
+    /// Their Jacobians dc/dx_k.
+    pub(crate) cj: [[[f64; NX]; NSB]; NCS],
     /// Stage blocks K_k of the Hessian recursion (`stage_hessians`).
     pub(crate) hk: [[[f64; NU]; NX]; N],
     /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
@@ -108,8 +123,18 @@ impl<const NV: usize, const HINV_N: usize> HessianFactor<NV, HINV_N> {
     }
 }
 
-impl<const NX: usize, const NU: usize, const N: usize, const N1: usize, const NV: usize>
-    Linearisation<NX, NU, N, N1, NV>
+impl<
+        const NX: usize,
+        const NU: usize,
+        const NY: usize,
+        const NSB: usize,
+        const N: usize,
+        const N1: usize,
+        const NZ: usize,
+        const NV: usize,
+        const NYS: usize,
+        const NCS: usize,
+    > Linearisation<NX, NU, NY, NSB, N, N1, NZ, NV, NYS, NCS>
 {
     /// A linear model's constant linearisation is formed.
     pub(crate) fn is_constant(&self) -> bool {
@@ -172,14 +197,14 @@ impl_solver! {
         }
     }
 
-    /// For a linear model (M::A_CONSTANT && M::B_CONSTANT) the sensitivities, the
+    /// For a linear model (`Self::LINEAR`) the sensitivities, the
     /// condensed Hessian and its Cholesky factor do not depend on the iterate:
     /// compute them once here (Jacobians at x = 0, u = 0, sp = 0).
     pub(crate) fn prepare_constant(&mut self) {
         self.lin.constant.invalidate();
         self.hfac.state.discard();
         self.acf.invalidate();
-        if M::A_CONSTANT && M::B_CONSTANT {
+        if Self::LINEAR {
             let x0 = [0.0; NX];
             let u0 = [0.0; NU];
             let sp0 = [0.0; NSP];
@@ -281,12 +306,30 @@ impl_solver! {
             if k >= first {
                 for i in 0..NSB {
                     let r = k * NSB + i;
-                    nu[k][M::BOUNDED_STATES[i]] +=
-                        self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
+                    let l = self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
+                    if M::PLAIN_BOUNDS {
+                        nu[k][M::BOUNDED_STATES[i]] += l;
+                    } else if l != 0.0 {
+                        axpy(l, &self.lin.cj[k][i], &mut nu[k]);
+                    }
                 }
             }
         }
         nu
+    }
+
+    /// The signed multipliers of the last QP's bounded rows at stage k
+    /// (0 where a row is off).
+    pub(crate) fn bound_multipliers(&self, k: usize) -> [f64; NSB] {
+        let first = self.data.first_bounded_stage;
+        core::array::from_fn(|i| {
+            let r = k * NSB + i;
+            if Self::bound_on(k, i, first) {
+                self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r]
+            } else {
+                0.0
+            }
+        })
     }
 
     /// Exact gradient of J by the adjoint recursion:
@@ -294,6 +337,10 @@ impl_solver! {
     ///   g_j = B_j' mu_j + 2 R (u_j - u_ref);
     /// mu_j (= dJ/dx_{j+1}) is kept in `adj[j + 1]`.
     pub(crate) fn gradient_adjoint(&mut self, reference: &[[f64; NY]; N1]) {
+        if !M::STATE_OUTPUTS {
+            self.gradient_adjoint_outputs();
+            return;
+        }
         let mut mu = [0.0; NX];
         for j in (0..N).rev() {
             let mut nm = if j + 1 < N {
@@ -303,11 +350,7 @@ impl_solver! {
             };
             let k = j + 1;
             for i in 0..NY {
-                let w = if k < N {
-                    self.data.q[i]
-                } else {
-                    self.data.p_term[i]
-                };
+                let w = self.wq(k, i);
                 let o = M::OUTPUT_INDEX[i];
                 nm[o] += 2.0 * w * (self.x[k][o] - reference[k][i]);
             }
@@ -320,7 +363,85 @@ impl_solver! {
                     s += b[r][c] * mu[r];
                 }
                 self.lin.g[j * NU + c] =
-                    s + 2.0 * self.data.r[c] * (self.u[j][c] - self.data.u_ref[c]);
+                    s + 2.0 * self.wr(j, c) * (self.u[j][c] - self.wu(j, c));
+            }
+        }
+    }
+
+    /// `gradient_adjoint` for outputs that are expressions, from their
+    /// Jacobians J_k = [Jx_k Ju_k] and weighted residuals e_k (`oj`, `oe`):
+    ///   mu_N = Jx_N' e_N,  mu_k = A_k' mu_{k+1} + Jx_k' e_k,
+    ///   g_j = B_j' mu_{j+1} + Ju_j' e_j + 2 R (u_j - u_ref).
+    pub(crate) fn gradient_adjoint_outputs(&mut self) {
+        let mut mu = [0.0; NX];
+        for j in (0..N).rev() {
+            let k = j + 1;
+            let mut nm = if k < N {
+                mul_transposed(&self.lin.a[k], &mu)
+            } else {
+                [0.0; NX]
+            };
+            for i in 0..NY {
+                let e = self.lin.oe[k][i];
+                for c in 0..NX {
+                    nm[c] += self.lin.oj[k][i][c] * e;
+                }
+            }
+            mu = nm;
+            self.lin.adj[k] = mu;
+            let b = &self.lin.b[j];
+            for c in 0..NU {
+                let mut s = 0.0;
+                for r in 0..NX {
+                    s += b[r][c] * mu[r];
+                }
+                for i in 0..NY {
+                    s += self.lin.oj[j][i][NX + c] * self.lin.oe[j][i];
+                }
+                self.lin.g[j * NU + c] =
+                    s + 2.0 * self.wr(j, c) * (self.u[j][c] - self.wu(j, c));
+            }
+        }
+    }
+
+    /// Adds 2 J' W J of the outputs of stage k (W = Q, or P at k = N) to the
+    /// blocks of the Hessian recursion: `pxx` (k >= 1), `kxu`, `duu` (k < N).
+    pub(crate) fn output_gauss_newton(
+        &self,
+        k: usize,
+        pxx: &mut [[f64; NX]; NX],
+        kxu: &mut [[f64; NU]; NX],
+        duu: &mut [[f64; NU]; NU],
+    ) {
+        let jac = &self.lin.oj[k];
+        for i in 0..NY {
+            let w = 2.0 * self.wq(k, i);
+            let ji = &jac[i];
+            for r in 0..NX {
+                let a = w * ji[r];
+                if a == 0.0 {
+                    continue;
+                }
+                if k > 0 {
+                    for c in 0..NX {
+                        pxx[r][c] += a * ji[c];
+                    }
+                }
+                if k < N {
+                    for c in 0..NU {
+                        kxu[r][c] += a * ji[NX + c];
+                    }
+                }
+            }
+            if k < N {
+                for r in 0..NU {
+                    let a = w * ji[NX + r];
+                    if a != 0.0 {
+                        for c in 0..NU {
+                            duu[r][c] += a * ji[NX + c];
+                        }
+                    }
+                }
             }
         }
     }
@@ -331,17 +452,50 @@ impl_solver! {
     ///   P_k = 2 C' Q C + W_xx,k + A_k' P_{k+1} A_k   (k = N-1 .. 1),
     ///   K_k = A_k' P_{k+1} B_k + W_xu,k,
     ///   D_k = 2 R + W_uu,k + B_k' P_{k+1} B_k,
+    /// (outputs that are expressions: 2 J_k' W J_k in place of 2 C' Q C, its
+    /// blocks also in K_k and D_k, and at k = 0; `output_gauss_newton`),
     /// with W_k the second-order terms (`exact` only: W_k+ if `w_projected`,
     /// else W_k).
     /// The Hessian of the cost in the inputs is then
     ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
     /// (`condense` forms it along its forward sweep of the sensitivities).
     pub(crate) fn stage_hessians(&mut self, exact: bool) {
-        let d = self.data;
         let mut p = [[0.0; NX]; NX];
-        for i in 0..NY {
-            let o = M::OUTPUT_INDEX[i];
-            p[o][o] += 2.0 * d.p_term[i];
+        if M::STATE_OUTPUTS {
+            for i in 0..NY {
+                let o = M::OUTPUT_INDEX[i];
+                p[o][o] += 2.0 * self.wq(N, i);
+            }
+        } else {
+            let (mut ku, mut du) = ([[0.0; NU]; NX], [[0.0; NU]; NU]);
+            self.output_gauss_newton(N, &mut p, &mut ku, &mut du);
+            if exact {
+                // The terminal outputs' second-order term, in x_N (the path
+                // constraints' below).
+                let mut w = [[0.0; NZ]; NZ];
+                M::terminal_output_hessian(&self.x[N], &self.params, &self.lin.oe[N], &mut w);
+                if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                    for r in 0..NX {
+                        for c in 0..NX {
+                            p[r][c] += w[r][c];
+                        }
+                    }
+                }
+            }
+        }
+        if !M::PLAIN_BOUNDS && exact {
+            // The path constraints' curvature at x_N, weighted by their
+            // signed multipliers.
+            let l = self.bound_multipliers(N);
+            let mut w = [[0.0; NZ]; NZ];
+            M::path_constraint_hessian(&self.x[N], &self.params, &l, &mut w);
+            if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
+                for r in 0..NX {
+                    for c in 0..NX {
+                        p[r][c] += w[r][c];
+                    }
+                }
+            }
         }
         for k in (0..N).rev() {
             let a = &self.lin.a[k];
@@ -395,7 +549,7 @@ impl_solver! {
                 }
             }
             for c in 0..NU {
-                dd[c][c] += 2.0 * d.r[c];
+                dd[c][c] += 2.0 * self.wr(k, c);
             }
             if exact {
                 let w = if self.exact.is_projected() {
@@ -419,10 +573,12 @@ impl_solver! {
                     }
                 }
             }
-            if k > 0 {
+            if !M::STATE_OUTPUTS {
+                self.output_gauss_newton(k, &mut np, &mut kk, &mut dd);
+            } else if k > 0 {
                 for i in 0..NY {
                     let o = M::OUTPUT_INDEX[i];
-                    np[o][o] += 2.0 * d.q[i];
+                    np[o][o] += 2.0 * self.wq(k, i);
                 }
             }
             self.lin.hk[k] = kk;
@@ -481,7 +637,14 @@ impl_solver! {
             }
             cur = 1 - cur;
             for i in 0..NSB {
-                self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
+                if M::PLAIN_BOUNDS {
+                    self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
+                } else {
+                    // Path constraint: dc/dx_{k+1} X_{k+1}.
+                    let row = &mut self.qp.rows[(k + 1) * NSB + i];
+                    *row = [0.0; NV];
+                    comb_rows(&self.lin.cj[k + 1][i], &self.lin.s[cur], &mut row[..(k + 1) * NU]);
+                }
             }
         }
         self.hfac.state.hessian_changed();

@@ -45,8 +45,11 @@ impl_solver! {
         let mut pen1 = 0.0;
         for k in first..=N {
             for i in 0..NSB {
+                if !Self::bound_on(k, i, first) {
+                    continue;
+                }
                 let r = k * NSB + i;
-                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                let xv = self.bound_value(k, i);
                 let xl = xv + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
                 let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
                 let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
@@ -77,7 +80,7 @@ impl_solver! {
         let pred = -lin + pen0 - pen1;
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
-        let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic);
+        let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic, (&self.params, stage, &self.sw));
         let phi0 = j0 + s0 + *mu * h0;
         // Near a solution the decrease is at round-off level: take the full step.
         if pred.is_nan() || pred <= MIN_PREDICTED_DECREASE * (1.0 + fabs(phi0)) {
@@ -142,7 +145,7 @@ impl_solver! {
         }
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
-        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic);
+        let (j1, s1, h1, _) = Self::trajectory_cost(&d, &self.xt, &self.ut, reference, ic, (&self.params, stage, &self.sw));
         Some(j1 + s1 + mu * h1)
     }
 
@@ -160,7 +163,7 @@ impl_solver! {
         phi0: f64,
         pred: f64,
     ) -> bool {
-        if !self.opts.second_order_correction || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) {
+        if !self.opts.second_order_correction || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) || !M::PLAIN_BOUNDS {
             return false;
         }
         let first = self.data.first_bounded_stage;

@@ -34,10 +34,31 @@ pub trait Model<
     const INPUT_CONSTRAINT_NAMES: [&'static str; NIC];
     /// The first stage at which the state bounds hold by default.
     const FIRST_BOUNDED_STAGE: usize;
-    /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
+    /// The outputs: `y_i = x[OUTPUT_INDEX[i]]` (with [`Model::STATE_OUTPUTS`];
+    /// otherwise `NX` for an output that is not a state).
     const OUTPUT_INDEX: [usize; NY];
+    /// The outputs are the states `OUTPUT_INDEX`, at every stage and the
+    /// terminal one (`y = C x`); `false`: expressions of the states, inputs
+    /// and stage parameters, evaluated by [`Model::output`] and
+    /// [`Model::terminal_output`] (the solver then takes neither the linear
+    /// nor the constant-A path).
+    const STATE_OUTPUTS: bool = true;
     /// The bounded state components, indices into `x`.
     const BOUNDED_STATES: [usize; NSB];
+    /// Every bounded row is a state component, `x[BOUNDED_STATES[i]]`;
+    /// `false`: some are path constraints `c_i(x)` of the states
+    /// ([`Model::path_constraints`], `BOUNDED_STATES[i] = NX` for them), each
+    /// on its stages [`Model::BOUND_STAGES`] (the solver then takes neither
+    /// the linear path nor the second-order correction).
+    const PLAIN_BOUNDS: bool = true;
+    /// With `PLAIN_BOUNDS` false: the stages `(first, last)` of each bounded
+    /// row, `usize::MAX` for `N`; a row holds at `k` in both this range and
+    /// `OcpData::first_bounded_stage ..= N`.
+    const BOUND_STAGES: [(usize, usize); NSB] = [(0, usize::MAX); NSB];
+    /// The weights may differ per stage: the solver keeps Q_k, R_k,
+    /// u_ref,k for every stage (`Solver::set_stage_weights`), set from
+    /// `OcpData` by `set_data` (the declaration's `stage_weights: true`).
+    const STAGE_WEIGHTS: bool = false;
     /// `A = dF/dx` does not depend on x, u or the stage parameters.
     const A_CONSTANT: bool;
     /// `B = dF/du` does not depend on x, u or the stage parameters.
@@ -68,6 +89,72 @@ pub trait Model<
         adjoint: &[f64; NX],
         lag_hess: &mut [[f64; NZ]; NZ],
     );
+    /// The stage outputs `y_k = h(x_k, u_k, sp_k)` with their Jacobian
+    /// `jac[i][j] = dh_i/dz_j`, `z = (x, u)`; by default `x[OUTPUT_INDEX]`.
+    fn output(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        jac: &mut [[f64; NZ]; NY],
+    ) -> [f64; NY] {
+        let _ = (u, sp, p);
+        state_outputs::<NX, NY, NZ>(&Self::OUTPUT_INDEX, x, jac)
+    }
+    /// Adds the outputs' second-order term `sum_i weight_i d^2 h_i / dz^2`
+    /// to `lag_hess` (the exact Hessian's); by default nothing (linear outputs).
+    fn output_hessian(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        weight: &[f64; NY],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    ) {
+        let _ = (x, u, sp, p, weight, lag_hess);
+    }
+    /// The terminal outputs `y_N = h_N(x_N)` with their Jacobian
+    /// `jac[i][j] = dh_N,i/dx_j` (the columns `NX..NZ` zero); by default
+    /// `x[OUTPUT_INDEX]`.
+    fn terminal_output(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NZ]; NY]) -> [f64; NY] {
+        let _ = p;
+        state_outputs::<NX, NY, NZ>(&Self::OUTPUT_INDEX, x, jac)
+    }
+    /// Adds `sum_i weight_i d^2 h_N,i / dx^2` to the first `NX` rows and
+    /// columns of `lag_hess`; by default nothing.
+    fn terminal_output_hessian(
+        x: &[f64; NX],
+        p: &Self::Params,
+        weight: &[f64; NY],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    ) {
+        let _ = (x, p, weight, lag_hess);
+    }
+    /// The bounded rows' values `c(x)` with their Jacobian `jac[i][j] =
+    /// dc_i/dx_j`; by default `x[BOUNDED_STATES]`.
+    fn path_constraints(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NX]; NSB]) -> [f64; NSB] {
+        let _ = p;
+        let mut c = [0.0; NSB];
+        *jac = [[0.0; NX]; NSB];
+        for i in 0..NSB {
+            let b = Self::BOUNDED_STATES[i];
+            if b < NX {
+                c[i] = x[b];
+                jac[i][b] = 1.0;
+            }
+        }
+        c
+    }
+    /// Adds `sum_i weight_i d^2 c_i / dx^2` to the first `NX` rows and
+    /// columns of `lag_hess`; by default nothing (state bounds are linear).
+    fn path_constraint_hessian(
+        x: &[f64; NX],
+        p: &Self::Params,
+        weight: &[f64; NSB],
+        lag_hess: &mut [[f64; NZ]; NZ],
+    ) {
+        let _ = (x, p, weight, lag_hess);
+    }
     /// The parameters from values in `PARAM_NAMES` order; `None` unless
     /// `values` holds exactly one value per name.
     fn params_from_slice(values: &[f64]) -> Option<Self::Params>;
@@ -78,6 +165,23 @@ pub trait Model<
     fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC>;
     /// The general linear input constraints' rows, offsets and bounds.
     fn input_constraints(p: &Self::Params) -> InputConstraints<NU, NIC>;
+}
+
+/// `y = x[index]` with its Jacobian (the unit rows `e_index`).
+fn state_outputs<const NX: usize, const NY: usize, const NZ: usize>(
+    index: &[usize; NY],
+    x: &[f64; NX],
+    jac: &mut [[f64; NZ]; NY],
+) -> [f64; NY] {
+    let mut y = [0.0; NY];
+    *jac = [[0.0; NZ]; NY];
+    for i in 0..NY {
+        if index[i] < NX {
+            y[i] = x[index[i]];
+            jac[i][index[i]] = 1.0;
+        }
+    }
+    y
 }
 
 /// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).

@@ -48,7 +48,7 @@ impl_solver! {
                 return SolveReport::failed(Status::NumericalFailure);
             }
         }
-        if M::A_CONSTANT && M::B_CONSTANT && !self.lin.is_constant() {
+        if Self::LINEAR && !self.lin.is_constant() {
             return SolveReport::failed(Status::NumericalFailure);
         }
 
@@ -139,7 +139,7 @@ impl_solver! {
             }
             if !self.hfac.state.is_usable() {
                 self.clear_working_set();
-                let mut r = self.finish_report(Status::NumericalFailure, reference);
+                let mut r = self.finish_report(Status::NumericalFailure, reference, stage);
                 r.sqp_iterations = lifted.0 + it;
                 r.qp_iterations = qp_total;
                 return r;
@@ -156,7 +156,7 @@ impl_solver! {
                         _ => Status::NumericalFailure,
                     };
                     self.clear_working_set();
-                    let mut r = self.finish_report(st, reference);
+                    let mut r = self.finish_report(st, reference, stage);
                     r.sqp_iterations = lifted.0 + it + 1;
                     r.qp_iterations = qp_total;
                     return r;
@@ -169,7 +169,7 @@ impl_solver! {
             } else {
                 self.line_search(x0, reference, stage, &mut mu)
             };
-            if !realtime && self.opts.damping > 0.0 && !(M::A_CONSTANT && M::B_CONSTANT) {
+            if !realtime && self.opts.damping > 0.0 && !Self::LINEAR {
                 if alpha < 1.0 {
                     self.lm.lambda = fmax(4.0 * self.lm.lambda, self.opts.damping);
                 } else {
@@ -219,7 +219,7 @@ impl_solver! {
                 }
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
-            report = self.finish_report(Status::MaxIterations, reference);
+            report = self.finish_report(Status::MaxIterations, reference, stage);
             report.sqp_iterations = lifted.0 + it + 1;
             report.qp_iterations = qp_total;
             report.stationarity = stat;
@@ -244,19 +244,20 @@ impl_solver! {
     }
 
     /// Cost, slacks and signed multipliers of the current iterate.
-    pub(crate) fn finish_report(&mut self, status: Status, reference: &[[f64; NY]; N1]) -> SolveReport {
+    pub(crate) fn finish_report(
+        &mut self,
+        status: Status,
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+    ) -> SolveReport {
         let ic = self.ic_on.then_some(&self.ic);
-        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic);
+        let (j, soft, _, hard_max) = Self::trajectory_cost(&self.data, &self.x, &self.u, reference, ic, (&self.params, stage, &self.sw));
         let first = self.data.first_bounded_stage;
         for k in 0..=N {
             for i in 0..NSB {
                 let r = k * NSB + i;
-                self.slack[k][i] = if k >= first && self.data.soft[i] {
-                    violation(
-                        self.x[k][M::BOUNDED_STATES[i]],
-                        self.data.x_lb[i],
-                        self.data.x_ub[i],
-                    )
+                self.slack[k][i] = if Self::bound_on(k, i, first) && self.data.soft[i] {
+                    violation(self.bound_value(k, i), self.data.x_lb[i], self.data.x_ub[i])
                 } else {
                     0.0
                 };
@@ -352,8 +353,11 @@ impl_solver! {
         }
         for k in first..=N {
             for i in 0..NSB {
+                if !Self::bound_on(k, i, first) {
+                    continue;
+                }
                 let r = k * NSB + i;
-                let xv = self.x[k][M::BOUNDED_STATES[i]];
+                let xv = self.bound_value(k, i);
                 let lru = self.qp.lam[2 * NV + r];
                 let lrl = self.qp.lam[2 * NV + NRB + r];
                 let s = if d.soft[i] {
@@ -410,7 +414,7 @@ impl_solver! {
         stage: &[[f64; NSP]; N],
     ) -> bool {
         let from_trial = self.lin.take_trial();
-        if M::A_CONSTANT && M::B_CONSTANT && self.lin.is_constant() {
+        if Self::LINEAR && self.lin.is_constant() {
             if !Self::rollout(&self.params, x0, &self.u, stage, &mut self.x) {
                 return false;
             }
@@ -431,7 +435,7 @@ impl_solver! {
                 );
             }
         }
-        if !(M::A_CONSTANT && M::B_CONSTANT && self.lin.is_constant()) {
+        if !(Self::LINEAR && self.lin.is_constant()) {
             let fin = self.x.iter().all(|x| x.iter().all(|v| v.is_finite()))
                 && self
                     .lin
@@ -461,14 +465,42 @@ impl_solver! {
             self.face.invalidate_rows();
             self.lin.set_condensed(self.acf.is_active() && !self.exact.in_use());
         }
+        if !M::STATE_OUTPUTS {
+            self.linearise_outputs(reference, stage);
+        }
+        if !M::PLAIN_BOUNDS {
+            for k in 0..=N {
+                self.lin.cv[k] = M::path_constraints(&self.x[k], &self.params, &mut self.lin.cj[k]);
+            }
+            let fin = self.lin.cv.iter().all(|c| c.iter().all(|v| v.is_finite()))
+                && self.lin.cj.iter().all(|j| j.iter().all(|r| r.iter().all(|v| v.is_finite())));
+            if !fin {
+                return false;
+            }
+        }
         self.gradient_adjoint(reference);
         self.lin.g.iter().all(|v| v.is_finite())
+    }
+
+    /// Outputs that are expressions: their Jacobians `oj` and weighted
+    /// residuals `oe` = 2 W_k (y_k - r_k) at the current iterate.
+    pub(crate) fn linearise_outputs(&mut self, reference: &[[f64; NY]; N1], stage: &[[f64; NSP]; N]) {
+        for k in 0..=N {
+            let y = if k < N {
+                M::output(&self.x[k], &self.u[k], &stage[k], &self.params, &mut self.lin.oj[k])
+            } else {
+                M::terminal_output(&self.x[N], &self.params, &mut self.lin.oj[N])
+            };
+            for i in 0..NY {
+                self.lin.oe[k][i] = 2.0 * self.wq(k, i) * (y[i] - reference[k][i]);
+            }
+        }
     }
 
     /// Before a QP at the current linearisation: the second-order terms (if
     /// exact), the sensitivities and the Hessian (`condense`), once.
     pub(crate) fn prepare_qp(&mut self, stage: &[[f64; NSP]; N]) {
-        if (M::A_CONSTANT && M::B_CONSTANT) || self.lin.is_condensed() {
+        if Self::LINEAR || self.lin.is_condensed() {
             return;
         }
         // The constant-A path has its Hessian from tables and forms W_k only
@@ -506,27 +538,64 @@ impl_solver! {
         us: &[[f64; NU]; N],
         reference: &[[f64; NY]; N1],
         ic: Option<&InputConstraints<NU, NIC>>,
+        sp: (
+            &M::Params,
+            &[[f64; NSP]; N],
+            &crate::solver::StageWeights<NY, NU, NWS>,
+        ),
     ) -> (f64, f64, f64, f64) {
         let mut j = 0.0;
+        let mut jac = [[0.0; NZ]; NY];
         for k in 0..=N {
+            // Outputs that are expressions: evaluated (with their Jacobian,
+            // unused here) from the stage's x, u, sp.
+            let y = if M::STATE_OUTPUTS {
+                [0.0; NY]
+            } else if k < N {
+                M::output(&xs[k], &us[k], &sp.1[k], sp.0, &mut jac)
+            } else {
+                M::terminal_output(&xs[N], sp.0, &mut jac)
+            };
             for i in 0..NY {
-                let e = xs[k][M::OUTPUT_INDEX[i]] - reference[k][i];
-                let w = if k < N { d.q[i] } else { d.p_term[i] };
+                let yi = if M::STATE_OUTPUTS { xs[k][M::OUTPUT_INDEX[i]] } else { y[i] };
+                let e = yi - reference[k][i];
+                let w = if M::STAGE_WEIGHTS {
+                    sp.2.q[k][i]
+                } else if k < N {
+                    d.q[i]
+                } else {
+                    d.p_term[i]
+                };
                 j += w * e * e;
             }
             if k < N {
                 for i in 0..NU {
-                    let e = us[k][i] - d.u_ref[i];
-                    j += d.r[i] * e * e;
+                    let (r, ur) = if M::STAGE_WEIGHTS {
+                        (sp.2.r[k][i], sp.2.u_ref[k][i])
+                    } else {
+                        (d.r[i], d.u_ref[i])
+                    };
+                    let e = us[k][i] - ur;
+                    j += r * e * e;
                 }
             }
         }
         let mut soft = 0.0;
         let mut hard = 0.0;
         let mut hard_max: f64 = 0.0;
+        let mut cjac = [[0.0; NX]; NSB];
         for k in d.first_bounded_stage..=N {
+            let c = if M::PLAIN_BOUNDS {
+                [0.0; NSB]
+            } else {
+                M::path_constraints(&xs[k], sp.0, &mut cjac)
+            };
             for i in 0..NSB {
-                let v = violation(xs[k][M::BOUNDED_STATES[i]], d.x_lb[i], d.x_ub[i]);
+                if !Self::bound_on(k, i, d.first_bounded_stage) {
+                    continue;
+                }
+                let cv = if M::PLAIN_BOUNDS { xs[k][M::BOUNDED_STATES[i]] } else { c[i] };
+                let v = violation(cv, d.x_lb[i], d.x_ub[i]);
                 if d.soft[i] {
                     soft += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
                 } else {
