@@ -25,6 +25,7 @@ pub mod controllers;
 pub mod disturbance;
 pub mod error;
 pub mod metrics;
+pub mod montecarlo;
 pub mod ocp;
 pub mod output;
 pub mod pid;

@@ -20,9 +20,11 @@ use crate::settings::Settings;
 use crate::sim::{simulate, Run};
 
 pub mod compare;
+pub mod montecarlo;
 
 pub use crate::settings::ConfigSource;
 pub use compare::CompareArgs;
+pub use montecarlo::MonteCarloArgs;
 
 /// dnmpc: allocation-free nonlinear MPC solvers and the quadrotor they fly.
 #[derive(Debug, Parser)]
@@ -50,6 +52,8 @@ pub enum Commands {
     Ocp(crate::ocp::OcpArgs),
     /// The paper's experiment: every configuration through every scenario, a results folder with report.md/html.
     Compare(CompareArgs),
+    /// A Monte Carlo campaign: configurations x scenarios x draws of mass, inertia, wind, noise; resumable results folder.
+    Montecarlo(MonteCarloArgs),
 }
 
 /// Arguments of `dnmpc run`.
@@ -131,6 +135,7 @@ pub fn dispatch(cli: Cli) -> anyhow::Result<()> {
         Some(Commands::Codegen(args)) => crate::codegen::run(args),
         Some(Commands::Ocp(args)) => crate::ocp::run(args),
         Some(Commands::Compare(args)) => compare::run(args),
+        Some(Commands::Montecarlo(args)) => montecarlo::run(args),
     }
 }
 

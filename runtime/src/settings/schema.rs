@@ -147,6 +147,9 @@ section! {
         /// parameters against the controllers' model, motor lag, computation delay; all off by
         /// default (the paper's experiment).
         pub disturbances: Disturbances = Disturbances::default(),
+        /// The Monte Carlo campaign of `dnmpc montecarlo`: what each draw varies (an overlay of
+        /// [disturbances] per draw) and what counts as a success.
+        pub montecarlo: MonteCarlo = MonteCarlo::default(),
     }
 }
 
@@ -613,5 +616,46 @@ section! {
         /// computation delay: each controller output is applied one control period late (the
         /// nominal hover thrust over the first period); true/false
         pub computation_delay: bool = false,
+    }
+}
+
+section! {
+    /// The Monte Carlo campaign of `dnmpc montecarlo`: draw i of the uncertain quantities is a
+    /// function of (seed, i) alone, the same for every configuration and scenario, and becomes
+    /// `--set disturbances.*=...` values over the settings of the campaign.
+    pub struct MonteCarlo {
+        /// campaign seed (-): draw i is a function of (seed, i) alone, whatever the order or
+        /// --jobs; each draw's disturbances.seed (turbulence, noise) is drawn from it
+        pub seed: u64 = 1,
+        /// draws per configuration and scenario (-); 1 to 1000000
+        pub draws: u32 = 1000,
+        /// mass error e: the plant's disturbances.mass_scale uniform in [1 - e, 1 + e] (-); 0 to 0.9
+        pub mass_error: f64 = 0.2,
+        /// inertia error e: each of the plant's disturbances.inertia_scale uniform in
+        /// [1 - e, 1 + e], independently (-); 0 to 0.9
+        pub inertia_error: f64 = 0.3,
+        /// mean wind: horizontal, speed uniform in [0, wind_speed_max] (m/s), direction uniform in
+        /// [0, 2 pi); 0 to 50 m/s
+        pub wind_speed_max: f64 = 5.0,
+        /// Dryden intensities [sigma_u, sigma_v, sigma_w] per m/s of the drawn wind speed W (-);
+        /// MIL-F-8785C low altitude at h = 4 m (13.1 ft): sigma_w = 0.1 W, sigma_u = sigma_v =
+        /// sigma_w / (0.177 + 0.000823 h)^0.4; 0 to 1
+        pub turbulence_per_wind: [f64; 3] = [0.195, 0.195, 0.1],
+        /// disturbances.unmodelled_drag of every draw (N s/m): rotor drag the controllers do not
+        /// model, through which the wind acts; >= 0, at most 10
+        pub unmodelled_drag: [f64; 3] = [0.2, 0.2, 0.1],
+        /// sensor noise of every draw, standard deviations [position (m), velocity (m/s),
+        /// angle (rad), rate (rad/s)] (disturbances.noise_*): motion capture and IMU level;
+        /// >= 0, at most 1
+        pub noise: [f64; 4] = [0.002, 0.01, 0.005, 0.01],
+        /// motor time constant uniform in [0, motor_time_constant_max] (s); 0 = no motor lag;
+        /// 0 to 1 s
+        pub motor_time_constant_max: f64 = 0.0,
+        /// disturbances.computation_delay in every draw (true/false)
+        pub computation_delay: bool = false,
+        /// success: max(|phi|, |theta|) at most constraints.max_tilt + tilt_margin (rad); 0 to 1
+        pub tilt_margin: f64 = 0.05,
+        /// success: 3-D position RMSE at most max_rmse (m); > 0
+        pub max_rmse: f64 = 1.0,
     }
 }

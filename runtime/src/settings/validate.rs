@@ -282,6 +282,7 @@ impl Settings {
         )?;
         self.validate_mpc_weights()?;
         self.validate_disturbances()?;
+        self.validate_montecarlo()?;
         if self.mpc.tilt_first_stage > self.mpc.horizon {
             return Err(Error::invalid(
                 "mpc.tilt_first_stage",
@@ -408,6 +409,88 @@ impl Settings {
             "m/s",
             true,
         )
+    }
+}
+
+impl Settings {
+    /// The `[montecarlo]` section: ranges of the draws and the success criteria.
+    fn validate_montecarlo(&self) -> Result<()> {
+        let m = &self.montecarlo;
+        if !(1..=1_000_000).contains(&m.draws) {
+            return Err(Error::invalid(
+                "montecarlo.draws",
+                format!("got {}; allowed: 1 to 1000000", m.draws),
+            ));
+        }
+        for (k, v, lo, hi, unit, indexed) in [
+            (
+                "montecarlo.mass_error",
+                &[m.mass_error][..],
+                0.0,
+                0.9,
+                "(-)",
+                false,
+            ),
+            (
+                "montecarlo.inertia_error",
+                &[m.inertia_error][..],
+                0.0,
+                0.9,
+                "(-)",
+                false,
+            ),
+            (
+                "montecarlo.wind_speed_max",
+                &[m.wind_speed_max][..],
+                0.0,
+                50.0,
+                "m/s",
+                false,
+            ),
+            (
+                "montecarlo.turbulence_per_wind",
+                &m.turbulence_per_wind[..],
+                0.0,
+                1.0,
+                "(-)",
+                true,
+            ),
+            (
+                "montecarlo.unmodelled_drag",
+                &m.unmodelled_drag[..],
+                0.0,
+                10.0,
+                "N s/m",
+                true,
+            ),
+            (
+                "montecarlo.noise",
+                &m.noise[..],
+                0.0,
+                1.0,
+                "(SI units)",
+                true,
+            ),
+            (
+                "montecarlo.motor_time_constant_max",
+                &[m.motor_time_constant_max][..],
+                0.0,
+                1.0,
+                "s",
+                false,
+            ),
+            (
+                "montecarlo.tilt_margin",
+                &[m.tilt_margin][..],
+                0.0,
+                1.0,
+                "rad",
+                false,
+            ),
+        ] {
+            within(k, v, lo, hi, unit, indexed)?;
+        }
+        positive("montecarlo.max_rmse", m.max_rmse)
     }
 }
 
