@@ -5,7 +5,7 @@
 
 use crate::disturbance::Rng;
 use crate::error::Result;
-use crate::settings::{MonteCarlo, Settings};
+use crate::settings::{InertiaDraw, MonteCarlo, Settings};
 
 /// The stream of the campaign seed that draw 0 takes; draw `i` takes
 /// `DRAW_STREAM + i` (away from the streams a run uses).
@@ -45,7 +45,11 @@ impl Draw {
         let mut rng = Rng::new(mc.seed, DRAW_STREAM + index as u64);
         let seed = rng.next_u64() >> 1;
         let mass_scale = around_one(&mut rng, mc.mass_error);
-        let inertia_scale = std::array::from_fn(|_| around_one(&mut rng, mc.inertia_error));
+        let mut inertia_scale: [f64; 3] =
+            std::array::from_fn(|_| around_one(&mut rng, mc.inertia_error));
+        if mc.inertia_axes == InertiaDraw::Common {
+            inertia_scale = [inertia_scale[0]; 3];
+        }
         let wind_speed = mc.wind_speed_max * rng.uniform();
         let wind_direction = std::f64::consts::TAU * (1.0 - rng.uniform());
         let motor_time_constant = mc.motor_time_constant_max * rng.uniform();
@@ -133,6 +137,17 @@ mod tests {
             assert!(d.seed < 1 << 63);
         }
         assert_ne!(Draw::new(&mc, 0), Draw::new(&mc, 1));
+        // one factor for all three axes; the other quantities unchanged
+        let common = MonteCarlo {
+            inertia_axes: InertiaDraw::Common,
+            ..MonteCarlo::default()
+        };
+        let (a, b) = (Draw::new(&mc, 5), Draw::new(&common, 5));
+        assert_eq!(b.inertia_scale, [a.inertia_scale[0]; 3]);
+        assert_eq!(
+            (a.mass_scale, a.wind_speed, a.seed),
+            (b.mass_scale, b.wind_speed, b.seed)
+        );
     }
 
     #[test]

@@ -216,7 +216,7 @@ impl Summary {
         let _ = writeln!(
             s,
             "Each draw (the same for every configuration and scenario): mass factor uniform in [{}, {}], \
-             each inertia factor uniform in [{}, {}], mean wind horizontal with speed uniform in [0, {}] m/s \
+             inertia factors uniform in [{}, {}] ({}), mean wind horizontal with speed uniform in [0, {}] m/s \
              and direction uniform, Dryden turbulence [sigma_u, sigma_v, sigma_w] = {:?} x the wind speed, \
              unmodelled drag {:?} N s/m, sensor noise {:?} (position m, velocity m/s, angle rad, rate rad/s), \
              motor time constant uniform in [0, {}] s, computation delay {}.\n",
@@ -224,6 +224,10 @@ impl Summary {
             1.0 + mc.mass_error,
             1.0 - mc.inertia_error,
             1.0 + mc.inertia_error,
+            match mc.inertia_axes {
+                crate::settings::InertiaDraw::Independent => "one per axis, independently",
+                crate::settings::InertiaDraw::Common => "one for all three axes",
+            },
             mc.wind_speed_max,
             mc.turbulence_per_wind,
             mc.unmodelled_drag,

@@ -105,6 +105,7 @@ named_enums!(
     SolverMode,
     GyroscopicModel,
     PidGainsChoice,
+    InertiaDraw,
 );
 
 section! {
@@ -619,6 +620,17 @@ section! {
     }
 }
 
+/// How a campaign draws the three inertia factors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum InertiaDraw {
+    /// One factor per axis, independently (default).
+    #[default]
+    Independent,
+    /// One factor for all three axes (the inertia's shape kept).
+    Common,
+}
+
 section! {
     /// The Monte Carlo campaign of `dnmpc montecarlo`: draw i of the uncertain quantities is a
     /// function of (seed, i) alone, the same for every configuration and scenario, and becomes
@@ -631,9 +643,12 @@ section! {
         pub draws: u32 = 1000,
         /// mass error e: the plant's disturbances.mass_scale uniform in [1 - e, 1 + e] (-); 0 to 0.9
         pub mass_error: f64 = 0.2,
-        /// inertia error e: each of the plant's disturbances.inertia_scale uniform in
-        /// [1 - e, 1 + e], independently (-); 0 to 0.9
+        /// inertia error e: the plant's disturbances.inertia_scale uniform in [1 - e, 1 + e] (-);
+        /// 0 to 0.9
         pub inertia_error: f64 = 0.3,
+        /// "independent" (each of Ixx, Iyy, Izz its own factor: Ixx != Iyy couples yaw to roll
+        /// and pitch, (Ixx - Iyy) P Q / Izz) or "common" (one factor for all three)
+        pub inertia_axes: InertiaDraw = InertiaDraw::Independent,
         /// mean wind: horizontal, speed uniform in [0, wind_speed_max] (m/s), direction uniform in
         /// [0, 2 pi); 0 to 50 m/s
         pub wind_speed_max: f64 = 5.0,
