@@ -83,7 +83,7 @@ fn assert_same_result(a: &Path, b: &Path) {
         .filter(|n| n.starts_with("fig-") && n.ends_with(".svg"))
         .collect();
     figs.sort();
-    assert_eq!(figs.len(), 4, "{figs:?}");
+    assert_eq!(figs.len(), 5, "{figs:?}");
     for f in ["runs.csv", "summary.csv"]
         .iter()
         .map(|s| s.to_string())

@@ -131,10 +131,14 @@ pub enum Against {
     Wind,
     /// The mass error, `mass_scale - 1` (-).
     Mass,
+    /// The roll-pitch inertia asymmetry `|s_xx - s_yy|` of the inertia
+    /// factors (-), which couples yaw to roll and pitch.
+    Asymmetry,
 }
 
 /// The success rate of each configuration in bins of the wind speed or of
-/// the mass error (a bin without runs is left out).
+/// the mass error or of the inertia asymmetry (a bin without runs is left
+/// out).
 pub fn success_against(
     plan: &Plan,
     records: &[Record],
@@ -156,6 +160,13 @@ pub fn success_against(
             "mass error (plant mass / model mass - 1)",
             "mass",
             |r| r.mass_scale - 1.0,
+        ),
+        Against::Asymmetry => (
+            0.0,
+            2.0 * mc.inertia_error,
+            "inertia asymmetry |Ixx factor - Iyy factor|",
+            "inertia",
+            |r| (r.inertia_scale[0] - r.inertia_scale[1]).abs(),
         ),
     };
     let span = (hi - lo).max(1e-9);

@@ -12,7 +12,7 @@
 //! - [`summary`]: success rates with Wilson intervals, RMSE and solve-time
 //!   percentiles, `summary.csv` and `summary.md`;
 //! - [`figures`]: RMSE distributions, success against wind speed and mass
-//!   error, the worst runs' x-y paths.
+//!   error and against the inertia asymmetry, the worst runs' x-y paths.
 //!
 //! ```text
 //! montecarlo/
@@ -80,6 +80,7 @@ pub fn write_results(
             figures::rmse_distribution(plan, records, s).map_err(fig)?,
             figures::success_against(plan, records, s, figures::Against::Wind).map_err(fig)?,
             figures::success_against(plan, records, s, figures::Against::Mass).map_err(fig)?,
+            figures::success_against(plan, records, s, figures::Against::Asymmetry).map_err(fig)?,
         ];
         figs.push(figures::worst_paths(plan, records, s)?);
         for f in figs {

@@ -300,7 +300,8 @@ impl Summary {
         let _ = writeln!(
             s,
             "\nFigures: fig-rmse-SCENARIO.svg (RMSE distribution), fig-success-wind-SCENARIO.svg and \
-             fig-success-mass-SCENARIO.svg (success rate against wind speed and mass error), \
+             fig-success-mass-SCENARIO.svg, fig-success-inertia-SCENARIO.svg (success rate against wind speed, \
+             mass error and inertia asymmetry), \
              fig-worst-SCENARIO.svg (the worst runs' x-y paths, re-flown). Re-fly a row of runs.csv with \
              `dnmpc run --controller CONFIG --scenario SCENARIO --config campaign.toml` and the row's `sets`.\n"
         );
