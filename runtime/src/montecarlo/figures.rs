@@ -146,7 +146,7 @@ pub fn success_against(
     by: Against,
 ) -> Res<Figure> {
     let mc = &plan.settings.montecarlo;
-    let (lo, hi, name, file, value): (f64, f64, &str, &str, fn(&Record) -> f64) = match by {
+    let (lo, hi, name, file, value): Axis = match by {
         Against::Wind => (
             0.0,
             mc.wind_speed_max,
@@ -235,6 +235,9 @@ pub fn success_against(
         svg,
     })
 }
+
+/// A success figure's axis: range, label, file-name part, the value of a run.
+type Axis = (f64, f64, &'static str, &'static str, fn(&Record) -> f64);
 
 /// The worst runs of `config`: failures first, then by 3-D RMSE (NaN
 /// worst), then by draw.

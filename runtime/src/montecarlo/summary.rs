@@ -147,7 +147,7 @@ impl Summary {
                 diverged: count(&|r| r.diverged),
                 tilt_exceeded: count(&|r| !r.diverged && r.max_tilt > bound),
                 rmse_exceeded: count(&|r| {
-                    !r.diverged && !(r.rmse[3] <= settings.montecarlo.max_rmse)
+                    !r.diverged && (r.rmse[3].is_nan() || r.rmse[3] > settings.montecarlo.max_rmse)
                 }),
                 rmse: col(&|r| r.rmse[3]),
                 max_tilt: col(&|r| r.max_tilt),
