@@ -16,6 +16,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::mpsc;
 use std::time::Duration;
 
+use dnmpc_runtime::montecarlo::Draw;
 use dnmpc_runtime::ocp::solve::{solve_str, SolveOutput};
 use dnmpc_runtime::scenario::{Scenario, Trajectory, SCENARIO_NAMES};
 use dnmpc_runtime::settings::{leaf_keys, Settings, MAX_DURATION};
@@ -229,6 +230,12 @@ fn settings_property((toml, sets): (Option<String>, Vec<String>)) -> Result<bool
         toml::from_str(&text).map_err(|e| format!("printed TOML unreadable: {e}"))?;
     if back != s {
         return Err("printed TOML reads back different settings".into());
+    }
+    // every draw of a valid [montecarlo] is a valid [disturbances] overlay
+    for i in [0, 1, 4_000_000_000] {
+        Draw::new(&s.montecarlo, i)
+            .settings(&s)
+            .map_err(|e| format!("draw {i} of [montecarlo] refused: {e}"))?;
     }
     for name in SCENARIO_NAMES {
         if let Ok(sc) = Scenario::from_name(name, &s) {

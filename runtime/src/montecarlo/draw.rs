@@ -32,6 +32,16 @@ pub struct Draw {
     pub turbulence_intensity: [f64; 3],
 }
 
+/// `x`, or 0 below 1e-300 in magnitude (the settings refuse nearly subnormal
+/// numbers; a tiny range times a tiny draw must not make an invalid overlay).
+fn flush(x: f64) -> f64 {
+    if x.abs() < 1e-300 {
+        0.0
+    } else {
+        x
+    }
+}
+
 /// `1 + e (2 u - 1)` for `u` uniform in (0, 1]: uniform in `[1 - e, 1 + e]`.
 fn around_one(rng: &mut Rng, e: f64) -> f64 {
     1.0 + e * (2.0 * rng.uniform() - 1.0)
@@ -50,9 +60,9 @@ impl Draw {
         if mc.inertia_axes == InertiaDraw::Common {
             inertia_scale = [inertia_scale[0]; 3];
         }
-        let wind_speed = mc.wind_speed_max * rng.uniform();
+        let wind_speed = flush(mc.wind_speed_max * rng.uniform());
         let wind_direction = std::f64::consts::TAU * (1.0 - rng.uniform());
-        let motor_time_constant = mc.motor_time_constant_max * rng.uniform();
+        let motor_time_constant = flush(mc.motor_time_constant_max * rng.uniform());
         Draw {
             index,
             seed,
@@ -61,14 +71,14 @@ impl Draw {
             wind_speed,
             wind_direction,
             motor_time_constant,
-            turbulence_intensity: mc.turbulence_per_wind.map(|k| k * wind_speed),
+            turbulence_intensity: mc.turbulence_per_wind.map(|k| flush(k * wind_speed)),
         }
     }
 
     /// The mean wind vector (m/s, earth frame).
     pub fn mean_wind(&self) -> [f64; 3] {
         let (s, c) = self.wind_direction.sin_cos();
-        [self.wind_speed * c, self.wind_speed * s, 0.0]
+        [flush(self.wind_speed * c), flush(self.wind_speed * s), 0.0]
     }
 
     /// The overlay of `[disturbances]` this draw is, as `(key, value)` pairs
