@@ -577,8 +577,27 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     );
     ctx.insert("bounded_from_declared", &ocp.bounded_from.is_some());
     ctx.insert("first_bounded_stage", &first_stage);
-    ctx.insert("a_constant", &constant(&s.pool, &s.jac_x, &ocp.params));
-    ctx.insert("b_constant", &constant(&s.pool, &s.jac_u, &ocp.params));
+    let a_constant = constant(&s.pool, &s.jac_x, &ocp.params);
+    let b_constant = constant(&s.pool, &s.jac_u, &ocp.params);
+    ctx.insert("a_constant", &a_constant);
+    ctx.insert("b_constant", &b_constant);
+    // The solver's memory, from the library's layout of it (the header
+    // states it; the module checks it against `size_of` when compiled).
+    let (params_bytes, params_align) = dnmpc_solver::MemorySizes::f64_params(ocp.params.len());
+    let memory = dnmpc_solver::MemorySizes {
+        nx: ocp.states.len(),
+        nu: ocp.inputs.len(),
+        ny: ocp.outputs.len(),
+        nsp: ocp.stage_params.len(),
+        nsb: ocp.state_bounds.len(),
+        nic: ocp.input_constraints.len(),
+        n: ocp.horizon,
+        a_constant,
+        b_constant,
+        params_bytes,
+        params_align,
+    };
+    ctx.insert("solver_bytes", &dnmpc_solver::solver_bytes(&memory));
     ctx.insert(
         "hessian_exact",
         &(ocp.hessian == crate::model::Hessian::Exact),

@@ -22,6 +22,7 @@
 //! stage params  s = [wT]
 //! outputs       y = [x, y, z, psi]
 //! horizon       N = 40
+//! memory        2797808 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(y)/dt = V    (15)
@@ -130,6 +131,7 @@ pub type CondensedQp<'a> = dnmpc_solver::CondensedQp<'a, NV, NR>;
 /// Set-up parameters: values from the user's configuration, fixed while the
 /// solver runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Params {
     /// Parameter `g`.
     pub g: f64,
@@ -3721,6 +3723,23 @@ pub type CnmpcFRk4 = dnmpc_solver::solver_type!(
 pub type Solver = CnmpcFRk4;
 /// The solver's memory in bytes (all of its workspace: it allocates nothing).
 pub const SOLVER_BYTES: usize = core::mem::size_of::<CnmpcFRk4>();
+// The library's layout of the solver gives the same bytes (the header's).
+const _: () = assert!(
+    SOLVER_BYTES
+        == dnmpc_solver::solver_bytes(&dnmpc_solver::MemorySizes {
+            nx: NX,
+            nu: NU,
+            ny: NY,
+            nsp: NSP,
+            nsb: NSB,
+            nic: NIC,
+            n: N,
+            a_constant: A_CONSTANT,
+            b_constant: B_CONSTANT,
+            params_bytes: core::mem::size_of::<Params>(),
+            params_align: core::mem::align_of::<Params>(),
+        })
+);
 
 /// The declaration's default options (its `hessian:` and `exact_hessian_after:`).
 pub const fn default_options() -> Options {

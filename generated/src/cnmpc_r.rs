@@ -15,6 +15,7 @@
 //! stage params  s = []
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
+//! memory        1882016 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m    (15)
@@ -118,6 +119,7 @@ pub type CondensedQp<'a> = dnmpc_solver::CondensedQp<'a, NV, NR>;
 /// Set-up parameters: values from the user's configuration, fixed while the
 /// solver runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Params {
     /// Parameter `g`.
     pub g: f64,
@@ -601,6 +603,23 @@ pub type CnmpcR = dnmpc_solver::solver_type!(
 pub type Solver = CnmpcR;
 /// The solver's memory in bytes (all of its workspace: it allocates nothing).
 pub const SOLVER_BYTES: usize = core::mem::size_of::<CnmpcR>();
+// The library's layout of the solver gives the same bytes (the header's).
+const _: () = assert!(
+    SOLVER_BYTES
+        == dnmpc_solver::solver_bytes(&dnmpc_solver::MemorySizes {
+            nx: NX,
+            nu: NU,
+            ny: NY,
+            nsp: NSP,
+            nsb: NSB,
+            nic: NIC,
+            n: N,
+            a_constant: A_CONSTANT,
+            b_constant: B_CONSTANT,
+            params_bytes: core::mem::size_of::<Params>(),
+            params_align: core::mem::align_of::<Params>(),
+        })
+);
 
 /// The declaration's default options (its `hessian:` and `exact_hessian_after:`).
 pub const fn default_options() -> Options {

@@ -12,6 +12,7 @@
 //! stage params  s = []
 //! outputs       y = [phi]
 //! horizon       N = 40
+//! memory        204128 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(phi)/dt = P    (16h)
 //! d(P)/dt = Mphi/Ixx - Ar*P    (16h)
@@ -98,6 +99,7 @@ pub type CondensedQp<'a> = dnmpc_solver::CondensedQp<'a, NV, NR>;
 /// Set-up parameters: values from the user's configuration, fixed while the
 /// solver runs.
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct Params {
     /// Parameter `Ixx`.
     pub Ixx: f64,
@@ -378,6 +380,23 @@ pub type RollAgent = dnmpc_solver::solver_type!(
 pub type Solver = RollAgent;
 /// The solver's memory in bytes (all of its workspace: it allocates nothing).
 pub const SOLVER_BYTES: usize = core::mem::size_of::<RollAgent>();
+// The library's layout of the solver gives the same bytes (the header's).
+const _: () = assert!(
+    SOLVER_BYTES
+        == dnmpc_solver::solver_bytes(&dnmpc_solver::MemorySizes {
+            nx: NX,
+            nu: NU,
+            ny: NY,
+            nsp: NSP,
+            nsb: NSB,
+            nic: NIC,
+            n: N,
+            a_constant: A_CONSTANT,
+            b_constant: B_CONSTANT,
+            params_bytes: core::mem::size_of::<Params>(),
+            params_align: core::mem::align_of::<Params>(),
+        })
+);
 
 /// The declaration's default options (its `hessian:` and `exact_hessian_after:`).
 pub const fn default_options() -> Options {

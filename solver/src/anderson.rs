@@ -7,6 +7,7 @@ use crate::AA_MAX;
 
 /// The Anderson acceleration's history: the last steps' differences.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct Anderson<const NU: usize, const N: usize, const NV: usize> {
     /// The iterate the last step started from.
     pub(crate) from: [[f64; NU]; N],

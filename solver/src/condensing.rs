@@ -6,6 +6,7 @@ use crate::state::{AcfFactor, FactorState, Validity};
 
 /// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct ConstantA<const NX: usize, const NU: usize, const NAM: usize, const NAP: usize> {
     /// The tables M_ab, lower triangle of stage pairs, packed.
     pub(crate) m: [[[f64; NX]; NX]; NAM],
@@ -26,6 +27,7 @@ pub(crate) struct ConstantA<const NX: usize, const NU: usize, const NAM: usize, 
 
 /// The factor U' D U of the condensed Hessian the QP uses, and H^{-1} of a linear model.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
     /// The unit upper factor U.
     pub(crate) u: [[f64; NV]; NV],
@@ -41,6 +43,7 @@ pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
 
 /// The linearisation at the current iterate: the Jacobians, the sensitivities, the condensed Hessian and gradient, and what of them is formed.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct Linearisation<
     const NX: usize,
     const NU: usize,

@@ -9,6 +9,7 @@ use crate::{FACE_COST_RATIO, FACE_STEPS};
 
 /// The face hot start's reduced factor U' D U = H_FF + l I on the free inputs of a box face, and the state rows' transformed normals and Schur complement; kept for the next call on the same face (the second-order correction's re-solve).
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct FaceCache<const NV: usize, const NRB: usize> {
     /// Whether the factor is that of H's (stale when H is factored again).
     factor: Validity,

@@ -77,6 +77,7 @@ mod face;
 mod globalisation;
 mod linalg;
 pub mod math;
+mod memory;
 mod model;
 mod ocp;
 mod options;
@@ -90,6 +91,7 @@ mod state;
 pub mod tol;
 
 pub use condensed::CondensedQp;
+pub use memory::{solver_bytes, MemorySizes};
 pub use model::{InputConstraints, Model, OcpData};
 pub use ocp::{FlatQp, Ocp};
 pub use options::{Mode, Options, Projection, SolveReport, Status};

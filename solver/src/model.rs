@@ -82,6 +82,7 @@ pub trait Model<
 
 /// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct OcpData<const NU: usize, const NY: usize, const NSB: usize, const NIC: usize> {
     /// Stage output weights, diagonal of Q.
     pub q: [f64; NY],
@@ -118,6 +119,7 @@ pub struct OcpData<const NU: usize, const NY: usize, const NSB: usize, const NIC
 /// (`Model::input_constraints`; the solver takes `rows` and `offset`
 /// from it and the bounds from `OcpData<NU, NY, NSB, NIC>::ic_lb`, `ic_ub`).
 #[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
 pub struct InputConstraints<const NU: usize, const NIC: usize> {
     /// The constant rows D (NIC x NU).
     pub rows: [[f64; NU]; NIC],

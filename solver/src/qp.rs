@@ -27,6 +27,7 @@ pub(crate) enum Kind {
 
 /// The dual active-set QP's working set and the LDL' factor of its Gram matrix.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct WorkingSet<const NACT: usize, const NCON: usize, const NLDL: usize> {
     /// Constraint ids of the members, in order.
     pub(crate) id: [usize; NACT],
@@ -50,6 +51,7 @@ pub(crate) struct WorkingSet<const NACT: usize, const NCON: usize, const NLDL: u
 
 /// Transformed constraint normals y = U^{-T} n of the boxes and rows (computed when first needed after a factorisation), with D^{-1} y beside them so that Gram entries are plain dots.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct NormalCache<const NV: usize, const NR: usize> {
     /// y of the box normals e_v.
     pub(crate) box_y: [[f64; NV]; NV],
@@ -67,6 +69,7 @@ pub(crate) struct NormalCache<const NV: usize, const NR: usize> {
 
 /// The condensed QP in the increments: its bounds, rows, gradient and penalties, and its solution with multipliers.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct QpData<const NV: usize, const NR: usize, const NCON: usize> {
     /// The QP's gradient: the linearisation's, minus the augmentation's linear term.
     pub(crate) g: [f64; NV],

@@ -9,6 +9,7 @@ use crate::state::Validity;
 
 /// The working-set augmentation the factored Hessian carries (`Options::working_set_augmentation`).
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct Augmentation<const NACT: usize> {
     /// The factored Hessian carries it.
     on: bool,
@@ -22,6 +23,7 @@ pub(crate) struct Augmentation<const NACT: usize> {
 
 /// The exact Hessian's second-order terms W_k per stage, their positive parts and what decides which is used.
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct ExactHessian<const NZ: usize, const N: usize> {
     /// The second-order terms W_k.
     pub(crate) w: [[[f64; NZ]; NZ]; N],
@@ -43,6 +45,7 @@ pub(crate) struct ExactHessian<const NZ: usize, const N: usize> {
 
 /// The Levenberg-Marquardt damping (`Options::damping`).
 #[derive(Clone, Copy)]
+#[repr(C)]
 pub(crate) struct Damping {
     /// Relative damping lambda.
     pub(crate) lambda: f64,

@@ -14,7 +14,9 @@ use core::mem::MaybeUninit;
 /// in place by [`Self::init_in`] or, with the `alloc` feature, on the heap
 /// by `Self::boxed`. `Clone` copies the whole state (warm start, working
 /// set, factors): a snapshot to solve one problem two ways from the same start.
+/// `#[repr(C)]`, as its parts: its bytes follow from the sizes ([`crate::solver_bytes`]).
 #[derive(Clone)]
+#[repr(C)]
 pub struct Solver<
     M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
     const NX: usize,

@@ -1,9 +1,16 @@
-//! README's and docs/benchmarks.md's tables of the solvers' memory state
-//! each generated module's `SOLVER_BYTES`: the test fails when they drift.
+//! The solvers' memory as it is stated: README's and docs/benchmarks.md's
+//! tables and each generated module's header give its `SOLVER_BYTES`, and
+//! the library's layout formula (`dnmpc_solver::solver_bytes`, which the
+//! generator writes the header from) gives `size_of` of every solver, the
+//! hand-written test models' included. The tests fail when they drift.
+
+mod common;
 
 use dnmpc_generated::{
-    cnmpc_f, cnmpc_r, mpc_pid, pitch_agent, roll_agent, x_agent, y_agent, z_agent,
+    cnmpc_f, cnmpc_f_rk4, cnmpc_r, cnmpc_r_rk4, mpc_pid, mpc_pid_rk4, pitch_agent, pitch_agent_rk4,
+    roll_agent, roll_agent_rk4, x_agent, x_agent_rk4, y_agent, y_agent_rk4, z_agent, z_agent_rk4,
 };
+use dnmpc_solver::{solver_bytes, MemorySizes};
 
 /// The bytes a table's row gives for `name` (a row `| `Name`, ... | n x m | 1,234 |`).
 fn stated(text: &str, name: &str) -> Option<usize> {
@@ -37,5 +44,99 @@ fn memory_tables_state_the_generated_sizes() {
                 "{file}: the memory of `{name}` (run `cargo run --release -p dnmpc-generated --example solver_memory`)"
             );
         }
+    }
+}
+
+/// A module's sizes as `solver_bytes` takes them, and its `size_of::<Solver>()`.
+macro_rules! sizes_of {
+    ($($m:ident)::+) => {{
+        use $($m)::+ as m;
+        let sizes = MemorySizes {
+            nx: m::NX,
+            nu: m::NU,
+            ny: m::NY,
+            nsp: m::NSP,
+            nsb: m::NSB,
+            nic: m::NIC,
+            n: m::N,
+            a_constant: m::A_CONSTANT,
+            b_constant: m::B_CONSTANT,
+            params_bytes: std::mem::size_of::<m::Params>(),
+            params_align: std::mem::align_of::<m::Params>(),
+        };
+        (stringify!($($m)::+), sizes, std::mem::size_of::<m::Solver>())
+    }};
+}
+
+#[test]
+fn the_layout_formula_gives_every_solvers_size() {
+    let all = [
+        sizes_of!(z_agent),
+        sizes_of!(x_agent),
+        sizes_of!(y_agent),
+        sizes_of!(roll_agent),
+        sizes_of!(pitch_agent),
+        sizes_of!(mpc_pid),
+        sizes_of!(cnmpc_r),
+        sizes_of!(cnmpc_f),
+        sizes_of!(z_agent_rk4),
+        sizes_of!(x_agent_rk4),
+        sizes_of!(y_agent_rk4),
+        sizes_of!(roll_agent_rk4),
+        sizes_of!(pitch_agent_rk4),
+        sizes_of!(mpc_pid_rk4),
+        sizes_of!(cnmpc_r_rk4),
+        sizes_of!(cnmpc_f_rk4),
+        sizes_of!(common::z_agent),
+        sizes_of!(common::x_agent),
+        sizes_of!(common::roll_agent),
+        sizes_of!(common::nl2),
+        sizes_of!(common::cnmpc_r),
+    ];
+    for (name, sizes, bytes) in all {
+        assert_eq!(
+            solver_bytes(&sizes),
+            bytes,
+            "{name}: solver_bytes against size_of"
+        );
+    }
+}
+
+#[test]
+fn generated_headers_state_the_solver_bytes() {
+    let src = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../generated/src");
+    let modules = [
+        ("z_agent", z_agent::SOLVER_BYTES),
+        ("x_agent", x_agent::SOLVER_BYTES),
+        ("y_agent", y_agent::SOLVER_BYTES),
+        ("roll_agent", roll_agent::SOLVER_BYTES),
+        ("pitch_agent", pitch_agent::SOLVER_BYTES),
+        ("mpc_pid", mpc_pid::SOLVER_BYTES),
+        ("cnmpc_r", cnmpc_r::SOLVER_BYTES),
+        ("cnmpc_f", cnmpc_f::SOLVER_BYTES),
+        ("z_agent_rk4", z_agent_rk4::SOLVER_BYTES),
+        ("x_agent_rk4", x_agent_rk4::SOLVER_BYTES),
+        ("y_agent_rk4", y_agent_rk4::SOLVER_BYTES),
+        ("roll_agent_rk4", roll_agent_rk4::SOLVER_BYTES),
+        ("pitch_agent_rk4", pitch_agent_rk4::SOLVER_BYTES),
+        ("mpc_pid_rk4", mpc_pid_rk4::SOLVER_BYTES),
+        ("cnmpc_r_rk4", cnmpc_r_rk4::SOLVER_BYTES),
+        ("cnmpc_f_rk4", cnmpc_f_rk4::SOLVER_BYTES),
+    ];
+    for (module, bytes) in modules {
+        let text =
+            std::fs::read_to_string(src.join(format!("{module}.rs"))).expect("read the module");
+        // The header's line `//! memory        <bytes> bytes (SOLVER_BYTES, ...)`.
+        let stated = text
+            .lines()
+            .take_while(|l| l.starts_with("//!"))
+            .find_map(|l| l.strip_prefix("//! memory"))
+            .and_then(|rest| rest.split_whitespace().next())
+            .and_then(|n| n.parse::<usize>().ok());
+        assert_eq!(
+            stated,
+            Some(bytes),
+            "{module}.rs: the header's memory against SOLVER_BYTES"
+        );
     }
 }
