@@ -517,3 +517,45 @@ fn hand_written_hessians_match_jacobian_differences() {
         []
     );
 }
+
+/// The hand-written models bind names and parameters as a generated module
+/// does: `PARAM_NAMES` in `Params` order, `params_from_slice` and
+/// `params_to_slice` inverse of each other and refusing a wrong length.
+#[test]
+fn hand_written_models_name_and_round_trip_their_parameters() {
+    use common::cnmpc_r as r;
+    use dnmpc_solver::Model;
+    assert_eq!(
+        <r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::PARAM_NAMES,
+        ["g", "m", "ax", "ay", "az", "ar", "ixx", "iyy", "ts"]
+    );
+    assert_eq!(
+        <r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::STATE_NAMES[6],
+        "phi"
+    );
+    assert_eq!(
+        <r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::INPUT_NAMES,
+        ["T", "Mphi", "Mtheta"]
+    );
+    assert_eq!(
+        <x_agent::Problem as Model<2, 1, 1, 1, 0, 0, 3>>::STAGE_PARAM_NAMES,
+        ["T"]
+    );
+    let p = r::Params::default();
+    let mut values = [0.0; 9];
+    assert!(<r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::params_to_slice(&p, &mut values));
+    assert_eq!((values[0], values[8]), (p.g, p.ts));
+    let back = <r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::params_from_slice(&values)
+        .expect("nine values");
+    assert_eq!((back.ixx, back.iyy, back.ts), (p.ixx, p.iyy, p.ts));
+    assert!(
+        <r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::params_from_slice(&values[..8]).is_none()
+    );
+    assert!(!<r::Problem as Model<10, 3, 3, 0, 2, 0, 13>>::params_to_slice(&p, &mut [0.0; 10]));
+    let z = z_agent::Params::default();
+    let zb = <z_agent::Problem as Model<2, 1, 1, 0, 0, 0, 3>>::params_from_slice(&[
+        z.g, z.m, z.az, z.ts,
+    ])
+    .expect("four values");
+    assert_eq!((zb.g, zb.m, zb.az, zb.ts), (z.g, z.m, z.az, z.ts));
+}

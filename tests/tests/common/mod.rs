@@ -9,7 +9,20 @@ pub use dnmpc_solver::Ocp;
 /// `dsl/templates/module.rs.tera` emits after a generated module's model
 /// functions (its `Problem`, `Solver`, data types and sizes).
 macro_rules! library_binding {
-    () => {
+    (
+        states: [$($state:literal),*],
+        inputs: [$($input:literal),*],
+        stage_params: [$($stage:literal),*],
+        params: [$($param:ident),*] $(,)?
+    ) => {
+        /// State names.
+        pub const STATE_NAMES: [&str; NX] = [$($state),*];
+        /// Input names.
+        pub const INPUT_NAMES: [&str; NU] = [$($input),*];
+        /// Per-stage parameter names.
+        pub const STAGE_PARAM_NAMES: [&str; NSP] = [$($stage),*];
+        /// Set-up parameter names, the fields of `Params` in order.
+        pub const PARAM_NAMES: &[&str] = &[$(stringify!($param)),*];
         #[allow(unused_imports)]
         pub use dnmpc_solver::{Mode, Options, Projection, SolveReport, Status};
         pub const NV: usize = N * NU;
@@ -24,10 +37,10 @@ macro_rules! library_binding {
         impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
             type Params = Params;
             const NAME: &'static str = module_path!();
-            const STATE_NAMES: [&'static str; NX] = [""; NX];
-            const INPUT_NAMES: [&'static str; NU] = [""; NU];
-            const PARAM_NAMES: &'static [&'static str] = &[];
-            const STAGE_PARAM_NAMES: [&'static str; NSP] = [""; NSP];
+            const STATE_NAMES: [&'static str; NX] = STATE_NAMES;
+            const INPUT_NAMES: [&'static str; NU] = INPUT_NAMES;
+            const PARAM_NAMES: &'static [&'static str] = PARAM_NAMES;
+            const STAGE_PARAM_NAMES: [&'static str; NSP] = STAGE_PARAM_NAMES;
             const INPUT_CONSTRAINT_NAMES: [&'static str; NIC] = [""; NIC];
             const FIRST_BOUNDED_STAGE: usize = 1;
             const OUTPUT_INDEX: [usize; NY] = OUTPUT_INDEX;
@@ -59,11 +72,19 @@ macro_rules! library_binding {
             ) {
                 discrete_hessian(x, u, sp, p, adjoint, lag_hess)
             }
-            fn params_from_slice(_values: &[f64]) -> Option<Params> {
-                None
+            fn params_from_slice(values: &[f64]) -> Option<Params> {
+                if values.len() != PARAM_NAMES.len() {
+                    return None;
+                }
+                let mut v = values.iter().copied();
+                Some(Params { $($param: v.next()?),* })
             }
-            fn params_to_slice(_p: &Params, _out: &mut [f64]) -> bool {
-                false
+            fn params_to_slice(p: &Params, out: &mut [f64]) -> bool {
+                if out.len() != PARAM_NAMES.len() {
+                    return false;
+                }
+                out.copy_from_slice(&[$(p.$param),*]);
+                true
             }
             fn ocp_data(p: &Params) -> OcpData {
                 ocp_data(p)
@@ -289,7 +310,12 @@ pub mod z_agent {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["z", "W"],
+        inputs: ["T"],
+        stage_params: [],
+        params: [g, m, az, ts],
+    );
 }
 
 /// X agent (16c-d): x = (x, U), u = theta, stage parameter T_k; nonlinear in theta.
@@ -382,7 +408,12 @@ pub mod x_agent {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["x", "U"],
+        inputs: ["theta"],
+        stage_params: ["T"],
+        params: [m, ax, ts],
+    );
 }
 
 /// Roll agent (16g-h): x = (phi, P), u = Mphi, soft bound |phi| <= 0.2618 from stage 2.
@@ -473,7 +504,12 @@ pub mod roll_agent {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["phi", "P"],
+        inputs: ["Mphi"],
+        stage_params: [],
+        params: [ixx, ar, ts],
+    );
 }
 
 /// A small nonlinear model with two inputs and a soft state bound:
@@ -571,7 +607,12 @@ pub mod nl2 {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["p", "v"],
+        inputs: ["f", "d"],
+        stage_params: [],
+        params: [ts],
+    );
 }
 
 /// CNMPC-R prediction model (15): x = (x U y V z W phi P theta Q), u = (T Mphi Mtheta),
@@ -718,7 +759,12 @@ pub mod cnmpc_r {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["x", "U", "y", "V", "z", "W", "phi", "P", "theta", "Q"],
+        inputs: ["T", "Mphi", "Mtheta"],
+        stage_params: [],
+        params: [g, m, ax, ay, az, ar, ixx, iyy, ts],
+    );
 }
 
 /// Deterministic pseudo-random numbers (xorshift64*), no dependency.
