@@ -373,13 +373,9 @@ fn rk4_agents_are_the_exact_zero_order_hold() {
         c2: 1.0,
     };
     let ze = z_agent::Params::from_slice(&zp.to_array()).expect("the same parameters");
-    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut rng: rand_xorshift::XorShiftRng =
+        rand::SeedableRng::seed_from_u64(0x9e37_79b9_7f4a_7c15);
+    let mut next = move || 2.0 * rand::RngExt::random::<f64>(&mut rng) - 1.0;
     let mut euler_gap = 0.0f64;
     for _ in 0..200 {
         let x = [4.0 * next(), 3.0 * next()];

@@ -33,19 +33,20 @@ fn spec(name: &str) -> Option<f64> {
     })
 }
 
-struct Rng(u64);
+/// rand's `XorShiftRng`, seeded: draws uniform in [-1, 1).
+struct Rng(rand_xorshift::XorShiftRng);
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(rand::SeedableRng::seed_from_u64(seed))
+    }
     fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+        2.0 * rand::RngExt::random::<f64>(&mut self.0) - 1.0
     }
 }
 
 #[test]
 fn generated_qps_match_clarabel() {
-    let mut rng = Rng(42);
+    let mut rng = Rng::new(42);
     for model in [
         "Z",
         "X",
@@ -176,7 +177,7 @@ fn per_rotor_qps_match_clarabel() {
     let d = dnmpc_runtime::settings::Settings::default().derived();
     let l = dnmpc_runtime::settings::Settings::default().quadrotor.l;
     let w2 = d.w_max * d.w_max;
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for model in ["CNMPC-R", "CNMPC-F"] {
         let seeds: Vec<f64> = (0..400).map(|_| rng.next()).collect();
         let handle = std::thread::Builder::new()

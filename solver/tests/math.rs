@@ -2,17 +2,18 @@
 //! generated modules call) against `std`.
 
 use dnmpc_solver::math;
+use rand::SeedableRng;
 
-/// A small deterministic generator (splitmix64), so the tests need no crate.
-struct Rng(u64);
+/// rand's `XorShiftRng`, seeded, with the draws the tests take.
+struct Rng(rand_xorshift::XorShiftRng);
 
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(rand_xorshift::XorShiftRng::seed_from_u64(seed))
+    }
+
     fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        rand::Rng::next_u64(&mut self.0)
     }
 
     /// Uniform in [0, 1).
@@ -106,7 +107,7 @@ const SPECIALS: [f64; 14] = [
 ];
 
 fn trig_points() -> Vec<f64> {
-    let mut rng = Rng(1);
+    let mut rng = Rng::new(1);
     let mut v: Vec<f64> = SPECIALS.to_vec();
     for _ in 0..100_000 {
         v.push(rng.uniform(-7.0, 7.0));
@@ -149,7 +150,7 @@ fn trig_points() -> Vec<f64> {
 
 #[test]
 fn sqrt_is_correctly_rounded() {
-    let mut rng = Rng(2);
+    let mut rng = Rng::new(2);
     let mut v: Vec<f64> = SPECIALS.to_vec();
     for _ in 0..200_000 {
         v.push(f64::from_bits(rng.next_u64() >> 1));
@@ -174,7 +175,7 @@ fn sqrt_is_correctly_rounded() {
 #[test]
 fn rsqrt_fast_within_four_ulp_on_its_range() {
     // Its range: finite x >= 1 (the Jacobi rotations' 1 + theta^2, 1 + t^2).
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let mut v: Vec<f64> = vec![1.0, 1.0 + f64::EPSILON, 2.0, 4.0, 1e300, f64::MAX];
     for _ in 0..200_000 {
         v.push(1.0 + rng.unit());
@@ -390,7 +391,7 @@ fn trig_of_huge_arguments_within_one_ulp() {
 
 #[test]
 fn exp_within_one_ulp() {
-    let mut rng = Rng(3);
+    let mut rng = Rng::new(3);
     let mut v: Vec<f64> = SPECIALS.to_vec();
     for _ in 0..200_000 {
         v.push(rng.uniform(-746.0, 710.0));
@@ -428,7 +429,7 @@ fn exp_within_one_ulp() {
 
 #[test]
 fn powi_matches_std_bits() {
-    let mut rng = Rng(4);
+    let mut rng = Rng::new(4);
     let mut worst = 0;
     let mut count = 0;
     for _ in 0..50_000 {

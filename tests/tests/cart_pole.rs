@@ -3,6 +3,10 @@
 //! checked against a hand-written RK4 step and its Jacobians against central
 //! finite differences.
 
+#[path = "common/rng.rs"]
+mod rng;
+use rng::Rng;
+
 dnmpc_codegen_macro::ocp! {
     /// A cart-pole: a cart of mass `mc` on a rail, a pole of mass `mp` and
     /// length `l` hinged on it; `theta = 0` is upright, the force `F` pushes
@@ -67,15 +71,10 @@ fn rk4(x: [f64; 4], force: f64, p: &cart_pole::Params) -> [f64; 4] {
     [0, 1, 2, 3].map(|i| x[i] + h / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]))
 }
 
-/// A small deterministic generator of test points.
+/// Seeded random test points.
 fn points(n: usize) -> Vec<([f64; 4], f64)> {
-    let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    };
+    let mut rng = Rng::new(0x9e37_79b9_7f4a_7c15);
+    let mut next = move || rng.next();
     (0..n)
         .map(|_| {
             (

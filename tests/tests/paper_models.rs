@@ -18,19 +18,9 @@ const IZZ: f64 = 1.3e-2;
 const JR: f64 = 4e-4;
 const TS: f64 = 0.05;
 
-/// Deterministic pseudo-random numbers in [-1, 1).
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    fn array<const K: usize>(&mut self, scale: f64) -> [f64; K] {
-        core::array::from_fn(|_| scale * self.next())
-    }
-}
+#[path = "common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 fn close(got: &[f64], want: &[f64], rel: f64, what: &str) {
     for (i, (g, w)) in got.iter().zip(want).enumerate() {
@@ -328,7 +318,7 @@ fn pid_params() -> mpc_pid::Params {
 /// (16a)-(16j): the five agents, forward Euler.
 #[test]
 fn agents_match_equations_16() {
-    let mut rng = Rng(7);
+    let mut rng = Rng::new(7);
     for _ in 0..200 {
         let [z, w]: [f64; 2] = rng.array(3.0);
         let t = 6.0 + 3.0 * rng.next();
@@ -380,7 +370,7 @@ fn agents_match_equations_16() {
 /// (15): CNMPC-R's reduced model, state order x U y V z W phi P theta Q.
 #[test]
 fn reduced_model_matches_equation_15() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let p = r_params();
     for _ in 0..200 {
         let s: [f64; 10] = rng.array(0.5);
@@ -433,7 +423,7 @@ fn full_rhs(s: [f64; 12], u: [f64; 4], wt: f64, p: &cnmpc_f::Params) -> [f64; 12
 
 #[test]
 fn full_model_matches_equation_4() {
-    let mut rng = Rng(13);
+    let mut rng = Rng::new(13);
     for gyro_q in [1.0, -1.0] {
         let p = f_params(gyro_q);
         for _ in 0..200 {
@@ -464,7 +454,7 @@ fn full_model_matches_equation_4() {
 
 #[test]
 fn translational_model_matches_equation_15() {
-    let mut rng = Rng(17);
+    let mut rng = Rng::new(17);
     let p = pid_params();
     for _ in 0..200 {
         let s: [f64; 6] = rng.array(2.0);
@@ -489,7 +479,7 @@ fn translational_model_matches_equation_15() {
 
 #[test]
 fn jacobians_match_central_differences() {
-    let mut rng = Rng(19);
+    let mut rng = Rng::new(19);
     check_jacobians(
         PhantomData::<z_agent::Problem>,
         z_params(),
@@ -558,7 +548,7 @@ fn jacobians_match_central_differences() {
 
 #[test]
 fn second_order_terms_match_central_differences() {
-    let mut rng = Rng(23);
+    let mut rng = Rng::new(23);
     check_hessian(
         PhantomData::<z_agent::Problem>,
         z_params(),

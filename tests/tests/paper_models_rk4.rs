@@ -18,18 +18,9 @@ const JR: f64 = 4e-4;
 const TS: f64 = 0.05;
 const DRAG: f64 = 0.3;
 
-struct Rng(u64);
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 ^= self.0 << 13;
-        self.0 ^= self.0 >> 7;
-        self.0 ^= self.0 << 17;
-        (self.0 >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
-    }
-    fn array<const K: usize>(&mut self, scale: f64) -> [f64; K] {
-        core::array::from_fn(|_| scale * self.next())
-    }
-}
+#[path = "common/rng.rs"]
+mod rng;
+use rng::Rng;
 
 /// One classical RK4 step of `f` with the input held.
 fn rk4<const K: usize>(x: [f64; K], f: &dyn Fn([f64; K]) -> [f64; K]) -> [f64; K] {
@@ -107,7 +98,7 @@ fn full_rhs(s: [f64; 12], u: [f64; 4], wt: f64) -> [f64; 12] {
 
 #[test]
 fn full_model_rk4_matches_equation_4() {
-    let mut rng = Rng(31);
+    let mut rng = Rng::new(31);
     let p = f_params();
     for _ in 0..200 {
         let s: [f64; 12] = rng.array(1.0);
@@ -129,7 +120,7 @@ fn full_model_rk4_matches_equation_4() {
 
 #[test]
 fn reduced_model_rk4_matches_equation_15() {
-    let mut rng = Rng(37);
+    let mut rng = Rng::new(37);
     let p = r_params();
     for _ in 0..200 {
         let s: [f64; 10] = rng.array(0.5);
@@ -159,7 +150,7 @@ fn reduced_model_rk4_matches_equation_15() {
 
 #[test]
 fn agents_rk4_match_equations_16() {
-    let mut rng = Rng(41);
+    let mut rng = Rng::new(41);
     let xp = x_agent_rk4::Params {
         m: M,
         Ax: DRAG,
@@ -206,7 +197,7 @@ fn agents_rk4_match_equations_16() {
 
 #[test]
 fn other_agents_and_mpc_pid_rk4_match_equations_15_16() {
-    let mut rng = Rng(47);
+    let mut rng = Rng::new(47);
     let zp = z_agent_rk4::Params::from_slice(&by_name(z_agent_rk4::PARAM_NAMES)).expect("sizes");
     let yp = y_agent_rk4::Params::from_slice(&by_name(y_agent_rk4::PARAM_NAMES)).expect("sizes");
     let pp =
@@ -259,7 +250,7 @@ fn other_agents_and_mpc_pid_rk4_match_equations_15_16() {
 
 #[test]
 fn rk4_jacobians_match_central_differences() {
-    let mut rng = Rng(43);
+    let mut rng = Rng::new(43);
     let p = f_params();
     for _ in 0..30 {
         let s: [f64; 12] = rng.array(1.0);

@@ -224,7 +224,7 @@ fn random_qps<
 ) where
     S::Params: Default,
 {
-    let mut rng = Rng(seed);
+    let mut rng = Rng::new(seed);
     let mut feasible = 0;
     let mut active = 0;
     for inst in 0..count {
@@ -346,7 +346,7 @@ fn roll_agent_qp_matches_clarabel() {
             |rng: &mut Rng| {
                 let mut d = ocp_data(&Params::default());
                 d.soft = [false];
-                d.first_bounded_stage = 1 + (rng.next_u64() % 2) as usize;
+                d.first_bounded_stage = 1 + rng.below(2);
                 let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.5, 1.5)];
                 let mut r = [[0.0]; N + 1];
                 let level = rng.uniform(-0.6, 0.6);

@@ -194,7 +194,7 @@ fn x_agent_exact_hessian_closed_loop_kkt() {
             ..default_options()
         };
         let r = |t: usize| [4.0 * (2.0 * std::f64::consts::PI * t as f64 * 0.05 / 20.0).sin()];
-        let thrust = |_t: usize| [common::MASS * 9.806];
+        let thrust = |_t: usize| [common::paper().mass * common::paper().g];
         let (_, exact, x_exact) = closed_loop(
             &mut *x_agent::Solver::boxed_with_data(x_agent::Params::default(), d, o(true)),
             [0.0, 0.0],

@@ -3,21 +3,22 @@
 //! texts, CSE, line lengths, and a round trip through a small evaluator of
 //! the emitted Rust).
 
+use rand::SeedableRng;
 use std::collections::HashMap;
 
 use super::code::OUTPUT_MARGIN;
 use super::*;
 
-/// A small deterministic generator (splitmix64).
-struct Rng(u64);
+/// rand's `XorShiftRng`, seeded, with the draws the tests take.
+struct Rng(rand_xorshift::XorShiftRng);
 
 impl Rng {
+    fn new(seed: u64) -> Self {
+        Rng(rand_xorshift::XorShiftRng::seed_from_u64(seed))
+    }
+
     fn next_u64(&mut self) -> u64 {
-        self.0 = self.0.wrapping_add(0x9e37_79b9_7f4a_7c15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-        z ^ (z >> 31)
+        rand::Rng::next_u64(&mut self.0)
     }
 
     fn below(&mut self, n: u64) -> u64 {
@@ -255,7 +256,7 @@ fn derivatives_of_elementary_functions_are_exact() {
 
 #[test]
 fn derivatives_match_central_differences() {
-    let mut rng = Rng(11);
+    let mut rng = Rng::new(11);
     let mut checked = 0;
     for _ in 0..400 {
         let mut p = Pool::new();
@@ -458,7 +459,7 @@ fn emit_shares_common_subexpressions_once() {
 #[test]
 fn emit_is_deterministic() {
     let build = || {
-        let mut rng = Rng(5);
+        let mut rng = Rng::new(5);
         let mut p = Pool::new();
         let es: Vec<Id> = (0..6).map(|_| random_expr(&mut p, &mut rng, 6)).collect();
         let mut outs = es.clone();
@@ -686,7 +687,7 @@ fn check_round_trip(p: &Pool, outs: &[Id], code: &Code, value: &dyn Fn(&str) -> 
 
 #[test]
 fn emitted_code_evaluates_like_the_pool() {
-    let mut rng = Rng(9);
+    let mut rng = Rng::new(9);
     for round in 0..200 {
         let mut p = Pool::new();
         let es: Vec<Id> = (0..3).map(|_| random_expr(&mut p, &mut rng, 6)).collect();
@@ -776,7 +777,7 @@ fn assert_rustfmt_keeps(src: &str) {
 
 #[test]
 fn emitted_code_is_left_unchanged_by_rustfmt() {
-    let mut rng = Rng(21);
+    let mut rng = Rng::new(21);
     let mut src = String::new();
     for round in 0..150 {
         let mut p = Pool::new();

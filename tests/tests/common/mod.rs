@@ -214,11 +214,57 @@ pub fn kkt_check<
     (stat, feas, comp)
 }
 
-/// Model parameters of the paper (Table 1) that the agents use.
-pub const G: f64 = 9.806;
-pub const MASS: f64 = 0.65;
-pub const IXX: f64 = 7.5e-3;
-pub const TS: f64 = 0.05;
+/// The paper's values the hand-written models use, from the runtime's
+/// default settings (Table 1, the MPC period, the derived rotor-feasible
+/// input box, the tilt bound and its penalties): one source with the
+/// configuration.
+pub struct Paper {
+    /// Gravity g (m/s^2).
+    pub g: f64,
+    /// Mass m (kg).
+    pub mass: f64,
+    /// Roll and pitch inertia Ixx = Iyy (kg m^2).
+    pub ixx: f64,
+    /// Drag coefficients Ax = Ay = Az = Ar.
+    pub drag: f64,
+    /// MPC period ts (s).
+    pub ts: f64,
+    /// Thrust bounds T_min, T_max (N).
+    pub thrust: [f64; 2],
+    /// Roll and pitch moment bound (N m).
+    pub moment: f64,
+    /// Tilt bound (rad).
+    pub tilt: f64,
+    /// Penalties c1, c2 of the soft tilt bound.
+    pub slack: [f64; 2],
+}
+
+/// [`Paper`], computed once.
+pub fn paper() -> &'static Paper {
+    static PAPER: std::sync::LazyLock<Paper> = std::sync::LazyLock::new(|| {
+        let s = dnmpc_runtime::settings::Settings::default();
+        let d = s.derived();
+        let (q, c) = (&s.quadrotor, &s.constraints);
+        assert_eq!(
+            (q.ax, q.ay, q.az, q.ar),
+            (q.az, q.az, q.az, q.az),
+            "one drag coefficient"
+        );
+        assert_eq!(q.ixx, q.iyy, "Ixx = Iyy");
+        Paper {
+            g: q.g,
+            mass: q.m,
+            ixx: q.ixx,
+            drag: q.az,
+            ts: s.mpc.ts,
+            thrust: [d.input_min[0], d.input_max[0]],
+            moment: d.input_max[1],
+            tilt: c.max_tilt,
+            slack: [c.slack_c1, c.slack_c2],
+        }
+    });
+    &PAPER
+}
 
 /// Z agent (16a-b): x = (z, W), u = T, linear.
 pub mod z_agent {
@@ -247,10 +293,10 @@ pub mod z_agent {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                g: super::G,
-                m: super::MASS,
-                az: 1e-14,
-                ts: super::TS,
+                g: super::paper().g,
+                m: super::paper().mass,
+                az: super::paper().drag,
+                ts: super::paper().ts,
             }
         }
     }
@@ -290,8 +336,8 @@ pub mod z_agent {
             p_term: [10.0],
             r: [0.09],
             u_ref: [0.0],
-            u_lb: [3.18695],
-            u_ub: [9.56085],
+            u_lb: [super::paper().thrust[0]],
+            u_ub: [super::paper().thrust[1]],
             x_lb: [],
             x_ub: [],
             soft: [],
@@ -344,9 +390,9 @@ pub mod x_agent {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                m: super::MASS,
-                ax: 1e-14,
-                ts: super::TS,
+                m: super::paper().mass,
+                ax: super::paper().drag,
+                ts: super::paper().ts,
             }
         }
     }
@@ -388,8 +434,8 @@ pub mod x_agent {
             p_term: [35.0],
             r: [50.0],
             u_ref: [0.0],
-            u_lb: [-0.2618],
-            u_ub: [0.2618],
+            u_lb: [-super::paper().tilt],
+            u_ub: [super::paper().tilt],
             x_lb: [],
             x_ub: [],
             soft: [],
@@ -442,9 +488,9 @@ pub mod roll_agent {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                ixx: super::IXX,
-                ar: 1e-14,
-                ts: super::TS,
+                ixx: super::paper().ixx,
+                ar: super::paper().drag,
+                ts: super::paper().ts,
             }
         }
     }
@@ -484,13 +530,13 @@ pub mod roll_agent {
             p_term: [200.0],
             r: [20.0],
             u_ref: [0.0],
-            u_lb: [-0.295749],
-            u_ub: [0.295749],
-            x_lb: [-0.2618],
-            x_ub: [0.2618],
+            u_lb: [-super::paper().moment],
+            u_ub: [super::paper().moment],
+            x_lb: [-super::paper().tilt],
+            x_ub: [super::paper().tilt],
             soft: [true],
-            soft_l1: [1e4],
-            soft_l2: [1e4],
+            soft_l1: [super::paper().slack[0]],
+            soft_l2: [super::paper().slack[1]],
             first_bounded_stage: 2,
             ic_lb: [],
             ic_ub: [],
@@ -648,15 +694,15 @@ pub mod cnmpc_r {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                g: super::G,
-                m: super::MASS,
-                ax: 1e-14,
-                ay: 1e-14,
-                az: 1e-14,
-                ar: 1e-14,
-                ixx: super::IXX,
-                iyy: super::IXX,
-                ts: super::TS,
+                g: super::paper().g,
+                m: super::paper().mass,
+                ax: super::paper().drag,
+                ay: super::paper().drag,
+                az: super::paper().drag,
+                ar: super::paper().drag,
+                ixx: super::paper().ixx,
+                iyy: super::paper().ixx,
+                ts: super::paper().ts,
             }
         }
     }
@@ -739,13 +785,21 @@ pub mod cnmpc_r {
             p_term: [5.0, 5.0, 80.0],
             r: [0.1, 7.0, 7.0],
             u_ref: [0.0; NU],
-            u_lb: [3.18695, -0.295749, -0.295749],
-            u_ub: [9.56085, 0.295749, 0.295749],
-            x_lb: [-0.2618; NSB],
-            x_ub: [0.2618; NSB],
+            u_lb: [
+                super::paper().thrust[0],
+                -super::paper().moment,
+                -super::paper().moment,
+            ],
+            u_ub: [
+                super::paper().thrust[1],
+                super::paper().moment,
+                super::paper().moment,
+            ],
+            x_lb: [-super::paper().tilt; NSB],
+            x_ub: [super::paper().tilt; NSB],
             soft: [true; NSB],
-            soft_l1: [1e4; NSB],
-            soft_l2: [1e4; NSB],
+            soft_l1: [super::paper().slack[0]; NSB],
+            soft_l2: [super::paper().slack[1]; NSB],
             first_bounded_stage: 2,
             ic_lb: [],
             ic_ub: [],
@@ -767,21 +821,6 @@ pub mod cnmpc_r {
     );
 }
 
-/// Deterministic pseudo-random numbers (xorshift64*), no dependency.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        x.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let f = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * f
-    }
-}
+pub mod rng;
+#[allow(unused_imports)]
+pub use rng::Rng;
