@@ -81,6 +81,7 @@ mod globalisation;
 mod lifted;
 mod linalg;
 pub mod math;
+mod memory;
 mod model;
 mod ocp;
 mod options;
@@ -94,6 +95,7 @@ mod state;
 pub mod tol;
 
 pub use condensed::CondensedQp;
+pub use memory::{solver_bytes, MemorySizes};
 pub use model::{InputConstraints, Model, OcpData};
 pub use ocp::{FlatQp, Ocp};
 pub use options::{Mode, Options, Projection, SolveReport, Status};

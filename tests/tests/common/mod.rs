@@ -9,7 +9,20 @@ pub use dnmpc_solver::Ocp;
 /// `dsl/templates/module.rs.tera` emits after a generated module's model
 /// functions (its `Problem`, `Solver`, data types and sizes).
 macro_rules! library_binding {
-    () => {
+    (
+        states: [$($state:literal),*],
+        inputs: [$($input:literal),*],
+        stage_params: [$($stage:literal),*],
+        params: [$($param:ident),*] $(,)?
+    ) => {
+        /// State names.
+        pub const STATE_NAMES: [&str; NX] = [$($state),*];
+        /// Input names.
+        pub const INPUT_NAMES: [&str; NU] = [$($input),*];
+        /// Per-stage parameter names.
+        pub const STAGE_PARAM_NAMES: [&str; NSP] = [$($stage),*];
+        /// Set-up parameter names, the fields of `Params` in order.
+        pub const PARAM_NAMES: &[&str] = &[$(stringify!($param)),*];
         #[allow(unused_imports)]
         pub use dnmpc_solver::{Mode, Options, Projection, SolveReport, Status};
         pub const NV: usize = N * NU;
@@ -24,10 +37,10 @@ macro_rules! library_binding {
         impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
             type Params = Params;
             const NAME: &'static str = module_path!();
-            const STATE_NAMES: [&'static str; NX] = [""; NX];
-            const INPUT_NAMES: [&'static str; NU] = [""; NU];
-            const PARAM_NAMES: &'static [&'static str] = &[];
-            const STAGE_PARAM_NAMES: [&'static str; NSP] = [""; NSP];
+            const STATE_NAMES: [&'static str; NX] = STATE_NAMES;
+            const INPUT_NAMES: [&'static str; NU] = INPUT_NAMES;
+            const PARAM_NAMES: &'static [&'static str] = PARAM_NAMES;
+            const STAGE_PARAM_NAMES: [&'static str; NSP] = STAGE_PARAM_NAMES;
             const INPUT_CONSTRAINT_NAMES: [&'static str; NIC] = [""; NIC];
             const FIRST_BOUNDED_STAGE: usize = 1;
             const OUTPUT_INDEX: [usize; NY] = OUTPUT_INDEX;
@@ -59,11 +72,19 @@ macro_rules! library_binding {
             ) {
                 discrete_hessian(x, u, sp, p, adjoint, lag_hess)
             }
-            fn params_from_slice(_values: &[f64]) -> Option<Params> {
-                None
+            fn params_from_slice(values: &[f64]) -> Option<Params> {
+                if values.len() != PARAM_NAMES.len() {
+                    return None;
+                }
+                let mut v = values.iter().copied();
+                Some(Params { $($param: v.next()?),* })
             }
-            fn params_to_slice(_p: &Params, _out: &mut [f64]) -> bool {
-                false
+            fn params_to_slice(p: &Params, out: &mut [f64]) -> bool {
+                if out.len() != PARAM_NAMES.len() {
+                    return false;
+                }
+                out.copy_from_slice(&[$(p.$param),*]);
+                true
             }
             fn ocp_data(p: &Params) -> OcpData {
                 ocp_data(p)
@@ -216,11 +237,57 @@ pub fn kkt_check<
     (stat, feas, comp)
 }
 
-/// Model parameters of the paper (Table 1) that the agents use.
-pub const G: f64 = 9.806;
-pub const MASS: f64 = 0.65;
-pub const IXX: f64 = 7.5e-3;
-pub const TS: f64 = 0.05;
+/// The paper's values the hand-written models use, from the runtime's
+/// default settings (Table 1, the MPC period, the derived rotor-feasible
+/// input box, the tilt bound and its penalties): one source with the
+/// configuration.
+pub struct Paper {
+    /// Gravity g (m/s^2).
+    pub g: f64,
+    /// Mass m (kg).
+    pub mass: f64,
+    /// Roll and pitch inertia Ixx = Iyy (kg m^2).
+    pub ixx: f64,
+    /// Drag coefficients Ax = Ay = Az = Ar.
+    pub drag: f64,
+    /// MPC period ts (s).
+    pub ts: f64,
+    /// Thrust bounds T_min, T_max (N).
+    pub thrust: [f64; 2],
+    /// Roll and pitch moment bound (N m).
+    pub moment: f64,
+    /// Tilt bound (rad).
+    pub tilt: f64,
+    /// Penalties c1, c2 of the soft tilt bound.
+    pub slack: [f64; 2],
+}
+
+/// [`Paper`], computed once.
+pub fn paper() -> &'static Paper {
+    static PAPER: std::sync::LazyLock<Paper> = std::sync::LazyLock::new(|| {
+        let s = dnmpc_runtime::settings::Settings::default();
+        let d = s.derived();
+        let (q, c) = (&s.quadrotor, &s.constraints);
+        assert_eq!(
+            (q.ax, q.ay, q.az, q.ar),
+            (q.az, q.az, q.az, q.az),
+            "one drag coefficient"
+        );
+        assert_eq!(q.ixx, q.iyy, "Ixx = Iyy");
+        Paper {
+            g: q.g,
+            mass: q.m,
+            ixx: q.ixx,
+            drag: q.az,
+            ts: s.mpc.ts,
+            thrust: [d.input_min[0], d.input_max[0]],
+            moment: d.input_max[1],
+            tilt: c.max_tilt,
+            slack: [c.slack_c1, c.slack_c2],
+        }
+    });
+    &PAPER
+}
 
 /// Z agent (16a-b): x = (z, W), u = T, linear.
 pub mod z_agent {
@@ -249,10 +316,10 @@ pub mod z_agent {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                g: super::G,
-                m: super::MASS,
-                az: 1e-14,
-                ts: super::TS,
+                g: super::paper().g,
+                m: super::paper().mass,
+                az: super::paper().drag,
+                ts: super::paper().ts,
             }
         }
     }
@@ -292,8 +359,8 @@ pub mod z_agent {
             p_term: [10.0],
             r: [0.09],
             u_ref: [0.0],
-            u_lb: [3.18695],
-            u_ub: [9.56085],
+            u_lb: [super::paper().thrust[0]],
+            u_ub: [super::paper().thrust[1]],
             x_lb: [],
             x_ub: [],
             soft: [],
@@ -312,7 +379,12 @@ pub mod z_agent {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["z", "W"],
+        inputs: ["T"],
+        stage_params: [],
+        params: [g, m, az, ts],
+    );
 }
 
 /// X agent (16c-d): x = (x, U), u = theta, stage parameter T_k; nonlinear in theta.
@@ -341,9 +413,9 @@ pub mod x_agent {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                m: super::MASS,
-                ax: 1e-14,
-                ts: super::TS,
+                m: super::paper().mass,
+                ax: super::paper().drag,
+                ts: super::paper().ts,
             }
         }
     }
@@ -385,8 +457,8 @@ pub mod x_agent {
             p_term: [35.0],
             r: [50.0],
             u_ref: [0.0],
-            u_lb: [-0.2618],
-            u_ub: [0.2618],
+            u_lb: [-super::paper().tilt],
+            u_ub: [super::paper().tilt],
             x_lb: [],
             x_ub: [],
             soft: [],
@@ -405,7 +477,12 @@ pub mod x_agent {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["x", "U"],
+        inputs: ["theta"],
+        stage_params: ["T"],
+        params: [m, ax, ts],
+    );
 }
 
 /// Roll agent (16g-h): x = (phi, P), u = Mphi, soft bound |phi| <= 0.2618 from stage 2.
@@ -434,9 +511,9 @@ pub mod roll_agent {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                ixx: super::IXX,
-                ar: 1e-14,
-                ts: super::TS,
+                ixx: super::paper().ixx,
+                ar: super::paper().drag,
+                ts: super::paper().ts,
             }
         }
     }
@@ -476,13 +553,13 @@ pub mod roll_agent {
             p_term: [200.0],
             r: [20.0],
             u_ref: [0.0],
-            u_lb: [-0.295749],
-            u_ub: [0.295749],
-            x_lb: [-0.2618],
-            x_ub: [0.2618],
+            u_lb: [-super::paper().moment],
+            u_ub: [super::paper().moment],
+            x_lb: [-super::paper().tilt],
+            x_ub: [super::paper().tilt],
             soft: [true],
-            soft_l1: [1e4],
-            soft_l2: [1e4],
+            soft_l1: [super::paper().slack[0]],
+            soft_l2: [super::paper().slack[1]],
             first_bounded_stage: 2,
             ic_lb: [],
             ic_ub: [],
@@ -496,7 +573,12 @@ pub mod roll_agent {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["phi", "P"],
+        inputs: ["Mphi"],
+        stage_params: [],
+        params: [ixx, ar, ts],
+    );
 }
 
 /// A small nonlinear model with two inputs and a soft state bound:
@@ -594,7 +676,12 @@ pub mod nl2 {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["p", "v"],
+        inputs: ["f", "d"],
+        stage_params: [],
+        params: [ts],
+    );
 }
 
 /// CNMPC-R prediction model (15): x = (x U y V z W phi P theta Q), u = (T Mphi Mtheta),
@@ -630,15 +717,15 @@ pub mod cnmpc_r {
     impl Default for Params {
         fn default() -> Self {
             Params {
-                g: super::G,
-                m: super::MASS,
-                ax: 1e-14,
-                ay: 1e-14,
-                az: 1e-14,
-                ar: 1e-14,
-                ixx: super::IXX,
-                iyy: super::IXX,
-                ts: super::TS,
+                g: super::paper().g,
+                m: super::paper().mass,
+                ax: super::paper().drag,
+                ay: super::paper().drag,
+                az: super::paper().drag,
+                ar: super::paper().drag,
+                ixx: super::paper().ixx,
+                iyy: super::paper().ixx,
+                ts: super::paper().ts,
             }
         }
     }
@@ -721,13 +808,21 @@ pub mod cnmpc_r {
             p_term: [5.0, 5.0, 80.0],
             r: [0.1, 7.0, 7.0],
             u_ref: [0.0; NU],
-            u_lb: [3.18695, -0.295749, -0.295749],
-            u_ub: [9.56085, 0.295749, 0.295749],
-            x_lb: [-0.2618; NSB],
-            x_ub: [0.2618; NSB],
+            u_lb: [
+                super::paper().thrust[0],
+                -super::paper().moment,
+                -super::paper().moment,
+            ],
+            u_ub: [
+                super::paper().thrust[1],
+                super::paper().moment,
+                super::paper().moment,
+            ],
+            x_lb: [-super::paper().tilt; NSB],
+            x_ub: [super::paper().tilt; NSB],
             soft: [true; NSB],
-            soft_l1: [1e4; NSB],
-            soft_l2: [1e4; NSB],
+            soft_l1: [super::paper().slack[0]; NSB],
+            soft_l2: [super::paper().slack[1]; NSB],
             first_bounded_stage: 2,
             ic_lb: [],
             ic_ub: [],
@@ -741,24 +836,14 @@ pub mod cnmpc_r {
             upper: [],
         }
     }
-    library_binding!();
+    library_binding!(
+        states: ["x", "U", "y", "V", "z", "W", "phi", "P", "theta", "Q"],
+        inputs: ["T", "Mphi", "Mtheta"],
+        stage_params: [],
+        params: [g, m, ax, ay, az, ar, ixx, iyy, ts],
+    );
 }
 
-/// Deterministic pseudo-random numbers (xorshift64*), no dependency.
-pub struct Rng(pub u64);
-
-impl Rng {
-    pub fn next_u64(&mut self) -> u64 {
-        let mut x = self.0;
-        x ^= x >> 12;
-        x ^= x << 25;
-        x ^= x >> 27;
-        self.0 = x;
-        x.wrapping_mul(0x2545_f491_4f6c_dd1d)
-    }
-    /// Uniform in [lo, hi).
-    pub fn uniform(&mut self, lo: f64, hi: f64) -> f64 {
-        let f = (self.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
-        lo + (hi - lo) * f
-    }
-}
+pub mod rng;
+#[allow(unused_imports)]
+pub use rng::Rng;
