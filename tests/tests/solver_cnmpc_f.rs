@@ -192,9 +192,7 @@ fn cnmpc_f_instances_reach_ipopt_optimum() {
             // Initial guess: hover thrust, zero moments.
             solver.reset();
             solver.set_initial_guess(&[[params.m * params.g, 0.0, 0.0, 0.0]; N]);
-            let t = std::time::Instant::now();
             let rep = solver.solve(&x0, &reference, &stage);
-            let dt = t.elapsed();
             assert_eq!(rep.status, Status::Converged, "#{id}: {rep:?}");
             let gap = (rep.cost - j_star) / j_star;
             let mut worst: f64 = 0.0;
@@ -210,76 +208,11 @@ fn cnmpc_f_instances_reach_ipopt_optimum() {
             }
             println!(
                 "CNMPC-F #{id}: J = {:.12}, J* = {j_star:.12}, gap {gap:+.3e}, worst bound violation \
-                 {worst:.1e}, {} SQP / {} QP iterations, {dt:?}",
+                 {worst:.1e}, {} SQP / {} QP iterations",
                 rep.cost, rep.sqp_iterations, rep.qp_iterations
             );
             assert!(gap <= 1e-6, "#{id}: gap {gap:e}");
             assert!(worst <= 1e-8, "#{id}: bound violation {worst:e}");
-        }
-    }
-}
-
-fn stats(label: &str, mut t: Vec<f64>, sqp: usize, qp: usize, steps: usize) {
-    t.sort_by(|a, b| a.partial_cmp(b).expect("finite"));
-    let n = t.len();
-    println!(
-        "{label:<28} median {:9.2} us  p99 {:9.2} us  max {:9.2} us  ({n} solves, mean {:.2} SQP / {:.2} QP it.)",
-        t[n / 2],
-        t[(n * 99) / 100],
-        t[n - 1],
-        sqp as f64 / steps as f64,
-        qp as f64 / steps as f64
-    );
-}
-
-#[test]
-#[ignore]
-fn cnmpc_f_closed_loop_solve_times() {
-    {
-        println!(
-            "size_of::<cnmpc_f::Solver>() = {} B",
-            core::mem::size_of::<Solver>()
-        );
-        for mode in [Mode::Converged, Mode::RealTime] {
-            let p = spec_params();
-            // Converged: the exact Hessian from the first iteration (faster here
-            // than the default switch after 10 Gauss-Newton iterations);
-            // real-time iterations keep Gauss-Newton.
-            let options = Options {
-                mode,
-                exact_hessian: mode == Mode::Converged,
-                ..default_options()
-            };
-            let mut solver = Solver::boxed(p, options);
-            solver.set_initial_guess(&[[p.m * p.g, 0.0, 0.0, 0.0]; N]);
-            let mut x = [0.0; NX];
-            x[2] = 0.0;
-            let steps = 400;
-            let (mut times, mut sqp, mut qp, mut bad) = (vec![], 0, 0, 0);
-            let stage = [[0.0]; N];
-            for t in 0..steps {
-                let reference = infinity_reference(t, p.ts);
-                let t0 = std::time::Instant::now();
-                let rep = solver.solve(&x, &reference, &stage);
-                let dt = t0.elapsed().as_secs_f64() * 1e6;
-                if t >= 5 {
-                    times.push(dt);
-                }
-                sqp += rep.sqp_iterations;
-                qp += rep.qp_iterations;
-                if mode == Mode::Converged && rep.status != Status::Converged {
-                    bad += 1;
-                }
-                x = discrete(&x, &solver.inputs()[0], &stage[0], &p);
-            }
-            stats(
-                &format!("CNMPC-F (12x4, N=40) {mode:?}"),
-                times,
-                sqp,
-                qp,
-                steps,
-            );
-            println!("  {bad} of {steps} solves did not converge (known gap)");
         }
     }
 }

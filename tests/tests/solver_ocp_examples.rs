@@ -132,9 +132,7 @@ fn check_file<
         let stage: [[f64; NSP]; N] = stage(inst);
         let j_star = f(&inst["solution"]["cost"]);
         solver.reset();
-        let t = std::time::Instant::now();
         let rep = solver.solve(&x0, &reference, &stage);
-        let dt = t.elapsed();
         assert_eq!(rep.status, Status::Converged, "{} #{id}: {rep:?}", name);
         let gap = (rep.cost - j_star) / j_star;
         let mut worst: f64 = 0.0;
@@ -150,13 +148,12 @@ fn check_file<
         }
         println!(
             "{} #{id}: J = {:.12}, J* = {:.12}, gap {gap:+.3e}, worst bound violation {worst:.1e}, \
-             {} SQP / {} QP iterations, {:?} (cold start{})",
+             {} SQP / {} QP iterations (cold start{})",
             name,
             rep.cost,
             j_star,
             rep.sqp_iterations,
             rep.qp_iterations,
-            dt,
             if options.lifted_iterations > 0 { ", lifted" } else { "" }
         );
         assert!(gap <= 1e-6, "{} #{id}: gap {gap:e}", name);
