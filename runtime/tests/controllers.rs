@@ -485,6 +485,9 @@ fn bad_options_get_a_one_line_error() {
     expect(&["dnmpc.x=[-1, 35, 50]"], "dnmpc", "dnmpc.x[0]", ">= 0");
     expect(&["cnmpc_f.r=[0.5, 8, 8]"], "cnmpc-f", "cnmpc_f.r", "4");
     expect(&["cnmpc_f.q_psi=nan"], "cnmpc-f", "cnmpc_f.q_psi", "NaN");
+    expect(&["yaw_hold.kp=-1"], "dnmpc", "yaw_hold.kp", "0 to 10000");
+    expect(&["yaw_hold.kd=nan"], "cnmpc-r", "yaw_hold.kd", "0 to 1000");
+    expect(&["yaw_hold.enabled=2"], "mpc-pid", "yaw_hold.enabled", "");
     expect(
         &["cnmpc_f.gyroscopic_sign=odd"],
         "cnmpc-f",
@@ -709,3 +712,45 @@ fn per_rotor_set_holds_every_rotor_without_clipping() {
         assert!(last.state[2] > 3.0 && last.state[2] < 5.0, "{name}");
     }
 }
+
+/// The infinity shape, short, on a plant with `Ixx != Iyy`: `(Ixx - Iyy) P Q`
+/// drives the heading of the configurations without yaw control.
+const ASYMMETRIC: [&str; 2] = [
+    "disturbances.inertia_scale=[1.2, 0.8, 1]",
+    "scenario.infinity.duration=8",
+];
+
+#[test]
+fn the_heading_hold_keeps_the_heading_under_an_inertia_asymmetry() {
+    for name in ["dnmpc", "mpc-pid"] {
+        let free = fly(name, "infinity", &ASYMMETRIC);
+        let mut sets = ASYMMETRIC.to_vec();
+        sets.push("yaw_hold.enabled=true");
+        let held = fly(name, "infinity", &sets);
+        let (f, h) = (free.metrics.health, held.metrics.health);
+        assert!(f.diverged || f.max_abs_psi > 0.5, "{name} without: {f:?}");
+        assert!(!h.diverged && h.max_abs_psi < 0.05, "{name} with: {h:?}");
+        assert!(held.trace.iter().any(|r| r.wrench[3] != 0.0));
+    }
+}
+
+#[test]
+fn the_heading_hold_is_off_by_default() {
+    assert!(!Settings::default().yaw_hold.enabled);
+    // the gains alone change nothing: the paper's configurations fly Mpsi = 0
+    for name in ["cnmpc-r", "dnmpc", "mpc-pid"] {
+        let base = fly(name, "step", &HOVER_STEP);
+        let mut sets = HOVER_STEP.to_vec();
+        sets.push("yaw_hold.kp=100");
+        let gains = fly(name, "step", &sets);
+        assert_eq!(base.trace, gains.trace, "{name}");
+        assert!(base.trace.iter().all(|r| r.wrench[3] == 0.0), "{name}");
+    }
+}
+
+/// A 1 s step of 1 m in x.
+const HOVER_STEP: [&str; 3] = [
+    "scenario.step.start=[0, 0, 4]",
+    "scenario.step.target=[1, 0, 4]",
+    "scenario.step.duration=1",
+];

@@ -15,18 +15,22 @@
 //! nothing: the solvers are boxed at set-up and every buffer is a fixed
 //! array.
 //!
-//! [`build`] makes any of them, or the cascaded-PID baseline, by name.
+//! [`build`] makes any of them, or the cascaded-PID baseline, by name,
+//! and adds the heading hold [`yaw_hold::YawHold`] (`[yaw_hold]`, off by
+//! default) to those without yaw control.
 
 pub mod cnmpc_f;
 pub mod cnmpc_r;
 pub mod common;
 pub mod dnmpc;
 pub mod mpc_pid;
+pub mod yaw_hold;
 
 pub use cnmpc_f::CnmpcF;
 pub use cnmpc_r::CnmpcR;
 pub use dnmpc::Dnmpc;
 pub use mpc_pid::MpcPid;
+pub use yaw_hold::YawHold;
 
 use crate::controller::Controller;
 use crate::error::{Error, Result};
@@ -35,8 +39,20 @@ use crate::settings::Settings;
 /// Names accepted by [`build`].
 pub const CONTROLLER_NAMES: &[&str] = &["pid", "cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"];
 
-/// The controller called `name`, configured from `settings`.
+/// The controller called `name`, configured from `settings`; with
+/// `yaw_hold.enabled`, those of [`yaw_hold::WITHOUT_YAW_CONTROL`] get the
+/// heading hold.
 pub fn build(name: &str, settings: &Settings) -> Result<Box<dyn Controller>> {
+    let ctrl = build_paper(name, settings)?;
+    if settings.yaw_hold.enabled && yaw_hold::WITHOUT_YAW_CONTROL.contains(&name) {
+        Ok(Box::new(YawHold::new(ctrl, settings)))
+    } else {
+        Ok(ctrl)
+    }
+}
+
+/// The controller called `name` as the paper (or SPEC.md) defines it.
+fn build_paper(name: &str, settings: &Settings) -> Result<Box<dyn Controller>> {
     match name {
         "pid" => Ok(Box::new(crate::pid::CascadedPid::new(settings))),
         "cnmpc-f" => Ok(Box::new(CnmpcF::new(settings)?)),

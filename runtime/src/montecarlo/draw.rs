@@ -81,8 +81,9 @@ impl Draw {
         [flush(self.wind_speed * c), flush(self.wind_speed * s), 0.0]
     }
 
-    /// The overlay of `[disturbances]` this draw is, as `(key, value)` pairs
-    /// in `--set` syntax (numbers written so that they parse back exactly).
+    /// The overlay of `[disturbances]` this draw is, and `yaw_hold.enabled`
+    /// from `montecarlo.yaw_hold`, as `(key, value)` pairs in `--set` syntax
+    /// (numbers written so that they parse back exactly).
     pub fn sets(&self, mc: &MonteCarlo) -> Vec<(String, String)> {
         let arr = |v: &[f64]| {
             let items: Vec<String> = v.iter().map(|x| format!("{x:?}")).collect();
@@ -108,6 +109,7 @@ impl Draw {
         ]
         .into_iter()
         .map(|(k, v)| (format!("disturbances.{k}"), v))
+        .chain([("yaw_hold.enabled".to_string(), mc.yaw_hold.to_string())])
         .collect()
     }
 
@@ -170,5 +172,6 @@ mod tests {
         assert_eq!(s.disturbances.mean_wind, d.mean_wind());
         assert_eq!(s.disturbances.turbulence_intensity, d.turbulence_intensity);
         assert_eq!(s.disturbances.seed, d.seed);
+        assert!(s.yaw_hold.enabled && !base.yaw_hold.enabled);
     }
 }

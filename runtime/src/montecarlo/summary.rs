@@ -237,6 +237,22 @@ impl Summary {
         );
         let _ = writeln!(
             s,
+            "{}\n",
+            if mc.yaw_hold {
+                format!(
+                    "Heading hold on (montecarlo.yaw_hold = true): CNMPC-R, DNMPC and MPC-PID, which apply no yaw \
+                     moment in the paper, fly with Mpsi = Izz ({} wrap(0 - psi) - {} R) added before the allocation \
+                     (yaw_hold.enabled = true in each run's sets); CNMPC-F controls yaw itself.",
+                    settings.yaw_hold.kp, settings.yaw_hold.kd
+                )
+            } else {
+                "Heading hold off (montecarlo.yaw_hold = false): CNMPC-R, DNMPC and MPC-PID apply no yaw moment, \
+                 as in the paper."
+                    .to_string()
+            }
+        );
+        let _ = writeln!(
+            s,
             "A run succeeds if it does not diverge, its tilt max(|phi|, |theta|) stays within \
              {} + {} = {:.4} rad and its 3-D position RMSE is at most {} m. The interval is Wilson's 95 % score interval.\n",
             settings.constraints.max_tilt,

@@ -151,6 +151,23 @@ section! {
         /// The Monte Carlo campaign of `dnmpc montecarlo`: what each draw varies (an overlay of
         /// [disturbances] per draw) and what counts as a success.
         pub montecarlo: MonteCarlo = MonteCarlo::default(),
+        /// Heading hold for the configurations without yaw control (CNMPC-R, DNMPC, MPC-PID:
+        /// Mpsi = 0 in the paper): Mpsi = Izz (kp wrap(psi_ref - psi) - kd R), psi_ref = 0 as the
+        /// paper's references, added before the allocation within the input set's |Mpsi| bound;
+        /// off by default (the paper's experiment). CNMPC-F controls yaw itself, pid has pid.yaw_kp.
+        pub yaw_hold: YawHold = YawHold::default(),
+    }
+}
+
+section! {
+    /// The heading hold of CNMPC-R, DNMPC and MPC-PID.
+    pub struct YawHold {
+        /// add the heading hold to CNMPC-R, DNMPC and MPC-PID (true/false)
+        pub enabled: bool = false,
+        /// heading gain kp (1/s^2), Mpsi = Izz (kp e - kd R); 0 to 10000
+        pub kp: f64 = 16.0,
+        /// yaw rate gain kd (1/s); 0 to 1000
+        pub kd: f64 = 8.0,
     }
 }
 
@@ -672,5 +689,9 @@ section! {
         pub tilt_margin: f64 = 0.05,
         /// success: 3-D position RMSE at most max_rmse (m); > 0
         pub max_rmse: f64 = 1.0,
+        /// fly CNMPC-R, DNMPC and MPC-PID with the heading hold (yaw_hold.enabled = true in each
+        /// run's sets): a real vehicle has a heading loop, and without one these configurations
+        /// diverge under any Ixx != Iyy; false flies the paper's configurations as they are
+        pub yaw_hold: bool = true,
     }
 }

@@ -283,6 +283,15 @@ impl Settings {
         self.validate_mpc_weights()?;
         self.validate_disturbances()?;
         self.validate_montecarlo()?;
+        within(
+            "yaw_hold.kp",
+            &[self.yaw_hold.kp],
+            0.0,
+            1e4,
+            "(1/s^2)",
+            false,
+        )?;
+        within("yaw_hold.kd", &[self.yaw_hold.kd], 0.0, 1e3, "(1/s)", false)?;
         if self.mpc.tilt_first_stage > self.mpc.horizon {
             return Err(Error::invalid(
                 "mpc.tilt_first_stage",
