@@ -743,7 +743,9 @@ fn the_heading_hold_is_off_by_default() {
         let mut sets = HOVER_STEP.to_vec();
         sets.push("yaw_hold.kp=100");
         let gains = fly(name, "step", &sets);
-        assert_eq!(base.trace, gains.trace, "{name}");
+        // the flight, not the measured solve times
+        let flight = |r: &Run| -> Vec<_> { r.trace.iter().map(|r| (r.state, r.wrench)).collect() };
+        assert_eq!(flight(&base), flight(&gains), "{name}");
         assert!(base.trace.iter().all(|r| r.wrench[3] == 0.0), "{name}");
     }
 }
