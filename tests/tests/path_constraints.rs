@@ -79,23 +79,10 @@ fn params() -> pm::Params {
     }
 }
 
-/// A small deterministic generator of points in [-1, 1).
-struct Lcg(u64);
-
-impl Lcg {
-    fn next(&mut self) -> f64 {
-        self.0 = self
-            .0
-            .wrapping_mul(6364136223846793005)
-            .wrapping_add(1442695040888963407);
-        ((self.0 >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
-    }
-}
-
 #[test]
 fn generated_constraint_jacobians_and_hessians_match_finite_differences() {
     let p = params();
-    let mut rng = Lcg(11);
+    let mut rng = common::Rng::new(11);
     let h = 1e-6;
     for _ in 0..20 {
         let x: [f64; pm::NX] = core::array::from_fn(|_| 3.0 * rng.next());
