@@ -150,11 +150,13 @@ macro_rules! solver_type {
             { 2 * ($n * $nu) + 2 * ($nsb * ($n + 1)) + 2 * ($nic * $n) },
             { $n * $nu + $nsb * ($n + 1) },
             { ($n * $nu + $nsb * ($n + 1)) * ($n * $nu + $nsb * ($n + 1) + 1) / 2 },
-            { if $a && $b && $so && $pb { $n * $nu } else { 0 } },
-            { if $so && !$crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic)
-                && $crate::constant_a_path($a, $b, $nsb, $nx) { $n * ($n + 1) / 2 } else { 0 } },
-            { if $so && !$crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic)
-                && $crate::constant_a_path($a, $b, $nsb, $nx) { $n } else { 0 } },
+            { if $crate::linear_path($a, $b, $so, $pb) { $n * $nu } else { 0 } },
+            { if $crate::constant_a_tables($a, $b, $so,
+                $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic), $nsb, $nx)
+                { $n * ($n + 1) / 2 } else { 0 } },
+            { if $crate::constant_a_tables($a, $b, $so,
+                $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic), $nsb, $nx)
+                { $n } else { 0 } },
             { if $so { 0 } else { $n + 1 } },
             { if $pb { 0 } else { $n + 1 } },
             { if $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic) { $n + 1 } else { 0 } },
@@ -197,6 +199,33 @@ macro_rules! solver_type {
 /// gradient by the adjoint recursion; no sensitivities are propagated.
 pub const fn constant_a_path(a_constant: bool, b_constant: bool, nsb: usize, nx: usize) -> bool {
     a_constant && !b_constant && nsb == 0 && nx <= 4
+}
+
+/// Whether a model's solver keeps the constant-A path's tables: the path
+/// applies ([`constant_a_path`]) and the outputs are states weighted alike
+/// at every stage. `Solver::ACF`, [`solver_type!`]'s table sizes and
+/// [`solver_bytes`] all ask this one function.
+pub const fn constant_a_tables(
+    a_constant: bool,
+    b_constant: bool,
+    state_outputs: bool,
+    stage_weights: bool,
+    nsb: usize,
+    nx: usize,
+) -> bool {
+    state_outputs && !stage_weights && constant_a_path(a_constant, b_constant, nsb, nx)
+}
+
+/// Whether a model is linear for the solver: A and B constant, the outputs
+/// states and the bounds plain, so the condensed Hessian does not depend on
+/// the iterate (its inverse is kept: [`solver_type!`]'s `HINV_N = N NU`).
+pub const fn linear_path(
+    a_constant: bool,
+    b_constant: bool,
+    state_outputs: bool,
+    plain_bounds: bool,
+) -> bool {
+    a_constant && b_constant && state_outputs && plain_bounds
 }
 
 /// Static storage for one value (a solver), handed out once: a solver in

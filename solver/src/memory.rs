@@ -123,14 +123,20 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
     let ncon = 2 * nv + 2 * nrb + 2 * nri;
     let nact = nv + nrb;
     let nldl = nact * (nact + 1) / 2;
-    let hinv_n = if s.a_constant && s.b_constant && s.state_outputs && s.plain_bounds {
+    let hinv_n = if crate::linear_path(s.a_constant, s.b_constant, s.state_outputs, s.plain_bounds)
+    {
         nv
     } else {
         0
     };
-    let acf = s.state_outputs
-        && !s.stage_weights
-        && crate::constant_a_path(s.a_constant, s.b_constant, nsb, nx);
+    let acf = crate::constant_a_tables(
+        s.a_constant,
+        s.b_constant,
+        s.state_outputs,
+        s.stage_weights,
+        nsb,
+        nx,
+    );
     let nam = if acf { n * (n + 1) / 2 } else { 0 };
     let nap = if acf { n } else { 0 };
     let aa = crate::AA_MAX;

@@ -143,15 +143,20 @@ impl<const NY: usize, const NU: usize, const NWS: usize> StageWeights<NY, NU, NW
 }
 
 impl_solver! {
-    /// The problem takes the constant-A path (see [`crate::constant_a_path`]).
-    pub(crate) const ACF: bool = M::STATE_OUTPUTS
-        && !M::STAGE_WEIGHTS
-        && crate::constant_a_path(M::A_CONSTANT, M::B_CONSTANT, NSB, NX);
+    /// The problem takes the constant-A path (see [`crate::constant_a_tables`]).
+    pub(crate) const ACF: bool = crate::constant_a_tables(
+        M::A_CONSTANT,
+        M::B_CONSTANT,
+        M::STATE_OUTPUTS,
+        M::STAGE_WEIGHTS,
+        NSB,
+        NX,
+    );
 
     /// A linear model: A and B constant and the outputs states, so that the
     /// condensed Hessian does not depend on the iterate.
     pub(crate) const LINEAR: bool =
-        M::A_CONSTANT && M::B_CONSTANT && M::STATE_OUTPUTS && M::PLAIN_BOUNDS;
+        crate::linear_path(M::A_CONSTANT, M::B_CONSTANT, M::STATE_OUTPUTS, M::PLAIN_BOUNDS);
 
     /// The constraint ids before the input-constraint rows (all of them when none is on).
     pub(crate) const NCON_SB: usize = 2 * NV + 2 * NRB;
