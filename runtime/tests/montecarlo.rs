@@ -330,3 +330,48 @@ fn bad_settings_are_one_line_and_exit_2() {
     assert!(String::from_utf8_lossy(&o.stderr).contains("other settings"));
     let _ = std::fs::remove_dir_all(d);
 }
+
+#[test]
+fn a_folder_in_use_is_refused_and_its_runs_carry_cpu_times() {
+    let d = scratch("lock");
+    ok(&tiny(&d, 2, &[]));
+    // Another campaign holds the folder's lock: a second one on it is refused
+    // with one line, exit 2, and writes nothing.
+    let lock = std::fs::OpenOptions::new()
+        .write(true)
+        .open(d.join("campaign.lock"))
+        .expect("the campaign's lock file");
+    lock.try_lock().expect("the lock is free after a campaign");
+    let before = read(&d, "runs.csv");
+    let o = tiny(&d, 4, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.lines().count(), 1, "{err}");
+    assert!(err.contains("in use by another dnmpc montecarlo"), "{err}");
+    assert_eq!(run_files(&d), 4, "nothing flown while locked");
+    assert!(read(&d, "runs.csv") == before);
+    drop(lock);
+    // Released, the same command extends the campaign.
+    ok(&tiny(&d, 4, &[]));
+    assert_eq!(run_files(&d), 8);
+    // Every run's CPU time is measured: positive, and at most its wall time
+    // (one thread flies a run) plus the clocks' granularity.
+    let text = String::from_utf8(read(&d, "timings.csv")).unwrap();
+    let mut rows = text.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let (wall, cpu) = (
+        header.iter().position(|h| *h == "wall_s").unwrap(),
+        header.iter().position(|h| *h == "cpu_s").unwrap(),
+    );
+    let mut n = 0;
+    for row in rows {
+        let f: Vec<f64> = row.split(',').skip(3).map(|v| v.parse().unwrap()).collect();
+        let (w, c) = (f[wall - 3], f[cpu - 3]);
+        assert!(c > 0.0 && c <= w + 0.02, "cpu {c} s, wall {w} s");
+        n += 1;
+    }
+    assert_eq!(n, 8);
+    let md = String::from_utf8(read(&d, "summary.md")).unwrap();
+    assert!(md.contains("CPU per run (s)") && md.contains("The runs' CPU time in all"));
+    let _ = std::fs::remove_dir_all(&d);
+}

@@ -57,7 +57,8 @@ pub fn run(args: MonteCarloArgs) -> anyhow::Result<()> {
         .clone()
         .unwrap_or_else(|| PathBuf::from(montecarlo::DEFAULT_OUT));
     let plan = montecarlo::plan(&args.request())?;
-    store::prepare(&out, &plan.settings)?;
+    // The folder's lock, held to the end of the campaign.
+    let _lock = store::prepare(&out, &plan.settings)?;
     let total = plan.keys().len();
     println!(
         "dnmpc {} montecarlo | {} configurations x {} scenarios x {} draws = {} runs on {} threads | seed {}",

@@ -72,7 +72,7 @@ pub fn write_results(
         &summary::SUMMARY_COLUMNS,
         summary.csv_rows(),
     )?;
-    let md = summary.markdown(&plan.settings, &plan.configs, &plan.scenarios);
+    let md = summary.markdown(&plan.settings, &plan.configs, &plan.scenarios, plan.jobs);
     store::write_atomic(&out.join("summary.md"), md.as_bytes())?;
     let fig = |e: Box<dyn std::error::Error + Send + Sync>| anyhow::anyhow!("figure: {e}");
     for s in &plan.scenarios {

@@ -207,7 +207,9 @@ pub fn success(run: &Run, settings: &Settings) -> bool {
         && run.metrics.rmse.xyz <= mc.max_rmse
 }
 
-fn record(plan: &Plan, key: &Key, wall_s: f64, run: &Run, draw: &Draw) -> Record {
+/// The record of a flown run; `times` = (wall, CPU) seconds.
+fn record(plan: &Plan, key: &Key, times: (f64, f64), run: &Run, draw: &Draw) -> Record {
+    let (wall_s, cpu_s) = times;
     let m = &run.metrics;
     Record {
         key: key.clone(),
@@ -232,6 +234,7 @@ fn record(plan: &Plan, key: &Key, wall_s: f64, run: &Run, draw: &Draw) -> Record
         ],
         solves: m.solve_time.count,
         wall_s,
+        cpu_s,
     }
 }
 
@@ -268,8 +271,10 @@ pub fn execute(plan: &Plan, out: &Path, progress: bool) -> anyhow::Result<Outcom
                 return;
             }
             let t0 = Instant::now();
+            let c0 = cpu_time::ThreadTime::now();
             let result = fly(plan, key).and_then(|(run, draw, _)| {
-                let r = record(plan, key, t0.elapsed().as_secs_f64(), &run, &draw);
+                let times = (t0.elapsed().as_secs_f64(), c0.elapsed().as_secs_f64());
+                let r = record(plan, key, times, &run, &draw);
                 store::write_record(out, &r)?;
                 Ok(())
             });

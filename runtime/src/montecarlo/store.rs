@@ -39,7 +39,7 @@ pub const RUN_COLUMNS: [&str; 22] = [
 ];
 
 /// The columns of `timings.csv`: the key and the measured times of the run.
-pub const TIMING_COLUMNS: [&str; 8] = [
+pub const TIMING_COLUMNS: [&str; 9] = [
     "config",
     "scenario",
     "draw",
@@ -48,6 +48,7 @@ pub const TIMING_COLUMNS: [&str; 8] = [
     "solve_max_ms",
     "solves",
     "wall_s",
+    "cpu_s",
 ];
 
 /// The campaign's settings file in the folder.
@@ -55,6 +56,9 @@ pub const CAMPAIGN_FILE: &str = "campaign.toml";
 
 /// The folder of the per-run files.
 pub const RUNS_DIR: &str = "runs";
+
+/// The file a running campaign holds an exclusive lock on ([`lock`]).
+pub const LOCK_FILE: &str = "campaign.lock";
 
 /// One finished run: what `runs.csv` and `timings.csv` hold of it.
 #[derive(Debug, Clone, PartialEq)]
@@ -95,6 +99,9 @@ pub struct Record {
     pub solves: usize,
     /// Wall time of the run (s), measured.
     pub wall_s: f64,
+    /// CPU time of the thread that flew the run (s), measured: what the
+    /// run costs whatever else the machine does.
+    pub cpu_s: f64,
 }
 
 impl Record {
@@ -126,6 +133,7 @@ impl Record {
         r.extend(self.solve_ms.iter().map(f64::to_string));
         r.push(self.solves.to_string());
         r.push(self.wall_s.to_string());
+        r.push(self.cpu_s.to_string());
         r
     }
 
@@ -159,6 +167,7 @@ impl Record {
             solve_ms: [t(0)?, t(1)?, t(2)?],
             solves: timing.get(3)?.parse().ok()?,
             wall_s: t(4)?,
+            cpu_s: t(5)?,
         })
     }
 }
@@ -252,6 +261,7 @@ fn is_campaign_entry(name: &str) -> bool {
     [
         CAMPAIGN_FILE,
         RUNS_DIR,
+        LOCK_FILE,
         "runs.csv",
         "timings.csv",
         "summary.csv",
@@ -262,11 +272,37 @@ fn is_campaign_entry(name: &str) -> bool {
         || (name.starts_with('.') && name.contains(".tmp-"))
 }
 
+/// Takes an exclusive lock on the folder's [`LOCK_FILE`], held until the
+/// returned file is dropped: a second `dnmpc montecarlo` on the same folder
+/// is refused instead of flying the same runs and rewriting the same tables.
+fn lock(dir: &Path) -> Result<std::fs::File> {
+    let path = dir.join(LOCK_FILE);
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(&path)
+        .map_err(|e| Error::io(&path, &e))?;
+    match file.try_lock() {
+        Ok(()) => Ok(file),
+        Err(std::fs::TryLockError::WouldBlock) => Err(Error::invalid(
+            "--out",
+            format!(
+                "{} is in use by another dnmpc montecarlo (it holds {LOCK_FILE}); allowed: a folder no other campaign is writing",
+                dir.display()
+            ),
+        )),
+        Err(std::fs::TryLockError::Error(e)) => Err(Error::io(&path, &e)),
+    }
+}
+
 /// Prepares the folder `dir` for the campaign of `settings`: a new or empty
 /// folder gets `campaign.toml` and `runs/`; a folder of an earlier campaign
 /// is resumed if its settings are these (the number of draws aside);
-/// anything else is refused (nothing written).
-pub fn prepare(dir: &Path, settings: &Settings) -> Result<()> {
+/// anything else is refused (nothing written), and so is a folder another
+/// campaign is writing. The folder stays locked to this campaign until the
+/// returned file is dropped.
+pub fn prepare(dir: &Path, settings: &Settings) -> Result<std::fs::File> {
     let refuse = |why: String| {
         Error::invalid(
             "--out",
@@ -284,6 +320,9 @@ pub fn prepare(dir: &Path, settings: &Settings) -> Result<()> {
         let mut empty = true;
         for e in std::fs::read_dir(dir).map_err(|e| Error::io(dir, &e))? {
             let e = e.map_err(|e| Error::io(dir, &e))?;
+            if e.file_name() == LOCK_FILE {
+                continue;
+            }
             empty = false;
             if !is_campaign_entry(&e.file_name().to_string_lossy()) {
                 return Err(refuse(format!(
@@ -306,9 +345,12 @@ pub fn prepare(dir: &Path, settings: &Settings) -> Result<()> {
             }
         }
     }
+    std::fs::create_dir_all(dir).map_err(|e| Error::io(dir, &e))?;
+    let held = lock(dir)?;
     let runs = dir.join(RUNS_DIR);
     std::fs::create_dir_all(&runs).map_err(|e| Error::io(&runs, &e))?;
-    write_atomic(&campaign, settings.to_commented_toml().as_bytes())
+    write_atomic(&campaign, settings.to_commented_toml().as_bytes())?;
+    Ok(held)
 }
 
 /// Writes `runs.csv` and `timings.csv` of `records` (in the given order).

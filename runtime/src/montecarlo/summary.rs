@@ -75,6 +75,10 @@ pub struct Row {
     pub solve_ms: [f64; 3],
     /// Mean wall time of a run (s), measured.
     pub wall_s_mean: f64,
+    /// Mean CPU time of a run (s), measured.
+    pub cpu_s_mean: f64,
+    /// CPU time of all the runs (s), measured.
+    pub cpu_s_total: f64,
 }
 
 impl Row {
@@ -159,6 +163,8 @@ impl Summary {
                     group.iter().map(|r| r.solve_ms[2]).fold(0.0, f64::max),
                 ],
                 wall_s_mean: group.iter().map(|r| r.wall_s).sum::<f64>() / n as f64,
+                cpu_s_mean: group.iter().map(|r| r.cpu_s).sum::<f64>() / n as f64,
+                cpu_s_total: group.iter().map(|r| r.cpu_s).sum::<f64>(),
             });
             i += n;
         }
@@ -192,12 +198,14 @@ impl Summary {
     }
 
     /// `summary.md`: the definitions, the success table, the RMSE and tilt
-    /// percentiles, then (last, under [`TIMING_HEADING`]) the solve times.
+    /// percentiles, then (last, under [`TIMING_HEADING`]) the solve times
+    /// and the runs' cost on `jobs` threads.
     pub fn markdown(
         &self,
         settings: &Settings,
         configs: &[String],
         scenarios: &[String],
+        jobs: usize,
     ) -> String {
         let mc = &settings.montecarlo;
         let mut s = String::new();
@@ -325,21 +333,35 @@ impl Summary {
         let _ = writeln!(
             s,
             "Per configuration and scenario: the median of the runs' median solve times, the 99th \
-             percentile of their 99th percentiles, the maximum, and the mean wall time of a run (as flown, \
-             with other runs on the other threads).\n"
+             percentile of their 99th percentiles, the maximum, the mean wall time of a run (as flown, \
+             with other runs on the other threads) and its mean CPU time (the flying thread's: what a run \
+             costs on a quiet core).\n"
         );
         let _ = writeln!(
             s,
-            "| configuration | scenario | median (ms) | p99 (ms) | max (ms) | wall per run (s) |"
+            "| configuration | scenario | median (ms) | p99 (ms) | max (ms) | wall per run (s) | CPU per run (s) |"
         );
-        let _ = writeln!(s, "| --- | --- | ---: | ---: | ---: | ---: |");
+        let _ = writeln!(s, "| --- | --- | ---: | ---: | ---: | ---: | ---: |");
         for r in &self.rows {
             let _ = writeln!(
                 s,
-                "| {} | {} | {:.4} | {:.4} | {:.4} | {:.3} |",
-                r.config, r.scenario, r.solve_ms[0], r.solve_ms[1], r.solve_ms[2], r.wall_s_mean
+                "| {} | {} | {:.4} | {:.4} | {:.4} | {:.3} | {:.3} |",
+                r.config,
+                r.scenario,
+                r.solve_ms[0],
+                r.solve_ms[1],
+                r.solve_ms[2],
+                r.wall_s_mean,
+                r.cpu_s_mean
             );
         }
+        let cpu: f64 = self.rows.iter().map(|r| r.cpu_s_total).sum();
+        let _ = writeln!(
+            s,
+            "\nThe runs' CPU time in all: {cpu:.1} s; on {jobs} threads at least {:.1} s ({:.1} min) of wall time.",
+            cpu / jobs as f64,
+            cpu / jobs as f64 / 60.0
+        );
         s
     }
 }
