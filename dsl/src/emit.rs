@@ -180,7 +180,7 @@ fn path_constraint_bodies(ocp: &Ocp) -> [String; 2] {
         .chain(ocp.path_constraints.iter().map(|c| c.expr.clone()))
         .collect();
     let refs: Vec<&Ast> = rows.iter().collect();
-    let [_, jac, hess] = function_bodies(ocp, &refs, false, "*jac = [[0.0; NX]; NSB];");
+    let [_, jac, hess] = function_bodies(ocp, &refs, true, "*jac = [[0.0; NX + NU]; NSB];");
     [jac, hess]
 }
 
@@ -212,8 +212,9 @@ fn relative_stage(ocp: &Ocp, s: &Symbolic) -> usize {
             .collect();
     }
     // A path constraint's row is nonzero from the first stage at which one
-    // of its states depends on an input.
-    let path = ocp.path_constraints.iter().map(|c| {
+    // of its states depends on an input (a mixed one's from stage 0, apart
+    // from this stage).
+    let path = ocp.path_constraints.iter().filter(|c| !c.mixed).map(|c| {
         let mut pool = Pool::new();
         let e = lower(&mut pool, &c.expr);
         (0..nx)
@@ -737,6 +738,18 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
                 ),
         ),
     );
+    ctx.insert(
+        "mixed_rows",
+        &join(
+            &mut ocp
+                .state_bounds
+                .iter()
+                .map(|_| false)
+                .chain(ocp.path_constraints.iter().map(|c| c.mixed))
+                .map(|m| m.to_string()),
+        ),
+    );
+    ctx.insert("mixed", &ocp.path_constraints.iter().any(|c| c.mixed));
     let path_docs: Vec<String> = ocp
         .path_constraints
         .iter()

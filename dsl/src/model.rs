@@ -132,16 +132,17 @@ pub struct Output {
     pub state: Option<usize>,
 }
 
-/// A path constraint `lower <= c(x_k) <= upper` of the states (and set-up
-/// parameters), hard or soft, on the stages `stages.0 ..= stages.1`; a row
-/// of the solver's bounded rows beside the state bounds.
+/// A path constraint `lower <= c(x_k, u_k, sp_k) <= upper` of the states,
+/// inputs, stage and set-up parameters, hard or soft, on the stages
+/// `stages.0 ..= stages.1`; a row of the solver's bounded rows beside the
+/// state bounds.
 #[derive(Clone, Debug)]
 pub struct PathConstraint {
     /// Its name.
     pub name: String,
     /// The doc comments written above it.
     pub doc: Vec<String>,
-    /// The constrained expression, of the states and set-up parameters.
+    /// The constrained expression.
     pub expr: Ast,
     /// Lower bound, an expression of set-up parameters.
     pub lower: Ast,
@@ -149,8 +150,12 @@ pub struct PathConstraint {
     pub upper: Ast,
     /// `Some((c1, c2))` for a soft constraint with slack penalty `c1 s + c2 s^2`.
     pub soft: Option<(Ast, Ast)>,
-    /// The first and last stage (1 ..= N; `at`, default all).
+    /// The first and last stage (`at`; default all: 1 ..= N for a
+    /// constraint of the states, 0 ..= N-1 for one of the inputs or stage
+    /// parameters too).
     pub stages: (usize, usize),
+    /// It depends on an input (a mixed row: `dc/du_k` in the QP, stage 0 on).
+    pub mixed: bool,
 }
 
 /// The least-squares cost: `sum_k ||y_k - r_k||_Q^2 + ||u_k - u_ref||_R^2`

@@ -100,6 +100,7 @@ const MODULE_ITEMS: &[&str] = &[
     "OUTPUT_INDEX",
     "BOUNDED_STATES",
     "BOUND_STAGES",
+    "MIXED_ROWS",
     "FIRST_BOUNDED_STAGE",
     "A_CONSTANT",
     "B_CONSTANT",
@@ -1469,27 +1470,30 @@ fn check_constraints(
             pool.as_num(de) != Some(0.0)
         };
         let state_dep = states.iter().find(|n| depends(&mut pool, n)).cloned();
-        let use_span = |n: &Name| first_use(&expr, &n.text).unwrap_or_else(|| c.expr.span());
-        if let Some(s) = state_dep {
-            // A path constraint c(x_k) of the states and set-up parameters.
-            for (n, what) in inputs
-                .iter()
-                .map(|n| (n, "an input"))
-                .chain(stage_params.iter().map(|n| (n, "a stage parameter")))
-            {
-                if depends(&mut pool, n) {
-                    return Err(syn::Error::new(
-                        use_span(n),
-                        format!(
-                            "constraint `{}` depends on `{}`, a state, and on `{}`, which is \
-                             {what}: a constraint is of the states and set-up parameters \
-                             (a path constraint), or affine in the inputs with coefficients \
-                             of set-up parameters",
-                            c.name.text, s.text, n.text
-                        ),
-                    ));
+        let input_dep = inputs.iter().find(|n| depends(&mut pool, n)).cloned();
+        let stage_dep = stage_params.iter().find(|n| depends(&mut pool, n)).cloned();
+        // Affine in the inputs: every second derivative is zero (else the
+        // first pair that is not).
+        let mut curved = None;
+        'pairs: for (i, a) in inputs.iter().enumerate() {
+            let da = pool.diff(e, &a.text);
+            for b in &inputs[i..] {
+                let dab = pool.diff(da, &b.text);
+                if pool.as_num(dab) != Some(0.0) {
+                    curved = Some((a.text.clone(), b.text.clone()));
+                    break 'pairs;
                 }
             }
+        }
+        let input_row = state_dep.is_none()
+            && stage_dep.is_none()
+            && curved.is_none()
+            && c.soft.is_none()
+            && c.at.is_none();
+        if !input_row {
+            // A path constraint c(x_k, u_k, sp_k): of the states (stages
+            // 1..=N), or of the inputs or stage parameters too (stages
+            // 0..=N-1, there being neither at the terminal stage).
             if c.off {
                 return Err(syn::Error::new(
                     c.name.span,
@@ -1497,22 +1501,37 @@ fn check_constraints(
                      bounds in `OcpData` to drop it)",
                 ));
             }
+            let data = input_dep
+                .as_ref()
+                .map(|n| (n, "an input"))
+                .or(stage_dep.as_ref().map(|n| (n, "a stage parameter")));
             let stage = |spec: StageSpec| match spec {
                 StageSpec::At(k) => k,
                 StageSpec::Horizon => horizon,
             };
+            let (lo, hi) = if data.is_some() { (0, horizon - 1) } else { (1, horizon) };
             let stages = match c.at {
-                None => (1, horizon),
+                None => (lo, hi),
                 Some((a, sa, b, sb)) => {
                     let (a, b) = (stage(a), stage(b));
-                    if a == 0 || a > b || b > horizon {
-                        let span = if b > horizon { sb } else { sa };
+                    if let Some((n, what)) = data.filter(|_| b >= horizon && a <= b) {
+                        return Err(syn::Error::new(
+                            sb,
+                            format!(
+                                "constraint `{}` depends on `{}`, which is {what}: there is none \
+                                 at the terminal stage {horizon}, `at` takes stages in 0..={}",
+                                c.name.text,
+                                n.text,
+                                horizon - 1
+                            ),
+                        ));
+                    }
+                    if a < lo || a > b || b > hi {
+                        let span = if b > hi { sb } else { sa };
+                        let why = if data.is_some() { "" } else { " (x_0 is measured)" };
                         return Err(syn::Error::new(
                             span,
-                            format!(
-                                "`at` takes stages in 1..={horizon}, the first at most the last \
-                                 (x_0 is measured)"
-                            ),
+                            format!("`at` takes stages in {lo}..={hi}, the first at most the last{why}"),
                         ));
                     }
                     (a, b)
@@ -1533,48 +1552,9 @@ fn check_constraints(
                 upper,
                 soft,
                 stages,
+                mixed: input_dep.is_some(),
             });
             continue;
-        }
-        if c.soft.is_some() || c.at.is_some() {
-            return Err(syn::Error::new(
-                c.name.span,
-                format!(
-                    "constraint `{}` does not depend on a state: `soft` and `at` apply to path \
-                     constraints (of the states); an input constraint is hard at every stage",
-                    c.name.text
-                ),
-            ));
-        }
-        // No stage parameter: d expr / d s = 0.
-        for n in stage_params {
-            if depends(&mut pool, n) {
-                return Err(syn::Error::new(
-                    use_span(n),
-                    format!(
-                        "constraint `{}` depends on `{}`, which is a stage parameter: a \
-                         constraint is affine in the inputs, with coefficients of set-up parameters",
-                        c.name.text, n.text
-                    ),
-                ));
-            }
-        }
-        // Affine in the inputs: every second derivative is zero.
-        for (i, a) in inputs.iter().enumerate() {
-            let da = pool.diff(e, &a.text);
-            for b in &inputs[i..] {
-                let dab = pool.diff(da, &b.text);
-                if pool.as_num(dab) != Some(0.0) {
-                    return Err(syn::Error::new(
-                        c.expr.span(),
-                        format!(
-                            "constraint `{}` is not affine in the inputs (its second \
-                             derivative in `{}` and `{}` is not zero)",
-                            c.name.text, a.text, b.text
-                        ),
-                    ));
-                }
-            }
         }
         out.push(InputConstraint {
             name: c.name.text.clone(),
@@ -1586,16 +1566,6 @@ fn check_constraints(
         });
     }
     Ok((out, path))
-}
-
-/// Where `name` is first written in `ast`.
-fn first_use(ast: &Ast, name: &str) -> Option<Span> {
-    match ast {
-        Ast::Num(_) => None,
-        Ast::Sym(n, span) => (n == name).then_some(*span),
-        Ast::Neg(a) | Ast::Call(_, a) | Ast::Powi(a, _) => first_use(a, name),
-        Ast::Bin(_, a, b) => first_use(a, name).or_else(|| first_use(b, name)),
-    }
 }
 
 /// Names of the form `tmpN` are the generator's temporaries.

@@ -76,8 +76,9 @@ pub(crate) struct Linearisation<
     /// Path constraints (not `Model::PLAIN_BOUNDS`, `NCS = N + 1`): the
     /// bounded rows' values c(x_k), k = 0 .. N.
     pub(crate) cv: [[f64; NSB]; NCS],
-    /// Their Jacobians dc/dx_k.
-    pub(crate) cj: [[[f64; NX]; NSB]; NCS],
+    /// Their Jacobians dc/dz_k, z = (x, u) (the input columns zero but for
+    /// `Model::MIXED_ROWS`).
+    pub(crate) cj: [[[f64; NZ]; NSB]; NCS],
     /// Stage blocks K_k of the Hessian recursion (`stage_hessians`).
     pub(crate) hk: [[[f64; NU]; NX]; N],
     /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
@@ -306,19 +307,25 @@ impl_solver! {
             if k < N {
                 nu[k] = mul_transposed(&self.lin.a[k], &nu[k + 1]);
             }
-            if k >= first {
+            if k >= Self::first_row_stage(first) {
                 for i in 0..NSB {
                     let r = k * NSB + i;
                     let l = self.qp.lam[2 * NV + r] - self.qp.lam[2 * NV + NRB + r];
                     if M::PLAIN_BOUNDS {
                         nu[k][M::BOUNDED_STATES[i]] += l;
                     } else if l != 0.0 {
-                        axpy(l, &self.lin.cj[k][i], &mut nu[k]);
+                        axpy(l, &self.lin.cj[k][i][..NX], &mut nu[k]);
                     }
                 }
             }
         }
         nu
+    }
+
+    /// The input and stage parameters passed to the bounded rows at the
+    /// terminal stage, where no row that holds depends on them: u_{N-1}, 0.
+    pub(crate) fn terminal_row_args(&self) -> ([f64; NU], [f64; NSP]) {
+        (self.u[N - 1], [0.0; NSP])
     }
 
     /// The signed multipliers of the last QP's bounded rows at stage k
@@ -491,7 +498,8 @@ impl_solver! {
             // signed multipliers.
             let l = self.bound_multipliers(N);
             let mut w = [[0.0; NZ]; NZ];
-            M::path_constraint_hessian(&self.x[N], &self.params, &l, &mut w);
+            let (u, sp) = self.terminal_row_args();
+            M::path_constraint_hessian(&self.x[N], &u, &sp, &self.params, &l, &mut w);
             if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
                 for r in 0..NX {
                     for c in 0..NX {
@@ -606,6 +614,10 @@ impl_solver! {
         self.lin.s = [[[0.0; NV]; NX]; 2];
         for i in 0..NSB {
             self.qp.rows[i] = [0.0; NV];
+            if Self::MIXED {
+                // A mixed row of stage 0: dc/du_0 alone (x_0 is fixed).
+                self.qp.rows[i][..NU].copy_from_slice(&self.lin.cj[0][i][NX..]);
+            }
         }
         let mut cur = 0;
         for k in 0..N {
@@ -643,10 +655,16 @@ impl_solver! {
                 if M::PLAIN_BOUNDS {
                     self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
                 } else {
-                    // Path constraint: dc/dx_{k+1} X_{k+1}.
+                    // Path constraint: dc/dx_{k+1} X_{k+1} (+ dc/du_{k+1} in
+                    // u_{k+1}'s columns, mixed rows of k + 1 < N).
                     let row = &mut self.qp.rows[(k + 1) * NSB + i];
                     *row = [0.0; NV];
-                    comb_rows(&self.lin.cj[k + 1][i], &self.lin.s[cur], &mut row[..(k + 1) * NU]);
+                    let cj = &self.lin.cj[k + 1][i];
+                    let cx: [f64; NX] = core::array::from_fn(|c| cj[c]);
+                    comb_rows(&cx, &self.lin.s[cur], &mut row[..(k + 1) * NU]);
+                    if Self::MIXED && k + 1 < N {
+                        row[(k + 1) * NU..(k + 2) * NU].copy_from_slice(&cj[NX..]);
+                    }
                 }
             }
         }

@@ -24,7 +24,7 @@ impl_solver! {
         let first = d.first_bounded_stage;
         // Penalty parameter of the hard bounds.
         let mut lmax: f64 = 0.0;
-        for k in first..=N {
+        for k in Self::first_row_stage(first)..=N {
             for i in 0..NSB {
                 if !d.soft[i] {
                     let r = k * NSB + i;
@@ -43,14 +43,15 @@ impl_solver! {
         let lin = self.qp.quad;
         let mut pen0 = 0.0;
         let mut pen1 = 0.0;
-        for k in first..=N {
+        for k in Self::first_row_stage(first)..=N {
             for i in 0..NSB {
                 if !Self::bound_on(k, i, first) {
                     continue;
                 }
                 let r = k * NSB + i;
                 let xv = self.bound_value(k, i);
-                let xl = xv + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
+                let e = Self::row_cols(r).1;
+                let xl = xv + dot(&self.qp.rows[r][..e], &self.qp.du[..e]);
                 let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
                 let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
                 if d.soft[i] {

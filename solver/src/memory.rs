@@ -173,7 +173,7 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .f64s(nys * ny * nz)
         .f64s(nys * ny)
         .f64s(ncs * nsb)
-        .f64s(ncs * nsb * nx)
+        .f64s(ncs * nsb * nz)
         .f64s(n * nx * nu)
         .f64s(n * nu * nu)
         .bytes(1)

@@ -46,11 +46,16 @@ pub trait Model<
     /// The bounded state components, indices into `x`.
     const BOUNDED_STATES: [usize; NSB];
     /// Every bounded row is a state component, `x[BOUNDED_STATES[i]]`;
-    /// `false`: some are path constraints `c_i(x)` of the states
+    /// `false`: some are path constraints `c_i(x, u, sp)`
     /// ([`Model::path_constraints`], `BOUNDED_STATES[i] = NX` for them), each
     /// on its stages [`Model::BOUND_STAGES`] (the solver then takes neither
     /// the linear path nor the second-order correction).
     const PLAIN_BOUNDS: bool = true;
+    /// With `PLAIN_BOUNDS` false: row `i` depends on the inputs (a mixed
+    /// constraint `c_i(x_k, u_k, sp_k)`, stages `k < N`): its QP row has
+    /// `dc_i/du_k` in `u_k`'s columns, and it holds on its `BOUND_STAGES`
+    /// from stage 0, regardless of `OcpData::first_bounded_stage`.
+    const MIXED_ROWS: [bool; NSB] = [false; NSB];
     /// With `PLAIN_BOUNDS` false: the stages `(first, last)` of each bounded
     /// row, `usize::MAX` for `N`; a row holds at `k` in both this range and
     /// `OcpData::first_bounded_stage ..= N`.
@@ -130,12 +135,20 @@ pub trait Model<
     ) {
         let _ = (x, p, weight, lag_hess);
     }
-    /// The bounded rows' values `c(x)` with their Jacobian `jac[i][j] =
-    /// dc_i/dx_j`; by default `x[BOUNDED_STATES]`.
-    fn path_constraints(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NX]; NSB]) -> [f64; NSB] {
-        let _ = p;
+    /// The bounded rows' values `c(x, u, sp)` with their Jacobian
+    /// `jac[i][j] = dc_i/dz_j`, `z = (x, u)`; by default `x[BOUNDED_STATES]`.
+    /// At the terminal stage the solver passes stage `N - 1`'s `u` and `sp`
+    /// (a row that holds at `N` depends on neither).
+    fn path_constraints(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+        jac: &mut [[f64; NZ]; NSB],
+    ) -> [f64; NSB] {
+        let _ = (u, sp, p);
         let mut c = [0.0; NSB];
-        *jac = [[0.0; NX]; NSB];
+        *jac = [[0.0; NZ]; NSB];
         for i in 0..NSB {
             let b = Self::BOUNDED_STATES[i];
             if b < NX {
@@ -145,15 +158,17 @@ pub trait Model<
         }
         c
     }
-    /// Adds `sum_i weight_i d^2 c_i / dx^2` to the first `NX` rows and
-    /// columns of `lag_hess`; by default nothing (state bounds are linear).
+    /// Adds `sum_i weight_i d^2 c_i / dz^2` to `lag_hess`; by default
+    /// nothing (state bounds are linear).
     fn path_constraint_hessian(
         x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
         p: &Self::Params,
         weight: &[f64; NSB],
         lag_hess: &mut [[f64; NZ]; NZ],
     ) {
-        let _ = (x, p, weight, lag_hess);
+        let _ = (x, u, sp, p, weight, lag_hess);
     }
     /// The parameters from values in `PARAM_NAMES` order; `None` unless
     /// `values` holds exactly one value per name.

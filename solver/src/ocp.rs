@@ -52,6 +52,8 @@ pub trait Ocp<
     const PLAIN_BOUNDS: bool;
     /// [`Model::BOUND_STAGES`].
     const BOUND_STAGES: [(usize, usize); NSB];
+    /// [`Model::MIXED_ROWS`].
+    const MIXED_ROWS: [bool; NSB];
     /// [`Model::STAGE_WEIGHTS`].
     const STAGE_WEIGHTS: bool;
     /// Bytes of the solver's memory.
@@ -88,8 +90,15 @@ pub trait Ocp<
     ) -> ([f64; NY], [[f64; NX]; NY], [[f64; NU]; NY]);
     /// The terminal outputs with their Jacobian ([`Model::terminal_output`]).
     fn terminal_output(x: &[f64; NX], p: &Self::Params) -> ([f64; NY], [[f64; NX]; NY]);
-    /// The bounded rows' values with their Jacobian ([`Model::path_constraints`]).
-    fn path_constraints(x: &[f64; NX], p: &Self::Params) -> ([f64; NSB], [[f64; NX]; NSB]);
+    /// The bounded rows' values with their Jacobians in x and u
+    /// ([`Model::path_constraints`]).
+    #[allow(clippy::type_complexity)]
+    fn path_constraints(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Self::Params,
+    ) -> ([f64; NSB], [[f64; NX]; NSB], [[f64; NU]; NSB]);
 
     /// [`Solver::init_in`].
     fn init_in(
@@ -207,6 +216,7 @@ impl_solver! {
     const STATE_OUTPUTS: bool = M::STATE_OUTPUTS;
     const PLAIN_BOUNDS: bool = M::PLAIN_BOUNDS;
     const BOUND_STAGES: [(usize, usize); NSB] = M::BOUND_STAGES;
+    const MIXED_ROWS: [bool; NSB] = M::MIXED_ROWS;
     const STAGE_WEIGHTS: bool = M::STAGE_WEIGHTS;
 
     fn params_from_slice(values: &[f64]) -> Option<M::Params> {
@@ -263,10 +273,17 @@ impl_solver! {
         (y, core::array::from_fn(|i| core::array::from_fn(|c| jac[i][c])))
     }
 
-    fn path_constraints(x: &[f64; NX], p: &M::Params) -> ([f64; NSB], [[f64; NX]; NSB]) {
-        let mut jac = [[0.0; NX]; NSB];
-        let c = M::path_constraints(x, p, &mut jac);
-        (c, jac)
+    fn path_constraints(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &M::Params,
+    ) -> ([f64; NSB], [[f64; NX]; NSB], [[f64; NU]; NSB]) {
+        let mut jac = [[0.0; NZ]; NSB];
+        let c = M::path_constraints(x, u, sp, p, &mut jac);
+        let jx = core::array::from_fn(|i| core::array::from_fn(|c| jac[i][c]));
+        let ju = core::array::from_fn(|i| core::array::from_fn(|c| jac[i][NX + c]));
+        (c, jx, ju)
     }
 
     fn init_in(

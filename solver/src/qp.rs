@@ -177,11 +177,13 @@ impl_solver! {
     }
 
     /// The columns `[start, end)` where row r can be nonzero: a state-bound row of
-    /// stage k depends on u_0 .. u_{k-1}, an input-constraint row of stage k on u_k.
+    /// stage k depends on u_0 .. u_{k-1} (with mixed rows, `Self::MIXED`, on
+    /// u_k too), an input-constraint row of stage k on u_k.
     #[inline]
     pub(crate) fn row_cols(r: usize) -> (usize, usize) {
         if r < NRB {
-            (0, (r / NSB.max(1)) * NU)
+            let k = r / NSB.max(1) + usize::from(Self::MIXED);
+            (0, (k * NU).min(NV))
         } else {
             let k = (r - NRB) / NIC.max(1);
             (k * NU, (k + 1) * NU)

@@ -121,10 +121,10 @@ impl_solver! {
                 // + sum_i 2 Q_i (y_ki - r_ki) d2y_ki/dz2 (the outputs' own curvature).
                 M::output_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &self.lin.oe[k], &mut w);
             }
-            if !M::PLAIN_BOUNDS && k > 0 {
-                // + sum_i l_ki d2c_i/dx2 (the path constraints' curvature).
+            if !M::PLAIN_BOUNDS && (k > 0 || Self::MIXED) {
+                // + sum_i l_ki d2c_i/dz2 (the path constraints' curvature).
                 let l = self.bound_multipliers(k);
-                M::path_constraint_hessian(&self.x[k], &self.params, &l, &mut w);
+                M::path_constraint_hessian(&self.x[k], &self.u[k], &stage[k], &self.params, &l, &mut w);
             }
             if !w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
                 w = [[0.0; NZ]; NZ];

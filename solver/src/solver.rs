@@ -206,13 +206,38 @@ impl_solver! {
     }
 
     /// Whether bounded row `i` holds at stage `k` (`first` the data's
-    /// `first_bounded_stage`; path constraints also by `BOUND_STAGES`).
+    /// `first_bounded_stage`; path constraints also by `BOUND_STAGES`, a
+    /// mixed row, `Model::MIXED_ROWS`, by them alone).
     #[inline]
     pub(crate) fn bound_on(k: usize, i: usize, first: usize) -> bool {
-        k >= first && (M::PLAIN_BOUNDS || {
-            let (a, b) = M::BOUND_STAGES[i];
-            k >= a.min(N) && k <= b.min(N)
-        })
+        if M::PLAIN_BOUNDS {
+            return k >= first;
+        }
+        let (a, b) = M::BOUND_STAGES[i];
+        (k >= first || M::MIXED_ROWS[i]) && k >= a.min(N) && k <= b.min(N)
+    }
+
+    /// Some bounded row depends on the inputs (`Model::MIXED_ROWS`): rows
+    /// of stage k reach u_k's columns, and hold from stage 0.
+    pub(crate) const MIXED: bool = {
+        let mut any = false;
+        let mut i = 0;
+        while i < NSB {
+            any |= M::MIXED_ROWS[i];
+            i += 1;
+        }
+        any && !M::PLAIN_BOUNDS
+    };
+
+    /// The first stage at which a bounded row can hold: 0 with mixed rows,
+    /// else the data's `first_bounded_stage`.
+    #[inline]
+    pub(crate) fn first_row_stage(first: usize) -> usize {
+        if Self::MIXED {
+            0
+        } else {
+            first
+        }
     }
 
     /// The derived sizes agree with the problem's (a compile-time check of

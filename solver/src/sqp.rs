@@ -318,6 +318,15 @@ impl_solver! {
                     }
                     st[j * NU + c] += t;
                 }
+                if Self::MIXED {
+                    // + l_j dc/du_j, the mixed rows' direct part.
+                    let l = self.bound_multipliers(j);
+                    for i in 0..NSB {
+                        if l[i] != 0.0 {
+                            axpy(l[i], &self.lin.cj[j][i][NX..], &mut st[j * NU..(j + 1) * NU]);
+                        }
+                    }
+                }
             }
         }
         if self.ic_on {
@@ -351,7 +360,7 @@ impl_solver! {
                 }
             }
         }
-        for k in first..=N {
+        for k in Self::first_row_stage(first)..=N {
             for i in 0..NSB {
                 if !Self::bound_on(k, i, first) {
                     continue;
@@ -469,8 +478,12 @@ impl_solver! {
             self.linearise_outputs(reference, stage);
         }
         if !M::PLAIN_BOUNDS {
+            // Stage k's u_k and sp_k (at N those of N - 1: no row that holds
+            // at N depends on them).
             for k in 0..=N {
-                self.lin.cv[k] = M::path_constraints(&self.x[k], &self.params, &mut self.lin.cj[k]);
+                let j = k.min(N - 1);
+                self.lin.cv[k] =
+                    M::path_constraints(&self.x[k], &self.u[j], &stage[j], &self.params, &mut self.lin.cj[k]);
             }
             let fin = self.lin.cv.iter().all(|c| c.iter().all(|v| v.is_finite()))
                 && self.lin.cj.iter().all(|j| j.iter().all(|r| r.iter().all(|v| v.is_finite())));
@@ -583,12 +596,13 @@ impl_solver! {
         let mut soft = 0.0;
         let mut hard = 0.0;
         let mut hard_max: f64 = 0.0;
-        let mut cjac = [[0.0; NX]; NSB];
-        for k in d.first_bounded_stage..=N {
+        let mut cjac = [[0.0; NZ]; NSB];
+        for k in Self::first_row_stage(d.first_bounded_stage)..=N {
             let c = if M::PLAIN_BOUNDS {
                 [0.0; NSB]
             } else {
-                M::path_constraints(&xs[k], sp.0, &mut cjac)
+                let j = k.min(N - 1);
+                M::path_constraints(&xs[k], &us[j], &sp.1[j], sp.0, &mut cjac)
             };
             for i in 0..NSB {
                 if !Self::bound_on(k, i, d.first_bounded_stage) {

@@ -1,5 +1,6 @@
 //! Each DSL mistake is a compile error pointing at the offending span (among
-//! them input constraints that depend on a state or are not affine in the inputs).
+//! them constraints of the inputs or stage parameters at the terminal stage,
+//! where there are none).
 //! The expected messages live beside the cases in `tests/ui/*.stderr`
 //! (regenerate them with `TRYBUILD=overwrite cargo test -p dnmpc-tests --test compile_fail`).
 

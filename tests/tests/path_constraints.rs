@@ -87,8 +87,9 @@ fn generated_constraint_jacobians_and_hessians_match_finite_differences() {
     for _ in 0..20 {
         let x: [f64; pm::NX] = core::array::from_fn(|_| 3.0 * rng.next());
         let wt: [f64; pm::NSB] = core::array::from_fn(|_| rng.next());
-        let mut jac = [[0.0; pm::NX]; pm::NSB];
-        let c = pm::path_constraints(&x, &p, &mut jac);
+        let u: [f64; pm::NU] = core::array::from_fn(|_| rng.next());
+        let mut jac = [[0.0; pm::NX + pm::NU]; pm::NSB];
+        let c = pm::path_constraints(&x, &u, &[], &p, &mut jac);
         let expect = [
             x[2],
             (x[0] - p.xo).powi(2) + (x[1] - p.yo).powi(2),
@@ -98,10 +99,10 @@ fn generated_constraint_jacobians_and_hessians_match_finite_differences() {
             assert!((c[i] - expect[i]).abs() < 1e-12);
         }
         let mut hess = [[0.0; pm::NX + pm::NU]; pm::NX + pm::NU];
-        pm::path_constraint_hessian(&x, &p, &wt, &mut hess);
+        pm::path_constraint_hessian(&x, &u, &[], &p, &wt, &mut hess);
         let grad = |x: &[f64; pm::NX]| {
-            let mut j = [[0.0; pm::NX]; pm::NSB];
-            let c = pm::path_constraints(x, &p, &mut j);
+            let mut j = [[0.0; pm::NX + pm::NU]; pm::NSB];
+            let c = pm::path_constraints(x, &u, &[], &p, &mut j);
             let g: [f64; pm::NX] =
                 core::array::from_fn(|col| (0..pm::NSB).map(|i| wt[i] * j[i][col]).sum());
             (c, g)
@@ -131,6 +132,9 @@ fn generated_constraint_jacobians_and_hessians_match_finite_differences() {
         // The input rows and columns stay zero.
         for r in 0..pm::NX + pm::NU {
             for col in pm::NX..pm::NX + pm::NU {
+                for i in 0..pm::NSB {
+                    assert_eq!(jac[i][col], 0.0);
+                }
                 assert_eq!(hess[r][col], 0.0);
                 assert_eq!(hess[col][r], 0.0);
             }
@@ -173,9 +177,9 @@ fn the_optimum_around_the_disc_passes_the_kkt_check() {
             );
             // The path goes around the disc, not through it.
             let x = s.states();
-            let mut jac = [[0.0; pm::NX]; pm::NSB];
+            let mut jac = [[0.0; pm::NX + pm::NU]; pm::NSB];
             let closest = (2..=pm::N)
-                .map(|k| pm::path_constraints(&x[k], &p, &mut jac)[1].sqrt())
+                .map(|k| pm::path_constraints(&x[k], &[0.0; 2], &[], &p, &mut jac)[1].sqrt())
                 .fold(f64::INFINITY, f64::min);
             assert!(
                 closest > p.ro - if hard { 1e-6 } else { 0.05 },

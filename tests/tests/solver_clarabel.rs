@@ -29,6 +29,26 @@ dnmpc_codegen_macro::ocp! {
         speed: [0.0, 2.0] = vx * vx + vy * vy at 2..=N,
     },
 }
+dnmpc_codegen_macro::ocp! {
+    /// A point mass under a speed-dependent thrust limit (a mixed row of
+    /// the inputs and states, from stage 0) and a power limit.
+    name: MixedMass,
+    states: [px, py, vx, vy],
+    inputs: [ax, ay],
+    params: [ts, kv, a_max, p_max, c1, c2],
+    stage_params: [drag],
+    dynamics: { d(px)/dt = vx; d(py)/dt = vy; d(vx)/dt = ax; d(vy)/dt = ay; },
+    discretization: euler(ts),
+    horizon: 10,
+    outputs: [px, py],
+    cost: { q: [1.0, 1.0], r: [0.05, 0.05], p: [5.0, 5.0] },
+    bounds: { ax: [-2.0, 2.0], ay: [-2.0, 2.0] },
+    constraints: {
+        thrust: soft [0.0, a_max * a_max] penalty(c1, c2)
+            = ax * ax + ay * ay + kv * drag * (vx * vx + vy * vy),
+        power: [-p_max, p_max] = ax * vx + ay * vy,
+    },
+}
 use dnmpc_solver::{FlatQp, Mode, OcpData, Options, Status};
 
 /// A condensed QP copied out of a solver (model independent).
@@ -458,6 +478,35 @@ fn path_constraint_qp_matches_clarabel() {
                     0.0,
                 ];
                 (d, x0, [[2.0, rng.uniform(-0.2, 0.2)]; N + 1], [[]; N])
+            },
+        );
+    }
+}
+
+#[test]
+fn mixed_constraint_qp_matches_clarabel() {
+    use mixed_mass::*;
+    let params = Params {
+        ts: 0.1,
+        kv: 0.5,
+        a_max: 1.2,
+        p_max: 1.5,
+        c1: 10.0,
+        c2: 100.0,
+    };
+    for (label, seed, soft) in [("mixed soft", 18, true), ("mixed hard", 19, false)] {
+        random_qps_with(
+            PhantomData::<mixed_mass::Solver>,
+            params,
+            label,
+            seed,
+            30,
+            |rng: &mut Rng| {
+                let mut d = ocp_data(&params);
+                d.soft[0] = soft;
+                let x0 = [0.0, 0.0, rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5)];
+                let stage = core::array::from_fn(|_| [rng.uniform(0.5, 1.5)]);
+                (d, x0, [[2.0, rng.uniform(-1.0, 1.0)]; N + 1], stage)
             },
         );
     }

@@ -1,4 +1,4 @@
-// An input constraint that is not affine in the inputs: `T * T`.
+// A constraint not affine in the inputs (`T * T`) is a path constraint: `off` is not for it.
 dnmpc_codegen_macro::ocp! {
     name: ZAgent,
     states: [z, W],
@@ -12,7 +12,7 @@ dnmpc_codegen_macro::ocp! {
     horizon: 40,
     outputs: [z],
     cost: { q: [q_z], r: [r_T], p: [p_z] },
-    constraints: { power: [T_min, T_max] = T * T / m },
+    constraints: { power: off [T_min, T_max] = T * T / m },
 }
 
 fn main() {}

@@ -153,8 +153,8 @@ pub fn kkt_check<
             feas = feas.max((xs[k][i] - x[k][i]).abs());
         }
     }
-    // Adjoint: lam_N = dl_N/dx + nu_N e_b; lam_k = dl_k/dx + nu_k e_b + A_k' lam_{k+1};
-    // dL/du_k = 2 R (u_k - u_ref) + B_k' lam_{k+1} + mu_k.
+    // Adjoint: lam_N = dl_N/dx + nu_N dc/dx; lam_k = dl_k/dx + nu_k dc/dx + A_k' lam_{k+1};
+    // dL/du_k = 2 R (u_k - u_ref) + B_k' lam_{k+1} + mu_k + nu_k dc/du.
     let mut lam = [0.0; NX];
     for k in (0..=N).rev() {
         let mut nl = [0.0; NX];
@@ -169,12 +169,58 @@ pub fn kkt_check<
         // The weights of stage k (the data's, or per stage).
         let (wq, wr, wu) = s.stage_weights(k).expect("a stage of the horizon");
         let e: [f64; NY] = core::array::from_fn(|i| 2.0 * wq[i] * (y[i] - reference[k][i]));
+        // Bounded rows c(x_k, u_k, sp_k): the state components, or path
+        // constraints on their stages (mixed ones from stage 0, their
+        // input part into dL/du_k as `gu`).
+        let kj = k.min(N - 1);
+        let (cv, cj, cju) = S::path_constraints(&x[k], &u[kj], &stage[kj], params);
+        let mut gu = [0.0; NU];
+        for i in 0..NSB {
+            let v = nu[k][i];
+            let (lo, hi) = S::BOUND_STAGES[i];
+            let on = if S::PLAIN_BOUNDS {
+                k >= first
+            } else {
+                (k >= first || S::MIXED_ROWS[i]) && k >= lo.min(N) && k <= hi.min(N)
+            };
+            if !on {
+                assert_eq!(v, 0.0);
+                continue;
+            }
+            for c in 0..NX {
+                nl[c] += v * cj[i][c];
+            }
+            if k < N {
+                for c in 0..NU {
+                    gu[c] += v * cju[i][c];
+                }
+            } else {
+                assert!(cju[i].iter().all(|&g| g == 0.0), "a terminal row of the inputs");
+            }
+            let xv = cv[i];
+            let s = sl[k][i];
+            if d.soft[i] {
+                // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
+                let c = d.soft_l1[i] + 2.0 * d.soft_l2[i] * s;
+                stat = stat.max((v.abs() - c).max(0.0));
+                if s > 1e-9 {
+                    stat = stat.max((v.abs() - c).abs());
+                }
+                feas = feas.max(-s);
+            }
+            feas = feas.max(xv - d.x_ub[i] - s).max(d.x_lb[i] - s - xv);
+            if v > 0.0 {
+                comp = comp.max((v * (d.x_ub[i] + s - xv)).abs());
+            } else if v < 0.0 {
+                comp = comp.max((v * (xv - d.x_lb[i] + s)).abs());
+            }
+        }
         if k < N {
             let mut a = [[0.0; NX]; NX];
             let mut b = [[0.0; NU]; NX];
             let _ = S::discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
             for j in 0..NU {
-                let mut g = 2.0 * wr[j] * (u[k][j] - wu[j]) + mu[k][j];
+                let mut g = 2.0 * wr[j] * (u[k][j] - wu[j]) + mu[k][j] + gu[j];
                 for i in 0..NX {
                     g += b[i][j] * lam[i];
                 }
@@ -198,38 +244,6 @@ pub fn kkt_check<
         for i in 0..NY {
             for c in 0..NX {
                 nl[c] += jx[i][c] * e[i];
-            }
-        }
-        // Bounded rows c(x_k): the state components, or path constraints
-        // on their stages.
-        let (cv, cj) = S::path_constraints(&x[k], params);
-        for i in 0..NSB {
-            let v = nu[k][i];
-            let (lo, hi) = S::BOUND_STAGES[i];
-            let on = k >= first && (S::PLAIN_BOUNDS || (k >= lo.min(N) && k <= hi.min(N)));
-            if !on {
-                assert_eq!(v, 0.0);
-                continue;
-            }
-            for c in 0..NX {
-                nl[c] += v * cj[i][c];
-            }
-            let xv = cv[i];
-            let s = sl[k][i];
-            if d.soft[i] {
-                // Slack stationarity: c1 + 2 c2 s - |nu| - lam_s = 0, lam_s >= 0, lam_s s = 0.
-                let c = d.soft_l1[i] + 2.0 * d.soft_l2[i] * s;
-                stat = stat.max((v.abs() - c).max(0.0));
-                if s > 1e-9 {
-                    stat = stat.max((v.abs() - c).abs());
-                }
-                feas = feas.max(-s);
-            }
-            feas = feas.max(xv - d.x_ub[i] - s).max(d.x_lb[i] - s - xv);
-            if v > 0.0 {
-                comp = comp.max((v * (d.x_ub[i] + s - xv)).abs());
-            } else if v < 0.0 {
-                comp = comp.max((v * (xv - d.x_lb[i] + s)).abs());
             }
         }
         lam = nl;

@@ -1,4 +1,4 @@
-// A constraint of a state and an input: `W` is a state, `T` an input.
+// A constraint of a state and an input at the terminal stage, where there is no input.
 dnmpc_codegen_macro::ocp! {
     name: ZAgent,
     states: [z, W],
@@ -12,7 +12,7 @@ dnmpc_codegen_macro::ocp! {
     horizon: 40,
     outputs: [z],
     cost: { q: [q_z], r: [r_T], p: [p_z] },
-    constraints: { drag_thrust: [T_min, T_max] = T - Az * W },
+    constraints: { drag_thrust: [T_min, T_max] = T - Az * W at 30..=N },
 }
 
 fn main() {}

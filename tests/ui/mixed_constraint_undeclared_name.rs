@@ -1,4 +1,4 @@
-// `soft` on a constraint of the inputs only.
+// An undeclared name in a constraint of a state and an input: `Wx` is not declared.
 dnmpc_codegen_macro::ocp! {
     name: ZAgent,
     states: [z, W],
@@ -12,7 +12,7 @@ dnmpc_codegen_macro::ocp! {
     horizon: 40,
     outputs: [z],
     cost: { q: [q_z], r: [r_T], p: [p_z] },
-    constraints: { thrust: soft [T_min, T_max] penalty(1.0, 1.0) = T / m },
+    constraints: { drag_thrust: [T_min, T_max] = T - Az * Wx },
 }
 
 fn main() {}
