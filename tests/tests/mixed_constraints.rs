@@ -7,7 +7,7 @@
 //! Gauss-Newton and the exact Hessian, against the independent KKT check
 //! (`common::kkt_check`, input columns included); a constraint written in
 //! the inputs alone as a path constraint reaches the optimum of the same
-//! linear input row.
+//! linear input row; closed-loop solves allocate nothing.
 #![allow(clippy::needless_range_loop)]
 
 dnmpc_codegen_macro::ocp! {
@@ -71,7 +71,33 @@ dnmpc_codegen_macro::ocp! {
 
 mod common;
 
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::sync::atomic::{AtomicUsize, Ordering};
 use thrust as th;
+
+/// Counts the allocations of the threads that set `COUNTING`.
+struct Counting;
+
+static ALLOCS: AtomicUsize = AtomicUsize::new(0);
+
+thread_local! {
+    static COUNTING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        if COUNTING.with(|c| c.get()) {
+            ALLOCS.fetch_add(1, Ordering::SeqCst);
+        }
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
 
 const NZ: usize = th::NX + th::NU;
 
@@ -235,5 +261,38 @@ fn an_input_row_written_as_a_path_constraint_reaches_the_same_optimum() {
             active += usize::from(la != 0.0);
         }
         assert!(active > 0, "the row is active somewhere");
+    }
+}
+
+#[test]
+fn closed_loop_solves_with_mixed_rows_allocate_nothing() {
+    let p = params();
+    let sp = stages();
+    for (mode, exact) in [(th::Mode::Converged, false), (th::Mode::RealTime, false), (th::Mode::Converged, true)] {
+        let mut o = th::default_options();
+        o.mode = mode;
+        o.exact_hessian = exact;
+        let mut s = th::Solver::boxed_with_data(p, th::ocp_data(&p), o);
+        let r = [[3.0, 1.0]; th::N + 1];
+        let mut x = [0.0, 0.0, 0.8, 0.0];
+        COUNTING.with(|c| c.set(true));
+        let before = ALLOCS.load(Ordering::SeqCst);
+        let mut converged = 0;
+        for _ in 0..30 {
+            let rep = s.solve(&x, &r, &sp);
+            converged += usize::from(rep.status == th::Status::Converged);
+            x = th::discrete(&x, &s.inputs()[0], &sp[0], &p);
+        }
+        let allocs = ALLOCS.load(Ordering::SeqCst) - before;
+        COUNTING.with(|c| c.set(false));
+        // The probe: the counter does count this thread.
+        COUNTING.with(|c| c.set(true));
+        drop(std::hint::black_box(vec![1u8; 16]));
+        COUNTING.with(|c| c.set(false));
+        assert!(ALLOCS.load(Ordering::SeqCst) > before + allocs, "counting allocator inactive");
+        assert_eq!(allocs, 0, "{mode:?}, exact {exact}");
+        if mode == th::Mode::Converged {
+            assert_eq!(converged, 30, "{mode:?}, exact {exact}");
+        }
     }
 }
