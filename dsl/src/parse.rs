@@ -1509,7 +1509,11 @@ fn check_constraints(
                 StageSpec::At(k) => k,
                 StageSpec::Horizon => horizon,
             };
-            let (lo, hi) = if data.is_some() { (0, horizon - 1) } else { (1, horizon) };
+            let (lo, hi) = if data.is_some() {
+                (0, horizon - 1)
+            } else {
+                (1, horizon)
+            };
             let stages = match c.at {
                 None => (lo, hi),
                 Some((a, sa, b, sb)) => {
@@ -1528,10 +1532,16 @@ fn check_constraints(
                     }
                     if a < lo || a > b || b > hi {
                         let span = if b > hi { sb } else { sa };
-                        let why = if data.is_some() { "" } else { " (x_0 is measured)" };
+                        let why = if data.is_some() {
+                            ""
+                        } else {
+                            " (x_0 is measured)"
+                        };
                         return Err(syn::Error::new(
                             span,
-                            format!("`at` takes stages in {lo}..={hi}, the first at most the last{why}"),
+                            format!(
+                                "`at` takes stages in {lo}..={hi}, the first at most the last{why}"
+                            ),
                         ));
                     }
                     (a, b)

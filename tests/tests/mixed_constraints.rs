@@ -128,7 +128,10 @@ fn generated_mixed_jacobians_and_hessians_match_finite_differences() {
         let sp: [f64; th::NSP] = [rng.uniform(0.5, 1.5), rng.next()];
         let wt: [f64; th::NSB] = core::array::from_fn(|_| rng.next());
         let split = |z: &[f64; NZ]| -> ([f64; th::NX], [f64; th::NU]) {
-            (core::array::from_fn(|i| z[i]), core::array::from_fn(|i| z[th::NX + i]))
+            (
+                core::array::from_fn(|i| z[i]),
+                core::array::from_fn(|i| z[th::NX + i]),
+            )
         };
         let (x, u) = split(&z);
         let mut jac = [[0.0; NZ]; th::NSB];
@@ -139,7 +142,12 @@ fn generated_mixed_jacobians_and_hessians_match_finite_differences() {
             x[1] - sp[1],
         ];
         for i in 0..th::NSB {
-            assert!((c[i] - expect[i]).abs() < 1e-12, "c{i}: {} vs {}", c[i], expect[i]);
+            assert!(
+                (c[i] - expect[i]).abs() < 1e-12,
+                "c{i}: {} vs {}",
+                c[i],
+                expect[i]
+            );
         }
         let mut hess = [[0.0; NZ]; NZ];
         th::path_constraint_hessian(&x, &u, &sp, &p, &wt, &mut hess);
@@ -147,7 +155,8 @@ fn generated_mixed_jacobians_and_hessians_match_finite_differences() {
             let (x, u) = split(z);
             let mut j = [[0.0; NZ]; th::NSB];
             let c = th::path_constraints(&x, &u, &sp, &p, &mut j);
-            let g: [f64; NZ] = core::array::from_fn(|col| (0..th::NSB).map(|i| wt[i] * j[i][col]).sum());
+            let g: [f64; NZ] =
+                core::array::from_fn(|col| (0..th::NSB).map(|i| wt[i] * j[i][col]).sum());
             (c, g)
         };
         for col in 0..NZ {
@@ -157,11 +166,19 @@ fn generated_mixed_jacobians_and_hessians_match_finite_differences() {
             let ((cp, gp), (cm, gm)) = (grad(&zp), grad(&zm));
             for i in 0..th::NSB {
                 let fd = (cp[i] - cm[i]) / (2.0 * h);
-                assert!((fd - jac[i][col]).abs() < 1e-6, "dc{i}/dz{col}: {fd} vs {}", jac[i][col]);
+                assert!(
+                    (fd - jac[i][col]).abs() < 1e-6,
+                    "dc{i}/dz{col}: {fd} vs {}",
+                    jac[i][col]
+                );
             }
             for r in 0..NZ {
                 let fd = (gp[r] - gm[r]) / (2.0 * h);
-                assert!((fd - hess[r][col]).abs() < 1e-6, "d2c[{r}][{col}]: {fd} vs {}", hess[r][col]);
+                assert!(
+                    (fd - hess[r][col]).abs() < 1e-6,
+                    "d2c[{r}][{col}]: {fd} vs {}",
+                    hess[r][col]
+                );
             }
         }
         // The rows' input parts and the curvature's cross terms are there.
@@ -195,7 +212,11 @@ fn the_optimum_under_the_thrust_limit_passes_the_kkt_check() {
             data.soft[0] = !hard;
             let mut s = th::Solver::boxed_with_data(p, data, o);
             let rep = s.solve(&x0, &r, &sp);
-            assert_eq!(rep.status, th::Status::Converged, "hard {hard}, exact {exact}: {rep:?}");
+            assert_eq!(
+                rep.status,
+                th::Status::Converged,
+                "hard {hard}, exact {exact}: {rep:?}"
+            );
             let (stat, feas, comp) = common::kkt_check(&*s, &x0, &r, &sp, &p);
             let what = format!("hard {hard}, exact {exact}");
             assert!(comp < 1e-8, "{what}: complementarity {comp}");
@@ -205,7 +226,10 @@ fn the_optimum_under_the_thrust_limit_passes_the_kkt_check() {
             // it), and the ceiling somewhere.
             let lam = s.state_bound_multipliers();
             assert!(lam[0][0] != 0.0, "{what}: the thrust limit at stage 0");
-            assert!((1..th::N).filter(|&k| lam[k][0] != 0.0).count() > 2, "{what}: thrust");
+            assert!(
+                (1..th::N).filter(|&k| lam[k][0] != 0.0).count() > 2,
+                "{what}: thrust"
+            );
             assert!((1..th::N).any(|k| lam[k][2] != 0.0), "{what}: the ceiling");
             assert!(lam[th::N].iter().all(|&l| l == 0.0), "no row holds at N");
             // Hard: the limit holds; soft (c1 below the multiplier the hard
@@ -248,16 +272,33 @@ fn an_input_row_written_as_a_path_constraint_reaches_the_same_optimum() {
         let rb = b.solve(&x0, &reference, &[[]; 15]);
         assert_eq!(ra.status, input_row::Status::Converged);
         assert_eq!(rb.status, input_path::Status::Converged);
-        assert!((ra.cost - rb.cost).abs() <= 1e-9 * (1.0 + ra.cost), "{} vs {}", ra.cost, rb.cost);
+        assert!(
+            (ra.cost - rb.cost).abs() <= 1e-9 * (1.0 + ra.cost),
+            "{} vs {}",
+            ra.cost,
+            rb.cost
+        );
         let (stat, feas, comp) = common::kkt_check(&*b, &x0, &reference, &[[]; 15], &pb);
-        assert!(stat < 1e-6 && feas < 1e-8 && comp < 1e-8, "{stat} {feas} {comp}");
+        assert!(
+            stat < 1e-6 && feas < 1e-8 && comp < 1e-8,
+            "{stat} {feas} {comp}"
+        );
         let mut active = 0;
         for k in 0..15 {
             for i in 0..2 {
-                assert!((a.inputs()[k][i] - b.inputs()[k][i]).abs() < 1e-6, "stage {k}");
+                assert!(
+                    (a.inputs()[k][i] - b.inputs()[k][i]).abs() < 1e-6,
+                    "stage {k}"
+                );
             }
-            let (la, lb) = (a.input_constraint_multipliers()[k][0], b.state_bound_multipliers()[k][0]);
-            assert!((la - lb).abs() < 1e-6 * (1.0 + la.abs()), "multiplier at {k}: {la} vs {lb}");
+            let (la, lb) = (
+                a.input_constraint_multipliers()[k][0],
+                b.state_bound_multipliers()[k][0],
+            );
+            assert!(
+                (la - lb).abs() < 1e-6 * (1.0 + la.abs()),
+                "multiplier at {k}: {la} vs {lb}"
+            );
             active += usize::from(la != 0.0);
         }
         assert!(active > 0, "the row is active somewhere");
@@ -268,7 +309,11 @@ fn an_input_row_written_as_a_path_constraint_reaches_the_same_optimum() {
 fn closed_loop_solves_with_mixed_rows_allocate_nothing() {
     let p = params();
     let sp = stages();
-    for (mode, exact) in [(th::Mode::Converged, false), (th::Mode::RealTime, false), (th::Mode::Converged, true)] {
+    for (mode, exact) in [
+        (th::Mode::Converged, false),
+        (th::Mode::RealTime, false),
+        (th::Mode::Converged, true),
+    ] {
         let mut o = th::default_options();
         o.mode = mode;
         o.exact_hessian = exact;
@@ -289,7 +334,10 @@ fn closed_loop_solves_with_mixed_rows_allocate_nothing() {
         COUNTING.with(|c| c.set(true));
         drop(std::hint::black_box(vec![1u8; 16]));
         COUNTING.with(|c| c.set(false));
-        assert!(ALLOCS.load(Ordering::SeqCst) > before + allocs, "counting allocator inactive");
+        assert!(
+            ALLOCS.load(Ordering::SeqCst) > before + allocs,
+            "counting allocator inactive"
+        );
         assert_eq!(allocs, 0, "{mode:?}, exact {exact}");
         if mode == th::Mode::Converged {
             assert_eq!(converged, 30, "{mode:?}, exact {exact}");

@@ -195,7 +195,10 @@ pub fn kkt_check<
                     gu[c] += v * cju[i][c];
                 }
             } else {
-                assert!(cju[i].iter().all(|&g| g == 0.0), "a terminal row of the inputs");
+                assert!(
+                    cju[i].iter().all(|&g| g == 0.0),
+                    "a terminal row of the inputs"
+                );
             }
             let xv = cv[i];
             let s = sl[k][i];
