@@ -24,20 +24,23 @@
 //!     T: [t_min, t_max],
 //!     phi: soft [-tilt, tilt] penalty(c1, c2) from 2, // soft state bound
 //! },
-//! constraints: {                                      // optional: linear in the inputs
+//! constraints: {                                      // optional: input rows, path constraints
 //!     /// doc (its equation)
 //!     w1_sq: [0.0, w2_max] = T / (4.0 * b) - Mtheta / (2.0 * l * b),
 //!     w2_sq: off [0.0, w2_max] = T / (4.0 * b) - Mphi / (2.0 * l * b), // off by default
 //! },
 //! ```
 //!
-//! A `constraints` entry `name: [lower, upper] = expr` holds
-//! `lower <= expr <= upper` at every stage `k = 0..N-1` (hard). `expr` must be
-//! affine in the inputs with coefficients of set-up parameters (it may not
-//! depend on states or stage parameters; checked symbolically: its
-//! derivatives with respect to the states and stage parameters and its second
-//! derivatives with respect to the inputs are zero). `off` leaves the row out
-//! of the generated `ocp_data` (infinite bounds) until the user sets them.
+//! A `constraints` entry `name: [lower, upper] = expr` whose `expr` is
+//! affine in the inputs with coefficients of set-up parameters (checked
+//! symbolically: its derivatives with respect to the states and stage
+//! parameters and its second derivatives with respect to the inputs are
+//! zero), without `soft` or `at`, is an input constraint: it holds
+//! `lower <= expr <= upper` at every stage `k = 0..N-1` (hard); `off` leaves
+//! the row out of the generated `ocp_data` (infinite bounds) until the user
+//! sets them. Any other entry is a path constraint `c(x_k, u_k, sp_k)`, hard
+//! or `soft [lower, upper] penalty(c1, c2)`, `at K` or `at A..=B`: of the
+//! states alone on stages 1..=N, of an input or stage parameter on 0..=N-1.
 //!
 //! Expressions use `+ - * /`, parentheses, numbers, declared names, the
 //! functions `sin cos tan sqrt exp` and integer powers `powi(a, n)` (or
@@ -1433,7 +1436,9 @@ fn dependence(symbols: &Symbols, ast: &Ast, kinds: &[Kind]) -> Option<(String, S
 
 /// The `constraints` block: names unique and not declared elsewhere,
 /// bounds of set-up parameters, each expression affine in the inputs
-/// with set-up parameter coefficients (checked with the symbolic engine).
+/// with set-up parameter coefficients (checked with the symbolic engine) is
+/// an input constraint, any other a path constraint, whose stages are
+/// checked against what it depends on (no input or stage parameter at N).
 fn check_constraints(
     constraints: &[RawConstraint],
     symbols: &Symbols,
