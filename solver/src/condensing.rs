@@ -3,6 +3,7 @@
 
 use crate::linalg::*;
 use crate::state::{AcfFactor, FactorState, Validity};
+use crate::tol::HESSIAN_PIVOT_MIN;
 
 /// The constant-A path's tables M_ab (see [`crate::constant_a_path`]) and what its factor in store was built from.
 #[derive(Clone, Copy)]
@@ -25,12 +26,13 @@ pub(crate) struct ConstantA<const NX: usize, const NU: usize, const NAM: usize, 
     active: bool,
 }
 
-/// The factor U' D U of the condensed Hessian the QP uses, and H^{-1} of a linear model.
+/// The factor L' D L of the condensed Hessian the QP uses (eliminated from the
+/// last input), and H^{-1} of a linear model.
 #[derive(Clone, Copy)]
 #[repr(C)]
 pub(crate) struct HessianFactor<const NV: usize, const HINV_N: usize> {
-    /// The unit upper factor U.
-    pub(crate) u: [[f64; NV]; NV],
+    /// The unit lower factor L.
+    pub(crate) l: [[f64; NV]; NV],
     /// 1 / D.
     pub(crate) dinv: [f64; NV],
     /// Whether a factor is in store and whether it is the current Hessian's.
@@ -78,9 +80,11 @@ pub(crate) struct Linearisation<
     pub(crate) cv: [[f64; NSB]; NCS],
     /// Their Jacobians dc/dx_k.
     pub(crate) cj: [[[f64; NX]; NSB]; NCS],
-    /// Stage blocks K_k of the Hessian recursion (`stage_hessians`).
+    /// Stage blocks K_k of the Hessian recursion (`stage_hessians`); after
+    /// `riccati_factor`, its M_k' instead.
     pub(crate) hk: [[[f64; NU]; NX]; N],
-    /// Stage blocks D_k of the Hessian recursion (`stage_hessians`).
+    /// Stage blocks D_k of the Hessian recursion (`stage_hessians`); after
+    /// `riccati_factor`, the factor of D~_k (L strict lower, 1/D diagonal).
     pub(crate) hd: [[[f64; NU]; NU]; N],
     /// A linear model's constant linearisation (at set-up).
     constant: Validity,
@@ -89,6 +93,9 @@ pub(crate) struct Linearisation<
     /// Whether `a`, `b` are the Jacobians along the line search's trial
     /// (constant-A path), for the next linearisation if it is at the trial.
     trial: Validity,
+    /// `condense` formed `h` with the second-order terms (what
+    /// `riccati_factor` must factor).
+    pub(crate) h_exact: bool,
 }
 
 impl<const NX: usize, const NU: usize, const NAM: usize, const NAP: usize>
@@ -236,7 +243,8 @@ impl_solver! {
                 }
                 for a in 0..HINV_N {
                     for b in 0..=a {
-                        let g = dotw(&self.normals.box_y[a][a..], &self.normals.box_y[b][a..], &self.hfac.dinv[a..]);
+                        // y_b = L^{-T} e_b is zero after b (b <= a).
+                        let g = dotw(&self.normals.box_y[a][..=b], &self.normals.box_y[b][..=b], &self.hfac.dinv[..=b]);
                         self.hfac.hinv[a][b] = g;
                         self.hfac.hinv[b][a] = g;
                     }
@@ -463,6 +471,18 @@ impl_solver! {
     ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
     /// (`condense` forms it along its forward sweep of the sensitivities).
     pub(crate) fn stage_hessians(&mut self, exact: bool) {
+        let _ = self.stage_recursion(exact, None);
+    }
+
+    /// The recursion of `stage_hessians`; with `riccati = Some(shift)` the
+    /// Riccati recursion of H + shift I instead (the inputs eliminated from
+    /// the last stage backwards, see `riccati_factor`):
+    ///   D~_k = D_k + shift I = L_k' d_k L_k   (eliminated from its last input),
+    ///   M_k = d_k^{-1} L_k'^{-1} K~_k',  P_k <- P_k - K~_k D~_k^{-1} K~_k',
+    /// K~_k, D~_k those of this P; M_k' into `hk`, L_k and 1/d_k into `hd`.
+    /// False if a pivot of D~_k is not positive (relative to H's diagonal,
+    /// as `ldl_factor_rev`): H + shift I is not positive definite.
+    pub(crate) fn stage_recursion(&mut self, exact: bool, riccati: Option<f64>) -> bool {
         let mut p = [[0.0; NX]; NX];
         if M::STATE_OUTPUTS {
             for i in 0..NY {
@@ -584,10 +604,46 @@ impl_solver! {
                     np[o][o] += 2.0 * self.wq(k, i);
                 }
             }
+            if let Some(shift) = riccati {
+                let mut dref = [0.0; NU];
+                for c in 0..NU {
+                    dd[c][c] += shift;
+                    dref[c] = self.lin.h[k * NU + c][k * NU + c];
+                }
+                let mut dinv = [0.0; NU];
+                if !ldl_factor_rev(&mut dd, NU, &mut dinv, &dref, HESSIAN_PIVOT_MIN) {
+                    return false;
+                }
+                // Y = L_k'^{-1} K~_k' by columns, M_k = d_k^{-1} Y, stored transposed.
+                let mut y = [[0.0; NU]; NX];
+                for r in 0..NX {
+                    y[r] = kk[r];
+                    lt_solve(&dd, &mut y[r], NU);
+                    for c in 0..NU {
+                        kk[r][c] = y[r][c] * dinv[c];
+                    }
+                }
+                if k > 0 {
+                    // K~ D~^{-1} K~' = Y' d^{-1} Y.
+                    for r in 0..NX {
+                        for c in 0..=r {
+                            let t = dot(&y[r], &kk[c]);
+                            np[r][c] -= t;
+                            if c != r {
+                                np[c][r] -= t;
+                            }
+                        }
+                    }
+                }
+                for c in 0..NU {
+                    dd[c][c] = dinv[c];
+                }
+            }
             self.lin.hk[k] = kk;
             self.lin.hd[k] = dd;
             p = np;
         }
+        true
     }
 
     /// Sensitivities from the stored Jacobians and the condensed Hessian: for
@@ -598,6 +654,7 @@ impl_solver! {
     /// factored by `factor` if another QP is solved.
     pub(crate) fn condense(&mut self, exact: bool) {
         self.stage_hessians(exact);
+        self.lin.h_exact = exact;
         // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
         // columns), double-buffered: X_0 = 0,
         //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
@@ -629,15 +686,7 @@ impl_solver! {
                 comb_rows(&kc, src, &mut row[..ncol]);
                 row[ncol..=ncol + c].copy_from_slice(&self.lin.hd[k][c][..=c]);
             }
-            let a = &self.lin.a[k];
-            for r in 0..NX {
-                let drow = &mut dst[r];
-                for c in drow[..ncol].iter_mut() {
-                    *c = 0.0;
-                }
-                comb_rows(&a[r], src, &mut drow[..ncol]);
-                drow[ncol..ncol + NU].copy_from_slice(&self.lin.b[k][r]);
-            }
+            propagate_sensitivities(&self.lin.a[k], &self.lin.b[k], src, dst, ncol);
             cur = 1 - cur;
             for i in 0..NSB {
                 if M::PLAIN_BOUNDS {
@@ -655,7 +704,56 @@ impl_solver! {
         self.face.invalidate_rows();
     }
 
-    /// Hessian of the QP and its factor H = U' D U (the lazily transformed
+    /// The factor H + shift I = L' D L of `condense`'s Hessian (shift =
+    /// the damping `lm.now`) from the stage structure instead of the dense
+    /// elimination: eliminating the inputs from the last stage backwards is
+    /// the Riccati recursion (`stage_recursion`), and the rows of L for the
+    /// inputs of stage k are
+    ///   L[u_k, u_i] = M_k X_k^(i)  (i < k),  L[u_k, u_k] = L_k,  D[u_k] = d_k,
+    /// formed along a forward sweep of the sensitivities X_k as `condense`
+    /// forms the rows of H: O(N NX^3 + N^2 NX NU^2) against the dense
+    /// factor's O((N NU)^3). The same factor as `ldl_factor_rev` of H (an
+    /// L' D L factor is unique), with the same pivot test.
+    pub(crate) fn riccati_factor(&mut self) -> bool {
+        self.hfac.state.discard();
+        self.face.invalidate_factor();
+        if !self.stage_recursion(self.lin.h_exact, Some(self.lm.now)) {
+            return false;
+        }
+        // (X_k is read in its first k NU columns only, which the sweep writes.)
+        let mut cur = 0;
+        for k in 0..N {
+            let ncol = k * NU;
+            let (s0, s1) = self.lin.s.split_at_mut(1);
+            let (src, dst) = if cur == 0 {
+                (&s0[0], &mut s1[0])
+            } else {
+                (&s1[0], &mut s0[0])
+            };
+            for c in 0..NU {
+                let v = ncol + c;
+                let row = &mut self.hfac.l[v];
+                for x in row[..ncol].iter_mut() {
+                    *x = 0.0;
+                }
+                let mut mc = [0.0; NX];
+                for r in 0..NX {
+                    mc[r] = self.lin.hk[k][r][c];
+                }
+                comb_rows(&mc, src, &mut row[..ncol]);
+                row[ncol..v].copy_from_slice(&self.lin.hd[k][c][..c]);
+                self.hfac.dinv[v] = self.lin.hd[k][c][c];
+            }
+            if k + 1 < N {
+                propagate_sensitivities(&self.lin.a[k], &self.lin.b[k], src, dst, ncol);
+            }
+            cur = 1 - cur;
+        }
+        self.hfac.state.factored();
+        true
+    }
+
+    /// Hessian of the QP and its factor H = L' D L (the lazily transformed
     /// normals are invalidated): on the constant-A fast path from its tables,
     ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab (+ blockdiag(W_uu,k) if exact),
     /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
@@ -822,5 +920,24 @@ impl_solver! {
                 self.lin.h[b][a] = self.lin.h[a][b];
             }
         }
+    }
+}
+
+/// One stage of the sensitivity sweep: X_{k+1}[:, <ncol] = A_k X_k[:, <ncol]
+/// (row combinations over the nonzeros of A_k), X_{k+1}[:, ncol..ncol+NU] = B_k.
+fn propagate_sensitivities<const NX: usize, const NU: usize, const NV: usize>(
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    src: &[[f64; NV]; NX],
+    dst: &mut [[f64; NV]; NX],
+    ncol: usize,
+) {
+    for r in 0..NX {
+        let drow = &mut dst[r];
+        for c in drow[..ncol].iter_mut() {
+            *c = 0.0;
+        }
+        comb_rows(&a[r], src, &mut drow[..ncol]);
+        drow[ncol..ncol + NU].copy_from_slice(&b[r]);
     }
 }

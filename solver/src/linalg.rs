@@ -248,8 +248,180 @@ pub(crate) fn udu_factor<const M: usize>(
     true
 }
 
+/// y <- L^{-T} y for the unit lower triangular L of the leading block
+/// (row-major, strict lower part used): back substitution by axpys with the
+/// rows of L, from index `end` down (y is zero from `end` on, and stays so).
+#[inline]
+pub(crate) fn lt_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M], end: usize) {
+    for j in (1..end).rev() {
+        let yj = y[j];
+        if yj != 0.0 {
+            axpy(-yj, &l[j][..j], &mut y[..j]);
+        }
+    }
+}
+
+/// z <- L^{-1} z (leading n x n block): forward substitution by dot
+/// products with the rows of L.
+#[inline]
+pub(crate) fn l_solve<const M: usize>(l: &[[f64; M]; M], z: &mut [f64; M], n: usize) {
+    for j in 1..n {
+        let s = dot(&l[j][..j], &z[..j]);
+        z[j] -= s;
+    }
+}
+
+/// Square-root-free factor A = L' D L of the leading n x n block of `a`
+/// (lower triangle read; L unit lower, stored in the strict lower part;
+/// 1/D in `dinv`), eliminating from the LAST variable, so that a stage
+/// structure's factor is its Riccati recursion's (see `riccati_factor`):
+///   d_j = A_jj,  A_ik -= A_ji A_jk / d_j (k <= i < j),  L_jk = A_jk / d_j.
+/// Pivots in blocks of four (j, j - 1, .., j - 3), the block's rows first,
+/// then every earlier row once with all four. False if a pivot is not above
+/// `rel` |dref_j| (dref: the unmodified diagonal).
+pub(crate) fn ldl_factor_rev<const M: usize>(
+    a: &mut [[f64; M]; M],
+    n: usize,
+    dinv: &mut [f64; M],
+    dref: &[f64; M],
+    rel: f64,
+) -> bool {
+    let mut end = n;
+    while end > 0 {
+        let j0 = end.saturating_sub(4);
+        for p in (j0..end).rev() {
+            let dp = a[p][p];
+            if dp.is_nan() || dp <= rel * fabs(dref[p]) || !dp.is_finite() {
+                return false;
+            }
+            let inv = 1.0 / dp;
+            dinv[p] = inv;
+            let (top, bottom) = a.split_at_mut(p);
+            let rowp = &bottom[0];
+            for (q, rowq) in top.iter_mut().enumerate().skip(j0) {
+                let f = rowp[q];
+                if f != 0.0 {
+                    axpy(-f * inv, &rowp[..=q], &mut rowq[..=q]);
+                }
+            }
+        }
+        let (top, block) = a.split_at_mut(j0);
+        for (i, rowi) in top.iter_mut().enumerate() {
+            if end - j0 == 4 {
+                let (r0, r1, r2, r3) = (&block[3], &block[2], &block[1], &block[0]);
+                let a0 = -r0[i] * dinv[j0 + 3];
+                let a1 = -r1[i] * dinv[j0 + 2];
+                let a2 = -r2[i] * dinv[j0 + 1];
+                let a3 = -r3[i] * dinv[j0];
+                for ((((y, x0), x1), x2), x3) in rowi[..=i]
+                    .iter_mut()
+                    .zip(&r0[..=i])
+                    .zip(&r1[..=i])
+                    .zip(&r2[..=i])
+                    .zip(&r3[..=i])
+                {
+                    *y = (((*y + a0 * x0) + a1 * x1) + a2 * x2) + a3 * x3;
+                }
+            } else {
+                for p in (j0..end).rev() {
+                    let rowp = &block[p - j0];
+                    let f = rowp[i];
+                    if f != 0.0 {
+                        axpy(-f * dinv[p], &rowp[..=i], &mut rowi[..=i]);
+                    }
+                }
+            }
+        }
+        for p in j0..end {
+            let inv = dinv[p];
+            for v in a[p][..p].iter_mut() {
+                *v *= inv;
+            }
+        }
+        end = j0;
+    }
+    true
+}
+
 /// Violation v+ = max(0, x - ub, lb - x) of a bounded state.
 #[inline]
 pub(crate) fn violation(x: f64, lb: f64, ub: f64) -> f64 {
     fmax(0.0, fmax(x - ub, lb - x))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xorshift::XorShiftRng;
+
+    const M: usize = 11;
+
+    /// A random symmetric positive definite matrix in the leading n x n block.
+    fn spd(rng: &mut XorShiftRng, n: usize) -> [[f64; M]; M] {
+        let mut g = [[0.0; M]; M];
+        for row in g.iter_mut().take(n) {
+            for v in row.iter_mut().take(n) {
+                *v = rng.random_range(-1.0..1.0);
+            }
+        }
+        let mut a = [[0.0; M]; M];
+        for i in 0..n {
+            for j in 0..n {
+                a[i][j] = (0..n).map(|k| g[i][k] * g[j][k]).sum::<f64>() + if i == j { 0.5 } else { 0.0 };
+            }
+        }
+        a
+    }
+
+    #[test]
+    fn reverse_factor_reproduces_the_matrix_and_solves_with_it() {
+        let mut rng = XorShiftRng::seed_from_u64(7);
+        for n in 1..=M {
+            let a = spd(&mut rng, n);
+            let mut l = a;
+            let mut dinv = [0.0; M];
+            let mut dref = [0.0; M];
+            for v in 0..n {
+                dref[v] = a[v][v];
+            }
+            assert!(ldl_factor_rev(&mut l, n, &mut dinv, &dref, 1e-13));
+            // A = L' D L, L unit lower (strict lower part of `l`).
+            let lij = |i: usize, j: usize| match i.cmp(&j) {
+                core::cmp::Ordering::Equal => 1.0,
+                core::cmp::Ordering::Greater => l[i][j],
+                core::cmp::Ordering::Less => 0.0,
+            };
+            for i in 0..n {
+                for j in 0..n {
+                    let r: f64 = (0..n).map(|k| lij(k, i) * lij(k, j) / dinv[k]).sum();
+                    assert!((r - a[i][j]).abs() < 1e-12 * (1.0 + a[i][j].abs()), "n {n} ({i}, {j})");
+                }
+            }
+            // H^{-1} b = L^{-1} D^{-1} L^{-T} b, a trailing part of b zero.
+            let end = n / 2 + 1;
+            let mut b = [0.0; M];
+            for v in b.iter_mut().take(end) {
+                *v = rng.random_range(-1.0..1.0);
+            }
+            let mut x = b;
+            lt_solve(&l, &mut x, end);
+            for v in end..n {
+                assert_eq!(x[v], 0.0, "L^-T keeps the trailing zeros");
+            }
+            for v in 0..n {
+                x[v] *= dinv[v];
+            }
+            l_solve(&l, &mut x, n);
+            for i in 0..n {
+                let r: f64 = (0..n).map(|j| a[i][j] * x[j]).sum();
+                assert!((r - b[i]).abs() < 1e-10, "n {n} row {i}: {r} vs {}", b[i]);
+            }
+        }
+        // Not positive definite: refused.
+        let mut a = spd(&mut rng, 4);
+        a[0][0] = -1.0;
+        let dref = [1.0; M];
+        assert!(!ldl_factor_rev(&mut a, 4, &mut [0.0; M], &dref, 1e-13));
+    }
 }

@@ -178,6 +178,7 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .f64s(n * nu * nu)
         .bytes(1)
         .bytes(1)
+        .bytes(1)
         .bytes(1);
     // `condensing::ConstantA`
     let acf_part = Layout::new()

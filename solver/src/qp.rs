@@ -215,17 +215,17 @@ impl_solver! {
 
     /// Factor the current `hess`; true (and the factor usable) if it is positive definite.
     pub(crate) fn ldl_factor(&mut self) -> bool {
-        // H = U' D U (`udu_factor`): U unit upper in the strict upper part of
-        // `fac`, 1/D in `dinv`.
+        // H = L' D L (`ldl_factor_rev`): L unit lower in the strict lower
+        // part of `l`, 1/D in `dinv`.
         self.hfac.state.discard();
         self.face.invalidate_factor();
-        self.hfac.u = self.lin.h;
+        self.hfac.l = self.lin.h;
         let mut dref = [0.0; NV];
         for v in 0..NV {
             dref[v] = self.lin.h[v][v];
-            self.hfac.u[v][v] += self.lm.now;
+            self.hfac.l[v][v] += self.lm.now;
         }
-        if !udu_factor(&mut self.hfac.u, NV, &mut self.hfac.dinv, &dref, HESSIAN_PIVOT_MIN) {
+        if !ldl_factor_rev(&mut self.hfac.l, NV, &mut self.hfac.dinv, &dref, HESSIAN_PIVOT_MIN) {
             return false;
         }
         self.hfac.state.factored();
@@ -278,9 +278,9 @@ impl_solver! {
     //
     // QP in du: min 1/2 du' H du + g' du + sum_r (c1 s_r + c2 s_r^2) subject to
     // the one-sided constraints n_i' du <= b_i (+ s_r for the soft rows), s >= 0.
-    // With H = U' D U = R' R (R = D^(1/2) U), v = R (du - du_unc), du_unc = -H^{-1} g,
+    // With H = L' D L = R' R (R = D^(1/2) L), v = R (du - du_unc), du_unc = -H^{-1} g,
     // it becomes the least-distance problem  min 1/2 ||v||^2  s.t.  m_i' v <= d_i,
-    //     m_i = R^{-T} n_i = D^(-1/2) y_i,  y_i = U^{-T} n_i,   d_i = b_i - n_i' du_unc,
+    //     m_i = R^{-T} n_i = D^(-1/2) y_i,  y_i = L^{-T} n_i,   d_i = b_i - n_i' du_unc,
     // whose dual is  min_{lambda >= 0} 1/2 lambda' M M' lambda + d' lambda
     //                 + sum_soft gamma_r^2 (lambda_r - c1_r)_+^2 / 2 (gamma_r^2 = 1/(2 c2_r))
     // (the slacks eliminated: min_{s >= 0} c1 s + c2 s^2 - lambda s). A soft row in
@@ -289,7 +289,7 @@ impl_solver! {
     // (s_r = gamma_r^2 (lambda_r - c1_r) > 0: Gram diagonal + gamma_r^2, d_r - c1_r gamma_r^2).
     // Every iteration solves (L_W D_W L_W') lambda* = -d_W for the current modes:
     //   * lambda* dual feasible (>= 0, <= c1 in hard mode, >= c1 in soft mode):
-    //     lambda = lambda*, primal du = du_unc - U^{-1} D^{-1} sum_W lambda_i y_i; add the
+    //     lambda = lambda*, primal du = du_unc - L^{-1} D^{-1} sum_W lambda_i y_i; add the
     //     most violated constraint (slack b_i - n_i' du (+ s) most negative) or stop;
     //     a linearly dependent one (zero pivot) gives p = (-L^{-T} l, 1), M_W' p = 0:
     //     lambda += t p until a multiplier reaches zero (removed); no such
@@ -297,7 +297,9 @@ impl_solver! {
     //   * else lambda += a (lambda* - lambda) up to the first breakpoint: a
     //     multiplier reaching 0 (constraint removed) or a soft row's reaching c1
     //     (mode switched: removed and re-appended with the other mode).
-    // Normals: box v: y = sigma U^{-T} e_v; row r: y = sigma U^{-T} c_r; Gram entries
+    // Normals: box v: y = sigma L^{-T} e_v, zero after v; row r: y = sigma L^{-T} c_r,
+    // zero from the end of its columns on (L is eliminated from the last input, so a
+    // stage's normal does not reach later inputs); Gram entries
     // m_a' m_b = y_a' D^{-1} y_b (no square roots anywhere). The y are computed
     // lazily and cached until the Hessian changes (never, for linear models).
     // The LDL' factor is updated by appending (forward substitution) and by
@@ -306,40 +308,51 @@ impl_solver! {
     // lambda = 0 (hard) or c1 (soft), refactored from scratch, dependent members dropped.
     // ----------------------------------------------------------------------
 
-    /// Compute the cached y = U^{-T} n (sigma = +1) of a constraint.
+    /// Compute the cached y = L^{-T} n (sigma = +1) of a constraint.
     pub(crate) fn ensure_m(&mut self, id: usize) {
         if self.m_cached(id) {
             return;
         }
         let mut y = [0.0; NV];
-        let start = self.normal_seed(id, &mut y);
-        ut_solve(&self.hfac.u, &mut y, start, NV);
-        self.store_m(id, &y, start);
+        let end = self.normal_seed(id, &mut y);
+        lt_solve(&self.hfac.l, &mut y, end);
+        self.store_m(id, &y, end);
     }
 
     /// The normal n of constraint `id` (sigma = +1) into the zeroed `y`;
-    /// returns its first column that can be nonzero: `idx` for a box, the
-    /// start of `row_cols` for a row (c_r is zero outside them: before its
-    /// stage's inputs for a state row, outside u_k's for an input row).
+    /// returns the end of the columns that can be nonzero, in n and in
+    /// L^{-T} n: `idx + 1` for a box, the end of `row_cols` for a row (c_r
+    /// is zero outside them: after its stage's inputs for a state row,
+    /// outside u_k's for an input row).
     pub(crate) fn normal_seed(&self, id: usize, y: &mut [f64; NV]) -> usize {
         let (kind, idx, _) = Self::con_info(id);
         match kind {
             Kind::Box => {
                 y[idx] = 1.0;
-                idx
+                idx + 1
             }
             Kind::Row => {
                 let (a, b) = Self::row_cols(idx);
                 y[a..b].copy_from_slice(&self.qp.rows[idx][a..b]);
-                a
+                b
             }
         }
     }
 
-    /// Caches y = U^{-T} n of constraint `id` (zero before `start`) and D^{-1} y.
-    pub(crate) fn store_m(&mut self, id: usize, y: &[f64; NV], start: usize) {
+    /// The end of the columns where L^{-T} n of constraint `id` can be nonzero.
+    #[inline]
+    pub(crate) fn normal_end(id: usize) -> usize {
+        let (kind, idx, _) = Self::con_info(id);
+        match kind {
+            Kind::Box => idx + 1,
+            Kind::Row => Self::row_cols(idx).1,
+        }
+    }
+
+    /// Caches y = L^{-T} n of constraint `id` (zero from `end` on) and D^{-1} y.
+    pub(crate) fn store_m(&mut self, id: usize, y: &[f64; NV], end: usize) {
         let mut z = [0.0; NV];
-        for j in start..NV {
+        for j in 0..end {
             z[j] = y[j] * self.hfac.dinv[j];
         }
         let (kind, idx, _) = Self::con_info(id);
@@ -366,29 +379,29 @@ impl_solver! {
         }
     }
 
-    /// `ensure_m` for up to four constraints at once: the forward
-    /// substitutions y_r -= y_r[j] U[j, j+1..] share each row of U.
+    /// `ensure_m` for up to four constraints at once: the back
+    /// substitutions y_r[..j] -= y_r[j] L[j, ..j] share each row of L.
     pub(crate) fn ensure_m_block(&mut self, ids: &[usize; 4], n: usize) {
         let mut y = [[0.0; NV]; 4];
-        let mut st = [NV; 4];
+        let mut st = [0; 4];
         for r in 0..n {
             st[r] = self.normal_seed(ids[r], &mut y[r]);
         }
-        let s0 = st.iter().copied().min().unwrap_or(NV);
-        // y_r[j] is final when row j is reached (zero before y_r's start).
+        let e0 = st.iter().copied().max().unwrap_or(0);
+        // y_r[j] is final when row j is reached (zero from y_r's end on).
         let [y0, y1, y2, y3] = &mut y;
-        for j in s0..NV {
-            let urow = &self.hfac.u[j][j + 1..];
+        for j in (1..e0).rev() {
+            let lrow = &self.hfac.l[j][..j];
             let (a0, a1, a2, a3) = (y0[j], y1[j], y2[j], y3[j]);
             if a0 == 0.0 && a1 == 0.0 && a2 == 0.0 && a3 == 0.0 {
                 continue;
             }
-            for ((((u, v0), v1), v2), v3) in urow
+            for ((((u, v0), v1), v2), v3) in lrow
                 .iter()
-                .zip(&mut y0[j + 1..])
-                .zip(&mut y1[j + 1..])
-                .zip(&mut y2[j + 1..])
-                .zip(&mut y3[j + 1..])
+                .zip(&mut y0[..j])
+                .zip(&mut y1[..j])
+                .zip(&mut y2[..j])
+                .zip(&mut y3[..j])
             {
                 *v0 -= a0 * u;
                 *v1 -= a1 * u;
@@ -408,17 +421,18 @@ impl_solver! {
         let g = match (ka, kb) {
             (Kind::Box, Kind::Box) if self.hfac.hinv_current() => self.hfac.hinv[ia][ib],
             (Kind::Box, Kind::Box) => {
-                let st = if ia > ib { ia } else { ib };
-                dot(&self.normals.box_y[ia][st..], &self.normals.box_z[ib][st..])
+                let e = if ia < ib { ia } else { ib } + 1;
+                dot(&self.normals.box_y[ia][..e], &self.normals.box_z[ib][..e])
             }
             (Kind::Box, Kind::Row) | (Kind::Row, Kind::Box) => {
                 let (bi, ri) = if ka == Kind::Box { (ia, ib) } else { (ib, ia) };
-                dot(&self.normals.box_y[bi][bi..], &self.normals.row_z[ri][bi..])
+                let e = (bi + 1).min(Self::row_cols(ri).1);
+                dot(&self.normals.box_y[bi][..e], &self.normals.row_z[ri][..e])
             }
             (Kind::Row, Kind::Row) => {
-                // y = U^{-T} c is zero before the first column of c.
-                let st = Self::row_cols(ia).0.max(Self::row_cols(ib).0);
-                dot(&self.normals.row_y[ia][st..], &self.normals.row_z[ib][st..])
+                // y = L^{-T} c is zero after the last column of c.
+                let e = Self::row_cols(ia).1.min(Self::row_cols(ib).1);
+                dot(&self.normals.row_y[ia][..e], &self.normals.row_z[ib][..e])
             }
         };
         g * sa * sb
@@ -509,10 +523,10 @@ impl_solver! {
         }
         let (kind, idx, _) = Self::con_info(id);
         let mut gjj = match kind {
-            Kind::Box => dot(&self.normals.box_y[idx][idx..], &self.normals.box_z[idx][idx..]),
+            Kind::Box => dot(&self.normals.box_y[idx][..=idx], &self.normals.box_z[idx][..=idx]),
             Kind::Row => {
-                let st = Self::row_cols(idx).0;
-                dot(&self.normals.row_y[idx][st..], &self.normals.row_z[idx][st..])
+                let e = Self::row_cols(idx).1;
+                dot(&self.normals.row_y[idx][..e], &self.normals.row_z[idx][..e])
             }
         };
         let gu = gjj;
@@ -612,7 +626,7 @@ impl_solver! {
         self.ws.len = m - 1;
     }
 
-    /// Primal point du = du_unc - U^{-1} D^{-1} sum_W lambda sigma y into `dz`; slacks
+    /// Primal point du = du_unc - L^{-1} D^{-1} sum_W lambda sigma y into `dz`; slacks
     /// s_r = gamma_r^2 (lambda_r - c1_r) of soft-mode rows into `ds`.
     pub(crate) fn primal_from_lambda(&mut self) {
         self.work_v = [0.0; NV];
@@ -638,22 +652,22 @@ impl_solver! {
             match kind {
                 Kind::Box => {
                     let row = &self.normals.box_z[idx];
-                    axpy(-ls, &row[idx..], &mut self.work_v[idx..]);
+                    axpy(-ls, &row[..=idx], &mut self.work_v[..=idx]);
                 }
                 Kind::Row => {
-                    let st = Self::row_cols(idx).0;
+                    let e = Self::row_cols(idx).1;
                     let row = &self.normals.row_z[idx];
-                    axpy(-ls, &row[st..], &mut self.work_v[st..]);
+                    axpy(-ls, &row[..e], &mut self.work_v[..e]);
                 }
             }
         }
-        // du = du_unc + U^{-1} D^{-1} w, w = -sum lambda sigma U^{-T} n (in work_v).
+        // du = du_unc + L^{-1} D^{-1} w, w = -sum lambda sigma L^{-T} n (in work_v).
         if !any {
             self.qp.du = self.qp.du_free;
             return;
         }
         // (the rows are D^{-1} y already: work_v = D^{-1} w)
-        u_solve(&self.hfac.u, &mut self.work_v, NV);
+        l_solve(&self.hfac.l, &mut self.work_v, NV);
         for j in 0..NV {
             self.qp.du[j] = self.qp.du_free[j] + self.work_v[j];
         }
@@ -666,11 +680,11 @@ impl_solver! {
         for j in 0..NV {
             self.qp.du_free[j] = -self.qp.g[j];
         }
-        ut_solve(&self.hfac.u, &mut self.qp.du_free, 0, NV);
+        lt_solve(&self.hfac.l, &mut self.qp.du_free, NV);
         for j in 0..NV {
             self.qp.du_free[j] *= self.hfac.dinv[j];
         }
-        u_solve(&self.hfac.u, &mut self.qp.du_free, NV);
+        l_solve(&self.hfac.l, &mut self.qp.du_free, NV);
         self.clear_multipliers();
 
         // Hot start: refactor the previous working set with its modes; the dual
@@ -715,18 +729,14 @@ impl_solver! {
             if id >= NCON || !self.con_enabled(id) || self.m_cached(id) {
                 continue;
             }
-            let (kind, idx, _) = Self::con_info(id);
-            let start = match kind {
-                Kind::Box => idx,
-                Kind::Row => Self::row_cols(idx).0,
-            };
-            // insertion by start
+            let end = Self::normal_end(id);
+            // insertion by end, last first
             let mut at = np;
-            while at > 0 && pend[at - 1].0 > start {
+            while at > 0 && pend[at - 1].0 < end {
                 pend[at] = pend[at - 1];
                 at -= 1;
             }
-            pend[at] = (start, id);
+            pend[at] = (end, id);
             np += 1;
         }
         let mut q = 0;
@@ -1072,11 +1082,11 @@ impl_solver! {
                 }
             }
         }
-        // g' du + 1/2 du' H du, du' H du = sum_j d_j (U du)_j^2 with the factor
+        // g' du + 1/2 du' H du, du' H du = sum_j d_j (L du)_j^2 with the factor
         // of H (half the work of H du); kept for the line search.
         let mut quad = 0.0;
         for v in 0..NV {
-            let w = self.qp.du[v] + dot(&self.hfac.u[v][v + 1..], &self.qp.du[v + 1..]);
+            let w = self.qp.du[v] + dot(&self.hfac.l[v][..v], &self.qp.du[..v]);
             quad += self.qp.g[v] * self.qp.du[v] + 0.5 * w * w / self.hfac.dinv[v];
         }
         self.qp.quad = quad;

@@ -175,7 +175,7 @@ impl_solver! {
             && !self.exact.is_projected()
             && self.opts.working_set_augmentation > 0.0;
         if !augment_first {
-            if self.ldl_factor() || !exact {
+            if self.factor_hessian() || !exact {
                 return;
             }
             if !self.exact.is_projected() {
@@ -188,12 +188,23 @@ impl_solver! {
         if !self.exact.is_projected() && self.opts.projection != Projection::Never {
             self.project_stages();
             self.rebuild_hessian(true);
-            if self.ldl_factor() {
+            if self.factor_hessian() {
                 return;
             }
         }
         self.rebuild_hessian(false);
-        let _ = self.ldl_factor();
+        let _ = self.factor_hessian();
+    }
+
+    /// The factor of the condensed Hessian in `hess` (plus the damping): by
+    /// the Riccati recursion over the stages (`riccati_factor`), or densely
+    /// on the constant-A path, whose Hessian comes from its tables.
+    pub(crate) fn factor_hessian(&mut self) -> bool {
+        if Self::ACF && self.acf.is_active() {
+            self.ldl_factor()
+        } else {
+            self.riccati_factor()
+        }
     }
 
     /// `Options::working_set_augmentation`: adds sum_W rho_i a_i a_i' to the
@@ -233,7 +244,7 @@ impl_solver! {
         }
         if self.aug.len == 0 {
             // Nothing to augment: the exact Hessian itself.
-            return self.ldl_factor();
+            return self.factor_hessian();
         }
         // hess += rho a a' (lower triangle, then mirrored); a row's a is zero
         // outside `row_cols`.

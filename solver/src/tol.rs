@@ -1,7 +1,7 @@
 //! The algorithm's tolerances besides the options' (`Options::tol_*`), each
 //! in one place. Relative ones are scaled as their docs say.
 
-/// Smallest pivot of a Hessian's U'DU factor, relative to its diagonal
+/// Smallest pivot of a Hessian's L'DL (or U'DU) factor, relative to its diagonal
 /// entry; below it the matrix counts as not positive definite.
 pub const HESSIAN_PIVOT_MIN: f64 = 1e-13;
 /// Smallest pivot of the face hot start's row Schur complement, relative.
