@@ -1,0 +1,473 @@
+//! The schema version 2 OCP instances (`tests/ocp/README.md`): models with
+//! outputs that are expressions, terminal outputs and nonlinear path
+//! constraints (hard and soft, on stage ranges), declared once in
+//! `tests/ocp/models/*.ocp` (compiled here by `tests/build.rs`, read by
+//! `tests/ocp/make_instances.py`), solved by CasADi + Ipopt into
+//! `tests/ocp/<name>.json`. For every instance the generated solver, from the
+//! same cold start, reaches Ipopt's cost within 1e-6 (relative), passes the
+//! independent KKT check and lands on Ipopt's states and inputs; the stored
+//! costs are recomputed here through the generated model functions, so the
+//! script and the declaration agree on the model.
+#![allow(clippy::needless_range_loop)]
+
+/// The declarations `tests/ocp/models/*.ocp`, rendered by `tests/build.rs`.
+mod models {
+    include!(concat!(env!("OUT_DIR"), "/ocp_models.rs"));
+}
+
+mod common;
+
+use common::Ocp;
+use dnmpc_solver::{Options, Status};
+use serde_json::Value;
+
+/// The largest relative cost gap to Ipopt's optimum (the check).
+const GAP: f64 = 1e-6;
+
+/// An instance file and its declaration's text.
+fn files(name: &str) -> (Value, String) {
+    let dir = concat!(env!("CARGO_MANIFEST_DIR"), "/ocp");
+    let text = std::fs::read_to_string(format!("{dir}/{name}.json")).expect("the committed file");
+    let ocp = std::fs::read_to_string(format!("{dir}/models/{name}.ocp")).expect("the declaration");
+    (serde_json::from_str(&text).expect("valid JSON"), ocp)
+}
+
+fn floats(v: &Value) -> Vec<f64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
+fn rows<const M: usize>(v: &Value) -> Vec<[f64; M]> {
+    v.as_array()
+        .expect("an array of rows")
+        .iter()
+        .map(|r| floats(r).try_into().expect("a row of the model's size"))
+        .collect()
+}
+
+fn names(v: &Value) -> Vec<String> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| x.as_str().expect("a name").to_string())
+        .collect()
+}
+
+fn max_abs_diff<const M: usize>(a: &[[f64; M]], b: &[[f64; M]]) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(a, b)| (a - b).abs()))
+        .fold(0.0, f64::max)
+}
+
+/// What the checks of a model allow and how its solver runs.
+#[derive(Clone, Copy)]
+struct Checks {
+    /// Largest |u - u*| and |x - x*| to Ipopt's solution.
+    trajectory: f64,
+    /// Bounds on `common::kkt_check`'s (stationarity, feasibility,
+    /// complementarity).
+    kkt: (f64, f64, f64),
+    /// The SQP's iteration limit (`Options::max_sqp_iterations`).
+    max_sqp: usize,
+    /// The cold start's lifted steps (`Options::lifted_iterations`).
+    lifted: usize,
+}
+
+/// One instance of a file, read for the model `S`.
+struct Instance<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+> {
+    id: u64,
+    params: S::Params,
+    x0: [f64; NX],
+    reference: [[f64; NY]; N1],
+    stage: [[f64; NSP]; N],
+    guess: Vec<[f64; NU]>,
+    u: Vec<[f64; NU]>,
+    x: Vec<[f64; NX]>,
+    rows: Vec<[f64; NSB]>,
+    cost: f64,
+}
+
+fn instances<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    doc: &Value,
+) -> Vec<Instance<S, NX, NU, NY, NSP, NSB, NIC, N, N1>> {
+    let list = doc["instances"].as_array().expect("instances");
+    assert!(!list.is_empty());
+    list.iter()
+        .map(|inst| {
+            let values: Vec<f64> = S::PARAM_NAMES
+                .iter()
+                .map(|n| inst["params"][*n].as_f64().expect("every parameter"))
+                .collect();
+            let sol = &inst["solution"];
+            assert_eq!(sol["status"], "Solve_Succeeded");
+            let stage: Vec<[f64; NSP]> = rows(&inst["stage"]);
+            Instance {
+                id: inst["id"].as_u64().expect("id"),
+                params: S::params_from_slice(&values).expect("all parameters"),
+                x0: floats(&inst["x0"]).try_into().expect("x0 of NX"),
+                reference: rows(&inst["ref"]).try_into().expect("N + 1 references"),
+                stage: stage.try_into().expect("N stage parameter rows"),
+                guess: rows(&inst["initial_guess"]["u"]),
+                u: rows(&sol["u"]),
+                x: rows(&sol["x"]),
+                rows: rows(&sol["rows"]),
+                cost: sol["cost"].as_f64().expect("cost"),
+            }
+        })
+        .collect()
+}
+
+/// The file's model is the declaration's: its text, names, horizon, bounded
+/// rows and their stages, and per instance the weights, bounds and penalties
+/// of its parameter values.
+fn file_matches_the_declaration<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    name: &str,
+) {
+    let (doc, ocp) = files(name);
+    assert_eq!(doc["schema_version"], 2);
+    let model = &doc["model"];
+    assert_eq!(
+        model["declaration_text"].as_str(),
+        Some(ocp.as_str()),
+        "{name}: the file is stale; run tests/ocp/make_instances.py"
+    );
+    assert_eq!(model["name"].as_str(), Some(S::NAME));
+    assert_eq!(names(&model["states"]), S::STATE_NAMES);
+    assert_eq!(names(&model["inputs"]), S::INPUT_NAMES);
+    assert_eq!(names(&model["params"]), S::PARAM_NAMES);
+    assert_eq!(names(&model["stage_params"]), S::STAGE_PARAM_NAMES);
+    assert_eq!(model["N"].as_u64(), Some(N as u64));
+    assert_eq!(
+        model["first_bounded_stage"].as_u64(),
+        Some(S::FIRST_BOUNDED_STAGE as u64)
+    );
+    assert_eq!(model["outputs"].as_array().map(Vec::len), Some(NY));
+    assert_eq!(model["terminal_outputs"].as_array().map(Vec::len), Some(NY));
+    for (inst, read) in doc["instances"]
+        .as_array()
+        .expect("instances")
+        .iter()
+        .zip(instances::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&doc))
+    {
+        let id = read.id;
+        let d = S::ocp_data(&read.params);
+        let v = &inst["values"];
+        assert_eq!(floats(&v["Q"]), d.q, "{id}: Q");
+        assert_eq!(floats(&v["R"]), d.r, "{id}: R");
+        assert_eq!(floats(&v["P"]), d.p_term, "{id}: P");
+        assert_eq!(floats(&v["u_ref"]), d.u_ref, "{id}: u_ref");
+        assert_eq!(floats(&v["u_lb"]), d.u_lb, "{id}: u_lb");
+        assert_eq!(floats(&v["u_ub"]), d.u_ub, "{id}: u_ub");
+        let r = v["rows"].as_array().expect("rows");
+        assert_eq!(r.len(), NSB, "{id}: one entry per bounded row");
+        for (i, row) in r.iter().enumerate() {
+            assert_eq!(row["lb"].as_f64(), Some(d.x_lb[i]), "{id}: row {i} lb");
+            assert_eq!(row["ub"].as_f64(), Some(d.x_ub[i]), "{id}: row {i} ub");
+            assert_eq!(row["soft"].as_bool(), Some(d.soft[i]), "{id}: row {i} soft");
+            if d.soft[i] {
+                assert_eq!(row["c1"].as_f64(), Some(d.soft_l1[i]), "{id}: row {i} c1");
+                assert_eq!(row["c2"].as_f64(), Some(d.soft_l2[i]), "{id}: row {i} c2");
+            }
+            let (first, last) = S::BOUND_STAGES[i];
+            let last = if last == usize::MAX { N } else { last };
+            assert_eq!(
+                row["first"].as_u64(),
+                Some(first.max(d.first_bounded_stage) as u64),
+                "{id}: row {i} first stage"
+            );
+            assert_eq!(
+                row["last"].as_u64(),
+                Some(last as u64),
+                "{id}: row {i} last stage"
+            );
+        }
+        // The initial guess is the solver's cold start: u_ref in the box.
+        for u in &read.guess {
+            for i in 0..NU {
+                assert_eq!(
+                    u[i],
+                    d.u_ref[i].clamp(d.u_lb[i], d.u_ub[i]),
+                    "{id}: the cold start"
+                );
+            }
+        }
+    }
+}
+
+/// The stored solution under the generated model functions: the stored
+/// states are the stored inputs' rollout, the stored rows the generated
+/// `path_constraints`, the stored cost the declaration's objective (slacks
+/// at their optimum) and the hard rows hold.
+fn stored_solution_is_the_declarations<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    name: &str,
+) {
+    let (doc, _) = files(name);
+    for inst in instances::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&doc) {
+        let id = inst.id;
+        let u: [[f64; NU]; N] = inst.u.clone().try_into().expect("N inputs");
+        let (x, j) = objective::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(
+            &inst.params,
+            &inst.x0,
+            &u,
+            &inst.reference,
+            &inst.stage,
+        );
+        assert!(max_abs_diff(&x, &inst.x) <= 1e-9, "{id}: rollout");
+        let d = S::ocp_data(&inst.params);
+        for k in 0..N1 {
+            let (c, _) = S::path_constraints(&x[k], &inst.params);
+            for i in 0..NSB {
+                assert!(
+                    (c[i] - inst.rows[k][i]).abs() <= 1e-9 * (1.0 + c[i].abs()),
+                    "{id}: row {i} at {k}"
+                );
+                if !d.soft[i] && active(&d, i, k, S::BOUND_STAGES[i]) {
+                    assert!(
+                        c[i] >= d.x_lb[i] - 1e-8 && c[i] <= d.x_ub[i] + 1e-8,
+                        "{id}: hard row {i} at {k}"
+                    );
+                }
+            }
+        }
+        assert!(
+            (j - inst.cost).abs() <= 1e-9 * inst.cost,
+            "{id}: cost {j} vs stored {}",
+            inst.cost
+        );
+    }
+}
+
+/// Whether bounded row `i` holds at stage `k`.
+fn active<const NU: usize, const NY: usize, const NSB: usize, const NIC: usize>(
+    d: &dnmpc_solver::OcpData<NU, NY, NSB, NIC>,
+    _i: usize,
+    k: usize,
+    (first, last): (usize, usize),
+) -> bool {
+    k >= first.max(d.first_bounded_stage) && (last == usize::MAX || k <= last)
+}
+
+/// The states along `u` and the objective the solver reports: the outputs'
+/// and inputs' least squares plus the soft rows' penalties at the optimal
+/// slacks (the violations).
+fn objective<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    p: &S::Params,
+    x0: &[f64; NX],
+    u: &[[f64; NU]; N],
+    reference: &[[f64; NY]; N1],
+    stage: &[[f64; NSP]; N],
+) -> (Vec<[f64; NX]>, f64) {
+    let d = S::ocp_data(p);
+    let mut x = vec![*x0];
+    let mut j = 0.0;
+    for k in 0..N {
+        let (y, _, _) = S::output(&x[k], &u[k], &stage[k], p);
+        j += (0..NY)
+            .map(|i| d.q[i] * (y[i] - reference[k][i]).powi(2))
+            .sum::<f64>();
+        j += (0..NU)
+            .map(|i| d.r[i] * (u[k][i] - d.u_ref[i]).powi(2))
+            .sum::<f64>();
+        x.push(S::discrete(&x[k], &u[k], &stage[k], p));
+    }
+    let (y, _) = S::terminal_output(&x[N], p);
+    j += (0..NY)
+        .map(|i| d.p_term[i] * (y[i] - reference[N][i]).powi(2))
+        .sum::<f64>();
+    for k in 0..N1 {
+        let (c, _) = S::path_constraints(&x[k], p);
+        for i in 0..NSB {
+            if d.soft[i] && active(&d, i, k, S::BOUND_STAGES[i]) {
+                let v = (d.x_lb[i] - c[i]).max(c[i] - d.x_ub[i]).max(0.0);
+                j += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
+            }
+        }
+    }
+    (x, j)
+}
+
+/// Every instance: the generated solver's cold solve converges to Ipopt's
+/// cost (gap at most `GAP`), passes the KKT check and lands on Ipopt's
+/// inputs and states.
+fn reaches_ipopts_optimum<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1> + Send + 'static,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    name: &'static str,
+    checks: Checks,
+) where
+    S::Params: Send,
+{
+    // The solver's working arrays are large for the test harness's stack.
+    std::thread::Builder::new()
+        .stack_size(32 << 20)
+        .spawn(move || {
+            let (doc, _) = files(name);
+            for inst in instances::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&doc) {
+                let id = inst.id;
+                let mut options: Options = S::default_options();
+                options.max_sqp_iterations = checks.max_sqp;
+                options.lifted_iterations = checks.lifted;
+                let mut solver =
+                    S::boxed_with_data(inst.params, S::ocp_data(&inst.params), options);
+                let report = solver.solve(&inst.x0, &inst.reference, &inst.stage);
+                assert_eq!(report.status, Status::Converged, "{name} {id}: {report:?}");
+                let gap = (report.cost - inst.cost) / inst.cost;
+                println!(
+                    "{name} {id}: cost {:.12} Ipopt {:.12} gap {gap:.2e}, {} QPs",
+                    report.cost, inst.cost, report.sqp_iterations
+                );
+                assert!(
+                    gap <= GAP,
+                    "{name} {id}: cost {} against Ipopt's {} (gap {gap:e})",
+                    report.cost,
+                    inst.cost
+                );
+                let (st, fe, co) = common::kkt_check(
+                    &*solver,
+                    &inst.x0,
+                    &inst.reference,
+                    &inst.stage,
+                    &inst.params,
+                );
+                let (a, b, c) = checks.kkt;
+                assert!(
+                    st <= a && fe <= b && co <= c,
+                    "{name} {id}: KKT {st:e} {fe:e} {co:e}"
+                );
+                let du = max_abs_diff(solver.inputs(), &inst.u);
+                let dx = max_abs_diff(solver.states(), &inst.x);
+                println!("{name} {id}: max |u - u*| {du:.2e}, |x - x*| {dx:.2e}");
+                assert!(
+                    du <= checks.trajectory && dx <= checks.trajectory,
+                    "{name} {id}: |u - u*| {du:e}, |x - x*| {dx:e}"
+                );
+            }
+        })
+        .expect("thread")
+        .join()
+        .expect("no panic");
+}
+
+/// The three checks of one instance file for its model module.
+macro_rules! instance_file {
+    ($m:ident, $checks:expr) => {
+        mod $m {
+            use super::*;
+            type S = super::models::$m::Solver;
+            use super::models::$m::{N, NIC, NSB, NSP, NU, NX, NY};
+            const N1: usize = N + 1;
+
+            #[test]
+            fn file_matches_the_declaration() {
+                super::file_matches_the_declaration::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(
+                    stringify!($m),
+                );
+            }
+
+            #[test]
+            fn stored_solution_is_the_declarations() {
+                super::stored_solution_is_the_declarations::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(
+                    stringify!($m),
+                );
+            }
+
+            #[test]
+            fn reaches_ipopts_optimum() {
+                super::reaches_ipopts_optimum::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(
+                    stringify!($m),
+                    $checks,
+                );
+            }
+        }
+    };
+}
+
+instance_file!(
+    keep_out,
+    Checks {
+        trajectory: 1e-4,
+        kkt: (1e-6, 1e-8, 1e-8),
+        max_sqp: 200,
+        lifted: 0
+    }
+);
+instance_file!(
+    planar_quadrotor,
+    Checks {
+        trajectory: 1e-4,
+        kkt: (1e-6, 1e-8, 1e-8),
+        max_sqp: 200,
+        lifted: 0
+    }
+);
+instance_file!(
+    cart_pole_tip,
+    Checks {
+        trajectory: 1e-4,
+        kkt: (1e-6, 1e-8, 1e-8),
+        max_sqp: 300,
+        lifted: 30
+    }
+);
