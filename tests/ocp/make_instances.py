@@ -33,7 +33,8 @@ IPOPT = {"ipopt.tol": 1e-12, "ipopt.constr_viol_tol": 1e-12, "ipopt.max_iter": 3
          "ipopt.print_level": 0, "ipopt.sb": "yes", "print_time": False}
 
 # The instances of each model: (kind, parameter values, x0, the reference
-# r_k of every stage k = 0..N as a function of the parameters).
+# r_k of every stage k = 0..N as a function of the parameters[, other
+# initial guesses of the inputs by name, whose local optima are stored too]).
 CART_POLE = dict(mc=1.0, mp=0.1, l=0.5, g=9.81, ts=0.03, q_tip=10.0, q_v=0.01, q_omega=0.01,
                  p_tip=100.0, p_v=100.0, p_omega=100.0, r_F=0.01, F_max=10.0, s_max=0.5,
                  c1=100.0, c2=100.0, cos_end=math.cos(0.2))
@@ -41,17 +42,22 @@ KEEP_OUT = dict(ts=0.1, xa=1.5, ya=0.1, ra=0.6, xb=3.0, yb=-0.2, rb=0.5, q=1.0, 
                 rw=0.01, p_end=10.0, a_max=2.0, v_max=1.6, big=1e6, c1=100.0, c2=1000.0)
 QUAD = dict(g=9.81, m=1.0, J=0.02, ts=0.05, q_p=1.0, q_v=0.1, q_tilt=10.0, r_T=0.01, r_M=1.0,
             p_p=50.0, p_v=10.0, p_tilt=1.0, T_hover=9.81, T_max=20.0, M_max=0.3,
-            v_max=1.5, cos_max=math.cos(0.35), c1=100.0, c2=1000.0, y_goal=2.0, y_tol=0.05)
+            v_max=1.5, cos_max=math.cos(0.35), c1=100.0, c2=1000.0, y_goal=2.0, y_tol=0.005)
+# An initial guess that starts a detour to one side (y) of the x axis.
+DETOUR = lambda n, side: [[0.0, side if k < 3 else (-side if k < 6 else 0.0)] for k in range(n)]
 MODELS = {
     "cart_pole_tip": [
         ("swing-up from hanging 0.1 rad off, at rest, 1.5 s (ts = 0.03), |F| <= 10, the tip to (0, l)",
          CART_POLE, [0.0, math.pi - 0.1, 0.0, 0.0], lambda p: [0.0, p["l"], 0.0, 0.0]),
-        ("the same, the rail twice as long (|s| <= 1)",
-         dict(CART_POLE, s_max=1.0), [0.0, math.pi - 0.1, 0.0, 0.0], lambda p: [0.0, p["l"], 0.0, 0.0]),
+        ("the same, the rail twice as long (|s| <= 1), the pole within 0.05 rad of upright from stage 46",
+         dict(CART_POLE, s_max=1.0, cos_end=math.cos(0.05)), [0.0, math.pi - 0.1, 0.0, 0.0], lambda p: [0.0, p["l"], 0.0, 0.0]),
     ],
     "keep_out": [
         ("from rest at the origin to (4, 0): past the soft disc, around the hard one",
-         KEEP_OUT, [0.0, 0.0, 0.0, 0.0], lambda p: [4.0, 0.0, 0.0, 0.0]),
+         KEEP_OUT, [0.0, 0.0, 0.0, 0.0], lambda p: [4.0, 0.0, 0.0, 0.0],
+         # Two routes: above the soft disc (Ipopt from the cold start) and below it.
+         {"below the soft disc: ay = -1 for 3 stages, +1 for 3": lambda n: DETOUR(n, -1.0),
+          "above the soft disc: ay = +1 for 3 stages, -1 for 3": lambda n: DETOUR(n, 1.0)}),
         ("moving at (0, 0.5) to (4, -0.5), the soft disc cut into (c1 = 1, c2 = 10)",
          dict(KEEP_OUT, c1=1.0, c2=10.0), [0.0, 0.5, 0.5, 0.0], lambda p: [4.0, -0.5, 0.0, 0.0]),
     ],
@@ -377,7 +383,7 @@ def ipopt_version():
     return (m.group(1), m.group(2)) if m else ("unknown", "unknown")
 
 
-def instance(i, model, kind, params, x0, ref_of):
+def instance(i, model, kind, params, x0, ref_of, starts=None):
     mo = Model(model, params)
     N = mo.N
     ref = np.array([ref_of(params)] * (N + 1), dtype=float)
@@ -400,6 +406,15 @@ def instance(i, model, kind, params, x0, ref_of):
         }
     print(f"{model['name']} {i}: {st['return_status']} after {st['iter_count']} iterations, "
           f"cost {j:.12g}")
+    optima = []
+    for start, guess_of in (starts or {}).items():
+        s_, o_, _, u_, _, _, _ = mo.solve(x0, ref, stage, guess_of(N))
+        u_ = np.array(s_.value(u_)).reshape(mo.nu, N).T
+        j_, x_, _ = mo.cost(x0, u_, ref, stage)
+        optima.append({"start": start, "status": o_.stats()["return_status"],
+                       "iterations": o_.stats()["iter_count"], "cost": j_,
+                       "u": u_.tolist(), "x": x_.tolist()})
+        print(f"  from {start}: {optima[-1]['status']}, cost {j_:.12g}")
     return {
         "id": i, "kind": kind,
         "params": params,
@@ -426,6 +441,7 @@ def instance(i, model, kind, params, x0, ref_of):
             "active": active,
             "multipliers": {"rows": lam.tolist()},
         },
+        "local_optima": optima,
     }
 
 

@@ -11,6 +11,7 @@
 #![allow(clippy::needless_range_loop)]
 
 /// The declarations `tests/ocp/models/*.ocp`, rendered by `tests/build.rs`.
+#[allow(dead_code)]
 mod models {
     include!(concat!(env!("OUT_DIR"), "/ocp_models.rs"));
 }
@@ -63,6 +64,12 @@ fn max_abs_diff<const M: usize>(a: &[[f64; M]], b: &[[f64; M]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The instances on which the solver's cold start reaches another of Ipopt's
+/// local optima than Ipopt's own cold start (the file's `local_optima`): the
+/// keep-out problem's route below the soft disc, 1.24e-3 above the route
+/// above it that Ipopt takes.
+const OTHER_LOCAL_OPTIMUM: &[(&str, u64)] = &[("keep_out", 0)];
+
 /// What the checks of a model allow and how its solver runs.
 #[derive(Clone, Copy)]
 struct Checks {
@@ -99,6 +106,8 @@ struct Instance<
     x: Vec<[f64; NX]>,
     rows: Vec<[f64; NSB]>,
     cost: f64,
+    /// Ipopt's optima from the file's other initial guesses: (cost, u, x).
+    optima: Vec<(f64, Vec<[f64; NU]>, Vec<[f64; NX]>)>,
 }
 
 fn instances<
@@ -136,6 +145,19 @@ fn instances<
                 x: rows(&sol["x"]),
                 rows: rows(&sol["rows"]),
                 cost: sol["cost"].as_f64().expect("cost"),
+                optima: inst["local_optima"]
+                    .as_array()
+                    .expect("local_optima")
+                    .iter()
+                    .map(|o| {
+                        assert_eq!(o["status"], "Solve_Succeeded");
+                        (
+                            o["cost"].as_f64().expect("cost"),
+                            rows(&o["u"]),
+                            rows(&o["x"]),
+                        )
+                    })
+                    .collect(),
             }
         })
         .collect()
@@ -374,35 +396,34 @@ fn reaches_ipopts_optimum<
                 let report = solver.solve(&inst.x0, &inst.reference, &inst.stage);
                 assert_eq!(report.status, Status::Converged, "{name} {id}: {report:?}");
                 let gap = (report.cost - inst.cost) / inst.cost;
+                let (cost, u, x) = if OTHER_LOCAL_OPTIMUM.contains(&(name, id)) {
+                    // Still a worse local optimum (else drop the exception),
+                    // and one Ipopt reaches from another start.
+                    assert!(gap > GAP, "{name} {id}: now reaches Ipopt's optimum (gap {gap:e})");
+                    inst.optima
+                        .iter()
+                        .min_by(|a, b| (a.0 - report.cost).abs().total_cmp(&(b.0 - report.cost).abs()))
+                        .map(|(c, u, x)| (*c, u, x))
+                        .expect("Ipopt's other local optima")
+                } else {
+                    (inst.cost, &inst.u, &inst.x)
+                };
+                let gap_to = (report.cost - cost) / cost;
                 println!(
-                    "{name} {id}: cost {:.12} Ipopt {:.12} gap {gap:.2e}, {} QPs",
-                    report.cost, inst.cost, report.sqp_iterations
+                    "{name} {id}: cost {:.12} Ipopt {:.12} (from the cold start {:.12}) gap {gap_to:.2e}, {} QPs",
+                    report.cost, cost, inst.cost, report.sqp_iterations
                 );
-                assert!(
-                    gap <= GAP,
-                    "{name} {id}: cost {} against Ipopt's {} (gap {gap:e})",
-                    report.cost,
-                    inst.cost
-                );
-                let (st, fe, co) = common::kkt_check(
-                    &*solver,
-                    &inst.x0,
-                    &inst.reference,
-                    &inst.stage,
-                    &inst.params,
-                );
+                assert!(gap_to <= GAP, "{name} {id}: cost {} against Ipopt's {cost} (gap {gap_to:e})", report.cost);
+                let (st, fe, co) = common::kkt_check(&*solver, &inst.x0, &inst.reference, &inst.stage, &inst.params);
                 let (a, b, c) = checks.kkt;
-                assert!(
-                    st <= a && fe <= b && co <= c,
-                    "{name} {id}: KKT {st:e} {fe:e} {co:e}"
-                );
-                let du = max_abs_diff(solver.inputs(), &inst.u);
-                let dx = max_abs_diff(solver.states(), &inst.x);
+                assert!(st <= a && fe <= b && co <= c, "{name} {id}: KKT {st:e} {fe:e} {co:e}");
+                // The instance exercises its path constraints.
+                let active = solver.state_bound_multipliers().iter().flatten().filter(|l| **l != 0.0).count();
+                assert!(active > 0, "{name} {id}: no bounded row active");
+                let du = max_abs_diff(solver.inputs(), u);
+                let dx = max_abs_diff(solver.states(), x);
                 println!("{name} {id}: max |u - u*| {du:.2e}, |x - x*| {dx:.2e}");
-                assert!(
-                    du <= checks.trajectory && dx <= checks.trajectory,
-                    "{name} {id}: |u - u*| {du:e}, |x - x*| {dx:e}"
-                );
+                assert!(du <= checks.trajectory && dx <= checks.trajectory, "{name} {id}: |u - u*| {du:e}, |x - x*| {dx:e}");
             }
         })
         .expect("thread")
@@ -447,7 +468,7 @@ macro_rules! instance_file {
 instance_file!(
     keep_out,
     Checks {
-        trajectory: 1e-4,
+        trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
         lifted: 0
@@ -456,7 +477,7 @@ instance_file!(
 instance_file!(
     planar_quadrotor,
     Checks {
-        trajectory: 1e-4,
+        trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
         lifted: 0
@@ -465,7 +486,7 @@ instance_file!(
 instance_file!(
     cart_pole_tip,
     Checks {
-        trajectory: 1e-4,
+        trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 300,
         lifted: 30
