@@ -10,8 +10,8 @@
 //! script and the declaration agree on the model.
 #![allow(clippy::needless_range_loop)]
 
-/// The declarations `tests/ocp/models/*.ocp`, rendered by `tests/build.rs`.
-#[allow(dead_code)]
+/// The declarations `tests/ocp/models/*.ocp`, each in an `ocp!` call
+/// (`tests/build.rs`).
 mod models {
     include!(concat!(env!("OUT_DIR"), "/ocp_models.rs"));
 }
@@ -84,6 +84,9 @@ struct Checks {
     lifted: usize,
 }
 
+/// A local optimum of Ipopt's: its cost, inputs and states.
+type Optimum<const NU: usize, const NX: usize> = (f64, Vec<[f64; NU]>, Vec<[f64; NX]>);
+
 /// One instance of a file, read for the model `S`.
 struct Instance<
     S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
@@ -107,7 +110,7 @@ struct Instance<
     rows: Vec<[f64; NSB]>,
     cost: f64,
     /// Ipopt's optima from the file's other initial guesses: (cost, u, x).
-    optima: Vec<(f64, Vec<[f64; NU]>, Vec<[f64; NX]>)>,
+    optima: Vec<Optimum<NU, NX>>,
 }
 
 fn instances<
