@@ -88,3 +88,20 @@ fn a_malformed_instance_file_is_a_one_line_error() {
     assert!(err.contains("bad.json"), "{err}");
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+#[test]
+fn a_schema_version_2_file_is_a_one_line_error_naming_the_version() {
+    // tests/ocp/*.json (schema version 2) declare their models in the DSL.
+    let v2 = concat!(env!("CARGO_MANIFEST_DIR"), "/../tests/ocp/keep_out.json");
+    let out = Command::new(env!("CARGO_BIN_EXE_dnmpc"))
+        .args(["ocp", "solve", v2])
+        .output()
+        .expect("dnmpc runs");
+    assert_eq!(out.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("keep_out.json") && err.contains("schema_version 2"),
+        "{err}"
+    );
+}

@@ -235,7 +235,7 @@ class Model:
                 raise ValueError(f"constraint {r['name']}: only constraints of states and "
                                  "parameters are in schema version 2")
         self.c = ca.Function("c", [x], [ca.vertcat(*cexpr)])
-        first = model["bounded_from"] or self.first_bounded_stage(x, u, sp, xn, cexpr, len(model["state_bounds"]))
+        first = model["bounded_from"] or self.first_bounded_stage(x, u, xn, cexpr)
         self.first_bounded_stage = first
         self.rows = []
         for r in rows:
@@ -253,7 +253,7 @@ class Model:
             i = model["inputs"].index(b["input"])
             self.u_lb[i], self.u_ub[i] = value(b["lb"], params), value(b["ub"], params)
 
-    def first_bounded_stage(self, x, u, sp, xn, cexpr, n_state_bounds):
+    def first_bounded_stage(self, x, u, xn, cexpr):
         """dsl/src/emit.rs's `relative_stage`: the first stage at which every
         bounded row depends on an input (structurally)."""
         ju = ca.jacobian(xn, u).sparsity()
@@ -383,6 +383,13 @@ def ipopt_version():
     return (m.group(1), m.group(2)) if m else ("unknown", "unknown")
 
 
+def finite(v):
+    """JSON has no infinity: an unbounded side is null."""
+    if isinstance(v, list):
+        return [finite(x) for x in v]
+    return v if math.isfinite(v) else None
+
+
 def instance(i, model, kind, params, x0, ref_of, starts=None):
     mo = Model(model, params)
     N = mo.N
@@ -424,8 +431,8 @@ def instance(i, model, kind, params, x0, ref_of, starts=None):
         "initial_guess": {"kind": "cold", "u": guess, "x": mo.rollout(x0, guess, stage).tolist()},
         "values": {
             "Q": mo.Q, "R": mo.R, "P": mo.P, "u_ref": mo.u_ref,
-            "u_lb": mo.u_lb, "u_ub": mo.u_ub,
-            "rows": mo.rows,
+            "u_lb": finite(mo.u_lb), "u_ub": finite(mo.u_ub),
+            "rows": [dict(r, lb=finite(r["lb"]), ub=finite(r["ub"])) for r in mo.rows],
         },
         "solution": {
             "cost": j,

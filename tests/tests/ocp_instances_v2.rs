@@ -5,9 +5,10 @@
 //! `tests/ocp/make_instances.py`), solved by CasADi + Ipopt into
 //! `tests/ocp/<name>.json`. For every instance the generated solver, from the
 //! same cold start, reaches Ipopt's cost within 1e-6 (relative), passes the
-//! independent KKT check and lands on Ipopt's states and inputs; the stored
-//! costs are recomputed here through the generated model functions, so the
-//! script and the declaration agree on the model.
+//! independent KKT check and lands on Ipopt's states and inputs (on one
+//! listed instance, `OTHER_LOCAL_OPTIMUM`, another of Ipopt's local optima);
+//! the stored costs are recomputed here through the generated model
+//! functions, so the script and the declaration agree on the model.
 #![allow(clippy::needless_range_loop)]
 
 /// The declarations `tests/ocp/models/*.ocp`, each in an `ocp!` call
@@ -38,6 +39,23 @@ fn floats(v: &Value) -> Vec<f64> {
         .expect("an array")
         .iter()
         .map(|x| x.as_f64().expect("a number"))
+        .collect()
+}
+
+/// A bound: a number, or null for `unbounded` (JSON has no infinity).
+fn bound(v: &Value, unbounded: f64) -> f64 {
+    if v.is_null() {
+        unbounded
+    } else {
+        v.as_f64().expect("a number or null")
+    }
+}
+
+fn bounds(v: &Value, unbounded: f64) -> Vec<f64> {
+    v.as_array()
+        .expect("an array")
+        .iter()
+        .map(|x| bound(x, unbounded))
         .collect()
 }
 
@@ -215,13 +233,21 @@ fn file_matches_the_declaration<
         assert_eq!(floats(&v["R"]), d.r, "{id}: R");
         assert_eq!(floats(&v["P"]), d.p_term, "{id}: P");
         assert_eq!(floats(&v["u_ref"]), d.u_ref, "{id}: u_ref");
-        assert_eq!(floats(&v["u_lb"]), d.u_lb, "{id}: u_lb");
-        assert_eq!(floats(&v["u_ub"]), d.u_ub, "{id}: u_ub");
+        assert_eq!(bounds(&v["u_lb"], f64::NEG_INFINITY), d.u_lb, "{id}: u_lb");
+        assert_eq!(bounds(&v["u_ub"], f64::INFINITY), d.u_ub, "{id}: u_ub");
         let r = v["rows"].as_array().expect("rows");
         assert_eq!(r.len(), NSB, "{id}: one entry per bounded row");
         for (i, row) in r.iter().enumerate() {
-            assert_eq!(row["lb"].as_f64(), Some(d.x_lb[i]), "{id}: row {i} lb");
-            assert_eq!(row["ub"].as_f64(), Some(d.x_ub[i]), "{id}: row {i} ub");
+            assert_eq!(
+                bound(&row["lb"], f64::NEG_INFINITY),
+                d.x_lb[i],
+                "{id}: row {i} lb"
+            );
+            assert_eq!(
+                bound(&row["ub"], f64::INFINITY),
+                d.x_ub[i],
+                "{id}: row {i} ub"
+            );
             assert_eq!(row["soft"].as_bool(), Some(d.soft[i]), "{id}: row {i} soft");
             if d.soft[i] {
                 assert_eq!(row["c1"].as_f64(), Some(d.soft_l1[i]), "{id}: row {i} c1");
@@ -290,7 +316,7 @@ fn stored_solution_is_the_declarations<
                     (c[i] - inst.rows[k][i]).abs() <= 1e-9 * (1.0 + c[i].abs()),
                     "{id}: row {i} at {k}"
                 );
-                if !d.soft[i] && active(&d, i, k, S::BOUND_STAGES[i]) {
+                if !d.soft[i] && active(&d, k, S::BOUND_STAGES[i]) {
                     assert!(
                         c[i] >= d.x_lb[i] - 1e-8 && c[i] <= d.x_ub[i] + 1e-8,
                         "{id}: hard row {i} at {k}"
@@ -306,10 +332,9 @@ fn stored_solution_is_the_declarations<
     }
 }
 
-/// Whether bounded row `i` holds at stage `k`.
+/// Whether a bounded row on the stages `(first, last)` holds at stage `k`.
 fn active<const NU: usize, const NY: usize, const NSB: usize, const NIC: usize>(
     d: &dnmpc_solver::OcpData<NU, NY, NSB, NIC>,
-    _i: usize,
     k: usize,
     (first, last): (usize, usize),
 ) -> bool {
@@ -356,7 +381,7 @@ fn objective<
     for k in 0..N1 {
         let (c, _) = S::path_constraints(&x[k], p);
         for i in 0..NSB {
-            if d.soft[i] && active(&d, i, k, S::BOUND_STAGES[i]) {
+            if d.soft[i] && active(&d, k, S::BOUND_STAGES[i]) {
                 let v = (d.x_lb[i] - c[i]).max(c[i] - d.x_ub[i]).max(0.0);
                 j += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
             }

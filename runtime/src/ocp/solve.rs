@@ -409,13 +409,29 @@ fn all_finite(r: &InstanceResult) -> bool {
 /// the errors.
 pub fn solve_str(file: &str, text: &str) -> Result<SolveOutput, String> {
     let file = file.to_string();
-    let f: OcpFile = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
-    if f.schema_version != 1 {
-        return Err(format!(
-            "{file}: schema_version {} (only 1 is known)",
-            f.schema_version
-        ));
+    // The version first: a version 2 file (models declared in the DSL,
+    // tests/ocp/README.md) does not parse as version 1.
+    #[derive(Deserialize)]
+    struct Version {
+        schema_version: serde_json::Value,
     }
+    let version: Version = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
+    match version.schema_version.as_u64() {
+        Some(1) => {}
+        Some(2) => {
+            return Err(format!(
+                "{file}: schema_version 2 (a model declared in the DSL) is not solved by \
+                 `dnmpc ocp solve`, which reads version 1; tests/tests/ocp_instances_v2.rs checks it"
+            ))
+        }
+        _ => {
+            return Err(format!(
+                "{file}: schema_version {} (only 1 is known)",
+                version.schema_version
+            ))
+        }
+    }
+    let f: OcpFile = serde_json::from_str(text).map_err(|e| format!("{file}: {e}"))?;
     check_model(&file, &f.model)?;
     let mut solver = build(&file, &f)?;
     let info = solver.info();
