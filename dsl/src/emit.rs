@@ -790,6 +790,7 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         &(ocp.hessian == crate::model::Hessian::Exact),
     );
     ctx.insert("exact_hessian_after", &ocp.exact_hessian_after);
+    ctx.insert("lifted_iterations", &ocp.lifted_iterations);
     ctx.insert(
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),

@@ -199,6 +199,10 @@ pub struct Ocp {
     /// optional, default [`DEFAULT_EXACT_HESSIAN_AFTER`]): the default of
     /// the generated `Options::exact_hessian_after`.
     pub exact_hessian_after: usize,
+    /// The lifted Gauss-Newton iterations a cold solve starts with
+    /// (`cold_start: lifted(n)`, optional; 0, `single_shooting`, by default):
+    /// the default of the generated `Options::lifted_iterations`.
+    pub lifted_iterations: usize,
     /// Indices of the output states (`states.len()` for an output that is
     /// an expression).
     pub outputs: Vec<usize>,

@@ -18,6 +18,7 @@
 //! horizon: 40,
 //! hessian: gauss_newton,                             // optional; or exact
 //! exact_hessian_after: 3,                             // optional; default 10
+//! cold_start: lifted(30),                             // optional; or single_shooting (default)
 //! outputs: [z],
 //! cost: { q: [qz], r: [rt], p: [pz], u_ref: [0.0] },  // u_ref optional
 //! bounds: {                                           // optional
@@ -291,6 +292,7 @@ struct RawDecl {
     horizon: Option<(usize, Span)>,
     hessian: Hessian,
     exact_hessian_after: Option<usize>,
+    lifted_iterations: usize,
     stage_weights: bool,
     outputs: Option<(Vec<RawOutput>, Span)>,
     terminal: Option<RawTerminal>,
@@ -357,6 +359,32 @@ fn parse_outputs(input: ParseStream) -> syn::Result<(Vec<RawOutput>, Span)> {
         content.parse::<Token![,]>()?;
     }
     Ok((out, bracket.span.join()))
+}
+
+/// `cold_start: single_shooting` (0) or `lifted(n)`, n >= 1: the lifted
+/// Gauss-Newton iterations a cold solve starts with (`Options::lifted_iterations`).
+fn parse_cold_start(input: ParseStream) -> syn::Result<usize> {
+    let kind: Ident = input.parse()?;
+    match kind.to_string().as_str() {
+        "single_shooting" => Ok(0),
+        "lifted" => {
+            let inner;
+            parenthesized!(inner in input);
+            let lit: LitInt = inner.parse()?;
+            let n = lit.base10_parse::<usize>()?;
+            if n == 0 {
+                return Err(syn::Error::new(
+                    lit.span(),
+                    "`lifted(n)` takes at least 1 lifted iteration; `single_shooting` has none",
+                ));
+            }
+            Ok(n)
+        }
+        other => Err(syn::Error::new(
+            kind.span(),
+            format!("unknown cold start `{other}`; expected `single_shooting` or `lifted(n)`"),
+        )),
+    }
 }
 
 /// `{ outputs: [...], p: [...] }`.
@@ -721,6 +749,7 @@ impl Parse for RawDecl {
                     let lit: LitInt = input.parse()?;
                     decl.exact_hessian_after = Some(lit.base10_parse::<usize>()?);
                 }
+                "cold_start" => decl.lifted_iterations = parse_cold_start(input)?,
                 "outputs" => decl.outputs = Some(parse_outputs(input)?),
                 "terminal" => decl.terminal = Some(parse_terminal(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
@@ -732,8 +761,8 @@ impl Parse for RawDecl {
                         format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
-                             exact_hessian_after, outputs, terminal, cost, stage_weights, bounds, \
-                             constraints"
+                             exact_hessian_after, cold_start, outputs, terminal, cost, stage_weights, \
+                             bounds, constraints"
                     ),
                     ))
                 }
@@ -1356,6 +1385,7 @@ impl RawDecl {
             exact_hessian_after: self
                 .exact_hessian_after
                 .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
+            lifted_iterations: self.lifted_iterations,
             outputs: output_index,
             stage_weights: self.stage_weights,
             state_outputs: !expression_outputs,
@@ -1681,6 +1711,30 @@ mod tests {
         assert_eq!(three.exact_hessian_after, 3);
         let e = error_of(&Z.replace("horizon: 40,", "horizon: 40, exact_hessian_after: soon,"));
         assert!(e.contains("expected integer literal"), "{e}");
+    }
+
+    #[test]
+    fn cold_start_is_optional() {
+        assert_eq!(parse_str(Z).expect("parses").lifted_iterations, 0);
+        let with = |v: &str| Z.replace("horizon: 40,", &format!("horizon: 40, cold_start: {v},"));
+        assert_eq!(
+            parse_str(&with("lifted(30)"))
+                .expect("parses")
+                .lifted_iterations,
+            30
+        );
+        assert_eq!(
+            parse_str(&with("single_shooting"))
+                .expect("parses")
+                .lifted_iterations,
+            0
+        );
+        let e = error_of(&with("lifted(0)"));
+        assert!(e.contains("at least 1 lifted iteration"), "{e}");
+        let e = error_of(&with("homotopy"));
+        assert!(e.contains("unknown cold start `homotopy`"), "{e}");
+        let e = error_of(&with("lifted"));
+        assert!(e.contains("parenthes"), "{e}");
     }
 
     fn error_of(src: &str) -> String {

@@ -504,6 +504,12 @@ fn bad_options_get_a_one_line_error() {
     );
     expect(&["dnmpc.threads=2"], "dnmpc", "dnmpc.threads", "boolean");
     expect(
+        &["mpc.lifted_iterations=1001"],
+        "cnmpc-r",
+        "mpc.lifted_iterations",
+        "1000",
+    );
+    expect(
         &["mpc.ts=0.015"],
         "mpc-pid",
         "mpc.ts",
@@ -752,3 +758,14 @@ const HOVER_STEP: [&str; 3] = [
     "scenario.step.target=[1, 0, 4]",
     "scenario.step.duration=1",
 ];
+
+#[test]
+fn the_lifted_iterations_reach_the_mpc_setup() {
+    // Off by default (the paper's solves unchanged); the setting turns the
+    // cold solves' lifted phase on.
+    use dnmpc_runtime::controllers::common::MpcSetup;
+    let off = Settings::load(None, &[]).expect("settings");
+    assert_eq!(MpcSetup::new(&off).expect("setup").lifted_iterations, 0);
+    let on = Settings::load(None, &["mpc.lifted_iterations=30".to_string()]).expect("settings");
+    assert_eq!(MpcSetup::new(&on).expect("setup").lifted_iterations, 30);
+}

@@ -21,62 +21,10 @@ impl_solver! {
     ) -> f64 {
         self.ls_merit = f64::NAN;
         let d = self.data;
-        let first = d.first_bounded_stage;
-        // Penalty parameter of the hard bounds.
-        let mut lmax: f64 = 0.0;
-        for k in first..=N {
-            for i in 0..NSB {
-                if !d.soft[i] {
-                    let r = k * NSB + i;
-                    lmax = fmax(lmax, self.qp.lam[2 * NV + r]);
-                    lmax = fmax(lmax, self.qp.lam[2 * NV + NRB + r]);
-                }
-            }
-        }
-        if self.ic_on {
-            for l in &self.qp.lam[Self::NCON_SB..] {
-                lmax = fmax(lmax, *l);
-            }
-        }
-        *mu = fmax(*mu, 2.0 * lmax);
+        *mu = fmax(*mu, self.hard_penalty_from_multipliers());
         // Model decrease: g' du + 1/2 du' H du of the QP just solved.
         let lin = self.qp.quad;
-        let mut pen0 = 0.0;
-        let mut pen1 = 0.0;
-        for k in first..=N {
-            for i in 0..NSB {
-                if !Self::bound_on(k, i, first) {
-                    continue;
-                }
-                let r = k * NSB + i;
-                let xv = self.bound_value(k, i);
-                let xl = xv + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
-                let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
-                let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
-                if d.soft[i] {
-                    pen0 += d.soft_l1[i] * v0 + d.soft_l2[i] * v0 * v0;
-                    pen1 += d.soft_l1[i] * v1 + d.soft_l2[i] * v1 * v1;
-                } else {
-                    pen0 += *mu * v0;
-                    pen1 += *mu * v1;
-                }
-            }
-        }
-        if self.ic_on {
-            // Hard input-constraint rows: linear, so the linearised violation
-            // at du is the exact one, c(u_k + du_k) = D (u_k + du_k) + e.
-            for k in 0..N {
-                for j in 0..NIC {
-                    if !self.ic_row_on[j] {
-                        continue;
-                    }
-                    let c0 = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
-                    let c1 = c0 + dot(&self.ic.rows[j], &self.qp.du[k * NU..(k + 1) * NU]);
-                    pen0 += *mu * violation(c0, d.ic_lb[j], d.ic_ub[j]);
-                    pen1 += *mu * violation(c1, d.ic_lb[j], d.ic_ub[j]);
-                }
-            }
-        }
+        let (pen0, pen1) = self.linearised_penalties(*mu);
         let pred = -lin + pen0 - pen1;
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
@@ -100,6 +48,73 @@ impl_solver! {
             alpha *= 0.5;
         }
         alpha
+    }
+
+    /// The penalty parameter of the hard bounds and rows that the QP just
+    /// solved asks for: 2 max lambda_hard (the merits never lower it).
+    pub(crate) fn hard_penalty_from_multipliers(&self) -> f64 {
+        let d = &self.data;
+        let first = d.first_bounded_stage;
+        let mut lmax: f64 = 0.0;
+        for k in first..=N {
+            for i in 0..NSB {
+                if !d.soft[i] {
+                    let r = k * NSB + i;
+                    lmax = fmax(lmax, self.qp.lam[2 * NV + r]);
+                    lmax = fmax(lmax, self.qp.lam[2 * NV + NRB + r]);
+                }
+            }
+        }
+        if self.ic_on {
+            for l in &self.qp.lam[Self::NCON_SB..] {
+                lmax = fmax(lmax, *l);
+            }
+        }
+        2.0 * lmax
+    }
+
+    /// The bounds' and hard input rows' penalties (soft: c1 v+ + c2 v+^2,
+    /// hard: mu v+) of their linearisation at du = 0 and at the QP step du.
+    pub(crate) fn linearised_penalties(&self, mu: f64) -> (f64, f64) {
+        let d = &self.data;
+        let first = d.first_bounded_stage;
+        let mut pen0 = 0.0;
+        let mut pen1 = 0.0;
+        for k in first..=N {
+            for i in 0..NSB {
+                if !Self::bound_on(k, i, first) {
+                    continue;
+                }
+                let r = k * NSB + i;
+                let xv = self.bound_value(k, i);
+                let xl = xv + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
+                let v0 = violation(xv, d.x_lb[i], d.x_ub[i]);
+                let v1 = violation(xl, d.x_lb[i], d.x_ub[i]);
+                if d.soft[i] {
+                    pen0 += d.soft_l1[i] * v0 + d.soft_l2[i] * v0 * v0;
+                    pen1 += d.soft_l1[i] * v1 + d.soft_l2[i] * v1 * v1;
+                } else {
+                    pen0 += mu * v0;
+                    pen1 += mu * v1;
+                }
+            }
+        }
+        if self.ic_on {
+            // Hard input-constraint rows: linear, so the linearised violation
+            // at du is the exact one, c(u_k + du_k) = D (u_k + du_k) + e.
+            for k in 0..N {
+                for j in 0..NIC {
+                    if !self.ic_row_on[j] {
+                        continue;
+                    }
+                    let c0 = dot(&self.ic.rows[j], &self.u[k]) + self.ic.offset[j];
+                    let c1 = c0 + dot(&self.ic.rows[j], &self.qp.du[k * NU..(k + 1) * NU]);
+                    pen0 += mu * violation(c0, d.ic_lb[j], d.ic_ub[j]);
+                    pen1 += mu * violation(c1, d.ic_lb[j], d.ic_ub[j]);
+                }
+            }
+        }
+        (pen0, pen1)
     }
 
     /// Merit of the trial u + alpha du (clipped to the input box) in `ut`,

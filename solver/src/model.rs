@@ -68,6 +68,9 @@ pub trait Model<
     /// The declared Gauss-Newton iteration after which an unconverged solve
     /// switches to the exact Hessian (`exact_hessian_after:`).
     const EXACT_HESSIAN_AFTER: usize;
+    /// The declared lifted iterations of a cold solve (`cold_start:
+    /// lifted(n)`; 0, single shooting, if not declared).
+    const LIFTED_ITERATIONS: usize = 0;
 
     /// The discrete dynamics `x_{k+1} = F(x_k, u_k, sp_k)`.
     fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Self::Params) -> [f64; NX];

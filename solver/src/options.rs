@@ -101,12 +101,15 @@ pub struct Options {
     /// mode, models whose A_k vary) first takes up to this many lifted
     /// Gauss-Newton steps: the states carried as iterates of their own, each
     /// QP condensed with the dynamics' defects (multiple shooting, see
-    /// `docs/solver.md`); single shooting then goes on from their inputs,
-    /// with the exact Hessian from its first QP. A lifted phase that meets a
-    /// non-finite value or a failed QP is dropped. Default 0 (off).
+    /// `docs/solver.md`), each step's length from a line search on the cost
+    /// plus an L1 penalty of the defects; single shooting then goes on from
+    /// their inputs, with the exact Hessian from its first QP. A lifted phase
+    /// that meets a non-finite value or a failed QP is dropped. Default: the
+    /// declaration's `cold_start:` (0, off, unless it says `lifted(n)`).
     pub lifted_iterations: usize,
     /// The lifted phase hands over to single shooting after a step
-    /// max |du| <= lifted_step_tol * max(1, max |u|). Default 1e-3.
+    /// max |a du| <= lifted_step_tol * max(1, max |u|) whose defects are at
+    /// most lifted_step_tol * max(1, max |xl|). Default 1e-3.
     pub lifted_step_tol: f64,
 }
 

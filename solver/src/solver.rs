@@ -238,7 +238,9 @@ impl_solver! {
 
     /// The declaration's default options ([`Options::for_declaration`]).
     pub const fn default_options() -> Options {
-        Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER, Self::ACF)
+        let mut o = Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER, Self::ACF);
+        o.lifted_iterations = M::LIFTED_ITERATIONS;
+        o
     }
 
     /// A solver for the OCP data generated from `params` (`ocp_data(&params)`).

@@ -245,6 +245,7 @@ fn the_lifted_phase_saves_iterations() {
     plain.max_sqp_iterations = 300;
     let a = cold_solve(params(), plain).report;
     let b = cold_solve(params(), options(LIFTED)).report;
+    println!("single shooting: {a:?}\nlifted {LIFTED}: {b:?}");
     assert_eq!(a.status, cp::Status::Converged, "{a:?}");
     assert!(
         (a.cost - b.cost).abs() <= 1e-9 * b.cost,
@@ -299,4 +300,51 @@ fn the_lifted_phase_takes_only_cold_converged_solves() {
         .expect("thread")
         .join()
         .expect("no panic");
+}
+
+// The swing-up declared with `cold_start: lifted(30)`: its default options
+// carry the lifted phase, and its cold solve is the one of the option set by hand.
+dnmpc_codegen_macro::ocp! {
+    name: CartPoleLifted,
+    states: [s, theta, v, omega],
+    inputs: [F],
+    params: [mc, mp, l, g, ts, q_s, q_theta, q_v, q_omega, p_s, p_theta, p_v, p_omega, r_F, F_max, s_max, c1, c2],
+    dynamics: {
+        d(s)/dt = v;
+        d(theta)/dt = omega;
+        d(v)/dt = (F + mp * sin(theta) * (l * powi(omega, 2) - g * cos(theta)))
+            / (mc + mp * powi(sin(theta), 2));
+        d(omega)/dt = (-F * cos(theta) - mp * l * powi(omega, 2) * cos(theta) * sin(theta)
+            + (mc + mp) * g * sin(theta)) / (l * (mc + mp * powi(sin(theta), 2)));
+    },
+    discretization: rk4(ts),
+    horizon: 50,
+    cold_start: lifted(30),
+    outputs: [s, theta, v, omega],
+    cost: { q: [q_s, q_theta, q_v, q_omega], r: [r_F], p: [p_s, p_theta, p_v, p_omega] },
+    bounds: {
+        F: [-F_max, F_max],
+        s: soft [-s_max, s_max] penalty(c1, c2),
+    },
+}
+
+#[test]
+fn a_declared_cold_start_is_the_default() {
+    assert_eq!(cart_pole_lifted::LIFTED_ITERATIONS, LIFTED);
+    let declared = cart_pole_lifted::default_options();
+    assert_eq!(declared.lifted_iterations, LIFTED);
+    assert_eq!(declared, options(LIFTED));
+    let by_hand = cold_solve(params(), options(LIFTED)).report;
+    let r = std::thread::Builder::new()
+        .stack_size(16 << 20)
+        .spawn(move || {
+            let p = cart_pole_lifted::Params::from_slice(&params().to_array())
+                .expect("the same parameters");
+            let mut solver = cart_pole_lifted::CartPoleLifted::boxed(p, declared);
+            solver.solve(&X0, &[[0.0; cp::NY]; cp::N + 1], &[[]; cp::N])
+        })
+        .expect("thread")
+        .join()
+        .expect("no panic");
+    assert_eq!(r, by_hand);
 }

@@ -67,6 +67,9 @@ pub struct MpcSetup {
     /// A finite box still keeps the SQP's iterates (clamped into it)
     /// bounded. The output is clamped to `derived`'s box, as always.
     pub per_rotor: Option<PerRotorSet>,
+    /// `mpc.lifted_iterations`: the lifted Gauss-Newton iterations of a
+    /// cold solve (`Options::lifted_iterations`; the run's first solve).
+    pub lifted_iterations: usize,
 }
 
 impl MpcSetup {
@@ -108,6 +111,7 @@ impl MpcSetup {
             },
             discretization: s.mpc.discretization,
             per_rotor,
+            lifted_iterations: s.mpc.lifted_iterations as usize,
         })
     }
 
@@ -265,6 +269,7 @@ fn agent_solver<
         } else {
             Mode::Converged
         },
+        lifted_iterations: setup.lifted_iterations,
         ..S::default_options()
     };
     S::boxed_with_data(params, data, options)

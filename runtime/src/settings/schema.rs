@@ -307,6 +307,9 @@ section! {
         /// first stage k of the tilt state bounds (-); 0 = the generated default (2 under Euler:
         /// phi_1 does not depend on any input; 1 under RK4); <= N
         pub tilt_first_stage: u32 = 0,
+        /// lifted (multiple-shooting) Gauss-Newton iterations of a cold solve, the first of a
+        /// run, before single shooting (-); converged mode only; 0 (single shooting) to 1000
+        pub lifted_iterations: u32 = 0,
     }
 }
 

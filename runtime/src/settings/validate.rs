@@ -10,6 +10,9 @@ use super::overlay::join;
 /// Longest scenario accepted (s): one hour of simulated flight.
 pub const MAX_DURATION: f64 = 3600.0;
 
+/// Largest `mpc.lifted_iterations`.
+pub const MAX_LIFTED_ITERATIONS: u32 = 1000;
+
 impl Settings {
     /// Checks every value against its allowed range; the error names the
     /// field and what is allowed.
@@ -292,6 +295,15 @@ impl Settings {
             false,
         )?;
         within("yaw_hold.kd", &[self.yaw_hold.kd], 0.0, 1e3, "(1/s)", false)?;
+        if self.mpc.lifted_iterations > MAX_LIFTED_ITERATIONS {
+            return Err(Error::invalid(
+                "mpc.lifted_iterations",
+                format!(
+                    "got {}; allowed: 0 (single shooting) to {MAX_LIFTED_ITERATIONS}",
+                    self.mpc.lifted_iterations
+                ),
+            ));
+        }
         if self.mpc.tilt_first_stage > self.mpc.horizon {
             return Err(Error::invalid(
                 "mpc.tilt_first_stage",
