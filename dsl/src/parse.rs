@@ -106,6 +106,7 @@ const MODULE_ITEMS: &[&str] = &[
     "B_CONSTANT",
     "HESSIAN_EXACT",
     "EXACT_HESSIAN_AFTER",
+    "LIFTED_ITERATIONS",
     "SOLVER_BYTES",
     "CondensedQp",
     "Problem",
