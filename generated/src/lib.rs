@@ -10,6 +10,8 @@ pub mod cnmpc_f_rk4;
 pub use cnmpc_f_rk4::CnmpcFRk4;
 pub mod cnmpc_r;
 pub use cnmpc_r::CnmpcR;
+pub mod cnmpc_r_obstacles;
+pub use cnmpc_r_obstacles::CnmpcRObstacles;
 pub mod cnmpc_r_rk4;
 pub use cnmpc_r_rk4::CnmpcRRk4;
 pub mod mpc_pid;

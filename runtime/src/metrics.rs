@@ -1,10 +1,12 @@
 //! Metrics: MATLAB-exact `stepinfo` for sampled data, RMSE, solve-time
 //! statistics, health counters, and the per-run figures the comparison
-//! reports (failures by kind, mean iterations, rotor-speed variation).
+//! reports (failures by kind, mean iterations, rotor-speed variation), the
+//! clearance to the obstacles scenario's cylinders.
 
 use serde::Serialize;
 
 use crate::controller::SolveStatus;
+use crate::scenario::Cylinder;
 
 /// Step-response characteristics, as MATLAB's `stepinfo(y, t, yfinal,
 /// yinit)` defines them for sampled data. NaN (JSON `null`) where undefined
@@ -300,6 +302,83 @@ pub fn max_abs_wt(speeds: impl IntoIterator<Item = [f64; 4]>) -> f64 {
         .into_iter()
         .map(|w| (-w[0] + w[1] - w[2] + w[3]).abs())
         .fold(0.0, f64::max)
+}
+
+/// Clearance of a flight to one keep-out cylinder.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct CylinderClearance {
+    /// The cylinder (its true radius, without the controller's margin).
+    pub cylinder: Cylinder,
+    /// Smallest distance of the sampled x-y path to its surface (m);
+    /// negative when the path entered it.
+    pub min_clearance: f64,
+    /// Time of that smallest distance (s).
+    pub at: f64,
+    /// Control samples inside it.
+    pub samples_inside: usize,
+}
+
+/// How a flight went around the obstacles scenario's cylinders.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ObstacleMetrics {
+    /// Per cylinder, in the settings' order (unused ones left out).
+    pub cylinders: Vec<CylinderClearance>,
+    /// Smallest clearance over all cylinders (m).
+    pub min_clearance: f64,
+    /// Control samples inside any cylinder (penetration).
+    pub samples_inside: usize,
+    /// Distance of the last sample's position to the last reference (m).
+    pub final_goal_distance: f64,
+}
+
+/// The clearance of the sampled positions `(t, [x, y, z])` to each of
+/// `cylinders`, and the last position's distance to `goal`; `None` without
+/// cylinders or samples.
+pub fn obstacle_metrics(
+    samples: &[(f64, [f64; 3])],
+    cylinders: &[Cylinder],
+    goal: [f64; 3],
+) -> Option<ObstacleMetrics> {
+    let (_, last) = samples.last()?;
+    if cylinders.is_empty() {
+        return None;
+    }
+    let per: Vec<CylinderClearance> = cylinders
+        .iter()
+        .map(|c| {
+            let mut out = CylinderClearance {
+                cylinder: *c,
+                min_clearance: f64::INFINITY,
+                at: 0.0,
+                samples_inside: 0,
+            };
+            for (t, p) in samples {
+                let d = c.clearance(p[0], p[1]);
+                if d < out.min_clearance {
+                    out.min_clearance = d;
+                    out.at = *t;
+                }
+                out.samples_inside += usize::from(d < 0.0);
+            }
+            out
+        })
+        .collect();
+    let inside = samples
+        .iter()
+        .filter(|(_, p)| cylinders.iter().any(|c| c.clearance(p[0], p[1]) < 0.0))
+        .count();
+    Some(ObstacleMetrics {
+        min_clearance: per
+            .iter()
+            .map(|c| c.min_clearance)
+            .fold(f64::INFINITY, f64::min),
+        samples_inside: inside,
+        final_goal_distance: (0..3)
+            .map(|i| (last[i] - goal[i]).powi(2))
+            .sum::<f64>()
+            .sqrt(),
+        cylinders: per,
+    })
 }
 
 #[cfg(test)]

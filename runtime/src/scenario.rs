@@ -1,5 +1,6 @@
-//! Scenarios: the step, infinity and rectangles references of SPEC.md and
-//! user trajectory files, with horizon preview `r_k = ref(t + k Ts)`.
+//! Scenarios: the step, infinity and rectangles references of SPEC.md,
+//! user trajectory files and the obstacles scenario (a straight line
+//! through keep-out cylinders), with horizon preview `r_k = ref(t + k Ts)`.
 
 use std::f64::consts::PI;
 use std::path::{Path, PathBuf};
@@ -37,7 +38,25 @@ pub trait Reference {
 }
 
 /// Names accepted by [`Scenario::from_name`].
-pub const SCENARIO_NAMES: &[&str] = &["step", "infinity", "rectangles", "trajectory"];
+pub const SCENARIO_NAMES: &[&str] = &["step", "infinity", "rectangles", "trajectory", "obstacles"];
+
+/// A vertical keep-out cylinder `(x - xo)^2 + (y - yo)^2 >= r^2`, unbounded in z.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct Cylinder {
+    /// Centre x (m).
+    pub x: f64,
+    /// Centre y (m).
+    pub y: f64,
+    /// Radius (m), the true obstacle's (without any margin).
+    pub r: f64,
+}
+
+impl Cylinder {
+    /// Distance of `(x, y)` to the cylinder's surface (m), negative inside.
+    pub fn clearance(&self, x: f64, y: f64) -> f64 {
+        (x - self.x).hypot(y - self.y) - self.r
+    }
+}
 
 /// The shape of a scenario's reference.
 #[derive(Debug, Clone, PartialEq)]
@@ -68,12 +87,21 @@ pub enum Shape {
     },
     /// A user trajectory, linearly interpolated.
     Trajectory(Trajectory),
+    /// The straight line from `from` to `to` at constant `speed`, then `to` held.
+    Line {
+        /// First point (m).
+        from: [f64; 3],
+        /// Last point (m).
+        to: [f64; 3],
+        /// Speed along the line (m/s), > 0.
+        speed: f64,
+    },
 }
 
 /// A scenario: reference, duration and initial state.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Scenario {
-    /// Its name (`step`, `infinity`, `rectangles`, `trajectory`).
+    /// Its name (`step`, `infinity`, `rectangles`, `trajectory`, `obstacles`).
     pub name: String,
     /// The reference.
     pub shape: Shape,
@@ -81,6 +109,8 @@ pub struct Scenario {
     pub duration: f64,
     /// The initial state (at rest, level).
     pub initial_state: State,
+    /// Keep-out cylinders (the obstacles scenario's; empty for the others).
+    pub obstacles: Vec<Cylinder>,
 }
 
 impl Scenario {
@@ -146,6 +176,15 @@ impl Scenario {
                 let start = r0.position;
                 (Shape::Trajectory(traj), duration, start)
             }
+            "obstacles" => {
+                let o = &sc.obstacles;
+                let line = Shape::Line {
+                    from: o.start,
+                    to: o.goal,
+                    speed: o.speed,
+                };
+                (line, o.duration, o.start)
+            }
             _ => {
                 return Err(Error::UnknownScenario {
                     name: name.to_string(),
@@ -158,11 +197,26 @@ impl Scenario {
         } else {
             0.0
         };
+        let obstacles = if name == "obstacles" {
+            sc.obstacles
+                .cylinders
+                .iter()
+                .filter(|c| c[2] > 0.0)
+                .map(|c| Cylinder {
+                    x: c[0],
+                    y: c[1],
+                    r: c[2],
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
         Ok(Scenario {
             name: name.to_string(),
             shape,
             duration,
             initial_state: at_rest(start, psi0),
+            obstacles,
         })
     }
 }
@@ -211,6 +265,23 @@ impl Reference for Scenario {
                 }
             }
             Shape::Trajectory(traj) => traj.sample(t),
+            Shape::Line { from, to, speed } => {
+                let d: [f64; 3] = core::array::from_fn(|i| to[i] - from[i]);
+                let length = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+                let travel = length / speed;
+                if t >= travel || length == 0.0 {
+                    return RefSample {
+                        position: *to,
+                        ..RefSample::default()
+                    };
+                }
+                let a = t.max(0.0) / travel;
+                RefSample {
+                    position: core::array::from_fn(|i| from[i] + a * d[i]),
+                    velocity: core::array::from_fn(|i| d[i] / travel),
+                    ..RefSample::default()
+                }
+            }
         }
     }
 }
@@ -437,6 +508,24 @@ mod tests {
         s.preview(1.0, 0.05, &mut out);
         assert_eq!(out[0], s.sample(1.0));
         assert_eq!(out[40], s.sample(1.0 + 40.0 * 0.05));
+    }
+
+    #[test]
+    fn obstacles_line_runs_to_the_goal_and_holds_it() {
+        let s = Scenario::from_name("obstacles", &Settings::default()).unwrap();
+        let o = Settings::default().scenario.obstacles;
+        assert_eq!(s.initial_state[0], o.start[0]);
+        assert_eq!(s.obstacles.len(), 3);
+        let length = (o.goal[0] - o.start[0]).hypot(o.goal[1] - o.start[1]);
+        let half = s.sample(0.5 * length / o.speed);
+        assert!((half.position[0] - 0.5 * (o.start[0] + o.goal[0])).abs() < 1e-12);
+        assert!((half.velocity[0] - o.speed).abs() < 1e-12);
+        let end = s.sample(length / o.speed + 1.0);
+        assert_eq!((end.position, end.velocity), (o.goal, [0.0; 3]));
+        assert!(Scenario::from_name("step", &Settings::default())
+            .unwrap()
+            .obstacles
+            .is_empty());
     }
 
     #[test]

@@ -4,7 +4,10 @@ use serde::Serialize;
 
 use crate::controller::{Controller, SolveStatus};
 use crate::disturbance::{SensorNoise, Wind};
-use crate::metrics::{rmse, stepinfo, time_stats, Health, Rmse, StepInfo, TimeStats};
+use crate::metrics::{
+    obstacle_metrics, rmse, stepinfo, time_stats, Health, ObstacleMetrics, Rmse, StepInfo,
+    TimeStats,
+};
 use crate::plant::Plant;
 use crate::scenario::{RefSample, Reference, Scenario};
 use crate::settings::Settings;
@@ -69,6 +72,8 @@ pub struct Run {
     pub trace: Vec<TraceRow>,
     /// The metrics.
     pub metrics: Metrics,
+    /// Clearance to the scenario's keep-out cylinders (obstacles scenario only).
+    pub obstacles: Option<ObstacleMetrics>,
 }
 
 /// Flies `controller` through `scenario` on the plant of `settings`: every
@@ -178,7 +183,15 @@ pub fn simulate(settings: &Settings, controller: &mut dyn Controller, scenario: 
     } else {
         scenario.duration
     };
+    let samples: Vec<(f64, [f64; 3])> = trace
+        .iter()
+        .map(|r| r.t)
+        .zip(positions.iter().copied())
+        .collect();
+    let goal = scenario.sample(scenario.duration).position;
+    let obstacles = obstacle_metrics(&samples, &scenario.obstacles, goal);
     Run {
+        obstacles,
         controller: controller.name().to_string(),
         scenario: scenario.name.clone(),
         period,

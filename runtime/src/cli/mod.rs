@@ -62,7 +62,7 @@ pub struct RunArgs {
     /// Controller: cnmpc-f, cnmpc-r, dnmpc, mpc-pid or pid (the cascaded PID baseline).
     #[arg(long, value_name = "NAME")]
     pub controller: String,
-    /// Scenario: step, infinity, rectangles or trajectory (with --trajectory).
+    /// Scenario: step, infinity, rectangles, trajectory (with --trajectory) or obstacles (cnmpc-r avoids its cylinders).
     #[arg(long, value_name = "NAME")]
     pub scenario: String,
     /// Trajectory CSV (`t,x,y,z[,psi]`) for `--scenario trajectory`; same as --set scenario.trajectory.file=FILE.
@@ -157,8 +157,8 @@ pub fn run(args: RunArgs) -> anyhow::Result<()> {
         ));
     }
     let settings = source.load()?;
-    let mut ctrl = controllers::build(&args.controller, &settings)?;
     let scenario = Scenario::from_name(&args.scenario, &settings)?;
+    let mut ctrl = controllers::build_for(&args.controller, &settings, &scenario)?;
     let out = args.out.clone().unwrap_or_else(|| {
         PathBuf::from("runs").join(format!("{}-{}", args.controller, args.scenario))
     });
@@ -213,6 +213,27 @@ pub fn print_table(run: &Run, settings: &Settings) {
         "  diverged                {}",
         if h.diverged { "YES" } else { "no" }
     );
+    if let Some(o) = &run.obstacles {
+        for (i, c) in o.cylinders.iter().enumerate() {
+            println!(
+                "  cylinder {} (m)          centre ({}, {}), r {}: min clearance {:.4} at {:.2} s, {} samples inside",
+                i + 1,
+                c.cylinder.x,
+                c.cylinder.y,
+                c.cylinder.r,
+                c.min_clearance,
+                c.at,
+                c.samples_inside
+            );
+        }
+        println!(
+            "  obstacles               min clearance {:.4} m, {} samples inside {}; {:.4} m from the goal at the end",
+            o.min_clearance,
+            o.samples_inside,
+            if o.samples_inside == 0 { "(none entered)" } else { "(ENTERED)" },
+            o.final_goal_distance
+        );
+    }
     if let Some(si) = &m.stepinfo {
         println!(
             "  stepinfo x: rise {:.4} s, settling {:.4} s, overshoot {:.4} %, peak {:.4} m at {:.4} s",

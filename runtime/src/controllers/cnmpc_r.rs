@@ -8,13 +8,18 @@
 //! declared in `generated/models/cnmpc_r.ocp`) are on, with the bounds of
 //! the plant's [`crate::plant::PerRotorSet`]; the input box is then the
 //! literal box, the set's bounding box (see [`MpcSetup::per_rotor`]).
+//!
+//! With keep-out cylinders ([`CnmpcR::with_obstacles`], the obstacles
+//! scenario) it solves the same model with three keep-out rows more
+//! ([`super::cnmpc_r_obstacles`]).
 
 use dnmpc_generated::cnmpc_r as g;
 
+use super::cnmpc_r_obstacles::{self as obstacles, CnmpcRObstaclesAgent};
 use super::common::{fill_reference, MpcAgent, MpcSetup, N};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
-use crate::scenario::{RefSample, Reference};
+use crate::scenario::{Cylinder, RefSample, Reference};
 use crate::settings::Settings;
 use crate::state::{State, P, PHI, Q, THETA, U, V, W, X, Y, Z};
 
@@ -34,9 +39,17 @@ pub type CnmpcRAgent = MpcAgent<
 /// [`CnmpcR::new`]): `w4^2` in `[1e-6, 1 - 1e-6] w_max^2`.
 pub const APEX_TIGHTENING: f64 = 1e-6;
 
+/// CNMPC-R's agent: on model (15), or on its variant with keep-out rows.
+enum Agent {
+    /// `cnmpc_r` (or `cnmpc_r_rk4`).
+    Plain(Box<CnmpcRAgent>),
+    /// `cnmpc_r_obstacles`.
+    Obstacles(Box<CnmpcRObstaclesAgent>),
+}
+
 /// The CNMPC-R controller (`--controller cnmpc-r`).
 pub struct CnmpcR {
-    agent: Box<CnmpcRAgent>,
+    agent: Agent,
     setup: MpcSetup,
     preview: [RefSample; N + 1],
     reference: [[f64; g::NY]; N + 1],
@@ -47,66 +60,29 @@ impl CnmpcR {
     /// CNMPC-R configured from `[cnmpc_r]`, `[mpc]`, `[constraints]` and the
     /// quadrotor's parameters.
     pub fn new(s: &Settings) -> Result<CnmpcR> {
+        Self::with_obstacles(s, &[])
+    }
+
+    /// CNMPC-R as [`CnmpcR::new`], and with `obstacles` (at most
+    /// [`obstacles::MAX_OBSTACLES`]) as soft keep-out rows of radius
+    /// `r + scenario.obstacles.margin` (see [`super::cnmpc_r_obstacles`]);
+    /// none: model (15) alone, as `new`.
+    pub fn with_obstacles(s: &Settings, cylinders: &[Cylinder]) -> Result<CnmpcR> {
         let setup = MpcSetup::new(s)?;
-        let q = &s.quadrotor;
-        let c = &s.cnmpc_r;
-        let (t_min, t_max) = setup.thrust_bounds();
-        let params = g::Params {
-            g: q.g,
-            m: q.m,
-            Ax: q.ax,
-            Ay: q.ay,
-            Az: q.az,
-            Ar: q.ar,
-            Ixx: q.ixx,
-            Iyy: q.iyy,
-            ts: setup.ts,
-            q_x: c.q[0],
-            q_y: c.q[1],
-            q_z: c.q[2],
-            p_x: c.p[0],
-            p_y: c.p[1],
-            p_z: c.p[2],
-            r_T: c.r[0],
-            r_Mphi: c.r[1],
-            r_Mtheta: c.r[2],
-            T_ref: setup.t_ref,
-            T_min: t_min,
-            T_max: t_max,
-            M_max: setup.moment_max(),
-            tilt_max: setup.tilt_max,
-            c1: setup.c1,
-            c2: setup.c2,
-            b: setup.derived.b,
-            l: q.l,
-            w2_max: setup.derived.w_max * setup.derived.w_max,
-        };
+        let params = model_params(s, &setup);
         let hover = [setup.derived.hover_thrust, 0.0, 0.0];
-        let mut agent = CnmpcRAgent::new(params, &setup, hover);
-        if let Some(set) = setup.per_rotor {
-            // The generated rows are the plant's inverse of (5) without its
-            // Mpsi column (Mpsi = 0).
-            debug_assert!(g::input_constraints(&params)
-                .rows
-                .iter()
-                .zip(&set.rows)
-                .all(|(a, b)| a
-                    .iter()
-                    .zip(b)
-                    .all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs().max(1.0))));
-            // With Mpsi = 0 the four rows live in three inputs and are
-            // dependent (w1^2 + w3^2 = w2^2 + w4^2): at full (and zero) thrust
-            // all four are active at one point, a degenerate vertex on which
-            // the active-set QP cycles. Tightening the fourth row's bounds by
-            // APEX_TIGHTENING w_max^2 splits that vertex; the set only shrinks,
-            // so every rotor stays in [0, w_max].
-            let w2 = setup.derived.w_max * setup.derived.w_max;
-            let mut lower = set.lower;
-            let mut upper = set.upper;
-            lower[3] += APEX_TIGHTENING * w2;
-            upper[3] -= APEX_TIGHTENING * w2;
-            agent.set_input_constraint_bounds(lower, upper);
-        }
+        let bounds = per_rotor_bounds(&setup, &params);
+        let agent = if cylinders.is_empty() {
+            let mut agent = CnmpcRAgent::new(params, &setup, hover);
+            if let Some((lower, upper)) = bounds {
+                agent.set_input_constraint_bounds(lower, upper);
+            }
+            Agent::Plain(agent)
+        } else {
+            Agent::Obstacles(obstacles::agent(
+                s, &setup, &params, cylinders, hover, bounds,
+            )?)
+        };
         Ok(CnmpcR {
             agent,
             setup,
@@ -115,6 +91,71 @@ impl CnmpcR {
             stage: [[0.0; g::NSP]; N],
         })
     }
+}
+
+/// Model (15)'s parameters from the settings.
+fn model_params(s: &Settings, setup: &MpcSetup) -> g::Params {
+    let q = &s.quadrotor;
+    let c = &s.cnmpc_r;
+    let (t_min, t_max) = setup.thrust_bounds();
+    g::Params {
+        g: q.g,
+        m: q.m,
+        Ax: q.ax,
+        Ay: q.ay,
+        Az: q.az,
+        Ar: q.ar,
+        Ixx: q.ixx,
+        Iyy: q.iyy,
+        ts: setup.ts,
+        q_x: c.q[0],
+        q_y: c.q[1],
+        q_z: c.q[2],
+        p_x: c.p[0],
+        p_y: c.p[1],
+        p_z: c.p[2],
+        r_T: c.r[0],
+        r_Mphi: c.r[1],
+        r_Mtheta: c.r[2],
+        T_ref: setup.t_ref,
+        T_min: t_min,
+        T_max: t_max,
+        M_max: setup.moment_max(),
+        tilt_max: setup.tilt_max,
+        c1: setup.c1,
+        c2: setup.c2,
+        b: setup.derived.b,
+        l: q.l,
+        w2_max: setup.derived.w_max * setup.derived.w_max,
+    }
+}
+
+/// The bounds of the four per-rotor rows with `constraints.input_set =
+/// "per-rotor"` (else `None`), the fourth tightened by [`APEX_TIGHTENING`].
+fn per_rotor_bounds(setup: &MpcSetup, params: &g::Params) -> Option<([f64; 4], [f64; 4])> {
+    let set = setup.per_rotor?;
+    // The generated rows are the plant's inverse of (5) without its
+    // Mpsi column (Mpsi = 0).
+    debug_assert!(g::input_constraints(params)
+        .rows
+        .iter()
+        .zip(&set.rows)
+        .all(|(a, b)| a
+            .iter()
+            .zip(b)
+            .all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs().max(1.0))));
+    // With Mpsi = 0 the four rows live in three inputs and are
+    // dependent (w1^2 + w3^2 = w2^2 + w4^2): at full (and zero) thrust
+    // all four are active at one point, a degenerate vertex on which
+    // the active-set QP cycles. Tightening the fourth row's bounds by
+    // APEX_TIGHTENING w_max^2 splits that vertex; the set only shrinks,
+    // so every rotor stays in [0, w_max].
+    let w2 = setup.derived.w_max * setup.derived.w_max;
+    let mut lower = set.lower;
+    let mut upper = set.upper;
+    lower[3] += APEX_TIGHTENING * w2;
+    upper[3] -= APEX_TIGHTENING * w2;
+    Some((lower, upper))
 }
 
 impl Controller for CnmpcR {
@@ -127,7 +168,10 @@ impl Controller for CnmpcR {
     }
 
     fn reset(&mut self, _t0: f64, _state: &State) {
-        self.agent.reset();
+        match &mut self.agent {
+            Agent::Plain(a) => a.reset(),
+            Agent::Obstacles(a) => a.reset(),
+        }
     }
 
     fn step(&mut self, t: f64, x: &State, reference: &dyn Reference) -> ControlOutput {
@@ -138,8 +182,10 @@ impl Controller for CnmpcR {
         let x0 = [
             x[X], x[U], x[Y], x[V], x[Z], x[W], x[PHI], x[P], x[THETA], x[Q],
         ];
-        let out = self.agent.solve(&x0, &self.reference, &self.stage);
-        let u = self.agent.plan()[0];
+        let (out, u) = match &mut self.agent {
+            Agent::Plain(a) => (a.solve(&x0, &self.reference, &self.stage), a.plan()[0]),
+            Agent::Obstacles(a) => (a.solve(&x0, &self.reference, &self.stage), a.plan()[0]),
+        };
         let wrench = self.setup.derived.clamp_to_box([u[0], u[1], u[2], 0.0]);
         ControlOutput {
             wrench,

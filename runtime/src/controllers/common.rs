@@ -407,6 +407,23 @@ impl<
         }
     }
 
+    /// Makes each bounded row soft or hard (`BOUNDED_STATES` order, the
+    /// path constraints after the state bounds).
+    pub fn set_soft(&mut self, soft: [bool; NSB]) {
+        match &mut self.solver {
+            Discretised::Euler(s) => {
+                let mut data = *s.data();
+                data.soft = soft;
+                s.set_data(data);
+            }
+            Discretised::Rk4(s) => {
+                let mut data = *s.data();
+                data.soft = soft;
+                s.set_data(data);
+            }
+        }
+    }
+
     /// Forgets the warm start and the plans.
     pub fn reset(&mut self) {
         match &mut self.solver {

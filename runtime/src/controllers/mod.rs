@@ -21,6 +21,7 @@
 
 pub mod cnmpc_f;
 pub mod cnmpc_r;
+pub mod cnmpc_r_obstacles;
 pub mod common;
 pub mod dnmpc;
 pub mod mpc_pid;
@@ -34,6 +35,7 @@ pub use yaw_hold::YawHold;
 
 use crate::controller::Controller;
 use crate::error::{Error, Result};
+use crate::scenario::Scenario;
 use crate::settings::Settings;
 
 /// Names accepted by [`build`].
@@ -45,6 +47,27 @@ pub const CONTROLLER_NAMES: &[&str] = &["pid", "cnmpc-f", "cnmpc-r", "dnmpc", "m
 pub fn build(name: &str, settings: &Settings) -> Result<Box<dyn Controller>> {
     let ctrl = build_paper(name, settings)?;
     if settings.yaw_hold.enabled && yaw_hold::WITHOUT_YAW_CONTROL.contains(&name) {
+        Ok(Box::new(YawHold::new(ctrl, settings)))
+    } else {
+        Ok(ctrl)
+    }
+}
+
+/// The controller called `name` for `scenario`: as [`build`], but
+/// `cnmpc-r` holds the scenario's keep-out cylinders, if any, as soft
+/// constraints ([`cnmpc_r_obstacles`]); the other controllers do not see
+/// them.
+pub fn build_for(
+    name: &str,
+    settings: &Settings,
+    scenario: &Scenario,
+) -> Result<Box<dyn Controller>> {
+    if name != "cnmpc-r" || scenario.obstacles.is_empty() {
+        return build(name, settings);
+    }
+    let ctrl: Box<dyn Controller> =
+        Box::new(CnmpcR::with_obstacles(settings, &scenario.obstacles)?);
+    if settings.yaw_hold.enabled {
         Ok(Box::new(YawHold::new(ctrl, settings)))
     } else {
         Ok(ctrl)

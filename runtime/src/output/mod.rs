@@ -1,5 +1,5 @@
 //! What dnmpc writes: the run folder of `dnmpc run` (`summary.json` and
-//! `trace.csv`, here) and the results folder of `dnmpc compare`
+//! `trace.csv`, and the obstacles scenario's x-y figure, here) and the results folder of `dnmpc compare`
 //! ([`results`]), each written under a temporary name and renamed when
 //! complete, so that a failed run leaves nothing.
 
@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::error::{Error, Result};
+use crate::metrics::ObstacleMetrics;
 use crate::settings::{Derived, Settings};
 use crate::sim::{Metrics, Run};
 use crate::state::{wrench, STATE_NAMES};
@@ -30,6 +31,9 @@ pub struct Summary<'a> {
     pub control_period: f64,
     /// The metrics.
     pub metrics: &'a Metrics,
+    /// Clearance to the keep-out cylinders (obstacles scenario only).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub obstacles: Option<&'a ObstacleMetrics>,
     /// The derived plant constants used.
     pub derived: Derived,
     /// The full settings used.
@@ -48,8 +52,8 @@ pub fn trace_header() -> Vec<String> {
     h
 }
 
-/// The files of a run folder.
-pub const RUN_FILES: [&str; 2] = ["summary.json", "trace.csv"];
+/// The files of a run folder (the figure in the obstacles scenario only).
+pub const RUN_FILES: [&str; 3] = ["summary.json", "trace.csv", crate::report::obstacles::FILE];
 
 /// Checks that `dir` may be written: it does not exist, or it is a
 /// directory holding nothing but the files of an earlier run (which is then
@@ -120,6 +124,7 @@ pub fn write_files(tmp: &Path, run: &Run, settings: &Settings) -> Result<()> {
         scenario: &run.scenario,
         control_period: run.period,
         metrics: &run.metrics,
+        obstacles: run.obstacles.as_ref(),
         derived: settings.derived(),
         settings,
     };
@@ -157,5 +162,20 @@ pub fn write_files(tmp: &Path, run: &Run, settings: &Settings) -> Result<()> {
         w.write_record(&rec).map_err(csv_err)?;
     }
     w.flush().map_err(|e| Error::io(&path, &e))?;
+    if let Some(o) = &run.obstacles {
+        let so = &settings.scenario.obstacles;
+        let margin = if so.avoid && run.controller == "cnmpc-r" {
+            so.margin
+        } else {
+            0.0
+        };
+        let fig =
+            crate::report::obstacles::xy_obstacles(run, o, margin).map_err(|e| Error::Io {
+                file: tmp.join(crate::report::obstacles::FILE),
+                reason: format!("drawing the figure: {e}"),
+            })?;
+        let path = tmp.join(&fig.file);
+        std::fs::write(&path, fig.svg).map_err(|e| Error::io(&path, &e))?;
+    }
     Ok(())
 }

@@ -10,6 +10,7 @@
 
 pub mod doc;
 pub mod figures;
+pub mod obstacles;
 pub mod paper;
 
 mod discussion;

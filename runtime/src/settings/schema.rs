@@ -26,6 +26,7 @@ impl Documented for u64 {}
 impl Documented for bool {}
 impl Documented for String {}
 impl<const N: usize> Documented for [f64; N] {}
+impl<const N: usize, const M: usize> Documented for [[f64; M]; N] {}
 
 /// Declares a settings section: the struct (serde, unknown keys refused,
 /// missing keys from the defaults), its `Default` from each field's
@@ -513,6 +514,9 @@ section! {
         /// User trajectory: CSV with header t,x,y,z[,psi], strictly increasing t, linear
         /// interpolation; starts at rest at ref(0).
         pub trajectory: TrajectoryScenario = TrajectoryScenario::default(),
+        /// Obstacles: a straight line at constant speed from start to goal, through and beside
+        /// vertical keep-out cylinders; cnmpc-r holds them as soft constraints (not in compare).
+        pub obstacles: ObstaclesScenario = ObstaclesScenario::default(),
     }
 }
 
@@ -572,6 +576,34 @@ section! {
         pub file: String = String::new(),
         /// duration (s); 0 = up to the last time in the file
         pub duration: f64 = 0.0,
+    }
+}
+
+section! {
+    /// The obstacles scenario: the reference runs along the straight line from `start` to
+    /// `goal` at `speed`, then holds `goal`; the cylinders stand on and beside that line.
+    pub struct ObstaclesScenario {
+        /// duration (s)
+        pub duration: f64 = 10.0,
+        /// initial position [x, y, z], at rest, and the line's first point (m)
+        pub start: [f64; 3] = [0.0, 0.0, 4.0],
+        /// goal [x, y, z], the line's last point (m)
+        pub goal: [f64; 3] = [6.0, 0.0, 4.0],
+        /// speed of the reference along the line (m/s); 0.01 to 100
+        pub speed: f64 = 1.0,
+        /// vertical keep-out cylinders [x, y, r]: centre and radius (m); r = 0: unused; r from 0
+        /// to 1000 m; three at most (the rows of generated/models/cnmpc_r_obstacles.ocp)
+        pub cylinders: [[f64; 3]; 3] = [[2.0, 0.1, 0.5], [4.0, -0.3, 0.4], [4.6, 0.9, 0.3]],
+        /// safety margin (m) cnmpc-r adds to every radius in its keep-out rows, so that the soft
+        /// rows' small violations stay outside the true cylinder; 0 to 10 m
+        pub margin: f64 = 0.15,
+        /// cnmpc-r holds the keep-out rows (true) or flies the same model with every row
+        /// inactive (false, radius 0); the clearance is measured either way
+        pub avoid: bool = true,
+        /// linear penalty c1 of a keep-out row's slack s (m^2), c1 s + c2 s^2; >= 0
+        pub slack_c1: f64 = 1e4,
+        /// quadratic penalty c2 of a keep-out row's slack s (m^2); >= 0
+        pub slack_c2: f64 = 1e4,
     }
 }
 

@@ -301,6 +301,7 @@ impl Settings {
                 ),
             ));
         }
+        self.validate_obstacles()?;
         // every number of an ordinary magnitude, so that the
         // controllers' arithmetic stays finite (pid.pos_kp_xy = 1e308 gave
         // NaN moments)
@@ -500,6 +501,58 @@ impl Settings {
             within(k, v, lo, hi, unit, indexed)?;
         }
         positive("montecarlo.max_rmse", m.max_rmse)
+    }
+}
+
+impl Settings {
+    /// The `[scenario.obstacles]` section: the line and the cylinders of
+    /// ordinary magnitudes, the speed and margin within bounds, the start
+    /// and the goal outside every cylinder and its margin.
+    fn validate_obstacles(&self) -> Result<()> {
+        let o = &self.scenario.obstacles;
+        let key = "scenario.obstacles";
+        positive(&format!("{key}.duration"), o.duration)?;
+        if o.duration > MAX_DURATION {
+            return Err(Error::invalid(
+                format!("{key}.duration"),
+                format!("got {}; allowed: at most {MAX_DURATION} s", o.duration),
+            ));
+        }
+        within(&format!("{key}.start"), &o.start, -1e6, 1e6, "m", true)?;
+        within(&format!("{key}.goal"), &o.goal, -1e6, 1e6, "m", true)?;
+        within(
+            &format!("{key}.speed"),
+            &[o.speed],
+            0.01,
+            100.0,
+            "m/s",
+            false,
+        )?;
+        within(&format!("{key}.margin"), &[o.margin], 0.0, 10.0, "m", false)?;
+        for (k, v) in [("slack_c1", o.slack_c1), ("slack_c2", o.slack_c2)] {
+            within(&format!("{key}.{k}"), &[v], 0.0, 1e12, "(-)", false)?;
+        }
+        for (i, c) in o.cylinders.iter().enumerate() {
+            let k = format!("{key}.cylinders[{i}]");
+            within(&k, &c[..2], -1e6, 1e6, "m", true)?;
+            within(&format!("{k}[2]"), &c[2..], 0.0, 1e3, "m", false)?;
+            if c[2] == 0.0 {
+                continue;
+            }
+            for (name, p) in [("start", o.start), ("goal", o.goal)] {
+                let d = (p[0] - c[0]).hypot(p[1] - c[1]);
+                if d <= c[2] + o.margin {
+                    return Err(Error::invalid(
+                        k,
+                        format!(
+                            "the {name} is {d:.3} m from its centre, within its radius plus the margin ({:.3} m); allowed: a cylinder the start and the goal lie outside",
+                            c[2] + o.margin
+                        ),
+                    ));
+                }
+            }
+        }
+        Ok(())
     }
 }
 
