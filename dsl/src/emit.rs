@@ -773,7 +773,8 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         nu: ocp.inputs.len(),
         ny: ocp.outputs.len(),
         nsp: ocp.stage_params.len(),
-        nsb: ocp.state_bounds.len(),
+        // the state bounds and the path constraints, as `NSB`
+        nsb,
         nic: ocp.input_constraints.len(),
         n: ocp.horizon,
         a_constant,

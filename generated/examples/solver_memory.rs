@@ -6,7 +6,7 @@
 use dnmpc_generated::*;
 
 fn main() {
-    let rows: [(&str, usize, usize, usize); 16] = [
+    let rows: [(&str, usize, usize, usize); 17] = [
         ("ZAgent", z_agent::SOLVER_BYTES, z_agent::NX, z_agent::NU),
         ("XAgent", x_agent::SOLVER_BYTES, x_agent::NX, x_agent::NU),
         ("YAgent", y_agent::SOLVER_BYTES, y_agent::NX, y_agent::NU),
@@ -25,6 +25,12 @@ fn main() {
         ("CnmpcR", cnmpc_r::SOLVER_BYTES, cnmpc_r::NX, cnmpc_r::NU),
         ("CnmpcF", cnmpc_f::SOLVER_BYTES, cnmpc_f::NX, cnmpc_f::NU),
         ("MpcPid", mpc_pid::SOLVER_BYTES, mpc_pid::NX, mpc_pid::NU),
+        (
+            "CnmpcRObstacles",
+            cnmpc_r_obstacles::SOLVER_BYTES,
+            cnmpc_r_obstacles::NX,
+            cnmpc_r_obstacles::NU,
+        ),
         (
             "ZAgentRk4",
             z_agent_rk4::SOLVER_BYTES,

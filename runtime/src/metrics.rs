@@ -403,4 +403,34 @@ mod tests {
         assert!((i.settling_time - (1.0 + 0.48 / 0.49)).abs() < 1e-12);
         assert!((i.rise_time - ((1.0 + 0.4 / 0.49) - 0.2)).abs() < 1e-12);
     }
+
+    #[test]
+    fn obstacle_clearance_and_penetration() {
+        let c = [
+            Cylinder {
+                x: 1.0,
+                y: 0.0,
+                r: 0.5,
+            },
+            Cylinder {
+                x: 3.0,
+                y: 1.0,
+                r: 0.2,
+            },
+        ];
+        let samples = [
+            (0.0, [0.0, 0.0, 4.0]),
+            (1.0, [1.2, 0.0, 4.0]),
+            (2.0, [2.0, 0.0, 4.0]),
+            (3.0, [3.0, 0.0, 4.0]),
+        ];
+        let m = obstacle_metrics(&samples, &c, [3.0, 0.0, 4.0]).unwrap();
+        assert!((m.cylinders[0].min_clearance + 0.3).abs() < 1e-12);
+        assert_eq!((m.cylinders[0].at, m.cylinders[0].samples_inside), (1.0, 1));
+        assert!((m.cylinders[1].min_clearance - 0.8).abs() < 1e-12);
+        assert_eq!(m.cylinders[1].samples_inside, 0);
+        assert_eq!(m.samples_inside, 1);
+        assert!((m.min_clearance + 0.3).abs() < 1e-12 && m.final_goal_distance == 0.0);
+        assert!(obstacle_metrics(&samples, &[], [0.0; 3]).is_none());
+    }
 }

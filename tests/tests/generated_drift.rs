@@ -19,13 +19,15 @@ fn generated_crate_matches_the_generator() {
         drifted.is_empty(),
         "generated/ differs from the generator in {drifted:?}: run `cargo run --release -- codegen`"
     );
-    // One module per declaration (eight models, each with its RK4 variant), plus lib.rs.
-    assert_eq!(files.len(), 17);
+    // One module per declaration (eight models, each with its RK4 variant, and
+    // CNMPC-R with keep-out rows), plus lib.rs.
+    assert_eq!(files.len(), 18);
 }
 
 /// Each `<model>_rk4.ocp` is `<model>.ocp` with the name suffixed `Rk4`,
 /// `discretization: rk4(ts)` and a doc paragraph more: the two variants
-/// cannot drift apart.
+/// cannot drift apart. `cnmpc_r_obstacles.ocp` (Euler only) is
+/// `cnmpc_r.ocp` with parameters and constraint rows added.
 #[test]
 fn rk4_declarations_are_the_euler_ones_with_rk4() {
     let models = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../generated/models");
@@ -34,9 +36,21 @@ fn rk4_declarations_are_the_euler_ones_with_rk4() {
         .filter_map(|e| e.ok().map(|e| e.path()))
         .filter(|p| p.extension().is_some_and(|x| x == "ocp"))
         .filter(|p| !p.file_stem().unwrap().to_string_lossy().ends_with("_rk4"))
+        .filter(|p| p.file_stem().unwrap() != "cnmpc_r_obstacles")
         .collect();
     bases.sort();
     assert_eq!(bases.len(), 8, "{bases:?}");
+    // every line of cnmpc_r.ocp's body is in cnmpc_r_obstacles.ocp, in order
+    let plain = std::fs::read_to_string(models.join("cnmpc_r.ocp")).unwrap();
+    let obstacles = std::fs::read_to_string(models.join("cnmpc_r_obstacles.ocp")).unwrap();
+    let mut rest = obstacles.lines().skip_while(|l| l.starts_with("///"));
+    for line in plain.lines().skip_while(|l| l.starts_with("///")) {
+        let want = line.replace("name: CnmpcR,", "name: CnmpcRObstacles,");
+        assert!(
+            rest.any(|l| l == want),
+            "cnmpc_r_obstacles.ocp lacks cnmpc_r.ocp's line `{line}`"
+        );
+    }
     for base in bases {
         let stem = base.file_stem().unwrap().to_string_lossy().into_owned();
         let euler = std::fs::read_to_string(&base).unwrap();

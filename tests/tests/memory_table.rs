@@ -7,8 +7,9 @@
 mod common;
 
 use dnmpc_generated::{
-    cnmpc_f, cnmpc_f_rk4, cnmpc_r, cnmpc_r_rk4, mpc_pid, mpc_pid_rk4, pitch_agent, pitch_agent_rk4,
-    roll_agent, roll_agent_rk4, x_agent, x_agent_rk4, y_agent, y_agent_rk4, z_agent, z_agent_rk4,
+    cnmpc_f, cnmpc_f_rk4, cnmpc_r, cnmpc_r_obstacles, cnmpc_r_rk4, mpc_pid, mpc_pid_rk4,
+    pitch_agent, pitch_agent_rk4, roll_agent, roll_agent_rk4, x_agent, x_agent_rk4, y_agent,
+    y_agent_rk4, z_agent, z_agent_rk4,
 };
 use dnmpc_solver::{solver_bytes, MemorySizes};
 
@@ -34,6 +35,7 @@ fn memory_tables_state_the_generated_sizes() {
         ("MpcPid", mpc_pid::SOLVER_BYTES),
         ("CnmpcR", cnmpc_r::SOLVER_BYTES),
         ("CnmpcF", cnmpc_f::SOLVER_BYTES),
+        ("CnmpcRObstacles", cnmpc_r_obstacles::SOLVER_BYTES),
     ];
     for file in ["README.md", "docs/benchmarks.md"] {
         let text = std::fs::read_to_string(root.join(file)).expect("read the document");
@@ -49,7 +51,10 @@ fn memory_tables_state_the_generated_sizes() {
 
 /// A module's sizes as `solver_bytes` takes them, and its `size_of::<Solver>()`.
 macro_rules! sizes_of {
-    ($($m:ident)::+) => {{
+    ($($m:ident)::+) => {
+        sizes_of!($($m)::+; plain_bounds: true)
+    };
+    ($($m:ident)::+; plain_bounds: $plain:expr) => {{
         use $($m)::+ as m;
         let sizes = MemorySizes {
             nx: m::NX,
@@ -65,7 +70,7 @@ macro_rules! sizes_of {
             // weigh every stage alike; the `ocp!` models of the tests that do
             // not are checked by their own modules' compile-time assertion.
             state_outputs: true,
-            plain_bounds: true,
+            plain_bounds: $plain,
             stage_weights: false,
             params_bytes: std::mem::size_of::<m::Params>(),
             params_align: std::mem::align_of::<m::Params>(),
@@ -93,6 +98,8 @@ fn the_layout_formula_gives_every_solvers_size() {
         sizes_of!(mpc_pid_rk4),
         sizes_of!(cnmpc_r_rk4),
         sizes_of!(cnmpc_f_rk4),
+        // its keep-out rows are path constraints
+        sizes_of!(cnmpc_r_obstacles; plain_bounds: false),
         sizes_of!(common::z_agent),
         sizes_of!(common::x_agent),
         sizes_of!(common::roll_agent),
@@ -128,6 +135,7 @@ fn generated_headers_state_the_solver_bytes() {
         ("mpc_pid_rk4", mpc_pid_rk4::SOLVER_BYTES),
         ("cnmpc_r_rk4", cnmpc_r_rk4::SOLVER_BYTES),
         ("cnmpc_f_rk4", cnmpc_f_rk4::SOLVER_BYTES),
+        ("cnmpc_r_obstacles", cnmpc_r_obstacles::SOLVER_BYTES),
     ];
     for (module, bytes) in modules {
         let text =
