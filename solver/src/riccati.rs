@@ -495,6 +495,184 @@ fn ldl_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
     lt_solve(l, y);
 }
 
+/// A stage's structural nonzeros of A_k and B_k: per column the rows of its
+/// nonzeros (`a_rows[j][..a_nnz[j]]`), found by `detect_structure`.
+struct ColLists<'a, const NX: usize, const NU: usize> {
+    a_rows: &'a [[u16; NX]; NX],
+    a_nnz: &'a [u16; NX],
+    b_rows: &'a [[u16; NX]; NU],
+    b_nnz: &'a [u16; NU],
+}
+
+impl<const NX: usize, const NU: usize> ColLists<'_, NX, NU> {
+    /// Rows of the nonzeros of column j of A.
+    #[inline]
+    fn a_col(&self, j: usize) -> &[u16] {
+        &self.a_rows[j][..self.a_nnz[j] as usize]
+    }
+
+    /// Rows of the nonzeros of column j of B.
+    #[inline]
+    fn b_col(&self, j: usize) -> &[u16] {
+        &self.b_rows[j][..self.b_nnz[j] as usize]
+    }
+}
+
+/// out += M' w over the structural nonzeros of M (R x C), given per column
+/// the rows of its nonzeros (`rows[j][..nnz[j]]`).
+#[inline]
+fn sparse_t_mul_add<const R: usize, const C: usize>(
+    m: &[[f64; C]; R],
+    rows: &[[u16; R]; C],
+    nnz: &[u16; C],
+    w: &[f64; R],
+    out: &mut [f64; C],
+) {
+    for j in 0..C {
+        let mut v = out[j];
+        for &l in &rows[j][..nnz[j] as usize] {
+            v += m[l as usize][j] * w[l as usize];
+        }
+        out[j] = v;
+    }
+}
+
+/// out += M x over the structural nonzeros of M (as `sparse_t_mul_add`).
+#[inline]
+fn sparse_mul_add<const R: usize, const C: usize>(
+    m: &[[f64; C]; R],
+    rows: &[[u16; R]; C],
+    nnz: &[u16; C],
+    x: &[f64; C],
+    out: &mut [f64; R],
+) {
+    for j in 0..C {
+        let f = x[j];
+        for &l in &rows[j][..nnz[j] as usize] {
+            out[l as usize] += m[l as usize][j] * f;
+        }
+    }
+}
+
+/// A stage takes the index lists when at most 1 / `SPARSE_FILL_DEN` of
+/// [A_k B_k] is nonzero (denser, the dense loops' contiguous axpys win).
+const SPARSE_FILL_DEN: usize = 2;
+
+/// Re += B' P B, Ge += B' P A and (if `with_m`) m += A' P A by dense row
+/// combinations (every inner loop a contiguous axpy), P symmetric.
+#[allow(clippy::too_many_arguments)]
+fn products_dense<const NX: usize, const NU: usize>(
+    p: &[[f64; NX]; NX],
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    re: &mut [[f64; NU]; NU],
+    ge: &mut [[f64; NX]; NU],
+    with_m: bool,
+    m: &mut [[f64; NX]; NX],
+) {
+    let mut pa = [[0.0; NX]; NX];
+    let mut pb = [[0.0; NU]; NX];
+    for i in 0..NX {
+        for l in 0..NX {
+            let pil = p[i][l];
+            for j in 0..NX {
+                pa[i][j] += pil * a[l][j];
+            }
+            for j in 0..NU {
+                pb[i][j] += pil * b[l][j];
+            }
+        }
+    }
+    // (Output row outermost: its accumulators stay in registers.)
+    for i in 0..NU {
+        for l in 0..NX {
+            let bli = b[l][i];
+            for j in 0..NU {
+                re[i][j] += bli * pb[l][j];
+            }
+            for j in 0..NX {
+                ge[i][j] += bli * pa[l][j];
+            }
+        }
+    }
+    if with_m {
+        for i in 0..NX {
+            let row = &mut m[i];
+            for l in 0..NX {
+                let ali = a[l][i];
+                for j in 0..NX {
+                    row[j] += ali * pa[l][j];
+                }
+            }
+        }
+    }
+}
+
+/// The products of `products_dense` over the structural nonzeros only:
+/// A'P and B'P as combinations of P's rows picked by the columns' nonzeros,
+/// then each entry of Re, Ge, m one sparse dot product; Re and m in their
+/// lower triangles only (what `ldl` and the mirroring read).
+#[allow(clippy::too_many_arguments)]
+fn products_sparse<const NX: usize, const NU: usize>(
+    p: &[[f64; NX]; NX],
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    cols: &ColLists<'_, NX, NU>,
+    re: &mut [[f64; NU]; NU],
+    ge: &mut [[f64; NX]; NU],
+    with_m: bool,
+    m: &mut [[f64; NX]; NX],
+) {
+    // btp = B' P, row i = sum over column i's nonzeros B[l][i] P[l][:].
+    let mut btp = [[0.0; NX]; NU];
+    for (i, row) in btp.iter_mut().enumerate() {
+        for &l in cols.b_col(i) {
+            let l = l as usize;
+            let f = b[l][i];
+            for (r, &v) in row.iter_mut().zip(&p[l]) {
+                *r += f * v;
+            }
+        }
+    }
+    for i in 0..NU {
+        for j in 0..=i {
+            let mut v = 0.0;
+            for &l in cols.b_col(j) {
+                v += btp[i][l as usize] * b[l as usize][j];
+            }
+            re[i][j] += v;
+        }
+        for j in 0..NX {
+            let mut v = 0.0;
+            for &l in cols.a_col(j) {
+                v += btp[i][l as usize] * a[l as usize][j];
+            }
+            ge[i][j] += v;
+        }
+    }
+    if with_m {
+        let mut atp = [[0.0; NX]; NX];
+        for (i, row) in atp.iter_mut().enumerate() {
+            for &l in cols.a_col(i) {
+                let l = l as usize;
+                let f = a[l][i];
+                for (r, &v) in row.iter_mut().zip(&p[l]) {
+                    *r += f * v;
+                }
+            }
+        }
+        for i in 0..NX {
+            for j in 0..=i {
+                let mut v = 0.0;
+                for &l in cols.a_col(j) {
+                    v += atp[i][l as usize] * a[l as usize][j];
+                }
+                m[i][j] += v;
+            }
+        }
+    }
+}
+
 /// The interior-point workspace for [`StageQp`]s of one size: iterate,
 /// Newton step, residuals and the Riccati factors, in fixed-size arrays.
 #[derive(Clone)]
@@ -547,6 +725,18 @@ pub struct StageQpSolver<
     rk: [[[f64; NX]; NU]; N],
     rl: [[[f64; NU]; NU]; N],
     rkv: [[f64; NU]; N],
+    // --- structural nonzeros of A_k, B_k (detected once per solve by
+    //     `detect_structure`): per column the rows of its nonzeros ---
+    /// Rows of the nonzeros of column j of A_k: `a_rows[k][j][..a_nnz[k][j]]`.
+    a_rows: [[[u16; NX]; NX]; N],
+    a_nnz: [[u16; NX]; N],
+    /// Rows of the nonzeros of column j of B_k: `b_rows[k][j][..b_nnz[k][j]]`.
+    b_rows: [[[u16; NX]; NU]; N],
+    b_nnz: [[u16; NU]; N],
+    /// Stage k's products use the index lists (else the dense loops).
+    sparse: [bool; N],
+    /// Always the dense loops (`set_exploit_sparsity(false)`; zero: exploit).
+    dense_only: bool,
     /// Number of active one-sided inequalities (bound sides and s >= 0).
     n_ineq: usize,
     /// The iterate in store can start a warm solve (the last solve ended
@@ -565,8 +755,8 @@ impl<
 {
     /// The derived size agrees (a compile-time check of `N1 == N + 1`).
     const SIZES: () = assert!(
-        N1 == N + 1 && N >= 1,
-        "dnmpc-solver: StageQpSolver needs N >= 1 and N1 == N + 1"
+        N1 == N + 1 && N >= 1 && NX <= u16::MAX as usize,
+        "dnmpc-solver: StageQpSolver needs N >= 1, N1 == N + 1 and NX <= 65535"
     );
 
     /// Sets up a solver in storage the caller owns (a `static`, a stack slot
@@ -602,6 +792,19 @@ impl<
     /// The options in use.
     pub fn options(&self) -> &StageQpOptions {
         &self.opts
+    }
+
+    /// Whether the Riccati products and the vector passes skip the
+    /// structural zeros of A_k and B_k (the default) or always run the dense
+    /// loops (a reference for tests and benches; the solution agrees to rounding).
+    pub fn set_exploit_sparsity(&mut self, on: bool) {
+        self.dense_only = !on;
+    }
+
+    /// Stages whose products took the index lists of their structural
+    /// nonzeros in the last solve (the others the dense loops).
+    pub fn sparse_stages(&self) -> usize {
+        self.sparse.iter().filter(|&&s| s).count()
     }
 
     /// States x_0 .. x_N of the last solve.
@@ -688,6 +891,7 @@ impl<
         if !qp.is_valid() {
             return report;
         }
+        self.detect_structure(qp);
         // The scale of the multipliers: the largest linear cost term.
         let mut cost_scale: f64 = 1.0;
         for v in qp
@@ -907,13 +1111,19 @@ impl<
                 for i in 0..NU {
                     gu[i] += dot(&qp.s[k][i], &self.x[k]);
                 }
-                for l in 0..NX {
-                    let p = self.pi[k][l];
-                    for i in 0..NX {
-                        gx[i] += qp.a[k][l][i] * p;
-                    }
-                    for i in 0..NU {
-                        gu[i] += qp.b[k][l][i] * p;
+                if self.sparse[k] {
+                    let pi = &self.pi[k];
+                    sparse_t_mul_add(&qp.a[k], &self.a_rows[k], &self.a_nnz[k], pi, &mut gx);
+                    sparse_t_mul_add(&qp.b[k], &self.b_rows[k], &self.b_nnz[k], pi, &mut gu);
+                } else {
+                    for l in 0..NX {
+                        let p = self.pi[k][l];
+                        for i in 0..NX {
+                            gx[i] += qp.a[k][l][i] * p;
+                        }
+                        for i in 0..NU {
+                            gu[i] += qp.b[k][l][i] * p;
+                        }
                     }
                 }
                 for i in 0..NU {
@@ -931,12 +1141,35 @@ impl<
                     }
                 }
                 // Dynamics.
-                for i in 0..NX {
-                    let v = qp.c[k][i] - self.x[k + 1][i]
-                        + dot(&qp.a[k][i], &self.x[k])
-                        + dot(&qp.b[k][i], &self.u[k]);
-                    self.rd[k][i] = v;
-                    res.dynamics = amax(res.dynamics, aabs(v));
+                if self.sparse[k] {
+                    let mut v = qp.c[k];
+                    sparse_mul_add(
+                        &qp.a[k],
+                        &self.a_rows[k],
+                        &self.a_nnz[k],
+                        &self.x[k],
+                        &mut v,
+                    );
+                    sparse_mul_add(
+                        &qp.b[k],
+                        &self.b_rows[k],
+                        &self.b_nnz[k],
+                        &self.u[k],
+                        &mut v,
+                    );
+                    for i in 0..NX {
+                        v[i] -= self.x[k + 1][i];
+                        res.dynamics = amax(res.dynamics, aabs(v[i]));
+                    }
+                    self.rd[k] = v;
+                } else {
+                    for i in 0..NX {
+                        let v = qp.c[k][i] - self.x[k + 1][i]
+                            + dot(&qp.a[k][i], &self.x[k])
+                            + dot(&qp.b[k][i], &self.u[k]);
+                        self.rd[k][i] = v;
+                        res.dynamics = amax(res.dynamics, aabs(v));
+                    }
                 }
                 for i in 0..NU {
                     res.stationarity = amax(res.stationarity, aabs(gu[i]));
@@ -1060,22 +1293,8 @@ impl<
         self.rp[N] = p;
         for k in (0..N).rev() {
             let (a, b) = (&qp.a[k], &qp.b[k]);
-            // PA = P_{k+1} A_k, PB = P_{k+1} B_k (row combinations: every
-            // inner loop a contiguous axpy).
-            let mut pa = [[0.0; NX]; NX];
-            let mut pb = [[0.0; NU]; NX];
-            for i in 0..NX {
-                for l in 0..NX {
-                    let pil = p[i][l];
-                    for j in 0..NX {
-                        pa[i][j] += pil * a[l][j];
-                    }
-                    for j in 0..NU {
-                        pb[i][j] += pil * b[l][j];
-                    }
-                }
-            }
-            // Re = R~_k + B' P B, Ge = S_k + B' P A.
+            // Re = R~_k + B' P B, Ge = S_k + B' P A, m = Q~_k + A' P A (P_k's
+            // first terms, only for k > 0); Re and m in their lower triangles.
             let mut re = qp.r[k];
             for j in 0..NU {
                 re[j][j] += self.ub.w(0, k, j) + self.ub.w(1, k, j);
@@ -1084,24 +1303,28 @@ impl<
                 let w = self.rb.w(0, k, r) + self.rb.w(1, k, r);
                 if w != 0.0 {
                     for i in 0..NU {
-                        for j in 0..NU {
+                        for j in 0..=i {
                             re[i][j] += w * qp.d[r][i] * qp.d[r][j];
                         }
                     }
                 }
             }
-            // (Output row outermost: its accumulators stay in registers.)
             let mut ge = qp.s[k];
-            for i in 0..NU {
-                for l in 0..NX {
-                    let bli = b[l][i];
-                    for j in 0..NU {
-                        re[i][j] += bli * pb[l][j];
-                    }
-                    for j in 0..NX {
-                        ge[i][j] += bli * pa[l][j];
-                    }
-                }
+            let mut m = if k > 0 {
+                self.barrier_q(qp, k)
+            } else {
+                [[0.0; NX]; NX]
+            };
+            if self.sparse[k] {
+                let cols = ColLists {
+                    a_rows: &self.a_rows[k],
+                    a_nnz: &self.a_nnz[k],
+                    b_rows: &self.b_rows[k],
+                    b_nnz: &self.b_nnz[k],
+                };
+                products_sparse(&p, a, b, &cols, &mut re, &mut ge, k > 0, &mut m);
+            } else {
+                products_dense(&p, a, b, &mut re, &mut ge, k > 0, &mut m);
             }
             if !ldl(&mut re) {
                 return false;
@@ -1138,35 +1361,57 @@ impl<
             self.rl[k] = re;
             self.rk[k] = kk;
             if k > 0 {
-                // P_k = Q~_k + A' P A - Y' Z (row combinations, then symmetrised).
-                let mut pn = self.barrier_q(qp, k);
+                // P_k = m - Y' Z, its lower triangle, then mirrored.
                 for i in 0..NX {
-                    let row = &mut pn[i];
-                    for l in 0..NX {
-                        let ali = a[l][i];
-                        for j in 0..NX {
-                            row[j] += ali * pa[l][j];
+                    for j in 0..=i {
+                        let mut v = 0.0;
+                        for l in 0..NU {
+                            v += y[l][i] * z[l][j];
                         }
-                    }
-                    for m in 0..NU {
-                        let ymi = y[m][i];
-                        for j in 0..NX {
-                            row[j] -= ymi * z[m][j];
-                        }
+                        m[i][j] -= v;
                     }
                 }
                 for i in 0..NX {
                     for j in 0..i {
-                        let v = 0.5 * (pn[i][j] + pn[j][i]);
-                        pn[i][j] = v;
-                        pn[j][i] = v;
+                        m[j][i] = m[i][j];
                     }
                 }
-                self.rp[k] = pn;
-                p = pn;
+                self.rp[k] = m;
+                p = m;
             }
         }
         true
+    }
+
+    /// Finds the structural nonzeros of every A_k, B_k (exact zeros: the
+    /// products skip them) and picks per stage the index lists or the dense loops.
+    fn detect_structure(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) {
+        for k in 0..N {
+            let mut nnz = 0;
+            for j in 0..NX {
+                let mut n = 0;
+                for l in 0..NX {
+                    if qp.a[k][l][j] != 0.0 {
+                        self.a_rows[k][j][n] = l as u16;
+                        n += 1;
+                    }
+                }
+                self.a_nnz[k][j] = n as u16;
+                nnz += n;
+            }
+            for j in 0..NU {
+                let mut n = 0;
+                for l in 0..NX {
+                    if qp.b[k][l][j] != 0.0 {
+                        self.b_rows[k][j][n] = l as u16;
+                        n += 1;
+                    }
+                }
+                self.b_nnz[k][j] = n as u16;
+                nnz += n;
+            }
+            self.sparse[k] = !self.dense_only && nnz * SPARSE_FILL_DEN <= NX * (NX + NU);
+        }
     }
 
     /// Q~_k = Q_k + the state bounds' barrier weights on the diagonal (a
@@ -1292,9 +1537,13 @@ impl<
                 }
             }
             let mut ge = gu[k];
-            for l in 0..NX {
-                for i in 0..NU {
-                    ge[i] += qp.b[k][l][i] * w[l];
+            if self.sparse[k] {
+                sparse_t_mul_add(&qp.b[k], &self.b_rows[k], &self.b_nnz[k], &w, &mut ge);
+            } else {
+                for l in 0..NX {
+                    for i in 0..NU {
+                        ge[i] += qp.b[k][l][i] * w[l];
+                    }
                 }
             }
             let mut kv = ge;
@@ -1305,9 +1554,13 @@ impl<
             self.rkv[k] = kv;
             if k > 0 {
                 let mut pv = gx[k];
-                for l in 0..NX {
-                    for i in 0..NX {
-                        pv[i] += qp.a[k][l][i] * w[l];
+                if self.sparse[k] {
+                    sparse_t_mul_add(&qp.a[k], &self.a_rows[k], &self.a_nnz[k], &w, &mut pv);
+                } else {
+                    for l in 0..NX {
+                        for i in 0..NX {
+                            pv[i] += qp.a[k][l][i] * w[l];
+                        }
                     }
                 }
                 for m in 0..NU {
@@ -1327,8 +1580,19 @@ impl<
                 du[i] += dot(&self.rk[k][i], &self.dx[k]);
             }
             let mut dxn = self.rd[k];
-            for i in 0..NX {
-                dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
+            if self.sparse[k] {
+                sparse_mul_add(
+                    &qp.a[k],
+                    &self.a_rows[k],
+                    &self.a_nnz[k],
+                    &self.dx[k],
+                    &mut dxn,
+                );
+                sparse_mul_add(&qp.b[k], &self.b_rows[k], &self.b_nnz[k], &du, &mut dxn);
+            } else {
+                for i in 0..NX {
+                    dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
+                }
             }
             let mut dpi = self.rpv[k + 1];
             for j in 0..NX {

@@ -1408,3 +1408,174 @@ fn warm_start_after_a_failed_solve_is_cold() {
     assert_eq!(warm, cold);
     assert_eq!(ws.inputs(), fresh.inputs());
 }
+
+/// Zeros entries of A_k (its diagonal kept) and B_k with the stage's
+/// probability `p_zero(k)`, and makes Q_k, R_k diagonal, S_k zero (the
+/// structure of a quadrotor's Euler Jacobians and output weights).
+fn sparsify<
+    const NX: usize,
+    const NU: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    rng: &mut Rng,
+    qp: &mut Qp<NX, NU, NSB, NIC, N, N1>,
+    p_zero: impl Fn(usize) -> f64,
+) {
+    for k in 0..N {
+        let p = p_zero(k);
+        for i in 0..NX {
+            for j in 0..NX {
+                if i != j && rng.chance(p) {
+                    qp.a[k][i][j] = 0.0;
+                }
+            }
+            for j in 0..NU {
+                if rng.chance(p) {
+                    qp.b[k][i][j] = 0.0;
+                }
+            }
+        }
+        qp.s[k] = [[0.0; NX]; NU];
+        for i in 0..NU {
+            for j in 0..NU {
+                if i != j {
+                    qp.r[k][i][j] = 0.0;
+                }
+            }
+        }
+    }
+    for k in 0..N1 {
+        for i in 0..NX {
+            for j in 0..NX {
+                if i != j {
+                    qp.q[k][i][j] = 0.0;
+                }
+            }
+        }
+    }
+}
+
+/// Largest difference of two arrays relative to the larger's largest entry (at least 1).
+fn rel_diff(a: &[f64], b: &[f64]) -> f64 {
+    let scale = a.iter().chain(b).fold(1.0f64, |m, v| m.max(v.abs()));
+    a.iter()
+        .zip(b)
+        .fold(0.0f64, |m, (x, y)| m.max((x - y).abs()))
+        / scale
+}
+
+/// Solves with the index lists and with the dense loops: both optimal with
+/// the KKT conditions to 1e-7, and the same primal-dual iterate to 1e-10
+/// relative after the same iterations; returns the stages that took the index lists.
+fn structured_against_dense<
+    const NX: usize,
+    const NU: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    qp: &Qp<NX, NU, NSB, NIC, N, N1>,
+    what: &str,
+) -> usize {
+    let mut sparse = new_solver::<NX, NU, NSB, NIC, N, N1>();
+    let mut dense = new_solver::<NX, NU, NSB, NIC, N, N1>();
+    dense.set_exploit_sparsity(false);
+    solve_checked(qp, &mut sparse, 1e-7, what);
+    let rd = solve_checked(qp, &mut dense, 1e-7, what);
+    assert_eq!(dense.sparse_stages(), 0, "{what}");
+    // Rounding may move the stopping test by an iteration: compare the
+    // iterates after the dense solve's iteration count (no stopping test).
+    let fixed = StageQpOptions {
+        max_iterations: rd.iterations,
+        tol_stationarity: 0.0,
+        ..StageQpOptions::DEFAULT
+    };
+    sparse.set_options(fixed);
+    dense.set_options(fixed);
+    let rs = sparse.solve(qp);
+    let rd = dense.solve(qp);
+    assert_eq!(rs.status, StageQpStatus::MaxIterations, "{what}: {rs:?}");
+    assert_eq!(rd.status, StageQpStatus::MaxIterations, "{what}: {rd:?}");
+    let pairs: [(&[f64], &[f64], &str); 6] = [
+        (
+            sparse.states().as_flattened(),
+            dense.states().as_flattened(),
+            "x",
+        ),
+        (
+            sparse.inputs().as_flattened(),
+            dense.inputs().as_flattened(),
+            "u",
+        ),
+        (
+            sparse.costates().as_flattened(),
+            dense.costates().as_flattened(),
+            "pi",
+        ),
+        (
+            sparse.slacks().as_flattened(),
+            dense.slacks().as_flattened(),
+            "s",
+        ),
+        (
+            sparse.input_bound_multipliers().1.as_flattened(),
+            dense.input_bound_multipliers().1.as_flattened(),
+            "input multipliers",
+        ),
+        (
+            sparse.state_bound_multipliers().0.as_flattened(),
+            dense.state_bound_multipliers().0.as_flattened(),
+            "state multipliers",
+        ),
+    ];
+    for (a, b, name) in pairs {
+        let d = rel_diff(a, b);
+        assert!(d <= 1e-10, "{what}: {name} differ by {d:.2e} (relative)");
+    }
+    sparse.sparse_stages()
+}
+
+/// Sparse random QPs at CNMPC-F's sizes (70 % of A's off-diagonal and of
+/// B's entries zero, diagonal Q and R): every stage takes the index lists
+/// and the solution is the dense loops'.
+#[test]
+fn structured_products_match_the_dense_loops() {
+    let mut rng = Rng::new(1_414);
+    let mut ws = new_solver::<12, 4, 10, 0, 40, 41>();
+    for trial in 0..3 {
+        let mut qp = random_qp::<12, 4, 10, 0, 40, 41>(&mut rng);
+        for i in 0..10 {
+            qp.x_idx[i] = i + 2 * (i >= 6) as usize;
+        }
+        sparsify(&mut rng, &mut qp, |_| 0.7);
+        let (xu, uu) = unconstrained(&qp, &mut ws);
+        add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
+        let n = structured_against_dense(&qp, &format!("trial {trial}"));
+        assert_eq!(n, 40, "trial {trial}");
+    }
+}
+
+/// A zero pattern that changes from stage to stage: dense stages, sparse
+/// ones, an A_k without off-diagonal entries and a stage where an input
+/// does not act (a zero column of B_k); the solution is the dense loops'.
+#[test]
+fn zero_pattern_changing_between_stages() {
+    let mut rng = Rng::new(2_718);
+    let mut ws = new_solver::<6, 3, 3, 2, 12, 13>();
+    for trial in 0..4 {
+        let mut qp = random_qp::<6, 3, 3, 2, 12, 13>(&mut rng);
+        sparsify(&mut rng, &mut qp, |k| [0.0, 0.9, 0.5, 1.0][k % 4]);
+        for i in 0..6 {
+            qp.b[5][i][1] = 0.0;
+        }
+        let (xu, uu) = unconstrained(&qp, &mut ws);
+        add_bounds(&mut rng, &mut qp, &xu, &uu, 0.3, 0.5);
+        let n = structured_against_dense(&qp, &format!("trial {trial}"));
+        // k % 4 == 1, 3 sparse, == 0 dense, == 2 (half the entries zero) either.
+        assert!((6..=9).contains(&n), "trial {trial}: {n} sparse stages");
+    }
+}
