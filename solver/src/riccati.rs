@@ -41,6 +41,15 @@
 //! positive definite exactly when the QP's reduced (condensed) Hessian is,
 //! so Q_k may be singular (a Gauss-Newton Hessian of a few outputs).
 //!
+//! Structure: each solve first lists the nonzeros of every A_k and B_k
+//! (exact zeros; O(N NX (NX + NU))) and notes which Q_k, R_k are diagonal
+//! and which S_k zero. A stage with at most half of [A_k B_k] nonzero (a
+//! quadrotor's Euler Jacobians: about a sixth) forms A'P, B'P, A'PA, B'PA,
+//! B'PB and the vector passes' products over its nonzeros only; a denser
+//! stage (RK4 Jacobians: about half; random data) keeps the dense loops,
+//! whose contiguous axpys are faster there. P_k's feedback term
+//! Ge' Re^{-1} Ge is subtracted in the lower triangle only, then mirrored.
+//!
 //! For the SQP (in the increments about the iterate (x, u)): A_k, B_k the
 //! Jacobians of the discrete dynamics, c_k = F(x_k, u_k) - x_{k+1} (zero
 //! along a single-shooting trajectory), x0 = 0, the Hessian blocks and the
@@ -495,63 +504,51 @@ fn ldl_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
     lt_solve(l, y);
 }
 
-/// A stage's structural nonzeros of A_k and B_k: per column the rows of its
-/// nonzeros (`a_rows[j][..a_nnz[j]]`), found by `detect_structure`.
-struct ColLists<'a, const NX: usize, const NU: usize> {
-    a_rows: &'a [[u16; NX]; NX],
-    a_nnz: &'a [u16; NX],
-    b_rows: &'a [[u16; NX]; NU],
-    b_nnz: &'a [u16; NU],
+/// The first `n` of a stage's nonzeros, (row, column) pairs (`detect_structure`).
+#[inline]
+fn pairs<const R: usize, const C: usize>(nz: &[[[u16; 2]; C]; R], n: usize) -> &[[u16; 2]] {
+    &nz.as_flattened()[..n]
 }
 
-impl<const NX: usize, const NU: usize> ColLists<'_, NX, NU> {
-    /// Rows of the nonzeros of column j of A.
-    #[inline]
-    fn a_col(&self, j: usize) -> &[u16] {
-        &self.a_rows[j][..self.a_nnz[j] as usize]
-    }
-
-    /// Rows of the nonzeros of column j of B.
-    #[inline]
-    fn b_col(&self, j: usize) -> &[u16] {
-        &self.b_rows[j][..self.b_nnz[j] as usize]
-    }
-}
-
-/// out += M' w over the structural nonzeros of M (R x C), given per column
-/// the rows of its nonzeros (`rows[j][..nnz[j]]`).
+/// out += M' w over the nonzeros `nz` of M ((row, column) pairs).
 #[inline]
 fn sparse_t_mul_add<const R: usize, const C: usize>(
     m: &[[f64; C]; R],
-    rows: &[[u16; R]; C],
-    nnz: &[u16; C],
+    nz: &[[u16; 2]],
     w: &[f64; R],
     out: &mut [f64; C],
 ) {
-    for j in 0..C {
-        let mut v = out[j];
-        for &l in &rows[j][..nnz[j] as usize] {
-            v += m[l as usize][j] * w[l as usize];
-        }
-        out[j] = v;
+    for &[l, j] in nz {
+        let (l, j) = (l as usize, j as usize);
+        out[j] += m[l][j] * w[l];
     }
 }
 
-/// out += M x over the structural nonzeros of M (as `sparse_t_mul_add`).
+/// out += M x over the nonzeros `nz` of M ((row, column) pairs sorted by
+/// row, `end[i]` of them in rows <= i).
 #[inline]
 fn sparse_mul_add<const R: usize, const C: usize>(
     m: &[[f64; C]; R],
-    rows: &[[u16; R]; C],
-    nnz: &[u16; C],
+    nz: &[[u16; 2]],
+    end: &[usize; R],
     x: &[f64; C],
     out: &mut [f64; R],
 ) {
-    for j in 0..C {
-        let f = x[j];
-        for &l in &rows[j][..nnz[j] as usize] {
-            out[l as usize] += m[l as usize][j] * f;
+    let mut start = 0;
+    for i in 0..R {
+        let mut v = out[i];
+        for &[_, j] in &nz[start..end[i]] {
+            let j = j as usize;
+            v += m[i][j] * x[j];
         }
+        out[i] = v;
+        start = end[i];
     }
+}
+
+/// Whether every entry off the diagonal of a square matrix is zero.
+fn off_diagonal_zero<const M: usize>(a: &[[f64; M]; M]) -> bool {
+    (0..M).all(|i| (0..M).all(|j| i == j || a[i][j] == 0.0))
 }
 
 /// A stage takes the index lists when at most 1 / `SPARSE_FILL_DEN` of
@@ -608,66 +605,56 @@ fn products_dense<const NX: usize, const NU: usize>(
     }
 }
 
-/// The products of `products_dense` over the structural nonzeros only:
-/// A'P and B'P as combinations of P's rows picked by the columns' nonzeros,
-/// then each entry of Re, Ge, m one sparse dot product; Re and m in their
-/// lower triangles only (what `ldl` and the mirroring read).
+/// The products of `products_dense` over the structural nonzeros only
+/// (`a_nz`, `b_nz`: (row, column) pairs sorted by row, so that consecutive
+/// updates go to different entries): A'P and B'P as combinations of P's
+/// rows, then Re, Ge and m entry by entry.
 #[allow(clippy::too_many_arguments)]
 fn products_sparse<const NX: usize, const NU: usize>(
     p: &[[f64; NX]; NX],
     a: &[[f64; NX]; NX],
     b: &[[f64; NU]; NX],
-    cols: &ColLists<'_, NX, NU>,
+    a_nz: &[[u16; 2]],
+    b_nz: &[[u16; 2]],
     re: &mut [[f64; NU]; NU],
     ge: &mut [[f64; NX]; NU],
     with_m: bool,
     m: &mut [[f64; NX]; NX],
 ) {
-    // btp = B' P, row i = sum over column i's nonzeros B[l][i] P[l][:].
+    // btp = B' P: row j gathers B[l][j] P[l][:] (P symmetric).
     let mut btp = [[0.0; NX]; NU];
-    for (i, row) in btp.iter_mut().enumerate() {
-        for &l in cols.b_col(i) {
-            let l = l as usize;
-            let f = b[l][i];
-            for (r, &v) in row.iter_mut().zip(&p[l]) {
-                *r += f * v;
-            }
+    for &[l, j] in b_nz {
+        let (l, j) = (l as usize, j as usize);
+        let f = b[l][j];
+        for (r, &v) in btp[j].iter_mut().zip(&p[l]) {
+            *r += f * v;
         }
     }
     for i in 0..NU {
-        for j in 0..=i {
-            let mut v = 0.0;
-            for &l in cols.b_col(j) {
-                v += btp[i][l as usize] * b[l as usize][j];
-            }
-            re[i][j] += v;
+        let (bi, ri, gi) = (&btp[i], &mut re[i], &mut ge[i]);
+        for &[l, j] in b_nz {
+            let (l, j) = (l as usize, j as usize);
+            ri[j] += bi[l] * b[l][j];
         }
-        for j in 0..NX {
-            let mut v = 0.0;
-            for &l in cols.a_col(j) {
-                v += btp[i][l as usize] * a[l as usize][j];
-            }
-            ge[i][j] += v;
+        for &[l, j] in a_nz {
+            let (l, j) = (l as usize, j as usize);
+            gi[j] += bi[l] * a[l][j];
         }
     }
     if with_m {
         let mut atp = [[0.0; NX]; NX];
-        for (i, row) in atp.iter_mut().enumerate() {
-            for &l in cols.a_col(i) {
-                let l = l as usize;
-                let f = a[l][i];
-                for (r, &v) in row.iter_mut().zip(&p[l]) {
-                    *r += f * v;
-                }
+        for &[l, j] in a_nz {
+            let (l, j) = (l as usize, j as usize);
+            let f = a[l][j];
+            for (r, &v) in atp[j].iter_mut().zip(&p[l]) {
+                *r += f * v;
             }
         }
         for i in 0..NX {
-            for j in 0..=i {
-                let mut v = 0.0;
-                for &l in cols.a_col(j) {
-                    v += atp[i][l as usize] * a[l as usize][j];
-                }
-                m[i][j] += v;
+            let (ai, mi) = (&atp[i], &mut m[i]);
+            for &[l, j] in a_nz {
+                let (l, j) = (l as usize, j as usize);
+                mi[j] += ai[l] * a[l][j];
             }
         }
     }
@@ -725,14 +712,19 @@ pub struct StageQpSolver<
     rk: [[[f64; NX]; NU]; N],
     rl: [[[f64; NU]; NU]; N],
     rkv: [[f64; NU]; N],
-    // --- structural nonzeros of A_k, B_k (detected once per solve by
-    //     `detect_structure`): per column the rows of its nonzeros ---
-    /// Rows of the nonzeros of column j of A_k: `a_rows[k][j][..a_nnz[k][j]]`.
-    a_rows: [[[u16; NX]; NX]; N],
-    a_nnz: [[u16; NX]; N],
-    /// Rows of the nonzeros of column j of B_k: `b_rows[k][j][..b_nnz[k][j]]`.
-    b_rows: [[[u16; NX]; NU]; N],
-    b_nnz: [[u16; NU]; N],
+    // --- structural nonzeros of A_k, B_k (found once per solve by
+    //     `detect_structure`) as (row, column) pairs sorted by row ---
+    /// A_k's: `a_nz[k].as_flattened()[..a_end[k][NX - 1]]`, `a_end[k][i]` of them in rows <= i.
+    a_nz: [[[[u16; 2]; NX]; NX]; N],
+    a_end: [[usize; NX]; N],
+    /// B_k's, as A_k's.
+    b_nz: [[[[u16; 2]; NU]; NX]; N],
+    b_end: [[usize; NX]; N],
+    /// Q_k, R_k are diagonal (the residuals' products take the diagonal only).
+    q_diag: [bool; N1],
+    r_diag: [bool; N],
+    /// S_k is zero.
+    s_zero: [bool; N],
     /// Stage k's products use the index lists (else the dense loops).
     sparse: [bool; N],
     /// Always the dense loops (`set_exploit_sparsity(false)`; zero: exploit).
@@ -1090,10 +1082,16 @@ impl<
             // Q_k and R_k symmetric: Q_k x_k, R_k u_k as combinations of rows.
             let mut gx = qp.q_lin[k];
             if k > 0 {
-                for j in 0..NX {
-                    let f = self.x[k][j];
+                if self.q_diag[k] {
                     for i in 0..NX {
-                        gx[i] += qp.q[k][j][i] * f;
+                        gx[i] += qp.q[k][i][i] * self.x[k][i];
+                    }
+                } else {
+                    for j in 0..NX {
+                        let f = self.x[k][j];
+                        for i in 0..NX {
+                            gx[i] += qp.q[k][j][i] * f;
+                        }
                     }
                 }
                 for i in 0..NX {
@@ -1102,19 +1100,37 @@ impl<
             }
             if k < N {
                 let mut gu = qp.r_lin[k];
-                for j in 0..NU {
-                    let f = self.u[k][j];
+                if self.r_diag[k] {
                     for i in 0..NU {
-                        gu[i] += qp.r[k][j][i] * f;
+                        gu[i] += qp.r[k][i][i] * self.u[k][i];
+                    }
+                } else {
+                    for j in 0..NU {
+                        let f = self.u[k][j];
+                        for i in 0..NU {
+                            gu[i] += qp.r[k][j][i] * f;
+                        }
                     }
                 }
-                for i in 0..NU {
-                    gu[i] += dot(&qp.s[k][i], &self.x[k]);
+                if !self.s_zero[k] {
+                    for i in 0..NU {
+                        gu[i] += dot(&qp.s[k][i], &self.x[k]);
+                    }
                 }
                 if self.sparse[k] {
                     let pi = &self.pi[k];
-                    sparse_t_mul_add(&qp.a[k], &self.a_rows[k], &self.a_nnz[k], pi, &mut gx);
-                    sparse_t_mul_add(&qp.b[k], &self.b_rows[k], &self.b_nnz[k], pi, &mut gu);
+                    sparse_t_mul_add(
+                        &qp.a[k],
+                        pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                        pi,
+                        &mut gx,
+                    );
+                    sparse_t_mul_add(
+                        &qp.b[k],
+                        pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                        pi,
+                        &mut gu,
+                    );
                 } else {
                     for l in 0..NX {
                         let p = self.pi[k][l];
@@ -1126,9 +1142,11 @@ impl<
                         }
                     }
                 }
-                for i in 0..NU {
-                    for j in 0..NX {
-                        gx[j] += qp.s[k][i][j] * self.u[k][i];
+                if !self.s_zero[k] {
+                    for i in 0..NU {
+                        for j in 0..NX {
+                            gx[j] += qp.s[k][i][j] * self.u[k][i];
+                        }
                     }
                 }
                 for j in 0..NU {
@@ -1145,15 +1163,15 @@ impl<
                     let mut v = qp.c[k];
                     sparse_mul_add(
                         &qp.a[k],
-                        &self.a_rows[k],
-                        &self.a_nnz[k],
+                        pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                        &self.a_end[k],
                         &self.x[k],
                         &mut v,
                     );
                     sparse_mul_add(
                         &qp.b[k],
-                        &self.b_rows[k],
-                        &self.b_nnz[k],
+                        pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                        &self.b_end[k],
                         &self.u[k],
                         &mut v,
                     );
@@ -1289,12 +1307,11 @@ impl<
         self.ub.invert();
         self.rb.invert();
         self.xb.invert();
-        let mut p = self.barrier_q(qp, N);
-        self.rp[N] = p;
+        self.rp[N] = self.barrier_q(qp, N);
         for k in (0..N).rev() {
             let (a, b) = (&qp.a[k], &qp.b[k]);
             // Re = R~_k + B' P B, Ge = S_k + B' P A, m = Q~_k + A' P A (P_k's
-            // first terms, only for k > 0); Re and m in their lower triangles.
+            // first terms, only for k > 0), Re and m in their lower triangles.
             let mut re = qp.r[k];
             for j in 0..NU {
                 re[j][j] += self.ub.w(0, k, j) + self.ub.w(1, k, j);
@@ -1310,21 +1327,26 @@ impl<
                 }
             }
             let mut ge = qp.s[k];
-            let mut m = if k > 0 {
-                self.barrier_q(qp, k)
-            } else {
-                [[0.0; NX]; NX]
-            };
+            if k > 0 {
+                self.rp[k] = self.barrier_q(qp, k);
+            }
+            // P_{k+1} read, P_k written in place.
+            let (lo, hi) = self.rp.split_at_mut(k + 1);
+            let (p, m) = (&hi[0], &mut lo[k]);
             if self.sparse[k] {
-                let cols = ColLists {
-                    a_rows: &self.a_rows[k],
-                    a_nnz: &self.a_nnz[k],
-                    b_rows: &self.b_rows[k],
-                    b_nnz: &self.b_nnz[k],
-                };
-                products_sparse(&p, a, b, &cols, &mut re, &mut ge, k > 0, &mut m);
+                products_sparse(
+                    p,
+                    a,
+                    b,
+                    pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                    pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                    &mut re,
+                    &mut ge,
+                    k > 0,
+                    m,
+                );
             } else {
-                products_dense(&p, a, b, &mut re, &mut ge, k > 0, &mut m);
+                products_dense(p, a, b, &mut re, &mut ge, k > 0, m);
             }
             if !ldl(&mut re) {
                 return false;
@@ -1361,14 +1383,14 @@ impl<
             self.rl[k] = re;
             self.rk[k] = kk;
             if k > 0 {
-                // P_k = m - Y' Z, its lower triangle, then mirrored.
+                // P_k = m - Y' Z: its lower triangle by row axpys, mirrored.
                 for i in 0..NX {
-                    for j in 0..=i {
-                        let mut v = 0.0;
-                        for l in 0..NU {
-                            v += y[l][i] * z[l][j];
+                    let row = &mut m[i][..=i];
+                    for l in 0..NU {
+                        let f = y[l][i];
+                        for (r, &v) in row.iter_mut().zip(&z[l]) {
+                            *r -= f * v;
                         }
-                        m[i][j] -= v;
                     }
                 }
                 for i in 0..NX {
@@ -1376,41 +1398,44 @@ impl<
                         m[j][i] = m[i][j];
                     }
                 }
-                self.rp[k] = m;
-                p = m;
             }
         }
         true
     }
 
     /// Finds the structural nonzeros of every A_k, B_k (exact zeros: the
-    /// products skip them) and picks per stage the index lists or the dense loops.
+    /// products skip them) and of Q_k, R_k off their diagonals, and picks
+    /// per stage the index lists or the dense loops.
     fn detect_structure(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) {
         for k in 0..N {
-            let mut nnz = 0;
-            for j in 0..NX {
-                let mut n = 0;
-                for l in 0..NX {
+            let nz = self.a_nz[k].as_flattened_mut();
+            let mut n = 0;
+            for l in 0..NX {
+                for j in 0..NX {
                     if qp.a[k][l][j] != 0.0 {
-                        self.a_rows[k][j][n] = l as u16;
+                        nz[n] = [l as u16, j as u16];
                         n += 1;
                     }
                 }
-                self.a_nnz[k][j] = n as u16;
-                nnz += n;
+                self.a_end[k][l] = n;
             }
-            for j in 0..NU {
-                let mut n = 0;
-                for l in 0..NX {
+            let nz = self.b_nz[k].as_flattened_mut();
+            let mut nb = 0;
+            for l in 0..NX {
+                for j in 0..NU {
                     if qp.b[k][l][j] != 0.0 {
-                        self.b_rows[k][j][n] = l as u16;
-                        n += 1;
+                        nz[nb] = [l as u16, j as u16];
+                        nb += 1;
                     }
                 }
-                self.b_nnz[k][j] = n as u16;
-                nnz += n;
+                self.b_end[k][l] = nb;
             }
-            self.sparse[k] = !self.dense_only && nnz * SPARSE_FILL_DEN <= NX * (NX + NU);
+            self.sparse[k] = !self.dense_only && (n + nb) * SPARSE_FILL_DEN <= NX * (NX + NU);
+            self.r_diag[k] = !self.dense_only && off_diagonal_zero(&qp.r[k]);
+            self.s_zero[k] = !self.dense_only && qp.s[k].as_flattened().iter().all(|&v| v == 0.0);
+        }
+        for k in 0..N1 {
+            self.q_diag[k] = !self.dense_only && off_diagonal_zero(&qp.q[k]);
         }
     }
 
@@ -1529,16 +1554,24 @@ impl<
         for k in (0..N).rev() {
             let p = &self.rp[k + 1];
             let mut w = self.rpv[k + 1];
-            // P symmetric: P rd as a combination of its rows (contiguous axpys).
+            // P symmetric: P rd as a combination of its rows (contiguous axpys;
+            // none where the dynamics hold, as after a full step).
             for j in 0..NX {
                 let f = self.rd[k][j];
-                for i in 0..NX {
-                    w[i] += p[j][i] * f;
+                if f != 0.0 {
+                    for i in 0..NX {
+                        w[i] += p[j][i] * f;
+                    }
                 }
             }
             let mut ge = gu[k];
             if self.sparse[k] {
-                sparse_t_mul_add(&qp.b[k], &self.b_rows[k], &self.b_nnz[k], &w, &mut ge);
+                sparse_t_mul_add(
+                    &qp.b[k],
+                    pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                    &w,
+                    &mut ge,
+                );
             } else {
                 for l in 0..NX {
                     for i in 0..NU {
@@ -1555,7 +1588,12 @@ impl<
             if k > 0 {
                 let mut pv = gx[k];
                 if self.sparse[k] {
-                    sparse_t_mul_add(&qp.a[k], &self.a_rows[k], &self.a_nnz[k], &w, &mut pv);
+                    sparse_t_mul_add(
+                        &qp.a[k],
+                        pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                        &w,
+                        &mut pv,
+                    );
                 } else {
                     for l in 0..NX {
                         for i in 0..NX {
@@ -1583,12 +1621,18 @@ impl<
             if self.sparse[k] {
                 sparse_mul_add(
                     &qp.a[k],
-                    &self.a_rows[k],
-                    &self.a_nnz[k],
+                    pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                    &self.a_end[k],
                     &self.dx[k],
                     &mut dxn,
                 );
-                sparse_mul_add(&qp.b[k], &self.b_rows[k], &self.b_nnz[k], &du, &mut dxn);
+                sparse_mul_add(
+                    &qp.b[k],
+                    pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                    &self.b_end[k],
+                    &du,
+                    &mut dxn,
+                );
             } else {
                 for i in 0..NX {
                     dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
