@@ -5,9 +5,10 @@
 //! neighbouring QP (the data moved by up to 1 %, as between an SQP's
 //! subproblems). Criterion reports the time per solve; the lines before it
 //! give each QP's iterations, its active bounds and the median per solve
-//! and per interior-point iteration over repeated solves.
+//! and per interior-point iteration over repeated solves, in the thread's
+//! CPU time (on a shared machine wall-clock medians move with the load).
 
-use std::time::Instant;
+use cpu_time::ThreadTime;
 
 use criterion::{black_box, Criterion};
 use dnmpc_solver::{StageQp, StageQpOptions, StageQpSolver, StageQpStatus};
@@ -128,7 +129,7 @@ fn main() {
             .count();
         let times: Vec<f64> = (0..200)
             .map(|_| {
-                let t = Instant::now();
+                let t = ThreadTime::now();
                 black_box(ws.solve(black_box(qp)));
                 t.elapsed().as_secs_f64() * 1e6
             })
@@ -170,7 +171,7 @@ fn main() {
         let times: Vec<f64> = (0..200)
             .map(|r| {
                 let q = if r & 1 == 0 { nb } else { qp };
-                let t = Instant::now();
+                let t = ThreadTime::now();
                 let rep = black_box(ws.solve_warm(black_box(q)));
                 let dt = t.elapsed().as_secs_f64() * 1e6;
                 assert_eq!(rep.status, StageQpStatus::Optimal);

@@ -8,10 +8,11 @@
 //! single-shooting iterate. Each instance is a few Gauss-Newton SQP steps
 //! (full steps, re-simulated); their QPs are solved cold and warm (each from
 //! the previous SQP iteration's QP solution). Prints the median per solve
-//! and per interior-point iteration of each group; criterion times a solve.
+//! and per interior-point iteration of each group, in the thread's CPU time
+//! (on a shared machine wall-clock medians move with the load; criterion
+//! times a solve in wall-clock time).
 
-use std::time::Instant;
-
+use cpu_time::ThreadTime;
 use criterion::{black_box, Criterion};
 use dnmpc_generated::{cnmpc_f, cnmpc_f_rk4};
 use dnmpc_solver::{Model, StageQp, StageQpOptions, StageQpSolver, StageQpStatus};
@@ -180,12 +181,12 @@ fn time_group(ws: &mut Ws, qps: &[Box<Qp>], warm: bool) -> (f64, f64, f64) {
         for _ in 0..REPS {
             let rep = if warm {
                 ws.solve(&qps[i - 1]);
-                let t = Instant::now();
+                let t = ThreadTime::now();
                 let rep = black_box(ws.solve_warm(black_box(qp)));
                 times.push(t.elapsed().as_secs_f64() * 1e6);
                 rep
             } else {
-                let t = Instant::now();
+                let t = ThreadTime::now();
                 let rep = black_box(ws.solve(black_box(qp)));
                 times.push(t.elapsed().as_secs_f64() * 1e6);
                 rep
