@@ -12,6 +12,8 @@
 //! (on a shared machine wall-clock medians move with the load; criterion
 //! times a solve in wall-clock time).
 
+#![allow(clippy::needless_range_loop)]
+
 use cpu_time::ThreadTime;
 use criterion::{black_box, Criterion};
 use dnmpc_generated::{cnmpc_f, cnmpc_f_rk4};
