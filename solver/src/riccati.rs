@@ -41,6 +41,15 @@
 //! positive definite exactly when the QP's reduced (condensed) Hessian is,
 //! so Q_k may be singular (a Gauss-Newton Hessian of a few outputs).
 //!
+//! Structure: each solve first lists the nonzeros of every A_k and B_k
+//! (exact zeros; O(N NX (NX + NU))) and notes which Q_k, R_k are diagonal
+//! and which S_k zero. A stage with at most half of [A_k B_k] nonzero (a
+//! quadrotor's Euler Jacobians: about a sixth) forms A'P, B'P, A'PA, B'PA,
+//! B'PB and the vector passes' products over its nonzeros only; a denser
+//! stage (RK4 Jacobians: about half; random data) keeps the dense loops,
+//! whose contiguous axpys are faster there. P_k's feedback term
+//! Ge' Re^{-1} Ge is subtracted in the lower triangle only, then mirrored.
+//!
 //! For the SQP (in the increments about the iterate (x, u)): A_k, B_k the
 //! Jacobians of the discrete dynamics, c_k = F(x_k, u_k) - x_{k+1} (zero
 //! along a single-shooting trajectory), x0 = 0, the Hessian blocks and the
@@ -495,6 +504,162 @@ fn ldl_solve<const M: usize>(l: &[[f64; M]; M], y: &mut [f64; M]) {
     lt_solve(l, y);
 }
 
+/// The first `n` of a stage's nonzeros, (row, column) pairs (`detect_structure`).
+#[inline]
+fn pairs<const R: usize, const C: usize>(nz: &[[[u16; 2]; C]; R], n: usize) -> &[[u16; 2]] {
+    &nz.as_flattened()[..n]
+}
+
+/// out += M' w over the nonzeros `nz` of M ((row, column) pairs).
+#[inline]
+fn sparse_t_mul_add<const R: usize, const C: usize>(
+    m: &[[f64; C]; R],
+    nz: &[[u16; 2]],
+    w: &[f64; R],
+    out: &mut [f64; C],
+) {
+    for &[l, j] in nz {
+        let (l, j) = (l as usize, j as usize);
+        out[j] += m[l][j] * w[l];
+    }
+}
+
+/// out += M x over the nonzeros `nz` of M ((row, column) pairs sorted by
+/// row, `end[i]` of them in rows <= i).
+#[inline]
+fn sparse_mul_add<const R: usize, const C: usize>(
+    m: &[[f64; C]; R],
+    nz: &[[u16; 2]],
+    end: &[usize; R],
+    x: &[f64; C],
+    out: &mut [f64; R],
+) {
+    let mut start = 0;
+    for i in 0..R {
+        let mut v = out[i];
+        for &[_, j] in &nz[start..end[i]] {
+            let j = j as usize;
+            v += m[i][j] * x[j];
+        }
+        out[i] = v;
+        start = end[i];
+    }
+}
+
+/// Whether every entry off the diagonal of a square matrix is zero.
+fn off_diagonal_zero<const M: usize>(a: &[[f64; M]; M]) -> bool {
+    (0..M).all(|i| (0..M).all(|j| i == j || a[i][j] == 0.0))
+}
+
+/// A stage takes the index lists when at most 1 / `SPARSE_FILL_DEN` of
+/// [A_k B_k] is nonzero (denser, the dense loops' contiguous axpys win).
+const SPARSE_FILL_DEN: usize = 2;
+
+/// Re += B' P B, Ge += B' P A and (if `with_m`) m += A' P A by dense row
+/// combinations (every inner loop a contiguous axpy), P symmetric.
+#[allow(clippy::too_many_arguments)]
+fn products_dense<const NX: usize, const NU: usize>(
+    p: &[[f64; NX]; NX],
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    re: &mut [[f64; NU]; NU],
+    ge: &mut [[f64; NX]; NU],
+    with_m: bool,
+    m: &mut [[f64; NX]; NX],
+) {
+    let mut pa = [[0.0; NX]; NX];
+    let mut pb = [[0.0; NU]; NX];
+    for i in 0..NX {
+        for l in 0..NX {
+            let pil = p[i][l];
+            for j in 0..NX {
+                pa[i][j] += pil * a[l][j];
+            }
+            for j in 0..NU {
+                pb[i][j] += pil * b[l][j];
+            }
+        }
+    }
+    // (Output row outermost: its accumulators stay in registers.)
+    for i in 0..NU {
+        for l in 0..NX {
+            let bli = b[l][i];
+            for j in 0..NU {
+                re[i][j] += bli * pb[l][j];
+            }
+            for j in 0..NX {
+                ge[i][j] += bli * pa[l][j];
+            }
+        }
+    }
+    if with_m {
+        for i in 0..NX {
+            let row = &mut m[i];
+            for l in 0..NX {
+                let ali = a[l][i];
+                for j in 0..NX {
+                    row[j] += ali * pa[l][j];
+                }
+            }
+        }
+    }
+}
+
+/// The products of `products_dense` over the structural nonzeros only
+/// (`a_nz`, `b_nz`: (row, column) pairs sorted by row, so that consecutive
+/// updates go to different entries): A'P and B'P as combinations of P's
+/// rows, then Re, Ge and m entry by entry.
+#[allow(clippy::too_many_arguments)]
+fn products_sparse<const NX: usize, const NU: usize>(
+    p: &[[f64; NX]; NX],
+    a: &[[f64; NX]; NX],
+    b: &[[f64; NU]; NX],
+    a_nz: &[[u16; 2]],
+    b_nz: &[[u16; 2]],
+    re: &mut [[f64; NU]; NU],
+    ge: &mut [[f64; NX]; NU],
+    with_m: bool,
+    m: &mut [[f64; NX]; NX],
+) {
+    // btp = B' P: row j gathers B[l][j] P[l][:] (P symmetric).
+    let mut btp = [[0.0; NX]; NU];
+    for &[l, j] in b_nz {
+        let (l, j) = (l as usize, j as usize);
+        let f = b[l][j];
+        for (r, &v) in btp[j].iter_mut().zip(&p[l]) {
+            *r += f * v;
+        }
+    }
+    for i in 0..NU {
+        let (bi, ri, gi) = (&btp[i], &mut re[i], &mut ge[i]);
+        for &[l, j] in b_nz {
+            let (l, j) = (l as usize, j as usize);
+            ri[j] += bi[l] * b[l][j];
+        }
+        for &[l, j] in a_nz {
+            let (l, j) = (l as usize, j as usize);
+            gi[j] += bi[l] * a[l][j];
+        }
+    }
+    if with_m {
+        let mut atp = [[0.0; NX]; NX];
+        for &[l, j] in a_nz {
+            let (l, j) = (l as usize, j as usize);
+            let f = a[l][j];
+            for (r, &v) in atp[j].iter_mut().zip(&p[l]) {
+                *r += f * v;
+            }
+        }
+        for i in 0..NX {
+            let (ai, mi) = (&atp[i], &mut m[i]);
+            for &[l, j] in a_nz {
+                let (l, j) = (l as usize, j as usize);
+                mi[j] += ai[l] * a[l][j];
+            }
+        }
+    }
+}
+
 /// The interior-point workspace for [`StageQp`]s of one size: iterate,
 /// Newton step, residuals and the Riccati factors, in fixed-size arrays.
 #[derive(Clone)]
@@ -547,6 +712,23 @@ pub struct StageQpSolver<
     rk: [[[f64; NX]; NU]; N],
     rl: [[[f64; NU]; NU]; N],
     rkv: [[f64; NU]; N],
+    // --- structural nonzeros of A_k, B_k (found once per solve by
+    //     `detect_structure`) as (row, column) pairs sorted by row ---
+    /// A_k's: `a_nz[k].as_flattened()[..a_end[k][NX - 1]]`, `a_end[k][i]` of them in rows <= i.
+    a_nz: [[[[u16; 2]; NX]; NX]; N],
+    a_end: [[usize; NX]; N],
+    /// B_k's, as A_k's.
+    b_nz: [[[[u16; 2]; NU]; NX]; N],
+    b_end: [[usize; NX]; N],
+    /// Q_k, R_k are diagonal (the residuals' products take the diagonal only).
+    q_diag: [bool; N1],
+    r_diag: [bool; N],
+    /// S_k is zero.
+    s_zero: [bool; N],
+    /// Stage k's products use the index lists (else the dense loops).
+    sparse: [bool; N],
+    /// Always the dense loops (`set_exploit_sparsity(false)`; zero: exploit).
+    dense_only: bool,
     /// Number of active one-sided inequalities (bound sides and s >= 0).
     n_ineq: usize,
     /// The iterate in store can start a warm solve (the last solve ended
@@ -565,8 +747,8 @@ impl<
 {
     /// The derived size agrees (a compile-time check of `N1 == N + 1`).
     const SIZES: () = assert!(
-        N1 == N + 1 && N >= 1,
-        "dnmpc-solver: StageQpSolver needs N >= 1 and N1 == N + 1"
+        N1 == N + 1 && N >= 1 && NX <= u16::MAX as usize,
+        "dnmpc-solver: StageQpSolver needs N >= 1, N1 == N + 1 and NX <= 65535"
     );
 
     /// Sets up a solver in storage the caller owns (a `static`, a stack slot
@@ -602,6 +784,19 @@ impl<
     /// The options in use.
     pub fn options(&self) -> &StageQpOptions {
         &self.opts
+    }
+
+    /// Whether the Riccati products and the vector passes skip the
+    /// structural zeros of A_k and B_k (the default) or always run the dense
+    /// loops (a reference for tests and benches; the solution agrees to rounding).
+    pub fn set_exploit_sparsity(&mut self, on: bool) {
+        self.dense_only = !on;
+    }
+
+    /// Stages whose products took the index lists of their structural
+    /// nonzeros in the last solve (the others the dense loops).
+    pub fn sparse_stages(&self) -> usize {
+        self.sparse.iter().filter(|&&s| s).count()
     }
 
     /// States x_0 .. x_N of the last solve.
@@ -688,6 +883,7 @@ impl<
         if !qp.is_valid() {
             return report;
         }
+        self.detect_structure(qp);
         // The scale of the multipliers: the largest linear cost term.
         let mut cost_scale: f64 = 1.0;
         for v in qp
@@ -886,10 +1082,16 @@ impl<
             // Q_k and R_k symmetric: Q_k x_k, R_k u_k as combinations of rows.
             let mut gx = qp.q_lin[k];
             if k > 0 {
-                for j in 0..NX {
-                    let f = self.x[k][j];
+                if self.q_diag[k] {
                     for i in 0..NX {
-                        gx[i] += qp.q[k][j][i] * f;
+                        gx[i] += qp.q[k][i][i] * self.x[k][i];
+                    }
+                } else {
+                    for j in 0..NX {
+                        let f = self.x[k][j];
+                        for i in 0..NX {
+                            gx[i] += qp.q[k][j][i] * f;
+                        }
                     }
                 }
                 for i in 0..NX {
@@ -898,27 +1100,53 @@ impl<
             }
             if k < N {
                 let mut gu = qp.r_lin[k];
-                for j in 0..NU {
-                    let f = self.u[k][j];
+                if self.r_diag[k] {
                     for i in 0..NU {
-                        gu[i] += qp.r[k][j][i] * f;
+                        gu[i] += qp.r[k][i][i] * self.u[k][i];
+                    }
+                } else {
+                    for j in 0..NU {
+                        let f = self.u[k][j];
+                        for i in 0..NU {
+                            gu[i] += qp.r[k][j][i] * f;
+                        }
                     }
                 }
-                for i in 0..NU {
-                    gu[i] += dot(&qp.s[k][i], &self.x[k]);
-                }
-                for l in 0..NX {
-                    let p = self.pi[k][l];
-                    for i in 0..NX {
-                        gx[i] += qp.a[k][l][i] * p;
-                    }
+                if !self.s_zero[k] {
                     for i in 0..NU {
-                        gu[i] += qp.b[k][l][i] * p;
+                        gu[i] += dot(&qp.s[k][i], &self.x[k]);
                     }
                 }
-                for i in 0..NU {
-                    for j in 0..NX {
-                        gx[j] += qp.s[k][i][j] * self.u[k][i];
+                if self.sparse[k] {
+                    let pi = &self.pi[k];
+                    sparse_t_mul_add(
+                        &qp.a[k],
+                        pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                        pi,
+                        &mut gx,
+                    );
+                    sparse_t_mul_add(
+                        &qp.b[k],
+                        pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                        pi,
+                        &mut gu,
+                    );
+                } else {
+                    for l in 0..NX {
+                        let p = self.pi[k][l];
+                        for i in 0..NX {
+                            gx[i] += qp.a[k][l][i] * p;
+                        }
+                        for i in 0..NU {
+                            gu[i] += qp.b[k][l][i] * p;
+                        }
+                    }
+                }
+                if !self.s_zero[k] {
+                    for i in 0..NU {
+                        for j in 0..NX {
+                            gx[j] += qp.s[k][i][j] * self.u[k][i];
+                        }
                     }
                 }
                 for j in 0..NU {
@@ -931,12 +1159,35 @@ impl<
                     }
                 }
                 // Dynamics.
-                for i in 0..NX {
-                    let v = qp.c[k][i] - self.x[k + 1][i]
-                        + dot(&qp.a[k][i], &self.x[k])
-                        + dot(&qp.b[k][i], &self.u[k]);
-                    self.rd[k][i] = v;
-                    res.dynamics = amax(res.dynamics, aabs(v));
+                if self.sparse[k] {
+                    let mut v = qp.c[k];
+                    sparse_mul_add(
+                        &qp.a[k],
+                        pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                        &self.a_end[k],
+                        &self.x[k],
+                        &mut v,
+                    );
+                    sparse_mul_add(
+                        &qp.b[k],
+                        pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                        &self.b_end[k],
+                        &self.u[k],
+                        &mut v,
+                    );
+                    for i in 0..NX {
+                        v[i] -= self.x[k + 1][i];
+                        res.dynamics = amax(res.dynamics, aabs(v[i]));
+                    }
+                    self.rd[k] = v;
+                } else {
+                    for i in 0..NX {
+                        let v = qp.c[k][i] - self.x[k + 1][i]
+                            + dot(&qp.a[k][i], &self.x[k])
+                            + dot(&qp.b[k][i], &self.u[k]);
+                        self.rd[k][i] = v;
+                        res.dynamics = amax(res.dynamics, aabs(v));
+                    }
                 }
                 for i in 0..NU {
                     res.stationarity = amax(res.stationarity, aabs(gu[i]));
@@ -1056,26 +1307,11 @@ impl<
         self.ub.invert();
         self.rb.invert();
         self.xb.invert();
-        let mut p = self.barrier_q(qp, N);
-        self.rp[N] = p;
+        self.rp[N] = self.barrier_q(qp, N);
         for k in (0..N).rev() {
             let (a, b) = (&qp.a[k], &qp.b[k]);
-            // PA = P_{k+1} A_k, PB = P_{k+1} B_k (row combinations: every
-            // inner loop a contiguous axpy).
-            let mut pa = [[0.0; NX]; NX];
-            let mut pb = [[0.0; NU]; NX];
-            for i in 0..NX {
-                for l in 0..NX {
-                    let pil = p[i][l];
-                    for j in 0..NX {
-                        pa[i][j] += pil * a[l][j];
-                    }
-                    for j in 0..NU {
-                        pb[i][j] += pil * b[l][j];
-                    }
-                }
-            }
-            // Re = R~_k + B' P B, Ge = S_k + B' P A.
+            // Re = R~_k + B' P B, Ge = S_k + B' P A, m = Q~_k + A' P A (P_k's
+            // first terms, only for k > 0), Re and m in their lower triangles.
             let mut re = qp.r[k];
             for j in 0..NU {
                 re[j][j] += self.ub.w(0, k, j) + self.ub.w(1, k, j);
@@ -1084,24 +1320,33 @@ impl<
                 let w = self.rb.w(0, k, r) + self.rb.w(1, k, r);
                 if w != 0.0 {
                     for i in 0..NU {
-                        for j in 0..NU {
+                        for j in 0..=i {
                             re[i][j] += w * qp.d[r][i] * qp.d[r][j];
                         }
                     }
                 }
             }
-            // (Output row outermost: its accumulators stay in registers.)
             let mut ge = qp.s[k];
-            for i in 0..NU {
-                for l in 0..NX {
-                    let bli = b[l][i];
-                    for j in 0..NU {
-                        re[i][j] += bli * pb[l][j];
-                    }
-                    for j in 0..NX {
-                        ge[i][j] += bli * pa[l][j];
-                    }
-                }
+            if k > 0 {
+                self.rp[k] = self.barrier_q(qp, k);
+            }
+            // P_{k+1} read, P_k written in place.
+            let (lo, hi) = self.rp.split_at_mut(k + 1);
+            let (p, m) = (&hi[0], &mut lo[k]);
+            if self.sparse[k] {
+                products_sparse(
+                    p,
+                    a,
+                    b,
+                    pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                    pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                    &mut re,
+                    &mut ge,
+                    k > 0,
+                    m,
+                );
+            } else {
+                products_dense(p, a, b, &mut re, &mut ge, k > 0, m);
             }
             if !ldl(&mut re) {
                 return false;
@@ -1138,35 +1383,60 @@ impl<
             self.rl[k] = re;
             self.rk[k] = kk;
             if k > 0 {
-                // P_k = Q~_k + A' P A - Y' Z (row combinations, then symmetrised).
-                let mut pn = self.barrier_q(qp, k);
+                // P_k = m - Y' Z: its lower triangle by row axpys, mirrored.
                 for i in 0..NX {
-                    let row = &mut pn[i];
-                    for l in 0..NX {
-                        let ali = a[l][i];
-                        for j in 0..NX {
-                            row[j] += ali * pa[l][j];
-                        }
-                    }
-                    for m in 0..NU {
-                        let ymi = y[m][i];
-                        for j in 0..NX {
-                            row[j] -= ymi * z[m][j];
+                    let row = &mut m[i][..=i];
+                    for l in 0..NU {
+                        let f = y[l][i];
+                        for (r, &v) in row.iter_mut().zip(&z[l]) {
+                            *r -= f * v;
                         }
                     }
                 }
                 for i in 0..NX {
                     for j in 0..i {
-                        let v = 0.5 * (pn[i][j] + pn[j][i]);
-                        pn[i][j] = v;
-                        pn[j][i] = v;
+                        m[j][i] = m[i][j];
                     }
                 }
-                self.rp[k] = pn;
-                p = pn;
             }
         }
         true
+    }
+
+    /// Finds the structural nonzeros of every A_k, B_k (exact zeros: the
+    /// products skip them) and of Q_k, R_k off their diagonals, and picks
+    /// per stage the index lists or the dense loops.
+    fn detect_structure(&mut self, qp: &StageQp<NX, NU, NSB, NIC, N, N1>) {
+        for k in 0..N {
+            let nz = self.a_nz[k].as_flattened_mut();
+            let mut n = 0;
+            for l in 0..NX {
+                for j in 0..NX {
+                    if qp.a[k][l][j] != 0.0 {
+                        nz[n] = [l as u16, j as u16];
+                        n += 1;
+                    }
+                }
+                self.a_end[k][l] = n;
+            }
+            let nz = self.b_nz[k].as_flattened_mut();
+            let mut nb = 0;
+            for l in 0..NX {
+                for j in 0..NU {
+                    if qp.b[k][l][j] != 0.0 {
+                        nz[nb] = [l as u16, j as u16];
+                        nb += 1;
+                    }
+                }
+                self.b_end[k][l] = nb;
+            }
+            self.sparse[k] = !self.dense_only && (n + nb) * SPARSE_FILL_DEN <= NX * (NX + NU);
+            self.r_diag[k] = !self.dense_only && off_diagonal_zero(&qp.r[k]);
+            self.s_zero[k] = !self.dense_only && qp.s[k].as_flattened().iter().all(|&v| v == 0.0);
+        }
+        for k in 0..N1 {
+            self.q_diag[k] = !self.dense_only && off_diagonal_zero(&qp.q[k]);
+        }
     }
 
     /// Q~_k = Q_k + the state bounds' barrier weights on the diagonal (a
@@ -1284,17 +1554,29 @@ impl<
         for k in (0..N).rev() {
             let p = &self.rp[k + 1];
             let mut w = self.rpv[k + 1];
-            // P symmetric: P rd as a combination of its rows (contiguous axpys).
+            // P symmetric: P rd as a combination of its rows (contiguous axpys;
+            // none where the dynamics hold, as after a full step).
             for j in 0..NX {
                 let f = self.rd[k][j];
-                for i in 0..NX {
-                    w[i] += p[j][i] * f;
+                if f != 0.0 {
+                    for i in 0..NX {
+                        w[i] += p[j][i] * f;
+                    }
                 }
             }
             let mut ge = gu[k];
-            for l in 0..NX {
-                for i in 0..NU {
-                    ge[i] += qp.b[k][l][i] * w[l];
+            if self.sparse[k] {
+                sparse_t_mul_add(
+                    &qp.b[k],
+                    pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                    &w,
+                    &mut ge,
+                );
+            } else {
+                for l in 0..NX {
+                    for i in 0..NU {
+                        ge[i] += qp.b[k][l][i] * w[l];
+                    }
                 }
             }
             let mut kv = ge;
@@ -1305,9 +1587,18 @@ impl<
             self.rkv[k] = kv;
             if k > 0 {
                 let mut pv = gx[k];
-                for l in 0..NX {
-                    for i in 0..NX {
-                        pv[i] += qp.a[k][l][i] * w[l];
+                if self.sparse[k] {
+                    sparse_t_mul_add(
+                        &qp.a[k],
+                        pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                        &w,
+                        &mut pv,
+                    );
+                } else {
+                    for l in 0..NX {
+                        for i in 0..NX {
+                            pv[i] += qp.a[k][l][i] * w[l];
+                        }
                     }
                 }
                 for m in 0..NU {
@@ -1327,8 +1618,25 @@ impl<
                 du[i] += dot(&self.rk[k][i], &self.dx[k]);
             }
             let mut dxn = self.rd[k];
-            for i in 0..NX {
-                dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
+            if self.sparse[k] {
+                sparse_mul_add(
+                    &qp.a[k],
+                    pairs(&self.a_nz[k], self.a_end[k][NX - 1]),
+                    &self.a_end[k],
+                    &self.dx[k],
+                    &mut dxn,
+                );
+                sparse_mul_add(
+                    &qp.b[k],
+                    pairs(&self.b_nz[k], self.b_end[k][NX - 1]),
+                    &self.b_end[k],
+                    &du,
+                    &mut dxn,
+                );
+            } else {
+                for i in 0..NX {
+                    dxn[i] += dot(&qp.a[k][i], &self.dx[k]) + dot(&qp.b[k][i], &du);
+                }
             }
             let mut dpi = self.rpv[k + 1];
             for j in 0..NX {
