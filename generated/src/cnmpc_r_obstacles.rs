@@ -14,7 +14,7 @@
 //! stage params  s = []
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
-//! memory        2935296 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        2940216 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m    (15)
@@ -91,7 +91,7 @@ pub const OUTPUT_INDEX: [usize; NY] = [0, 2, 4];
 /// The bounded state components, indices into `x` (`NX`: a path constraint, see `path_constraints`).
 pub const BOUNDED_STATES: [usize; NSB] = [6, 8, NX, NX, NX];
 /// The stages `(first, last)` of each bounded row (`usize::MAX`: N), within
-/// `OcpData::first_bounded_stage ..= N`.
+/// `OcpData::first_bounded_stage ..= N` (a mixed row's alone).
 pub const BOUND_STAGES: [(usize, usize); NSB] =
     [(0, usize::MAX), (0, usize::MAX), (1, 40), (1, 40), (1, 40)];
 /// The first stage at which the state bounds hold:
@@ -492,14 +492,19 @@ pub fn output(state: &[f64; NX]) -> [f64; NY] {
     [state[0], state[2], state[4]]
 }
 
-/// The bounded rows `c(x)` (the state bounds' `x_b`, then the path
-/// constraints) with their exact Jacobian `jac[i][j] = dc_i/dx_j`; returns `c`.
+/// The bounded rows `c(x, u, sp)` (the state bounds' `x_b`, then the path
+/// constraints) with their exact Jacobian `jac[i][j] = dc_i/dz_j`,
+/// `z = (x, u)`; returns `c`.
 #[inline]
 pub fn path_constraints(
     state: &[f64; NX],
+    input: &[f64; NU],
+    stage: &[f64; NSP],
     params: &Params,
-    jac: &mut [[f64; NX]; NSB],
+    jac: &mut [[f64; NX + NU]; NSB],
 ) -> [f64; NSB] {
+    let _ = stage;
+    let _ = input;
     let [x, _, y, _, _, _, phi, _, theta, _] = *state;
     let Params {
         xo_1,
@@ -516,7 +521,7 @@ pub fn path_constraints(
     let tmp3 = y - yo_2;
     let tmp4 = x - xo_3;
     let tmp5 = y - yo_3;
-    *jac = [[0.0; NX]; NSB];
+    *jac = [[0.0; NX + NU]; NSB];
     jac[0][6] = 1.0;
     jac[1][8] = 1.0;
     jac[2][0] = 2.0 * tmp0;
@@ -535,16 +540,20 @@ pub fn path_constraints(
 }
 
 /// Adds the bounded rows' second-order term
-/// `lag_hess[a][b] += sum_i weight[i] d^2 c_i / dx_a dx_b`.
+/// `lag_hess[a][b] += sum_i weight[i] d^2 c_i / dz_a dz_b`.
 #[inline]
 pub fn path_constraint_hessian(
     state: &[f64; NX],
+    input: &[f64; NU],
+    stage: &[f64; NSP],
     params: &Params,
     weight: &[f64; NSB],
     lag_hess: &mut [[f64; NX + NU]; NX + NU],
 ) {
     let [_, _, adj_2, adj_3, adj_4] = *weight;
     let _ = params;
+    let _ = stage;
+    let _ = input;
     let _ = state;
     let tmp0 = 2.0 * adj_2 + 2.0 * adj_3 + 2.0 * adj_4;
     lag_hess[0][0] += tmp0;
@@ -690,18 +699,26 @@ impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
     const BOUND_STAGES: [(usize, usize); NSB] = BOUND_STAGES;
 
     #[inline]
-    fn path_constraints(x: &[f64; NX], p: &Params, jac: &mut [[f64; NX]; NSB]) -> [f64; NSB] {
-        path_constraints(x, p, jac)
+    fn path_constraints(
+        x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
+        p: &Params,
+        jac: &mut [[f64; NX + NU]; NSB],
+    ) -> [f64; NSB] {
+        path_constraints(x, u, sp, p, jac)
     }
 
     #[inline]
     fn path_constraint_hessian(
         x: &[f64; NX],
+        u: &[f64; NU],
+        sp: &[f64; NSP],
         p: &Params,
         weight: &[f64; NSB],
         lag_hess: &mut [[f64; NX + NU]; NX + NU],
     ) {
-        path_constraint_hessian(x, p, weight, lag_hess)
+        path_constraint_hessian(x, u, sp, p, weight, lag_hess)
     }
 
     fn params_from_slice(values: &[f64]) -> Option<Params> {
