@@ -368,7 +368,8 @@ mod tests {
         let mut a = [[0.0; M]; M];
         for i in 0..n {
             for j in 0..n {
-                a[i][j] = (0..n).map(|k| g[i][k] * g[j][k]).sum::<f64>() + if i == j { 0.5 } else { 0.0 };
+                a[i][j] =
+                    (0..n).map(|k| g[i][k] * g[j][k]).sum::<f64>() + if i == j { 0.5 } else { 0.0 };
             }
         }
         a
@@ -395,7 +396,10 @@ mod tests {
             for i in 0..n {
                 for j in 0..n {
                     let r: f64 = (0..n).map(|k| lij(k, i) * lij(k, j) / dinv[k]).sum();
-                    assert!((r - a[i][j]).abs() < 1e-12 * (1.0 + a[i][j].abs()), "n {n} ({i}, {j})");
+                    assert!(
+                        (r - a[i][j]).abs() < 1e-12 * (1.0 + a[i][j].abs()),
+                        "n {n} ({i}, {j})"
+                    );
                 }
             }
             // H^{-1} b = L^{-1} D^{-1} L^{-T} b, a trailing part of b zero.

@@ -310,7 +310,10 @@ fn stored_solution_is_the_declarations<
         assert!(max_abs_diff(&x, &inst.x) <= 1e-9, "{id}: rollout");
         let d = S::ocp_data(&inst.params);
         for k in 0..N1 {
-            let (c, _) = S::path_constraints(&x[k], &inst.params);
+            // The instances' rows are of the states; at N the solver passes
+            // the last stage's input and stage parameters.
+            let kk = k.min(N - 1);
+            let (c, _, _) = S::path_constraints(&x[k], &u[kk], &inst.stage[kk], &inst.params);
             for i in 0..NSB {
                 assert!(
                     (c[i] - inst.rows[k][i]).abs() <= 1e-9 * (1.0 + c[i].abs()),
@@ -379,7 +382,8 @@ fn objective<
         .map(|i| d.p_term[i] * (y[i] - reference[N][i]).powi(2))
         .sum::<f64>();
     for k in 0..N1 {
-        let (c, _) = S::path_constraints(&x[k], p);
+        let kk = k.min(N - 1);
+        let (c, _, _) = S::path_constraints(&x[k], &u[kk], &stage[kk], p);
         for i in 0..NSB {
             if d.soft[i] && active(&d, k, S::BOUND_STAGES[i]) {
                 let v = (d.x_lb[i] - c[i]).max(c[i] - d.x_ub[i]).max(0.0);
