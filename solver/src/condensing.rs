@@ -679,12 +679,7 @@ impl_solver! {
         let mut cur = 0;
         for k in 0..N {
             let ncol = k * NU;
-            let (s0, s1) = self.lin.s.split_at_mut(1);
-            let (src, dst) = if cur == 0 {
-                (&s0[0], &mut s1[0])
-            } else {
-                (&s1[0], &mut s0[0])
-            };
+            let (src, dst) = sensitivity_buffers(&mut self.lin.s, cur);
             // Rows k NU + c of H: (K_k' X_k)[c, <kNU], then D_k[c, <=c].
             for c in 0..NU {
                 let row = &mut self.lin.h[k * NU + c];
@@ -742,12 +737,7 @@ impl_solver! {
         let mut cur = 0;
         for k in 0..N {
             let ncol = k * NU;
-            let (s0, s1) = self.lin.s.split_at_mut(1);
-            let (src, dst) = if cur == 0 {
-                (&s0[0], &mut s1[0])
-            } else {
-                (&s1[0], &mut s0[0])
-            };
+            let (src, dst) = sensitivity_buffers(&mut self.lin.s, cur);
             for c in 0..NU {
                 let v = ncol + c;
                 let row = &mut self.hfac.l[v];
@@ -957,5 +947,19 @@ fn propagate_sensitivities<const NX: usize, const NU: usize, const NV: usize>(
         }
         comb_rows(&a[r], src, &mut drow[..ncol]);
         drow[ncol..ncol + NU].copy_from_slice(&b[r]);
+    }
+}
+
+/// The double buffer of the sensitivity sweep: X_k (`cur`) to read, X_{k+1}
+/// to write.
+fn sensitivity_buffers<const NX: usize, const NV: usize>(
+    s: &mut [[[f64; NV]; NX]; 2],
+    cur: usize,
+) -> (&[[f64; NV]; NX], &mut [[f64; NV]; NX]) {
+    let (s0, s1) = s.split_at_mut(1);
+    if cur == 0 {
+        (&s0[0], &mut s1[0])
+    } else {
+        (&s1[0], &mut s0[0])
     }
 }

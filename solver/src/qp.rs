@@ -329,16 +329,13 @@ impl_solver! {
     pub(crate) fn normal_seed(&self, id: usize, y: &mut [f64; NV]) -> usize {
         let (kind, idx, _) = Self::con_info(id);
         match kind {
-            Kind::Box => {
-                y[idx] = 1.0;
-                idx + 1
-            }
+            Kind::Box => y[idx] = 1.0,
             Kind::Row => {
                 let (a, b) = Self::row_cols(idx);
                 y[a..b].copy_from_slice(&self.qp.rows[idx][a..b]);
-                b
             }
         }
+        Self::normal_end(id)
     }
 
     /// The end of the columns where L^{-T} n of constraint `id` can be nonzero.
@@ -524,12 +521,10 @@ impl_solver! {
             self.work_a[p] = self.gram(self.ws.id[p], id);
         }
         let (kind, idx, _) = Self::con_info(id);
+        let e = Self::normal_end(id);
         let mut gjj = match kind {
-            Kind::Box => dot(&self.normals.box_y[idx][..=idx], &self.normals.box_z[idx][..=idx]),
-            Kind::Row => {
-                let e = Self::row_cols(idx).1;
-                dot(&self.normals.row_y[idx][..e], &self.normals.row_z[idx][..e])
-            }
+            Kind::Box => dot(&self.normals.box_y[idx][..e], &self.normals.box_z[idx][..e]),
+            Kind::Row => dot(&self.normals.row_y[idx][..e], &self.normals.row_z[idx][..e]),
         };
         let gu = gjj;
         if let (true, Some(r)) = (soft, self.soft_row(id)) {
@@ -651,17 +646,12 @@ impl_solver! {
             let (kind, idx, sigma) = Self::con_info(id);
             let ls = lam * sigma;
             any = true;
-            match kind {
-                Kind::Box => {
-                    let row = &self.normals.box_z[idx];
-                    axpy(-ls, &row[..=idx], &mut self.work_v[..=idx]);
-                }
-                Kind::Row => {
-                    let e = Self::row_cols(idx).1;
-                    let row = &self.normals.row_z[idx];
-                    axpy(-ls, &row[..e], &mut self.work_v[..e]);
-                }
-            }
+            let e = Self::normal_end(id);
+            let row = match kind {
+                Kind::Box => &self.normals.box_z[idx],
+                Kind::Row => &self.normals.row_z[idx],
+            };
+            axpy(-ls, &row[..e], &mut self.work_v[..e]);
         }
         // du = du_unc + L^{-1} D^{-1} w, w = -sum lambda sigma L^{-T} n (in work_v).
         if !any {
