@@ -22,7 +22,7 @@
 //! stage params  s = [wT]
 //! outputs       y = [x, y, z, psi]
 //! horizon       N = 40
-//! memory        2797824 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        2797912 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(y)/dt = V    (15)

@@ -19,7 +19,7 @@
 //! stage params  s = []
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
-//! memory        1882032 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        1882120 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m    (15)

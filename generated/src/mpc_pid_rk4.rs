@@ -16,7 +16,7 @@
 //! stage params  s = []
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
-//! memory        794128 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        794216 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(U)/dt = (sin(theta_d)*T - Ax*U)/m    (15)

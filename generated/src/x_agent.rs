@@ -12,7 +12,7 @@
 //! stage params  s = [T]
 //! outputs       y = [x]
 //! horizon       N = 40
-//! memory        125664 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        125752 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (16d)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m    (16d)

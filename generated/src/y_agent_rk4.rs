@@ -16,7 +16,7 @@
 //! stage params  s = [T]
 //! outputs       y = [y]
 //! horizon       N = 40
-//! memory        125664 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        125752 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(y)/dt = V    (16f)
 //! d(V)/dt = (-sin(phi)*T - Ay*V)/m    (16f)

@@ -15,7 +15,7 @@
 //! stage params  s = []
 //! outputs       y = [z]
 //! horizon       N = 40
-//! memory        111288 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        111376 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(z)/dt = W    (16b)
 //! d(W)/dt = -g + (T - Az*W)/m    (16b)

@@ -1,14 +1,18 @@
 //! Globalisation: the backtracking line search on the exact merit function
-//! and the second-order correction of a rejected full step.
+//! (monotone or against the last iterates' merits) and the second-order
+//! corrections of a rejected full step.
 
 use crate::linalg::*;
+use crate::options::MERIT_MEMORY_MAX;
 use crate::qp::QpStatus;
 use crate::tol::{ARMIJO, MIN_PREDICTED_DECREASE};
 
 impl_solver! {
     /// Backtracking line search on the merit function
     ///   phi(u) = J(u) + sum_soft (c1 v+ + c2 v+^2) + mu sum_hard v+,
-    /// Armijo condition phi(u + a du) <= phi(u) - 1e-4 a pred with the model decrease
+    /// Armijo condition phi(u + a du) <= phi_ref - 1e-4 a pred, phi_ref the
+    /// largest merit of the last `Options::nonmonotone_memory` iterates (phi(u)
+    /// with a memory of 1), with the model decrease
     ///   pred = -(g' du + 1/2 du' H du) + [soft/hard penalty of the linearised
     ///          violations at du=0] - [the same at du],
     /// which is >= 0 for the QP step once mu >= max lambda_hard.
@@ -29,11 +33,14 @@ impl_solver! {
         let ic_rows = self.ic;
         let ic = self.ic_on.then_some(&ic_rows);
         let (j0, s0, h0, _) = Self::trajectory_cost(&d, &self.x, &self.u, reference, ic, (&self.params, stage, &self.sw));
-        let phi0 = j0 + s0 + *mu * h0;
+        let phi_now = j0 + s0 + *mu * h0;
         // Near a solution the decrease is at round-off level: take the full step.
-        if pred.is_nan() || pred <= MIN_PREDICTED_DECREASE * (1.0 + fabs(phi0)) {
+        if pred.is_nan() || pred <= MIN_PREDICTED_DECREASE * (1.0 + fabs(phi_now)) {
             return 1.0;
         }
+        // The Armijo test's reference: the largest merit of the last
+        // `nonmonotone_memory` iterates (this one included).
+        let phi0 = self.merits.push_and_reference(phi_now, self.opts.nonmonotone_memory);
         let mut alpha = 1.0;
         for it in 0..self.opts.max_line_search.max(1) {
             if let Some(phi1) = self.trial_merit(alpha, x0, reference, stage, *mu) {
@@ -179,46 +186,44 @@ impl_solver! {
         phi0: f64,
         pred: f64,
     ) -> bool {
-        if !self.opts.second_order_correction || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) || !M::PLAIN_BOUNDS {
+        if self.opts.second_order_corrections == 0 || NSB == 0 || (M::A_CONSTANT && M::B_CONSTANT) || !M::PLAIN_BOUNDS {
             return false;
         }
-        let first = self.data.first_bounded_stage;
         let mut shift = [0.0; NRB];
-        let mut any = false;
-        for k in first..=N {
-            for i in 0..NSB {
-                let r = k * NSB + i;
-                let b = M::BOUNDED_STATES[i];
-                let lin = self.x[k][b] + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
-                let e = self.xt[k][b] - lin;
-                shift[r] = e;
-                any |= e != 0.0;
-            }
-        }
-        if !any || !shift.iter().all(|v| v.is_finite()) {
+        if !self.grow_correction(&mut shift) {
             return false;
         }
         // The QP solution and working set, to restore on rejection.
         let (dz, ds, lam_con, lam_slack) = (self.qp.du, self.qp.slack, self.qp.lam, self.qp.lam_slack);
         let (qp_obj, qp_quad) = (self.qp.obj, self.qp.quad);
         let (w_id, w_soft, w_len, in_w) = (self.ws.id, self.ws.soft, self.ws.len, self.ws.member);
-        for r in 0..NRB {
-            self.qp.row_lb[r] -= shift[r];
-            self.qp.row_ub[r] -= shift[r];
-        }
-        // Same Hessian and working set as the QP just solved: its Gram factor holds.
-        self.qp.request_resolve();
-        let (qs, _) = self.qp_solve();
-        for r in 0..NRB {
-            self.qp.row_lb[r] += shift[r];
-            self.qp.row_ub[r] += shift[r];
-        }
-        if qs == QpStatus::Optimal {
-            if let Some(phi1) = self.trial_merit(1.0, x0, reference, stage, mu) {
-                if phi1 <= phi0 - ARMIJO * pred {
-                    self.ls_merit = phi1;
-                    return true;
-                }
+        // Up to `second_order_corrections` re-solves, each with the shift
+        // grown by the last corrected step's own linearisation error
+        // (e <- e + x(u + d) - x(u) - C d), while the merit rejects the step.
+        for round in 0..self.opts.second_order_corrections {
+            for r in 0..NRB {
+                self.qp.row_lb[r] -= shift[r];
+                self.qp.row_ub[r] -= shift[r];
+            }
+            // Same Hessian and working set as the QP just solved: its Gram factor holds.
+            self.qp.request_resolve();
+            let (qs, _) = self.qp_solve();
+            for r in 0..NRB {
+                self.qp.row_lb[r] += shift[r];
+                self.qp.row_ub[r] += shift[r];
+            }
+            if qs != QpStatus::Optimal {
+                break;
+            }
+            let Some(phi1) = self.trial_merit(1.0, x0, reference, stage, mu) else {
+                break;
+            };
+            if phi1 <= phi0 - ARMIJO * pred {
+                self.ls_merit = phi1;
+                return true;
+            }
+            if round + 1 == self.opts.second_order_corrections || !self.grow_correction(&mut shift) {
+                break;
             }
         }
         self.qp.du = dz;
@@ -232,5 +237,55 @@ impl_solver! {
         self.ws.len = w_len;
         self.ws.member = in_w;
         false
+    }
+
+    /// Adds to `shift` each bounded row's linearisation error at the trial
+    /// in `xt` (x_r(u + d) - x_r(u) - C_r d, d the QP step in `du`); false if
+    /// none is non-zero or one is not finite.
+    fn grow_correction(&self, shift: &mut [f64; NRB]) -> bool {
+        let mut any = false;
+        for k in self.data.first_bounded_stage..=N {
+            for i in 0..NSB {
+                let r = k * NSB + i;
+                let b = M::BOUNDED_STATES[i];
+                let lin = self.x[k][b] + dot(&self.qp.rows[r][..k * NU], &self.qp.du[..k * NU]);
+                let e = self.xt[k][b] - lin;
+                shift[r] += e;
+                any |= e != 0.0;
+            }
+        }
+        any && shift.iter().all(|v| v.is_finite())
+    }
+}
+
+/// The merits of a solve's last iterates, for the nonmonotone Armijo test.
+#[derive(Clone, Copy)]
+#[repr(C)]
+pub(crate) struct MeritMemory {
+    /// The last merits, oldest first.
+    values: [f64; MERIT_MEMORY_MAX],
+    /// How many are held.
+    len: usize,
+}
+
+impl MeritMemory {
+    /// Forget the merits (a new solve).
+    pub(crate) fn clear(&mut self) {
+        self.len = 0;
+    }
+
+    /// Record `phi` and return the largest of the last `memory` merits (at
+    /// least `phi` itself; `memory` is capped at `MERIT_MEMORY_MAX`).
+    pub(crate) fn push_and_reference(&mut self, phi: f64, memory: usize) -> f64 {
+        if self.len == MERIT_MEMORY_MAX {
+            self.values.copy_within(1.., 0);
+            self.len -= 1;
+        }
+        self.values[self.len] = phi;
+        self.len += 1;
+        let m = memory.clamp(1, MERIT_MEMORY_MAX).min(self.len);
+        self.values[self.len - m..self.len]
+            .iter()
+            .fold(phi, |a, &b| fmax(a, b))
     }
 }

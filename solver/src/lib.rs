@@ -98,7 +98,7 @@ pub use condensed::CondensedQp;
 pub use memory::{solver_bytes, MemorySizes};
 pub use model::{InputConstraints, Model, OcpData};
 pub use ocp::{FlatQp, Ocp};
-pub use options::{Mode, Options, Projection, SolveReport, Status};
+pub use options::{Mode, Options, Projection, SolveReport, Status, MERIT_MEMORY_MAX};
 pub use riccati::{
     KktResiduals, StageQp, StageQpOptions, StageQpReport, StageQpSolver, StageQpStatus,
 };

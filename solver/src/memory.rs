@@ -4,7 +4,7 @@
 //! header states it without compiling the module; a generated module
 //! asserts at compile time that it equals `size_of` (see [`solver_bytes`]).
 
-use crate::options::Options;
+use crate::options::{Options, MERIT_MEMORY_MAX};
 use core::mem::{align_of, size_of};
 
 /// The sizes a solver's memory depends on: the declared ones (the derived
@@ -290,6 +290,7 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .f64s(n * nu)
         .bytes(1)
         .f64s(1)
+        .part(Layout::new().f64s(MERIT_MEMORY_MAX).usizes(1))
         .part(ic)
         .bytes(1)
         .bytes(nic)

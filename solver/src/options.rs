@@ -9,6 +9,10 @@ pub enum Mode {
     RealTime,
 }
 
+/// The most iterates whose merits the nonmonotone line search remembers
+/// (`Options::nonmonotone_memory`).
+pub const MERIT_MEMORY_MAX: usize = 8;
+
 /// When the exact Hessian's second-order terms W_k are replaced by their
 /// positive parts W_k+ (`psd_part`; acados' `PROJECT` regularisation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,10 +82,16 @@ pub struct Options {
     /// SQP step max |a du| <= unprojected_step * max(1, max |u|). Default 1e-2.
     pub unprojected_step: f64,
     /// When the merit rejects a full step (Converged mode, nonlinear models
-    /// with state bounds), re-solve the QP once with the rows' bounds shifted
-    /// by their linearisation error at the trial before backtracking.
-    /// Default true.
-    pub second_order_correction: bool,
+    /// with state bounds), re-solve the QP up to this many times with the
+    /// rows' bounds shifted by their linearisation error at the trial (grown
+    /// by each corrected step's own error) before backtracking. Default 3;
+    /// 0 disables.
+    pub second_order_corrections: usize,
+    /// The Armijo test compares a trial's merit with the largest merit of
+    /// this many last iterates (1: monotone; at most `MERIT_MEMORY_MAX`),
+    /// so that a full step may raise the merit for a few iterations.
+    /// Default 3.
+    pub nonmonotone_memory: usize,
     /// Where the unprojected exact Hessian is indefinite, first try it
     /// augmented on the last QP's working set W (boxes, hard state rows):
     /// H + sum_W rho_i a_i a_i', rho_i = this * max_v H_vv / |a_i|^2, with
@@ -141,7 +151,8 @@ impl Options {
             anderson_depth: if constant_a_path { 0 } else { 3 },
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,
-            second_order_correction: true,
+            second_order_corrections: 3,
+            nonmonotone_memory: 3,
             working_set_augmentation: 1.0,
             damping: if hessian_exact { 1e-6 } else { 0.0 },
             face_hot_start: true,

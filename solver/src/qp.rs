@@ -1081,8 +1081,25 @@ impl_solver! {
             let w = self.qp.du[v] + dot(&self.hfac.l[v][..v], &self.qp.du[..v]);
             quad += self.qp.g[v] * self.qp.du[v] + 0.5 * w * w / self.hfac.dinv[v];
         }
-        self.qp.quad = quad;
         let mut obj = quad;
+        // The line search's model is the QP's without the augmentation: remove
+        // sum_W rho_i (1/2 (a_i' du)^2 - b_i a_i' du), which `build_qgrad` and
+        // the augmented factor add (a constant -1/2 rho_i b_i^2 on the face).
+        if self.aug.is_on() {
+            for q in 0..self.aug.len {
+                let (kind, idx, sigma) = Self::con_info(self.aug.id[q]);
+                let (t, b) = match kind {
+                    Kind::Box => (self.qp.du[idx], if sigma > 0.0 { self.qp.du_ub[idx] } else { self.qp.du_lb[idx] }),
+                    Kind::Row => {
+                        let (a, e) = Self::row_cols(idx);
+                        let t = dot(&self.qp.rows[idx][a..e], &self.qp.du[a..e]);
+                        (t, if sigma > 0.0 { self.qp.row_ub[idx] } else { self.qp.row_lb[idx] })
+                    }
+                };
+                quad -= self.aug.rho[q] * (0.5 * t * t - b * t);
+            }
+        }
+        self.qp.quad = quad;
         for r in 0..NRB {
             if self.qp.row_soft[r] {
                 obj += self.qp.c1[r] * self.qp.slack[r] + self.qp.c2[r] * self.qp.slack[r] * self.qp.slack[r];

@@ -77,6 +77,8 @@ pub struct Solver<
     /// Merit of the step the last line search accepted (NaN if it took the
     /// full step without evaluating it).
     pub(crate) ls_merit: f64,
+    /// The merits of this solve's last iterates (the nonmonotone line search).
+    pub(crate) merits: crate::globalisation::MeritMemory,
     // --- the input constraints: rows D, offsets e (from `params`) ---
     /// Rows, offsets and declared bounds.
     pub(crate) ic: InputConstraints<NU, NIC>,

@@ -78,6 +78,7 @@ impl_solver! {
             }
         }
         let realtime = self.opts.mode == Mode::RealTime;
+        self.merits.clear();
 
         // --- 1b. a cold start's lifted (multiple-shooting) phase ---
         // (QPs solved, active-set iterations, whether its iterate is kept)
