@@ -512,3 +512,72 @@ fn damping_takes_the_take_off_off_the_iteration_limit() {
         assert!(at_limit[0] < at_limit[1], "{at_limit:?}");
     }
 }
+
+/// The globalisation's iterated second-order corrections and nonmonotone
+/// Armijo reference (`Options::second_order_corrections`,
+/// `Options::nonmonotone_memory`) against one correction and the monotone
+/// test, on the climb of the infinity scenario from the ground, A/B on the
+/// same warm starts (`twin_solves`): the same optima where both converge,
+/// no more solves at the iteration limit and fewer SQP iterations with them.
+#[test]
+fn iterated_corrections_and_nonmonotone_test_on_the_climb() {
+    let options = default_options();
+    assert!(options.second_order_corrections > 1 && options.nonmonotone_memory > 1);
+    let without = Options {
+        second_order_corrections: 1,
+        nonmonotone_memory: 1,
+        ..options
+    };
+    let runs = twin_solves(options, without, 40);
+    let its = [
+        runs.iter().map(|r| r.with.sqp_iterations).sum::<usize>(),
+        runs.iter().map(|r| r.without.sqp_iterations).sum::<usize>(),
+    ];
+    let at_limit = [
+        runs.iter()
+            .filter(|r| r.with.status == Status::MaxIterations)
+            .count(),
+        runs.iter()
+            .filter(|r| r.without.status == Status::MaxIterations)
+            .count(),
+    ];
+    println!(
+        "climb, 40 solves: SQP iterations {} with, {} without; at the iteration limit {} / {}",
+        its[0], its[1], at_limit[0], at_limit[1]
+    );
+    assert!(at_limit[0] <= at_limit[1], "{at_limit:?}");
+    assert!(its[0] < its[1], "{its:?}");
+}
+
+/// Anderson acceleration (`Options::anderson_depth`, off by default) on the
+/// climb of the infinity scenario, A/B on the same warm starts
+/// (`twin_solves`): with depth 3 the solves reach the same optima (KKT to
+/// 1e-8) where both converge, and as many converge within one.
+#[test]
+fn anderson_acceleration_reaches_the_same_optima_on_the_climb() {
+    let without = default_options();
+    assert_eq!(without.anderson_depth, 0);
+    let options = Options {
+        anderson_depth: 3,
+        ..without
+    };
+    let runs = twin_solves(options, without, 40);
+    let both = runs
+        .iter()
+        .filter(|r| r.with.status == Status::Converged && r.without.status == Status::Converged)
+        .count();
+    let converged = [
+        runs.iter()
+            .filter(|r| r.with.status == Status::Converged)
+            .count(),
+        runs.iter()
+            .filter(|r| r.without.status == Status::Converged)
+            .count(),
+    ];
+    println!(
+        "climb, 40 solves: converged {} with Anderson depth 3, {} without; {both} compared",
+        converged[0], converged[1]
+    );
+    assert!(both >= 30, "{both}");
+    assert!(converged[0] + 1 >= converged[1], "{converged:?}");
+}
