@@ -9,6 +9,10 @@ pub enum Mode {
     RealTime,
 }
 
+/// The most iterates whose merits the nonmonotone line search remembers
+/// (`Options::nonmonotone_memory`).
+pub const MERIT_MEMORY_MAX: usize = 8;
+
 /// When the exact Hessian's second-order terms W_k are replaced by their
 /// positive parts W_k+ (`psd_part`; acados' `PROJECT` regularisation).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -69,8 +73,7 @@ pub struct Options {
     pub exact_hessian_after: usize,
     /// Depth m <= [`crate::AA_MAX`] of the Anderson acceleration of the
     /// exact-Hessian SQP's iterates (Converged mode), a step taken when its
-    /// merit is not above the plain one. Default 3 (0 on the constant-A
-    /// path); 0 disables.
+    /// merit is not above the plain one. Default 0 (off); 0 disables.
     pub anderson_depth: usize,
     /// When the exact Hessian's W_k are projected. Default `IfIndefinite`.
     pub projection: Projection,
@@ -78,10 +81,16 @@ pub struct Options {
     /// SQP step max |a du| <= unprojected_step * max(1, max |u|). Default 1e-2.
     pub unprojected_step: f64,
     /// When the merit rejects a full step (Converged mode, nonlinear models
-    /// with state bounds), re-solve the QP once with the rows' bounds shifted
-    /// by their linearisation error at the trial before backtracking.
-    /// Default true.
-    pub second_order_correction: bool,
+    /// with state bounds), re-solve the QP up to this many times with the
+    /// rows' bounds shifted by their linearisation error at the trial (grown
+    /// by each corrected step's own error) before backtracking. Default 3;
+    /// 0 disables.
+    pub second_order_corrections: usize,
+    /// The Armijo test compares a trial's merit with the largest merit of
+    /// this many last iterates (1: monotone; at most `MERIT_MEMORY_MAX`),
+    /// so that a full step may raise the merit for a few iterations.
+    /// Default 3.
+    pub nonmonotone_memory: usize,
     /// Where the unprojected exact Hessian is indefinite, first try it
     /// augmented on the last QP's working set W (boxes, hard state rows):
     /// H + sum_W rho_i a_i a_i', rho_i = this * max_v H_vv / |a_i|^2, with
@@ -116,15 +125,10 @@ pub struct Options {
 impl Options {
     /// The defaults for a declaration: Converged mode, 50 SQP and 1000 QP
     /// iterations, tolerances 1e-8, warm start, the declaration's Hessian
-    /// (`hessian_exact`, `exact_hessian_after`), Anderson depth 3 (0 on the
-    /// constant-A path, `constant_a_path`), damping 1e-6 with the exact
-    /// Hessian (else 0). A generated module's `default_options()` calls it
-    /// with its declaration's values.
-    pub const fn for_declaration(
-        hessian_exact: bool,
-        exact_hessian_after: usize,
-        constant_a_path: bool,
-    ) -> Self {
+    /// (`hessian_exact`, `exact_hessian_after`), no Anderson acceleration,
+    /// damping 1e-6 with the exact Hessian (else 0). A generated module's
+    /// `default_options()` calls it with its declaration's values.
+    pub const fn for_declaration(hessian_exact: bool, exact_hessian_after: usize) -> Self {
         Options {
             mode: Mode::Converged,
             max_sqp_iterations: 50,
@@ -138,10 +142,11 @@ impl Options {
             factor_reuse_across_solves: 3e-4,
             exact_hessian: hessian_exact,
             exact_hessian_after,
-            anderson_depth: if constant_a_path { 0 } else { 3 },
+            anderson_depth: 0,
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,
-            second_order_correction: true,
+            second_order_corrections: 3,
+            nonmonotone_memory: 3,
             working_set_augmentation: 1.0,
             damping: if hessian_exact { 1e-6 } else { 0.0 },
             face_hot_start: true,

@@ -77,6 +77,8 @@ pub struct Solver<
     /// Merit of the step the last line search accepted (NaN if it took the
     /// full step without evaluating it).
     pub(crate) ls_merit: f64,
+    /// The merits of this solve's last iterates (the nonmonotone line search).
+    pub(crate) merits: crate::globalisation::MeritMemory,
     // --- the input constraints: rows D, offsets e (from `params`) ---
     /// Rows, offsets and declared bounds.
     pub(crate) ic: InputConstraints<NU, NIC>,
@@ -263,7 +265,7 @@ impl_solver! {
 
     /// The declaration's default options ([`Options::for_declaration`]).
     pub const fn default_options() -> Options {
-        let mut o = Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER, Self::ACF);
+        let mut o = Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER);
         o.lifted_iterations = M::LIFTED_ITERATIONS;
         o
     }
