@@ -398,7 +398,12 @@ fn hessian_body(ocp: &Ocp, s: &Symbolic) -> String {
 /// second-order term `lag_hess[a][b] += sum_i weight_i d2y_i/dz_a dz_b`.
 fn output_bodies(ocp: &Ocp, outputs: &[Output], with_inputs: bool) -> [String; 3] {
     let exprs: Vec<&Ast> = outputs.iter().map(|o| &o.expr).collect();
-    function_bodies(ocp, &exprs, with_inputs, "*jac = [[0.0; NX + NU]; NY];")
+    let jac_init = if with_inputs {
+        "*jac = [[0.0; NX + NU]; NY];"
+    } else {
+        "*jac = [[0.0; NX + NU]; NYE];"
+    };
+    function_bodies(ocp, &exprs, with_inputs, jac_init)
 }
 
 /// [`output_bodies`] for any expressions, `jac_init` zeroing the Jacobian.
@@ -700,6 +705,11 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("nx", &ocp.states.len());
     ctx.insert("nu", &ocp.inputs.len());
     ctx.insert("ny", &ocp.outputs.len());
+    ctx.insert("nye", &ocp.terminal_outputs.len());
+    ctx.insert(
+        "terminal_apart",
+        &(ocp.terminal_outputs.len() != ocp.outputs.len()),
+    );
     ctx.insert("np", &ocp.params.len());
     ctx.insert("nsp", &ocp.stage_params.len());
     let nsb = ocp.state_bounds.len() + ocp.path_constraints.len();
@@ -785,6 +795,7 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
         nx: ocp.states.len(),
         nu: ocp.inputs.len(),
         ny: ocp.outputs.len(),
+        nye: ocp.terminal_outputs.len(),
         nsp: ocp.stage_params.len(),
         // the state bounds and the path constraints, as `NSB`
         nsb,

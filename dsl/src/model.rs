@@ -166,7 +166,7 @@ pub struct Cost {
     pub q: Vec<Ast>,
     /// Diagonal of R, one entry per input.
     pub r: Vec<Ast>,
-    /// Diagonal of P, one entry per output.
+    /// Diagonal of P, one entry per terminal output.
     pub p: Vec<Ast>,
     /// The input reference, one entry per input (0 when not given).
     pub u_ref: Vec<Ast>,
@@ -222,7 +222,7 @@ pub struct Ocp {
     /// is its symbol).
     pub output_exprs: Vec<Output>,
     /// The terminal outputs `y_N = h_N(x_N)` (`terminal: { outputs: [...] }`,
-    /// else the stage outputs), as many as the stage outputs.
+    /// else the stage outputs), `NYE` of them (any count, 0: no terminal cost).
     pub terminal_outputs: Vec<Output>,
     /// The cost.
     pub cost: Cost,

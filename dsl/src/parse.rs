@@ -1166,17 +1166,8 @@ impl RawDecl {
                 }
                 output_exprs.clone()
             }
-            Some((list, span)) => {
+            Some((list, _)) => {
                 expression_outputs = true;
-                if list.len() != ny {
-                    return Err(syn::Error::new(
-                        *span,
-                        format!(
-                            "{} terminal outputs; the reference r_N has one entry per output ({ny})",
-                            list.len()
-                        ),
-                    ));
-                }
                 let mut t: Vec<Output> = Vec::new();
                 for o in list {
                     let out = match &o.expr {
@@ -1241,6 +1232,9 @@ impl RawDecl {
         let missing =
             |key: &str| syn::Error::new(cost_span, format!("the cost needs `{key}: [...]`"));
         let nu = inputs.len();
+        // P has one entry per terminal output (declared apart or the stage ones).
+        let nye = terminal_outputs.len();
+        let per = if terminal.outputs.is_some() { "terminal output" } else { "output" };
         let p = match (&terminal.p, cost.get("p")) {
             (Some(_), Some((_, span))) => {
                 return Err(syn::Error::new(
@@ -1249,11 +1243,11 @@ impl RawDecl {
                 ))
             }
             (Some((exprs, span)), None) => {
-                if exprs.len() != ny {
+                if exprs.len() != nye {
                     return Err(syn::Error::new(
                         *span,
                         format!(
-                            "`p` has {} entries; it needs one per output ({ny})",
+                            "`p` has {} entries; it needs one per {per} ({nye})",
                             exprs.len()
                         ),
                     ));
@@ -1263,7 +1257,9 @@ impl RawDecl {
                     .map(|e| symbols.lower(e, Scope::SetUp))
                     .collect::<syn::Result<Vec<_>>>()?
             }
-            (None, _) => lower_list("p", ny, "output")?.ok_or_else(|| missing("p"))?,
+            // No terminal outputs, no terminal cost: `p` may be left out.
+            (None, None) if nye == 0 => Vec::new(),
+            (None, _) => lower_list("p", nye, per)?.ok_or_else(|| missing("p"))?,
         };
         let cost = Cost {
             q: lower_list("q", ny, "output")?.ok_or_else(|| missing("q"))?,

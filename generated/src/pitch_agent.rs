@@ -387,6 +387,7 @@ const _: () = assert!(
             nx: NX,
             nu: NU,
             ny: NY,
+            nye: NY,
             nsp: NSP,
             nsb: NSB,
             nic: NIC,

@@ -412,6 +412,7 @@ const _: () = assert!(
             nx: NX,
             nu: NU,
             ny: NY,
+            nye: NY,
             nsp: NSP,
             nsb: NSB,
             nic: NIC,

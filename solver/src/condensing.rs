@@ -57,6 +57,8 @@ pub(crate) struct Linearisation<
     const NV: usize,
     const NYS: usize,
     const NCS: usize,
+    const NYE: usize,
+    const NYT: usize,
 > {
     /// Jacobians A_k = dF/dx.
     pub(crate) a: [[[f64; NX]; NX]; N],
@@ -70,11 +72,16 @@ pub(crate) struct Linearisation<
     pub(crate) g: [f64; NV],
     /// The cost's adjoint dJ/dx_k (`gradient_adjoint`, k >= 1).
     pub(crate) adj: [[f64; NX]; N1],
-    /// Output Jacobians dy_k/dz_k, z = (x, u), k = 0 .. N (outputs that
-    /// are expressions only: `NYS = N + 1`, else 0).
+    /// Output Jacobians dy_k/dz_k, z = (x, u), k = 0 .. N - 1 (outputs
+    /// that are expressions only: `NYS = N`, else 0).
     pub(crate) oj: [[[f64; NZ]; NY]; NYS],
-    /// Weighted output residuals 2 W_k (y_k - r_k), W_k = Q (k < N) or P.
+    /// Weighted output residuals 2 Q_k (y_k - r_k).
     pub(crate) oe: [[f64; NY]; NYS],
+    /// The terminal outputs' Jacobian dy_N/dz_N (its `NYE` rows; `NYT = 1`
+    /// with `NYS = N`, else 0).
+    pub(crate) ojn: [[[f64; NZ]; NYE]; NYT],
+    /// Their weighted residuals 2 P (y_N - r_N).
+    pub(crate) oen: [[f64; NYE]; NYT],
     /// Path constraints (not `Model::PLAIN_BOUNDS`, `NCS = N + 1`): the
     /// bounded rows' values c(x_k), k = 0 .. N.
     pub(crate) cv: [[f64; NSB]; NCS],
@@ -145,7 +152,9 @@ impl<
         const NV: usize,
         const NYS: usize,
         const NCS: usize,
-    > Linearisation<NX, NU, NY, NSB, N, N1, NZ, NV, NYS, NCS>
+        const NYE: usize,
+        const NYT: usize,
+    > Linearisation<NX, NU, NY, NSB, N, N1, NZ, NV, NYS, NCS, NYE, NYT>
 {
     /// A linear model's constant linearisation is formed.
     pub(crate) fn is_constant(&self) -> bool {
@@ -399,10 +408,19 @@ impl_solver! {
             } else {
                 [0.0; NX]
             };
-            for i in 0..NY {
-                let e = self.lin.oe[k][i];
-                for c in 0..NX {
-                    nm[c] += self.lin.oj[k][i][c] * e;
+            if k < N {
+                for i in 0..NY {
+                    let e = self.lin.oe[k][i];
+                    for c in 0..NX {
+                        nm[c] += self.lin.oj[k][i][c] * e;
+                    }
+                }
+            } else {
+                for i in 0..NYE {
+                    let e = self.lin.oen[0][i];
+                    for c in 0..NX {
+                        nm[c] += self.lin.ojn[0][i][c] * e;
+                    }
                 }
             }
             mu = nm;
@@ -422,8 +440,24 @@ impl_solver! {
         }
     }
 
-    /// Adds 2 J' W J of the outputs of stage k (W = Q, or P at k = N) to the
-    /// blocks of the Hessian recursion: `pxx` (k >= 1), `kxu`, `duu` (k < N).
+    /// Adds 2 Jx' P Jx of the terminal outputs to `pxx`.
+    pub(crate) fn terminal_gauss_newton(&self, pxx: &mut [[f64; NX]; NX]) {
+        for i in 0..NYE {
+            let w = 2.0 * self.sw.terminal_weight(&self.data, i);
+            let ji = &self.lin.ojn[0][i];
+            for r in 0..NX {
+                let a = w * ji[r];
+                if a != 0.0 {
+                    for c in 0..NX {
+                        pxx[r][c] += a * ji[c];
+                    }
+                }
+            }
+        }
+    }
+
+    /// Adds 2 J' Q J of the outputs of stage k < N to the blocks of the
+    /// Hessian recursion: `pxx` (k >= 1), `kxu`, `duu`.
     pub(crate) fn output_gauss_newton(
         &self,
         k: usize,
@@ -497,13 +531,12 @@ impl_solver! {
                 p[o][o] += 2.0 * self.wq(N, i);
             }
         } else {
-            let (mut ku, mut du) = ([[0.0; NU]; NX], [[0.0; NU]; NU]);
-            self.output_gauss_newton(N, &mut p, &mut ku, &mut du);
+            self.terminal_gauss_newton(&mut p);
             if exact {
                 // The terminal outputs' second-order term, in x_N (the path
                 // constraints' below).
                 let mut w = [[0.0; NZ]; NZ];
-                M::terminal_output_hessian(&self.x[N], &self.params, &self.lin.oe[N], &mut w);
+                M::terminal_output_hessian(&self.x[N], &self.params, &self.lin.oen[0], &mut w);
                 if w.iter().all(|r| r.iter().all(|v| v.is_finite())) {
                     for r in 0..NX {
                         for c in 0..NX {

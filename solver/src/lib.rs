@@ -36,7 +36,7 @@ macro_rules! impl_solver {
     };
     (@impl [$($tr:tt)*] $($body:tt)*) => {
         impl<
-            M: $crate::model::Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
+            M: $crate::model::Model<NX, NU, NY, NSP, NSB, NIC, NZ, NYE>,
             const NX: usize,
             const NU: usize,
             const NY: usize,
@@ -59,10 +59,12 @@ macro_rules! impl_solver {
             const NYS: usize,
             const NCS: usize,
             const NWS: usize,
+            const NYE: usize,
+            const NYT: usize,
         > $($tr)*
             $crate::solver::Solver<
                 M, NX, NU, NY, NSP, NSB, NIC, N, N1, NZ, NV, NRB, NRI, NR, NCON, NACT, NLDL,
-                HINV_N, NAM, NAP, NYS, NCS, NWS,
+                HINV_N, NAM, NAP, NYS, NCS, NWS, NYE, NYT,
             >
         {
             $($body)*
@@ -125,10 +127,29 @@ pub const AA_MAX: usize = 4;
 /// compile time.
 /// A model whose outputs are expressions (not `Model::STATE_OUTPUTS`) adds
 /// `state_outputs = false` after `b_constant`, one with path constraints
-/// (not `Model::PLAIN_BOUNDS`) `plain_bounds = false`.
+/// (not `Model::PLAIN_BOUNDS`) `plain_bounds = false`; one whose terminal
+/// outputs are not `ny` many gives their count `nye = ..` after `ny` (with
+/// `state_outputs = false`).
 #[macro_export]
 macro_rules! solver_type {
     ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
+     nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
+     a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr,
+     plain_bounds = $pb:expr $(,)?) => {
+        $crate::solver_type!(
+            $model; nx = $nx, nu = $nu, ny = $ny, nye = $ny, nsp = $nsp, nsb = $nsb, nic = $nic,
+            n = $n, a_constant = $a, b_constant = $b, state_outputs = $so, plain_bounds = $pb,
+        )
+    };
+    ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nye = $nye:expr, nsp = $nsp:expr,
+     nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
+     a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr $(,)?) => {
+        $crate::solver_type!(
+            $model; nx = $nx, nu = $nu, ny = $ny, nye = $nye, nsp = $nsp, nsb = $nsb, nic = $nic,
+            n = $n, a_constant = $a, b_constant = $b, state_outputs = $so, plain_bounds = true,
+        )
+    };
+    ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nye = $nye:expr, nsp = $nsp:expr,
      nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,
      a_constant = $a:expr, b_constant = $b:expr, state_outputs = $so:expr,
      plain_bounds = $pb:expr $(,)?) => {
@@ -152,18 +173,20 @@ macro_rules! solver_type {
             { ($n * $nu + $nsb * ($n + 1)) * ($n * $nu + $nsb * ($n + 1) + 1) / 2 },
             { if $crate::linear_path($a, $b, $so, $pb) { $n * $nu } else { 0 } },
             { if $crate::constant_a_tables($a, $b, $so,
-                $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic), $nsb, $nx)
+                $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic, $nye), $nsb, $nx)
                 { $n * ($n + 1) / 2 } else { 0 } },
             { if $crate::constant_a_tables($a, $b, $so,
-                $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic), $nsb, $nx)
+                $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic, $nye), $nsb, $nx)
                 { $n } else { 0 } },
-            { if $so { 0 } else { $n + 1 } },
+            { if $so { 0 } else { $n } },
             { if $pb { 0 } else { $n + 1 } },
-            { if $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic) { $n + 1 } else { 0 } },
+            { if $crate::solver_type!(@stage_weights $model; $nx, $nu, $ny, $nsp, $nsb, $nic, $nye) { $n + 1 } else { 0 } },
+            { $nye },
+            { if $so { 0 } else { 1 } },
         >
     };
-    (@stage_weights $model:ty; $nx:expr, $nu:expr, $ny:expr, $nsp:expr, $nsb:expr, $nic:expr) => {
-        <$model as $crate::Model<{ $nx }, { $nu }, { $ny }, { $nsp }, { $nsb }, { $nic }, { $nx + $nu }>>::STAGE_WEIGHTS
+    (@stage_weights $model:ty; $nx:expr, $nu:expr, $ny:expr, $nsp:expr, $nsb:expr, $nic:expr, $nye:expr) => {
+        <$model as $crate::Model<{ $nx }, { $nu }, { $ny }, { $nsp }, { $nsb }, { $nic }, { $nx + $nu }, { $nye }>>::STAGE_WEIGHTS
     };
     ($model:ty; nx = $nx:expr, nu = $nu:expr, ny = $ny:expr, nsp = $nsp:expr,
      nsb = $nsb:expr, nic = $nic:expr, n = $n:expr,

@@ -18,6 +18,8 @@ pub struct MemorySizes {
     pub nu: usize,
     /// Outputs.
     pub ny: usize,
+    /// Terminal outputs (`ny` unless declared apart).
+    pub nye: usize,
     /// Per-stage parameters.
     pub nsp: usize,
     /// Bounded state components.
@@ -30,7 +32,7 @@ pub struct MemorySizes {
     pub a_constant: bool,
     /// `Model::B_CONSTANT`.
     pub b_constant: bool,
-    /// `Model::STATE_OUTPUTS` (false: outputs are expressions, `NYS = N + 1`).
+    /// `Model::STATE_OUTPUTS` (false: outputs are expressions, `NYS = N`, `NYT = 1`).
     pub state_outputs: bool,
     /// `Model::PLAIN_BOUNDS` (false: path constraints, `NCS = N + 1`).
     pub plain_bounds: bool,
@@ -112,6 +114,7 @@ impl Layout {
 /// so at compile time, and the library's tests on hand-written models).
 pub const fn solver_bytes(s: &MemorySizes) -> usize {
     let (nx, nu, ny, nsp, nsb, nic, n) = (s.nx, s.nu, s.ny, s.nsp, s.nsb, s.nic, s.n);
+    let nye = s.nye;
     let _ = nsp;
     // The derived sizes, as `solver_type!` computes them.
     let n1 = n + 1;
@@ -140,14 +143,15 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
     let nam = if acf { n * (n + 1) / 2 } else { 0 };
     let nap = if acf { n } else { 0 };
     let aa = crate::AA_MAX;
-    let nys = if s.state_outputs { 0 } else { n1 };
+    let nys = if s.state_outputs { 0 } else { n };
+    let nyt = if s.state_outputs { 0 } else { 1 };
     let ncs = if s.plain_bounds { 0 } else { n1 };
     let nws = if s.stage_weights { n1 } else { 0 };
 
     // `model::OcpData`
     let data = Layout::new()
         .f64s(ny)
-        .f64s(ny)
+        .f64s(nye)
         .f64s(nu)
         .f64s(nu)
         .f64s(nu)
@@ -172,6 +176,8 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .f64s(n1 * nx)
         .f64s(nys * ny * nz)
         .f64s(nys * ny)
+        .f64s(nyt * nye * nz)
+        .f64s(nyt * nye)
         .f64s(ncs * nsb)
         .f64s(ncs * nsb * nz)
         .f64s(n * nx * nu)
@@ -278,7 +284,13 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .field(s.params_bytes, s.params_align)
         .part(data)
         .field(size_of::<Options>(), align_of::<Options>())
-        .part(Layout::new().f64s(nws * ny).f64s(nws * nu).f64s(nws * nu))
+        .part(
+            Layout::new()
+                .f64s(nws * ny)
+                .f64s(nws * nu)
+                .f64s(nws * nu)
+                .f64s(nyt * nye),
+        )
         .f64s(n * nu)
         .f64s(n1 * nx)
         .f64s(n1 * nsb)

@@ -4,7 +4,8 @@
 /// The binding between a generated module and the solver: the problem's
 /// constants and its straight-line functions, sized by the const parameters
 /// (states `NX`, inputs `NU`, outputs `NY`, stage parameters `NSP`, bounded
-/// states `NSB`, input constraints `NIC`, and `NZ = NX + NU`).
+/// states `NSB`, input constraints `NIC`, `NZ = NX + NU`, and terminal
+/// outputs `NYE`, by default `NY`).
 ///
 /// Every generated module implements it for its unit struct `Problem` by
 /// calling its own free functions (`discrete`, `discrete_jacobians`, ...).
@@ -16,6 +17,7 @@ pub trait Model<
     const NSB: usize,
     const NIC: usize,
     const NZ: usize,
+    const NYE: usize = NY,
 >
 {
     /// Set-up parameters, fixed while the solver runs.
@@ -121,19 +123,28 @@ pub trait Model<
     ) {
         let _ = (x, u, sp, p, weight, lag_hess);
     }
-    /// The terminal outputs `y_N = h_N(x_N)` with their Jacobian
+    /// The `NYE` terminal outputs `y_N = h_N(x_N)` with their Jacobian
     /// `jac[i][j] = dh_N,i/dx_j` (the columns `NX..NZ` zero); by default
-    /// `x[OUTPUT_INDEX]`.
-    fn terminal_output(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NZ]; NY]) -> [f64; NY] {
+    /// `x[OUTPUT_INDEX]` (there `NYE = NY`; other entries 0).
+    fn terminal_output(x: &[f64; NX], p: &Self::Params, jac: &mut [[f64; NZ]; NYE]) -> [f64; NYE] {
         let _ = p;
-        state_outputs::<NX, NY, NZ>(&Self::OUTPUT_INDEX, x, jac)
+        let mut y = [0.0; NYE];
+        *jac = [[0.0; NZ]; NYE];
+        for i in 0..NYE.min(NY) {
+            let o = Self::OUTPUT_INDEX[i];
+            if o < NX {
+                y[i] = x[o];
+                jac[i][o] = 1.0;
+            }
+        }
+        y
     }
     /// Adds `sum_i weight_i d^2 h_N,i / dx^2` to the first `NX` rows and
     /// columns of `lag_hess`; by default nothing.
     fn terminal_output_hessian(
         x: &[f64; NX],
         p: &Self::Params,
-        weight: &[f64; NY],
+        weight: &[f64; NYE],
         lag_hess: &mut [[f64; NZ]; NZ],
     ) {
         let _ = (x, p, weight, lag_hess);
@@ -180,7 +191,7 @@ pub trait Model<
     /// (and `out` untouched) unless `out` has one slot per name.
     fn params_to_slice(p: &Self::Params, out: &mut [f64]) -> bool;
     /// The cost weights and bounds, evaluated from the parameters.
-    fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC>;
+    fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC, NYE>;
     /// The general linear input constraints' rows, offsets and bounds.
     fn input_constraints(p: &Self::Params) -> InputConstraints<NU, NIC>;
 }
@@ -202,14 +213,21 @@ fn state_outputs<const NX: usize, const NY: usize, const NZ: usize>(
     y
 }
 
-/// Weights, bounds and soft-bound penalties of the OCP (diagonal weights).
+/// Weights, bounds and soft-bound penalties of the OCP (diagonal weights;
+/// `NYE` terminal outputs, by default `NY`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
-pub struct OcpData<const NU: usize, const NY: usize, const NSB: usize, const NIC: usize> {
+pub struct OcpData<
+    const NU: usize,
+    const NY: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const NYE: usize = NY,
+> {
     /// Stage output weights, diagonal of Q.
     pub q: [f64; NY],
-    /// Terminal output weights, diagonal of P.
-    pub p_term: [f64; NY],
+    /// Terminal output weights, diagonal of P (one per terminal output).
+    pub p_term: [f64; NYE],
     /// Input weights, diagonal of R.
     pub r: [f64; NU],
     /// Input reference of the input cost `(u - u_ref)' R (u - u_ref)`.

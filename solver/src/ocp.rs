@@ -13,8 +13,9 @@ use crate::{model::Model, solver::Solver};
 
 /// A solver of an optimal control problem with `NX` states, `NU` inputs,
 /// `NY` outputs, `NSP` stage parameters, `NSB` bounded states, `NIC` input
-/// constraints and horizon `N` (`N1 = N + 1`). Implemented by every
-/// [`Solver`]; the methods are [`Solver`]'s, the constants its model's.
+/// constraints, horizon `N` (`N1 = N + 1`) and `NYE` terminal outputs (by
+/// default `NY`). Implemented by every [`Solver`]; the methods are
+/// [`Solver`]'s, the constants its model's.
 pub trait Ocp<
     const NX: usize,
     const NU: usize,
@@ -24,6 +25,7 @@ pub trait Ocp<
     const NIC: usize,
     const N: usize,
     const N1: usize,
+    const NYE: usize = NY,
 >: Sized
 {
     /// Set-up parameters.
@@ -64,7 +66,7 @@ pub trait Ocp<
     /// The parameters' values in `PARAM_NAMES` order into `out`.
     fn params_to_slice(p: &Self::Params, out: &mut [f64]) -> bool;
     /// The declaration's weights and bounds for `p`.
-    fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC>;
+    fn ocp_data(p: &Self::Params) -> OcpData<NU, NY, NSB, NIC, NYE>;
     /// The declaration's input constraints for `p`.
     fn input_constraints(p: &Self::Params) -> InputConstraints<NU, NIC>;
     /// The declaration's default options.
@@ -89,7 +91,7 @@ pub trait Ocp<
         p: &Self::Params,
     ) -> ([f64; NY], [[f64; NX]; NY], [[f64; NU]; NY]);
     /// The terminal outputs with their Jacobian ([`Model::terminal_output`]).
-    fn terminal_output(x: &[f64; NX], p: &Self::Params) -> ([f64; NY], [[f64; NX]; NY]);
+    fn terminal_output(x: &[f64; NX], p: &Self::Params) -> ([f64; NYE], [[f64; NX]; NYE]);
     /// The bounded rows' values with their Jacobians in x and u
     /// ([`Model::path_constraints`]).
     #[allow(clippy::type_complexity)]
@@ -104,14 +106,14 @@ pub trait Ocp<
     fn init_in(
         slot: &mut MaybeUninit<Self>,
         params: Self::Params,
-        data: OcpData<NU, NY, NSB, NIC>,
+        data: OcpData<NU, NY, NSB, NIC, NYE>,
         options: Options,
     ) -> &mut Self;
     /// [`Solver::boxed_with_data`].
     #[cfg(feature = "alloc")]
     fn boxed_with_data(
         params: Self::Params,
-        data: OcpData<NU, NY, NSB, NIC>,
+        data: OcpData<NU, NY, NSB, NIC, NYE>,
         options: Options,
     ) -> alloc::boxed::Box<Self>;
     /// [`Solver::solve`].
@@ -134,9 +136,9 @@ pub trait Ocp<
     /// [`Solver::input_constraint_multipliers`].
     fn input_constraint_multipliers(&self) -> &[[f64; NIC]; N];
     /// [`Solver::data`].
-    fn data(&self) -> &OcpData<NU, NY, NSB, NIC>;
+    fn data(&self) -> &OcpData<NU, NY, NSB, NIC, NYE>;
     /// [`Solver::set_data`].
-    fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>);
+    fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC, NYE>);
     /// [`Solver::set_stage_weights`].
     fn set_stage_weights(
         &mut self,
@@ -147,6 +149,10 @@ pub trait Ocp<
     ) -> bool;
     /// [`Solver::stage_weights`].
     fn stage_weights(&self, k: usize) -> Option<([f64; NY], [f64; NU], [f64; NU])>;
+    /// [`Solver::set_terminal_reference`].
+    fn set_terminal_reference(&mut self, reference: &[f64; NYE]) -> bool;
+    /// [`Solver::terminal_reference`].
+    fn terminal_reference(&self) -> Option<&[f64; NYE]>;
     /// [`Solver::options`].
     fn options(&self) -> &Options;
     /// [`Solver::set_options`].
@@ -201,7 +207,7 @@ pub struct FlatQp<'a> {
 }
 
 impl_solver! {
-    trait Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>;
+    trait Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1, NYE>;
 
     type Params = M::Params;
     const NAME: &'static str = M::NAME;
@@ -227,7 +233,7 @@ impl_solver! {
         M::params_to_slice(p, out)
     }
 
-    fn ocp_data(p: &M::Params) -> OcpData<NU, NY, NSB, NIC> {
+    fn ocp_data(p: &M::Params) -> OcpData<NU, NY, NSB, NIC, NYE> {
         M::ocp_data(p)
     }
 
@@ -267,8 +273,8 @@ impl_solver! {
         (y, jx, ju)
     }
 
-    fn terminal_output(x: &[f64; NX], p: &M::Params) -> ([f64; NY], [[f64; NX]; NY]) {
-        let mut jac = [[0.0; NZ]; NY];
+    fn terminal_output(x: &[f64; NX], p: &M::Params) -> ([f64; NYE], [[f64; NX]; NYE]) {
+        let mut jac = [[0.0; NZ]; NYE];
         let y = M::terminal_output(x, p, &mut jac);
         (y, core::array::from_fn(|i| core::array::from_fn(|c| jac[i][c])))
     }
@@ -289,7 +295,7 @@ impl_solver! {
     fn init_in(
         slot: &mut MaybeUninit<Self>,
         params: M::Params,
-        data: OcpData<NU, NY, NSB, NIC>,
+        data: OcpData<NU, NY, NSB, NIC, NYE>,
         options: Options,
     ) -> &mut Self {
         Self::init_in(slot, params, data, options)
@@ -298,7 +304,7 @@ impl_solver! {
     #[cfg(feature = "alloc")]
     fn boxed_with_data(
         params: M::Params,
-        data: OcpData<NU, NY, NSB, NIC>,
+        data: OcpData<NU, NY, NSB, NIC, NYE>,
         options: Options,
     ) -> alloc::boxed::Box<Self> {
         Self::boxed_with_data(params, data, options)
@@ -338,11 +344,11 @@ impl_solver! {
         Self::input_constraint_multipliers(self)
     }
 
-    fn data(&self) -> &OcpData<NU, NY, NSB, NIC> {
+    fn data(&self) -> &OcpData<NU, NY, NSB, NIC, NYE> {
         Self::data(self)
     }
 
-    fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>) {
+    fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC, NYE>) {
         Self::set_data(self, data)
     }
 
@@ -352,6 +358,14 @@ impl_solver! {
 
     fn stage_weights(&self, k: usize) -> Option<([f64; NY], [f64; NU], [f64; NU])> {
         Self::stage_weights(self, k)
+    }
+
+    fn set_terminal_reference(&mut self, reference: &[f64; NYE]) -> bool {
+        Self::set_terminal_reference(self, reference)
+    }
+
+    fn terminal_reference(&self) -> Option<&[f64; NYE]> {
+        Self::terminal_reference(self)
     }
 
     fn options(&self) -> &Options {

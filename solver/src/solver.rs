@@ -18,7 +18,7 @@ use core::mem::MaybeUninit;
 #[derive(Clone)]
 #[repr(C)]
 pub struct Solver<
-    M: Model<NX, NU, NY, NSP, NSB, NIC, NZ>,
+    M: Model<NX, NU, NY, NSP, NSB, NIC, NZ, NYE>,
     const NX: usize,
     const NU: usize,
     const NY: usize,
@@ -41,17 +41,19 @@ pub struct Solver<
     const NYS: usize,
     const NCS: usize,
     const NWS: usize,
+    const NYE: usize,
+    const NYT: usize,
 > {
     pub(crate) model: PhantomData<M>,
     /// The set-up parameters.
     pub(crate) params: M::Params,
     /// Weights, bounds and penalties.
-    pub(crate) data: OcpData<NU, NY, NSB, NIC>,
+    pub(crate) data: OcpData<NU, NY, NSB, NIC, NYE>,
     /// The options.
     pub(crate) opts: Options,
     /// Per-stage weights (`Model::STAGE_WEIGHTS`, `NWS = N + 1`, else 0):
-    /// Q_k (P at k = N), R_k and u_ref,k.
-    pub(crate) sw: StageWeights<NY, NU, NWS>,
+    /// Q_k (P at k = N), R_k and u_ref,k; and the terminal reference.
+    pub(crate) sw: StageWeights<NY, NU, NWS, NYE, NYT>,
     // --- the iterate ---
     /// Inputs u_0 .. u_{N-1}.
     pub(crate) u: [[f64; NU]; N],
@@ -86,7 +88,8 @@ pub struct Solver<
     pub(crate) ic_row_on: [bool; NIC],
     // --- the parts of the method, each with its own state ---
     /// The linearisation: Jacobians, sensitivities, condensed Hessian and gradient.
-    pub(crate) lin: crate::condensing::Linearisation<NX, NU, NY, NSB, N, N1, NZ, NV, NYS, NCS>,
+    pub(crate) lin:
+        crate::condensing::Linearisation<NX, NU, NY, NSB, N, N1, NZ, NV, NYS, NCS, NYE, NYT>,
     /// The constant-A path's tables and what its factor was built from.
     pub(crate) acf: crate::condensing::ConstantA<NX, NU, NAM, NAP>,
     /// The factor of the condensed Hessian, and H^{-1} of a linear model.
@@ -116,28 +119,75 @@ pub struct Solver<
     pub(crate) work_p: [f64; NACT],
 }
 
-/// The weights of every stage, for a model with `Model::STAGE_WEIGHTS`.
+/// The cost's run-time data besides `OcpData`: the weights of every stage,
+/// for a model with `Model::STAGE_WEIGHTS`, and the terminal reference of
+/// a model with `NYE != NY` terminal outputs.
 #[derive(Clone, Copy)]
 #[repr(C)]
-pub(crate) struct StageWeights<const NY: usize, const NU: usize, const NWS: usize> {
-    /// Output weights Q_k (k < N) and P (k = N).
+pub(crate) struct StageWeights<
+    const NY: usize,
+    const NU: usize,
+    const NWS: usize,
+    const NYE: usize,
+    const NYT: usize,
+> {
+    /// Output weights Q_k (k < N) and P (k = N, when `NYE == NY`).
     pub(crate) q: [[f64; NY]; NWS],
     /// Input weights R_k (k < N; the entry of N unused).
     pub(crate) r: [[f64; NU]; NWS],
     /// Input references u_ref,k.
     pub(crate) u_ref: [[f64; NU]; NWS],
+    /// The terminal reference r_N (outputs that are expressions, `NYT = 1`;
+    /// used when `NYE != NY`, else row N of the solve's reference).
+    pub(crate) tref: [[f64; NYE]; NYT],
 }
 
-impl<const NY: usize, const NU: usize, const NWS: usize> StageWeights<NY, NU, NWS> {
+impl<const NY: usize, const NU: usize, const NWS: usize, const NYE: usize, const NYT: usize>
+    StageWeights<NY, NU, NWS, NYE, NYT>
+{
     /// Every stage's weights from `data`'s.
     pub(crate) fn fill<const NSB: usize, const NIC: usize>(
         &mut self,
-        data: &OcpData<NU, NY, NSB, NIC>,
+        data: &OcpData<NU, NY, NSB, NIC, NYE>,
     ) {
         for k in 0..NWS {
-            self.q[k] = if k + 1 < NWS { data.q } else { data.p_term };
+            self.q[k] = if k + 1 < NWS {
+                data.q
+            } else {
+                core::array::from_fn(|i| if NYE == NY { data.p_term[i] } else { 0.0 })
+            };
             self.r[k] = data.r;
             self.u_ref[k] = data.u_ref;
+        }
+    }
+
+    /// The weight of terminal output `i`: P_i (per stage, `q[N]`, when the
+    /// stage weights are kept and `NYE == NY`).
+    #[inline]
+    pub(crate) fn terminal_weight<const NSB: usize, const NIC: usize>(
+        &self,
+        data: &OcpData<NU, NY, NSB, NIC, NYE>,
+        i: usize,
+    ) -> f64 {
+        if NWS > 0 && NYE == NY {
+            self.q[NWS - 1][i]
+        } else {
+            data.p_term[i]
+        }
+    }
+
+    /// Entry `i` of the terminal reference r_N: row N of the solve's
+    /// `reference` when `NYE == NY`, else `tref`.
+    #[inline]
+    pub(crate) fn terminal_reference<const N1: usize>(
+        &self,
+        reference: &[[f64; NY]; N1],
+        i: usize,
+    ) -> f64 {
+        if NYE == NY {
+            reference[N1 - 1][i]
+        } else {
+            self.tref[0][i]
         }
     }
 }
@@ -255,9 +305,11 @@ impl_solver! {
             && HINV_N == if Self::LINEAR { NV } else { 0 }
             && NAM == if Self::ACF { N * (N + 1) / 2 } else { 0 }
             && NAP == if Self::ACF { N } else { 0 }
-            && NYS == if M::STATE_OUTPUTS { 0 } else { N + 1 }
+            && NYS == if M::STATE_OUTPUTS { 0 } else { N }
             && NCS == if M::PLAIN_BOUNDS { 0 } else { N + 1 }
-            && NWS == if M::STAGE_WEIGHTS { N + 1 } else { 0 },
+            && NWS == if M::STAGE_WEIGHTS { N + 1 } else { 0 }
+            && NYT == if M::STATE_OUTPUTS { 0 } else { 1 }
+            && (NYE == NY || !M::STATE_OUTPUTS),
         "dnmpc-solver: the derived sizes do not match the problem (use solver_type!)"
     );
 
@@ -277,7 +329,7 @@ impl_solver! {
     /// A solver with user-supplied OCP data (e.g. soft bounds made hard),
     /// returned by value: for a large problem see [`Self::init_in`] and,
     /// with the `alloc` feature, `Self::boxed_with_data`.
-    pub fn with_data(params: M::Params, data: OcpData<NU, NY, NSB, NIC>, options: Options) -> Self {
+    pub fn with_data(params: M::Params, data: OcpData<NU, NY, NSB, NIC, NYE>, options: Options) -> Self {
         let mut slot = MaybeUninit::uninit();
         Self::init_in(&mut slot, params, data, options);
         // SAFETY: `init_in` initialised every field.
@@ -291,7 +343,7 @@ impl_solver! {
     pub fn init_in(
         slot: &mut MaybeUninit<Self>,
         params: M::Params,
-        data: OcpData<NU, NY, NSB, NIC>,
+        data: OcpData<NU, NY, NSB, NIC, NYE>,
         options: Options,
     ) -> &mut Self {
         #[allow(clippy::let_unit_value)]
@@ -331,7 +383,7 @@ impl_solver! {
     #[cfg(feature = "alloc")]
     pub fn boxed_with_data(
         params: M::Params,
-        data: OcpData<NU, NY, NSB, NIC>,
+        data: OcpData<NU, NY, NSB, NIC, NYE>,
         options: Options,
     ) -> alloc::boxed::Box<Self> {
         let mut b = alloc::boxed::Box::<Self>::new_uninit();
@@ -354,7 +406,7 @@ impl_solver! {
     }
 
     /// Replace the OCP data (weights, bounds); recomputes what depends on them.
-    pub fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC>) {
+    pub fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC, NYE>) {
         self.data = data;
         self.sw.fill(&data);
         self.prepare_constant();
@@ -367,9 +419,17 @@ impl_solver! {
     /// re-creating the solver; `set_data` resets every stage to its data.
     /// `false` (nothing changed) for `k > N`, a weight that is negative or
     /// not finite, or a model without per-stage weights.
+    /// With `NYE != NY` terminal outputs, P is `OcpData::p_term` only
+    /// (`set_data`) and `k = N` is `false`.
     pub fn set_stage_weights(&mut self, k: usize, q: &[f64; NY], r: &[f64; NU], u_ref: &[f64; NU]) -> bool {
         let ok = |v: &[f64]| v.iter().all(|w| w.is_finite() && *w >= 0.0);
-        if !M::STAGE_WEIGHTS || k > N || !ok(q) || !ok(r) || !u_ref.iter().all(|v| v.is_finite()) {
+        if !M::STAGE_WEIGHTS
+            || k > N
+            || (k == N && NYE != NY)
+            || !ok(q)
+            || !ok(r)
+            || !u_ref.iter().all(|v| v.is_finite())
+        {
             return false;
         }
         self.sw.q[k] = *q;
@@ -382,9 +442,10 @@ impl_solver! {
     }
 
     /// The weights of stage `k` (`q`, `r`, `u_ref`; at `k = N` the terminal
-    /// weight and the data's `r`, `u_ref`); `None` for `k > N`.
+    /// weight and the data's `r`, `u_ref`); `None` for `k > N`, and for
+    /// `k = N` with `NYE != NY` terminal outputs (P is `data().p_term`).
     pub fn stage_weights(&self, k: usize) -> Option<([f64; NY], [f64; NU], [f64; NU])> {
-        if k > N {
+        if k > N || (k == N && NYE != NY) {
             return None;
         }
         let kr = if k < N { k } else { N - 1 };
@@ -395,13 +456,36 @@ impl_solver! {
         ))
     }
 
+    /// Sets the terminal reference `r_N` of a model with `NYE != NY`
+    /// terminal outputs (acados' `set(N, "yref", ..)`): it holds for every
+    /// solve until set again (zero at set-up), and row `N` of the solve's
+    /// `reference` is unused. `false` (nothing changed) for a model with
+    /// `NYE == NY`, whose `r_N` is that row, or an entry that is not finite.
+    pub fn set_terminal_reference(&mut self, reference: &[f64; NYE]) -> bool {
+        if NYE == NY || NYT == 0 || !reference.iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        self.sw.tref[0] = *reference;
+        true
+    }
+
+    /// The terminal reference of a model with `NYE != NY` terminal outputs
+    /// ([`Self::set_terminal_reference`]); `None` when `NYE == NY`.
+    pub fn terminal_reference(&self) -> Option<&[f64; NYE]> {
+        if NYE == NY {
+            None
+        } else {
+            self.sw.tref.first()
+        }
+    }
+
     /// Replace the options.
     pub fn set_options(&mut self, options: Options) {
         self.opts = options;
     }
 
     /// The OCP data in use.
-    pub fn data(&self) -> &OcpData<NU, NY, NSB, NIC> {
+    pub fn data(&self) -> &OcpData<NU, NY, NSB, NIC, NYE> {
         &self.data
     }
 

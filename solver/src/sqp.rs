@@ -10,7 +10,8 @@ use crate::SLACK_C2_MIN;
 
 impl_solver! {
     /// Solve the OCP from `x0` with the output reference `r_0 .. r_N` and the
-    /// stage parameters `sp_0 .. sp_{N-1}`.
+    /// stage parameters `sp_0 .. sp_{N-1}` (with `NYE != NY` terminal
+    /// outputs, r_N is [`Self::set_terminal_reference`]'s and row N unused).
     pub fn solve(
         &mut self,
         x0: &[f64; NX],
@@ -19,7 +20,7 @@ impl_solver! {
     ) -> SolveReport {
         // --- 0. validate the inputs and data: any NaN is a numerical failure ---
         let finite_in = x0.iter().all(|v| v.is_finite())
-            && reference.iter().all(|r| r.iter().all(|v| v.is_finite()))
+            && reference[..if NYE == NY { N1 } else { N }].iter().all(|r| r.iter().all(|v| v.is_finite()))
             && stage.iter().all(|r| r.iter().all(|v| v.is_finite()));
         if !finite_in || !self.data_is_valid() {
             self.start.forget_solution();
@@ -495,18 +496,20 @@ impl_solver! {
         self.lin.g.iter().all(|v| v.is_finite())
     }
 
-    /// Outputs that are expressions: their Jacobians `oj` and weighted
-    /// residuals `oe` = 2 W_k (y_k - r_k) at the current iterate.
+    /// Outputs that are expressions: their Jacobians `oj`, `ojn` and
+    /// weighted residuals `oe` = 2 Q_k (y_k - r_k), `oen` = 2 P (y_N - r_N)
+    /// at the current iterate.
     pub(crate) fn linearise_outputs(&mut self, reference: &[[f64; NY]; N1], stage: &[[f64; NSP]; N]) {
-        for k in 0..=N {
-            let y = if k < N {
-                M::output(&self.x[k], &self.u[k], &stage[k], &self.params, &mut self.lin.oj[k])
-            } else {
-                M::terminal_output(&self.x[N], &self.params, &mut self.lin.oj[N])
-            };
+        for k in 0..N {
+            let y = M::output(&self.x[k], &self.u[k], &stage[k], &self.params, &mut self.lin.oj[k]);
             for i in 0..NY {
                 self.lin.oe[k][i] = 2.0 * self.wq(k, i) * (y[i] - reference[k][i]);
             }
+        }
+        let y = M::terminal_output(&self.x[N], &self.params, &mut self.lin.ojn[0]);
+        for i in 0..NYE {
+            let e = y[i] - self.sw.terminal_reference(reference, i);
+            self.lin.oen[0][i] = 2.0 * self.sw.terminal_weight(&self.data, i) * e;
         }
     }
 
@@ -546,7 +549,7 @@ impl_solver! {
     /// hard violation sum v+, largest hard violation); `ic`: the input constraints
     /// when one is on (their violations count as hard).
     pub(crate) fn trajectory_cost(
-        d: &OcpData<NU, NY, NSB, NIC>,
+        d: &OcpData<NU, NY, NSB, NIC, NYE>,
         xs: &[[f64; NX]; N1],
         us: &[[f64; NU]; N],
         reference: &[[f64; NY]; N1],
@@ -554,20 +557,28 @@ impl_solver! {
         sp: (
             &M::Params,
             &[[f64; NSP]; N],
-            &crate::solver::StageWeights<NY, NU, NWS>,
+            &crate::solver::StageWeights<NY, NU, NWS, NYE, NYT>,
         ),
     ) -> (f64, f64, f64, f64) {
         let mut j = 0.0;
         let mut jac = [[0.0; NZ]; NY];
         for k in 0..=N {
+            if k == N && !M::STATE_OUTPUTS {
+                // The terminal outputs (their Jacobian unused here).
+                let mut jn = [[0.0; NZ]; NYE];
+                let y = M::terminal_output(&xs[N], sp.0, &mut jn);
+                for i in 0..NYE {
+                    let e = y[i] - sp.2.terminal_reference(reference, i);
+                    j += sp.2.terminal_weight(d, i) * e * e;
+                }
+                break;
+            }
             // Outputs that are expressions: evaluated (with their Jacobian,
             // unused here) from the stage's x, u, sp.
             let y = if M::STATE_OUTPUTS {
                 [0.0; NY]
-            } else if k < N {
-                M::output(&xs[k], &us[k], &sp.1[k], sp.0, &mut jac)
             } else {
-                M::terminal_output(&xs[N], sp.0, &mut jac)
+                M::output(&xs[k], &us[k], &sp.1[k], sp.0, &mut jac)
             };
             for i in 0..NY {
                 let yi = if M::STATE_OUTPUTS { xs[k][M::OUTPUT_INDEX[i]] } else { y[i] };

@@ -43,6 +43,8 @@ KEEP_OUT = dict(ts=0.1, xa=1.5, ya=0.1, ra=0.6, xb=3.0, yb=-0.2, rb=0.5, q=1.0, 
 QUAD = dict(g=9.81, m=1.0, J=0.02, ts=0.05, q_p=1.0, q_v=0.1, q_tilt=10.0, r_T=0.01, r_M=1.0,
             p_p=50.0, p_v=10.0, p_tilt=1.0, T_hover=9.81, T_max=20.0, M_max=0.3,
             v_max=1.5, cos_max=math.cos(0.35), c1=100.0, c2=1000.0, y_goal=2.0, y_tol=0.005)
+CART_POLE_END = dict(mc=1.0, mp=0.1, l=0.5, g=9.81, ts=0.03, q_tip=10.0, r_F=0.01, p_s=100.0,
+                     p_theta=1000.0, p_v=100.0, p_omega=100.0, F_max=10.0, s_max=0.4, c1=100.0, c2=100.0)
 # An initial guess that starts a detour to one side (y) of the x axis.
 DETOUR = lambda n, side: [[0.0, side if k < 3 else (-side if k < 6 else 0.0)] for k in range(n)]
 MODELS = {
@@ -60,6 +62,15 @@ MODELS = {
           "above the soft disc: ay = +1 for 3 stages, -1 for 3": lambda n: DETOUR(n, 1.0)}),
         ("moving at (0, 0.5) to (4, -0.5), the soft disc cut into (c1 = 1, c2 = 10)",
          dict(KEEP_OUT, c1=1.0, c2=10.0), [0.0, 0.5, 0.5, 0.0], lambda p: [4.0, -0.5, 0.0, 0.0]),
+    ],
+    # Terminal outputs apart (NYE = 4 != NY = 2): `ref_of` gives (r_k, r_N).
+    "cart_pole_end": [
+        ("swing-up from hanging 0.1 rad off, the tip to (0, l) along the path, (s, theta, v, omega) to 0 at the end",
+         dict(CART_POLE_END), [0.0, math.pi - 0.1, 0.0, 0.0],
+         lambda p: ([0.0, p["l"]], [0.0, 0.0, 0.0, 0.0])),
+        ("the same, the cart to end at s = 0.2 (the path's tip reference still at 0)",
+         dict(CART_POLE_END), [0.0, math.pi - 0.1, 0.0, 0.0],
+         lambda p: ([0.0, p["l"]], [0.2, 0.0, 0.0, 0.0])),
     ],
     "planar_quadrotor": [
         ("hover at the origin to (y_goal, 0.5): the speed and tilt bounds active",
@@ -390,10 +401,19 @@ def finite(v):
     return v if math.isfinite(v) else None
 
 
+def references(row, N):
+    """r_0 .. r_N: one row at every stage, or, for terminal outputs apart,
+    `row = (r_k, r_N)`, r_N of their own count (the schema's last row)."""
+    if isinstance(row, tuple):
+        stage_row, terminal_row = row
+        return [np.array(stage_row, dtype=float)] * N + [np.array(terminal_row, dtype=float)]
+    return np.array([row] * (N + 1), dtype=float)
+
+
 def instance(i, model, kind, params, x0, ref_of, starts=None):
     mo = Model(model, params)
     N = mo.N
-    ref = np.array([ref_of(params)] * (N + 1), dtype=float)
+    ref = references(ref_of(params), N)
     stage = [[] for _ in range(N)]
     # The generated solver's cold start: u_ref projected into the input box.
     guess = [[min(max(mo.u_ref[i], mo.u_lb[i]), mo.u_ub[i]) for i in range(mo.nu)] for _ in range(N)]
@@ -426,7 +446,7 @@ def instance(i, model, kind, params, x0, ref_of, starts=None):
         "id": i, "kind": kind,
         "params": params,
         "x0": list(map(float, x0)),
-        "ref": ref.tolist(),
+        "ref": [list(map(float, r)) for r in ref],
         "stage": stage,
         "initial_guess": {"kind": "cold", "u": guess, "x": mo.rollout(x0, guess, stage).tolist()},
         "values": {

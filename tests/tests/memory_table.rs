@@ -60,6 +60,7 @@ macro_rules! sizes_of {
             nx: m::NX,
             nu: m::NU,
             ny: m::NY,
+            nye: m::NY,
             nsp: m::NSP,
             nsb: m::NSB,
             nic: m::NIC,

@@ -524,3 +524,105 @@ instance_file!(
         lifted: 30
     }
 );
+
+/// `cart_pole_end`: terminal outputs apart (`NYE = 4` states against `NY =
+/// 2` tip coordinates), so its reference's last row has `NYE` entries (the
+/// solver's `set_terminal_reference`) and the checks above, written for
+/// `NYE = NY`, are repeated here on the module's own functions.
+mod cart_pole_end {
+    use super::models::cart_pole_end::{self as m, N, NSB, NU, NX, NY, NYE};
+    use super::*;
+
+    /// The instances: parameters, x0, r_0 .. r_{N-1}, r_N, Ipopt's u, x and cost.
+    #[allow(clippy::type_complexity)]
+    fn read() -> Vec<(m::Params, [f64; NX], Vec<[f64; NY]>, [f64; NYE], Vec<[f64; NU]>, Vec<[f64; NX]>, f64)> {
+        let (doc, ocp) = files("cart_pole_end");
+        assert_eq!(doc["model"]["declaration_text"].as_str(), Some(ocp.as_str()), "stale file");
+        assert_eq!(doc["model"]["terminal_outputs"].as_array().map(Vec::len), Some(NYE));
+        let list = doc["instances"].as_array().expect("instances");
+        list.iter()
+            .map(|inst| {
+                let values: Vec<f64> =
+                    m::PARAM_NAMES.iter().map(|n| inst["params"][*n].as_f64().expect("a parameter")).collect();
+                let p = m::Params::from_slice(&values).expect("every parameter");
+                let refs = inst["ref"].as_array().expect("ref");
+                assert_eq!(refs.len(), N + 1);
+                let r: Vec<[f64; NY]> = refs[..N].iter().map(|r| floats(r).try_into().expect("NY")).collect();
+                let r_n: [f64; NYE] = floats(&refs[N]).try_into().expect("r_N of NYE entries");
+                let sol = &inst["solution"];
+                assert_eq!(sol["status"], "Solve_Succeeded");
+                assert_eq!(floats(&inst["values"]["P"]), m::ocp_data(&p).p_term, "P");
+                let x0 = floats(&inst["x0"]).try_into().expect("x0");
+                (p, x0, r, r_n, rows(&sol["u"]), rows(&sol["x"]), sol["cost"].as_f64().expect("cost"))
+            })
+            .collect()
+    }
+
+    /// The objective along `u` through the generated functions (soft rows at
+    /// their optimal slacks).
+    fn objective(p: &m::Params, x0: &[f64; NX], u: &[[f64; NU]], r: &[[f64; NY]], r_n: &[f64; NYE]) -> f64 {
+        let d = m::ocp_data(p);
+        let (mut x, mut j) = (*x0, 0.0);
+        for k in 0..=N {
+            let c = m::path_constraints(&x, &u[k.min(N - 1)], &[], p, &mut [[0.0; NX + NU]; NSB]);
+            for i in 0..NSB {
+                let v = (d.x_lb[i] - c[i]).max(c[i] - d.x_ub[i]).max(0.0);
+                j += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
+            }
+            if k == N {
+                let y = m::terminal_output(&x, p);
+                j += (0..NYE).map(|i| d.p_term[i] * (y[i] - r_n[i]).powi(2)).sum::<f64>();
+                break;
+            }
+            let y = m::output(&x, &u[k], &[], p);
+            j += (0..NY).map(|i| d.q[i] * (y[i] - r[k][i]).powi(2)).sum::<f64>();
+            j += (0..NU).map(|i| d.r[i] * (u[k][i] - d.u_ref[i]).powi(2)).sum::<f64>();
+            x = m::discrete(&x, &u[k], &[], p);
+        }
+        j
+    }
+
+    #[test]
+    fn stored_cost_is_the_declarations() {
+        for (p, x0, r, r_n, u, _, cost) in read() {
+            let j = objective(&p, &x0, &u, &r, &r_n);
+            assert!((j - cost).abs() <= 1e-9 * cost, "cost {j} vs stored {cost}");
+        }
+    }
+
+    /// The cold solve with the terminal reference set reaches Ipopt's cost
+    /// (gap at most `GAP`), passes the KKT check and lands on its inputs and
+    /// states; the two instances differ in r_N only.
+    #[test]
+    fn reaches_ipopts_optimum() {
+        std::thread::Builder::new()
+            .stack_size(32 << 20)
+            .spawn(|| {
+                for (id, (p, x0, r, r_n, u, x, cost)) in read().into_iter().enumerate() {
+                    let mut options = m::default_options();
+                    options.max_sqp_iterations = 300;
+                    options.lifted_iterations = 30;
+                    let mut solver = m::Solver::boxed_with_data(p, m::ocp_data(&p), options);
+                    assert!(solver.set_terminal_reference(&r_n));
+                    let mut reference = [[0.0; NY]; N + 1];
+                    reference[..N].copy_from_slice(&r);
+                    // Row N is unused with terminal outputs apart.
+                    reference[N] = [f64::NAN; NY];
+                    let report = solver.solve(&x0, &reference, &[[]; N]);
+                    assert_eq!(report.status, Status::Converged, "{id}: {report:?}");
+                    let gap = (report.cost - cost) / cost;
+                    println!("cart_pole_end {id}: cost {:.12} Ipopt {cost:.12} gap {gap:.2e}", report.cost);
+                    assert!(gap <= GAP, "{id}: gap {gap:e}");
+                    let (st, fe, co) = common::kkt_check(&*solver, &x0, &reference, &[[]; N], &p);
+                    assert!(st <= 1e-6 && fe <= 1e-8 && co <= 1e-8, "{id}: KKT {st:e} {fe:e} {co:e}");
+                    let active = solver.state_bound_multipliers().iter().flatten().filter(|l| **l != 0.0).count();
+                    assert!(active > 0, "{id}: no bounded row active");
+                    let (du, dx) = (max_abs_diff(solver.inputs(), &u), max_abs_diff(solver.states(), &x));
+                    assert!(du <= 1e-6 && dx <= 1e-6, "{id}: |u - u*| {du:e}, |x - x*| {dx:e}");
+                }
+            })
+            .expect("thread")
+            .join()
+            .expect("no panic");
+    }
+}

@@ -115,9 +115,10 @@ macro_rules! library_binding {
 /// the model's output and bounded-row Jacobians, the solver's signed
 /// multipliers; outputs that are expressions and path constraints too): returns (stationarity, feasibility,
 /// complementarity) of `s`'s solution from `x0` with `reference`, `stage`
-/// and the parameters `params`.
+/// and the parameters `params` (with `NYE != NY` terminal outputs, r_N is
+/// the solver's `terminal_reference`, row N of `reference` unused).
 pub fn kkt_check<
-    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1, NYE>,
     const NX: usize,
     const NU: usize,
     const NY: usize,
@@ -126,6 +127,7 @@ pub fn kkt_check<
     const NIC: usize,
     const N: usize,
     const N1: usize,
+    const NYE: usize,
 >(
     s: &S,
     x0: &[f64; NX],
@@ -160,15 +162,25 @@ pub fn kkt_check<
         let mut nl = [0.0; NX];
         // Outputs y_k = h(x_k, u_k, sp_k) (y_N = h_N(x_N)) with their
         // Jacobians (unit rows for state outputs) and weighted residuals.
-        let (y, jx, ju) = if k < N {
-            S::output(&x[k], &u[k], &stage[k], params)
+        // The weights of stage k (the data's, or per stage; P and r_N of
+        // terminal outputs apart are the data's and the solver's).
+        let (wq, wr, wu) = s.stage_weights(k.min(N - 1)).expect("a stage of the horizon");
+        let (jx, ju, e): (Vec<[f64; NX]>, Vec<[f64; NU]>, Vec<f64>) = if k < N {
+            let (y, jx, ju) = S::output(&x[k], &u[k], &stage[k], params);
+            let e = (0..NY).map(|i| 2.0 * wq[i] * (y[i] - reference[k][i]));
+            (jx.to_vec(), ju.to_vec(), e.collect())
         } else {
             let (y, jx) = S::terminal_output(&x[k], params);
-            (y, jx, [[0.0; NU]; NY])
+            let (p, r): (Vec<f64>, Vec<f64>) = if NYE == NY {
+                let p = s.stage_weights(N).expect("the terminal stage").0;
+                (p.to_vec(), reference[N].to_vec())
+            } else {
+                let r = s.terminal_reference().expect("terminal outputs apart");
+                (d.p_term.to_vec(), r.to_vec())
+            };
+            let e = (0..NYE).map(|i| 2.0 * p[i] * (y[i] - r[i]));
+            (jx.to_vec(), vec![[0.0; NU]; NYE], e.collect())
         };
-        // The weights of stage k (the data's, or per stage).
-        let (wq, wr, wu) = s.stage_weights(k).expect("a stage of the horizon");
-        let e: [f64; NY] = core::array::from_fn(|i| 2.0 * wq[i] * (y[i] - reference[k][i]));
         // Bounded rows c(x_k, u_k, sp_k): the state components, or path
         // constraints on their stages (mixed ones from stage 0, their
         // input part into dL/du_k as `gu`).
@@ -227,7 +239,7 @@ pub fn kkt_check<
                 for i in 0..NX {
                     g += b[i][j] * lam[i];
                 }
-                for i in 0..NY {
+                for i in 0..e.len() {
                     g += ju[i][j] * e[i];
                 }
                 stat = stat.max(g.abs());
@@ -244,7 +256,7 @@ pub fn kkt_check<
                 }
             }
         }
-        for i in 0..NY {
+        for i in 0..e.len() {
             for c in 0..NX {
                 nl[c] += jx[i][c] * e[i];
             }
