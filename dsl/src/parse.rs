@@ -1234,7 +1234,11 @@ impl RawDecl {
         let nu = inputs.len();
         // P has one entry per terminal output (declared apart or the stage ones).
         let nye = terminal_outputs.len();
-        let per = if terminal.outputs.is_some() { "terminal output" } else { "output" };
+        let per = if terminal.outputs.is_some() {
+            "terminal output"
+        } else {
+            "output"
+        };
         let p = match (&terminal.p, cost.get("p")) {
             (Some(_), Some((_, span))) => {
                 return Err(syn::Error::new(

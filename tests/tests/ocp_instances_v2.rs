@@ -535,32 +535,66 @@ mod cart_pole_end {
 
     /// The instances: parameters, x0, r_0 .. r_{N-1}, r_N, Ipopt's u, x and cost.
     #[allow(clippy::type_complexity)]
-    fn read() -> Vec<(m::Params, [f64; NX], Vec<[f64; NY]>, [f64; NYE], Vec<[f64; NU]>, Vec<[f64; NX]>, f64)> {
+    fn read() -> Vec<(
+        m::Params,
+        [f64; NX],
+        Vec<[f64; NY]>,
+        [f64; NYE],
+        Vec<[f64; NU]>,
+        Vec<[f64; NX]>,
+        f64,
+    )> {
         let (doc, ocp) = files("cart_pole_end");
-        assert_eq!(doc["model"]["declaration_text"].as_str(), Some(ocp.as_str()), "stale file");
-        assert_eq!(doc["model"]["terminal_outputs"].as_array().map(Vec::len), Some(NYE));
+        assert_eq!(
+            doc["model"]["declaration_text"].as_str(),
+            Some(ocp.as_str()),
+            "stale file"
+        );
+        assert_eq!(
+            doc["model"]["terminal_outputs"].as_array().map(Vec::len),
+            Some(NYE)
+        );
         let list = doc["instances"].as_array().expect("instances");
         list.iter()
             .map(|inst| {
-                let values: Vec<f64> =
-                    m::PARAM_NAMES.iter().map(|n| inst["params"][*n].as_f64().expect("a parameter")).collect();
+                let values: Vec<f64> = m::PARAM_NAMES
+                    .iter()
+                    .map(|n| inst["params"][*n].as_f64().expect("a parameter"))
+                    .collect();
                 let p = m::Params::from_slice(&values).expect("every parameter");
                 let refs = inst["ref"].as_array().expect("ref");
                 assert_eq!(refs.len(), N + 1);
-                let r: Vec<[f64; NY]> = refs[..N].iter().map(|r| floats(r).try_into().expect("NY")).collect();
+                let r: Vec<[f64; NY]> = refs[..N]
+                    .iter()
+                    .map(|r| floats(r).try_into().expect("NY"))
+                    .collect();
                 let r_n: [f64; NYE] = floats(&refs[N]).try_into().expect("r_N of NYE entries");
                 let sol = &inst["solution"];
                 assert_eq!(sol["status"], "Solve_Succeeded");
                 assert_eq!(floats(&inst["values"]["P"]), m::ocp_data(&p).p_term, "P");
                 let x0 = floats(&inst["x0"]).try_into().expect("x0");
-                (p, x0, r, r_n, rows(&sol["u"]), rows(&sol["x"]), sol["cost"].as_f64().expect("cost"))
+                (
+                    p,
+                    x0,
+                    r,
+                    r_n,
+                    rows(&sol["u"]),
+                    rows(&sol["x"]),
+                    sol["cost"].as_f64().expect("cost"),
+                )
             })
             .collect()
     }
 
     /// The objective along `u` through the generated functions (soft rows at
     /// their optimal slacks).
-    fn objective(p: &m::Params, x0: &[f64; NX], u: &[[f64; NU]], r: &[[f64; NY]], r_n: &[f64; NYE]) -> f64 {
+    fn objective(
+        p: &m::Params,
+        x0: &[f64; NX],
+        u: &[[f64; NU]],
+        r: &[[f64; NY]],
+        r_n: &[f64; NYE],
+    ) -> f64 {
         let d = m::ocp_data(p);
         let (mut x, mut j) = (*x0, 0.0);
         for k in 0..=N {
@@ -571,12 +605,18 @@ mod cart_pole_end {
             }
             if k == N {
                 let y = m::terminal_output(&x, p);
-                j += (0..NYE).map(|i| d.p_term[i] * (y[i] - r_n[i]).powi(2)).sum::<f64>();
+                j += (0..NYE)
+                    .map(|i| d.p_term[i] * (y[i] - r_n[i]).powi(2))
+                    .sum::<f64>();
                 break;
             }
             let y = m::output(&x, &u[k], &[], p);
-            j += (0..NY).map(|i| d.q[i] * (y[i] - r[k][i]).powi(2)).sum::<f64>();
-            j += (0..NU).map(|i| d.r[i] * (u[k][i] - d.u_ref[i]).powi(2)).sum::<f64>();
+            j += (0..NY)
+                .map(|i| d.q[i] * (y[i] - r[k][i]).powi(2))
+                .sum::<f64>();
+            j += (0..NU)
+                .map(|i| d.r[i] * (u[k][i] - d.u_ref[i]).powi(2))
+                .sum::<f64>();
             x = m::discrete(&x, &u[k], &[], p);
         }
         j
@@ -611,14 +651,31 @@ mod cart_pole_end {
                     let report = solver.solve(&x0, &reference, &[[]; N]);
                     assert_eq!(report.status, Status::Converged, "{id}: {report:?}");
                     let gap = (report.cost - cost) / cost;
-                    println!("cart_pole_end {id}: cost {:.12} Ipopt {cost:.12} gap {gap:.2e}", report.cost);
+                    println!(
+                        "cart_pole_end {id}: cost {:.12} Ipopt {cost:.12} gap {gap:.2e}",
+                        report.cost
+                    );
                     assert!(gap <= GAP, "{id}: gap {gap:e}");
                     let (st, fe, co) = common::kkt_check(&*solver, &x0, &reference, &[[]; N], &p);
-                    assert!(st <= 1e-6 && fe <= 1e-8 && co <= 1e-8, "{id}: KKT {st:e} {fe:e} {co:e}");
-                    let active = solver.state_bound_multipliers().iter().flatten().filter(|l| **l != 0.0).count();
+                    assert!(
+                        st <= 1e-6 && fe <= 1e-8 && co <= 1e-8,
+                        "{id}: KKT {st:e} {fe:e} {co:e}"
+                    );
+                    let active = solver
+                        .state_bound_multipliers()
+                        .iter()
+                        .flatten()
+                        .filter(|l| **l != 0.0)
+                        .count();
                     assert!(active > 0, "{id}: no bounded row active");
-                    let (du, dx) = (max_abs_diff(solver.inputs(), &u), max_abs_diff(solver.states(), &x));
-                    assert!(du <= 1e-6 && dx <= 1e-6, "{id}: |u - u*| {du:e}, |x - x*| {dx:e}");
+                    let (du, dx) = (
+                        max_abs_diff(solver.inputs(), &u),
+                        max_abs_diff(solver.states(), &x),
+                    );
+                    assert!(
+                        du <= 1e-6 && dx <= 1e-6,
+                        "{id}: |u - u*| {du:e}, |x - x*| {dx:e}"
+                    );
                 }
             })
             .expect("thread")

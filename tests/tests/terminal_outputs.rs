@@ -84,13 +84,25 @@ use dnmpc_solver::Status;
 use tip_end as te;
 
 fn tip_params() -> te::Params {
-    te::Params { l: 0.8, g: 9.81, ts: 0.05, q_tip: 10.0, r_f: 0.01, p_tip: 50.0, p_e: 5.0, p_v: 1.0 }
+    te::Params {
+        l: 0.8,
+        g: 9.81,
+        ts: 0.05,
+        q_tip: 10.0,
+        r_f: 0.01,
+        p_tip: 50.0,
+        p_e: 5.0,
+        p_v: 1.0,
+    }
 }
 
 #[test]
 fn sizes_are_the_declarations() {
     assert_eq!((te::NY, te::NYE), (1, 4));
-    assert_eq!((one_at_end::NYE, both_at_end::NYE, none_at_end::NYE), (1, 2, 0));
+    assert_eq!(
+        (one_at_end::NYE, both_at_end::NYE, none_at_end::NYE),
+        (1, 2, 0)
+    );
     assert_eq!(te::ocp_data(&tip_params()).p_term, [50.0, 50.0, 5.0, 1.0]);
 }
 
@@ -120,13 +132,21 @@ fn terminal_jacobian_and_hessian_match_finite_differences() {
             let (yp, ym) = (te::terminal_output(&xp, &p), te::terminal_output(&xm, &p));
             for i in 0..te::NYE {
                 let fd = (yp[i] - ym[i]) / (2.0 * h);
-                assert!((fd - jt[i][c]).abs() < 1e-7, "dyN{i}/dx{c}: {fd} vs {}", jt[i][c]);
+                assert!(
+                    (fd - jt[i][c]).abs() < 1e-7,
+                    "dyN{i}/dx{c}: {fd} vs {}",
+                    jt[i][c]
+                );
                 assert_eq!(jt[i][te::NX], 0.0, "no input column");
             }
             let (gp, gm) = (grad(&xp), grad(&xm));
             for r in 0..te::NX {
                 let fd = (gp[r] - gm[r]) / (2.0 * h);
-                assert!((fd - ht[r][c]).abs() < 1e-6, "d2yN[{r}][{c}]: {fd} vs {}", ht[r][c]);
+                assert!(
+                    (fd - ht[r][c]).abs() < 1e-6,
+                    "d2yN[{r}][{c}]: {fd} vs {}",
+                    ht[r][c]
+                );
             }
         }
         assert!(ht[te::NX].iter().all(|v| *v == 0.0), "no input row");
@@ -151,16 +171,34 @@ fn the_optimum_passes_the_kkt_check_in_both_hessians() {
         assert!(s.set_terminal_reference(&r_n));
         assert_eq!(s.terminal_reference(), Some(&r_n));
         let report = s.solve(&x0, &r, &[[]; te::N]);
-        assert_eq!(report.status, Status::Converged, "exact {exact}: {report:?}");
+        assert_eq!(
+            report.status,
+            Status::Converged,
+            "exact {exact}: {report:?}"
+        );
         let (stat, feas, comp) = common::kkt_check(&*s, &x0, &r, &[[]; te::N], &p);
-        assert!(stat < 1e-6 && feas < 1e-9 && comp < 1e-9, "exact {exact}: KKT {stat:e} {feas:e} {comp:e}");
+        assert!(
+            stat < 1e-6 && feas < 1e-9 && comp < 1e-9,
+            "exact {exact}: KKT {stat:e} {feas:e} {comp:e}"
+        );
         // The terminal reference is the problem's: another one moves the optimum.
         let u = *s.inputs();
-        assert!(u.iter().any(|f| f[0].abs() < 5.9), "not all inputs at their bounds");
+        assert!(
+            u.iter().any(|f| f[0].abs() < 5.9),
+            "not all inputs at their bounds"
+        );
         assert!(s.set_terminal_reference(&[0.2, -0.8, -9.81 / 0.8, 0.0]));
         assert_eq!(s.solve(&x0, &r, &[[]; te::N]).status, Status::Converged);
-        let moved = s.inputs().iter().zip(&u).map(|(a, b)| (a[0] - b[0]).abs()).fold(0.0, f64::max);
-        assert!(moved > 1e-3, "exact {exact}: r_N moved the inputs by {moved:e}");
+        let moved = s
+            .inputs()
+            .iter()
+            .zip(&u)
+            .map(|(a, b)| (a[0] - b[0]).abs())
+            .fold(0.0, f64::max);
+        assert!(
+            moved > 1e-3,
+            "exact {exact}: r_N moved the inputs by {moved:e}"
+        );
     }
 }
 
@@ -168,17 +206,30 @@ fn the_optimum_passes_the_kkt_check_in_both_hessians() {
 fn terminal_reference_is_refused_where_row_n_is_it_or_not_finite() {
     let p = tip_params();
     let mut s = te::Solver::boxed(p, te::default_options());
-    assert_eq!(s.terminal_reference(), Some(&[0.0; te::NYE]), "zero at set-up");
+    assert_eq!(
+        s.terminal_reference(),
+        Some(&[0.0; te::NYE]),
+        "zero at set-up"
+    );
     assert!(!s.set_terminal_reference(&[0.0, f64::NAN, 0.0, 0.0]));
     assert_eq!(s.terminal_reference(), Some(&[0.0; te::NYE]), "unchanged");
     let b = both_at_end::Solver::boxed(pair_params(), both_at_end::default_options());
     let mut b = b;
-    assert!(!b.set_terminal_reference(&[1.0, 0.0]), "NYE == NY: r_N is row N");
+    assert!(
+        !b.set_terminal_reference(&[1.0, 0.0]),
+        "NYE == NY: r_N is row N"
+    );
     assert_eq!(b.terminal_reference(), None);
 }
 
 fn pair_params() -> both_at_end::Params {
-    both_at_end::Params { ts: 0.1, qa: 1.0, qb: 0.1, rf: 0.05, pa: 20.0 }
+    both_at_end::Params {
+        ts: 0.1,
+        qa: 1.0,
+        qb: 0.1,
+        rf: 0.05,
+        pa: 20.0,
+    }
 }
 
 /// `OneAtEnd` (NYE = 1, r_N set apart) and `BothAtEnd` (NYE = NY, `b`
@@ -186,7 +237,13 @@ fn pair_params() -> both_at_end::Params {
 #[test]
 fn terminal_outputs_apart_solve_as_padded_ones() {
     let pb = pair_params();
-    let po = one_at_end::Params { ts: pb.ts, qa: pb.qa, qb: pb.qb, rf: pb.rf, pa: pb.pa };
+    let po = one_at_end::Params {
+        ts: pb.ts,
+        qa: pb.qa,
+        qb: pb.qb,
+        rf: pb.rf,
+        pa: pb.pa,
+    };
     let x0 = [0.0, 0.0];
     let mut r = [[1.0, 0.0]; both_at_end::N + 1];
     r[both_at_end::N] = [1.5, 7.0];
@@ -195,27 +252,55 @@ fn terminal_outputs_apart_solve_as_padded_ones() {
     let mut o = one_at_end::Solver::boxed(po, one_at_end::default_options());
     assert!(o.set_terminal_reference(&[1.5]));
     let ro = o.solve(&x0, &r, &[[]; one_at_end::N]);
-    assert_eq!((rb.status, ro.status), (Status::Converged, Status::Converged));
-    assert!((rb.cost - ro.cost).abs() <= 1e-9 * rb.cost, "{} vs {}", rb.cost, ro.cost);
-    let du = b.inputs().iter().zip(o.inputs()).map(|(a, c)| (a[0] - c[0]).abs()).fold(0.0, f64::max);
+    assert_eq!(
+        (rb.status, ro.status),
+        (Status::Converged, Status::Converged)
+    );
+    assert!(
+        (rb.cost - ro.cost).abs() <= 1e-9 * rb.cost,
+        "{} vs {}",
+        rb.cost,
+        ro.cost
+    );
+    let du = b
+        .inputs()
+        .iter()
+        .zip(o.inputs())
+        .map(|(a, c)| (a[0] - c[0]).abs())
+        .fold(0.0, f64::max);
     assert!(du <= 1e-7, "|u_b - u_o| {du:e}");
     let (stat, feas, comp) = common::kkt_check(&*o, &x0, &r, &[[]; one_at_end::N], &po);
-    assert!(stat < 1e-6 && feas < 1e-9 && comp < 1e-9, "KKT {stat:e} {feas:e} {comp:e}");
+    assert!(
+        stat < 1e-6 && feas < 1e-9 && comp < 1e-9,
+        "KKT {stat:e} {feas:e} {comp:e}"
+    );
 }
 
 /// No terminal outputs: x_N is not in the cost, so the last input, which
 /// moves only x_N, stays at its reference (0) while the others track.
 #[test]
 fn no_terminal_outputs_leave_the_last_input_at_its_reference() {
-    let p = none_at_end::Params { ts: 0.1, qa: 1.0, qb: 0.1, rf: 0.05 };
+    let p = none_at_end::Params {
+        ts: 0.1,
+        qa: 1.0,
+        qb: 0.1,
+        rf: 0.05,
+    };
     let x0 = [0.0, 0.0];
     let r = [[1.0, 0.0]; none_at_end::N + 1];
     let mut s = none_at_end::Solver::boxed(p, none_at_end::default_options());
     let report = s.solve(&x0, &r, &[[]; none_at_end::N]);
     assert_eq!(report.status, Status::Converged, "{report:?}");
     let u = s.inputs();
-    assert!(u[none_at_end::N - 1][0].abs() < 1e-9, "u_(N-1) = {}", u[none_at_end::N - 1][0]);
+    assert!(
+        u[none_at_end::N - 1][0].abs() < 1e-9,
+        "u_(N-1) = {}",
+        u[none_at_end::N - 1][0]
+    );
     assert!(u[0][0] > 0.1, "the first input tracks: {}", u[0][0]);
     let (stat, feas, comp) = common::kkt_check(&*s, &x0, &r, &[[]; none_at_end::N], &p);
-    assert!(stat < 1e-6 && feas < 1e-9 && comp < 1e-9, "KKT {stat:e} {feas:e} {comp:e}");
+    assert!(
+        stat < 1e-6 && feas < 1e-9 && comp < 1e-9,
+        "KKT {stat:e} {feas:e} {comp:e}"
+    );
 }

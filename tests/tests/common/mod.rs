@@ -164,7 +164,9 @@ pub fn kkt_check<
         // Jacobians (unit rows for state outputs) and weighted residuals.
         // The weights of stage k (the data's, or per stage; P and r_N of
         // terminal outputs apart are the data's and the solver's).
-        let (wq, wr, wu) = s.stage_weights(k.min(N - 1)).expect("a stage of the horizon");
+        let (wq, wr, wu) = s
+            .stage_weights(k.min(N - 1))
+            .expect("a stage of the horizon");
         let (jx, ju, e): (Vec<[f64; NX]>, Vec<[f64; NU]>, Vec<f64>) = if k < N {
             let (y, jx, ju) = S::output(&x[k], &u[k], &stage[k], params);
             let e = (0..NY).map(|i| 2.0 * wq[i] * (y[i] - reference[k][i]));
