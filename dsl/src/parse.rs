@@ -75,6 +75,7 @@ const RESERVED: &[&str] = &[
     "NX",
     "NU",
     "NY",
+    "NYE",
     "N",
     "NP",
     "NSP",
