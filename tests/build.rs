@@ -6,7 +6,12 @@
 use std::path::Path;
 
 fn main() {
-    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("ocp/models");
+    // Read at run time: a build script compiled in another checkout (a
+    // copied `target/`) must still read this one's declarations.
+    let Ok(manifest) = std::env::var("CARGO_MANIFEST_DIR") else {
+        fail("CARGO_MANIFEST_DIR is not set (run through cargo)")
+    };
+    let dir = Path::new(&manifest).join("ocp/models");
     println!("cargo:rerun-if-changed={}", dir.display());
     let mut files: Vec<_> = match std::fs::read_dir(&dir) {
         Ok(entries) => entries

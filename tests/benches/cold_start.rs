@@ -1,12 +1,12 @@
 //! `cargo bench -p dnmpc-tests --bench cold_start`: cold starts of the
 //! cart-pole swing-up (`dnmpc_tests::cart_pole_swing_up`, the two instances
-//! of `tests/ocp/cart_pole_swingup.json`) by single shooting alone and with
+//! of `tests/ocp/cart_pole_swing_up.json`) by single shooting alone and with
 //! the lifted phase (`Options::lifted_iterations`). Criterion times each
 //! solve; the bench then prints the Markdown table of `docs/benchmarks.md`:
 //! status, SQP (QP) and active-set iterations, cost and its gap to Ipopt's
 //! (these do not depend on the machine), and the median solve time; and the
 //! sweep of horizons and bounds (`SWEEP`, Ipopt's costs from
-//! `python3 tests/ocp/cart_pole_swingup.py --sweep`) by both.
+//! `python3 tests/ocp/make_instances.py --sweep`) by both.
 
 use std::time::{Duration, Instant};
 
@@ -14,8 +14,8 @@ use criterion::{black_box, Criterion};
 use dnmpc_tests::cart_pole_swing_up as cp;
 use dnmpc_tests::{params, X0};
 
-/// Ipopt's costs of the two instances (`tests/ocp/cart_pole_swingup.json`).
-const IPOPT: [f64; 2] = [71.79211403657398, 185.9677857468879];
+/// Ipopt's costs of the two instances (`tests/ocp/cart_pole_swing_up.json`).
+const IPOPT: [f64; 2] = [71.79211403648547, 185.96778574688784];
 
 /// The instances: (name, parameters).
 fn instances() -> [(&'static str, cp::Params); 2] {
@@ -78,6 +78,8 @@ const SWEEP: [(f64, f64, f64, f64); 9] = [
     (0.03, 10.0, 0.5, 71.792114037),
     (0.03, 10.0, 1.0, 68.976135470),
     (0.03, 20.0, 0.5, 66.900232540),
+    // make_instances.py's Ipopt (SX) reaches another local optimum here,
+    // 56.735309380; the lower one is the retired MX script's.
     (0.04, 10.0, 0.5, 56.606726242),
     (0.04, 10.0, 1.0, 47.474344885),
     (0.04, 20.0, 1.0, 46.618916438),

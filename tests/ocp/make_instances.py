@@ -6,8 +6,9 @@ its dynamics, outputs and constraints are written: the Rust tests compile
 the same files into solvers (tests/build.rs), and this script reads them,
 evaluates their expressions with CasADi's symbols, states the discrete OCP
 the generated solver solves (the declared Euler or RK4 step, the outputs'
-least-squares cost, the bounds, the path constraints on their stages, hard
-or with slacks) as a multiple-shooting NLP, solves it with Ipopt from the
+least-squares cost, the input boxes and affine input rows, the path
+constraints of the states, inputs and stage parameters on their stages,
+hard or with slacks) as a multiple-shooting NLP, solves it with Ipopt from the
 generated solver's cold start (u_k = u_ref in the input box, the states its
 rollout, slacks 0) and writes `tests/ocp/<name>.json`.
 
@@ -16,6 +17,8 @@ Install and run (the Rust tests read the committed JSON and need no Python):
     pip install casadi          # 3.8.2 made the committed files (Ipopt 3.14.19, MUMPS)
     python3 tests/ocp/make_instances.py            # writes every tests/ocp/<name>.json
     python3 tests/ocp/make_instances.py keep_out   # one of them
+    python3 tests/ocp/make_instances.py --sweep    # Ipopt's costs of the cold-start bench's
+        # sweep of the swing-up (tests/benches/cold_start.rs, docs/benchmarks.md); writes nothing
 """
 import json
 import math
@@ -43,6 +46,15 @@ KEEP_OUT = dict(ts=0.1, xa=1.5, ya=0.1, ra=0.6, xb=3.0, yb=-0.2, rb=0.5, q=1.0, 
 QUAD = dict(g=9.81, m=1.0, J=0.02, ts=0.05, q_p=1.0, q_v=0.1, q_tilt=10.0, r_T=0.01, r_M=1.0,
             p_p=50.0, p_v=10.0, p_tilt=1.0, T_hover=9.81, T_max=20.0, M_max=0.3,
             v_max=1.5, cos_max=math.cos(0.35), c1=100.0, c2=1000.0, y_goal=2.0, y_tol=0.005)
+# tests/src/lib.rs's `params()` (tests/tests/cart_pole_swingup.rs compares them).
+SWING_UP = dict(mc=1.0, mp=0.1, l=0.5, g=9.81, ts=0.03, q_s=0.1, q_theta=0.1, q_v=0.01, q_omega=0.01,
+                p_s=100.0, p_theta=1000.0, p_v=100.0, p_omega=100.0, r_F=0.01, F_max=10.0, s_max=0.5,
+                c1=100.0, c2=100.0)
+HANGING = [0.0, math.pi, 0.0, 0.0]     # at rest; theta = 0 is upright
+POWER = dict(ts=0.1, kd=0.1, q=1.0, qv=0.01, rw=0.01, p_end=10.0, a_max=2.0, a_sum=2.5,
+             thrust_max=5.0, kv=0.5, p_max=2.0, big=1e6, c1=10.0, c2=100.0)
+# A ceiling rising from y0 by dy per stage.
+CEILING = lambda y0, dy: lambda p, n: [[y0 + dy * k] for k in range(n)]
 # An initial guess that starts a detour to one side (y) of the x axis.
 DETOUR = lambda n, side: [[0.0, side if k < 3 else (-side if k < 6 else 0.0)] for k in range(n)]
 MODELS = {
@@ -52,14 +64,37 @@ MODELS = {
         ("the same, the rail twice as long (|s| <= 1), the pole within 0.05 rad of upright from stage 46",
          dict(CART_POLE, s_max=1.0, cos_end=math.cos(0.05)), [0.0, math.pi - 0.1, 0.0, 0.0], lambda p: [0.0, p["l"], 0.0, 0.0]),
     ],
+    "cart_pole_swing_up": [
+        ("swing-up from hanging at rest, 1.5 s (ts = 0.03), |F| <= 10, |s| <= 0.5 soft",
+         SWING_UP, HANGING, lambda p: [0.0] * 4),
+        ("swing-up from hanging at rest, 1 s (ts = 0.02), |F| <= 20, |s| <= 1 soft",
+         dict(SWING_UP, ts=0.02, F_max=20.0, s_max=1.0), HANGING, lambda p: [0.0] * 4),
+    ],
     "keep_out": [
         ("from rest at the origin to (4, 0): past the soft disc, around the hard one",
          KEEP_OUT, [0.0, 0.0, 0.0, 0.0], lambda p: [4.0, 0.0, 0.0, 0.0],
          # Two routes: above the soft disc (Ipopt from the cold start) and below it.
          {"below the soft disc: ay = -1 for 3 stages, +1 for 3": lambda n: DETOUR(n, -1.0),
-          "above the soft disc: ay = +1 for 3 stages, -1 for 3": lambda n: DETOUR(n, 1.0)}),
+          "above the soft disc: ay = +1 for 3 stages, -1 for 3": lambda n: DETOUR(n, 1.0)},
+         # From the same cold start Ipopt's route depends on its barrier: with
+         # a small initial barrier or a quasi-Newton Hessian it goes below.
+         {"same_start": {"mu_init = 1e-6": {"ipopt.mu_init": 1e-6},
+                         "limited-memory Hessian": {"ipopt.hessian_approximation": "limited-memory"}},
+          "iterates": True}),
         ("moving at (0, 0.5) to (4, -0.5), the soft disc cut into (c1 = 1, c2 = 10)",
          dict(KEEP_OUT, c1=1.0, c2=10.0), [0.0, 0.5, 0.5, 0.0], lambda p: [4.0, -0.5, 0.0, 0.0]),
+    ],
+    "power_limited": [
+        # With p_max = 2 this start has several local optima (README.md); at
+        # p_max = 3 the power bounds only the acceleration.
+        ("from rest at the origin to (3, 1) under a rising ceiling, the power up to 3: the input box, "
+         "the sum row, the power and the ceiling active",
+         dict(POWER, p_max=3.0), [0.0, 0.0, 0.0, 0.0], lambda p: [3.0, 1.0, 0.0, 0.0], None,
+         {"stage": CEILING(0.05, 0.04)}),
+        ("moving at (1.5, 0) to (2, 0.5) under a low ceiling, braking; the thrust's soft bound cheaper "
+         "(c1 = 1, c2 = 10) and lower",
+         dict(POWER, c1=1.0, c2=10.0, thrust_max=3.0), [0.0, 0.0, 1.5, 0.0], lambda p: [2.0, 0.5, 0.0, 0.0],
+         None, {"stage": CEILING(0.1, 0.02)}),
     ],
     "planar_quadrotor": [
         ("hover at the origin to (y_goal, 0.5): the speed and tilt bounds active",
@@ -104,14 +139,19 @@ def fields(text):
 
 
 def bound_spec(text):
-    """`[soft] [lo, hi] [penalty(c1, c2)]` -> dict of expression strings."""
+    """`[soft | off] [lo, hi] [penalty(c1, c2)]` -> dict of expression strings."""
     soft = text.startswith("soft")
     if soft:
         text = text[4:].strip()
+    off = text.startswith("off")
+    if off:
+        text = text[3:].strip()
     end = text.index("]")
     lo, hi = split_top(text[1:end], ",")
     rest = text[end + 1:].strip()
     spec = {"lb": lo, "ub": hi, "soft": soft}
+    if off:
+        spec["off"] = True
     if rest.startswith("penalty"):
         start = rest.index("(")
         depth, end = 0, start
@@ -122,6 +162,22 @@ def bound_spec(text):
         spec["c1"], spec["c2"] = split_top(rest[start + 1:end], ",")
         rest = rest[end + 1:].strip()
     return spec, rest
+
+
+def constraint_kind(model, expr):
+    """How dsl/src/parse.rs sorts a `constraints` entry: "input" (affine in the
+    inputs, of nothing else but set-up parameters), "mixed" (of an input),
+    "stage" (of a stage parameter, no input) or "states"."""
+    sym = {n: ca.SX.sym(n) for n in model["states"] + model["inputs"] + model["params"] + model["stage_params"]}
+    e = eval(expr, {"__builtins__": {}}, dict(FUNCS, **sym)) * ca.SX(1)
+    dep = lambda names: any(ca.depends_on(e, sym[n]) for n in names)
+    u = ca.vertcat(*[sym[n] for n in model["inputs"]]) if model["inputs"] else None
+    if dep(model["inputs"]):
+        curved = ca.depends_on(ca.jacobian(e, u), u)
+        if not curved and not dep(model["states"]) and not dep(model["stage_params"]):
+            return "input"
+        return "mixed"
+    return "stage" if dep(model["stage_params"]) else "states"
 
 
 def parse_ocp(path):
@@ -167,19 +223,30 @@ def parse_ocp(path):
         else:
             model["state_bounds"].append(dict(state=name, **spec))
     model["bounded_from"] = bounded_from
-    model["path_constraints"] = []
+    model["path_constraints"], model["input_constraints"] = [], []
     for name, value in fields(inner(f.get("constraints", "{}"), "{", "}")).items():
         spec, rest = bound_spec(value)
         expr = rest[1:].strip()            # after "="
-        stages = [1, "N"]
+        at = None
         m = re.search(r"\s+at\s+(\w+)(?:\.\.=(\w+))?$", expr)
         if m:
             expr = expr[:m.start()]
-            lo = m.group(1)
-            hi = m.group(2) or lo
-            stages = [int(lo) if lo != "N" else "N", int(hi) if hi != "N" else "N"]
-        model["path_constraints"].append(dict(name=name, expr=" ".join(expr.split()),
-                                              stages=stages, **spec))
+            at = [m.group(1), m.group(2) or m.group(1)]
+        expr = " ".join(expr.split())
+        kind = constraint_kind(model, expr)
+        if kind == "input" and not spec["soft"] and at is None:
+            # dsl/src/parse.rs: an affine row of the inputs, hard, every stage 0..N-1.
+            model["input_constraints"].append(dict(name=name, expr=expr, lb=spec["lb"], ub=spec["ub"],
+                                                   off=spec.get("off", False)))
+            continue
+        # A path constraint: of the states alone on 1..=N by default; of an
+        # input (a mixed row) or a stage parameter on 0..=N-1.
+        data = kind != "states"
+        stage_of = lambda t: model["N"] if t == "N" else int(t)
+        lo, hi = [stage_of(t) for t in at] if at else ([0, model["N"] - 1] if data else [1, model["N"]])
+        spec.pop("off", None)
+        model["path_constraints"].append(dict(name=name, expr=expr, stages=[lo, "N" if hi == model["N"] else hi],
+                                              mixed=kind in ("input", "mixed"), **spec))
     return model, text
 
 
@@ -230,12 +297,9 @@ class Model:
         rows = [dict(name=b["state"], expr=b["state"], stages=[1, "N"], **{k: b[k] for k in b if k != "state"})
                 for b in model["state_bounds"]] + model["path_constraints"]
         cexpr = [ev(r["expr"]) for r in rows]
-        for r, c in zip(rows, cexpr):
-            if ca.depends_on(c, ca.vertcat(u, sp)):
-                raise ValueError(f"constraint {r['name']}: only constraints of states and "
-                                 "parameters are in schema version 2")
-        self.c = ca.Function("c", [x], [ca.vertcat(*cexpr)])
-        first = model["bounded_from"] or self.first_bounded_stage(x, u, xn, cexpr)
+        self.c = ca.Function("c", [x, u, sp], [ca.vertcat(*cexpr)])
+        plain = [c for r, c in zip(rows, cexpr) if not r.get("mixed")]
+        first = model["bounded_from"] or self.first_bounded_stage(x, u, xn, plain)
         self.first_bounded_stage = first
         self.rows = []
         for r in rows:
@@ -245,7 +309,20 @@ class Model:
                 "soft": r["soft"],
                 "c1": value(r["c1"], params) if r["soft"] else 0.0,
                 "c2": value(r["c2"], params) if r["soft"] else 0.0,
-                "first": max(lo, first), "last": hi})
+                # solver.rs's `bound_on`: a mixed row on its stages alone.
+                "mixed": bool(r.get("mixed")),
+                "first": lo if r.get("mixed") else max(lo, first), "last": hi})
+        # The affine input rows D u + e (stages 0..N-1, hard; `off`: unbounded).
+        ics = model.get("input_constraints", [])
+        icexpr = ca.vertcat(*[ev(r["expr"]) for r in ics]) if ics else ca.SX(0, 1)
+        self.ic = ca.Function("ic", [u], [icexpr])
+        d_ = ca.Function("D", [u], [ca.jacobian(icexpr, u)])(np.zeros(nu)) if ics else ca.DM(0, nu)
+        e_ = self.ic(np.zeros(nu))
+        self.input_rows = [{
+            "name": r["name"],
+            "lb": -math.inf if r["off"] else value(r["lb"], params),
+            "ub": math.inf if r["off"] else value(r["ub"], params),
+            "d": [float(d_[j, i]) for i in range(nu)], "e": float(e_[j])} for j, r in enumerate(ics)]
         ev_p = lambda l: [value(e, params) for e in l]
         self.Q, self.R, self.P, self.u_ref = ev_p(model["Q"]), ev_p(model["R"]), ev_p(model["P"]), ev_p(model["u_ref"])
         self.u_lb, self.u_ub = [-math.inf] * nu, [math.inf] * nu
@@ -292,8 +369,13 @@ class Model:
         e = np.array(self.yN(xs[self.N])).ravel() - ref[self.N]
         j += float(np.dot(self.P, e * e))
         worst_hard = 0.0
+        for k in range(self.N):
+            g = np.array(self.ic(u[k])).ravel()
+            for r, row in enumerate(self.input_rows):
+                worst_hard = max(worst_hard, row["lb"] - g[r], g[r] - row["ub"])
         for k in range(self.N + 1):
-            c = np.array(self.c(xs[k])).ravel()
+            kk = min(k, self.N - 1)     # at N the solver passes u_{N-1}, sp_{N-1}
+            c = np.array(self.c(xs[k], u[kk], stage[kk])).ravel()
             for r, row in enumerate(self.rows):
                 if row["first"] <= k <= row["last"]:
                     v = max(row["lb"] - c[r], c[r] - row["ub"], 0.0)
@@ -303,8 +385,10 @@ class Model:
                         worst_hard = max(worst_hard, v)
         return j, xs, worst_hard
 
-    def solve(self, x0, ref, stage, u_guess):
-        """Multiple shooting: x_0 .. x_N, u, one slack per soft row and stage."""
+    def solve(self, x0, ref, stage, u_guess, options=None, record=None):
+        """Multiple shooting: x_0 .. x_N, u, one slack per soft row and stage;
+        `options` added to IPOPT's, Ipopt's inputs at every iteration appended
+        to the list `record`."""
         N, nx, nu = self.N, self.nx, self.nu
         opti = ca.Opti()
         x, u = opti.variable(nx, N + 1), opti.variable(nu, N)
@@ -313,6 +397,7 @@ class Model:
         sl = opti.variable(len(soft)) if soft else None
         opti.subject_to(x[:, 0] == x0)
         j = 0
+        box_g, ic_g = {}, {}
         for k in range(N):
             opti.subject_to(x[:, k + 1] == self.step(x[:, k], u[:, k], stage[k]))
             e = self.y(x[:, k], u[:, k], stage[k]) - ref[k]
@@ -320,14 +405,25 @@ class Model:
             j += ca.dot(ca.DM(self.Q), e * e) + ca.dot(ca.DM(self.R), du * du)
             for i in range(nu):
                 if math.isfinite(self.u_lb[i]):
-                    opti.subject_to(u[i, k] >= self.u_lb[i])
+                    g = u[i, k] >= self.u_lb[i]
+                    opti.subject_to(g)
+                    box_g[(k, i, -1)] = g
                 if math.isfinite(self.u_ub[i]):
-                    opti.subject_to(u[i, k] <= self.u_ub[i])
+                    g = u[i, k] <= self.u_ub[i]
+                    opti.subject_to(g)
+                    box_g[(k, i, 1)] = g
+            g_ic = self.ic(u[:, k])
+            for i, row in enumerate(self.input_rows):
+                if math.isfinite(row["lb"]) or math.isfinite(row["ub"]):
+                    g = opti.bounded(row["lb"], g_ic[i], row["ub"])
+                    opti.subject_to(g)
+                    ic_g[(k, i)] = g
         e = self.yN(x[:, N]) - ref[N]
         j += ca.dot(ca.DM(self.P), e * e)
         hard_g, soft_g = {}, {}
         for k in range(N + 1):
-            c = self.c(x[:, k])
+            kk = min(k, N - 1)
+            c = self.c(x[:, k], u[:, kk], stage[kk])
             for r, row in enumerate(self.rows):
                 if not row["first"] <= k <= row["last"]:
                     continue
@@ -350,8 +446,11 @@ class Model:
         opti.set_initial(x, xs.T)
         if soft:
             opti.set_initial(sl, 0.0)
-        opti.solver("ipopt", {k: v for k, v in IPOPT.items() if not k.startswith("ipopt.")},
-                    {k[6:]: v for k, v in IPOPT.items() if k.startswith("ipopt.")})
+        opts = dict(IPOPT, **(options or {}))
+        opti.solver("ipopt", {k: v for k, v in opts.items() if not k.startswith("ipopt.")},
+                    {k[6:]: v for k, v in opts.items() if k.startswith("ipopt.")})
+        if record is not None:
+            opti.callback(lambda _: record.append(np.array(opti.debug.value(u)).reshape(nu, N).T.tolist()))
         t = time.time()
         sol = opti.solve()
         seconds = time.time() - t
@@ -364,7 +463,14 @@ class Model:
             lam[k, r] = d[-1] - d[0] if d.size == 2 else d[0]
         for (k, r), (lo, hi) in soft_g.items():
             lam[k, r] = float(sol.value(opti.dual(hi))) - float(sol.value(opti.dual(lo)))
-        return sol, opti, x, u, j, seconds, lam
+        lam_u = np.zeros((N, nu))
+        for (k, i, sign), g in box_g.items():
+            lam_u[k, i] += sign * float(sol.value(opti.dual(g)))
+        lam_ic = np.zeros((N, len(self.input_rows)))
+        for (k, i), g in ic_g.items():
+            d = np.array(sol.value(opti.dual(g))).ravel()
+            lam_ic[k, i] = d[-1] - d[0] if d.size == 2 else d[0]
+        return sol, opti, x, u, j, seconds, {"rows": lam, "inputs": lam_u, "input_rows": lam_ic}
 
 
 # --- writing the files ---------------------------------------------------------
@@ -390,27 +496,37 @@ def finite(v):
     return v if math.isfinite(v) else None
 
 
-def instance(i, model, kind, params, x0, ref_of, starts=None):
+def instance(i, model, kind, params, x0, ref_of, starts=None, more=None):
+    """One instance; `more` may hold "stage" (the stage parameters sp_0 ..
+    sp_{N-1} as a function of the parameters and N), "same_start" (other
+    Ipopt options, by name, run from the same cold start: where Ipopt's own
+    route depends on them) and "iterates" (store Ipopt's inputs at every
+    iteration of the cold-start solve)."""
+    more = more or {}
     mo = Model(model, params)
     N = mo.N
     ref = np.array([ref_of(params)] * (N + 1), dtype=float)
-    stage = [[] for _ in range(N)]
+    stage = more["stage"](params, N) if "stage" in more else [[] for _ in range(N)]
     # The generated solver's cold start: u_ref projected into the input box.
     guess = [[min(max(mo.u_ref[i], mo.u_lb[i]), mo.u_ub[i]) for i in range(mo.nu)] for _ in range(N)]
-    sol, opti, x, u, j_sym, seconds, lam = mo.solve(x0, ref, stage, guess)
+    iterates = [] if more.get("iterates") else None
+    sol, opti, x, u, j_sym, seconds, lam = mo.solve(x0, ref, stage, guess, record=iterates)
     st = opti.stats()
     uu = np.array(sol.value(u)).reshape(mo.nu, N).T
     j, xs, worst_hard = mo.cost(x0, uu, ref, stage)
     x_nlp = np.array(sol.value(x)).reshape(mo.nx, N + 1).T
-    cs = np.array([np.array(mo.c(xs[k])).ravel() for k in range(N + 1)])
+    cs = np.array([np.array(mo.c(xs[k], uu[min(k, N - 1)], stage[min(k, N - 1)])).ravel() for k in range(N + 1)])
+    gs = np.array([np.array(mo.ic(uu[k])).ravel() for k in range(N)]).reshape(N, len(mo.input_rows))
     active = {}
+    near = lambda v, lb, ub: {"lower": int(sum(x <= lb + 1e-7 for x in v)),
+                              "upper": int(sum(x >= ub - 1e-7 for x in v)),
+                              "violated": int(sum(max(lb - x, x - ub) > 1e-9 for x in v))}
     for r, row in enumerate(mo.rows):
-        ks = range(row["first"], row["last"] + 1)
-        active[row["name"]] = {
-            "lower": int(sum(cs[k, r] <= row["lb"] + 1e-7 for k in ks)),
-            "upper": int(sum(cs[k, r] >= row["ub"] - 1e-7 for k in ks)),
-            "violated": int(sum(max(row["lb"] - cs[k, r], cs[k, r] - row["ub"]) > 1e-9 for k in ks)),
-        }
+        active[row["name"]] = near([cs[k, r] for k in range(row["first"], row["last"] + 1)], row["lb"], row["ub"])
+    for r, row in enumerate(mo.input_rows):
+        active[row["name"]] = near(gs[:, r], row["lb"], row["ub"])
+    for c, name in enumerate(model["inputs"]):
+        active[name] = near(uu[:, c], mo.u_lb[c], mo.u_ub[c])
     print(f"{model['name']} {i}: {st['return_status']} after {st['iter_count']} iterations, "
           f"cost {j:.12g}")
     optima = []
@@ -422,17 +538,27 @@ def instance(i, model, kind, params, x0, ref_of, starts=None):
                        "iterations": o_.stats()["iter_count"], "cost": j_,
                        "u": u_.tolist(), "x": x_.tolist()})
         print(f"  from {start}: {optima[-1]['status']}, cost {j_:.12g}")
-    return {
+    same_start = []
+    for name, options in more.get("same_start", {}).items():
+        s_, o_, _, u_, _, _, _ = mo.solve(x0, ref, stage, guess, options=options)
+        u_ = np.array(s_.value(u_)).reshape(mo.nu, N).T
+        j_, x_, _ = mo.cost(x0, u_, ref, stage)
+        same_start.append({"name": name, "ipopt_options": options, "status": o_.stats()["return_status"],
+                           "iterations": o_.stats()["iter_count"], "cost": j_,
+                           "u": u_.tolist(), "x": x_.tolist()})
+        print(f"  from the cold start, {name}: {same_start[-1]['status']}, cost {j_:.12g}")
+    out = {
         "id": i, "kind": kind,
         "params": params,
         "x0": list(map(float, x0)),
         "ref": ref.tolist(),
-        "stage": stage,
+        "stage": [list(map(float, s_)) for s_ in stage],
         "initial_guess": {"kind": "cold", "u": guess, "x": mo.rollout(x0, guess, stage).tolist()},
         "values": {
             "Q": mo.Q, "R": mo.R, "P": mo.P, "u_ref": mo.u_ref,
             "u_lb": finite(mo.u_lb), "u_ub": finite(mo.u_ub),
             "rows": [dict(r, lb=finite(r["lb"]), ub=finite(r["ub"])) for r in mo.rows],
+            "input_rows": [dict(r, lb=finite(r["lb"]), ub=finite(r["ub"])) for r in mo.input_rows],
         },
         "solution": {
             "cost": j,
@@ -442,14 +568,20 @@ def instance(i, model, kind, params, x0, ref_of, starts=None):
             "max_abs_x_nlp_minus_rollout": float(np.max(np.abs(x_nlp - xs))),
             "max_hard_violation": worst_hard,
             "rows": cs.tolist(),
+            "input_rows": gs.tolist(),
             "status": st["return_status"],
             "iterations": st["iter_count"],
             "seconds": seconds,
             "active": active,
-            "multipliers": {"rows": lam.tolist()},
+            "multipliers": {k: v.tolist() for k, v in lam.items()},
         },
         "local_optima": optima,
     }
+    if same_start:
+        out["same_start"] = same_start
+    if iterates is not None:
+        out["solution"]["iterates_u"] = iterates
+    return out
 
 
 def write(name, version):
@@ -482,7 +614,30 @@ def write(name, version):
     print(f"wrote {out}")
 
 
+# The cold-start bench's sweep of the swing-up (tests/benches/cold_start.rs,
+# docs/benchmarks.md): (ts, F_max, s_max).
+SWEEP = [(0.02, 15.0, 1.0), (0.02, 20.0, 1.0), (0.025, 15.0, 0.5), (0.03, 10.0, 0.5),
+         (0.03, 10.0, 1.0), (0.03, 20.0, 0.5), (0.04, 10.0, 0.5), (0.04, 10.0, 1.0),
+         (0.04, 20.0, 1.0)]
+
+
+def sweep():
+    """Prints Ipopt's costs of the sweep from the cold start (a Markdown table); writes nothing."""
+    model, _ = parse_ocp(os.path.join(HERE, "models", "cart_pole_swing_up.ocp"))
+    print("| ts | F_max | s_max | Ipopt status | iterations | cost |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for ts, f, sm in SWEEP:
+        mo = Model(model, dict(SWING_UP, ts=ts, F_max=f, s_max=sm))
+        ref, stage = np.zeros((mo.N + 1, 4)), [[] for _ in range(mo.N)]
+        sol, opti, _, u, _, _, _ = mo.solve(HANGING, ref, stage, [[0.0]] * mo.N)
+        j, _, _ = mo.cost(HANGING, np.array(sol.value(u)).reshape(1, mo.N).T, ref, stage)
+        st = opti.stats()
+        print(f"| {ts} | {f} | {sm} | {st['return_status']} | {st['iter_count']} | {j:.9f} |")
+
+
 def main():
+    if sys.argv[1:] == ["--sweep"]:
+        return sweep()
     names = sys.argv[1:] or list(MODELS)
     version = ipopt_version()
     for name in names:

@@ -1,35 +1,22 @@
-//! Cross-crate tests, and a user's model they share with the benches: the
-//! cart-pole swing-up (`tests/tests/cart_pole_swingup.rs`,
-//! `tests/benches/cold_start.rs`).
+//! Cross-crate tests, and the models of the schema version 2 instances
+//! they share with the benches, among them the cart-pole swing-up
+//! (`tests/tests/cart_pole_swingup.rs`, `tests/benches/cold_start.rs`).
 #![allow(non_snake_case)]
 
-dnmpc_codegen_macro::ocp! {
-    /// A cart-pole (`theta = 0` upright) over a horizon long enough to swing
-    /// the pole up from hanging.
-    name: CartPoleSwingUp,
-    states: [s, theta, v, omega],
-    inputs: [F],
-    params: [mc, mp, l, g, ts, q_s, q_theta, q_v, q_omega, p_s, p_theta, p_v, p_omega, r_F, F_max, s_max, c1, c2],
-    dynamics: {
-        d(s)/dt = v;
-        d(theta)/dt = omega;
-        d(v)/dt = (F + mp * sin(theta) * (l * powi(omega, 2) - g * cos(theta)))
-            / (mc + mp * powi(sin(theta), 2));
-        d(omega)/dt = (-F * cos(theta) - mp * l * powi(omega, 2) * cos(theta) * sin(theta)
-            + (mc + mp) * g * sin(theta)) / (l * (mc + mp * powi(sin(theta), 2)));
-    },
-    discretization: rk4(ts),
-    horizon: 50,
-    outputs: [s, theta, v, omega],
-    cost: { q: [q_s, q_theta, q_v, q_omega], r: [r_F], p: [p_s, p_theta, p_v, p_omega] },
-    bounds: {
-        F: [-F_max, F_max],
-        s: soft [-s_max, s_max] penalty(c1, c2),
-    },
+/// The declarations `ocp/models/*.ocp` (the schema version 2 instances,
+/// `ocp/README.md`), each in an `ocp!` call (`build.rs`): a module per
+/// model, named after its declared name in snake case.
+pub mod ocp_models {
+    include!(concat!(env!("OUT_DIR"), "/ocp_models.rs"));
 }
 
-/// The values of `tests/ocp/cart_pole_swingup.py`'s `PARAMS` (the test
-/// `reference_matches_the_declaration` compares them): 1.5 s of horizon,
+/// A cart-pole (`theta = 0` upright) over a horizon long enough to swing the
+/// pole up from hanging (`ocp/models/cart_pole_swing_up.ocp`).
+pub use ocp_models::cart_pole_swing_up;
+
+/// The parameters of the swing-up's instance 0 in
+/// `tests/ocp/cart_pole_swing_up.json` (`SWING_UP` in `make_instances.py`;
+/// the test `params_are_instance_0s` compares them): 1.5 s of horizon,
 /// |F| <= 10, the cart held to |s| <= 0.5 by its soft bound.
 pub fn params() -> cart_pole_swing_up::Params {
     cart_pole_swing_up::Params {

@@ -1,9 +1,13 @@
-//! A cold start of a swing-up: the cart-pole of `cart_pole.rs` (declared
-//! with a longer horizon in `tests/src/lib.rs`) from hanging
-//! (theta = pi, at rest), the force saturated, with the lifted phase
-//! (`Options::lifted_iterations`) reaches the optimum Ipopt reaches from the
-//! same initial guess (`tests/ocp/cart_pole_swingup.json`, made by
-//! `tests/ocp/cart_pole_swingup.py`), and allocates nothing.
+//! A cold start of a swing-up: the cart-pole of `cart_pole.rs` declared
+//! with a longer horizon (`tests/ocp/models/cart_pole_swing_up.ocp`,
+//! `dnmpc_tests::cart_pole_swing_up`) from hanging (theta = pi, at rest),
+//! the force saturated. The schema version 2 test (`ocp_instances_v2.rs`)
+//! checks that its cold solve with the lifted phase
+//! (`Options::lifted_iterations`) lands on the optimum Ipopt reaches from the
+//! same initial guess (`tests/ocp/cart_pole_swing_up.json`, made by
+//! `tests/ocp/make_instances.py`); here: that the solve swings the pole up
+//! with the force saturated, allocates nothing, and how the lifted phase
+//! takes part.
 #![allow(clippy::needless_range_loop)]
 mod common;
 
@@ -46,14 +50,14 @@ static GLOBAL: Counting = Counting;
 /// Lifted steps of the tests' cold starts.
 const LIFTED: usize = 30;
 
-fn reference_file() -> Value {
-    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/ocp/cart_pole_swingup.json");
-    let text = std::fs::read_to_string(path).expect("the committed reference");
+fn instance_file() -> Value {
+    let path = concat!(env!("CARGO_MANIFEST_DIR"), "/ocp/cart_pole_swing_up.json");
+    let text = std::fs::read_to_string(path).expect("the committed instances");
     serde_json::from_str(&text).expect("valid JSON")
 }
 
-/// The reference's instances: each one's parameters (by the declaration's
-/// names) and Ipopt's cost.
+/// The file's instances: each one's parameters (by the declaration's names)
+/// and Ipopt's cost.
 fn instances(doc: &Value) -> Vec<(cp::Params, f64)> {
     let list = doc["instances"].as_array().expect("instances");
     assert_eq!(list.len(), 2);
@@ -64,6 +68,13 @@ fn instances(doc: &Value) -> Vec<(cp::Params, f64)> {
                 .map(|n| inst["params"][*n].as_f64().expect("a parameter"))
                 .collect();
             let p = cp::Params::from_slice(&values).expect("all parameters");
+            let x0: Vec<f64> = inst["x0"]
+                .as_array()
+                .expect("x0")
+                .iter()
+                .map(|v| v.as_f64().expect("a number"))
+                .collect();
+            assert_eq!(x0, X0, "from hanging at rest");
             let sol = &inst["solution"];
             assert_eq!(sol["status"], "Solve_Succeeded");
             (p, sol["cost"].as_f64().expect("cost"))
@@ -120,80 +131,15 @@ fn cold_solve(p: cp::Params, opts: cp::Options) -> Solved {
 }
 
 #[test]
-fn reference_matches_the_declaration() {
-    let doc = reference_file();
-    let m = &doc["model"];
-    // The script's PARAMS are the test's `params()`.
-    assert_eq!(m["N"].as_u64(), Some(cp::N as u64));
-    let p = params();
-    let want = [
-        ("mc", p.mc),
-        ("mp", p.mp),
-        ("l", p.l),
-        ("g", p.g),
-        ("ts", p.ts),
-        ("q_s", p.q_s),
-        ("q_theta", p.q_theta),
-        ("q_v", p.q_v),
-        ("q_omega", p.q_omega),
-        ("p_s", p.p_s),
-        ("p_theta", p.p_theta),
-        ("p_v", p.p_v),
-        ("p_omega", p.p_omega),
-        ("r_F", p.r_F),
-        ("F_max", p.F_max),
-        ("s_max", p.s_max),
-        ("c1", p.c1),
-        ("c2", p.c2),
-    ];
-    for (name, v) in want {
-        assert_eq!(m["params"][name].as_f64(), Some(v), "parameter {name}");
-    }
-    for (inst, (p, stored)) in doc["instances"]
-        .as_array()
-        .expect("instances")
-        .iter()
-        .zip(instances(&doc))
-    {
-        let x0: Vec<f64> = inst["x0"]
-            .as_array()
-            .expect("x0")
-            .iter()
-            .map(|v| v.as_f64().expect("number"))
-            .collect();
-        assert_eq!(x0, X0);
-        let d = cp::ocp_data(&p);
-        assert_eq!(d.first_bounded_stage, 1, "the script bounds s from stage 1");
-        // The stored cost is that of the stored inputs under the
-        // declaration's own RK4 step (the solver's objective, slacks at
-        // their optimum).
-        let u: Vec<f64> = inst["solution"]["u"]
-            .as_array()
-            .expect("u")
-            .iter()
-            .map(|v| v[0].as_f64().expect("number"))
-            .collect();
-        let mut x = X0;
-        let mut j = 0.0;
-        for k in 0..=cp::N {
-            let w = if k < cp::N { d.q } else { d.p_term };
-            j += (0..4).map(|i| w[i] * x[i] * x[i]).sum::<f64>();
-            if k >= 1 {
-                let v = (x[0].abs() - p.s_max).max(0.0);
-                j += p.c1 * v + p.c2 * v * v;
-            }
-            if k < cp::N {
-                j += p.r_F * u[k] * u[k];
-                x = cp::discrete(&x, &[u[k]], &[], &p);
-            }
-        }
-        assert!((j - stored).abs() <= 1e-9 * stored, "{j} vs {stored}");
-    }
+fn params_are_instance_0s() {
+    // The benches' and these tests' `params()` is the file's instance 0.
+    let (p, _) = instances(&instance_file())[0];
+    assert_eq!(p.to_array(), params().to_array());
 }
 
 #[test]
-fn cold_start_reaches_ipopts_optimum() {
-    for (i, (p, j_ipopt)) in instances(&reference_file()).into_iter().enumerate() {
+fn cold_start_swings_up_with_the_force_saturated() {
+    for (i, (p, j_ipopt)) in instances(&instance_file()).into_iter().enumerate() {
         let Solved {
             report,
             u,

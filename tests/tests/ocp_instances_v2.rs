@@ -12,10 +12,8 @@
 #![allow(clippy::needless_range_loop)]
 
 /// The declarations `tests/ocp/models/*.ocp`, each in an `ocp!` call
-/// (`tests/build.rs`).
-mod models {
-    include!(concat!(env!("OUT_DIR"), "/ocp_models.rs"));
-}
+/// (`tests/build.rs`, compiled into the crate's library).
+use dnmpc_tests::ocp_models as models;
 
 mod common;
 
@@ -82,10 +80,14 @@ fn max_abs_diff<const M: usize>(a: &[[f64; M]], b: &[[f64; M]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The instances on which the solver's cold start reaches another of Ipopt's
-/// local optima than Ipopt's own cold start (the file's `local_optima`): the
-/// keep-out problem's route below the soft disc, 1.24e-3 above the route
-/// above it that Ipopt takes.
+/// The instances on which the solver's cold start reaches another local
+/// optimum than Ipopt's with its default options, from the same initial
+/// guess: the one Ipopt reaches from that guess with other options (the
+/// file's `same_start`). The keep-out problem's route below the soft disc,
+/// 1.24e-3 above the route above it: Ipopt's barrier (mu_init = 0.1) creeps
+/// up from the straight line, while the first QP step, from the discs
+/// linearised at the origin, goes below (`keep_out_parts_at_the_first_step`);
+/// Ipopt with mu_init = 1e-6 or a limited-memory Hessian goes below too.
 const OTHER_LOCAL_OPTIMUM: &[(&str, u64)] = &[("keep_out", 0)];
 
 /// What the checks of a model allow and how its solver runs.
@@ -126,9 +128,15 @@ struct Instance<
     u: Vec<[f64; NU]>,
     x: Vec<[f64; NX]>,
     rows: Vec<[f64; NSB]>,
+    /// The input rows' values `D u_k + e`, per stage.
+    input_rows: Vec<[f64; NIC]>,
     cost: f64,
-    /// Ipopt's optima from the file's other initial guesses: (cost, u, x).
-    optima: Vec<Optimum<NU, NX>>,
+    /// Ipopt's signed multipliers: the bounded rows', the input boxes' and
+    /// the input rows' (positive: upper bound active).
+    multipliers: (Vec<[f64; NSB]>, Vec<[f64; NU]>, Vec<[f64; NIC]>),
+    /// Ipopt's optima from the same initial guess with other options (the
+    /// file's `same_start`): (cost, u, x).
+    same_start: Vec<Optimum<NU, NX>>,
 }
 
 fn instances<
@@ -165,20 +173,28 @@ fn instances<
                 u: rows(&sol["u"]),
                 x: rows(&sol["x"]),
                 rows: rows(&sol["rows"]),
+                input_rows: rows(&sol["input_rows"]),
                 cost: sol["cost"].as_f64().expect("cost"),
-                optima: inst["local_optima"]
+                multipliers: (
+                    rows(&sol["multipliers"]["rows"]),
+                    rows(&sol["multipliers"]["inputs"]),
+                    rows(&sol["multipliers"]["input_rows"]),
+                ),
+                same_start: inst["same_start"]
                     .as_array()
-                    .expect("local_optima")
-                    .iter()
-                    .map(|o| {
-                        assert_eq!(o["status"], "Solve_Succeeded");
-                        (
-                            o["cost"].as_f64().expect("cost"),
-                            rows(&o["u"]),
-                            rows(&o["x"]),
-                        )
+                    .map(|list| {
+                        list.iter()
+                            .filter(|o| o["status"] == "Solve_Succeeded")
+                            .map(|o| {
+                                (
+                                    o["cost"].as_f64().expect("cost"),
+                                    rows(&o["u"]),
+                                    rows(&o["x"]),
+                                )
+                            })
+                            .collect()
                     })
-                    .collect(),
+                    .unwrap_or_default(),
             }
         })
         .collect()
@@ -213,6 +229,17 @@ fn file_matches_the_declaration<
     assert_eq!(names(&model["inputs"]), S::INPUT_NAMES);
     assert_eq!(names(&model["params"]), S::PARAM_NAMES);
     assert_eq!(names(&model["stage_params"]), S::STAGE_PARAM_NAMES);
+    let input_rows: Vec<String> = model["input_constraints"]
+        .as_array()
+        .expect("input_constraints")
+        .iter()
+        .map(|r| r["name"].as_str().expect("a name").to_string())
+        .collect();
+    assert_eq!(
+        input_rows,
+        S::INPUT_CONSTRAINT_NAMES,
+        "the affine input rows"
+    );
     assert_eq!(model["N"].as_u64(), Some(N as u64));
     assert_eq!(
         model["first_bounded_stage"].as_u64(),
@@ -255,15 +282,45 @@ fn file_matches_the_declaration<
             }
             let (first, last) = S::BOUND_STAGES[i];
             let last = if last == usize::MAX { N } else { last };
+            // A mixed row holds on its stages alone (from stage 0).
+            let mixed = !S::PLAIN_BOUNDS && S::MIXED_ROWS[i];
+            assert_eq!(row["mixed"].as_bool(), Some(mixed), "{id}: row {i} mixed");
+            let first = if mixed {
+                first
+            } else {
+                first.max(d.first_bounded_stage)
+            };
             assert_eq!(
                 row["first"].as_u64(),
-                Some(first.max(d.first_bounded_stage) as u64),
+                Some(first as u64),
                 "{id}: row {i} first stage"
             );
             assert_eq!(
                 row["last"].as_u64(),
                 Some(last as u64),
                 "{id}: row {i} last stage"
+            );
+        }
+        // The affine input rows: D, e and the bounds.
+        let ic = S::input_constraints(&read.params);
+        let r = v["input_rows"].as_array().expect("input_rows");
+        assert_eq!(r.len(), NIC, "{id}: one entry per input row");
+        for (j, row) in r.iter().enumerate() {
+            assert_eq!(floats(&row["d"]), ic.rows[j], "{id}: input row {j}'s D");
+            assert_eq!(
+                row["e"].as_f64(),
+                Some(ic.offset[j]),
+                "{id}: input row {j}'s e"
+            );
+            assert_eq!(
+                bound(&row["lb"], f64::NEG_INFINITY),
+                d.ic_lb[j],
+                "{id}: input row {j} lb"
+            );
+            assert_eq!(
+                bound(&row["ub"], f64::INFINITY),
+                d.ic_ub[j],
+                "{id}: input row {j} ub"
             );
         }
         // The initial guess is the solver's cold start: u_ref in the box.
@@ -319,12 +376,27 @@ fn stored_solution_is_the_declarations<
                     (c[i] - inst.rows[k][i]).abs() <= 1e-9 * (1.0 + c[i].abs()),
                     "{id}: row {i} at {k}"
                 );
-                if !d.soft[i] && active(&d, k, S::BOUND_STAGES[i]) {
+                if !d.soft[i] && active::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&d, k, i) {
                     assert!(
                         c[i] >= d.x_lb[i] - 1e-8 && c[i] <= d.x_ub[i] + 1e-8,
                         "{id}: hard row {i} at {k}"
                     );
                 }
+            }
+        }
+        // The affine input rows D u_k + e, within their bounds.
+        let ic = S::input_constraints(&inst.params);
+        for k in 0..N {
+            for r in 0..NIC {
+                let g: f64 = (0..NU).map(|j| ic.rows[r][j] * u[k][j]).sum::<f64>() + ic.offset[r];
+                assert!(
+                    (g - inst.input_rows[k][r]).abs() <= 1e-9 * (1.0 + g.abs()),
+                    "{id}: input row {r} at {k}"
+                );
+                assert!(
+                    g >= d.ic_lb[r] - 1e-8 && g <= d.ic_ub[r] + 1e-8,
+                    "{id}: input row {r} at {k} holds"
+                );
             }
         }
         assert!(
@@ -335,13 +407,26 @@ fn stored_solution_is_the_declarations<
     }
 }
 
-/// Whether a bounded row on the stages `(first, last)` holds at stage `k`.
-fn active<const NU: usize, const NY: usize, const NSB: usize, const NIC: usize>(
+/// Whether bounded row `i` holds at stage `k`: on its `BOUND_STAGES`, from
+/// the first bounded stage unless it is a mixed row (solver.rs's `bound_on`).
+fn active<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
     d: &dnmpc_solver::OcpData<NU, NY, NSB, NIC>,
     k: usize,
-    (first, last): (usize, usize),
+    i: usize,
 ) -> bool {
-    k >= first.max(d.first_bounded_stage) && (last == usize::MAX || k <= last)
+    let (first, last) = S::BOUND_STAGES[i];
+    let mixed = !S::PLAIN_BOUNDS && S::MIXED_ROWS[i];
+    (mixed || k >= d.first_bounded_stage) && k >= first && (last == usize::MAX || k <= last)
 }
 
 /// The states along `u` and the objective the solver reports: the outputs'
@@ -385,7 +470,7 @@ fn objective<
         let kk = k.min(N - 1);
         let (c, _, _) = S::path_constraints(&x[k], &u[kk], &stage[kk], p);
         for i in 0..NSB {
-            if d.soft[i] && active(&d, k, S::BOUND_STAGES[i]) {
+            if d.soft[i] && active::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&d, k, i) {
                 let v = (d.x_lb[i] - c[i]).max(c[i] - d.x_ub[i]).max(0.0);
                 j += d.soft_l1[i] * v + d.soft_l2[i] * v * v;
             }
@@ -428,15 +513,16 @@ fn reaches_ipopts_optimum<
                 let report = solver.solve(&inst.x0, &inst.reference, &inst.stage);
                 assert_eq!(report.status, Status::Converged, "{name} {id}: {report:?}");
                 let gap = (report.cost - inst.cost) / inst.cost;
-                let (cost, u, x) = if OTHER_LOCAL_OPTIMUM.contains(&(name, id)) {
+                let pinned = OTHER_LOCAL_OPTIMUM.contains(&(name, id));
+                let (cost, u, x) = if pinned {
                     // Still a worse local optimum (else drop the exception),
-                    // and one Ipopt reaches from another start.
+                    // and one Ipopt reaches from the same start.
                     assert!(gap > GAP, "{name} {id}: now reaches Ipopt's optimum (gap {gap:e})");
-                    inst.optima
+                    inst.same_start
                         .iter()
                         .min_by(|a, b| (a.0 - report.cost).abs().total_cmp(&(b.0 - report.cost).abs()))
                         .map(|(c, u, x)| (*c, u, x))
-                        .expect("Ipopt's other local optima")
+                        .expect("Ipopt's optima from the same start with other options")
                 } else {
                     (inst.cost, &inst.u, &inst.x)
                 };
@@ -449,18 +535,104 @@ fn reaches_ipopts_optimum<
                 let (st, fe, co) = common::kkt_check(&*solver, &inst.x0, &inst.reference, &inst.stage, &inst.params);
                 let (a, b, c) = checks.kkt;
                 assert!(st <= a && fe <= b && co <= c, "{name} {id}: KKT {st:e} {fe:e} {co:e}");
-                // The instance exercises its path constraints.
-                let active = solver.state_bound_multipliers().iter().flatten().filter(|l| **l != 0.0).count();
-                assert!(active > 0, "{name} {id}: no bounded row active");
+                // The instance exercises its constraints: a bounded row, an
+                // input box or an input row active.
+                let active = solver.state_bound_multipliers().iter().flatten()
+                    .chain(solver.input_multipliers().iter().flatten())
+                    .chain(solver.input_constraint_multipliers().iter().flatten())
+                    .filter(|l| **l != 0.0).count();
+                assert!(active > 0, "{name} {id}: no constraint active");
                 let du = max_abs_diff(solver.inputs(), u);
                 let dx = max_abs_diff(solver.states(), x);
                 println!("{name} {id}: max |u - u*| {du:.2e}, |x - x*| {dx:.2e}");
                 assert!(du <= checks.trajectory && dx <= checks.trajectory, "{name} {id}: |u - u*| {du:e}, |x - x*| {dx:e}");
+                if !pinned {
+                    active_sets_agree(&*solver, &inst, name);
+                }
             }
         })
         .expect("thread")
         .join()
         .expect("no panic");
+}
+
+/// Ipopt's multipliers above this are strongly active constraints: the
+/// active set there does not hang on rounding.
+const STRONG: f64 = 1e-4;
+
+/// The active sets agree where they are robust: every bounded row, input
+/// box and input row with Ipopt's |multiplier| > `STRONG` has the solver's
+/// of the same sign (and so is active in both); prints the largest
+/// difference of the multipliers there.
+fn active_sets_agree<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    solver: &S,
+    inst: &Instance<S, NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    name: &str,
+) {
+    let (rows, inputs, input_rows) = &inst.multipliers;
+    let mut strong = 0;
+    let mut worst = 0.0f64;
+    let mut agree = |what: &str, k: usize, i: usize, ours: f64, ipopt: f64| {
+        if ipopt.abs() > STRONG {
+            strong += 1;
+            worst = worst.max((ours - ipopt).abs() / (1.0 + ipopt.abs()));
+            assert!(
+                ours * ipopt > 0.0,
+                "{name} {}: {what} {i} at {k}: multiplier {ours:e}, Ipopt's {ipopt:e}",
+                inst.id
+            );
+        }
+    };
+    for k in 0..N1 {
+        for i in 0..NSB {
+            agree(
+                "row",
+                k,
+                i,
+                solver.state_bound_multipliers()[k][i],
+                rows[k][i],
+            );
+        }
+    }
+    for k in 0..N {
+        for i in 0..NU {
+            agree(
+                "input",
+                k,
+                i,
+                solver.input_multipliers()[k][i],
+                inputs[k][i],
+            );
+        }
+        for i in 0..NIC {
+            agree(
+                "input row",
+                k,
+                i,
+                solver.input_constraint_multipliers()[k][i],
+                input_rows[k][i],
+            );
+        }
+    }
+    println!(
+        "{name} {}: {strong} strongly active constraints agree, multipliers within {worst:.1e} (relative)",
+        inst.id
+    );
+    assert!(
+        worst <= 1e-6,
+        "{name} {}: multipliers {worst:e} from Ipopt's",
+        inst.id
+    );
 }
 
 /// The three checks of one instance file for its model module.
@@ -524,3 +696,79 @@ instance_file!(
         lifted: 30
     }
 );
+instance_file!(
+    power_limited,
+    Checks {
+        trajectory: 1e-6,
+        kkt: (1e-6, 1e-8, 1e-8),
+        max_sqp: 200,
+        lifted: 0
+    }
+);
+instance_file!(
+    cart_pole_swing_up,
+    Checks {
+        trajectory: 1e-6,
+        kkt: (1e-6, 1e-8, 1e-8),
+        max_sqp: 300,
+        lifted: 30
+    }
+);
+
+/// `keep_out` instance 0 (`OTHER_LOCAL_OPTIMUM`): Ipopt and the solver start
+/// from the same point (u = 0 and its rollout, at rest at the origin; the
+/// lifted phase is single shooting here, the dynamics being linear) and
+/// part at the first step. Every Ipopt iterate (the file's `iterates_u`,
+/// mu_init = 0.1) keeps the point mass on or above the x axis; the solver's
+/// first QP, with both discs linearised at the origin, already takes it
+/// below, where it stays.
+#[test]
+fn keep_out_parts_at_the_first_step() {
+    use models::keep_out::{N, NIC, NSB, NSP, NU, NX, NY};
+    type S = models::keep_out::Solver;
+    const N1: usize = N + 1;
+    std::thread::Builder::new()
+        .stack_size(32 << 20)
+        .spawn(|| {
+            let (doc, _) = files("keep_out");
+            let inst = &instances::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&doc)[0];
+            assert!(OTHER_LOCAL_OPTIMUM.contains(&("keep_out", inst.id)));
+            assert!(inst.guess.iter().all(|u| *u == [0.0; NU]), "the cold start");
+            let iterates = doc["instances"][0]["solution"]["iterates_u"]
+                .as_array()
+                .expect("Ipopt's iterates");
+            let lowest = |u: &[[f64; NU]]| {
+                let mut x = inst.x0;
+                let mut py = f64::INFINITY;
+                for k in 0..N {
+                    x = S::discrete(&x, &u[k], &inst.stage[k], &inst.params);
+                    py = py.min(x[1]);
+                }
+                py
+            };
+            for (i, u) in iterates.iter().enumerate() {
+                let py = lowest(&rows::<NU>(u));
+                assert!(py >= -1e-9, "Ipopt's iterate {i} goes below the axis: {py}");
+            }
+            assert_eq!(
+                lowest(rows::<NU>(iterates.last().expect("some")).as_slice()),
+                lowest(&inst.u)
+            );
+            for (its, below) in [(1, -0.2), (200, -0.5)] {
+                let mut options = S::default_options();
+                options.max_sqp_iterations = its;
+                let mut solver =
+                    S::boxed_with_data(inst.params, S::ocp_data(&inst.params), options);
+                solver.solve(&inst.x0, &inst.reference, &inst.stage);
+                let py = lowest(solver.inputs());
+                println!("keep_out 0: after {its} SQP iterations the lowest y is {py:.4}");
+                assert!(
+                    py < below,
+                    "after {its} SQP iterations the lowest y is {py}"
+                );
+            }
+        })
+        .expect("thread")
+        .join()
+        .expect("no panic");
+}

@@ -111,9 +111,15 @@ macro_rules! library_binding {
     };
 }
 
+/// The dot product of two rows.
+fn dot<const M: usize>(a: &[f64; M], b: &[f64; M]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
 /// Independent KKT check of a converged solution (adjoint gradient through
 /// the model's output and bounded-row Jacobians, the solver's signed
-/// multipliers; outputs that are expressions and path constraints too): returns (stationarity, feasibility,
+/// multipliers; outputs that are expressions, path constraints and the
+/// affine input rows too): returns (stationarity, feasibility,
 /// complementarity) of `s`'s solution from `x0` with `reference`, `stage`
 /// and the parameters `params`.
 pub fn kkt_check<
@@ -139,6 +145,11 @@ pub fn kkt_check<
         s.input_multipliers(),
         s.state_bound_multipliers(),
         s.slacks(),
+    );
+    // The affine input rows D u_k + e, their signed multipliers.
+    let (ic, lam_ic) = (
+        S::input_constraints(params),
+        s.input_constraint_multipliers(),
     );
     let first = d.first_bounded_stage;
     let (mut stat, mut feas, mut comp) = (0.0f64, 0.0f64, 0.0f64);
@@ -222,6 +233,18 @@ pub fn kkt_check<
             let mut a = [[0.0; NX]; NX];
             let mut b = [[0.0; NU]; NX];
             let _ = S::discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
+            for r in 0..NIC {
+                let (v, l) = (dot(&ic.rows[r], &u[k]) + ic.offset[r], lam_ic[k][r]);
+                for j in 0..NU {
+                    gu[j] += l * ic.rows[r][j];
+                }
+                feas = feas.max(v - d.ic_ub[r]).max(d.ic_lb[r] - v);
+                if l > 0.0 {
+                    comp = comp.max((l * (d.ic_ub[r] - v)).abs());
+                } else if l < 0.0 {
+                    comp = comp.max((l * (v - d.ic_lb[r])).abs());
+                }
+            }
             for j in 0..NU {
                 let mut g = 2.0 * wr[j] * (u[k][j] - wu[j]) + mu[k][j] + gu[j];
                 for i in 0..NX {
