@@ -1,18 +1,20 @@
 //! The schema version 2 OCP instances (`tests/ocp/README.md`): models with
-//! outputs that are expressions, terminal outputs and nonlinear path
-//! constraints (hard and soft, on stage ranges), declared once in
-//! `tests/ocp/models/*.ocp` (compiled here by `tests/build.rs`, read by
-//! `tests/ocp/make_instances.py`), solved by CasADi + Ipopt into
-//! `tests/ocp/<name>.json`. For every instance the generated solver, from the
-//! same cold start, reaches Ipopt's cost within 1e-6 (relative), passes the
-//! independent KKT check and lands on Ipopt's states and inputs (on one
-//! listed instance, `OTHER_LOCAL_OPTIMUM`, another of Ipopt's local optima);
+//! outputs that are expressions, terminal outputs, input boxes, affine input
+//! rows and nonlinear path constraints of the states, inputs and stage
+//! parameters (hard and soft, on stage ranges), declared once in
+//! `tests/ocp/models/*.ocp` (compiled by `tests/build.rs` into the crate's
+//! library, read by `tests/ocp/make_instances.py`), solved by CasADi + Ipopt
+//! into `tests/ocp/<name>.json`. For every instance the generated solver,
+//! from the same cold start, reaches Ipopt's cost within 1e-6 (relative),
+//! passes the independent KKT check, lands on Ipopt's states and inputs and
+//! has Ipopt's strongly active constraints with its multipliers (on one
+//! listed instance, `OTHER_LOCAL_OPTIMUM`, the optimum Ipopt reaches from
+//! the same start with other options);
 //! the stored costs are recomputed here through the generated model
 //! functions, so the script and the declaration agree on the model.
 #![allow(clippy::needless_range_loop)]
 
-/// The declarations `tests/ocp/models/*.ocp`, each in an `ocp!` call
-/// (`tests/build.rs`, compiled into the crate's library).
+// The declarations `tests/ocp/models/*.ocp`, each in an `ocp!` call.
 use dnmpc_tests::ocp_models as models;
 
 mod common;
@@ -107,6 +109,11 @@ struct Checks {
 /// A local optimum of Ipopt's: its cost, inputs and states.
 type Optimum<const NU: usize, const NX: usize> = (f64, Vec<[f64; NU]>, Vec<[f64; NX]>);
 
+/// Signed multipliers per stage: the bounded rows', the input boxes' and the
+/// input rows'.
+type Multipliers<const NU: usize, const NSB: usize, const NIC: usize> =
+    (Vec<[f64; NSB]>, Vec<[f64; NU]>, Vec<[f64; NIC]>);
+
 /// One instance of a file, read for the model `S`.
 struct Instance<
     S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
@@ -133,7 +140,7 @@ struct Instance<
     cost: f64,
     /// Ipopt's signed multipliers: the bounded rows', the input boxes' and
     /// the input rows' (positive: upper bound active).
-    multipliers: (Vec<[f64; NSB]>, Vec<[f64; NU]>, Vec<[f64; NIC]>),
+    multipliers: Multipliers<NU, NSB, NIC>,
     /// Ipopt's optima from the same initial guess with other options (the
     /// file's `same_start`): (cost, u, x).
     same_start: Vec<Optimum<NU, NX>>,

@@ -233,16 +233,21 @@ pub fn kkt_check<
             let mut a = [[0.0; NX]; NX];
             let mut b = [[0.0; NU]; NX];
             let _ = S::discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
-            for r in 0..NIC {
-                let (v, l) = (dot(&ic.rows[r], &u[k]) + ic.offset[r], lam_ic[k][r]);
-                for j in 0..NU {
-                    gu[j] += l * ic.rows[r][j];
+            for ((row, off), (&l, (&lo, &hi))) in ic
+                .rows
+                .iter()
+                .zip(&ic.offset)
+                .zip(lam_ic[k].iter().zip(d.ic_lb.iter().zip(&d.ic_ub)))
+            {
+                let v = dot(row, &u[k]) + off;
+                for (g, c) in gu.iter_mut().zip(row) {
+                    *g += l * c;
                 }
-                feas = feas.max(v - d.ic_ub[r]).max(d.ic_lb[r] - v);
+                feas = feas.max(v - hi).max(lo - v);
                 if l > 0.0 {
-                    comp = comp.max((l * (d.ic_ub[r] - v)).abs());
+                    comp = comp.max((l * (hi - v)).abs());
                 } else if l < 0.0 {
-                    comp = comp.max((l * (v - d.ic_lb[r])).abs());
+                    comp = comp.max((l * (v - lo)).abs());
                 }
             }
             for j in 0..NU {
