@@ -111,9 +111,15 @@ macro_rules! library_binding {
     };
 }
 
+/// The dot product of two rows.
+fn dot<const M: usize>(a: &[f64; M], b: &[f64; M]) -> f64 {
+    a.iter().zip(b).map(|(a, b)| a * b).sum()
+}
+
 /// Independent KKT check of a converged solution (adjoint gradient through
 /// the model's output and bounded-row Jacobians, the solver's signed
-/// multipliers; outputs that are expressions and path constraints too): returns (stationarity, feasibility,
+/// multipliers; outputs that are expressions, path constraints and the
+/// affine input rows too): returns (stationarity, feasibility,
 /// complementarity) of `s`'s solution from `x0` with `reference`, `stage`
 /// and the parameters `params` (with `NYE != NY` terminal outputs, r_N is
 /// the solver's `terminal_reference`, row N of `reference` unused).
@@ -141,6 +147,11 @@ pub fn kkt_check<
         s.input_multipliers(),
         s.state_bound_multipliers(),
         s.slacks(),
+    );
+    // The affine input rows D u_k + e, their signed multipliers.
+    let (ic, lam_ic) = (
+        S::input_constraints(params),
+        s.input_constraint_multipliers(),
     );
     let first = d.first_bounded_stage;
     let (mut stat, mut feas, mut comp) = (0.0f64, 0.0f64, 0.0f64);
@@ -236,6 +247,23 @@ pub fn kkt_check<
             let mut a = [[0.0; NX]; NX];
             let mut b = [[0.0; NU]; NX];
             let _ = S::discrete_jacobians(&x[k], &u[k], &stage[k], params, &mut a, &mut b);
+            for ((row, off), (&l, (&lo, &hi))) in ic
+                .rows
+                .iter()
+                .zip(&ic.offset)
+                .zip(lam_ic[k].iter().zip(d.ic_lb.iter().zip(&d.ic_ub)))
+            {
+                let v = dot(row, &u[k]) + off;
+                for (g, c) in gu.iter_mut().zip(row) {
+                    *g += l * c;
+                }
+                feas = feas.max(v - hi).max(lo - v);
+                if l > 0.0 {
+                    comp = comp.max((l * (hi - v)).abs());
+                } else if l < 0.0 {
+                    comp = comp.max((l * (v - lo)).abs());
+                }
+            }
             for j in 0..NU {
                 let mut g = 2.0 * wr[j] * (u[k][j] - wu[j]) + mu[k][j] + gu[j];
                 for i in 0..NX {
