@@ -9,13 +9,13 @@
 //! states        x = [y, V]
 //! inputs        u = [phi]
 //! parameters    p = [m, Ay, ts, q_y, p_y, r_phi, phi_max]
-//! stage params  s = [T]
+//! stage params  s = [T, d_V]
 //! outputs       y = [y]
 //! horizon       N = 40
 //! memory        125664 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(y)/dt = V    (16f)
-//! d(V)/dt = (-sin(phi)*T - Ay*V)/m    (16f)
+//! d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (16f)
 //!
 //!
 //! forward Euler, `x_(k+1) = x_k + ts f(x_k, u_k)`.
@@ -45,7 +45,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 7;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 1;
+pub const NSP: usize = 2;
 /// Number of bounded state components.
 pub const NSB: usize = 0;
 /// Number of general linear input constraints (rows per stage).
@@ -57,7 +57,7 @@ pub const INPUT_NAMES: [&str; NU] = ["phi"];
 /// Set-up parameter names, in the order of `Params::to_array`.
 pub const PARAM_NAMES: [&str; NP] = ["m", "Ay", "ts", "q_y", "p_y", "r_phi", "phi_max"];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T"];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T", "d_V"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = [];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -152,7 +152,7 @@ impl Params {
 ///
 /// ```text
 /// d(y)/dt = V    (16f)
-/// d(V)/dt = (-sin(phi)*T - Ay*V)/m    (16f)
+/// d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (16f)
 /// ```
 #[inline]
 pub fn continuous(
@@ -163,9 +163,9 @@ pub fn continuous(
 ) -> [f64; NX] {
     let [_, V] = *state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, d_V] = *stage;
     let Params { m, Ay, .. } = *params;
-    [V, -((math::sin(phi) * T + V * Ay) / m)]
+    [V, d_V - (math::sin(phi) * T + V * Ay) / m]
 }
 
 /// Discrete dynamics, the prediction model: forward Euler, `x_(k+1) = x_k + ts f(x_k, u_k)`.
@@ -178,9 +178,12 @@ pub fn discrete(
 ) -> [f64; NX] {
     let [y, V] = *state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, d_V] = *stage;
     let Params { m, Ay, ts, .. } = *params;
-    [y + V * ts, V - (math::sin(phi) * T + V * Ay) / m * ts]
+    [
+        y + V * ts,
+        V + (d_V - (math::sin(phi) * T + V * Ay) / m) * ts,
+    ]
 }
 
 /// The discrete dynamics `F(x, u)` with its exact Jacobians
@@ -196,7 +199,7 @@ pub fn discrete_jacobians(
 ) -> [f64; NX] {
     let [y, V] = *state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, d_V] = *stage;
     let Params { m, Ay, ts, .. } = *params;
     *jac_x = [[0.0; NX]; NX];
     jac_x[0][0] = 1.0;
@@ -204,7 +207,10 @@ pub fn discrete_jacobians(
     jac_x[1][1] = 1.0 - Ay / m * ts;
     *jac_u = [[0.0; NU]; NX];
     jac_u[1][0] = -(T * math::cos(phi) / m * ts);
-    [y + V * ts, V - (math::sin(phi) * T + V * Ay) / m * ts]
+    [
+        y + V * ts,
+        V + (d_V - (math::sin(phi) * T + V * Ay) / m) * ts,
+    ]
 }
 
 /// The second-order term of the Lagrangian, exact: for the adjoint `adjoint`
@@ -223,7 +229,7 @@ pub fn discrete_hessian(
     let [_, adj_1] = *adjoint;
     let _ = state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, _] = *stage;
     let Params { m, ts, .. } = *params;
     *lag_hess = [[0.0; NX + NU]; NX + NU];
     lag_hess[2][2] = math::sin(phi) * T / m * ts * adj_1;

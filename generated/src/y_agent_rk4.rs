@@ -13,13 +13,13 @@
 //! states        x = [y, V]
 //! inputs        u = [phi]
 //! parameters    p = [m, Ay, ts, q_y, p_y, r_phi, phi_max]
-//! stage params  s = [T]
+//! stage params  s = [T, d_V]
 //! outputs       y = [y]
 //! horizon       N = 40
 //! memory        125664 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(y)/dt = V    (16f)
-//! d(V)/dt = (-sin(phi)*T - Ay*V)/m    (16f)
+//! d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (16f)
 //!
 //!
 //! one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -49,7 +49,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 7;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 1;
+pub const NSP: usize = 2;
 /// Number of bounded state components.
 pub const NSB: usize = 0;
 /// Number of general linear input constraints (rows per stage).
@@ -61,7 +61,7 @@ pub const INPUT_NAMES: [&str; NU] = ["phi"];
 /// Set-up parameter names, in the order of `Params::to_array`.
 pub const PARAM_NAMES: [&str; NP] = ["m", "Ay", "ts", "q_y", "p_y", "r_phi", "phi_max"];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T"];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T", "d_V"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = [];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -156,7 +156,7 @@ impl Params {
 ///
 /// ```text
 /// d(y)/dt = V    (16f)
-/// d(V)/dt = (-sin(phi)*T - Ay*V)/m    (16f)
+/// d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (16f)
 /// ```
 #[inline]
 pub fn continuous(
@@ -167,9 +167,9 @@ pub fn continuous(
 ) -> [f64; NX] {
     let [_, V] = *state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, d_V] = *stage;
     let Params { m, Ay, .. } = *params;
-    [V, -((math::sin(phi) * T + V * Ay) / m)]
+    [V, d_V - (math::sin(phi) * T + V * Ay) / m]
 }
 
 /// Discrete dynamics, the prediction model: one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -182,19 +182,19 @@ pub fn discrete(
 ) -> [f64; NX] {
     let [y, V] = *state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, d_V] = *stage;
     let Params { m, Ay, ts, .. } = *params;
     let tmp0 = math::sin(phi) * T;
-    let tmp1 = (tmp0 + V * Ay) / m;
+    let tmp1 = d_V - (tmp0 + V * Ay) / m;
     let tmp2 = ts / 2.0;
-    let tmp3 = V - tmp2 * tmp1;
-    let tmp4 = (tmp0 + Ay * tmp3) / m;
-    let tmp5 = V - tmp4 * tmp2;
-    let tmp6 = (tmp0 + Ay * tmp5) / m;
-    let tmp7 = V - tmp6 * ts;
+    let tmp3 = V + tmp2 * tmp1;
+    let tmp4 = d_V - (tmp0 + Ay * tmp3) / m;
+    let tmp5 = V + tmp2 * tmp4;
+    let tmp6 = d_V - (tmp0 + Ay * tmp5) / m;
+    let tmp7 = V + ts * tmp6;
     let tmp8 = ts / 6.0;
-    let tmp9 = tmp8 * (tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (tmp0 + Ay * tmp7) / m);
-    [y + tmp8 * (V + 2.0 * tmp3 + 2.0 * tmp5 + tmp7), V - tmp9]
+    let tmp9 = tmp8 * (tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (d_V - (tmp0 + Ay * tmp7) / m));
+    [y + tmp8 * (V + 2.0 * tmp3 + 2.0 * tmp5 + tmp7), V + tmp9]
 }
 
 /// The discrete dynamics `F(x, u)` with its exact Jacobians
@@ -210,18 +210,18 @@ pub fn discrete_jacobians(
 ) -> [f64; NX] {
     let [y, V] = *state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, d_V] = *stage;
     let Params { m, Ay, ts, .. } = *params;
     let tmp0 = math::sin(phi) * T;
-    let tmp1 = (tmp0 + V * Ay) / m;
+    let tmp1 = d_V - (tmp0 + V * Ay) / m;
     let tmp2 = ts / 2.0;
-    let tmp3 = V - tmp2 * tmp1;
-    let tmp4 = (tmp0 + Ay * tmp3) / m;
-    let tmp5 = V - tmp4 * tmp2;
-    let tmp6 = (tmp0 + Ay * tmp5) / m;
-    let tmp7 = V - tmp6 * ts;
+    let tmp3 = V + tmp2 * tmp1;
+    let tmp4 = d_V - (tmp0 + Ay * tmp3) / m;
+    let tmp5 = V + tmp2 * tmp4;
+    let tmp6 = d_V - (tmp0 + Ay * tmp5) / m;
+    let tmp7 = V + ts * tmp6;
     let tmp8 = ts / 6.0;
-    let tmp9 = tmp8 * (tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (tmp0 + Ay * tmp7) / m);
+    let tmp9 = tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (d_V - (tmp0 + Ay * tmp7) / m);
     let tmp10 = Ay / m;
     let tmp11 = 1.0 - tmp10 * tmp2;
     let tmp12 = Ay * tmp11 / m;
@@ -243,7 +243,10 @@ pub fn discrete_jacobians(
     *jac_u = [[0.0; NU]; NX];
     jac_u[0][0] = -(tmp8 * (2.0 * tmp18 + 2.0 * tmp20 + tmp22));
     jac_u[1][0] = -tmp23;
-    [y + tmp8 * (V + 2.0 * tmp3 + 2.0 * tmp5 + tmp7), V - tmp9]
+    [
+        y + tmp8 * (V + 2.0 * tmp3 + 2.0 * tmp5 + tmp7),
+        V + tmp8 * tmp9,
+    ]
 }
 
 /// The second-order term of the Lagrangian, exact: for the adjoint `adjoint`
@@ -262,7 +265,7 @@ pub fn discrete_hessian(
     let [adj_0, adj_1] = *adjoint;
     let _ = state;
     let [phi] = *input;
-    let [T] = *stage;
+    let [T, _] = *stage;
     let Params { m, Ay, ts, .. } = *params;
     let tmp0 = math::sin(phi) * T;
     let tmp1 = ts / 2.0;

@@ -16,10 +16,16 @@
 //! `generated/models/cnmpc_f.ocp`) are on, with the bounds of the plant's
 //! [`crate::plant::PerRotorSet`]; the input box is then the literal box,
 //! the set's bounding box (see [`MpcSetup::per_rotor`]).
+//!
+//! With `mpc.offset_free` the stage parameters `d_U, d_V, d_W` of (4)'s
+//! translational rows are the disturbance estimate
+//! ([`super::offset_free`]) and the thrust reference is shifted by
+//! `-m d_W`.
 
 use dnmpc_generated::cnmpc_f as g;
 
 use super::common::{fill_reference, MpcAgent, MpcSetup, N};
+use super::offset_free::{thrust_shift, DisturbanceEstimate};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
 use crate::pid::wrap_angle;
@@ -49,6 +55,10 @@ pub struct CnmpcF {
     preview: [RefSample; N + 1],
     reference: [[f64; g::NY]; N + 1],
     stage: [[f64; g::NSP]; N],
+    disturbance: DisturbanceEstimate<{ g::NX }, { g::NU }, { g::NSP }, 3>,
+    /// The model's mass and thrust reference (the offset-free shift's).
+    m: f64,
+    t_ref: f64,
 }
 
 impl CnmpcF {
@@ -123,6 +133,9 @@ impl CnmpcF {
             preview: [RefSample::default(); N + 1],
             reference: [[0.0; g::NY]; N + 1],
             stage: [[0.0; g::NSP]; N],
+            disturbance: DisturbanceEstimate::new(&setup, [3, 4, 5]),
+            m: params.m,
+            t_ref: params.T_ref,
         })
     }
 
@@ -153,6 +166,7 @@ impl Controller for CnmpcF {
     fn reset(&mut self, _t0: f64, _state: &State) {
         self.agent.reset();
         self.last_wrench = [self.setup.derived.hover_thrust, 0.0, 0.0, 0.0];
+        self.disturbance.reset();
     }
 
     fn step(&mut self, t: f64, x: &State, reference: &dyn Reference) -> ControlOutput {
@@ -171,12 +185,21 @@ impl Controller for CnmpcF {
             ]
         });
         let wt = self.measured_wt();
+        let agent = &self.agent;
+        self.disturbance
+            .correct(x, |x, u, s| agent.predictor().step(x, u, s));
+        let [d_u, d_v, d_w] = self.disturbance.estimate();
         for s in self.stage.iter_mut() {
-            *s = [wt];
+            *s = [wt, d_u, d_v, d_w];
+        }
+        if self.disturbance.is_on() {
+            let u_ref = [self.t_ref + thrust_shift(self.m, d_w), 0.0, 0.0, 0.0];
+            self.agent.set_input_reference(u_ref);
         }
         let out = self.agent.solve(x, &self.reference, &self.stage);
         let wrench = self.setup.derived.clamp_to_box(self.agent.plan()[0]);
         self.last_wrench = wrench;
+        self.disturbance.record(*x, wrench, self.stage[0]);
         ControlOutput {
             wrench,
             solve: Some(SolveInfo {

@@ -12,11 +12,17 @@
 //! With keep-out cylinders ([`CnmpcR::with_obstacles`], the obstacles
 //! scenario) it solves the same model with three keep-out rows more
 //! ([`super::cnmpc_r_obstacles`]).
+//!
+//! With `mpc.offset_free` the stage parameters `d_U, d_V, d_W` of (15)'s
+//! translational rows are the disturbance estimate
+//! ([`super::offset_free`]) and the thrust reference is shifted by
+//! `-m d_W`.
 
 use dnmpc_generated::cnmpc_r as g;
 
 use super::cnmpc_r_obstacles::{self as obstacles, CnmpcRObstaclesAgent};
 use super::common::{fill_reference, MpcAgent, MpcSetup, N};
+use super::offset_free::{thrust_shift, DisturbanceEstimate};
 use crate::controller::{ControlOutput, Controller, SolveInfo};
 use crate::error::Result;
 use crate::scenario::{Cylinder, RefSample, Reference};
@@ -54,6 +60,10 @@ pub struct CnmpcR {
     preview: [RefSample; N + 1],
     reference: [[f64; g::NY]; N + 1],
     stage: [[f64; g::NSP]; N],
+    disturbance: DisturbanceEstimate<{ g::NX }, { g::NU }, { g::NSP }, 3>,
+    /// The model's mass and thrust reference (the offset-free shift's).
+    m: f64,
+    t_ref: f64,
 }
 
 impl CnmpcR {
@@ -89,6 +99,9 @@ impl CnmpcR {
             preview: [RefSample::default(); N + 1],
             reference: [[0.0; g::NY]; N + 1],
             stage: [[0.0; g::NSP]; N],
+            disturbance: DisturbanceEstimate::new(&setup, [1, 3, 5]),
+            m: params.m,
+            t_ref: params.T_ref,
         })
     }
 }
@@ -172,6 +185,8 @@ impl Controller for CnmpcR {
             Agent::Plain(a) => a.reset(),
             Agent::Obstacles(a) => a.reset(),
         }
+        self.disturbance.reset();
+        self.stage = [[0.0; g::NSP]; N];
     }
 
     fn step(&mut self, t: f64, x: &State, reference: &dyn Reference) -> ControlOutput {
@@ -182,11 +197,27 @@ impl Controller for CnmpcR {
         let x0 = [
             x[X], x[U], x[Y], x[V], x[Z], x[W], x[PHI], x[P], x[THETA], x[Q],
         ];
+        if self.disturbance.is_on() {
+            let agent = &self.agent;
+            self.disturbance.correct(&x0, |x, u, s| match agent {
+                Agent::Plain(a) => a.predictor().step(x, u, s),
+                Agent::Obstacles(a) => a.predictor().step(x, u, s),
+            });
+            let d = self.disturbance.estimate();
+            self.stage = [d; N];
+            let u_ref = [self.t_ref + thrust_shift(self.m, d[2]), 0.0, 0.0];
+            match &mut self.agent {
+                Agent::Plain(a) => a.set_input_reference(u_ref),
+                Agent::Obstacles(a) => a.set_input_reference(u_ref),
+            }
+        }
         let (out, u) = match &mut self.agent {
             Agent::Plain(a) => (a.solve(&x0, &self.reference, &self.stage), a.plan()[0]),
             Agent::Obstacles(a) => (a.solve(&x0, &self.reference, &self.stage), a.plan()[0]),
         };
         let wrench = self.setup.derived.clamp_to_box([u[0], u[1], u[2], 0.0]);
+        self.disturbance
+            .record(x0, [wrench[0], wrench[1], wrench[2]], self.stage[0]);
         ControlOutput {
             wrench,
             solve: Some(SolveInfo {

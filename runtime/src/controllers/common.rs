@@ -70,6 +70,10 @@ pub struct MpcSetup {
     /// `mpc.lifted_iterations`: the lifted Gauss-Newton iterations of a
     /// cold solve (`Options::lifted_iterations`; the run's first solve).
     pub lifted_iterations: usize,
+    /// `mpc.offset_free`: `1 / mpc.disturbance_time_constant` (1/s), the
+    /// rate of the disturbance estimate ([`super::offset_free`]); `None`:
+    /// off, the disturbance parameters held at 0.
+    pub offset_free: Option<f64>,
 }
 
 impl MpcSetup {
@@ -112,6 +116,10 @@ impl MpcSetup {
             discretization: s.mpc.discretization,
             per_rotor,
             lifted_iterations: s.mpc.lifted_iterations as usize,
+            offset_free: s
+                .mpc
+                .offset_free
+                .then(|| 1.0 / s.mpc.disturbance_time_constant),
         })
     }
 
@@ -307,6 +315,64 @@ fn agent_solve<
     (time, status, report.sqp_iterations, *solver.inputs())
 }
 
+/// The prediction model of an agent, `E`'s or its RK4 variant `R`'s, with
+/// its parameters: the one step `x_(k+1) = F(x_k, u_k, s_k)` the solver
+/// predicts with (the disturbance estimate's model, [`super::offset_free`]).
+pub enum Predictor<
+    E: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+    R: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+> {
+    /// `E`'s forward-Euler step.
+    Euler(E::Params),
+    /// `R`'s RK4 step.
+    Rk4(R::Params),
+}
+
+impl<
+        E: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+        R: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+        const NX: usize,
+        const NU: usize,
+        const NY: usize,
+        const NSP: usize,
+        const NSB: usize,
+        const NIC: usize,
+    > Predictor<E, R, NX, NU, NY, NSP, NSB, NIC>
+{
+    /// `F(x, u, s)`: the state one sampling interval after `x`.
+    pub fn step(&self, x: &[f64; NX], u: &[f64; NU], s: &[f64; NSP]) -> [f64; NX] {
+        match self {
+            Predictor::Euler(p) => E::discrete(x, u, s, p),
+            Predictor::Rk4(p) => R::discrete(x, u, s, p),
+        }
+    }
+}
+
+impl<
+        E: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+        R: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+        const NX: usize,
+        const NU: usize,
+        const NY: usize,
+        const NSP: usize,
+        const NSB: usize,
+        const NIC: usize,
+    > Clone for Predictor<E, R, NX, NU, NY, NSP, NSB, NIC>
+{
+    fn clone(&self) -> Self {
+        match self {
+            Predictor::Euler(p) => Predictor::Euler(*p),
+            Predictor::Rk4(p) => Predictor::Rk4(*p),
+        }
+    }
+}
+
 /// A generated solver `E` and its RK4 variant `R` as an agent: it builds
 /// the solver of the model that `mpc.discretization` asks for
 /// ([`MpcSetup::discretization`]) from `E`'s parameters and the
@@ -320,8 +386,8 @@ fn agent_solve<
 /// declare the same states, inputs, parameters and stage parameters as `E`
 /// (checked at compile time).
 pub struct MpcAgent<
-    E,
-    R,
+    E: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
+    R: AgentOcp<NX, NU, NY, NSP, NSB, NIC>,
     const NX: usize,
     const NU: usize,
     const NY: usize,
@@ -330,6 +396,7 @@ pub struct MpcAgent<
     const NIC: usize,
 > {
     solver: Discretised<E, R>,
+    predictor: Predictor<E, R, NX, NU, NY, NSP, NSB, NIC>,
     plan: [[f64; NU]; N],
     last_good: [[f64; NU]; N],
     has_good: bool,
@@ -364,10 +431,11 @@ impl<
     pub fn new(params: E::Params, setup: &MpcSetup, hover: [f64; NU]) -> Box<Self> {
         #[allow(clippy::let_unit_value)]
         let () = Self::SAME_MODEL;
-        let solver = match setup.discretization {
-            Discretization::Euler => {
-                Discretised::Euler(agent_solver::<E, NX, NU, NY, NSP, NSB, NIC>(params, setup))
-            }
+        let (solver, predictor) = match setup.discretization {
+            Discretization::Euler => (
+                Discretised::Euler(agent_solver::<E, NX, NU, NY, NSP, NSB, NIC>(params, setup)),
+                Predictor::Euler(params),
+            ),
             Discretization::Rk4 => {
                 let mut values = vec![0.0; E::PARAM_NAMES.len()];
                 let params = if E::params_to_slice(&params, &mut values) {
@@ -378,11 +446,15 @@ impl<
                 let Some(params) = params else {
                     unreachable!("the parameter tables are equal (checked at compile time)")
                 };
-                Discretised::Rk4(agent_solver::<R, NX, NU, NY, NSP, NSB, NIC>(params, setup))
+                (
+                    Discretised::Rk4(agent_solver::<R, NX, NU, NY, NSP, NSB, NIC>(params, setup)),
+                    Predictor::Rk4(params),
+                )
             }
         };
         Box::new(MpcAgent {
             solver,
+            predictor,
             plan: [hover; N],
             last_good: [hover; N],
             has_good: false,
@@ -407,6 +479,36 @@ impl<
                 let mut data = *s.data();
                 data.ic_lb = lower;
                 data.ic_ub = upper;
+                s.set_data(data);
+            }
+        }
+    }
+
+    /// The prediction model the solver predicts with.
+    pub fn predictor(&self) -> &Predictor<E, R, NX, NU, NY, NSP, NSB, NIC> {
+        &self.predictor
+    }
+
+    /// The input reference `u_ref` of the input cost (the declaration's).
+    pub fn input_reference(&self) -> [f64; NU] {
+        match &self.solver {
+            Discretised::Euler(s) => s.data().u_ref,
+            Discretised::Rk4(s) => s.data().u_ref,
+        }
+    }
+
+    /// Sets the input reference `u_ref` of the input cost from the next
+    /// solve on (offset-free tracking's steady-state input).
+    pub fn set_input_reference(&mut self, u_ref: [f64; NU]) {
+        match &mut self.solver {
+            Discretised::Euler(s) => {
+                let mut data = *s.data();
+                data.u_ref = u_ref;
+                s.set_data(data);
+            }
+            Discretised::Rk4(s) => {
+                let mut data = *s.data();
+                data.u_ref = u_ref;
                 s.set_data(data);
             }
         }

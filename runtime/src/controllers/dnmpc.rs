@@ -30,6 +30,13 @@
 //! threaded and sequential runs give bit-identical trajectories. Each step
 //! reports `time` = the sum of the five solve times and `critical_path` =
 //! `Z + max(X, Y) + max(roll, pitch)`.
+//!
+//! With `mpc.offset_free` each of Z, X and Y estimates its own disturbance
+//! acceleration, `d_W`, `d_U`, `d_V` ([`super::offset_free`]; X and Y
+//! predict from the measured pitch and roll angles and the applied thrust),
+//! held over the horizon as its stage parameter, and shifts its input
+//! reference by the input that cancels it at hover (`-m d_W`, the tilt of
+//! [`super::offset_free::tilt_shift`]); the attitude agents are unchanged.
 
 use std::sync::mpsc::{sync_channel, Receiver, SyncSender};
 use std::thread::JoinHandle;
@@ -37,7 +44,8 @@ use std::time::Duration;
 
 use dnmpc_generated::{pitch_agent, roll_agent, x_agent, y_agent, z_agent};
 
-use super::common::{fill_reference, worst, AgentSolve, MpcAgent, MpcSetup, N};
+use super::common::{fill_reference, worst, AgentSolve, MpcAgent, MpcSetup, Predictor, N};
+use super::offset_free::{thrust_shift, tilt_shift, DisturbanceEstimate};
 use crate::controller::{ControlOutput, Controller, SolveInfo, SolveStatus};
 use crate::error::Result;
 use crate::scenario::{RefSample, Reference};
@@ -104,13 +112,30 @@ pub type PitchAgentMpc = MpcAgent<
 type Plan1 = [[f64; 1]; N];
 /// A scalar reference over the horizon, stages `0..=N`.
 type Ref1 = [[f64; 1]; N + 1];
+/// X's and Y's stage parameters over the horizon: Z's thrust plan and the
+/// disturbance estimate.
+type Stage2 = [[f64; 2]; N];
+/// The disturbance estimate of a two-state agent with `NSP` stage parameters.
+type Estimate<const NSP: usize> = DisturbanceEstimate<2, 1, NSP, 1>;
+/// The Y agent's prediction model.
+type YPredictor = Predictor<
+    dnmpc_generated::y_agent::Solver,
+    dnmpc_generated::y_agent_rk4::Solver,
+    2,
+    1,
+    1,
+    { dnmpc_generated::y_agent::NSP },
+    0,
+    0,
+>;
 
 /// Work for the agents of the second thread (Y, then roll). Sent by value
 /// through a bounded channel: no allocation per step.
 #[allow(clippy::large_enum_variant)]
 enum Job {
-    /// Solve Y from `(y, V)` with the reference and Z's thrust plan.
-    Y([f64; 2], Ref1, Plan1),
+    /// Solve Y from `(y, V)` with the reference, its stage parameters and,
+    /// under offset-free tracking, its input reference.
+    Y([f64; 2], Ref1, Stage2, Option<[f64; 1]>),
     /// Solve roll from `(phi, P)` with Y's roll plan as reference.
     Roll([f64; 2], Ref1),
     /// Forget the warm starts.
@@ -129,7 +154,10 @@ struct Side {
 impl Side {
     fn run(&mut self, job: &Job) -> Reply {
         match job {
-            Job::Y(x0, r, t) => {
+            Job::Y(x0, r, t, u_ref) => {
+                if let Some(u_ref) = u_ref {
+                    self.y.set_input_reference(*u_ref);
+                }
                 let s = self.y.solve(x0, r, t);
                 (s, *self.y.plan())
             }
@@ -214,6 +242,16 @@ pub struct Dnmpc {
     y_plan: Plan1,
     roll_plan: Plan1,
     preview: [RefSample; N + 1],
+    /// Offset-free tracking: Z's, X's and Y's disturbance estimates, Y's
+    /// prediction model (Y runs on the worker), the model's mass, gravity
+    /// and thrust reference.
+    dz: Estimate<{ z_agent::NSP }>,
+    dx: Estimate<{ x_agent::NSP }>,
+    dy: Estimate<{ y_agent::NSP }>,
+    y_predictor: YPredictor,
+    m: f64,
+    g: f64,
+    t_ref: f64,
 }
 
 impl Dnmpc {
@@ -288,6 +326,7 @@ impl Dnmpc {
             RollAgentMpc::new(rp, &setup, [0.0]),
             PitchAgentMpc::new(pp, &setup, [0.0]),
         );
+        let y_predictor = y.predictor().clone();
         let side = Side { y, roll };
         let side = if d.threads {
             SideRunner::Thread(Worker::spawn(side).map_err(|e| {
@@ -308,6 +347,13 @@ impl Dnmpc {
             y_plan: [[0.0]; N],
             roll_plan: [[0.0]; N],
             preview: [RefSample::default(); N + 1],
+            dz: DisturbanceEstimate::new(&setup, [1]),
+            dx: DisturbanceEstimate::new(&setup, [1]),
+            dy: DisturbanceEstimate::new(&setup, [1]),
+            y_predictor,
+            m: q.m,
+            g: q.g,
+            t_ref: setup.t_ref,
         })
     }
 
@@ -398,24 +444,47 @@ impl Controller for Dnmpc {
         }
         self.y_plan = [[0.0]; N];
         self.roll_plan = [[0.0]; N];
+        self.dz.reset();
+        self.dx.reset();
+        self.dy.reset();
     }
 
     fn step(&mut self, t: f64, s: &State, reference: &dyn Reference) -> ControlOutput {
         reference.preview(t, self.setup.ts, &mut self.preview);
         let mut r = [[0.0]; N + 1];
 
+        // offset-free tracking: each translational agent's estimate
+        let (xz, xx, xy) = ([s[Z], s[W]], [s[X], s[U]], [s[Y], s[V]]);
+        let (z, x) = (&self.z, &self.x);
+        self.dz.correct(&xz, |a, b, c| z.predictor().step(a, b, c));
+        self.dx.correct(&xx, |a, b, c| x.predictor().step(a, b, c));
+        let yp = &self.y_predictor;
+        self.dy.correct(&xy, |a, b, c| yp.step(a, b, c));
+        let ([d_w], [d_u], [d_v]) = (self.dz.estimate(), self.dx.estimate(), self.dy.estimate());
+        let mut y_ref = None;
+        if self.dz.is_on() {
+            let tilt = self.setup.tilt_max;
+            self.z
+                .set_input_reference([self.t_ref + thrust_shift(self.m, d_w)]);
+            self.x
+                .set_input_reference([tilt_shift(self.m, self.g, d_w, d_u, tilt)]);
+            y_ref = Some([-tilt_shift(self.m, self.g, d_w, d_v, tilt)]);
+        }
+
         // 1. Z: its thrust plan is X's and Y's stage parameter
         fill_reference(&mut r, |k| [self.preview[k].position[2]]);
-        let sz = self.z.solve(&[s[Z], s[W]], &r, &[[]; N]);
+        let sz = self.z.solve(&xz, &r, &[[d_w]; N]);
         let thrust_plan = *self.z.plan();
+        let x_stage: Stage2 = std::array::from_fn(|k| [thrust_plan[k][0], d_u]);
+        let y_stage: Stage2 = std::array::from_fn(|k| [thrust_plan[k][0], d_v]);
 
         // 2. X here, Y beside it
         let mut rx = [[0.0]; N + 1];
         let mut ry = [[0.0]; N + 1];
         fill_reference(&mut rx, |k| [self.preview[k].position[0]]);
         fill_reference(&mut ry, |k| [self.preview[k].position[1]]);
-        let (sx, (sy, y_plan)) = self.beside(Job::Y([s[Y], s[V]], ry, thrust_plan), |c| {
-            c.x.solve(&[s[X], s[U]], &rx, &thrust_plan)
+        let (sx, (sy, y_plan)) = self.beside(Job::Y(xy, ry, y_stage, y_ref), |c| {
+            c.x.solve(&xx, &rx, &x_stage)
         });
         accept(&mut self.y_plan, &y_plan);
         let theta_ref = plan_as_reference(self.x.plan());
@@ -433,6 +502,9 @@ impl Controller for Dnmpc {
             self.pitch.plan()[0][0],
             0.0,
         ]);
+        self.dz.record(xz, [wrench[0]], [d_w]);
+        self.dx.record(xx, [s[THETA]], [wrench[0], d_u]);
+        self.dy.record(xy, [s[PHI]], [wrench[0], d_v]);
         let time = sz.time + sx.time + sy.time + sp.time + sr.time;
         let critical_path = sz.time + sx.time.max(sy.time) + sp.time.max(sr.time);
         let status = [sx.status, sy.status, sp.status, sr.status]

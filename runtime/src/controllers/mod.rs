@@ -18,6 +18,9 @@
 //! [`build`] makes any of them, or the cascaded-PID baseline, by name,
 //! and adds the heading hold [`yaw_hold::YawHold`] (`[yaw_hold]`, off by
 //! default) to those without yaw control.
+//!
+//! `mpc.offset_free` (off by default) adds a disturbance estimate to each
+//! configuration's prediction model ([`offset_free`]).
 
 pub mod cnmpc_f;
 pub mod cnmpc_r;
@@ -25,6 +28,7 @@ pub mod cnmpc_r_obstacles;
 pub mod common;
 pub mod dnmpc;
 pub mod mpc_pid;
+pub mod offset_free;
 pub mod yaw_hold;
 
 pub use cnmpc_f::CnmpcF;

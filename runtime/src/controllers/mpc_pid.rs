@@ -4,10 +4,18 @@
 //! `phi` and `theta` (SPEC "PID of MPC-PID"); no yaw control, `Mpsi = 0`.
 //! The thrust and the angle commands of the MPC are held between its
 //! solves.
+//!
+//! With `mpc.offset_free` the stage parameters `d_U, d_V, d_W` of the
+//! translational rows are the disturbance estimate
+//! ([`super::offset_free`]; predicted from the measured roll and pitch
+//! angles and the applied thrust at each solve), and the input reference
+//! is shifted by the inputs that cancel it at hover (`-m d_W` and the tilts
+//! of [`super::offset_free::tilt_shift`]).
 
 use dnmpc_generated::mpc_pid as g;
 
 use super::common::{fill_reference, MpcAgent, MpcSetup, N};
+use super::offset_free::{thrust_shift, tilt_shift, DisturbanceEstimate};
 use crate::controller::{ControlOutput, Controller, RateDivider, SolveInfo};
 use crate::error::{Error, Result};
 use crate::pid::AttitudePid;
@@ -40,6 +48,9 @@ pub struct MpcPid {
     preview: [RefSample; N + 1],
     reference: [[f64; g::NY]; N + 1],
     stage: [[f64; g::NSP]; N],
+    disturbance: DisturbanceEstimate<{ g::NX }, { g::NU }, { g::NSP }, 3>,
+    /// The model's parameters (the offset-free shift's).
+    params: g::Params,
 }
 
 impl MpcPid {
@@ -104,6 +115,8 @@ impl MpcPid {
             preview: [RefSample::default(); N + 1],
             reference: [[0.0; g::NY]; N + 1],
             stage: [[0.0; g::NSP]; N],
+            disturbance: DisturbanceEstimate::new(&setup, [1, 3, 5]),
+            params,
         })
     }
 }
@@ -123,6 +136,8 @@ impl Controller for MpcPid {
         self.pitch.reset();
         self.divider.reset();
         self.command = [self.setup.derived.hover_thrust, 0.0, 0.0];
+        self.disturbance.reset();
+        self.stage = [[0.0; g::NSP]; N];
     }
 
     fn step(&mut self, t: f64, x: &State, reference: &dyn Reference) -> ControlOutput {
@@ -132,6 +147,20 @@ impl Controller for MpcPid {
             let preview = &self.preview;
             fill_reference(&mut self.reference, |k| preview[k].position);
             let x0 = [x[X], x[U], x[Y], x[V], x[Z], x[W]];
+            if self.disturbance.is_on() {
+                let agent = &self.agent;
+                self.disturbance
+                    .correct(&x0, |a, b, c| agent.predictor().step(a, b, c));
+                let d = self.disturbance.estimate();
+                self.stage = [d; N];
+                let p = &self.params;
+                let tilt = |a: f64| tilt_shift(p.m, p.g, d[2], a, p.tilt_max);
+                self.agent.set_input_reference([
+                    p.T_ref + thrust_shift(p.m, d[2]),
+                    -tilt(d[1]),
+                    tilt(d[0]),
+                ]);
+            }
             let out = self.agent.solve(&x0, &self.reference, &self.stage);
             self.command = self.agent.plan()[0];
             solve = Some(SolveInfo {
@@ -145,6 +174,11 @@ impl Controller for MpcPid {
         let mphi = self.roll.step(phi_d, x[PHI], x[P]);
         let mtheta = self.pitch.step(theta_d, x[THETA], x[Q]);
         let wrench = self.setup.derived.clamp_to_box([thrust, mphi, mtheta, 0.0]);
+        if solve.is_some() {
+            let x0 = [x[X], x[U], x[Y], x[V], x[Z], x[W]];
+            self.disturbance
+                .record(x0, [wrench[0], x[PHI], x[THETA]], self.stage[0]);
+        }
         ControlOutput { wrench, solve }
     }
 }

@@ -311,6 +311,14 @@ section! {
         /// lifted (multiple-shooting) Gauss-Newton iterations of a cold solve, the first of a
         /// run, before single shooting (-); converged mode only; 0 (single shooting) to 1000
         pub lifted_iterations: u32 = 0,
+        /// offset-free tracking (true/false): constant disturbance accelerations d_U, d_V, d_W
+        /// in each prediction model, estimated from the measured velocity against the model's
+        /// one-step prediction, and the input reference shifted to cancel them
+        /// (docs/montecarlo.md "Offset-free tracking"); false: d = 0, the paper's models
+        pub offset_free: bool = false,
+        /// time constant tau of the disturbance estimate (s): each step corrects it by Ts / tau
+        /// of the prediction error; mpc.ts to 100 s
+        pub disturbance_time_constant: f64 = 0.5,
     }
 }
 

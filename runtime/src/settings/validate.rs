@@ -304,6 +304,13 @@ impl Settings {
                 ),
             ));
         }
+        let tau = self.mpc.disturbance_time_constant;
+        if !(tau >= self.mpc.ts && tau <= 100.0) {
+            return Err(Error::invalid(
+                "mpc.disturbance_time_constant",
+                format!("got {tau}; allowed: mpc.ts = {} to 100 s", self.mpc.ts),
+            ));
+        }
         if self.mpc.tilt_first_stage > self.mpc.horizon {
             return Err(Error::invalid(
                 "mpc.tilt_first_stage",
