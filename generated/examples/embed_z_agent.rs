@@ -32,14 +32,14 @@ fn main() {
     let mut x = [0.0, 0.0]; // z, W: on the ground, at rest
     let reference = [[4.0; NY]; N + 1]; // climb to 4 m
     for step in 0..100 {
-        let report = agent.solve(&x, &reference, &[[]; N]);
+        let report = agent.solve(&x, &reference, &[[0.0]; N]);
         if report.status != Status::Converged {
             // A failed solve is a status: fall back (here, hover thrust).
             eprintln!("step {step}: {:?}", report.status);
         }
         let thrust = agent.inputs()[0];
         // Your plant would go here; the prediction model stands in for it.
-        x = z_agent::discrete(&x, &thrust, &[], &params);
+        x = z_agent::discrete(&x, &thrust, &[0.0], &params);
         if step % 10 == 0 {
             println!(
                 "t = {:4.2} s  z = {:6.3} m  W = {:6.3} m/s  T = {:6.3} N  ({} SQP, {} QP iterations)",

@@ -384,10 +384,10 @@ fn rk4_agents_are_the_exact_zero_order_hold() {
         let moment = 0.3 * next();
 
         let a = t / q.m - q.g;
-        close(z_agent_rk4::discrete(&x, &[t], &[], &zp), zoh(x, a), "Z");
+        close(z_agent_rk4::discrete(&x, &[t], &[0.0], &zp), zoh(x, a), "Z");
         let mut ja = [[0.0; 2]; 2];
         let mut jb = [[0.0; 1]; 2];
-        z_agent_rk4::discrete_jacobians(&x, &[t], &[], &zp, &mut ja, &mut jb);
+        z_agent_rk4::discrete_jacobians(&x, &[t], &[0.0], &zp, &mut ja, &mut jb);
         close(ja[0], [1.0, ts], "Z dF0/dx");
         close(ja[1], [0.0, 1.0], "Z dF1/dx");
         close(
@@ -395,18 +395,18 @@ fn rk4_agents_are_the_exact_zero_order_hold() {
             [ts * ts / (2.0 * q.m), ts / q.m],
             "Z dF/dT",
         );
-        let euler = z_agent::discrete(&x, &[t], &[], &ze);
+        let euler = z_agent::discrete(&x, &[t], &[0.0], &ze);
         euler_gap = euler_gap.max((euler[0] - zoh(x, a)[0]).abs());
 
         let a = angle.sin() * t / q.m;
         close(
-            x_agent_rk4::discrete(&x, &[angle], &[t], &xp),
+            x_agent_rk4::discrete(&x, &[angle], &[t, 0.0], &xp),
             zoh(x, a),
             "X",
         );
         let a = -angle.sin() * t / q.m;
         close(
-            y_agent_rk4::discrete(&x, &[angle], &[t], &yp),
+            y_agent_rk4::discrete(&x, &[angle], &[t, 0.0], &yp),
             zoh(x, a),
             "Y",
         );

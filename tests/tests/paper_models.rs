@@ -322,7 +322,7 @@ fn agents_match_equations_16() {
     for _ in 0..200 {
         let [z, w]: [f64; 2] = rng.array(3.0);
         let t = 6.0 + 3.0 * rng.next();
-        let got = z_agent::discrete(&[z, w], &[t], &[], &z_params());
+        let got = z_agent::discrete(&[z, w], &[t], &[0.0], &z_params());
         close(
             &got,
             &euler([z, w], [w, -G + (t - DRAG * w) / M]),
@@ -332,7 +332,7 @@ fn agents_match_equations_16() {
 
         let [x, u]: [f64; 2] = rng.array(3.0);
         let th = 0.3 * rng.next();
-        let got = x_agent::discrete(&[x, u], &[th], &[t], &x_params());
+        let got = x_agent::discrete(&[x, u], &[th], &[t, 0.0], &x_params());
         close(
             &got,
             &euler([x, u], [u, (th.sin() * t - DRAG * u) / M]),
@@ -340,7 +340,7 @@ fn agents_match_equations_16() {
             "X (16d)",
         );
 
-        let got = y_agent::discrete(&[x, u], &[th], &[t], &y_params());
+        let got = y_agent::discrete(&[x, u], &[th], &[t, 0.0], &y_params());
         close(
             &got,
             &euler([x, u], [u, (-th.sin() * t - DRAG * u) / M]),
@@ -390,7 +390,7 @@ fn reduced_model_matches_equation_15() {
             u[2] / IYY - p.Ar * q,
         ];
         close(
-            &cnmpc_r::discrete(&s, &u, &[], &p),
+            &cnmpc_r::discrete(&s, &u, &[0.0; 3], &p),
             &euler(s, f),
             1e-12,
             "CNMPC-R (15)",
@@ -435,7 +435,7 @@ fn full_model_matches_equation_4() {
                 0.04 * rng.next(),
             ];
             let wt = 20.0 * rng.next();
-            let got = cnmpc_f::discrete(&s, &u, &[wt], &p);
+            let got = cnmpc_f::discrete(&s, &u, &[wt, 0.0, 0.0, 0.0], &p);
             close(
                 &got,
                 &euler(s, full_rhs(s, u, wt, &p)),
@@ -443,7 +443,7 @@ fn full_model_matches_equation_4() {
                 "CNMPC-F (4)",
             );
             close(
-                &cnmpc_f::continuous(&s, &u, &[wt], &p),
+                &cnmpc_f::continuous(&s, &u, &[wt, 0.0, 0.0, 0.0], &p),
                 &full_rhs(s, u, wt, &p),
                 1e-12,
                 "f (4)",
@@ -469,7 +469,7 @@ fn translational_model_matches_equation_15() {
             -G + (u[0] - p.Az * w) / M,
         ];
         close(
-            &mpc_pid::discrete(&s, &u, &[], &p),
+            &mpc_pid::discrete(&s, &u, &[0.0; 3], &p),
             &euler(s, f),
             1e-12,
             "MPC-PID (15)",

@@ -111,7 +111,7 @@ fn full_model_rk4_matches_equation_4() {
         let wt = 20.0 * rng.next();
         let want = rk4(s, &|x| full_rhs(x, u, wt));
         close(
-            &cnmpc_f_rk4::discrete(&s, &u, &[wt], &p),
+            &cnmpc_f_rk4::discrete(&s, &u, &[wt, 0.0, 0.0, 0.0], &p),
             &want,
             "CNMPC-F RK4 (4)",
         );
@@ -141,7 +141,7 @@ fn reduced_model_rk4_matches_equation_15() {
             ]
         };
         close(
-            &cnmpc_r_rk4::discrete(&s, &u, &[], &p),
+            &cnmpc_r_rk4::discrete(&s, &u, &[0.0; 3], &p),
             &rk4(s, &f),
             "CNMPC-R RK4 (15)",
         );
@@ -178,7 +178,7 @@ fn agents_rk4_match_equations_16() {
         let t = 6.0 + 3.0 * rng.next();
         let want = rk4(s, &|x| [x[1], (th.sin() * t - DRAG * x[1]) / M]);
         close(
-            &x_agent_rk4::discrete(&s, &[th], &[t], &xp),
+            &x_agent_rk4::discrete(&s, &[th], &[t, 0.0], &xp),
             &want,
             "X RK4 (16d)",
         );
@@ -208,14 +208,14 @@ fn other_agents_and_mpc_pid_rk4_match_equations_15_16() {
         let t = 6.0 + 3.0 * rng.next();
         let want = rk4(s, &|x| [x[1], -G + (t - 1.1 * DRAG * x[1]) / M]);
         close(
-            &z_agent_rk4::discrete(&s, &[t], &[], &zp),
+            &z_agent_rk4::discrete(&s, &[t], &[0.0], &zp),
             &want,
             "Z RK4 (16b)",
         );
         let ph = 0.3 * rng.next();
         let want = rk4(s, &|x| [x[1], (-ph.sin() * t - 0.8 * DRAG * x[1]) / M]);
         close(
-            &y_agent_rk4::discrete(&s, &[ph], &[t], &yp),
+            &y_agent_rk4::discrete(&s, &[ph], &[t, 0.0], &yp),
             &want,
             "Y RK4 (16f)",
         );
@@ -239,7 +239,7 @@ fn other_agents_and_mpc_pid_rk4_match_equations_15_16() {
             ]
         };
         close(
-            &mpc_pid_rk4::discrete(&s6, &[t, ph, th], &[], &mp),
+            &mpc_pid_rk4::discrete(&s6, &[t, ph, th], &[0.0; 3], &mp),
             &rk4(s6, &f),
             "MPC-PID RK4 (15)",
         );
@@ -260,7 +260,7 @@ fn rk4_jacobians_match_central_differences() {
             0.3 * rng.next(),
             0.04 * rng.next(),
         ];
-        let sp = [20.0 * rng.next()];
+        let sp = [20.0 * rng.next(), 0.0, 0.0, 0.0];
         let mut a = [[0.0; 12]; 12];
         let mut b = [[0.0; 4]; 12];
         cnmpc_f_rk4::discrete_jacobians(&s, &u, &sp, &p, &mut a, &mut b);

@@ -72,7 +72,7 @@ fn soft_bounds_are_never_infeasible_after_a_hot_start() {
             let reference = [[5.0, 0.0, 4.0]; g::N + 1];
             states
                 .iter()
-                .map(|x0| solver.solve(x0, &reference, &[[]; g::N]))
+                .map(|x0| solver.solve(x0, &reference, &[[0.0; g::NSP]; g::N]))
                 .collect::<Vec<_>>()
         })
         .expect("thread");

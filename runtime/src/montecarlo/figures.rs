@@ -7,7 +7,7 @@ use plotters::prelude::*;
 
 use super::runs::{fly, Plan};
 use super::store::Record;
-use crate::report::figures::{color, thin_path, Figure, MAX_POINTS};
+use crate::report::figures::{color, draw_legend, legend_line, thin_path, Figure, MAX_POINTS};
 use crate::report::paper::display_name;
 use crate::state::{X, Y};
 
@@ -103,18 +103,9 @@ pub fn rmse_distribution(plan: &Plan, records: &[Record], scenario: &str) -> Res
                 .draw_series(LineSeries::new(pts, col.stroke_width(2)))
                 .map_err(err)?
                 .label(display_name(c))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
-                });
+                .legend(legend_line(col.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 13).map_err(err)?;
         root.present().map_err(err)?;
     }
     Ok(Figure {
@@ -210,21 +201,12 @@ pub fn success_against(
                 .draw_series(LineSeries::new(pts.clone(), col.stroke_width(2)))
                 .map_err(err)?
                 .label(display_name(c))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], col.stroke_width(2))
-                });
+                .legend(legend_line(col.stroke_width(2)));
             chart
                 .draw_series(pts.iter().map(|p| Circle::new(*p, 3, col.filled())))
                 .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerLeft)
-            .background_style(WHITE.mix(0.9))
-            .border_style(BLACK)
-            .label_font((FONT, 13))
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerLeft, 13).map_err(err)?;
         root.present().map_err(err)?;
     }
     Ok(Figure {
@@ -373,18 +355,9 @@ fn draw_paths(panels: &[Panel], scenario: &str) -> Res<String> {
                     ))
                     .map_err(err)?
                     .label(format!("draw {draw}{}", if *ok { "" } else { " (failed)" }))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], shade.stroke_width(2))
-                    });
+                    .legend(legend_line(shade.stroke_width(2)));
             }
-            chart
-                .configure_series_labels()
-                .position(SeriesLabelPosition::UpperRight)
-                .background_style(WHITE.mix(0.9))
-                .border_style(BLACK)
-                .label_font((FONT, 12))
-                .draw()
-                .map_err(err)?;
+            draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 12).map_err(err)?;
         }
         root.present().map_err(err)?;
     }

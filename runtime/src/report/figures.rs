@@ -52,6 +52,34 @@ const ROTOR_COLORS: [RGBColor; 4] = [
 
 const FONT: &str = "sans-serif";
 
+/// Length (px) of a legend entry's line sample.
+const LEGEND_LINE: i32 = 20;
+
+/// The legend entry of a series drawn in `style`: a short line of it
+/// (for `.legend(..)`).
+pub fn legend_line<S: Into<ShapeStyle>>(
+    style: S,
+) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    let style = style.into();
+    move |(x, y)| PathElement::new(vec![(x, y), (x + LEGEND_LINE, y)], style)
+}
+
+/// Draws the legend of `chart`'s labelled series at `position`, in the one
+/// style of every figure (translucent white, grey border, `font_size` px).
+pub fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+    position: SeriesLabelPosition,
+    font_size: u32,
+) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .background_style(WHITE.mix(0.85))
+        .border_style(RGBColor(160, 160, 160))
+        .label_font((FONT, font_size))
+        .draw()
+}
+
 /// A label for a configuration's series, marking a diverged run.
 fn label(cmp: &Comparison, config: &str, scenario: &str) -> String {
     let mut l = display_name(config);
@@ -312,7 +340,7 @@ pub fn xyz_time(cmp: &Comparison, scenario: &str) -> Res<Figure> {
                         BLACK.stroke_width(1),
                     ))?
                     .label("reference")
-                    .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+                    .legend(legend_line(BLACK));
             }
             for c in configs {
                 let Some(r) = cmp.get(c, scenario) else {
@@ -331,18 +359,10 @@ pub fn xyz_time(cmp: &Comparison, scenario: &str) -> Res<Figure> {
                         col.stroke_width(2),
                     ))?
                     .label(label(cmp, c, scenario))
-                    .legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-                    });
+                    .legend(legend_line(col.stroke_width(2)));
             }
             if axis == 0 {
-                chart
-                    .configure_series_labels()
-                    .position(SeriesLabelPosition::UpperRight)
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(RGBColor(160, 160, 160))
-                    .label_font((FONT, 13))
-                    .draw()?;
+                draw_legend(&mut chart, SeriesLabelPosition::UpperRight, 13)?;
             }
         }
         root.present()?;
@@ -493,7 +513,7 @@ pub fn step_responses(cmp: &Comparison) -> Res<Figure> {
                 BLACK.stroke_width(1),
             ))?
             .label("reference")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], BLACK));
+            .legend(legend_line(BLACK));
         for level in [target - band, target + band] {
             chart.draw_series(DashedLineSeries::new(
                 vec![(0.0, level), (duration, level)],
@@ -519,17 +539,9 @@ pub fn step_responses(cmp: &Comparison) -> Res<Figure> {
                     col.stroke_width(2),
                 ))?
                 .label(label(cmp, c, scenario))
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 20, y)], col.stroke_width(2))
-                });
+                .legend(legend_line(col.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .label_font((FONT, 13))
-            .draw()?;
+        draw_legend(&mut chart, SeriesLabelPosition::LowerRight, 13)?;
         root.present()?;
     }
     Ok(Figure {
