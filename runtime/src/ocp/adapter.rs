@@ -36,6 +36,8 @@ pub struct ModelInfo {
     pub inputs: &'static [&'static str],
     /// Set-up parameter names.
     pub params: &'static [&'static str],
+    /// Stage parameter names.
+    pub stage_params: &'static [&'static str],
     /// Output state indices.
     pub outputs: &'static [usize],
     /// Bounded state indices.
@@ -246,6 +248,7 @@ where
             states: &S::STATE_NAMES,
             inputs: &S::INPUT_NAMES,
             params: S::PARAM_NAMES,
+            stage_params: &S::STAGE_PARAM_NAMES,
             outputs: &S::OUTPUT_INDEX,
             bounded: &S::BOUNDED_STATES,
             first_bounded_stage: S::FIRST_BOUNDED_STAGE,

@@ -459,17 +459,27 @@ pub fn solve_str(file: &str, text: &str) -> Result<SolveOutput, String> {
                 }
             }
         }
+        // The stage parameters by name: X's and Y's thrust plan `T`, CNMPC-F's
+        // `wT`; the rest (offset-free tracking's disturbances) 0.
         let mut stage = vec![0.0; info.n * info.nsp];
-        if info.nsp == 1 {
-            if let Some(t) = &inst.thrust {
-                if t.len() != info.n {
-                    return Err(at(&format!("thrust needs {} entries", info.n)));
-                }
-                stage.copy_from_slice(t);
-            } else if let Some(w) = inst.w_t {
-                stage.fill(w);
-            } else {
-                return Err(at("this problem type needs `thrust` or `wT`"));
+        let column = |name: &str| info.stage_params.iter().position(|&p| p == name);
+        if let Some(j) = column("T") {
+            let Some(t) = &inst.thrust else {
+                return Err(at("this problem type needs `thrust`"));
+            };
+            if t.len() != info.n {
+                return Err(at(&format!("thrust needs {} entries", info.n)));
+            }
+            for (k, v) in t.iter().enumerate() {
+                stage[k * info.nsp + j] = *v;
+            }
+        }
+        if let Some(j) = column("wT") {
+            let Some(w) = inst.w_t else {
+                return Err(at("this problem type needs `wT`"));
+            };
+            for k in 0..info.n {
+                stage[k * info.nsp + j] = w;
             }
         }
         let clock = Instant::now();
