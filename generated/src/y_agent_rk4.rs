@@ -1,6 +1,9 @@
 //! `YAgentRk4`: The Y agent of DNMPC: position and speed along y driven by the roll
 //! angle, with the Z agent's thrust plan as a known sequence, (16e)-(16f).
 //! Its planned roll angles are the roll agent's reference.
+//! `d_V`: the disturbance acceleration (m/s^2, world frame) of
+//! offset-free tracking (`mpc.offset_free`), a stage parameter held over the
+//! horizon at the estimate; 0 without it.
 //!
 //! The RK4 variant (`mpc.discretization = rk4`, SPEC.md "Discretisation"):
 //! the declaration of `y_agent.ocp` with one classical RK4 step per sampling
