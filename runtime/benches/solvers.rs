@@ -100,13 +100,14 @@ impl Loop {
         let mut x = vec![0.0; info.nx];
         // The attitude agents start level; the others on the ground at rest.
         let _ = &mut x;
-        let stage = match info.nsp {
-            // X and Y: the hover thrust plan; CNMPC-F: wT = 0.
-            1 if info.states.contains(&"U") || info.states.contains(&"V") => {
-                vec![0.65 * 9.806; info.n]
+        // X and Y: the hover thrust plan `T`; the rest (wT, the
+        // disturbances of offset-free tracking) 0.
+        let mut stage = vec![0.0; info.n * info.nsp];
+        if let Some(j) = info.stage_params.iter().position(|&p| p == "T") {
+            for k in 0..info.n {
+                stage[k * info.nsp + j] = 0.65 * 9.806;
             }
-            k => vec![0.0; info.n * k],
-        };
+        }
         Loop {
             x,
             reference: vec![0.0; (info.n + 1) * info.ny],

@@ -101,7 +101,7 @@ fn start_state(t0: f64) -> [f64; NX] {
 
 /// The QPs of `SQP_STEPS` Gauss-Newton SQP iterations of CNMPC-F's OCP from
 /// `x0` at time t0, starting at hover thrust.
-fn sqp_qps<M: Model<NX, NU, 4, 1, NSB, 4, { NX + NU }>>(
+fn sqp_qps<M: Model<NX, NU, 4, 4, NSB, 4, { NX + NU }>>(
     p: &M::Params,
     data: &dnmpc_solver::OcpData<NU, 4, NSB, 4>,
     ts: f64,
@@ -109,7 +109,7 @@ fn sqp_qps<M: Model<NX, NU, 4, 1, NSB, 4, { NX + NU }>>(
     t0: f64,
     ws: &mut Ws,
 ) -> Vec<Box<Qp>> {
-    let wt = [0.0];
+    let wt = [0.0; 4];
     let mut u = [[6.3739, 0.0, 0.0, 0.0]; N];
     let mut qps = Vec::new();
     for _ in 0..SQP_STEPS {
