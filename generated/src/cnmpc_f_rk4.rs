@@ -7,6 +7,9 @@
 //! The per-rotor input set `0 <= w_i^2 <= w2_max` (SPEC.md, an option) is
 //! declared as four input constraints from the inverse of the allocation (5)
 //! (`b`, `l`, `d_m` its lift, arm and drag constants), off by default.
+//! `d_U`, `d_V`, `d_W`: the disturbance accelerations (m/s^2, world frame) of
+//! offset-free tracking (`mpc.offset_free`), a stage parameter held over the
+//! horizon at the estimate; 0 without it.
 //!
 //! The RK4 variant (`mpc.discretization = rk4`, SPEC.md "Discretisation"):
 //! the declaration of `cnmpc_f.ocp` with one classical RK4 step per sampling
@@ -19,7 +22,7 @@
 //! states        x = [x, y, z, U, V, W, phi, theta, psi, P, Q, R]
 //! inputs        u = [T, Mphi, Mtheta, Mpsi]
 //! parameters    p = [g, m, Ax, Ay, Az, Ar, Jr, Ixx, Iyy, Izz, gyro_p, gyro_q, ts, q_x, q_y, q_z, q_psi, p_x, p_y, p_z, p_psi, r_T, r_Mphi, r_Mtheta, r_Mpsi, T_ref, T_min, T_max, M_max, Mpsi_max, tilt_max, c1, c2, b, l, d_m, w2_max]
-//! stage params  s = [wT]
+//! stage params  s = [wT, d_U, d_V, d_W]
 //! outputs       y = [x, y, z, psi]
 //! horizon       N = 40
 //! memory        2797912 bytes (SOLVER_BYTES, on a 64-bit target)
@@ -27,9 +30,9 @@
 //! d(x)/dt = U    (15)
 //! d(y)/dt = V    (15)
 //! d(z)/dt = W    (15)
-//! d(U)/dt = (sin(phi)*sin(psi) + cos(phi)*sin(theta)*cos(psi))*T/m - Ax*U/m    (4)
-//! d(V)/dt = (-sin(phi)*cos(psi) + cos(phi)*sin(theta)*sin(psi))*T/m - Ay*V/m    (4)
-//! d(W)/dt = -g + cos(phi)*cos(theta)*T/m - Az*W/m    (4)
+//! d(U)/dt = (sin(phi)*sin(psi) + cos(phi)*sin(theta)*cos(psi))*T/m - Ax*U/m + d_U    (4)
+//! d(V)/dt = (-sin(phi)*cos(psi) + cos(phi)*sin(theta)*sin(psi))*T/m - Ay*V/m + d_V    (4)
+//! d(W)/dt = -g + cos(phi)*cos(theta)*T/m - Az*W/m + d_W    (4)
 //! d(phi)/dt = P    (15)
 //! d(theta)/dt = Q    (15)
 //! d(psi)/dt = R    (15)
@@ -71,7 +74,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 37;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 1;
+pub const NSP: usize = 4;
 /// Number of bounded state components.
 pub const NSB: usize = 2;
 /// Number of general linear input constraints (rows per stage).
@@ -90,7 +93,7 @@ pub const PARAM_NAMES: [&str; NP] = [
     "w2_max",
 ];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = ["wT"];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["wT", "d_U", "d_V", "d_W"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = ["w1_sq", "w2_sq", "w3_sq", "w4_sq"];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -307,9 +310,9 @@ impl Params {
 /// d(x)/dt = U    (15)
 /// d(y)/dt = V    (15)
 /// d(z)/dt = W    (15)
-/// d(U)/dt = (sin(phi)*sin(psi) + cos(phi)*sin(theta)*cos(psi))*T/m - Ax*U/m    (4)
-/// d(V)/dt = (-sin(phi)*cos(psi) + cos(phi)*sin(theta)*sin(psi))*T/m - Ay*V/m    (4)
-/// d(W)/dt = -g + cos(phi)*cos(theta)*T/m - Az*W/m    (4)
+/// d(U)/dt = (sin(phi)*sin(psi) + cos(phi)*sin(theta)*cos(psi))*T/m - Ax*U/m + d_U    (4)
+/// d(V)/dt = (-sin(phi)*cos(psi) + cos(phi)*sin(theta)*sin(psi))*T/m - Ay*V/m + d_V    (4)
+/// d(W)/dt = -g + cos(phi)*cos(theta)*T/m - Az*W/m + d_W    (4)
 /// d(phi)/dt = P    (15)
 /// d(theta)/dt = Q    (15)
 /// d(psi)/dt = R    (15)
@@ -326,7 +329,7 @@ pub fn continuous(
 ) -> [f64; NX] {
     let [_, _, _, U, V, W, phi, theta, psi, P, Q, R] = *state;
     let [T, Mphi, Mtheta, Mpsi] = *input;
-    let [wT] = *stage;
+    let [wT, d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -351,9 +354,9 @@ pub fn continuous(
         U,
         V,
         W,
-        (tmp0 * tmp1 + tmp3 * tmp4) * T / m - U * Ax / m,
-        T * (tmp3 * tmp1 - tmp0 * tmp4) / m - V * Ay / m,
-        tmp2 * math::cos(theta) * T / m - g - W * Az / m,
+        (tmp0 * tmp1 + tmp3 * tmp4) * T / m - U * Ax / m + d_U,
+        T * (tmp3 * tmp1 - tmp0 * tmp4) / m - V * Ay / m + d_V,
+        tmp2 * math::cos(theta) * T / m - g - W * Az / m + d_W,
         P,
         Q,
         R,
@@ -373,7 +376,7 @@ pub fn discrete(
 ) -> [f64; NX] {
     let [x, y, z, U, V, W, phi, theta, psi, P, Q, R] = *state;
     let [T, Mphi, Mtheta, Mpsi] = *input;
-    let [wT] = *stage;
+    let [wT, d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -395,9 +398,9 @@ pub fn discrete(
     let tmp2 = math::cos(phi);
     let tmp3 = tmp2 * math::sin(theta);
     let tmp4 = math::cos(psi);
-    let tmp5 = (tmp0 * tmp1 + tmp3 * tmp4) * T / m - U * Ax / m;
-    let tmp6 = T * (tmp3 * tmp1 - tmp0 * tmp4) / m - V * Ay / m;
-    let tmp7 = tmp2 * math::cos(theta) * T / m - g - W * Az / m;
+    let tmp5 = (tmp0 * tmp1 + tmp3 * tmp4) * T / m - U * Ax / m + d_U;
+    let tmp6 = T * (tmp3 * tmp1 - tmp0 * tmp4) / m - V * Ay / m + d_V;
+    let tmp7 = tmp2 * math::cos(theta) * T / m - g - W * Az / m + d_W;
     let tmp8 = Iyy - Izz;
     let tmp9 = gyro_p * Jr * wT;
     let tmp10 = (Q * tmp8 * R + tmp9 * Q + Mphi - P * Ar) / Ixx;
@@ -421,9 +424,9 @@ pub fn discrete(
     let tmp28 = math::cos(tmp20);
     let tmp29 = tmp28 * math::sin(tmp21);
     let tmp30 = math::cos(tmp22);
-    let tmp31 = T * (tmp26 * tmp27 + tmp29 * tmp30) / m - Ax * tmp17 / m;
-    let tmp32 = T * (tmp29 * tmp27 - tmp26 * tmp30) / m - Ay * tmp18 / m;
-    let tmp33 = tmp28 * math::cos(tmp21) * T / m - g - Az * tmp19 / m;
+    let tmp31 = T * (tmp26 * tmp27 + tmp29 * tmp30) / m - Ax * tmp17 / m + d_U;
+    let tmp32 = T * (tmp29 * tmp27 - tmp26 * tmp30) / m - Ay * tmp18 / m + d_V;
+    let tmp33 = tmp28 * math::cos(tmp21) * T / m - g - Az * tmp19 / m + d_W;
     let tmp34 = (tmp8 * tmp24 * tmp25 + tmp9 * tmp24 + Mphi - Ar * tmp23) / Ixx;
     let tmp35 = (tmp11 * tmp23 * tmp25 + tmp12 * tmp23 + Mtheta - Ar * tmp24) / Iyy;
     let tmp36 = (Mpsi + tmp14 * tmp23 * tmp24 - Ar * tmp25) / Izz;
@@ -441,9 +444,9 @@ pub fn discrete(
     let tmp48 = math::cos(tmp40);
     let tmp49 = tmp48 * math::sin(tmp41);
     let tmp50 = math::cos(tmp42);
-    let tmp51 = T * (tmp46 * tmp47 + tmp49 * tmp50) / m - Ax * tmp37 / m;
-    let tmp52 = T * (tmp49 * tmp47 - tmp46 * tmp50) / m - Ay * tmp38 / m;
-    let tmp53 = tmp48 * math::cos(tmp41) * T / m - g - Az * tmp39 / m;
+    let tmp51 = T * (tmp46 * tmp47 + tmp49 * tmp50) / m - Ax * tmp37 / m + d_U;
+    let tmp52 = T * (tmp49 * tmp47 - tmp46 * tmp50) / m - Ay * tmp38 / m + d_V;
+    let tmp53 = tmp48 * math::cos(tmp41) * T / m - g - Az * tmp39 / m + d_W;
     let tmp54 = (tmp8 * tmp44 * tmp45 + tmp9 * tmp44 + Mphi - Ar * tmp43) / Ixx;
     let tmp55 = (tmp11 * tmp43 * tmp45 + tmp12 * tmp43 + Mtheta - Ar * tmp44) / Iyy;
     let tmp56 = (Mpsi + tmp14 * tmp43 * tmp44 - Ar * tmp45) / Izz;
@@ -461,9 +464,9 @@ pub fn discrete(
     let tmp68 = math::cos(tmp60);
     let tmp69 = tmp68 * math::sin(tmp61);
     let tmp70 = math::cos(tmp62);
-    let tmp71 = T * (tmp66 * tmp67 + tmp69 * tmp70) / m - Ax * tmp57 / m;
-    let tmp72 = T * (tmp69 * tmp67 - tmp66 * tmp70) / m - Ay * tmp58 / m;
-    let tmp73 = tmp68 * math::cos(tmp61) * T / m - g - Az * tmp59 / m;
+    let tmp71 = T * (tmp66 * tmp67 + tmp69 * tmp70) / m - Ax * tmp57 / m + d_U;
+    let tmp72 = T * (tmp69 * tmp67 - tmp66 * tmp70) / m - Ay * tmp58 / m + d_V;
+    let tmp73 = tmp68 * math::cos(tmp61) * T / m - g - Az * tmp59 / m + d_W;
     let tmp74 = (tmp8 * tmp64 * tmp65 + tmp9 * tmp64 + Mphi - Ar * tmp63) / Ixx;
     let tmp75 = (tmp11 * tmp63 * tmp65 + tmp12 * tmp63 + Mtheta - Ar * tmp64) / Iyy;
     let tmp76 = (Mpsi + tmp14 * tmp63 * tmp64 - Ar * tmp65) / Izz;
@@ -497,7 +500,7 @@ pub fn discrete_jacobians(
 ) -> [f64; NX] {
     let [x, y, z, U, V, W, phi, theta, psi, P, Q, R] = *state;
     let [T, Mphi, Mtheta, Mpsi] = *input;
-    let [wT] = *stage;
+    let [wT, d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -522,14 +525,14 @@ pub fn discrete_jacobians(
     let tmp5 = math::cos(psi);
     let tmp6 = tmp0 * tmp1 + tmp4 * tmp5;
     let tmp7 = tmp6 * T / m;
-    let tmp8 = tmp7 - U * Ax / m;
+    let tmp8 = tmp7 - U * Ax / m + d_U;
     let tmp9 = tmp0 * tmp5;
     let tmp10 = tmp4 * tmp1;
     let tmp11 = tmp10 - tmp9;
-    let tmp12 = T * tmp11 / m - V * Ay / m;
+    let tmp12 = T * tmp11 / m - V * Ay / m + d_V;
     let tmp13 = math::cos(theta);
     let tmp14 = tmp2 * tmp13;
-    let tmp15 = tmp14 * T / m - g - W * Az / m;
+    let tmp15 = tmp14 * T / m - g - W * Az / m + d_W;
     let tmp16 = Iyy - Izz;
     let tmp17 = Q * tmp16;
     let tmp18 = gyro_p * Jr * wT;
@@ -559,14 +562,14 @@ pub fn discrete_jacobians(
     let tmp42 = math::cos(tmp33);
     let tmp43 = tmp37 * tmp38 + tmp41 * tmp42;
     let tmp44 = T * tmp43 / m;
-    let tmp45 = tmp44 - Ax * tmp28 / m;
+    let tmp45 = tmp44 - Ax * tmp28 / m + d_U;
     let tmp46 = tmp37 * tmp42;
     let tmp47 = tmp41 * tmp38;
     let tmp48 = tmp47 - tmp46;
-    let tmp49 = T * tmp48 / m - Ay * tmp29 / m;
+    let tmp49 = T * tmp48 / m - Ay * tmp29 / m + d_V;
     let tmp50 = math::cos(tmp32);
     let tmp51 = tmp39 * tmp50;
-    let tmp52 = tmp51 * T / m - g - Az * tmp30 / m;
+    let tmp52 = tmp51 * T / m - g - Az * tmp30 / m + d_W;
     let tmp53 = tmp16 * tmp35;
     let tmp54 = (tmp53 * tmp36 + tmp18 * tmp35 + Mphi - Ar * tmp34) / Ixx;
     let tmp55 = tmp20 * tmp34;
@@ -590,14 +593,14 @@ pub fn discrete_jacobians(
     let tmp73 = math::cos(tmp64);
     let tmp74 = tmp68 * tmp69 + tmp72 * tmp73;
     let tmp75 = T * tmp74 / m;
-    let tmp76 = tmp75 - Ax * tmp59 / m;
+    let tmp76 = tmp75 - Ax * tmp59 / m + d_U;
     let tmp77 = tmp68 * tmp73;
     let tmp78 = tmp72 * tmp69;
     let tmp79 = tmp78 - tmp77;
-    let tmp80 = T * tmp79 / m - Ay * tmp60 / m;
+    let tmp80 = T * tmp79 / m - Ay * tmp60 / m + d_V;
     let tmp81 = math::cos(tmp63);
     let tmp82 = tmp70 * tmp81;
-    let tmp83 = tmp82 * T / m - g - Az * tmp61 / m;
+    let tmp83 = tmp82 * T / m - g - Az * tmp61 / m + d_W;
     let tmp84 = tmp16 * tmp66;
     let tmp85 = (tmp84 * tmp67 + tmp18 * tmp66 + Mphi - Ar * tmp65) / Ixx;
     let tmp86 = tmp20 * tmp65;
@@ -624,18 +627,18 @@ pub fn discrete_jacobians(
     let tmp107 = tmp99 * tmp104;
     let tmp108 = tmp103 * tmp100;
     let tmp109 = tmp108 - tmp107;
-    let tmp110 = math::cos(tmp94);
-    let tmp111 = tmp101 * tmp110;
-    let tmp112 = tmp16 * tmp97;
-    let tmp113 = (tmp112 * tmp98 + tmp18 * tmp97 + Mphi - Ar * tmp96) / Ixx;
-    let tmp114 = tmp20 * tmp96;
-    let tmp115 = (tmp114 * tmp98 + tmp22 * tmp96 + Mtheta - Ar * tmp97) / Iyy;
-    let tmp116 = tmp24 * tmp96;
-    let tmp117 = (Mpsi + tmp116 * tmp97 - Ar * tmp98) / Izz;
-    let tmp118 = ts / 6.0;
-    let tmp119 = tmp8 + 2.0 * tmp45 + 2.0 * tmp76 + (tmp106 - Ax * tmp90 / m);
-    let tmp120 = tmp12 + 2.0 * tmp49 + 2.0 * tmp80;
-    let tmp121 = tmp15 + 2.0 * tmp52 + 2.0 * tmp83;
+    let tmp110 = T * tmp109 / m - Ay * tmp91 / m + d_V;
+    let tmp111 = math::cos(tmp94);
+    let tmp112 = tmp101 * tmp111;
+    let tmp113 = tmp112 * T / m - g - Az * tmp92 / m + d_W;
+    let tmp114 = tmp16 * tmp97;
+    let tmp115 = (tmp114 * tmp98 + tmp18 * tmp97 + Mphi - Ar * tmp96) / Ixx;
+    let tmp116 = tmp20 * tmp96;
+    let tmp117 = (tmp116 * tmp98 + tmp22 * tmp96 + Mtheta - Ar * tmp97) / Iyy;
+    let tmp118 = tmp24 * tmp96;
+    let tmp119 = (Mpsi + tmp118 * tmp97 - Ar * tmp98) / Izz;
+    let tmp120 = ts / 6.0;
+    let tmp121 = tmp8 + 2.0 * tmp45 + 2.0 * tmp76 + (tmp106 - Ax * tmp90 / m + d_U);
     let tmp122 = Ax / m;
     let tmp123 = 1.0 - tmp122 * tmp27;
     let tmp124 = Ax * tmp123 / m;
@@ -792,10 +795,10 @@ pub fn discrete_jacobians(
     let tmp275 = ts * tmp274;
     let tmp276 = T * (tmp207 * tmp81 + tmp202 * tmp71 * tmp70) / m;
     let tmp277 = tmp276 * ts;
-    let tmp278 = tmp118 * (tmp122 + 2.0 * tmp124 + 2.0 * tmp126 + Ax * tmp127 / m);
+    let tmp278 = tmp120 * (tmp122 + 2.0 * tmp124 + 2.0 * tmp126 + Ax * tmp127 / m);
     let tmp279 = tmp99 * tmp102;
     let tmp280 = T * (tmp100 * tmp101 - tmp279 * tmp104) / m - tmp136 * Ax / m;
-    let tmp281 = tmp111 * tmp104 * T / m - tmp142 * Ax / m;
+    let tmp281 = tmp112 * tmp104 * T / m - tmp142 * Ax / m;
     let tmp282 = T * (tmp107 - tmp108) / m - tmp148 * Ax / m;
     let tmp283 = tmp153 * tmp16 * tmp36 + tmp154 * tmp53 + tmp153 * tmp18;
     let tmp284 = (tmp283 - Ar * tmp152) / Ixx;
@@ -812,7 +815,7 @@ pub fn discrete_jacobians(
     let tmp295 = tmp293 * tmp104;
     let tmp296 = tmp294 * tmp100 + tmp295 * tmp99;
     let tmp297 = tmp291 * tmp99;
-    let tmp298 = tmp292 * tmp110 * tmp101 - tmp297 * tmp102;
+    let tmp298 = tmp292 * tmp111 * tmp101 - tmp297 * tmp102;
     let tmp299 = tmp293 * tmp100;
     let tmp300 = T * (tmp104 * tmp298 - tmp299 * tmp103 + tmp296) / m - tmp170 * Ax / m;
     let tmp301 = tmp16 * tmp175 * tmp36 + tmp176 * tmp53 + tmp18 * tmp175;
@@ -830,7 +833,7 @@ pub fn discrete_jacobians(
     let tmp313 = tmp311 * tmp104;
     let tmp314 = tmp312 * tmp100 + tmp313 * tmp99;
     let tmp315 = tmp309 * tmp99;
-    let tmp316 = tmp310 * tmp110 * tmp101 - tmp315 * tmp102;
+    let tmp316 = tmp310 * tmp111 * tmp101 - tmp315 * tmp102;
     let tmp317 = tmp311 * tmp100;
     let tmp318 = T * (tmp104 * tmp316 - tmp317 * tmp103 + tmp314) / m - tmp190 * Ax / m;
     let tmp319 = tmp195 * tmp16 * tmp36 + tmp53 * tmp196 + tmp195 * tmp18;
@@ -848,12 +851,12 @@ pub fn discrete_jacobians(
     let tmp331 = tmp329 * tmp104;
     let tmp332 = tmp330 * tmp100 + tmp331 * tmp99;
     let tmp333 = tmp327 * tmp99;
-    let tmp334 = tmp328 * tmp110 * tmp101 - tmp333 * tmp102;
+    let tmp334 = tmp328 * tmp111 * tmp101 - tmp333 * tmp102;
     let tmp335 = tmp329 * tmp100;
     let tmp336 = T * (tmp104 * tmp334 - tmp335 * tmp103 + tmp332) / m - tmp211 * Ax / m;
-    let tmp337 = tmp118 * (tmp212 + 2.0 * tmp214 + 2.0 * tmp216 + Ay * tmp217 / m);
+    let tmp337 = tmp120 * (tmp212 + 2.0 * tmp214 + 2.0 * tmp216 + Ay * tmp217 / m);
     let tmp338 = tmp223 * Ay / m - T * (tmp101 * tmp104 + tmp279 * tmp100) / m;
-    let tmp339 = tmp111 * tmp100 * T / m - tmp229 * Ay / m;
+    let tmp339 = tmp112 * tmp100 * T / m - tmp229 * Ay / m;
     let tmp340 = tmp7 + 2.0 * tmp231 + 2.0 * tmp233 + (tmp106 - tmp234 * Ay / m);
     let tmp341 = tmp294 * tmp104 - tmp299 * tmp99;
     let tmp342 = T * (tmp100 * tmp298 + tmp295 * tmp103 - tmp341) / m - tmp239 * Ay / m;
@@ -861,12 +864,12 @@ pub fn discrete_jacobians(
     let tmp344 = T * (tmp100 * tmp316 + tmp313 * tmp103 - tmp343) / m - tmp244 * Ay / m;
     let tmp345 = tmp330 * tmp104 - tmp335 * tmp99;
     let tmp346 = T * (tmp100 * tmp334 + tmp331 * tmp103 - tmp345) / m - tmp249 * Ay / m;
-    let tmp347 = tmp118 * (tmp250 + 2.0 * tmp252 + 2.0 * tmp254 + Az * tmp255 / m);
-    let tmp348 = tmp261 * Az / m - tmp99 * tmp110 * T / m;
+    let tmp347 = tmp120 * (tmp250 + 2.0 * tmp252 + 2.0 * tmp254 + Az * tmp255 / m);
+    let tmp348 = tmp261 * Az / m - tmp99 * tmp111 * T / m;
     let tmp349 = 2.0 * tmp264 - tmp262 - 2.0 * tmp266;
-    let tmp350 = T * (tmp297 * tmp110 + tmp292 * tmp102 * tmp101) / m + tmp271 * Az / m;
-    let tmp351 = T * (tmp315 * tmp110 + tmp310 * tmp102 * tmp101) / m + tmp275 * Az / m;
-    let tmp352 = tmp277 * Az / m - T * (tmp333 * tmp110 + tmp328 * tmp102 * tmp101) / m;
+    let tmp350 = T * (tmp297 * tmp111 + tmp292 * tmp102 * tmp101) / m + tmp271 * Az / m;
+    let tmp351 = T * (tmp315 * tmp111 + tmp310 * tmp102 * tmp101) / m + tmp275 * Az / m;
+    let tmp352 = tmp277 * Az / m - T * (tmp333 * tmp111 + tmp328 * tmp102 * tmp101) / m;
     let tmp353 = tmp289 * tmp16 * tmp67 + tmp290 * tmp84 + tmp289 * tmp18;
     let tmp354 = (tmp353 - Ar * tmp288) / Ixx;
     let tmp355 = tmp354 * ts + 1.0;
@@ -891,21 +894,21 @@ pub fn discrete_jacobians(
     let tmp374 = tmp373 * ts;
     let tmp375 = (tmp324 * tmp24 * tmp66 + tmp325 * tmp88 - Ar * tmp326) / Izz;
     let tmp376 = tmp375 * ts + 1.0;
-    let tmp377 = tmp364 * tmp16 * tmp98 + tmp372 * tmp112 + tmp364 * tmp18;
+    let tmp377 = tmp364 * tmp16 * tmp98 + tmp372 * tmp114 + tmp364 * tmp18;
     let tmp378 = 2.0 * tmp284 - tmp149 + 2.0 * tmp354 + (tmp377 - Ar * tmp355) / Ixx;
-    let tmp379 = tmp16 * tmp367 * tmp98 + tmp374 * tmp112 + tmp18 * tmp367;
+    let tmp379 = tmp16 * tmp367 * tmp98 + tmp374 * tmp114 + tmp18 * tmp367;
     let tmp380 = tmp171 + 2.0 * tmp302 + 2.0 * tmp357 + (tmp379 - tmp358 * Ar) / Ixx;
-    let tmp381 = tmp370 * tmp16 * tmp98 + tmp112 * tmp376 + tmp370 * tmp18;
+    let tmp381 = tmp370 * tmp16 * tmp98 + tmp114 * tmp376 + tmp370 * tmp18;
     let tmp382 = tmp191 + 2.0 * tmp320 + 2.0 * tmp360 + (tmp381 - tmp361 * Ar) / Ixx;
-    let tmp383 = tmp20 * tmp355 * tmp98 + tmp372 * tmp114 + tmp22 * tmp355;
+    let tmp383 = tmp20 * tmp355 * tmp98 + tmp372 * tmp116 + tmp22 * tmp355;
     let tmp384 = tmp150 + 2.0 * tmp286 + 2.0 * tmp363 + (tmp383 - tmp364 * Ar) / Iyy;
-    let tmp385 = tmp358 * tmp20 * tmp98 + tmp374 * tmp114 + tmp358 * tmp22;
+    let tmp385 = tmp358 * tmp20 * tmp98 + tmp374 * tmp116 + tmp358 * tmp22;
     let tmp386 = 2.0 * tmp304 - tmp172 + 2.0 * tmp366 + (tmp385 - Ar * tmp367) / Iyy;
-    let tmp387 = tmp361 * tmp20 * tmp98 + tmp114 * tmp376 + tmp361 * tmp22;
+    let tmp387 = tmp361 * tmp20 * tmp98 + tmp116 * tmp376 + tmp361 * tmp22;
     let tmp388 = tmp192 + 2.0 * tmp322 + 2.0 * tmp369 + (tmp387 - tmp370 * Ar) / Iyy;
-    let tmp389 = (tmp24 * tmp355 * tmp97 + tmp364 * tmp116 - tmp372 * Ar) / Izz;
-    let tmp390 = (tmp358 * tmp24 * tmp97 + tmp116 * tmp367 - tmp374 * Ar) / Izz;
-    let tmp391 = (tmp361 * tmp24 * tmp97 + tmp370 * tmp116 - Ar * tmp376) / Izz;
+    let tmp389 = (tmp24 * tmp355 * tmp97 + tmp364 * tmp118 - tmp372 * Ar) / Izz;
+    let tmp390 = (tmp358 * tmp24 * tmp97 + tmp118 * tmp367 - tmp374 * Ar) / Izz;
+    let tmp391 = (tmp361 * tmp24 * tmp97 + tmp370 * tmp118 - Ar * tmp376) / Izz;
     let tmp392 = tmp6 / m;
     let tmp393 = tmp392 * tmp27;
     let tmp394 = tmp43 / m - tmp393 * Ax / m;
@@ -969,7 +972,7 @@ pub fn discrete_jacobians(
     let tmp452 = tmp450 * tmp104;
     let tmp453 = tmp451 * tmp100 + tmp452 * tmp99;
     let tmp454 = tmp448 * tmp99;
-    let tmp455 = tmp449 * tmp110 * tmp101 - tmp454 * tmp102;
+    let tmp455 = tmp449 * tmp111 * tmp101 - tmp454 * tmp102;
     let tmp456 = tmp450 * tmp100;
     let tmp457 = T * (tmp104 * tmp455 - tmp456 * tmp103 + tmp453) / m - tmp405 * Ax / m;
     let tmp458 = (tmp407 * tmp16 * tmp36 + tmp407 * tmp18) / Ixx;
@@ -985,7 +988,7 @@ pub fn discrete_jacobians(
     let tmp468 = tmp466 * tmp104;
     let tmp469 = tmp467 * tmp100 + tmp468 * tmp99;
     let tmp470 = tmp464 * tmp99;
-    let tmp471 = tmp465 * tmp110 * tmp101 - tmp470 * tmp102;
+    let tmp471 = tmp465 * tmp111 * tmp101 - tmp470 * tmp102;
     let tmp472 = tmp466 * tmp100;
     let tmp473 = T * (tmp104 * tmp471 - tmp472 * tmp103 + tmp469) / m - tmp411 * Ax / m;
     let tmp474 = tmp413 * tmp53 / Ixx;
@@ -1001,7 +1004,7 @@ pub fn discrete_jacobians(
     let tmp484 = tmp482 * tmp104;
     let tmp485 = tmp483 * tmp100 + tmp484 * tmp99;
     let tmp486 = tmp480 * tmp99;
-    let tmp487 = tmp481 * tmp110 * tmp101 - tmp486 * tmp102;
+    let tmp487 = tmp481 * tmp111 * tmp101 - tmp486 * tmp102;
     let tmp488 = tmp482 * tmp100;
     let tmp489 = T * (tmp104 * tmp487 - tmp488 * tmp103 + tmp485) / m - tmp418 * Ax / m;
     let tmp490 = tmp419 + 2.0 * tmp421 + 2.0 * tmp423 + (tmp109 / m - tmp424 * Ay / m);
@@ -1011,9 +1014,9 @@ pub fn discrete_jacobians(
     let tmp494 = T * (tmp100 * tmp471 + tmp468 * tmp103 - tmp493) / m - tmp428 * Ay / m;
     let tmp495 = tmp483 * tmp104 - tmp488 * tmp99;
     let tmp496 = T * (tmp100 * tmp487 + tmp484 * tmp103 - tmp495) / m - tmp430 * Ay / m;
-    let tmp497 = tmp431 + 2.0 * tmp433 + 2.0 * tmp435 + (tmp111 / m - tmp436 * Az / m);
-    let tmp498 = tmp438 * Az / m - T * (tmp454 * tmp110 + tmp449 * tmp102 * tmp101) / m;
-    let tmp499 = tmp440 * Az / m - T * (tmp470 * tmp110 + tmp465 * tmp102 * tmp101) / m;
+    let tmp497 = tmp431 + 2.0 * tmp433 + 2.0 * tmp435 + (tmp112 / m - tmp436 * Az / m);
+    let tmp498 = tmp438 * Az / m - T * (tmp454 * tmp111 + tmp449 * tmp102 * tmp101) / m;
+    let tmp499 = tmp440 * Az / m - T * (tmp470 * tmp111 + tmp465 * tmp102 * tmp101) / m;
     let tmp500 = tmp446 * tmp16 * tmp67 + tmp447 * tmp84 + tmp446 * tmp18 + 1.0;
     let tmp501 = (tmp500 - tmp445 * Ar) / Ixx;
     let tmp502 = tmp501 * ts;
@@ -1038,141 +1041,141 @@ pub fn discrete_jacobians(
     let tmp521 = tmp520 * ts;
     let tmp522 = (tmp477 * tmp24 * tmp66 + tmp478 * tmp88 + 1.0 - tmp479 * Ar) / Izz;
     let tmp523 = tmp522 * ts;
-    let tmp524 = tmp511 * tmp16 * tmp98 + tmp519 * tmp112 + tmp511 * tmp18 + 1.0;
+    let tmp524 = tmp511 * tmp16 * tmp98 + tmp519 * tmp114 + tmp511 * tmp18 + 1.0;
     let tmp525 = tmp398 + 2.0 * tmp442 + 2.0 * tmp501 + (tmp524 - tmp502 * Ar) / Ixx;
-    let tmp526 = tmp514 * tmp16 * tmp98 + tmp521 * tmp112 + tmp514 * tmp18;
+    let tmp526 = tmp514 * tmp16 * tmp98 + tmp521 * tmp114 + tmp514 * tmp18;
     let tmp527 = 2.0 * tmp458 + 2.0 * tmp504 + (tmp526 - tmp505 * Ar) / Ixx;
-    let tmp528 = tmp517 * tmp16 * tmp98 + tmp523 * tmp112 + tmp517 * tmp18;
+    let tmp528 = tmp517 * tmp16 * tmp98 + tmp523 * tmp114 + tmp517 * tmp18;
     let tmp529 = 2.0 * tmp474 + 2.0 * tmp507 + (tmp528 - tmp508 * Ar) / Ixx;
-    let tmp530 = tmp502 * tmp20 * tmp98 + tmp519 * tmp114 + tmp502 * tmp22;
+    let tmp530 = tmp502 * tmp20 * tmp98 + tmp519 * tmp116 + tmp502 * tmp22;
     let tmp531 = 2.0 * tmp443 + 2.0 * tmp510 + (tmp530 - tmp511 * Ar) / Iyy;
-    let tmp532 = tmp505 * tmp20 * tmp98 + tmp521 * tmp114 + tmp505 * tmp22 + 1.0;
+    let tmp532 = tmp505 * tmp20 * tmp98 + tmp521 * tmp116 + tmp505 * tmp22 + 1.0;
     let tmp533 = tmp406 + 2.0 * tmp459 + 2.0 * tmp513 + (tmp532 - tmp514 * Ar) / Iyy;
-    let tmp534 = tmp508 * tmp20 * tmp98 + tmp523 * tmp114 + tmp508 * tmp22;
+    let tmp534 = tmp508 * tmp20 * tmp98 + tmp523 * tmp116 + tmp508 * tmp22;
     let tmp535 = 2.0 * tmp475 + 2.0 * tmp516 + (tmp534 - tmp517 * Ar) / Iyy;
-    let tmp536 = (tmp502 * tmp24 * tmp97 + tmp511 * tmp116 - tmp519 * Ar) / Izz;
-    let tmp537 = (tmp505 * tmp24 * tmp97 + tmp514 * tmp116 - tmp521 * Ar) / Izz;
-    let tmp538 = (tmp508 * tmp24 * tmp97 + tmp517 * tmp116 + 1.0 - tmp523 * Ar) / Izz;
+    let tmp536 = (tmp502 * tmp24 * tmp97 + tmp511 * tmp118 - tmp519 * Ar) / Izz;
+    let tmp537 = (tmp505 * tmp24 * tmp97 + tmp514 * tmp118 - tmp521 * Ar) / Izz;
+    let tmp538 = (tmp508 * tmp24 * tmp97 + tmp517 * tmp118 + 1.0 - tmp523 * Ar) / Izz;
     *jac_x = [[0.0; NX]; NX];
     jac_x[0][0] = 1.0;
-    jac_x[0][3] = tmp118 * (2.0 * tmp123 + 1.0 + 2.0 * tmp125 + tmp127);
-    jac_x[0][6] = tmp118 * (2.0 * tmp130 + 2.0 * tmp133 + tmp136);
-    jac_x[0][7] = tmp118 * (2.0 * tmp138 + 2.0 * tmp140 + tmp142);
-    jac_x[0][8] = tmp118 * (2.0 * tmp144 + 2.0 * tmp146 + tmp148);
-    jac_x[0][9] = tmp118 * (tmp170 + 2.0 * tmp159);
-    jac_x[0][10] = tmp118 * (tmp190 + 2.0 * tmp179);
-    jac_x[0][11] = tmp118 * (tmp211 + 2.0 * tmp200);
+    jac_x[0][3] = tmp120 * (2.0 * tmp123 + 1.0 + 2.0 * tmp125 + tmp127);
+    jac_x[0][6] = tmp120 * (2.0 * tmp130 + 2.0 * tmp133 + tmp136);
+    jac_x[0][7] = tmp120 * (2.0 * tmp138 + 2.0 * tmp140 + tmp142);
+    jac_x[0][8] = tmp120 * (2.0 * tmp144 + 2.0 * tmp146 + tmp148);
+    jac_x[0][9] = tmp120 * (tmp170 + 2.0 * tmp159);
+    jac_x[0][10] = tmp120 * (tmp190 + 2.0 * tmp179);
+    jac_x[0][11] = tmp120 * (tmp211 + 2.0 * tmp200);
     jac_x[1][1] = 1.0;
-    jac_x[1][4] = tmp118 * (2.0 * tmp213 + 1.0 + 2.0 * tmp215 + tmp217);
-    jac_x[1][6] = tmp118 * (2.0 * tmp221 - 2.0 * tmp219 - tmp223);
-    jac_x[1][7] = tmp118 * (2.0 * tmp225 + 2.0 * tmp227 + tmp229);
-    jac_x[1][8] = tmp118 * (2.0 * tmp230 + 2.0 * tmp232 + tmp234);
-    jac_x[1][9] = tmp118 * (tmp239 - 2.0 * tmp236);
-    jac_x[1][10] = tmp118 * (tmp244 + 2.0 * tmp241);
-    jac_x[1][11] = tmp118 * (tmp249 + 2.0 * tmp246);
+    jac_x[1][4] = tmp120 * (2.0 * tmp213 + 1.0 + 2.0 * tmp215 + tmp217);
+    jac_x[1][6] = tmp120 * (2.0 * tmp221 - 2.0 * tmp219 - tmp223);
+    jac_x[1][7] = tmp120 * (2.0 * tmp225 + 2.0 * tmp227 + tmp229);
+    jac_x[1][8] = tmp120 * (2.0 * tmp230 + 2.0 * tmp232 + tmp234);
+    jac_x[1][9] = tmp120 * (tmp239 - 2.0 * tmp236);
+    jac_x[1][10] = tmp120 * (tmp244 + 2.0 * tmp241);
+    jac_x[1][11] = tmp120 * (tmp249 + 2.0 * tmp246);
     jac_x[2][2] = 1.0;
-    jac_x[2][5] = tmp118 * (2.0 * tmp251 + 1.0 + 2.0 * tmp253 + tmp255);
-    jac_x[2][6] = tmp118 * (2.0 * tmp259 - 2.0 * tmp257 - tmp261);
-    jac_x[2][7] = tmp118 * (2.0 * tmp265 - 2.0 * tmp263 - tmp267);
-    jac_x[2][9] = tmp118 * (tmp271 - 2.0 * tmp269);
-    jac_x[2][10] = tmp118 * (tmp275 - 2.0 * tmp273);
-    jac_x[2][11] = -(tmp277 * tmp118);
+    jac_x[2][5] = tmp120 * (2.0 * tmp251 + 1.0 + 2.0 * tmp253 + tmp255);
+    jac_x[2][6] = tmp120 * (2.0 * tmp259 - 2.0 * tmp257 - tmp261);
+    jac_x[2][7] = tmp120 * (2.0 * tmp265 - 2.0 * tmp263 - tmp267);
+    jac_x[2][9] = tmp120 * (tmp271 - 2.0 * tmp269);
+    jac_x[2][10] = tmp120 * (tmp275 - 2.0 * tmp273);
+    jac_x[2][11] = -(tmp277 * tmp120);
     jac_x[3][3] = 1.0 - tmp278;
-    jac_x[3][6] = tmp118 * (tmp129 + 2.0 * tmp132 + 2.0 * tmp135 + tmp280);
-    jac_x[3][7] = tmp118 * (tmp137 + 2.0 * tmp139 + 2.0 * tmp141 + tmp281);
-    jac_x[3][8] = tmp118 * (tmp143 + 2.0 * tmp145 + 2.0 * tmp147 + tmp282);
-    jac_x[3][9] = tmp118 * (2.0 * tmp158 + 2.0 * tmp169 + tmp300);
-    jac_x[3][10] = tmp118 * (2.0 * tmp178 + 2.0 * tmp189 + tmp318);
-    jac_x[3][11] = tmp118 * (2.0 * tmp199 + 2.0 * tmp210 + tmp336);
+    jac_x[3][6] = tmp120 * (tmp129 + 2.0 * tmp132 + 2.0 * tmp135 + tmp280);
+    jac_x[3][7] = tmp120 * (tmp137 + 2.0 * tmp139 + 2.0 * tmp141 + tmp281);
+    jac_x[3][8] = tmp120 * (tmp143 + 2.0 * tmp145 + 2.0 * tmp147 + tmp282);
+    jac_x[3][9] = tmp120 * (2.0 * tmp158 + 2.0 * tmp169 + tmp300);
+    jac_x[3][10] = tmp120 * (2.0 * tmp178 + 2.0 * tmp189 + tmp318);
+    jac_x[3][11] = tmp120 * (2.0 * tmp199 + 2.0 * tmp210 + tmp336);
     jac_x[4][4] = 1.0 - tmp337;
-    jac_x[4][6] = tmp118 * (2.0 * tmp220 - tmp218 - 2.0 * tmp222 + tmp338);
-    jac_x[4][7] = tmp118 * (tmp224 + 2.0 * tmp226 + 2.0 * tmp228 + tmp339);
-    jac_x[4][8] = tmp118 * tmp340;
-    jac_x[4][9] = tmp118 * (2.0 * tmp238 - 2.0 * tmp235 + tmp342);
-    jac_x[4][10] = tmp118 * (2.0 * tmp240 + 2.0 * tmp243 + tmp344);
-    jac_x[4][11] = tmp118 * (2.0 * tmp245 + 2.0 * tmp248 + tmp346);
+    jac_x[4][6] = tmp120 * (2.0 * tmp220 - tmp218 - 2.0 * tmp222 + tmp338);
+    jac_x[4][7] = tmp120 * (tmp224 + 2.0 * tmp226 + 2.0 * tmp228 + tmp339);
+    jac_x[4][8] = tmp120 * tmp340;
+    jac_x[4][9] = tmp120 * (2.0 * tmp238 - 2.0 * tmp235 + tmp342);
+    jac_x[4][10] = tmp120 * (2.0 * tmp240 + 2.0 * tmp243 + tmp344);
+    jac_x[4][11] = tmp120 * (2.0 * tmp245 + 2.0 * tmp248 + tmp346);
     jac_x[5][5] = 1.0 - tmp347;
-    jac_x[5][6] = tmp118 * (2.0 * tmp258 - tmp256 - 2.0 * tmp260 + tmp348);
-    jac_x[5][7] = tmp118 * (tmp349 + (tmp267 * Az / m - tmp103 * T / m));
-    jac_x[5][9] = tmp118 * (2.0 * tmp270 - 2.0 * tmp268 - tmp350);
-    jac_x[5][10] = tmp118 * (2.0 * tmp274 - 2.0 * tmp272 - tmp351);
-    jac_x[5][11] = tmp118 * (tmp352 - 2.0 * tmp276);
+    jac_x[5][6] = tmp120 * (2.0 * tmp258 - tmp256 - 2.0 * tmp260 + tmp348);
+    jac_x[5][7] = tmp120 * (tmp349 + (tmp267 * Az / m - tmp103 * T / m));
+    jac_x[5][9] = tmp120 * (2.0 * tmp270 - 2.0 * tmp268 - tmp350);
+    jac_x[5][10] = tmp120 * (2.0 * tmp274 - 2.0 * tmp272 - tmp351);
+    jac_x[5][11] = tmp120 * (tmp352 - 2.0 * tmp276);
     jac_x[6][6] = 1.0;
-    jac_x[6][9] = tmp118 * (2.0 * tmp152 + 1.0 + 2.0 * tmp288 + tmp355);
-    jac_x[6][10] = tmp118 * (2.0 * tmp174 + 2.0 * tmp306 + tmp358);
-    jac_x[6][11] = tmp118 * (2.0 * tmp194 + 2.0 * tmp324 + tmp361);
+    jac_x[6][9] = tmp120 * (2.0 * tmp152 + 1.0 + 2.0 * tmp288 + tmp355);
+    jac_x[6][10] = tmp120 * (2.0 * tmp174 + 2.0 * tmp306 + tmp358);
+    jac_x[6][11] = tmp120 * (2.0 * tmp194 + 2.0 * tmp324 + tmp361);
     jac_x[7][7] = 1.0;
-    jac_x[7][9] = tmp118 * (2.0 * tmp153 + 2.0 * tmp289 + tmp364);
-    jac_x[7][10] = tmp118 * (2.0 * tmp175 + 1.0 + 2.0 * tmp307 + tmp367);
-    jac_x[7][11] = tmp118 * (2.0 * tmp195 + 2.0 * tmp325 + tmp370);
+    jac_x[7][9] = tmp120 * (2.0 * tmp153 + 2.0 * tmp289 + tmp364);
+    jac_x[7][10] = tmp120 * (2.0 * tmp175 + 1.0 + 2.0 * tmp307 + tmp367);
+    jac_x[7][11] = tmp120 * (2.0 * tmp195 + 2.0 * tmp325 + tmp370);
     jac_x[8][8] = 1.0;
-    jac_x[8][9] = tmp118 * (2.0 * tmp154 + 2.0 * tmp290 + tmp372);
-    jac_x[8][10] = tmp118 * (2.0 * tmp176 + 2.0 * tmp308 + tmp374);
-    jac_x[8][11] = tmp118 * (2.0 * tmp196 + 1.0 + 2.0 * tmp326 + tmp376);
-    jac_x[9][9] = tmp118 * tmp378 + 1.0;
-    jac_x[9][10] = tmp118 * tmp380;
-    jac_x[9][11] = tmp118 * tmp382;
-    jac_x[10][9] = tmp118 * tmp384;
-    jac_x[10][10] = tmp118 * tmp386 + 1.0;
-    jac_x[10][11] = tmp118 * tmp388;
-    jac_x[11][9] = tmp118 * (tmp151 + 2.0 * tmp287 + 2.0 * tmp371 + tmp389);
-    jac_x[11][10] = tmp118 * (tmp173 + 2.0 * tmp305 + 2.0 * tmp373 + tmp390);
-    jac_x[11][11] = tmp118 * (2.0 * tmp323 - tmp193 + 2.0 * tmp375 + tmp391) + 1.0;
+    jac_x[8][9] = tmp120 * (2.0 * tmp154 + 2.0 * tmp290 + tmp372);
+    jac_x[8][10] = tmp120 * (2.0 * tmp176 + 2.0 * tmp308 + tmp374);
+    jac_x[8][11] = tmp120 * (2.0 * tmp196 + 1.0 + 2.0 * tmp326 + tmp376);
+    jac_x[9][9] = tmp120 * tmp378 + 1.0;
+    jac_x[9][10] = tmp120 * tmp380;
+    jac_x[9][11] = tmp120 * tmp382;
+    jac_x[10][9] = tmp120 * tmp384;
+    jac_x[10][10] = tmp120 * tmp386 + 1.0;
+    jac_x[10][11] = tmp120 * tmp388;
+    jac_x[11][9] = tmp120 * (tmp151 + 2.0 * tmp287 + 2.0 * tmp371 + tmp389);
+    jac_x[11][10] = tmp120 * (tmp173 + 2.0 * tmp305 + 2.0 * tmp373 + tmp390);
+    jac_x[11][11] = tmp120 * (2.0 * tmp323 - tmp193 + 2.0 * tmp375 + tmp391) + 1.0;
     *jac_u = [[0.0; NU]; NX];
-    jac_u[0][0] = tmp118 * (2.0 * tmp393 + 2.0 * tmp395 + tmp397);
-    jac_u[0][1] = tmp405 * tmp118;
-    jac_u[0][2] = tmp411 * tmp118;
-    jac_u[0][3] = tmp418 * tmp118;
-    jac_u[1][0] = tmp118 * (2.0 * tmp420 + 2.0 * tmp422 + tmp424);
-    jac_u[1][1] = -(tmp426 * tmp118);
-    jac_u[1][2] = tmp428 * tmp118;
-    jac_u[1][3] = tmp430 * tmp118;
-    jac_u[2][0] = tmp118 * (2.0 * tmp432 + 2.0 * tmp434 + tmp436);
-    jac_u[2][1] = -(tmp438 * tmp118);
-    jac_u[2][2] = -(tmp440 * tmp118);
-    jac_u[3][0] = tmp118 * tmp441;
-    jac_u[3][1] = tmp118 * (tmp457 + 2.0 * tmp404);
-    jac_u[3][2] = tmp118 * (tmp473 + 2.0 * tmp410);
-    jac_u[3][3] = tmp118 * (tmp489 + 2.0 * tmp417);
-    jac_u[4][0] = tmp118 * tmp490;
-    jac_u[4][1] = tmp118 * (tmp492 - 2.0 * tmp425);
-    jac_u[4][2] = tmp118 * (tmp494 + 2.0 * tmp427);
-    jac_u[4][3] = tmp118 * (tmp496 + 2.0 * tmp429);
-    jac_u[5][0] = tmp118 * tmp497;
-    jac_u[5][1] = tmp118 * (tmp498 - 2.0 * tmp437);
-    jac_u[5][2] = tmp118 * (tmp499 - 2.0 * tmp439);
-    jac_u[5][3] = -(T * (tmp486 * tmp110 + tmp481 * tmp102 * tmp101) / m * tmp118);
-    jac_u[6][1] = tmp118 * (2.0 * tmp399 + 2.0 * tmp445 + tmp502);
-    jac_u[6][2] = tmp118 * (tmp505 + 2.0 * tmp461);
-    jac_u[6][3] = tmp118 * (tmp508 + 2.0 * tmp477);
-    jac_u[7][1] = tmp118 * (tmp511 + 2.0 * tmp446);
-    jac_u[7][2] = tmp118 * (2.0 * tmp407 + 2.0 * tmp462 + tmp514);
-    jac_u[7][3] = tmp118 * (tmp517 + 2.0 * tmp478);
-    jac_u[8][1] = tmp118 * (tmp519 + 2.0 * tmp447);
-    jac_u[8][2] = tmp118 * (tmp521 + 2.0 * tmp463);
-    jac_u[8][3] = tmp118 * (2.0 * tmp413 + 2.0 * tmp479 + tmp523);
-    jac_u[9][1] = tmp118 * tmp525;
-    jac_u[9][2] = tmp118 * tmp527;
-    jac_u[9][3] = tmp118 * tmp529;
-    jac_u[10][1] = tmp118 * tmp531;
-    jac_u[10][2] = tmp118 * tmp533;
-    jac_u[10][3] = tmp118 * tmp535;
-    jac_u[11][1] = tmp118 * (2.0 * tmp444 + 2.0 * tmp518 + tmp536);
-    jac_u[11][2] = tmp118 * (2.0 * tmp460 + 2.0 * tmp520 + tmp537);
-    jac_u[11][3] = tmp118 * (tmp412 + 2.0 * tmp476 + 2.0 * tmp522 + tmp538);
+    jac_u[0][0] = tmp120 * (2.0 * tmp393 + 2.0 * tmp395 + tmp397);
+    jac_u[0][1] = tmp405 * tmp120;
+    jac_u[0][2] = tmp411 * tmp120;
+    jac_u[0][3] = tmp418 * tmp120;
+    jac_u[1][0] = tmp120 * (2.0 * tmp420 + 2.0 * tmp422 + tmp424);
+    jac_u[1][1] = -(tmp426 * tmp120);
+    jac_u[1][2] = tmp428 * tmp120;
+    jac_u[1][3] = tmp430 * tmp120;
+    jac_u[2][0] = tmp120 * (2.0 * tmp432 + 2.0 * tmp434 + tmp436);
+    jac_u[2][1] = -(tmp438 * tmp120);
+    jac_u[2][2] = -(tmp440 * tmp120);
+    jac_u[3][0] = tmp120 * tmp441;
+    jac_u[3][1] = tmp120 * (tmp457 + 2.0 * tmp404);
+    jac_u[3][2] = tmp120 * (tmp473 + 2.0 * tmp410);
+    jac_u[3][3] = tmp120 * (tmp489 + 2.0 * tmp417);
+    jac_u[4][0] = tmp120 * tmp490;
+    jac_u[4][1] = tmp120 * (tmp492 - 2.0 * tmp425);
+    jac_u[4][2] = tmp120 * (tmp494 + 2.0 * tmp427);
+    jac_u[4][3] = tmp120 * (tmp496 + 2.0 * tmp429);
+    jac_u[5][0] = tmp120 * tmp497;
+    jac_u[5][1] = tmp120 * (tmp498 - 2.0 * tmp437);
+    jac_u[5][2] = tmp120 * (tmp499 - 2.0 * tmp439);
+    jac_u[5][3] = -(T * (tmp486 * tmp111 + tmp481 * tmp102 * tmp101) / m * tmp120);
+    jac_u[6][1] = tmp120 * (2.0 * tmp399 + 2.0 * tmp445 + tmp502);
+    jac_u[6][2] = tmp120 * (tmp505 + 2.0 * tmp461);
+    jac_u[6][3] = tmp120 * (tmp508 + 2.0 * tmp477);
+    jac_u[7][1] = tmp120 * (tmp511 + 2.0 * tmp446);
+    jac_u[7][2] = tmp120 * (2.0 * tmp407 + 2.0 * tmp462 + tmp514);
+    jac_u[7][3] = tmp120 * (tmp517 + 2.0 * tmp478);
+    jac_u[8][1] = tmp120 * (tmp519 + 2.0 * tmp447);
+    jac_u[8][2] = tmp120 * (tmp521 + 2.0 * tmp463);
+    jac_u[8][3] = tmp120 * (2.0 * tmp413 + 2.0 * tmp479 + tmp523);
+    jac_u[9][1] = tmp120 * tmp525;
+    jac_u[9][2] = tmp120 * tmp527;
+    jac_u[9][3] = tmp120 * tmp529;
+    jac_u[10][1] = tmp120 * tmp531;
+    jac_u[10][2] = tmp120 * tmp533;
+    jac_u[10][3] = tmp120 * tmp535;
+    jac_u[11][1] = tmp120 * (2.0 * tmp444 + 2.0 * tmp518 + tmp536);
+    jac_u[11][2] = tmp120 * (2.0 * tmp460 + 2.0 * tmp520 + tmp537);
+    jac_u[11][3] = tmp120 * (tmp412 + 2.0 * tmp476 + 2.0 * tmp522 + tmp538);
     [
-        x + tmp118 * (U + 2.0 * tmp28 + 2.0 * tmp59 + tmp90),
-        y + tmp118 * (V + 2.0 * tmp29 + 2.0 * tmp60 + tmp91),
-        z + tmp118 * (W + 2.0 * tmp30 + 2.0 * tmp61 + tmp92),
-        U + tmp118 * tmp119,
-        V + tmp118 * (tmp120 + (T * tmp109 / m - Ay * tmp91 / m)),
-        W + tmp118 * (tmp121 + (tmp111 * T / m - g - Az * tmp92 / m)),
-        phi + tmp118 * (P + 2.0 * tmp34 + 2.0 * tmp65 + tmp96),
-        theta + tmp118 * (Q + 2.0 * tmp35 + 2.0 * tmp66 + tmp97),
-        psi + tmp118 * (R + 2.0 * tmp36 + 2.0 * tmp67 + tmp98),
-        P + tmp118 * (tmp19 + 2.0 * tmp54 + 2.0 * tmp85 + tmp113),
-        Q + tmp118 * (tmp23 + 2.0 * tmp56 + 2.0 * tmp87 + tmp115),
-        R + tmp118 * (tmp26 + 2.0 * tmp58 + 2.0 * tmp89 + tmp117),
+        x + tmp120 * (U + 2.0 * tmp28 + 2.0 * tmp59 + tmp90),
+        y + tmp120 * (V + 2.0 * tmp29 + 2.0 * tmp60 + tmp91),
+        z + tmp120 * (W + 2.0 * tmp30 + 2.0 * tmp61 + tmp92),
+        U + tmp120 * tmp121,
+        V + tmp120 * (tmp12 + 2.0 * tmp49 + 2.0 * tmp80 + tmp110),
+        W + tmp120 * (tmp15 + 2.0 * tmp52 + 2.0 * tmp83 + tmp113),
+        phi + tmp120 * (P + 2.0 * tmp34 + 2.0 * tmp65 + tmp96),
+        theta + tmp120 * (Q + 2.0 * tmp35 + 2.0 * tmp66 + tmp97),
+        psi + tmp120 * (R + 2.0 * tmp36 + 2.0 * tmp67 + tmp98),
+        P + tmp120 * (tmp19 + 2.0 * tmp54 + 2.0 * tmp85 + tmp115),
+        Q + tmp120 * (tmp23 + 2.0 * tmp56 + 2.0 * tmp87 + tmp117),
+        R + tmp120 * (tmp26 + 2.0 * tmp58 + 2.0 * tmp89 + tmp119),
     ]
 }
 
@@ -1193,7 +1196,7 @@ pub fn discrete_hessian(
         *adjoint;
     let [_, _, _, _, _, _, phi, theta, psi, P, Q, R] = *state;
     let [T, Mphi, Mtheta, Mpsi] = *input;
-    let [wT] = *stage;
+    let [wT, _, _, _] = *stage;
     let Params {
         m,
         Ax,

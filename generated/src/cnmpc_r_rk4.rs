@@ -4,6 +4,9 @@
 //! `0 <= w_i^2 <= w2_max` (SPEC.md, an option) is declared as four input
 //! constraints from the inverse of the allocation (5) with `Mpsi = 0` (`b`,
 //! `l` its lift and arm constants), off by default.
+//! `d_U`, `d_V`, `d_W`: the disturbance accelerations (m/s^2, world frame) of
+//! offset-free tracking (`mpc.offset_free`), a stage parameter held over the
+//! horizon at the estimate; 0 without it.
 //!
 //! The RK4 variant (`mpc.discretization = rk4`, SPEC.md "Discretisation"):
 //! the declaration of `cnmpc_r.ocp` with one classical RK4 step per sampling
@@ -16,17 +19,17 @@
 //! states        x = [x, U, y, V, z, W, phi, P, theta, Q]
 //! inputs        u = [T, Mphi, Mtheta]
 //! parameters    p = [g, m, Ax, Ay, Az, Ar, Ixx, Iyy, ts, q_x, q_y, q_z, p_x, p_y, p_z, r_T, r_Mphi, r_Mtheta, T_ref, T_min, T_max, M_max, tilt_max, c1, c2, b, l, w2_max]
-//! stage params  s = []
+//! stage params  s = [d_U, d_V, d_W]
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
 //! memory        1882120 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
-//! d(U)/dt = (sin(theta)*T - Ax*U)/m    (15)
+//! d(U)/dt = (sin(theta)*T - Ax*U)/m + d_U    (15)
 //! d(y)/dt = V    (15)
-//! d(V)/dt = (-sin(phi)*T - Ay*V)/m    (15)
+//! d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (15)
 //! d(z)/dt = W    (15)
-//! d(W)/dt = -g + (T - Az*W)/m    (15)
+//! d(W)/dt = -g + (T - Az*W)/m + d_W    (15)
 //! d(phi)/dt = P    (15)
 //! d(P)/dt = Mphi/Ixx - Ar*P    (15)
 //! d(theta)/dt = Q    (15)
@@ -66,7 +69,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 28;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 0;
+pub const NSP: usize = 3;
 /// Number of bounded state components.
 pub const NSB: usize = 2;
 /// Number of general linear input constraints (rows per stage).
@@ -82,7 +85,7 @@ pub const PARAM_NAMES: [&str; NP] = [
     "l", "w2_max",
 ];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = [];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["d_U", "d_V", "d_W"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = ["w1_sq", "w2_sq", "w3_sq", "w4_sq"];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -261,11 +264,11 @@ impl Params {
 ///
 /// ```text
 /// d(x)/dt = U    (15)
-/// d(U)/dt = (sin(theta)*T - Ax*U)/m    (15)
+/// d(U)/dt = (sin(theta)*T - Ax*U)/m + d_U    (15)
 /// d(y)/dt = V    (15)
-/// d(V)/dt = (-sin(phi)*T - Ay*V)/m    (15)
+/// d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (15)
 /// d(z)/dt = W    (15)
-/// d(W)/dt = -g + (T - Az*W)/m    (15)
+/// d(W)/dt = -g + (T - Az*W)/m + d_W    (15)
 /// d(phi)/dt = P    (15)
 /// d(P)/dt = Mphi/Ixx - Ar*P    (15)
 /// d(theta)/dt = Q    (15)
@@ -278,9 +281,9 @@ pub fn continuous(
     stage: &[f64; NSP],
     params: &Params,
 ) -> [f64; NX] {
-    let _ = stage;
     let [_, U, _, V, _, W, phi, P, theta, Q] = *state;
     let [T, Mphi, Mtheta] = *input;
+    let [d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -294,11 +297,11 @@ pub fn continuous(
     } = *params;
     [
         U,
-        (math::sin(theta) * T - U * Ax) / m,
+        (math::sin(theta) * T - U * Ax) / m + d_U,
         V,
-        -((T * math::sin(phi) + V * Ay) / m),
+        d_V - (T * math::sin(phi) + V * Ay) / m,
         W,
-        (T - W * Az) / m - g,
+        (T - W * Az) / m - g + d_W,
         P,
         Mphi / Ixx - P * Ar,
         Q,
@@ -314,9 +317,9 @@ pub fn discrete(
     stage: &[f64; NSP],
     params: &Params,
 ) -> [f64; NX] {
-    let _ = stage;
     let [x, U, y, V, z, W, phi, P, theta, Q] = *state;
     let [T, Mphi, Mtheta] = *input;
+    let [d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -329,52 +332,52 @@ pub fn discrete(
         ts,
         ..
     } = *params;
-    let tmp0 = (math::sin(theta) * T - U * Ax) / m;
-    let tmp1 = (T * math::sin(phi) + V * Ay) / m;
-    let tmp2 = (T - W * Az) / m - g;
+    let tmp0 = (math::sin(theta) * T - U * Ax) / m + d_U;
+    let tmp1 = d_V - (T * math::sin(phi) + V * Ay) / m;
+    let tmp2 = (T - W * Az) / m - g + d_W;
     let tmp3 = Mphi / Ixx;
     let tmp4 = tmp3 - P * Ar;
     let tmp5 = Mtheta / Iyy;
     let tmp6 = tmp5 - Ar * Q;
     let tmp7 = ts / 2.0;
     let tmp8 = U + tmp7 * tmp0;
-    let tmp9 = V - tmp7 * tmp1;
+    let tmp9 = V + tmp7 * tmp1;
     let tmp10 = W + tmp7 * tmp2;
     let tmp11 = P + tmp7 * tmp4;
     let tmp12 = Q + tmp7 * tmp6;
-    let tmp13 = (T * math::sin(theta + tmp7 * Q) - Ax * tmp8) / m;
-    let tmp14 = (T * math::sin(phi + tmp7 * P) + Ay * tmp9) / m;
-    let tmp15 = (T - Az * tmp10) / m - g;
+    let tmp13 = d_U + (T * math::sin(theta + tmp7 * Q) - Ax * tmp8) / m;
+    let tmp14 = d_V - (T * math::sin(phi + tmp7 * P) + Ay * tmp9) / m;
+    let tmp15 = (T - Az * tmp10) / m - g + d_W;
     let tmp16 = tmp3 - Ar * tmp11;
     let tmp17 = tmp5 - Ar * tmp12;
-    let tmp18 = U + tmp13 * tmp7;
-    let tmp19 = V - tmp14 * tmp7;
+    let tmp18 = U + tmp7 * tmp13;
+    let tmp19 = V + tmp7 * tmp14;
     let tmp20 = W + tmp7 * tmp15;
     let tmp21 = P + tmp7 * tmp16;
     let tmp22 = Q + tmp7 * tmp17;
-    let tmp23 = (T * math::sin(theta + tmp7 * tmp12) - Ax * tmp18) / m;
-    let tmp24 = (T * math::sin(phi + tmp7 * tmp11) + Ay * tmp19) / m;
-    let tmp25 = (T - Az * tmp20) / m - g;
+    let tmp23 = d_U + (T * math::sin(theta + tmp7 * tmp12) - Ax * tmp18) / m;
+    let tmp24 = d_V - (T * math::sin(phi + tmp7 * tmp11) + Ay * tmp19) / m;
+    let tmp25 = (T - Az * tmp20) / m - g + d_W;
     let tmp26 = tmp3 - Ar * tmp21;
     let tmp27 = tmp5 - Ar * tmp22;
-    let tmp28 = U + tmp23 * ts;
-    let tmp29 = V - tmp24 * ts;
+    let tmp28 = U + ts * tmp23;
+    let tmp29 = V + ts * tmp24;
     let tmp30 = W + ts * tmp25;
     let tmp31 = P + ts * tmp26;
     let tmp32 = Q + ts * tmp27;
-    let tmp33 = (T * math::sin(theta + ts * tmp22) - Ax * tmp28) / m;
-    let tmp34 = (T * math::sin(phi + ts * tmp21) + Ay * tmp29) / m;
+    let tmp33 = d_U + (T * math::sin(theta + ts * tmp22) - Ax * tmp28) / m;
+    let tmp34 = d_V - (T * math::sin(phi + ts * tmp21) + Ay * tmp29) / m;
     let tmp35 = ts / 6.0;
-    let tmp36 = tmp35 * (tmp2 + 2.0 * tmp15 + 2.0 * tmp25 + ((T - Az * tmp30) / m - g));
+    let tmp36 = tmp2 + 2.0 * tmp15 + 2.0 * tmp25 + ((T - Az * tmp30) / m - g + d_W);
     let tmp37 = tmp35 * (tmp4 + 2.0 * tmp16 + 2.0 * tmp26 + (tmp3 - Ar * tmp31));
     let tmp38 = tmp35 * (tmp6 + 2.0 * tmp17 + 2.0 * tmp27 + (tmp5 - Ar * tmp32));
     [
         x + tmp35 * (U + 2.0 * tmp8 + 2.0 * tmp18 + tmp28),
         U + tmp35 * (tmp0 + 2.0 * tmp13 + 2.0 * tmp23 + tmp33),
         y + tmp35 * (V + 2.0 * tmp9 + 2.0 * tmp19 + tmp29),
-        V - tmp35 * (tmp1 + 2.0 * tmp14 + 2.0 * tmp24 + tmp34),
+        V + tmp35 * (tmp1 + 2.0 * tmp14 + 2.0 * tmp24 + tmp34),
         z + tmp35 * (W + 2.0 * tmp10 + 2.0 * tmp20 + tmp30),
-        W + tmp36,
+        W + tmp35 * tmp36,
         phi + tmp35 * (P + 2.0 * tmp11 + 2.0 * tmp21 + tmp31),
         P + tmp37,
         theta + tmp35 * (Q + 2.0 * tmp12 + 2.0 * tmp22 + tmp32),
@@ -393,9 +396,9 @@ pub fn discrete_jacobians(
     jac_x: &mut [[f64; NX]; NX],
     jac_u: &mut [[f64; NU]; NX],
 ) -> [f64; NX] {
-    let _ = stage;
     let [x, U, y, V, z, W, phi, P, theta, Q] = *state;
     let [T, Mphi, Mtheta] = *input;
+    let [d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -409,45 +412,45 @@ pub fn discrete_jacobians(
         ..
     } = *params;
     let tmp0 = math::sin(theta);
-    let tmp1 = (tmp0 * T - U * Ax) / m;
+    let tmp1 = (tmp0 * T - U * Ax) / m + d_U;
     let tmp2 = math::sin(phi);
-    let tmp3 = (T * tmp2 + V * Ay) / m;
-    let tmp4 = (T - W * Az) / m - g;
+    let tmp3 = d_V - (T * tmp2 + V * Ay) / m;
+    let tmp4 = (T - W * Az) / m - g + d_W;
     let tmp5 = Mphi / Ixx;
     let tmp6 = tmp5 - P * Ar;
     let tmp7 = Mtheta / Iyy;
     let tmp8 = tmp7 - Ar * Q;
     let tmp9 = ts / 2.0;
     let tmp10 = U + tmp9 * tmp1;
-    let tmp11 = V - tmp9 * tmp3;
+    let tmp11 = V + tmp9 * tmp3;
     let tmp12 = W + tmp9 * tmp4;
     let tmp13 = phi + tmp9 * P;
     let tmp14 = P + tmp9 * tmp6;
     let tmp15 = theta + tmp9 * Q;
     let tmp16 = Q + tmp9 * tmp8;
     let tmp17 = math::sin(tmp15);
-    let tmp18 = (T * tmp17 - Ax * tmp10) / m;
+    let tmp18 = d_U + (T * tmp17 - Ax * tmp10) / m;
     let tmp19 = math::sin(tmp13);
-    let tmp20 = (T * tmp19 + Ay * tmp11) / m;
-    let tmp21 = (T - Az * tmp12) / m - g;
+    let tmp20 = d_V - (T * tmp19 + Ay * tmp11) / m;
+    let tmp21 = (T - Az * tmp12) / m - g + d_W;
     let tmp22 = tmp5 - Ar * tmp14;
     let tmp23 = tmp7 - Ar * tmp16;
-    let tmp24 = U + tmp18 * tmp9;
-    let tmp25 = V - tmp20 * tmp9;
+    let tmp24 = U + tmp9 * tmp18;
+    let tmp25 = V + tmp9 * tmp20;
     let tmp26 = W + tmp9 * tmp21;
     let tmp27 = phi + tmp9 * tmp14;
     let tmp28 = P + tmp9 * tmp22;
     let tmp29 = theta + tmp9 * tmp16;
     let tmp30 = Q + tmp9 * tmp23;
     let tmp31 = math::sin(tmp29);
-    let tmp32 = (T * tmp31 - Ax * tmp24) / m;
+    let tmp32 = d_U + (T * tmp31 - Ax * tmp24) / m;
     let tmp33 = math::sin(tmp27);
-    let tmp34 = (T * tmp33 + Ay * tmp25) / m;
-    let tmp35 = (T - Az * tmp26) / m - g;
+    let tmp34 = d_V - (T * tmp33 + Ay * tmp25) / m;
+    let tmp35 = (T - Az * tmp26) / m - g + d_W;
     let tmp36 = tmp5 - Ar * tmp28;
     let tmp37 = tmp7 - Ar * tmp30;
-    let tmp38 = U + tmp32 * ts;
-    let tmp39 = V - tmp34 * ts;
+    let tmp38 = U + ts * tmp32;
+    let tmp39 = V + ts * tmp34;
     let tmp40 = W + ts * tmp35;
     let tmp41 = phi + ts * tmp28;
     let tmp42 = P + ts * tmp36;
@@ -456,9 +459,9 @@ pub fn discrete_jacobians(
     let tmp45 = math::sin(tmp43);
     let tmp46 = math::sin(tmp41);
     let tmp47 = ts / 6.0;
-    let tmp48 = tmp1 + 2.0 * tmp18 + 2.0 * tmp32 + (T * tmp45 - Ax * tmp38) / m;
-    let tmp49 = tmp3 + 2.0 * tmp20 + 2.0 * tmp34 + (T * tmp46 + Ay * tmp39) / m;
-    let tmp50 = tmp47 * (tmp4 + 2.0 * tmp21 + 2.0 * tmp35 + ((T - Az * tmp40) / m - g));
+    let tmp48 = tmp1 + 2.0 * tmp18 + 2.0 * tmp32 + (d_U + (T * tmp45 - Ax * tmp38) / m);
+    let tmp49 = tmp3 + 2.0 * tmp20 + 2.0 * tmp34 + (d_V - (T * tmp46 + Ay * tmp39) / m);
+    let tmp50 = tmp4 + 2.0 * tmp21 + 2.0 * tmp35 + ((T - Az * tmp40) / m - g + d_W);
     let tmp51 = tmp47 * (tmp6 + 2.0 * tmp22 + 2.0 * tmp36 + (tmp5 - Ar * tmp42));
     let tmp52 = tmp47 * (tmp8 + 2.0 * tmp23 + 2.0 * tmp37 + (tmp7 - Ar * tmp44));
     let tmp53 = math::cos(tmp15);
@@ -599,9 +602,9 @@ pub fn discrete_jacobians(
         x + tmp47 * (U + 2.0 * tmp10 + 2.0 * tmp24 + tmp38),
         U + tmp47 * tmp48,
         y + tmp47 * (V + 2.0 * tmp11 + 2.0 * tmp25 + tmp39),
-        V - tmp47 * tmp49,
+        V + tmp47 * tmp49,
         z + tmp47 * (W + 2.0 * tmp12 + 2.0 * tmp26 + tmp40),
-        W + tmp50,
+        W + tmp47 * tmp50,
         phi + tmp47 * (P + 2.0 * tmp14 + 2.0 * tmp28 + tmp42),
         P + tmp51,
         theta + tmp47 * (Q + 2.0 * tmp16 + 2.0 * tmp30 + tmp44),

@@ -1,6 +1,9 @@
 //! `MpcPidRk4`: MPC-PID's outer model: the translational rows of (15) with the thrust and
 //! the desired roll and pitch angles as inputs (the attitude PID is assumed
 //! to follow them at once). The tilt bounds are hard input bounds.
+//! `d_U`, `d_V`, `d_W`: the disturbance accelerations (m/s^2, world frame) of
+//! offset-free tracking (`mpc.offset_free`), a stage parameter held over the
+//! horizon at the estimate; 0 without it.
 //!
 //! The RK4 variant (`mpc.discretization = rk4`, SPEC.md "Discretisation"):
 //! the declaration of `mpc_pid.ocp` with one classical RK4 step per sampling
@@ -13,17 +16,17 @@
 //! states        x = [x, U, y, V, z, W]
 //! inputs        u = [T, phi_d, theta_d]
 //! parameters    p = [g, m, Ax, Ay, Az, ts, q_x, q_y, q_z, p_x, p_y, p_z, r_T, r_phi, r_theta, T_ref, T_min, T_max, tilt_max]
-//! stage params  s = []
+//! stage params  s = [d_U, d_V, d_W]
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
 //! memory        794216 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
-//! d(U)/dt = (sin(theta_d)*T - Ax*U)/m    (15)
+//! d(U)/dt = (sin(theta_d)*T - Ax*U)/m + d_U    (15)
 //! d(y)/dt = V    (15)
-//! d(V)/dt = (-sin(phi_d)*T - Ay*V)/m    (15)
+//! d(V)/dt = (-sin(phi_d)*T - Ay*V)/m + d_V    (15)
 //! d(z)/dt = W    (15)
-//! d(W)/dt = -g + (T - Az*W)/m    (15)
+//! d(W)/dt = -g + (T - Az*W)/m + d_W    (15)
 //!
 //!
 //! one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -53,7 +56,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 19;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 0;
+pub const NSP: usize = 3;
 /// Number of bounded state components.
 pub const NSB: usize = 0;
 /// Number of general linear input constraints (rows per stage).
@@ -68,7 +71,7 @@ pub const PARAM_NAMES: [&str; NP] = [
     "r_theta", "T_ref", "T_min", "T_max", "tilt_max",
 ];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = [];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["d_U", "d_V", "d_W"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = [];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -211,11 +214,11 @@ impl Params {
 ///
 /// ```text
 /// d(x)/dt = U    (15)
-/// d(U)/dt = (sin(theta_d)*T - Ax*U)/m    (15)
+/// d(U)/dt = (sin(theta_d)*T - Ax*U)/m + d_U    (15)
 /// d(y)/dt = V    (15)
-/// d(V)/dt = (-sin(phi_d)*T - Ay*V)/m    (15)
+/// d(V)/dt = (-sin(phi_d)*T - Ay*V)/m + d_V    (15)
 /// d(z)/dt = W    (15)
-/// d(W)/dt = -g + (T - Az*W)/m    (15)
+/// d(W)/dt = -g + (T - Az*W)/m + d_W    (15)
 /// ```
 #[inline]
 pub fn continuous(
@@ -224,19 +227,19 @@ pub fn continuous(
     stage: &[f64; NSP],
     params: &Params,
 ) -> [f64; NX] {
-    let _ = stage;
     let [_, U, _, V, _, W] = *state;
     let [T, phi_d, theta_d] = *input;
+    let [d_U, d_V, d_W] = *stage;
     let Params {
         g, m, Ax, Ay, Az, ..
     } = *params;
     [
         U,
-        (math::sin(theta_d) * T - U * Ax) / m,
+        (math::sin(theta_d) * T - U * Ax) / m + d_U,
         V,
-        -((T * math::sin(phi_d) + V * Ay) / m),
+        d_V - (T * math::sin(phi_d) + V * Ay) / m,
         W,
-        (T - W * Az) / m - g,
+        (T - W * Az) / m - g + d_W,
     ]
 }
 
@@ -248,9 +251,9 @@ pub fn discrete(
     stage: &[f64; NSP],
     params: &Params,
 ) -> [f64; NX] {
-    let _ = stage;
     let [x, U, y, V, z, W] = *state;
     let [T, phi_d, theta_d] = *input;
+    let [d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -261,37 +264,37 @@ pub fn discrete(
         ..
     } = *params;
     let tmp0 = math::sin(theta_d) * T;
-    let tmp1 = (tmp0 - U * Ax) / m;
+    let tmp1 = (tmp0 - U * Ax) / m + d_U;
     let tmp2 = T * math::sin(phi_d);
-    let tmp3 = (tmp2 + V * Ay) / m;
-    let tmp4 = (T - W * Az) / m - g;
+    let tmp3 = d_V - (tmp2 + V * Ay) / m;
+    let tmp4 = (T - W * Az) / m - g + d_W;
     let tmp5 = ts / 2.0;
     let tmp6 = U + tmp5 * tmp1;
-    let tmp7 = V - tmp5 * tmp3;
+    let tmp7 = V + tmp5 * tmp3;
     let tmp8 = W + tmp5 * tmp4;
-    let tmp9 = (tmp0 - Ax * tmp6) / m;
-    let tmp10 = (tmp2 + Ay * tmp7) / m;
-    let tmp11 = (T - Az * tmp8) / m - g;
-    let tmp12 = U + tmp9 * tmp5;
-    let tmp13 = V - tmp10 * tmp5;
+    let tmp9 = d_U + (tmp0 - Ax * tmp6) / m;
+    let tmp10 = d_V - (tmp2 + Ay * tmp7) / m;
+    let tmp11 = (T - Az * tmp8) / m - g + d_W;
+    let tmp12 = U + tmp5 * tmp9;
+    let tmp13 = V + tmp5 * tmp10;
     let tmp14 = W + tmp5 * tmp11;
-    let tmp15 = (tmp0 - Ax * tmp12) / m;
-    let tmp16 = (tmp2 + Ay * tmp13) / m;
-    let tmp17 = (T - Az * tmp14) / m - g;
-    let tmp18 = U + tmp15 * ts;
-    let tmp19 = V - tmp16 * ts;
+    let tmp15 = d_U + (tmp0 - Ax * tmp12) / m;
+    let tmp16 = d_V - (tmp2 + Ay * tmp13) / m;
+    let tmp17 = (T - Az * tmp14) / m - g + d_W;
+    let tmp18 = U + ts * tmp15;
+    let tmp19 = V + ts * tmp16;
     let tmp20 = W + ts * tmp17;
     let tmp21 = ts / 6.0;
-    let tmp22 = tmp21 * (tmp1 + 2.0 * tmp9 + 2.0 * tmp15 + (tmp0 - Ax * tmp18) / m);
-    let tmp23 = tmp21 * (tmp3 + 2.0 * tmp10 + 2.0 * tmp16 + (tmp2 + Ay * tmp19) / m);
-    let tmp24 = tmp21 * (tmp4 + 2.0 * tmp11 + 2.0 * tmp17 + ((T - Az * tmp20) / m - g));
+    let tmp22 = tmp1 + 2.0 * tmp9 + 2.0 * tmp15 + (d_U + (tmp0 - Ax * tmp18) / m);
+    let tmp23 = tmp3 + 2.0 * tmp10 + 2.0 * tmp16 + (d_V - (tmp2 + Ay * tmp19) / m);
+    let tmp24 = tmp4 + 2.0 * tmp11 + 2.0 * tmp17 + ((T - Az * tmp20) / m - g + d_W);
     [
         x + tmp21 * (U + 2.0 * tmp6 + 2.0 * tmp12 + tmp18),
-        U + tmp22,
+        U + tmp21 * tmp22,
         y + tmp21 * (V + 2.0 * tmp7 + 2.0 * tmp13 + tmp19),
-        V - tmp23,
+        V + tmp21 * tmp23,
         z + tmp21 * (W + 2.0 * tmp8 + 2.0 * tmp14 + tmp20),
-        W + tmp24,
+        W + tmp21 * tmp24,
     ]
 }
 
@@ -306,9 +309,9 @@ pub fn discrete_jacobians(
     jac_x: &mut [[f64; NX]; NX],
     jac_u: &mut [[f64; NU]; NX],
 ) -> [f64; NX] {
-    let _ = stage;
     let [x, U, y, V, z, W] = *state;
     let [T, phi_d, theta_d] = *input;
+    let [d_U, d_V, d_W] = *stage;
     let Params {
         g,
         m,
@@ -320,31 +323,31 @@ pub fn discrete_jacobians(
     } = *params;
     let tmp0 = math::sin(theta_d);
     let tmp1 = tmp0 * T;
-    let tmp2 = (tmp1 - U * Ax) / m;
+    let tmp2 = (tmp1 - U * Ax) / m + d_U;
     let tmp3 = math::sin(phi_d);
     let tmp4 = T * tmp3;
-    let tmp5 = (tmp4 + V * Ay) / m;
-    let tmp6 = (T - W * Az) / m - g;
+    let tmp5 = d_V - (tmp4 + V * Ay) / m;
+    let tmp6 = (T - W * Az) / m - g + d_W;
     let tmp7 = ts / 2.0;
     let tmp8 = U + tmp7 * tmp2;
-    let tmp9 = V - tmp7 * tmp5;
+    let tmp9 = V + tmp7 * tmp5;
     let tmp10 = W + tmp7 * tmp6;
-    let tmp11 = (tmp1 - Ax * tmp8) / m;
-    let tmp12 = (tmp4 + Ay * tmp9) / m;
-    let tmp13 = (T - Az * tmp10) / m - g;
-    let tmp14 = U + tmp11 * tmp7;
-    let tmp15 = V - tmp12 * tmp7;
+    let tmp11 = d_U + (tmp1 - Ax * tmp8) / m;
+    let tmp12 = d_V - (tmp4 + Ay * tmp9) / m;
+    let tmp13 = (T - Az * tmp10) / m - g + d_W;
+    let tmp14 = U + tmp7 * tmp11;
+    let tmp15 = V + tmp7 * tmp12;
     let tmp16 = W + tmp7 * tmp13;
-    let tmp17 = (tmp1 - Ax * tmp14) / m;
-    let tmp18 = (tmp4 + Ay * tmp15) / m;
-    let tmp19 = (T - Az * tmp16) / m - g;
-    let tmp20 = U + tmp17 * ts;
-    let tmp21 = V - tmp18 * ts;
+    let tmp17 = d_U + (tmp1 - Ax * tmp14) / m;
+    let tmp18 = d_V - (tmp4 + Ay * tmp15) / m;
+    let tmp19 = (T - Az * tmp16) / m - g + d_W;
+    let tmp20 = U + ts * tmp17;
+    let tmp21 = V + ts * tmp18;
     let tmp22 = W + ts * tmp19;
     let tmp23 = ts / 6.0;
-    let tmp24 = tmp23 * (tmp2 + 2.0 * tmp11 + 2.0 * tmp17 + (tmp1 - Ax * tmp20) / m);
-    let tmp25 = tmp23 * (tmp5 + 2.0 * tmp12 + 2.0 * tmp18 + (tmp4 + Ay * tmp21) / m);
-    let tmp26 = tmp23 * (tmp6 + 2.0 * tmp13 + 2.0 * tmp19 + ((T - Az * tmp22) / m - g));
+    let tmp24 = tmp2 + 2.0 * tmp11 + 2.0 * tmp17 + (d_U + (tmp1 - Ax * tmp20) / m);
+    let tmp25 = tmp5 + 2.0 * tmp12 + 2.0 * tmp18 + (d_V - (tmp4 + Ay * tmp21) / m);
+    let tmp26 = tmp6 + 2.0 * tmp13 + 2.0 * tmp19 + ((T - Az * tmp22) / m - g + d_W);
     let tmp27 = Ax / m;
     let tmp28 = 1.0 - tmp27 * tmp7;
     let tmp29 = Ax * tmp28 / m;
@@ -423,11 +426,11 @@ pub fn discrete_jacobians(
     jac_u[5][0] = tmp23 * tmp81;
     [
         x + tmp23 * (U + 2.0 * tmp8 + 2.0 * tmp14 + tmp20),
-        U + tmp24,
+        U + tmp23 * tmp24,
         y + tmp23 * (V + 2.0 * tmp9 + 2.0 * tmp15 + tmp21),
-        V - tmp25,
+        V + tmp23 * tmp25,
         z + tmp23 * (W + 2.0 * tmp10 + 2.0 * tmp16 + tmp22),
-        W + tmp26,
+        W + tmp23 * tmp26,
     ]
 }
 

@@ -1,6 +1,9 @@
 //! `XAgentRk4`: The X agent of DNMPC: position and speed along x driven by the pitch
 //! angle, with the Z agent's thrust plan as a known sequence, (16c)-(16d).
 //! Its planned pitch angles are the pitch agent's reference.
+//! `d_U`: the disturbance acceleration (m/s^2, world frame) of
+//! offset-free tracking (`mpc.offset_free`), a stage parameter held over the
+//! horizon at the estimate; 0 without it.
 //!
 //! The RK4 variant (`mpc.discretization = rk4`, SPEC.md "Discretisation"):
 //! the declaration of `x_agent.ocp` with one classical RK4 step per sampling
@@ -13,13 +16,13 @@
 //! states        x = [x, U]
 //! inputs        u = [theta]
 //! parameters    p = [m, Ax, ts, q_x, p_x, r_theta, theta_max]
-//! stage params  s = [T]
+//! stage params  s = [T, d_U]
 //! outputs       y = [x]
 //! horizon       N = 40
 //! memory        125752 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (16d)
-//! d(U)/dt = (sin(theta)*T - Ax*U)/m    (16d)
+//! d(U)/dt = (sin(theta)*T - Ax*U)/m + d_U    (16d)
 //!
 //!
 //! one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -49,7 +52,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 7;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 1;
+pub const NSP: usize = 2;
 /// Number of bounded state components.
 pub const NSB: usize = 0;
 /// Number of general linear input constraints (rows per stage).
@@ -61,7 +64,7 @@ pub const INPUT_NAMES: [&str; NU] = ["theta"];
 /// Set-up parameter names, in the order of `Params::to_array`.
 pub const PARAM_NAMES: [&str; NP] = ["m", "Ax", "ts", "q_x", "p_x", "r_theta", "theta_max"];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T"];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["T", "d_U"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = [];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -156,7 +159,7 @@ impl Params {
 ///
 /// ```text
 /// d(x)/dt = U    (16d)
-/// d(U)/dt = (sin(theta)*T - Ax*U)/m    (16d)
+/// d(U)/dt = (sin(theta)*T - Ax*U)/m + d_U    (16d)
 /// ```
 #[inline]
 pub fn continuous(
@@ -167,9 +170,9 @@ pub fn continuous(
 ) -> [f64; NX] {
     let [_, U] = *state;
     let [theta] = *input;
-    let [T] = *stage;
+    let [T, d_U] = *stage;
     let Params { m, Ax, .. } = *params;
-    [U, (math::sin(theta) * T - U * Ax) / m]
+    [U, (math::sin(theta) * T - U * Ax) / m + d_U]
 }
 
 /// Discrete dynamics, the prediction model: one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -182,18 +185,18 @@ pub fn discrete(
 ) -> [f64; NX] {
     let [x, U] = *state;
     let [theta] = *input;
-    let [T] = *stage;
+    let [T, d_U] = *stage;
     let Params { m, Ax, ts, .. } = *params;
     let tmp0 = math::sin(theta) * T;
-    let tmp1 = (tmp0 - U * Ax) / m;
+    let tmp1 = (tmp0 - U * Ax) / m + d_U;
     let tmp2 = ts / 2.0;
     let tmp3 = U + tmp2 * tmp1;
-    let tmp4 = (tmp0 - Ax * tmp3) / m;
-    let tmp5 = U + tmp4 * tmp2;
-    let tmp6 = (tmp0 - Ax * tmp5) / m;
-    let tmp7 = U + tmp6 * ts;
+    let tmp4 = d_U + (tmp0 - Ax * tmp3) / m;
+    let tmp5 = U + tmp2 * tmp4;
+    let tmp6 = d_U + (tmp0 - Ax * tmp5) / m;
+    let tmp7 = U + ts * tmp6;
     let tmp8 = ts / 6.0;
-    let tmp9 = tmp8 * (tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (tmp0 - Ax * tmp7) / m);
+    let tmp9 = tmp8 * (tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (d_U + (tmp0 - Ax * tmp7) / m));
     [x + tmp8 * (U + 2.0 * tmp3 + 2.0 * tmp5 + tmp7), U + tmp9]
 }
 
@@ -210,18 +213,18 @@ pub fn discrete_jacobians(
 ) -> [f64; NX] {
     let [x, U] = *state;
     let [theta] = *input;
-    let [T] = *stage;
+    let [T, d_U] = *stage;
     let Params { m, Ax, ts, .. } = *params;
     let tmp0 = math::sin(theta) * T;
-    let tmp1 = (tmp0 - U * Ax) / m;
+    let tmp1 = (tmp0 - U * Ax) / m + d_U;
     let tmp2 = ts / 2.0;
     let tmp3 = U + tmp2 * tmp1;
-    let tmp4 = (tmp0 - Ax * tmp3) / m;
-    let tmp5 = U + tmp4 * tmp2;
-    let tmp6 = (tmp0 - Ax * tmp5) / m;
-    let tmp7 = U + tmp6 * ts;
+    let tmp4 = d_U + (tmp0 - Ax * tmp3) / m;
+    let tmp5 = U + tmp2 * tmp4;
+    let tmp6 = d_U + (tmp0 - Ax * tmp5) / m;
+    let tmp7 = U + ts * tmp6;
     let tmp8 = ts / 6.0;
-    let tmp9 = tmp8 * (tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (tmp0 - Ax * tmp7) / m);
+    let tmp9 = tmp1 + 2.0 * tmp4 + 2.0 * tmp6 + (d_U + (tmp0 - Ax * tmp7) / m);
     let tmp10 = Ax / m;
     let tmp11 = 1.0 - tmp10 * tmp2;
     let tmp12 = Ax * tmp11 / m;
@@ -235,14 +238,18 @@ pub fn discrete_jacobians(
     let tmp20 = tmp19 * tmp2;
     let tmp21 = (tmp16 - tmp20 * Ax) / m;
     let tmp22 = tmp21 * ts;
+    let tmp23 = tmp17 + 2.0 * tmp19 + 2.0 * tmp21 + (tmp16 - tmp22 * Ax) / m;
     *jac_x = [[0.0; NX]; NX];
     jac_x[0][0] = 1.0;
     jac_x[0][1] = tmp8 * (2.0 * tmp11 + 1.0 + 2.0 * tmp13 + tmp15);
     jac_x[1][1] = 1.0 - tmp8 * (tmp10 + 2.0 * tmp12 + 2.0 * tmp14 + Ax * tmp15 / m);
     *jac_u = [[0.0; NU]; NX];
     jac_u[0][0] = tmp8 * (2.0 * tmp18 + 2.0 * tmp20 + tmp22);
-    jac_u[1][0] = tmp8 * (tmp17 + 2.0 * tmp19 + 2.0 * tmp21 + (tmp16 - tmp22 * Ax) / m);
-    [x + tmp8 * (U + 2.0 * tmp3 + 2.0 * tmp5 + tmp7), U + tmp9]
+    jac_u[1][0] = tmp8 * tmp23;
+    [
+        x + tmp8 * (U + 2.0 * tmp3 + 2.0 * tmp5 + tmp7),
+        U + tmp8 * tmp9,
+    ]
 }
 
 /// The second-order term of the Lagrangian, exact: for the adjoint `adjoint`
@@ -261,7 +268,7 @@ pub fn discrete_hessian(
     let [adj_0, adj_1] = *adjoint;
     let _ = state;
     let [theta] = *input;
-    let [T] = *stage;
+    let [T, _] = *stage;
     let Params { m, Ax, ts, .. } = *params;
     let tmp0 = math::sin(theta) * T;
     let tmp1 = ts / 2.0;

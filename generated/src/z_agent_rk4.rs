@@ -1,5 +1,8 @@
 //! `ZAgentRk4`: The Z agent of DNMPC: altitude and vertical speed driven by the thrust,
 //! the paper's (16a)-(16b). Its thrust plan goes to the X and Y agents.
+//! `d_W`: the disturbance acceleration (m/s^2, world frame) of
+//! offset-free tracking (`mpc.offset_free`), a stage parameter held over the
+//! horizon at the estimate; 0 without it.
 //!
 //! The RK4 variant (`mpc.discretization = rk4`, SPEC.md "Discretisation"):
 //! the declaration of `z_agent.ocp` with one classical RK4 step per sampling
@@ -12,13 +15,13 @@
 //! states        x = [z, W]
 //! inputs        u = [T]
 //! parameters    p = [g, m, Az, ts, q_z, p_z, r_T, T_ref, T_min, T_max]
-//! stage params  s = []
+//! stage params  s = [d_W]
 //! outputs       y = [z]
 //! horizon       N = 40
 //! memory        111376 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(z)/dt = W    (16b)
-//! d(W)/dt = -g + (T - Az*W)/m    (16b)
+//! d(W)/dt = -g + (T - Az*W)/m + d_W    (16b)
 //!
 //!
 //! one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -47,7 +50,7 @@ pub const N: usize = 40;
 /// Number of set-up parameters.
 pub const NP: usize = 10;
 /// Number of per-stage parameters (known sequences over the horizon).
-pub const NSP: usize = 0;
+pub const NSP: usize = 1;
 /// Number of bounded state components.
 pub const NSB: usize = 0;
 /// Number of general linear input constraints (rows per stage).
@@ -61,7 +64,7 @@ pub const PARAM_NAMES: [&str; NP] = [
     "g", "m", "Az", "ts", "q_z", "p_z", "r_T", "T_ref", "T_min", "T_max",
 ];
 /// Per-stage parameter names, in the order of `s_k`.
-pub const STAGE_PARAM_NAMES: [&str; NSP] = [];
+pub const STAGE_PARAM_NAMES: [&str; NSP] = ["d_W"];
 /// Input constraint names, in the order of `InputConstraints` and `OcpData::ic_lb`.
 pub const INPUT_CONSTRAINT_NAMES: [&str; NIC] = [];
 /// The outputs: `y_i = x[OUTPUT_INDEX[i]]`.
@@ -160,7 +163,7 @@ impl Params {
 ///
 /// ```text
 /// d(z)/dt = W    (16b)
-/// d(W)/dt = -g + (T - Az*W)/m    (16b)
+/// d(W)/dt = -g + (T - Az*W)/m + d_W    (16b)
 /// ```
 #[inline]
 pub fn continuous(
@@ -169,11 +172,11 @@ pub fn continuous(
     stage: &[f64; NSP],
     params: &Params,
 ) -> [f64; NX] {
-    let _ = stage;
     let [_, W] = *state;
     let [T] = *input;
+    let [d_W] = *stage;
     let Params { g, m, Az, .. } = *params;
-    [W, (T - W * Az) / m - g]
+    [W, (T - W * Az) / m - g + d_W]
 }
 
 /// Discrete dynamics, the prediction model: one classical RK4 step of length `ts` with the input held, `x_(k+1) = x_k + ts/6 (k1 + 2 k2 + 2 k3 + k4)`.
@@ -184,19 +187,19 @@ pub fn discrete(
     stage: &[f64; NSP],
     params: &Params,
 ) -> [f64; NX] {
-    let _ = stage;
     let [z, W] = *state;
     let [T] = *input;
+    let [d_W] = *stage;
     let Params { g, m, Az, ts, .. } = *params;
-    let tmp0 = (T - W * Az) / m - g;
+    let tmp0 = (T - W * Az) / m - g + d_W;
     let tmp1 = ts / 2.0;
     let tmp2 = W + tmp1 * tmp0;
-    let tmp3 = (T - Az * tmp2) / m - g;
+    let tmp3 = (T - Az * tmp2) / m - g + d_W;
     let tmp4 = W + tmp1 * tmp3;
-    let tmp5 = (T - Az * tmp4) / m - g;
+    let tmp5 = (T - Az * tmp4) / m - g + d_W;
     let tmp6 = W + ts * tmp5;
     let tmp7 = ts / 6.0;
-    let tmp8 = tmp7 * (tmp0 + 2.0 * tmp3 + 2.0 * tmp5 + ((T - Az * tmp6) / m - g));
+    let tmp8 = tmp7 * (tmp0 + 2.0 * tmp3 + 2.0 * tmp5 + ((T - Az * tmp6) / m - g + d_W));
     [z + tmp7 * (W + 2.0 * tmp2 + 2.0 * tmp4 + tmp6), W + tmp8]
 }
 
@@ -211,19 +214,19 @@ pub fn discrete_jacobians(
     jac_x: &mut [[f64; NX]; NX],
     jac_u: &mut [[f64; NU]; NX],
 ) -> [f64; NX] {
-    let _ = stage;
     let [z, W] = *state;
     let [T] = *input;
+    let [d_W] = *stage;
     let Params { g, m, Az, ts, .. } = *params;
-    let tmp0 = (T - W * Az) / m - g;
+    let tmp0 = (T - W * Az) / m - g + d_W;
     let tmp1 = ts / 2.0;
     let tmp2 = W + tmp1 * tmp0;
-    let tmp3 = (T - Az * tmp2) / m - g;
+    let tmp3 = (T - Az * tmp2) / m - g + d_W;
     let tmp4 = W + tmp1 * tmp3;
-    let tmp5 = (T - Az * tmp4) / m - g;
+    let tmp5 = (T - Az * tmp4) / m - g + d_W;
     let tmp6 = W + ts * tmp5;
     let tmp7 = ts / 6.0;
-    let tmp8 = tmp7 * (tmp0 + 2.0 * tmp3 + 2.0 * tmp5 + ((T - Az * tmp6) / m - g));
+    let tmp8 = tmp0 + 2.0 * tmp3 + 2.0 * tmp5 + ((T - Az * tmp6) / m - g + d_W);
     let tmp9 = Az / m;
     let tmp10 = 1.0 - tmp9 * tmp1;
     let tmp11 = Az * tmp10 / m;
@@ -236,14 +239,18 @@ pub fn discrete_jacobians(
     let tmp18 = tmp17 * tmp1;
     let tmp19 = (1.0 - tmp18 * Az) / m;
     let tmp20 = tmp19 * ts;
+    let tmp21 = tmp15 + 2.0 * tmp17 + 2.0 * tmp19 + (1.0 - tmp20 * Az) / m;
     *jac_x = [[0.0; NX]; NX];
     jac_x[0][0] = 1.0;
     jac_x[0][1] = tmp7 * (2.0 * tmp10 + 1.0 + 2.0 * tmp12 + tmp14);
     jac_x[1][1] = 1.0 - tmp7 * (tmp9 + 2.0 * tmp11 + 2.0 * tmp13 + Az * tmp14 / m);
     *jac_u = [[0.0; NU]; NX];
     jac_u[0][0] = tmp7 * (2.0 * tmp16 + 2.0 * tmp18 + tmp20);
-    jac_u[1][0] = tmp7 * (tmp15 + 2.0 * tmp17 + 2.0 * tmp19 + (1.0 - tmp20 * Az) / m);
-    [z + tmp7 * (W + 2.0 * tmp2 + 2.0 * tmp4 + tmp6), W + tmp8]
+    jac_u[1][0] = tmp7 * tmp21;
+    [
+        z + tmp7 * (W + 2.0 * tmp2 + 2.0 * tmp4 + tmp6),
+        W + tmp7 * tmp8,
+    ]
 }
 
 /// The second-order term of the Lagrangian, exact: for the adjoint `adjoint`
