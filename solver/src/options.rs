@@ -73,7 +73,8 @@ pub struct Options {
     pub exact_hessian_after: usize,
     /// Depth m <= [`crate::AA_MAX`] of the Anderson acceleration of the
     /// exact-Hessian SQP's iterates (Converged mode), a step taken when its
-    /// merit is not above the plain one. Default 0 (off); 0 disables.
+    /// merit is not above the plain one. Default 3 (0 on the constant-A
+    /// path); 0 disables.
     pub anderson_depth: usize,
     /// When the exact Hessian's W_k are projected. Default `IfIndefinite`.
     pub projection: Projection,
@@ -125,10 +126,15 @@ pub struct Options {
 impl Options {
     /// The defaults for a declaration: Converged mode, 50 SQP and 1000 QP
     /// iterations, tolerances 1e-8, warm start, the declaration's Hessian
-    /// (`hessian_exact`, `exact_hessian_after`), no Anderson acceleration,
-    /// damping 1e-6 with the exact Hessian (else 0). A generated module's
-    /// `default_options()` calls it with its declaration's values.
-    pub const fn for_declaration(hessian_exact: bool, exact_hessian_after: usize) -> Self {
+    /// (`hessian_exact`, `exact_hessian_after`), Anderson depth 3 (0 on the
+    /// constant-A path, `constant_a_path`), damping 1e-6 with the exact
+    /// Hessian (else 0). A generated module's `default_options()` calls it
+    /// with its declaration's values.
+    pub const fn for_declaration(
+        hessian_exact: bool,
+        exact_hessian_after: usize,
+        constant_a_path: bool,
+    ) -> Self {
         Options {
             mode: Mode::Converged,
             max_sqp_iterations: 50,
@@ -142,7 +148,7 @@ impl Options {
             factor_reuse_across_solves: 3e-4,
             exact_hessian: hessian_exact,
             exact_hessian_after,
-            anderson_depth: 0,
+            anderson_depth: if constant_a_path { 0 } else { 3 },
             projection: Projection::IfIndefinite,
             unprojected_step: 1e-2,
             second_order_corrections: 3,

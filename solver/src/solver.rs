@@ -317,7 +317,7 @@ impl_solver! {
 
     /// The declaration's default options ([`Options::for_declaration`]).
     pub const fn default_options() -> Options {
-        let mut o = Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER);
+        let mut o = Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER, Self::ACF);
         o.lifted_iterations = M::LIFTED_ITERATIONS;
         o
     }

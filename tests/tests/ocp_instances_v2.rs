@@ -778,6 +778,7 @@ fn keep_out_parts_at_the_first_step() {
         .expect("thread")
         .join()
         .expect("no panic");
+}
 
 /// `cart_pole_end`: terminal outputs apart (`NYE = 4` states against `NY =
 /// 2` tip coordinates), so its reference's last row has `NYE` entries (the

@@ -549,17 +549,17 @@ fn iterated_corrections_and_nonmonotone_test_on_the_climb() {
     assert!(its[0] < its[1], "{its:?}");
 }
 
-/// Anderson acceleration (`Options::anderson_depth`, off by default) on the
-/// climb of the infinity scenario, A/B on the same warm starts
-/// (`twin_solves`): with depth 3 the solves reach the same optima (KKT to
-/// 1e-8) where both converge, and as many converge within one.
+/// Anderson acceleration (`Options::anderson_depth`, default 3) on the climb
+/// of the infinity scenario against none, A/B on the same warm starts
+/// (`twin_solves`): the same optima (KKT to 1e-8) where both converge, and
+/// as many converged solves within one.
 #[test]
 fn anderson_acceleration_reaches_the_same_optima_on_the_climb() {
-    let without = default_options();
-    assert_eq!(without.anderson_depth, 0);
-    let options = Options {
-        anderson_depth: 3,
-        ..without
+    let options = default_options();
+    assert!(options.anderson_depth > 0);
+    let without = Options {
+        anderson_depth: 0,
+        ..options
     };
     let runs = twin_solves(options, without, 40);
     let both = runs
@@ -574,9 +574,13 @@ fn anderson_acceleration_reaches_the_same_optima_on_the_climb() {
             .filter(|r| r.without.status == Status::Converged)
             .count(),
     ];
+    let its = [
+        runs.iter().map(|r| r.with.sqp_iterations).sum::<usize>(),
+        runs.iter().map(|r| r.without.sqp_iterations).sum::<usize>(),
+    ];
     println!(
-        "climb, 40 solves: converged {} with Anderson depth 3, {} without; {both} compared",
-        converged[0], converged[1]
+        "climb, 40 solves: converged {} with Anderson depth 3, {} without; {both} compared; SQP iterations {} / {}",
+        converged[0], converged[1], its[0], its[1]
     );
     assert!(both >= 30, "{both}");
     assert!(converged[0] + 1 >= converged[1], "{converged:?}");
