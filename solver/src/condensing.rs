@@ -81,11 +81,12 @@ pub(crate) struct Linearisation<
     /// Their Jacobians dc/dz_k, z = (x, u) (the input columns zero but for
     /// `Model::MIXED_ROWS`).
     pub(crate) cj: [[[f64; NZ]; NSB]; NCS],
-    /// Stage blocks K_k of the Hessian recursion (`stage_hessians`); after
-    /// `riccati_factor`, its M_k' instead.
+    /// Stage blocks K_k of the open-loop recursion (`stage_hessians`);
+    /// after `riccati_factor`, its M_k' instead.
     pub(crate) hk: [[[f64; NU]; NX]; N],
-    /// Stage blocks D_k of the Hessian recursion (`stage_hessians`); after
-    /// `riccati_factor`, the factor of D~_k (L strict lower, 1/D diagonal).
+    /// Stage blocks D_k of the open-loop recursion (`stage_hessians`);
+    /// after `riccati_factor`, the factor of D~_k (L strict lower, 1/D
+    /// diagonal).
     pub(crate) hd: [[[f64; NU]; NU]; N],
     /// A linear model's constant linearisation (at set-up).
     constant: Validity,
@@ -94,9 +95,15 @@ pub(crate) struct Linearisation<
     /// Whether `a`, `b` are the Jacobians along the line search's trial
     /// (constant-A path), for the next linearisation if it is at the trial.
     trial: Validity,
-    /// `condense` formed `h` with the second-order terms (what
-    /// `riccati_factor` must factor).
+    /// The QP at this linearisation has the second-order terms (what
+    /// `riccati_factor` factors, set by `condense`).
     pub(crate) h_exact: bool,
+    /// `h` holds the Hessian of the factor in store (the constant-A path's,
+    /// the working-set augmentation's); the general path forms no `h`.
+    pub(crate) h_formed: bool,
+    /// The state-bound rows of the QP (`qp.rows`) are those of this
+    /// linearisation (formed along the factor's sweep, or `ensure_rows`).
+    rows: Validity,
 }
 
 impl<const NX: usize, const NU: usize, const NAM: usize, const NAP: usize>
@@ -476,7 +483,7 @@ impl_solver! {
     /// else W_k).
     /// The Hessian of the cost in the inputs is then
     ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
-    /// (`condense` forms it along its forward sweep of the sensitivities).
+    /// (`form_hessian` forms it along the forward sweep of the sensitivities).
     pub(crate) fn stage_hessians(&mut self, exact: bool) {
         let _ = self.stage_recursion(exact, None);
     }
@@ -487,8 +494,8 @@ impl_solver! {
     ///   D~_k = D_k + shift I = L_k' d_k L_k   (eliminated from its last input),
     ///   M_k = d_k^{-1} L_k'^{-1} K~_k',  P_k <- P_k - K~_k D~_k^{-1} K~_k',
     /// K~_k, D~_k those of this P; M_k' into `hk`, L_k and 1/d_k into `hd`.
-    /// False if a pivot of D~_k is not positive (relative to H's diagonal,
-    /// as `ldl_factor_rev`): H + shift I is not positive definite.
+    /// False if a pivot of D~_k is not positive: H + shift I is not
+    /// positive definite.
     pub(crate) fn stage_recursion(&mut self, exact: bool, riccati: Option<f64>) -> bool {
         let mut p = [[0.0; NX]; NX];
         if M::STATE_OUTPUTS {
@@ -613,13 +620,13 @@ impl_solver! {
                 }
             }
             if let Some(shift) = riccati {
-                let mut dref = [0.0; NU];
+                // A pivot that is not positive fails here; the relative test
+                // against H's diagonal follows the sweep (`riccati_factor`).
                 for c in 0..NU {
                     dd[c][c] += shift;
-                    dref[c] = self.lin.h[k * NU + c][k * NU + c];
                 }
                 let mut dinv = [0.0; NU];
-                if !ldl_factor_rev(&mut dd, NU, &mut dinv, &dref, HESSIAN_PIVOT_MIN) {
+                if !ldl_factor_rev(&mut dd, NU, &mut dinv, &[0.0; NU], HESSIAN_PIVOT_MIN) {
                     return false;
                 }
                 // Y = L_k'^{-1} K~_k' by columns, M_k = d_k^{-1} Y, stored transposed.
@@ -654,47 +661,112 @@ impl_solver! {
         true
     }
 
-    /// Sensitivities from the stored Jacobians and the condensed Hessian: for
-    /// each input stage j, S = B_j, then for k = j+1..N
-    ///   C_k[:, j] = S[M::BOUNDED_STATES, :],  S <- A_k S;
-    /// along the same sweep the rows of the lower triangle of H (see
-    /// `stage_hessians`; `exact` adds the second-order terms), mirrored and
-    /// factored by `factor` if another QP is solved.
+    /// The QP at the current linearisation, with the second-order terms
+    /// (`exact`) or without. On the general path nothing is formed here:
+    /// the factor's sweep (`riccati_factor`) forms the sensitivities, the
+    /// state-bound rows and the rows of L in one pass, `ensure_rows` the rows
+    /// alone where the factor in store is kept, and `form_hessian` H itself
+    /// where it is read (the working-set augmentation, `condensed_qp`).
     pub(crate) fn condense(&mut self, exact: bool) {
-        self.stage_hessians(exact);
         self.lin.h_exact = exact;
-        // Stage sensitivity X_k = dx_k/du (NX x NV, nonzero in its first k NU
-        // columns), double-buffered: X_0 = 0,
-        //   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
-        // by row combinations over the nonzeros of A_k; only its bounded rows
-        // (C) are kept.
-        self.lin.s = [[[0.0; NV]; NX]; 2];
-        for i in 0..NSB {
-            self.qp.rows[i] = [0.0; NV];
-            if Self::MIXED {
-                // A mixed row of stage 0: dc/du_0 alone (x_0 is fixed).
-                self.qp.rows[i][..NU].copy_from_slice(&self.lin.cj[0][i][NX..]);
+        self.lin.h_formed = false;
+        self.lin.rows.invalidate();
+        self.hfac.state.hessian_changed();
+        self.normals.invalidate_rows();
+        self.face.invalidate_rows();
+    }
+
+    /// The condensed Hessian H of the current linearisation (lower triangle,
+    /// mirrored) from the open-loop stage blocks (`stage_hessians`), with
+    /// the state-bound rows along the same sweep.
+    pub(crate) fn form_hessian(&mut self) {
+        self.stage_hessians(self.lin.h_exact);
+        let _ = self.sweep(Sweep::Hessian, true);
+        self.lin.rows.mark_current();
+        self.mirror_hessian();
+        self.lin.h_formed = true;
+    }
+
+    /// The state-bound rows of the current linearisation where the factor's
+    /// sweep has not formed them (a factor kept from an earlier Hessian).
+    pub(crate) fn ensure_rows(&mut self) {
+        if NSB == 0 || self.lin.rows.is_current() || (Self::ACF && self.acf.is_active()) {
+            return;
+        }
+        let _ = self.sweep(Sweep::Rows, true);
+        self.lin.rows.mark_current();
+    }
+
+    /// max_v H_vv of the current linearisation's H from the open-loop
+    /// recursion alone (its diagonal blocks D_k), without forming H.
+    pub(crate) fn open_loop_diag_max(&mut self) -> f64 {
+        self.stage_hessians(self.lin.h_exact);
+        let mut hmax: f64 = 0.0;
+        for d in &self.lin.hd {
+            for (c, row) in d.iter().enumerate() {
+                hmax = fmax(hmax, fabs(row[c]));
+            }
+        }
+        hmax
+    }
+
+    /// The forward sweep of the sensitivities X_k = dx_k/du (NX x NV,
+    /// nonzero in its first k NU columns), double-buffered: X_0 = 0,
+    ///   X_{k+1}[:, <kNU] = A_k X_k[:, <kNU],  X_{k+1}[:, kNU..(k+1)NU] = B_k,
+    /// and along it, from the stage blocks in `hk`, `hd`, the rows of u_k's
+    /// inputs: of H (`Sweep::Hessian`: (K_k' X_k)[c, <kNU], then D_k[c, <=c])
+    /// or of L (`Sweep::Factor`: (M_k X_k)[c, <kNU], L_k, 1/d_k; it returns
+    /// diag(L' D L)); with `rows` also the state-bound rows C X_{k+1}.
+    fn sweep(&mut self, out: Sweep, rows: bool) -> [f64; NV] {
+        let mut diag = [0.0; NV];
+        if rows {
+            for i in 0..NSB {
+                self.qp.rows[i] = [0.0; NV];
+                if Self::MIXED {
+                    // A mixed row of stage 0: dc/du_0 alone (x_0 is fixed).
+                    self.qp.rows[i][..NU].copy_from_slice(&self.lin.cj[0][i][NX..]);
+                }
             }
         }
         let mut cur = 0;
         for k in 0..N {
             let ncol = k * NU;
             let (src, dst) = sensitivity_buffers(&mut self.lin.s, cur);
-            // Rows k NU + c of H: (K_k' X_k)[c, <kNU], then D_k[c, <=c].
             for c in 0..NU {
-                let row = &mut self.lin.h[k * NU + c];
-                for v in row[..ncol].iter_mut() {
-                    *v = 0.0;
+                let v = ncol + c;
+                let kc: [f64; NX] = core::array::from_fn(|r| self.lin.hk[k][r][c]);
+                match out {
+                    Sweep::Rows => break,
+                    Sweep::Hessian => {
+                        let row = &mut self.lin.h[v];
+                        row[..ncol].fill(0.0);
+                        comb_rows(&kc, src, &mut row[..ncol]);
+                        row[ncol..=v].copy_from_slice(&self.lin.hd[k][c][..=c]);
+                    }
+                    Sweep::Factor => {
+                        let row = &mut self.hfac.l[v];
+                        row[..ncol].fill(0.0);
+                        comb_rows(&kc, src, &mut row[..ncol]);
+                        row[ncol..v].copy_from_slice(&self.lin.hd[k][c][..c]);
+                        let dinv = self.lin.hd[k][c][c];
+                        self.hfac.dinv[v] = dinv;
+                        // diag(L' D L) += D_v l_v^2 (l_v row v of L, 1 at v).
+                        let dv = 1.0 / dinv;
+                        for (d, x) in diag[..v].iter_mut().zip(&row[..v]) {
+                            *d += dv * x * x;
+                        }
+                        diag[v] += dv;
+                    }
                 }
-                let mut kc = [0.0; NX];
-                for r in 0..NX {
-                    kc[r] = self.lin.hk[k][r][c];
-                }
-                comb_rows(&kc, src, &mut row[..ncol]);
-                row[ncol..=ncol + c].copy_from_slice(&self.lin.hd[k][c][..=c]);
             }
-            propagate_sensitivities(&self.lin.a[k], &self.lin.b[k], src, dst, ncol);
+            // (X_k is read in its first k NU columns only, which the sweep writes.)
+            if k + 1 < N || rows {
+                propagate_sensitivities(&self.lin.a[k], &self.lin.b[k], src, dst, ncol);
+            }
             cur = 1 - cur;
+            if !rows {
+                continue;
+            }
             for i in 0..NSB {
                 if M::PLAIN_BOUNDS {
                     self.qp.rows[(k + 1) * NSB + i] = self.lin.s[cur][M::BOUNDED_STATES[i]];
@@ -712,50 +784,38 @@ impl_solver! {
                 }
             }
         }
-        self.hfac.state.hessian_changed();
-        self.normals.invalidate_rows();
-        self.face.invalidate_rows();
+        diag
     }
 
-    /// The factor H + shift I = L' D L of `condense`'s Hessian (shift =
-    /// the damping `lm.now`) from the stage structure instead of the dense
-    /// elimination: eliminating the inputs from the last stage backwards is
+    /// The factor H + shift I = L' D L of the current linearisation's QP
+    /// (shift = the damping `lm.now`) from the stage structure, without
+    /// forming H: eliminating the inputs from the last stage backwards is
     /// the Riccati recursion (`stage_recursion`), and the rows of L for the
     /// inputs of stage k are
     ///   L[u_k, u_i] = M_k X_k^(i)  (i < k),  L[u_k, u_k] = L_k,  D[u_k] = d_k,
-    /// formed along a forward sweep of the sensitivities X_k as `condense`
-    /// forms the rows of H: O(N NX^3 + N^2 NX NU^2) against the dense
-    /// factor's O((N NU)^3). The same factor as `ldl_factor_rev` of H (an
-    /// L' D L factor is unique), with the same pivot test.
+    /// formed along the forward sweep of the sensitivities X_k, which forms
+    /// the state-bound rows too where they are not yet (`sweep`):
+    /// O(N NX^3 + N^2 NX NU^2) against the dense factor's O((N NU)^3). The
+    /// same factor as `ldl_factor_rev` of H (an L' D L factor is unique),
+    /// with the same pivot test, against H_vv = (L' D L)_vv - shift.
     pub(crate) fn riccati_factor(&mut self) -> bool {
         self.hfac.state.discard();
         self.face.invalidate_factor();
-        if !self.stage_recursion(self.lin.h_exact, Some(self.lm.now)) {
+        let shift = self.lm.now;
+        if !self.stage_recursion(self.lin.h_exact, Some(shift)) {
             return false;
         }
-        // (X_k is read in its first k NU columns only, which the sweep writes.)
-        let mut cur = 0;
-        for k in 0..N {
-            let ncol = k * NU;
-            let (src, dst) = sensitivity_buffers(&mut self.lin.s, cur);
-            for c in 0..NU {
-                let v = ncol + c;
-                let row = &mut self.hfac.l[v];
-                for x in row[..ncol].iter_mut() {
-                    *x = 0.0;
-                }
-                let mut mc = [0.0; NX];
-                for r in 0..NX {
-                    mc[r] = self.lin.hk[k][r][c];
-                }
-                comb_rows(&mc, src, &mut row[..ncol]);
-                row[ncol..v].copy_from_slice(&self.lin.hd[k][c][..c]);
-                self.hfac.dinv[v] = self.lin.hd[k][c][c];
+        let rows = !self.lin.rows.is_current();
+        let diag = self.sweep(Sweep::Factor, rows);
+        if rows {
+            self.lin.rows.mark_current();
+        }
+        for v in 0..NV {
+            let d = 1.0 / self.hfac.dinv[v];
+            let href = diag[v] - shift;
+            if !href.is_finite() || d <= HESSIAN_PIVOT_MIN * fabs(href) {
+                return false;
             }
-            if k + 1 < N {
-                propagate_sensitivities(&self.lin.a[k], &self.lin.b[k], src, dst, ncol);
-            }
-            cur = 1 - cur;
         }
         self.hfac.state.factored();
         true
@@ -764,7 +824,7 @@ impl_solver! {
     /// Hessian of the QP and its factor H = L' D L (the lazily transformed
     /// normals are invalidated): on the constant-A fast path from its tables,
     ///   H_ab = 2 B_a' M_ab B_b + 2 blockdiag(R)_ab (+ blockdiag(W_uu,k) if exact),
-    /// otherwise `condense`'s lower triangle (see `stage_hessians`), mirrored.
+    /// otherwise the factor alone from the stage structure (`riccati_factor`).
     pub(crate) fn factor(&mut self) {
         self.hfac.state.mark_current();
         self.aug.clear();
@@ -836,6 +896,7 @@ impl_solver! {
                     }
                 }
             }
+            self.lin.h_formed = true;
         }
         self.normals.invalidate();
         self.face.invalidate_rows();
@@ -859,15 +920,16 @@ impl_solver! {
         self.factor_exact();
     }
 
-    /// `hess` anew at the current linearisation, with the second-order terms
-    /// (W_k+ if `w_projected`, else W_k) or without (Gauss-Newton).
+    /// The QP's Hessian anew at the current linearisation, with the
+    /// second-order terms (W_k+ if `w_projected`, else W_k) or without
+    /// (Gauss-Newton): the constant-A path's `hess`, else what
+    /// `riccati_factor` factors.
     pub(crate) fn rebuild_hessian(&mut self, exact: bool) {
         if Self::ACF && self.acf.is_active() {
             self.acf_exact(exact);
         } else {
-            self.condense(exact);
-            self.hfac.state.mark_current();
-            self.mirror_hessian();
+            self.lin.h_exact = exact;
+            self.lin.h_formed = false;
         }
     }
 
@@ -921,6 +983,29 @@ impl_solver! {
         self.exact.in_use() || factor == AcfFactor::GaussNewton
     }
 
+    /// `hess` from the factor in store: H = L' D L - shift I = sum_w D_w
+    /// l_w l_w' - shift I (l_w row w of L, 1 at w; shift the damping), for
+    /// `condensed_qp` (the general path solves without forming H).
+    pub(crate) fn hessian_from_factor(&mut self) {
+        self.lin.h = [[0.0; NV]; NV];
+        for w in 0..NV {
+            let dw = 1.0 / self.hfac.dinv[w];
+            let mut lw = self.hfac.l[w];
+            lw[w] = 1.0;
+            for a in 0..=w {
+                let f = dw * lw[a];
+                if f != 0.0 {
+                    axpy(f, &lw[..=a], &mut self.lin.h[a][..=a]);
+                }
+            }
+        }
+        for v in 0..NV {
+            self.lin.h[v][v] -= self.lm.now;
+        }
+        self.mirror_hessian();
+        self.lin.h_formed = true;
+    }
+
     /// Copies the lower triangle of `hess` into its upper one.
     pub(crate) fn mirror_hessian(&mut self) {
         for a in 0..NV {
@@ -929,6 +1014,17 @@ impl_solver! {
             }
         }
     }
+}
+
+/// What the sensitivity sweep forms besides the sensitivities (`sweep`).
+#[derive(Clone, Copy)]
+enum Sweep {
+    /// The state-bound rows only.
+    Rows,
+    /// The rows of the condensed Hessian H.
+    Hessian,
+    /// The rows of its factor L and 1 / D.
+    Factor,
 }
 
 /// One stage of the sensitivity sweep: X_{k+1}[:, <ncol] = A_k X_k[:, <ncol]

@@ -4,7 +4,7 @@
 use crate::linalg::*;
 use crate::qp::Kind;
 use crate::state::Validity;
-use crate::tol::{DUAL_STEP_EPS, HESSIAN_PIVOT_MIN, SCHUR_PIVOT_MIN, VIOLATION_TOL};
+use crate::tol::{DUAL_STEP_EPS, SCHUR_PIVOT_MIN, VIOLATION_TOL};
 use crate::{FACE_COST_RATIO, FACE_STEPS};
 
 /// The face hot start's reduced factor U' D U = H_FF + l I on the free inputs of a box face, and the state rows' transformed normals and Schur complement; kept for the next call on the same face (the second-order correction's re-solve).
@@ -168,10 +168,12 @@ impl_solver! {
                     _ => self.qp.du_lb[v],
                 };
             }
+            // (H + l I) du from the factor (du is zero on F).
+            let hdu = self.factor_product(&du);
             let mut y0 = [0.0; NV];
             for p in 0..nf {
                 let v = self.face.free[p];
-                y0[p] = -(self.qp.g[v] + dot(&self.lin.h[v], &du));
+                y0[p] = -(self.qp.g[v] + hdu[v]);
             }
             ut_solve(&self.face.c, &mut y0, 0, nf);
             // The rows: y_r, S = Y' D^{-1} Y + Gamma (upper triangle) and its
@@ -233,9 +235,10 @@ impl_solver! {
             // Multipliers on A; dual feasibility as `qp_iterate` tests it,
             // primal feasibility as it tests slacks.
             let mut scale: f64 = 1.0;
+            let hdu = self.factor_product(&du);
             for v in 0..NV {
                 if side[v] != 0 {
-                    let r = self.qp.g[v] + l * du[v] + dot(&self.lin.h[v], &du) + nl[v];
+                    let r = self.qp.g[v] + hdu[v] + nl[v];
                     lam[v] = -f64::from(side[v]) * r;
                     scale = fmax(scale, fabs(lam[v]));
                 }
@@ -354,9 +357,16 @@ impl_solver! {
         self.ws.d[m] = self.con_d(id, soft);
     }
 
+    /// (H + l I) x from the factor in store (`ldl_rev_product`): the QP's
+    /// Hessian without forming it.
+    pub(crate) fn factor_product(&self, x: &[f64; NV]) -> [f64; NV] {
+        ldl_rev_product(&self.hfac.l, &self.hfac.dinv, x, NV)
+    }
+
     /// `qp_face`'s reduced factor for the face `side`: the free inputs last
-    /// to first, U' D U = H_FF + l I (`udu_factor`). False if H_FF + l I is
-    /// not (numerically) positive definite.
+    /// to first, U' D U = H_FF + l I, from the factor in store H + l I =
+    /// L' D L without forming H_FF (`ldl_rev_restrict`: a rank-one update
+    /// per bound input). False if a pivot is not positive.
     pub(crate) fn face_factor(&mut self, side: &[i8; NV], l: f64) -> bool {
         self.face.invalidate_factor();
         self.face.invalidate_rows();
@@ -368,16 +378,8 @@ impl_solver! {
             }
         }
         self.face.nf = nf;
-        let mut dref = [0.0; NV];
-        for p in 0..nf {
-            let hrow = &self.lin.h[self.face.free[p]];
-            for q in p..nf {
-                self.face.c[p][q] = hrow[self.face.free[q]];
-            }
-            dref[p] = self.face.c[p][p];
-            self.face.c[p][p] += l;
-        }
-        if !udu_factor(&mut self.face.c, nf, &mut self.face.dinv, &dref, HESSIAN_PIVOT_MIN) {
+        let free = self.face.free;
+        if !ldl_rev_restrict(&self.hfac.l, &self.hfac.dinv, NV, &free[..nf], &mut self.face.c, &mut self.face.dinv) {
             return false;
         }
         self.face.side = *side;

@@ -343,6 +343,89 @@ pub(crate) fn ldl_factor_rev<const M: usize>(
     true
 }
 
+/// A x from the factor A = L' D L of `ldl_factor_rev` (leading n x n):
+/// L' (D (L x)), two triangular products, without forming A.
+pub(crate) fn ldl_rev_product<const M: usize>(
+    l: &[[f64; M]; M],
+    dinv: &[f64; M],
+    x: &[f64; M],
+    n: usize,
+) -> [f64; M] {
+    let mut t = [0.0; M];
+    for w in 0..n {
+        t[w] = (x[w] + dot(&l[w][..w], &x[..w])) / dinv[w];
+    }
+    let mut y = t;
+    for w in (1..n).rev() {
+        axpy(t[w], &l[w][..w], &mut y[..w]);
+    }
+    y
+}
+
+/// The factor U' D U of A_FF (`udu_factor`'s layout: U unit upper in the
+/// strict upper part of `u`, 1/D in `dinv_f`) for the variables `free`
+/// (descending), from the factor A = L' D L of `ldl_factor_rev` (leading
+/// n x n) without forming A_FF: A = sum_w D_w l_w l_w' (l_w row w of L, 1
+/// at w), the rows of the free variables give U[p][q] = L[v_p][v_q] and
+/// D_F, and each other row w adds D_w z z', z = (l_w)_F, nonzero on the free
+/// variables before w: a rank-one update each (Gill, Golub, Murray and
+/// Saunders' method C1), O(m_w^2) for the m_w free variables before w.
+/// False if a pivot is not positive.
+pub(crate) fn ldl_rev_restrict<const M: usize>(
+    l: &[[f64; M]; M],
+    dinv: &[f64; M],
+    n: usize,
+    free: &[usize],
+    u: &mut [[f64; M]; M],
+    dinv_f: &mut [f64; M],
+) -> bool {
+    let nf = free.len();
+    let mut is_free = [false; M];
+    let mut d = [0.0; M];
+    for (p, &vp) in free.iter().enumerate() {
+        is_free[vp] = true;
+        let row = &mut u[p];
+        for q in p + 1..nf {
+            row[q] = l[vp][free[q]];
+        }
+        d[p] = 1.0 / dinv[vp];
+    }
+    for w in 0..n {
+        if is_free[w] {
+            continue;
+        }
+        // The free variables before w: positions p0.. (free descending).
+        let p0 = free.iter().position(|&v| v < w).unwrap_or(nf);
+        let mut z = [0.0; M];
+        for q in p0..nf {
+            z[q] = l[w][free[q]];
+        }
+        let mut alpha = 1.0 / dinv[w];
+        for j in p0..nf {
+            let pj = z[j];
+            if pj == 0.0 {
+                continue;
+            }
+            let dn = d[j] + alpha * pj * pj;
+            let beta = alpha * pj / dn;
+            alpha *= d[j] / dn;
+            d[j] = dn;
+            let row = &mut u[j];
+            for r in j + 1..nf {
+                z[r] -= pj * row[r];
+                row[r] += beta * z[r];
+            }
+        }
+    }
+    for p in 0..nf {
+        if !(d[p] > 0.0 && d[p].is_finite()) {
+            return false;
+        }
+        dinv_f[p] = 1.0 / d[p];
+    }
+    true
+}
+
 /// Violation v+ = max(0, x - ub, lb - x) of a bounded state.
 #[inline]
 pub(crate) fn violation(x: f64, lb: f64, ub: f64) -> f64 {
@@ -427,5 +510,67 @@ mod tests {
         a[0][0] = -1.0;
         let dref = [1.0; M];
         assert!(!ldl_factor_rev(&mut a, 4, &mut [0.0; M], &dref, 1e-13));
+    }
+
+    #[test]
+    fn products_and_restrictions_from_the_reverse_factor_match_the_matrix() {
+        let mut rng = XorShiftRng::seed_from_u64(11);
+        for n in 1..=M {
+            let a = spd(&mut rng, n);
+            let mut l = a;
+            let mut dinv = [0.0; M];
+            let dref: [f64; M] = core::array::from_fn(|i| if i < n { a[i][i] } else { 0.0 });
+            assert!(ldl_factor_rev(&mut l, n, &mut dinv, &dref, 1e-13));
+            let mut x = [0.0; M];
+            for v in x.iter_mut().take(n) {
+                *v = rng.random_range(-1.0..1.0);
+            }
+            let y = ldl_rev_product(&l, &dinv, &x, n);
+            for i in 0..n {
+                let r: f64 = (0..n).map(|j| a[i][j] * x[j]).sum();
+                assert!((r - y[i]).abs() < 1e-12 * (1.0 + r.abs()), "n {n} row {i}");
+            }
+            // A random free set (at least one variable), descending.
+            for _ in 0..4 {
+                let mut free = [0usize; M];
+                let mut nf = 0;
+                for v in (0..n).rev() {
+                    if rng.random_range(0.0..1.0) < 0.6 {
+                        free[nf] = v;
+                        nf += 1;
+                    }
+                }
+                if nf == 0 {
+                    continue;
+                }
+                let free = &free[..nf];
+                let mut u = [[0.0; M]; M];
+                let mut df = [0.0; M];
+                assert!(ldl_rev_restrict(&l, &dinv, n, free, &mut u, &mut df));
+                // The dense factor of A_FF in the same order.
+                let mut aff = [[0.0; M]; M];
+                for p in 0..nf {
+                    for q in 0..nf {
+                        aff[p][q] = a[free[p]][free[q]];
+                    }
+                }
+                let fref: [f64; M] = core::array::from_fn(|p| if p < nf { aff[p][p] } else { 0.0 });
+                let mut dense = aff;
+                let mut ddense = [0.0; M];
+                assert!(udu_factor(&mut dense, nf, &mut ddense, &fref, 1e-13));
+                for p in 0..nf {
+                    assert!(
+                        (df[p] - ddense[p]).abs() < 1e-10 * ddense[p].abs(),
+                        "n {n} pivot {p}"
+                    );
+                    for q in p + 1..nf {
+                        assert!(
+                            (u[p][q] - dense[p][q]).abs() < 1e-10 * (1.0 + dense[p][q].abs()),
+                            "n {n} ({p}, {q})"
+                        );
+                    }
+                }
+            }
+        }
     }
 }

@@ -179,6 +179,8 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .bytes(1)
         .bytes(1)
         .bytes(1)
+        .bytes(1)
+        .bytes(1)
         .bytes(1);
     // `condensing::ConstantA`
     let acf_part = Layout::new()

@@ -159,7 +159,7 @@ pub trait Ocp<
     fn working_set_size(&self) -> usize;
     /// [`Solver::condensed_qp`], its arrays flattened row-major (`nv`
     /// variables, `nr` rows).
-    fn condensed_qp_flat(&self) -> FlatQp<'_>;
+    fn condensed_qp_flat(&mut self) -> FlatQp<'_>;
 }
 
 /// The condensed QP of [`Solver::condensed_qp`] with its matrices as
@@ -374,7 +374,7 @@ impl_solver! {
         Self::working_set_size(self)
     }
 
-    fn condensed_qp_flat(&self) -> FlatQp<'_> {
+    fn condensed_qp_flat(&mut self) -> FlatQp<'_> {
         let q = self.condensed_qp();
         FlatQp {
             nv: NV,

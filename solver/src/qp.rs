@@ -667,6 +667,7 @@ impl_solver! {
 
     /// Solve the condensed QP; returns (status, active-set iterations).
     pub(crate) fn qp_solve(&mut self) -> (QpStatus, usize) {
+        self.ensure_rows();
         // Unconstrained minimiser du_unc = -H^{-1} g (two triangular solves).
         self.build_qgrad();
         for j in 0..NV {

@@ -151,17 +151,15 @@ impl_solver! {
         self.exact.projection.mark_current();
     }
 
-    /// `factor`'s exact-Hessian part: `hess` holds the Gauss-Newton Hessian
-    /// (`condense`'s lower triangle, or the constant-A path's full one).
+    /// `factor`'s exact-Hessian part: the constant-A path's `hess` holds
+    /// its Gauss-Newton Hessian; the general path's QP is `condense`'s.
     pub(crate) fn factor_exact(&mut self) {
         // The exact Hessian where it is positive definite, else with
         // projected W_k (`Projection`), else (far from a solution)
-        // Gauss-Newton; `condense`'s lower triangle, mirrored, or the
-        // constant-A path's Gauss-Newton Hessian plus W_uu,k (`acf_exact`).
+        // Gauss-Newton; on the constant-A path its Gauss-Newton Hessian plus
+        // W_uu,k (`acf_exact`).
         if Self::ACF && self.acf.is_active() {
             self.acf_exact(true);
-        } else {
-            self.mirror_hessian();
         }
         if self.lm.lambda > 0.0 {
             self.lm.now = self.lm.lambda * self.hess_diag_max();
@@ -196,9 +194,9 @@ impl_solver! {
         let _ = self.factor_hessian();
     }
 
-    /// The factor of the condensed Hessian in `hess` (plus the damping): by
-    /// the Riccati recursion over the stages (`riccati_factor`), or densely
-    /// on the constant-A path, whose Hessian comes from its tables.
+    /// The factor of the QP's condensed Hessian (plus the damping): by the
+    /// Riccati recursion over the stages (`riccati_factor`, no H formed), or
+    /// densely on the constant-A path, whose Hessian comes from its tables.
     pub(crate) fn factor_hessian(&mut self) -> bool {
         if Self::ACF && self.acf.is_active() {
             self.ldl_factor()
@@ -208,12 +206,16 @@ impl_solver! {
     }
 
     /// `Options::working_set_augmentation`: adds sum_W rho_i a_i a_i' to the
-    /// (indefinite, unprojected) `hess` and factors it; true if positive
-    /// definite. On failure `hess` is left augmented: the caller rebuilds it.
+    /// (indefinite, unprojected) `hess`, formed here on the general path
+    /// (`form_hessian`), and factors it densely; true if positive definite.
+    /// On failure `hess` is left augmented: the caller rebuilds it.
     pub(crate) fn augment_on_working_set(&mut self) -> bool {
         let sigma = self.opts.working_set_augmentation;
         if sigma.is_nan() || sigma <= 0.0 {
             return false;
+        }
+        if !(Self::ACF && self.acf.is_active()) {
+            self.form_hessian();
         }
         let hmax = self.hess_diag_max();
         self.aug.len = 0;
@@ -269,8 +271,13 @@ impl_solver! {
         self.aug.is_on()
     }
 
-    /// max_v |H_vv| of `hess`: the scale of the augmentation and the damping.
-    pub(crate) fn hess_diag_max(&self) -> f64 {
+    /// max_v |H_vv| of the QP's Hessian: the scale of the augmentation and
+    /// the damping; from `hess` where it is formed, else from the open-loop
+    /// recursion's diagonal blocks (`open_loop_diag_max`).
+    pub(crate) fn hess_diag_max(&mut self) -> f64 {
+        if !self.lin.h_formed {
+            return self.open_loop_diag_max();
+        }
         let mut hmax: f64 = 0.0;
         for v in 0..NV {
             hmax = fmax(hmax, fabs(self.lin.h[v][v]));

@@ -464,8 +464,13 @@ impl_solver! {
         self.ws.len
     }
 
-    /// The condensed QP (see `CondensedQp`).
-    pub fn condensed_qp(&self) -> CondensedQp<'_, NV, NR> {
+    /// The condensed QP (see `CondensedQp`). The general path does not form
+    /// the Hessian to solve it: it is formed here from the factor in store,
+    /// H = L' D L - damping I, in O(NV^3).
+    pub fn condensed_qp(&mut self) -> CondensedQp<'_, NV, NR> {
+        if !self.lin.h_formed && self.hfac.state.is_usable() {
+            self.hessian_from_factor();
+        }
         CondensedQp {
             h: &self.lin.h,
             g: &self.qp.g,

@@ -150,7 +150,7 @@ pub trait OcpSolver: Send {
     fn discrete(&self, x: &[f64], u: &[f64], stage: &[f64], out: &mut [f64]);
     /// The condensed QP of the last linearisation (for Clarabel), with the
     /// generated QP solver's solution `du` and objective.
-    fn condensed_qp(&self) -> (DenseQp, Vec<f64>, f64);
+    fn condensed_qp(&mut self) -> (DenseQp, Vec<f64>, f64);
 }
 
 /// Builds a generated module's `Params` from a lookup by parameter name;
@@ -389,7 +389,7 @@ where
         }
     }
 
-    fn condensed_qp(&self) -> (DenseQp, Vec<f64>, f64) {
+    fn condensed_qp(&mut self) -> (DenseQp, Vec<f64>, f64) {
         let q = self.solver.condensed_qp_flat();
         let qp = DenseQp {
             h: q.h.to_vec(),
