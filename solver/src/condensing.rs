@@ -720,6 +720,9 @@ impl_solver! {
     fn sweep(&mut self, out: Sweep, rows: bool) -> [f64; NV] {
         let mut diag = [0.0; NV];
         if rows {
+            // A plain bound's row is a whole row of X_{k+1}: zero after its
+            // first (k + 1) NU columns.
+            self.lin.s = [[[0.0; NV]; NX]; 2];
             for i in 0..NSB {
                 self.qp.rows[i] = [0.0; NV];
                 if Self::MIXED {
