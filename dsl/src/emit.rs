@@ -816,6 +816,8 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     );
     ctx.insert("exact_hessian_after", &ocp.exact_hessian_after);
     ctx.insert("lifted_iterations", &ocp.lifted_iterations);
+    ctx.insert("has_anderson", &ocp.anderson_depth.is_some());
+    ctx.insert("anderson_depth", &ocp.anderson_depth.unwrap_or(0));
     ctx.insert(
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),

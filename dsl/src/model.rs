@@ -208,6 +208,10 @@ pub struct Ocp {
     /// (`cold_start: lifted(n)`, optional; 0, `single_shooting`, by default):
     /// the default of the generated `Options::lifted_iterations`.
     pub lifted_iterations: usize,
+    /// The declared Anderson acceleration depth (`anderson: m`, optional):
+    /// the default of the generated `Options::anderson_depth`; `None` keeps
+    /// the solver's.
+    pub anderson_depth: Option<usize>,
     /// Indices of the output states (`states.len()` for an output that is
     /// an expression).
     pub outputs: Vec<usize>,

@@ -19,6 +19,7 @@
 //! hessian: gauss_newton,                             // optional; or exact
 //! exact_hessian_after: 3,                             // optional; default 10
 //! cold_start: lifted(30),                             // optional; or single_shooting (default)
+//! anderson: 0,                                         // optional; the solver's default otherwise
 //! outputs: [z],
 //! cost: { q: [qz], r: [rt], p: [pz], u_ref: [0.0] },  // u_ref optional
 //! bounds: {                                           // optional
@@ -112,6 +113,7 @@ const MODULE_ITEMS: &[&str] = &[
     "HESSIAN_EXACT",
     "EXACT_HESSIAN_AFTER",
     "LIFTED_ITERATIONS",
+    "ANDERSON_DEPTH",
     "SOLVER_BYTES",
     "CondensedQp",
     "Problem",
@@ -298,6 +300,7 @@ struct RawDecl {
     horizon: Option<(usize, Span)>,
     hessian: Hessian,
     exact_hessian_after: Option<usize>,
+    anderson: Option<usize>,
     lifted_iterations: usize,
     stage_weights: bool,
     outputs: Option<(Vec<RawOutput>, Span)>,
@@ -366,6 +369,10 @@ fn parse_outputs(input: ParseStream) -> syn::Result<(Vec<RawOutput>, Span)> {
     }
     Ok((out, bracket.span.join()))
 }
+
+/// The deepest Anderson acceleration a declaration may ask for (the solver
+/// library's `AA_MAX`).
+const ANDERSON_DEPTH_MAX: usize = 4;
 
 /// `cold_start: single_shooting` (0) or `lifted(n)`, n >= 1: the lifted
 /// Gauss-Newton iterations a cold solve starts with (`Options::lifted_iterations`).
@@ -756,6 +763,19 @@ impl Parse for RawDecl {
                     decl.exact_hessian_after = Some(lit.base10_parse::<usize>()?);
                 }
                 "cold_start" => decl.lifted_iterations = parse_cold_start(input)?,
+                "anderson" => {
+                    let lit: LitInt = input.parse()?;
+                    let m = lit.base10_parse::<usize>()?;
+                    if m > ANDERSON_DEPTH_MAX {
+                        return Err(syn::Error::new(
+                            lit.span(),
+                            format!(
+                                "`anderson` takes a depth from 0 (off) to {ANDERSON_DEPTH_MAX}"
+                            ),
+                        ));
+                    }
+                    decl.anderson = Some(m);
+                }
                 "outputs" => decl.outputs = Some(parse_outputs(input)?),
                 "terminal" => decl.terminal = Some(parse_terminal(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
@@ -767,7 +787,8 @@ impl Parse for RawDecl {
                         format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
-                             exact_hessian_after, cold_start, outputs, terminal, cost, stage_weights, \
+                             exact_hessian_after, cold_start, anderson, outputs, terminal, cost, \
+                             stage_weights, \
                              bounds, constraints"
                     ),
                     ))
@@ -1392,6 +1413,7 @@ impl RawDecl {
                 .exact_hessian_after
                 .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
             lifted_iterations: self.lifted_iterations,
+            anderson_depth: self.anderson,
             outputs: output_index,
             stage_weights: self.stage_weights,
             state_outputs: !expression_outputs,
@@ -1698,6 +1720,22 @@ mod tests {
         assert_eq!(three.exact_hessian_after, 3);
         let e = error_of(&Z.replace("horizon: 40,", "horizon: 40, exact_hessian_after: soon,"));
         assert!(e.contains("expected integer literal"), "{e}");
+    }
+
+    #[test]
+    fn anderson_is_optional_and_at_most_aa_max() {
+        assert_eq!(parse_str(Z).expect("parses").anderson_depth, None);
+        let with = |v: &str| Z.replace("horizon: 40,", &format!("horizon: 40, anderson: {v},"));
+        assert_eq!(
+            parse_str(&with("0")).expect("parses").anderson_depth,
+            Some(0)
+        );
+        assert_eq!(
+            parse_str(&with("4")).expect("parses").anderson_depth,
+            Some(4)
+        );
+        let e = error_of(&with("5"));
+        assert!(e.contains("from 0 (off) to 4"), "{e}");
     }
 
     #[test]

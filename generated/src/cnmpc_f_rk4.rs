@@ -115,6 +115,9 @@ pub const HESSIAN_EXACT: bool = true;
 /// switches to the exact Hessian (`exact_hessian_after:`, default 10):
 /// `Options::default().exact_hessian_after`.
 pub const EXACT_HESSIAN_AFTER: usize = 10;
+/// The declared Anderson acceleration depth (`anderson: m`):
+/// `Options::default().anderson_depth`.
+pub const ANDERSON_DEPTH: usize = 0;
 /// Number of QP variables, the input increments: `NV = N * NU`.
 pub const NV: usize = N * NU;
 /// Number of state-bound rows of the QP, `NSB * (N + 1)` (row `k * NSB + i`).
@@ -3656,6 +3659,7 @@ impl dnmpc_solver::Model<NX, NU, NY, NSP, NSB, NIC, { NX + NU }> for Problem {
     const B_CONSTANT: bool = B_CONSTANT;
     const HESSIAN_EXACT: bool = HESSIAN_EXACT;
     const EXACT_HESSIAN_AFTER: usize = EXACT_HESSIAN_AFTER;
+    const ANDERSON_DEPTH: Option<usize> = Some(ANDERSON_DEPTH);
 
     #[inline]
     fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Params) -> [f64; NX] {
@@ -3748,7 +3752,7 @@ const _: () = assert!(
         })
 );
 
-/// The declaration's default options (its `hessian:` and `exact_hessian_after:`).
+/// The declaration's default options (its `hessian:`, `exact_hessian_after:` and `anderson:`).
 pub const fn default_options() -> Options {
     CnmpcFRk4::default_options()
 }

@@ -78,6 +78,9 @@ pub trait Model<
     /// The declared lifted iterations of a cold solve (`cold_start:
     /// lifted(n)`; 0, single shooting, if not declared).
     const LIFTED_ITERATIONS: usize = 0;
+    /// The declared Anderson acceleration depth (`anderson: m`), if any: the
+    /// default of `Options::anderson_depth`.
+    const ANDERSON_DEPTH: Option<usize> = None;
 
     /// The discrete dynamics `x_{k+1} = F(x_k, u_k, sp_k)`.
     fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Self::Params) -> [f64; NX];

@@ -1,6 +1,7 @@
 //! CNMPC-F (12 states, 4 inputs): the paper's full model declared with the
-//! `ocp!` macro (the same declaration as `generated/models/cnmpc_f.ocp`), so
-//! that it runs the current solver template. Its ocp-examples reach Ipopt's
+//! `ocp!` macro (the same declaration as `generated/models/cnmpc_f.ocp`,
+//! without its `anderson: 0`: the option A/B tests start from the solver's
+//! defaults), so that it runs the current solver template. Its ocp-examples reach Ipopt's
 //! optimum; an ignored test times it along a closed-loop run:
 //!   cargo test -p dnmpc-tests --release --test solver_cnmpc_f -- --ignored --nocapture
 #![allow(clippy::needless_range_loop, clippy::reversed_empty_ranges)]
