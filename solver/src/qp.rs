@@ -201,17 +201,25 @@ impl_solver! {
         for q in 0..self.aug.len {
             let (kind, idx, sigma) = Self::con_info(self.aug.id[q]);
             let rho = self.aug.rho[q];
+            let b = self.working_bound(kind, idx, sigma);
             match kind {
-                Kind::Box => {
-                    let b = if sigma > 0.0 { self.qp.du_ub[idx] } else { self.qp.du_lb[idx] };
-                    self.qp.g[idx] -= rho * b;
-                }
+                Kind::Box => self.qp.g[idx] -= rho * b,
                 Kind::Row => {
-                    let b = if sigma > 0.0 { self.qp.row_ub[idx] } else { self.qp.row_lb[idx] };
                     let (a, e) = Self::row_cols(idx);
                     axpy(-rho * b, &self.qp.rows[idx][a..e], &mut self.qp.g[a..e]);
                 }
             }
+        }
+    }
+
+    /// The bound b_i of box or row `idx` on the side `sigma` the working set
+    /// holds (upper for sigma > 0).
+    fn working_bound(&self, kind: Kind, idx: usize, sigma: f64) -> f64 {
+        match (kind, sigma > 0.0) {
+            (Kind::Box, true) => self.qp.du_ub[idx],
+            (Kind::Box, false) => self.qp.du_lb[idx],
+            (Kind::Row, true) => self.qp.row_ub[idx],
+            (Kind::Row, false) => self.qp.row_lb[idx],
         }
     }
 
@@ -1089,12 +1097,12 @@ impl_solver! {
         if self.aug.is_on() {
             for q in 0..self.aug.len {
                 let (kind, idx, sigma) = Self::con_info(self.aug.id[q]);
-                let (t, b) = match kind {
-                    Kind::Box => (self.qp.du[idx], if sigma > 0.0 { self.qp.du_ub[idx] } else { self.qp.du_lb[idx] }),
+                let b = self.working_bound(kind, idx, sigma);
+                let t = match kind {
+                    Kind::Box => self.qp.du[idx],
                     Kind::Row => {
                         let (a, e) = Self::row_cols(idx);
-                        let t = dot(&self.qp.rows[idx][a..e], &self.qp.du[a..e]);
-                        (t, if sigma > 0.0 { self.qp.row_ub[idx] } else { self.qp.row_lb[idx] })
+                        dot(&self.qp.rows[idx][a..e], &self.qp.du[a..e])
                     }
                 };
                 quad -= self.aug.rho[q] * (0.5 * t * t - b * t);
