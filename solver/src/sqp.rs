@@ -168,6 +168,13 @@ impl_solver! {
             // --- 4. step length ---
             let alpha = if realtime {
                 1.0
+            } else if Self::LINEAR {
+                // A linear model's merit along the step is its QP model
+                // exactly, so the Armijo test accepts the full step (or takes
+                // it for a round-off decrease): no trial rollout or costs.
+                mu = fmax(mu, self.hard_penalty_from_multipliers());
+                self.ls_merit = f64::NAN;
+                1.0
             } else {
                 self.line_search(x0, reference, stage, &mut mu)
             };

@@ -511,3 +511,121 @@ fn mixed_constraint_qp_matches_clarabel() {
         );
     }
 }
+
+/// A linear model (`dnmpc_solver::linear_path`) takes the QP's full step
+/// without a line search: from a random guess, one SQP iteration reaches the
+/// optimum. Checked against Clarabel twice: the converged inputs are the
+/// guess plus Clarabel's step on the first QP, and the QP linearised at them
+/// has Clarabel's step 0 (nothing left to gain).
+fn linear_one_qp<
+    S: Ocp<NX, NU, NY, NSP, NSB, NIC, N, N1>,
+    const NX: usize,
+    const NU: usize,
+    const NY: usize,
+    const NSP: usize,
+    const NSB: usize,
+    const NIC: usize,
+    const N: usize,
+    const N1: usize,
+>(
+    _solver: PhantomData<S>,
+    name: &str,
+    seed: u64,
+    count: usize,
+    mut make: impl FnMut(&mut Rng) -> Instance<NU, NY, NSB, NIC, NX, NSP, N, N1>,
+) where
+    S::Params: Default,
+{
+    let mut rng = Rng::new(seed);
+    let mut active = 0;
+    for inst in 0..count {
+        let (data, x0, reference, stage) = make(&mut rng);
+        let mut s = S::boxed_with_data(S::Params::default(), data, S::default_options());
+        let mut guess = [[0.0; NU]; N];
+        for k in 0..N {
+            for i in 0..NU {
+                guess[k][i] = rng.uniform(data.u_lb[i], data.u_ub[i]);
+            }
+        }
+        s.set_initial_guess(&guess);
+        let rep = s.solve(&x0, &reference, &stage);
+        assert_eq!(rep.status, Status::Converged, "{name} #{inst}: {rep:?}");
+        assert_eq!(rep.sqp_iterations, 1, "{name} #{inst}: {rep:?}");
+        active += usize::from(s.working_set_size() > 0);
+        let first = copy_qp(s.condensed_qp_flat());
+        let (_, du) = clarabel_solve(&first).expect("a feasible QP");
+        let u = *s.inputs();
+        for k in 0..N {
+            for i in 0..NU {
+                let want = guess[k][i] + du[k * NU + i];
+                assert!(
+                    (u[k][i] - want).abs() <= 1e-6 * (1.0 + want.abs()),
+                    "{name} #{inst}: u[{k}][{i}] = {} against the guess plus Clarabel's step {want}",
+                    u[k][i]
+                );
+            }
+        }
+        s.set_initial_guess(&u);
+        let again = s.solve(&x0, &reference, &stage);
+        assert_eq!(again.status, Status::Converged, "{name} #{inst}: {again:?}");
+        assert!((again.cost - rep.cost).abs() <= 1e-9 * (1.0 + rep.cost.abs()));
+        let (_, du) = clarabel_solve(&copy_qp(s.condensed_qp_flat())).expect("a feasible QP");
+        let dmax = du.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+        let umax = u.iter().flatten().fold(1.0f64, |m, v| m.max(v.abs()));
+        assert!(
+            dmax <= 1e-6 * umax,
+            "{name} #{inst}: Clarabel's step at the solution {dmax:e}"
+        );
+    }
+    println!("{name}: {count} one-QP solves at the optimum, {active} with active constraints");
+    assert!(active > 0, "{name}: no instance with an active constraint");
+}
+
+#[test]
+fn linear_models_take_the_full_step_to_the_optimum() {
+    use dnmpc_solver::{linear_path, Model};
+    {
+        use z_agent::*;
+        linear_one_qp(
+            PhantomData::<z_agent::Solver>,
+            "Z one QP",
+            21,
+            20,
+            |rng: &mut Rng| {
+                let d = ocp_data(&Params::default());
+                let x0 = [rng.uniform(0.0, 8.0), rng.uniform(-3.0, 3.0)];
+                (d, x0, [[rng.uniform(0.0, 8.0)]; N + 1], [[]; N])
+            },
+        );
+    }
+    {
+        use roll_agent::*;
+        linear_one_qp(
+            PhantomData::<roll_agent::Solver>,
+            "roll one QP",
+            22,
+            20,
+            |rng: &mut Rng| {
+                let d = ocp_data(&Params::default());
+                let x0 = [rng.uniform(-0.25, 0.25), rng.uniform(-1.0, 1.0)];
+                (d, x0, [[rng.uniform(-0.6, 0.6)]; N + 1], [[]; N])
+            },
+        );
+    }
+    // The classification: the generated Z agent is linear, the X agent
+    // (sin(theta) T) is not, so it keeps the line search.
+    type Z = dnmpc_generated::z_agent::Problem;
+    type X = dnmpc_generated::x_agent::Problem;
+    assert!(linear_path(
+        <Z as Model<2, 1, 1, 1, 0, 0, 3>>::A_CONSTANT,
+        <Z as Model<2, 1, 1, 1, 0, 0, 3>>::B_CONSTANT,
+        <Z as Model<2, 1, 1, 1, 0, 0, 3>>::STATE_OUTPUTS,
+        <Z as Model<2, 1, 1, 1, 0, 0, 3>>::PLAIN_BOUNDS,
+    ));
+    assert!(!linear_path(
+        <X as Model<2, 1, 1, 2, 0, 0, 3>>::A_CONSTANT,
+        <X as Model<2, 1, 1, 2, 0, 0, 3>>::B_CONSTANT,
+        <X as Model<2, 1, 1, 2, 0, 0, 3>>::STATE_OUTPUTS,
+        <X as Model<2, 1, 1, 2, 0, 0, 3>>::PLAIN_BOUNDS,
+    ));
+}
