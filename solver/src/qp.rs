@@ -869,11 +869,30 @@ impl_solver! {
                 let mut best = usize::MAX;
                 let mut best_val = 0.0;
                 let ncand = if self.ic_on { NCON } else { Self::NCON_SB };
+                // Each enabled row's c_r du once for both of its sides.
+                let mut cdu = [0.0; NR];
+                let nrows = if self.ic_on { NR } else { NRB };
+                for r in 0..nrows {
+                    if self.qp.row_on[r] {
+                        let (a, b) = Self::row_cols(r);
+                        cdu[r] = dot(&self.qp.rows[r][a..b], &self.qp.du[a..b]);
+                    }
+                }
                 for id in 0..ncand {
                     if self.ws.member[id] || !self.con_enabled(id) {
                         continue;
                     }
-                    let sl = self.con_slack(id, &self.qp.du, &self.qp.slack);
+                    let sl = match Self::con_info(id) {
+                        (Kind::Row, r, sigma) => {
+                            let sr = if self.qp.row_soft[r] { self.qp.slack[r] } else { 0.0 };
+                            if sigma > 0.0 {
+                                self.qp.row_ub[r] - cdu[r] + sr
+                            } else {
+                                cdu[r] + sr - self.qp.row_lb[r]
+                            }
+                        }
+                        _ => self.con_slack(id, &self.qp.du, &self.qp.slack),
+                    };
                     if sl.is_nan() {
                         return (QpStatus::Numerical, it);
                     }
@@ -1083,13 +1102,28 @@ impl_solver! {
                 }
             }
         }
-        // g' du + 1/2 du' H du, du' H du = sum_j d_j (L du)_j^2 with the factor
-        // of H (half the work of H du); kept for the line search.
-        let mut quad = 0.0;
-        for v in 0..NV {
-            let w = self.qp.du[v] + dot(&self.hfac.l[v][..v], &self.qp.du[..v]);
-            quad += self.qp.g[v] * self.qp.du[v] + 0.5 * w * w / self.hfac.dinv[v];
+        // g' du + 1/2 du' H du, kept for the line search. At the QP's solution
+        // H du = -g - sum_W lambda sigma n (both the dual iterations' and the
+        // face's du), so du' H du = -g' du - sum_W lambda sigma n' du: O(NV)
+        // plus the members' rows, not the O(NV^2) product with the factor.
+        let gdu = dot(&self.qp.g, &self.qp.du);
+        let mut ndu = 0.0;
+        for p in 0..self.ws.len {
+            let (id, lam) = (self.ws.id[p], self.ws.lam[p]);
+            if id >= NCON || lam == 0.0 {
+                continue;
+            }
+            let (kind, idx, sigma) = Self::con_info(id);
+            let t = match kind {
+                Kind::Box => self.qp.du[idx],
+                Kind::Row => {
+                    let (a, e) = Self::row_cols(idx);
+                    dot(&self.qp.rows[idx][a..e], &self.qp.du[a..e])
+                }
+            };
+            ndu += lam * sigma * t;
         }
+        let mut quad = 0.5 * (gdu - ndu);
         let mut obj = quad;
         // The line search's model is the QP's without the augmentation: remove
         // sum_W rho_i (1/2 (a_i' du)^2 - b_i a_i' du), which `build_qgrad` and

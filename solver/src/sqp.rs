@@ -228,6 +228,14 @@ impl_solver! {
                 }
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
+            let converged = stat <= self.opts.tol_stationarity
+                && prim <= self.opts.tol_feasibility
+                && comp <= self.opts.tol_complementarity;
+            // The report (cost, slacks, signed multipliers) only where the
+            // solve can end: it is replaced at every iteration otherwise.
+            if !(converged || it + 1 == max_it || !stat.is_finite()) {
+                continue;
+            }
             report = self.finish_report(Status::MaxIterations, reference, stage);
             report.sqp_iterations = lifted.0 + it + 1;
             report.qp_iterations = qp_total;
@@ -240,10 +248,7 @@ impl_solver! {
                 report.status = Status::NumericalFailure;
                 return report;
             }
-            if stat <= self.opts.tol_stationarity
-                && prim <= self.opts.tol_feasibility
-                && comp <= self.opts.tol_complementarity
-            {
+            if converged {
                 report.status = Status::Converged;
                 break;
             }
