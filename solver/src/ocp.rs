@@ -139,6 +139,8 @@ pub trait Ocp<
     fn data(&self) -> &OcpData<NU, NY, NSB, NIC, NYE>;
     /// [`Solver::set_data`].
     fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC, NYE>);
+    /// [`Solver::set_input_reference`].
+    fn set_input_reference(&mut self, u_ref: [f64; NU]);
     /// [`Solver::set_stage_weights`].
     fn set_stage_weights(
         &mut self,
@@ -350,6 +352,10 @@ impl_solver! {
 
     fn set_data(&mut self, data: OcpData<NU, NY, NSB, NIC, NYE>) {
         Self::set_data(self, data)
+    }
+
+    fn set_input_reference(&mut self, u_ref: [f64; NU]) {
+        Self::set_input_reference(self, u_ref)
     }
 
     fn set_stage_weights(&mut self, k: usize, q: &[f64; NY], r: &[f64; NU], u_ref: &[f64; NU]) -> bool {

@@ -417,6 +417,18 @@ impl_solver! {
         self.prepare_constant();
     }
 
+    /// Sets the input reference `u_ref` of every stage (as [`Self::set_data`]
+    /// with only `u_ref` changed, per-stage references included), from the
+    /// next solve on. `u_ref` enters the gradient only, which each solve forms
+    /// afresh, so the Hessian's factor and the constant-A tables are kept:
+    /// no set-up is redone (offset-free tracking's per-step update).
+    pub fn set_input_reference(&mut self, u_ref: [f64; NU]) {
+        self.data.u_ref = u_ref;
+        for r in self.sw.u_ref.iter_mut() {
+            *r = u_ref;
+        }
+    }
+
     /// Sets the weights of stage `k` (`Model::STAGE_WEIGHTS` only; the
     /// declaration's `stage_weights: true`): the output weights `q` (at
     /// `k = N` the terminal weight P), and for `k < N` the input weights `r`

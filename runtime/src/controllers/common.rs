@@ -499,18 +499,11 @@ impl<
 
     /// Sets the input reference `u_ref` of the input cost from the next
     /// solve on (offset-free tracking's steady-state input).
+    /// Only the gradient depends on it: the solver keeps its factor.
     pub fn set_input_reference(&mut self, u_ref: [f64; NU]) {
         match &mut self.solver {
-            Discretised::Euler(s) => {
-                let mut data = *s.data();
-                data.u_ref = u_ref;
-                s.set_data(data);
-            }
-            Discretised::Rk4(s) => {
-                let mut data = *s.data();
-                data.u_ref = u_ref;
-                s.set_data(data);
-            }
+            Discretised::Euler(s) => s.set_input_reference(u_ref),
+            Discretised::Rk4(s) => s.set_input_reference(u_ref),
         }
     }
 
