@@ -49,7 +49,7 @@ fn tiny_of(configs: &str, out: &Path, draws: u32, extra: &[&str]) -> Output {
         "--set",
         "scenario.step.duration=1.5",
         "--set",
-        "montecarlo.max_rmse=4.5",
+        "montecarlo.max_rmse_step=4.5",
     ];
     args.extend_from_slice(extra);
     dnmpc(&args)
@@ -308,6 +308,11 @@ fn bad_settings_are_one_line_and_exit_2() {
         ("montecarlo.noise=[0.1,0.1,0.1]", "montecarlo.noise"),
         ("montecarlo.noise=[0,0,-1,0]", "montecarlo.noise[2]"),
         ("montecarlo.max_rmse=0", "montecarlo.max_rmse"),
+        ("montecarlo.max_rmse_step=-1", "montecarlo.max_rmse_step"),
+        (
+            "montecarlo.max_rmse_rectangles=inf",
+            "montecarlo.max_rmse_rectangles",
+        ),
         ("montecarlo.tilt_margin=5", "montecarlo.tilt_margin"),
         ("montecarlo.seed=-1", "montecarlo.seed"),
         ("montecarlo.colour=1", "montecarlo.colour"),
@@ -373,5 +378,47 @@ fn a_folder_in_use_is_refused_and_its_runs_carry_cpu_times() {
     assert_eq!(n, 8);
     let md = String::from_utf8(read(&d, "summary.md")).unwrap();
     assert!(md.contains("CPU per run (s)") && md.contains("The runs' CPU time in all"));
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// The success threshold is the scenario's: a step campaign (its own
+/// transient RMSE about 1.7 m, over the infinity's 1 m) succeeds under the
+/// defaults, and summary.md states each scenario's criterion.
+#[test]
+fn a_step_campaign_succeeds_under_the_defaults() {
+    let d = scratch("step-defaults");
+    let args = [
+        "montecarlo",
+        "--out",
+        d.to_str().unwrap(),
+        "--configs",
+        "dnmpc",
+        "--scenarios",
+        "step,infinity",
+        "--draws",
+        "3",
+    ];
+    ok(&dnmpc(&args));
+    let text = String::from_utf8(read(&d, "runs.csv")).unwrap();
+    let mut rows = text.lines();
+    let header: Vec<&str> = rows.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (scenario, success, rmse) = (col("scenario"), col("success"), col("rmse_xyz"));
+    let mut step = 0;
+    for row in rows {
+        let f: Vec<&str> = row.split(',').collect();
+        assert_eq!(f[success], "true", "{row}");
+        if f[scenario] == "step" {
+            // over the infinity's threshold: the step's own passes it
+            assert!(f[rmse].parse::<f64>().unwrap() > 1.0, "{row}");
+            step += 1;
+        }
+    }
+    assert_eq!(step, 3);
+    let md = String::from_utf8(read(&d, "summary.md")).unwrap();
+    assert!(
+        md.contains("2.2 m on the step (montecarlo.max_rmse_step), 1 m on the infinity (montecarlo.max_rmse)"),
+        "{md}"
+    );
     let _ = std::fs::remove_dir_all(&d);
 }

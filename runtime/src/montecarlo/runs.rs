@@ -196,15 +196,34 @@ pub fn fly(plan: &Plan, key: &Key) -> anyhow::Result<(Run, Draw, Settings)> {
     Ok((run, draw, settings))
 }
 
+/// The `[montecarlo]` field of the 3-D RMSE threshold of a success on
+/// `scenario`: `max_rmse` (the infinity), `max_rmse_step`, `max_rmse_rectangles`.
+pub fn max_rmse_key(scenario: &str) -> &'static str {
+    match scenario {
+        "step" => "max_rmse_step",
+        "rectangles" => "max_rmse_rectangles",
+        _ => "max_rmse",
+    }
+}
+
+/// The 3-D RMSE threshold of a success on `scenario` (m), [`max_rmse_key`]'s value.
+pub fn max_rmse(settings: &Settings, scenario: &str) -> f64 {
+    let mc = &settings.montecarlo;
+    match max_rmse_key(scenario) {
+        "max_rmse_step" => mc.max_rmse_step,
+        "max_rmse_rectangles" => mc.max_rmse_rectangles,
+        _ => mc.max_rmse,
+    }
+}
+
 /// Whether a run is a success: not diverged, tilt within
-/// `constraints.max_tilt + montecarlo.tilt_margin`, 3-D RMSE at most
-/// `montecarlo.max_rmse`.
+/// `constraints.max_tilt + montecarlo.tilt_margin`, 3-D RMSE at most the
+/// scenario's [`max_rmse`].
 pub fn success(run: &Run, settings: &Settings) -> bool {
     let h = &run.metrics.health;
-    let mc = &settings.montecarlo;
     !h.diverged
-        && h.max_tilt <= settings.constraints.max_tilt + mc.tilt_margin
-        && run.metrics.rmse.xyz <= mc.max_rmse
+        && h.max_tilt <= settings.constraints.max_tilt + settings.montecarlo.tilt_margin
+        && run.metrics.rmse.xyz <= max_rmse(settings, &run.scenario)
 }
 
 /// The record of a flown run; `times` = (wall, CPU) seconds.

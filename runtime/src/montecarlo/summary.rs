@@ -5,6 +5,7 @@
 
 use std::fmt::Write as _;
 
+use super::runs::{max_rmse, max_rmse_key};
 use super::store::Record;
 use crate::metrics::percentile;
 use crate::settings::Settings;
@@ -151,7 +152,8 @@ impl Summary {
                 diverged: count(&|r| r.diverged),
                 tilt_exceeded: count(&|r| !r.diverged && r.max_tilt > bound),
                 rmse_exceeded: count(&|r| {
-                    !r.diverged && (r.rmse[3].is_nan() || r.rmse[3] > settings.montecarlo.max_rmse)
+                    !r.diverged
+                        && (r.rmse[3].is_nan() || r.rmse[3] > max_rmse(settings, &k.scenario))
                 }),
                 rmse: col(&|r| r.rmse[3]),
                 max_tilt: col(&|r| r.max_tilt),
@@ -259,14 +261,21 @@ impl Summary {
                     .to_string()
             }
         );
+        let thresholds: Vec<String> = scenarios
+            .iter()
+            .map(|sc| {
+                let (key, v) = (max_rmse_key(sc), max_rmse(settings, sc));
+                format!("{v} m on the {sc} (montecarlo.{key})")
+            })
+            .collect();
         let _ = writeln!(
             s,
             "A run succeeds if it does not diverge, its tilt max(|phi|, |theta|) stays within \
-             {} + {} = {:.4} rad and its 3-D position RMSE is at most {} m. The interval is Wilson's 95 % score interval.\n",
+             {} + {} = {:.4} rad and its 3-D position RMSE is at most {}. The interval is Wilson's 95 % score interval.\n",
             settings.constraints.max_tilt,
             mc.tilt_margin,
             settings.constraints.max_tilt + mc.tilt_margin,
-            mc.max_rmse
+            thresholds.join(", ")
         );
         let _ = writeln!(s, "## Success rates\n");
         let _ = writeln!(

@@ -730,8 +730,14 @@ section! {
         pub computation_delay: bool = false,
         /// success: max(|phi|, |theta|) at most constraints.max_tilt + tilt_margin (rad); 0 to 1
         pub tilt_margin: f64 = 0.05,
-        /// success: 3-D position RMSE at most max_rmse (m); > 0
+        /// success on the infinity: 3-D position RMSE at most max_rmse (m); > 0
         pub max_rmse: f64 = 1.0,
+        /// success on the step: 3-D position RMSE at most max_rmse_step (m), the step's own
+        /// transient included; > 0
+        pub max_rmse_step: f64 = 2.2,
+        /// success on the rectangles: 3-D position RMSE at most max_rmse_rectangles (m), the
+        /// climb included; > 0
+        pub max_rmse_rectangles: f64 = 1.3,
         /// fly CNMPC-R, DNMPC and MPC-PID with the heading hold (yaw_hold.enabled = true in each
         /// run's sets): a real vehicle has a heading loop, and without one these configurations
         /// diverge under any Ixx != Iyy; false flies the paper's configurations as they are

@@ -519,7 +519,9 @@ impl Settings {
         ] {
             within(k, v, lo, hi, unit, indexed)?;
         }
-        positive("montecarlo.max_rmse", m.max_rmse)
+        positive("montecarlo.max_rmse", m.max_rmse)?;
+        positive("montecarlo.max_rmse_step", m.max_rmse_step)?;
+        positive("montecarlo.max_rmse_rectangles", m.max_rmse_rectangles)
     }
 }
 
