@@ -19,13 +19,22 @@ struct FirstOrder {
     sigma: f64,
     time_constant: f64,
     gust: f64,
+    /// The step's coefficients `(h, [a, b])` of the last `h`: the plant
+    /// steps by a constant `h`, and recomputing them was most of a run's time.
+    coef: Option<(f64, [f64; 2])>,
 }
 
 impl FirstOrder {
     fn step(&mut self, h: f64, rng: &mut Rng) {
-        let r = h / self.time_constant;
-        let a = (-r).exp();
-        let b = self.sigma * (-(-2.0 * r).exp_m1()).sqrt();
+        let [a, b] = match self.coef {
+            Some((last, c)) if last == h => c,
+            _ => {
+                let r = h / self.time_constant;
+                let c = [(-r).exp(), self.sigma * (-(-2.0 * r).exp_m1()).sqrt()];
+                self.coef = Some((h, c));
+                c
+            }
+        };
         self.gust = a * self.gust + b * rng.normal();
     }
 }
@@ -65,6 +74,9 @@ struct SecondOrder {
     sigma: f64,
     time_constant: f64,
     x: [f64; 2],
+    /// The step's coefficients `(h, [e, l11, l21, l22])` of the last `h` (as
+    /// [`FirstOrder::coef`]).
+    coef: Option<(f64, [f64; 4])>,
 }
 
 impl SecondOrder {
@@ -81,14 +93,21 @@ impl SecondOrder {
     }
 
     fn step(&mut self, h: f64, rng: &mut Rng) {
-        let t = self.time_constant;
-        let e = (-h / t).exp();
-        // discrete noise covariance int_0^h e^(A s) B B' e^(A' s) ds,
-        // e^(A s) B = exp(-s / T) [1, s]
-        let [q11, q12, q22] = moments(2.0 / t, h);
-        let l11 = q11.sqrt();
-        let l21 = q12 / l11;
-        let l22 = (q22 - l21 * l21).max(0.0).sqrt();
+        let [e, l11, l21, l22] = match self.coef {
+            Some((last, c)) if last == h => c,
+            _ => {
+                let t = self.time_constant;
+                let e = (-h / t).exp();
+                // discrete noise covariance int_0^h e^(A s) B B' e^(A' s) ds,
+                // e^(A s) B = exp(-s / T) [1, s]
+                let [q11, q12, q22] = moments(2.0 / t, h);
+                let l11 = q11.sqrt();
+                let l21 = q12 / l11;
+                let l22 = (q22 - l21 * l21).max(0.0).sqrt();
+                self.coef = Some((h, [e, l11, l21, l22]));
+                [e, l11, l21, l22]
+            }
+        };
         let (n1, n2) = (rng.normal(), rng.normal());
         let [x1, x2] = self.x;
         self.x = [e * x1 + l11 * n1, e * (h * x1 + x2) + l21 * n1 + l22 * n2];
@@ -115,6 +134,7 @@ impl Dryden {
             sigma: sigma[0],
             time_constant: t[0],
             gust: sigma[0] * rng.normal(),
+            coef: None,
         };
         let second = |sigma: f64, t: f64, rng: &mut Rng| {
             let p = SecondOrder::stationary(t);
@@ -126,6 +146,7 @@ impl Dryden {
                 sigma,
                 time_constant: t,
                 x: [l11 * n1, l21 * n1 + l22 * n2],
+                coef: None,
             }
         };
         let v = second(sigma[1], t[1], &mut rng);

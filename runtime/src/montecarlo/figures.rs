@@ -4,11 +4,13 @@
 //! are re-flown from their draws (a run is a function of its key).
 
 use plotters::prelude::*;
+use rayon::prelude::*;
 
 use super::runs::{fly, Plan};
 use super::store::Record;
 use crate::report::figures::{color, draw_legend, legend_line, thin_path, Figure, MAX_POINTS};
 use crate::report::paper::display_name;
+use crate::sim::Run;
 use crate::state::{X, Y};
 
 type Res<T> = std::result::Result<T, Box<dyn std::error::Error + Send + Sync>>;
@@ -35,7 +37,7 @@ fn err(e: impl std::fmt::Display) -> Box<dyn std::error::Error + Send + Sync> {
 /// The empirical distribution of the 3-D RMSE of each configuration (a
 /// diverged run, or one beyond the axis, is drawn at the axis' end).
 pub fn rmse_distribution(plan: &Plan, records: &[Record], scenario: &str) -> Res<Figure> {
-    let limit = plan.settings.montecarlo.max_rmse;
+    let limit = super::runs::max_rmse(&plan.settings, scenario);
     let finite: Vec<f64> = records
         .iter()
         .filter(|r| r.key.scenario == scenario && r.rmse[3].is_finite() && !r.diverged)
@@ -245,12 +247,29 @@ pub fn worst<'a>(records: &'a [Record], config: &str, scenario: &str) -> Vec<&'a
 /// The x-y paths of each configuration's worst runs against the reference,
 /// a panel each; the runs are flown again from their draws.
 pub fn worst_paths(plan: &Plan, records: &[Record], scenario: &str) -> anyhow::Result<Figure> {
+    // the worst runs re-flown on the plan's threads (a run is a function of its key)
+    let chosen: Vec<(&String, &Record)> = plan
+        .configs
+        .iter()
+        .flat_map(|c| worst(records, c, scenario).into_iter().map(move |r| (c, r)))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(plan.jobs)
+        .stack_size(8 << 20)
+        .build()?;
+    let flown: Vec<anyhow::Result<Run>> = pool.install(|| {
+        chosen
+            .par_iter()
+            .map(|(_, r)| fly(plan, &r.key).map(|f| f.0))
+            .collect()
+    });
     let mut panels = Vec::new();
+    let mut flown = chosen.into_iter().zip(flown).peekable();
     for c in &plan.configs {
         let mut paths = Vec::new();
         let mut reference = Vec::new();
-        for r in worst(records, c, scenario) {
-            let (run, _, _) = fly(plan, &r.key)?;
+        while let Some(((_, r), run)) = flown.next_if(|((rc, _), _)| *rc == c) {
+            let run = run?;
             if reference.is_empty() {
                 reference = run
                     .trace
