@@ -483,6 +483,7 @@ fn bad_options_get_a_one_line_error() {
     expect(&["cnmpc_f.q_psi=nan"], "cnmpc-f", "cnmpc_f.q_psi", "NaN");
     expect(&["yaw_hold.kp=-1"], "dnmpc", "yaw_hold.kp", "0 to 10000");
     expect(&["yaw_hold.kd=nan"], "cnmpc-r", "yaw_hold.kd", "0 to 1000");
+    expect(&["yaw_hold.q_psi=-1"], "cnmpc-f", "yaw_hold.q_psi", "0 to 10000");
     expect(&["yaw_hold.enabled=2"], "mpc-pid", "yaw_hold.enabled", "");
     expect(
         &["cnmpc_f.gyroscopic_sign=odd"],
@@ -724,31 +725,47 @@ const ASYMMETRIC: [&str; 2] = [
 
 #[test]
 fn the_heading_hold_keeps_the_heading_under_an_inertia_asymmetry() {
-    for name in ["dnmpc", "mpc-pid"] {
+    // CNMPC-F yaws freely without a yaw weight (SPEC's reading); the hold
+    // gives it `yaw_hold.q_psi`.
+    for name in ["cnmpc-f", "dnmpc", "mpc-pid"] {
         let free = fly(name, "infinity", &ASYMMETRIC);
         let mut sets = ASYMMETRIC.to_vec();
         sets.push("yaw_hold.enabled=true");
         let held = fly(name, "infinity", &sets);
         let (f, h) = (free.metrics.health, held.metrics.health);
         assert!(f.diverged || f.max_abs_psi > 0.5, "{name} without: {f:?}");
-        assert!(!h.diverged && h.max_abs_psi < 0.05, "{name} with: {h:?}");
+        // The yaw weight is a cost beside the tracking, not a loop of its own.
+        let bound = if name == "cnmpc-f" { 0.1 } else { 0.05 };
+        assert!(!h.diverged && h.max_abs_psi < bound, "{name} with: {h:?}");
+        eprintln!("{name}: max |psi| {:.3} without, {:.3} with", f.max_abs_psi, h.max_abs_psi);
         assert!(held.trace.iter().any(|r| r.wrench[3] != 0.0));
     }
+    // A yaw weight of CNMPC-F's own is kept.
+    let mut sets = ASYMMETRIC.to_vec();
+    sets.extend(["yaw_hold.enabled=true", "yaw_hold.q_psi=0"]);
+    let free = fly("cnmpc-f", "infinity", &sets);
+    assert!(free.metrics.health.max_abs_psi > 0.5, "{:?}", free.metrics.health);
+    sets.push("cnmpc_f.q_psi=10");
+    let own = fly("cnmpc-f", "infinity", &sets);
+    assert!(own.metrics.health.max_abs_psi < 0.1, "{:?}", own.metrics.health);
 }
 
 #[test]
 fn the_heading_hold_is_off_by_default() {
     assert!(!Settings::default().yaw_hold.enabled);
-    // the gains alone change nothing: the paper's configurations fly Mpsi = 0
-    for name in ["cnmpc-r", "dnmpc", "mpc-pid"] {
+    // the gains alone change nothing: the paper's configurations fly Mpsi = 0,
+    // and CNMPC-F its free yaw
+    for name in ["cnmpc-f", "cnmpc-r", "dnmpc", "mpc-pid"] {
         let base = fly(name, "step", &HOVER_STEP);
         let mut sets = HOVER_STEP.to_vec();
-        sets.push("yaw_hold.kp=100");
+        sets.extend(["yaw_hold.kp=100", "yaw_hold.q_psi=50"]);
         let gains = fly(name, "step", &sets);
         // the flight, not the measured solve times
         let flight = |r: &Run| -> Vec<_> { r.trace.iter().map(|r| (r.state, r.wrench)).collect() };
         assert_eq!(flight(&base), flight(&gains), "{name}");
-        assert!(base.trace.iter().all(|r| r.wrench[3] == 0.0), "{name}");
+        if name != "cnmpc-f" {
+            assert!(base.trace.iter().all(|r| r.wrench[3] == 0.0), "{name}");
+        }
     }
 }
 

@@ -74,6 +74,13 @@ impl CnmpcF {
             GyroscopicModel::Printed => true,
         };
         let (t_min, t_max) = setup.thrust_bounds();
+        // The heading hold: a yaw weight where CNMPC-F has none of its own
+        // (its free yaw is SPEC's reading of the paper).
+        let q_psi = if s.yaw_hold.enabled && c.q_psi == 0.0 {
+            s.yaw_hold.q_psi
+        } else {
+            c.q_psi
+        };
         let params = g::Params {
             g: q.g,
             m: q.m,
@@ -91,11 +98,11 @@ impl CnmpcF {
             q_x: c.q[0],
             q_y: c.q[1],
             q_z: c.q[2],
-            q_psi: c.q_psi,
+            q_psi,
             p_x: c.p[0],
             p_y: c.p[1],
             p_z: c.p[2],
-            p_psi: c.q_psi,
+            p_psi: q_psi,
             r_T: c.r[0],
             r_Mphi: c.r[1],
             r_Mtheta: c.r[2],

@@ -250,8 +250,19 @@ impl Summary {
                 format!(
                     "Heading hold on (montecarlo.yaw_hold = true): CNMPC-R, DNMPC and MPC-PID, which apply no yaw \
                      moment in the paper, fly with Mpsi = Izz ({} wrap(0 - psi) - {} R) added before the allocation \
-                     (yaw_hold.enabled = true in each run's sets); CNMPC-F controls yaw itself.",
-                    settings.yaw_hold.kp, settings.yaw_hold.kd
+                     (yaw_hold.enabled = true in each run's sets); CNMPC-F {}.",
+                    settings.yaw_hold.kp,
+                    settings.yaw_hold.kd,
+                    if settings.cnmpc_f.q_psi != 0.0 {
+                        format!("tracks psi_ref = 0 by its own yaw weight cnmpc_f.q_psi = {}", settings.cnmpc_f.q_psi)
+                    } else if settings.yaw_hold.q_psi > 0.0 {
+                        format!(
+                            "tracks psi_ref = 0 by the yaw weight yaw_hold.q_psi = {} in Q and P of its cost",
+                            settings.yaw_hold.q_psi
+                        )
+                    } else {
+                        "keeps its free yaw (yaw_hold.q_psi = 0)".to_string()
+                    }
                 )
             } else {
                 "Heading hold off (montecarlo.yaw_hold = false): CNMPC-R, DNMPC and MPC-PID apply no yaw moment, \

@@ -155,7 +155,8 @@ section! {
         /// Heading hold for the configurations without yaw control (CNMPC-R, DNMPC, MPC-PID:
         /// Mpsi = 0 in the paper): Mpsi = Izz (kp wrap(psi_ref - psi) - kd R), psi_ref = 0 as the
         /// paper's references, added before the allocation within the input set's |Mpsi| bound;
-        /// off by default (the paper's experiment). CNMPC-F controls yaw itself, pid has pid.yaw_kp.
+        /// off by default (the paper's experiment). CNMPC-F, which has Mpsi as an input, holds the
+        /// heading by the yaw weight q_psi in its cost; pid has pid.yaw_kp.
         pub yaw_hold: YawHold = YawHold::default(),
     }
 }
@@ -169,6 +170,8 @@ section! {
         pub kp: f64 = 16.0,
         /// yaw rate gain kd (1/s); 0 to 1000
         pub kd: f64 = 8.0,
+        /// CNMPC-F's yaw weight on psi in Q and P (1/rad^2), cost (13), where cnmpc_f.q_psi is 0: it then tracks psi_ref = 0 itself; 0 to 10000, 0 = CNMPC-F keeps its free yaw
+        pub q_psi: f64 = 10.0,
     }
 }
 

@@ -295,6 +295,14 @@ impl Settings {
             false,
         )?;
         within("yaw_hold.kd", &[self.yaw_hold.kd], 0.0, 1e3, "(1/s)", false)?;
+        within(
+            "yaw_hold.q_psi",
+            &[self.yaw_hold.q_psi],
+            0.0,
+            1e4,
+            "(1/rad^2)",
+            false,
+        )?;
         if self.mpc.lifted_iterations > MAX_LIFTED_ITERATIONS {
             return Err(Error::invalid(
                 "mpc.lifted_iterations",
