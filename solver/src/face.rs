@@ -305,7 +305,7 @@ impl_solver! {
                     if sl.is_nan() {
                         return false;
                     }
-                    if sl < -VIOLATION_TOL && rside[r] == 0 {
+                    if sl < -VIOLATION_TOL && rside[r] == 0 && sl < -VIOLATION_TOL * self.con_scale(id) {
                         rside[r] = if id < 2 * NV + NRB { 1 } else { -1 };
                         rows[nr] = (id, false);
                         nr += 1;

@@ -498,6 +498,21 @@ impl_solver! {
         }
     }
 
+    /// Scale of constraint `id`'s violation test (`VIOLATION_TOL` times it):
+    /// 1 for a box, `max(1, max |c_r|)` for a row, so that a row with large
+    /// coefficients is not found violated by its own round-off.
+    #[inline]
+    pub(crate) fn con_scale(&self, id: usize) -> f64 {
+        let (kind, idx, _) = Self::con_info(id);
+        match kind {
+            Kind::Box => 1.0,
+            Kind::Row => {
+                let (a, b) = Self::row_cols(idx);
+                self.qp.rows[idx][a..b].iter().fold(1.0, |m, c| fmax(m, fabs(*c)))
+            }
+        }
+    }
+
     /// Least-distance right-hand side d = b - n' du_unc, minus c1 gamma^2 in soft mode.
     pub(crate) fn con_d(&self, id: usize, soft: bool) -> f64 {
         let d = self.con_slack_with(id, &self.qp.du_free, 0.0);
@@ -877,7 +892,7 @@ impl_solver! {
                     if sl.is_nan() {
                         return (QpStatus::Numerical, it);
                     }
-                    if sl < -VIOLATION_TOL && sl < best_val {
+                    if sl < -VIOLATION_TOL && sl < best_val && sl < -VIOLATION_TOL * self.con_scale(id) {
                         let (kind, _, _) = Self::con_info(id);
                         if kind == Kind::Row {
                             let other = Self::other_side(id);
