@@ -49,6 +49,27 @@ dnmpc_codegen_macro::ocp! {
         power: [-p_max, p_max] = ax * vx + ay * vy,
     },
 }
+dnmpc_codegen_macro::ocp! {
+    /// Two integrators pulled beyond the corner (1, 1) of their input set,
+    /// with input rows through that corner (each off until a test sets its
+    /// bounds; `s` scales every row, as the per-rotor rows' ~3e4).
+    name: Corner,
+    states: [x1, x2],
+    inputs: [u1, u2],
+    params: [ts, s],
+    dynamics: { d(x1)/dt = u1; d(x2)/dt = u2; },
+    discretization: euler(ts),
+    horizon: 6,
+    outputs: [x1, x2],
+    cost: { q: [1.0, 1.0], r: [0.01, 0.01], p: [5.0, 5.0] },
+    bounds: { u1: [-1.0, 1.0], u2: [-1.0, 1.0] },
+    constraints: {
+        sum: off [-2.0 * s, 2.0 * s] = s * (u1 + u2),
+        sum_again: off [-2.0 * s, 2.0 * s] = s * (u1 + u2),
+        diag1: off [-3.0 * s, 3.0 * s] = s * (2.0 * u1 + u2),
+        diag2: off [-3.0 * s, 3.0 * s] = s * (u1 + 2.0 * u2),
+    },
+}
 use dnmpc_solver::{FlatQp, Mode, OcpData, Options, Status};
 
 /// A condensed QP copied out of a solver (model independent).
@@ -509,5 +530,85 @@ fn mixed_constraint_qp_matches_clarabel() {
                 (d, x0, [[2.0, rng.uniform(-1.0, 1.0)]; N + 1], stage)
             },
         );
+    }
+}
+
+/// Degenerate working sets at the corner (1, 1) of `Corner`'s input set, each
+/// once cold (one QP from u = 0, against Clarabel) and in a converged
+/// closed loop of warm-started solves (the shifted degenerate working set
+/// as hot start): the solution is the corner at every stage, reached in few
+/// QP iterations, with the KKT conditions met.
+fn corner_case(label: &str, rows: &[usize], wide_box: bool, s: f64) {
+    use corner::*;
+    let params = Params { ts: 0.1, s };
+    let mut d = ocp_data(&params);
+    for &j in rows {
+        let c = if j < 2 { 2.0 } else { 3.0 };
+        d.ic_lb[j] = -c * s;
+        d.ic_ub[j] = c * s;
+    }
+    if wide_box {
+        d.u_lb = [-5.0; NU];
+        d.u_ub = [5.0; NU];
+    }
+    let reference = [[10.0, 10.0]; N + 1];
+    // One QP from u = 0 (real-time mode), against Clarabel.
+    let rt = Options {
+        mode: Mode::RealTime,
+        ..default_options()
+    };
+    let mut q = Solver::boxed_with_data(params, d, rt);
+    let rep = q.solve(&[0.0, 0.0], &reference, &[[]; N]);
+    assert_ne!(rep.status, Status::Infeasible, "{label}: {rep:?}");
+    assert!(rep.qp_iterations <= 3 * N * NU, "{label}: {rep:?}");
+    let qp = copy_qp(q.condensed_qp_flat());
+    assert!(compare(label, &qp, false));
+    // Converged, warm-started solves along a closed loop.
+    let mut sv = Solver::boxed_with_data(params, d, default_options());
+    let mut x = [0.0, 0.0];
+    for step in 0..5 {
+        let rep = sv.solve(&x, &reference, &[[]; N]);
+        assert_eq!(rep.status, Status::Converged, "{label} step {step}: {rep:?}");
+        assert!(rep.qp_iterations <= 3 * N * NU, "{label} step {step}: {rep:?}");
+        assert!(
+            rep.stationarity <= 1e-8 * s.max(1.0)
+                && rep.primal_feasibility <= 1e-8 * s.max(1.0)
+                && rep.complementarity <= 1e-8 * s.max(1.0),
+            "{label} step {step}: {rep:?}"
+        );
+        for (k, u) in sv.inputs().iter().enumerate() {
+            assert!(
+                (u[0] - 1.0).abs() <= 1e-9 && (u[1] - 1.0).abs() <= 1e-9,
+                "{label} step {step}: u_{k} = {u:?}, not the corner"
+            );
+        }
+        x = [x[0] + params.ts * 1.0, x[1] + params.ts * 1.0];
+    }
+}
+
+#[test]
+fn box_and_row_active_together_at_a_corner() {
+    // u1 <= 1, u2 <= 1 and u1 + u2 <= 2: three constraints through (1, 1)
+    for s in [1.0, 3e4] {
+        corner_case(&format!("box and row, s = {s}"), &[0], false, s);
+    }
+}
+
+#[test]
+fn three_rows_through_one_vertex() {
+    // u1 + u2 <= 2, 2 u1 + u2 <= 3, u1 + 2 u2 <= 3 (the box far away), and
+    // with the box at (1, 1) too: five constraints through one vertex.
+    for s in [1.0, 3e4] {
+        corner_case(&format!("three rows, s = {s}"), &[0, 2, 3], true, s);
+        corner_case(&format!("three rows and box, s = {s}"), &[0, 2, 3], false, s);
+    }
+}
+
+#[test]
+fn duplicated_row() {
+    // u1 + u2 <= 2 twice (the box far away), then with the box at (1, 1).
+    for s in [1.0, 3e4] {
+        corner_case(&format!("duplicated row, s = {s}"), &[0, 1], true, s);
+        corner_case(&format!("duplicated row and box, s = {s}"), &[0, 1], false, s);
     }
 }
