@@ -568,8 +568,15 @@ fn corner_case(label: &str, rows: &[usize], wide_box: bool, s: f64) {
     let mut x = [0.0, 0.0];
     for step in 0..5 {
         let rep = sv.solve(&x, &reference, &[[]; N]);
-        assert_eq!(rep.status, Status::Converged, "{label} step {step}: {rep:?}");
-        assert!(rep.qp_iterations <= 3 * N * NU, "{label} step {step}: {rep:?}");
+        assert_eq!(
+            rep.status,
+            Status::Converged,
+            "{label} step {step}: {rep:?}"
+        );
+        assert!(
+            rep.qp_iterations <= 3 * N * NU,
+            "{label} step {step}: {rep:?}"
+        );
         assert!(
             rep.stationarity <= 1e-8 * s.max(1.0)
                 && rep.primal_feasibility <= 1e-8 * s.max(1.0)
@@ -600,7 +607,12 @@ fn three_rows_through_one_vertex() {
     // with the box at (1, 1) too: five constraints through one vertex.
     for s in [1.0, 3e4] {
         corner_case(&format!("three rows, s = {s}"), &[0, 2, 3], true, s);
-        corner_case(&format!("three rows and box, s = {s}"), &[0, 2, 3], false, s);
+        corner_case(
+            &format!("three rows and box, s = {s}"),
+            &[0, 2, 3],
+            false,
+            s,
+        );
     }
 }
 
@@ -609,6 +621,11 @@ fn duplicated_row() {
     // u1 + u2 <= 2 twice (the box far away), then with the box at (1, 1).
     for s in [1.0, 3e4] {
         corner_case(&format!("duplicated row, s = {s}"), &[0, 1], true, s);
-        corner_case(&format!("duplicated row and box, s = {s}"), &[0, 1], false, s);
+        corner_case(
+            &format!("duplicated row and box, s = {s}"),
+            &[0, 1],
+            false,
+            s,
+        );
     }
 }

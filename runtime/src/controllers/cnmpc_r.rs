@@ -41,10 +41,6 @@ pub type CnmpcRAgent = MpcAgent<
     { dnmpc_generated::cnmpc_r::NIC },
 >;
 
-/// Relative tightening of the fourth per-rotor row of CNMPC-R (see
-/// [`CnmpcR::new`]): `w4^2` in `[1e-6, 1 - 1e-6] w_max^2`.
-pub const APEX_TIGHTENING: f64 = 1e-6;
-
 /// CNMPC-R's agent: on model (15), or on its variant with keep-out rows.
 enum Agent {
     /// `cnmpc_r` (or `cnmpc_r_rk4`).
@@ -144,7 +140,7 @@ fn model_params(s: &Settings, setup: &MpcSetup) -> g::Params {
 }
 
 /// The bounds of the four per-rotor rows with `constraints.input_set =
-/// "per-rotor"` (else `None`), the fourth tightened by [`APEX_TIGHTENING`].
+/// "per-rotor"` (else `None`), the plant's set as it is.
 fn per_rotor_bounds(setup: &MpcSetup, params: &g::Params) -> Option<([f64; 4], [f64; 4])> {
     let set = setup.per_rotor?;
     // The generated rows are the plant's inverse of (5) without its
@@ -157,18 +153,10 @@ fn per_rotor_bounds(setup: &MpcSetup, params: &g::Params) -> Option<([f64; 4], [
             .iter()
             .zip(b)
             .all(|(x, y)| (x - y).abs() <= 1e-9 * y.abs().max(1.0))));
-    // With Mpsi = 0 the four rows live in three inputs and are
-    // dependent (w1^2 + w3^2 = w2^2 + w4^2): at full (and zero) thrust
-    // all four are active at one point, a degenerate vertex on which
-    // the active-set QP cycles. Tightening the fourth row's bounds by
-    // APEX_TIGHTENING w_max^2 splits that vertex; the set only shrinks,
-    // so every rotor stays in [0, w_max].
-    let w2 = setup.derived.w_max * setup.derived.w_max;
-    let mut lower = set.lower;
-    let mut upper = set.upper;
-    lower[3] += APEX_TIGHTENING * w2;
-    upper[3] -= APEX_TIGHTENING * w2;
-    Some((lower, upper))
+    // With Mpsi = 0 the four rows live in three inputs and are dependent
+    // (w1^2 + w3^2 = w2^2 + w4^2): at full (and zero) thrust all four are
+    // active at one vertex, which the dual active-set QP handles.
+    Some((set.lower, set.upper))
 }
 
 impl Controller for CnmpcR {

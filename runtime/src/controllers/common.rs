@@ -63,9 +63,12 @@ pub struct MpcSetup {
     /// set, and the box can never be active. At exactly the bounding box it
     /// would be active together with the rows at the set's corners (full
     /// thrust: `T_max = b sum w_max^2` with every rotor at `w_max`), a
-    /// linearly dependent working set on which the active-set QP cycles.
-    /// A finite box still keeps the SQP's iterates (clamped into it)
-    /// bounded. The output is clamped to `derived`'s box, as always.
+    /// linearly dependent working set. The QP solves such working sets
+    /// (`tests/tests/solver_clarabel.rs`, the corner cases), but CNMPC-F's
+    /// SQP fails more solves with the box there than with the margin
+    /// (docs/benchmarks.md), so the margin stays. A finite box still keeps
+    /// the SQP's iterates (clamped into it) bounded. The output is clamped
+    /// to `derived`'s box, as always.
     pub per_rotor: Option<PerRotorSet>,
     /// `mpc.lifted_iterations`: the lifted Gauss-Newton iterations of a
     /// cold solve (`Options::lifted_iterations`; the run's first solve).
