@@ -10,7 +10,8 @@ pub const SCHUR_PIVOT_MIN: f64 = 1e-12;
 /// member's Gram diagonal entry; below it the member is dependent.
 pub const GRAM_PIVOT_MIN: f64 = 1e-12;
 /// Violation of a bound or row beyond which it joins the working set (and
-/// below which a face's primal point counts as feasible).
+/// below which a face's primal point counts as feasible); a row's is this
+/// times `max(1, max |c_r|)`.
 pub const VIOLATION_TOL: f64 = 1e-11;
 /// Multiplier steps below this, relative to the multipliers' scale, count
 /// as zero in the ratio tests.
