@@ -76,6 +76,7 @@ macro_rules! impl_solver {
 }
 
 mod anderson;
+mod cold;
 mod condensed;
 mod condensing;
 mod face;

@@ -121,6 +121,12 @@ pub struct Options {
     /// max |a du| <= lifted_step_tol * max(1, max |u|) whose defects are at
     /// most lifted_step_tol * max(1, max |xl|). Default 1e-3.
     pub lifted_step_tol: f64,
+    /// A cold solve in single shooting (no lifted phase; Converged mode)
+    /// takes its first this many QPs with the soft rows' penalties at zero,
+    /// then puts them back: the cost and the hard constraints set the route
+    /// (see `docs/solver.md`). No convergence is declared before. Default 0,
+    /// off.
+    pub soft_rows_after: usize,
 }
 
 impl Options {
@@ -158,6 +164,7 @@ impl Options {
             face_hot_start: true,
             lifted_iterations: 0,
             lifted_step_tol: 1e-3,
+            soft_rows_after: 0,
         }
     }
 }

@@ -18,6 +18,22 @@ impl_solver! {
         reference: &[[f64; NY]; N1],
         stage: &[[f64; NSP]; N],
     ) -> SolveReport {
+        // The declared soft penalties, whatever path the solve returns by
+        // (`Options::soft_rows_after` sets them to zero for a while).
+        let declared = (self.data.soft_l1, self.data.soft_l2);
+        let report = self.sqp_solve(x0, reference, stage);
+        self.data.soft_l1 = declared.0;
+        self.data.soft_l2 = declared.1;
+        report
+    }
+
+    /// `solve`'s iterations (the soft penalties put back by the caller).
+    fn sqp_solve(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+    ) -> SolveReport {
         // --- 0. validate the inputs and data: any NaN is a numerical failure ---
         let finite_in = x0.iter().all(|v| v.is_finite())
             && reference[..if NYE == NY { N1 } else { N }].iter().all(|r| r.iter().all(|v| v.is_finite()))
@@ -124,7 +140,15 @@ impl_solver! {
         let mut small_step;
         let mut qp_total = lifted.1;
         let mut report = SolveReport::failed(Status::MaxIterations);
+        // A cold single-shooting start's first QPs without the soft rows.
+        let soft_after = if cold && !realtime && !after_lifted { self.opts.soft_rows_after } else { 0 };
+        let declared = (soft_after > 0 && NSB > 0).then(|| self.soft_rows_off());
         for it in 0..max_it {
+            if it == soft_after {
+                if let Some(d) = &declared {
+                    self.soft_rows_back(d);
+                }
+            }
             // --- 3. condensed QP at the current iterate and its solution ---
             self.prepare_qp(stage);
             if self.hfac.state.is_stale() && !(it > 0 && reuse_factor) {
@@ -233,7 +257,8 @@ impl_solver! {
                 report.status = Status::NumericalFailure;
                 return report;
             }
-            if stat <= self.opts.tol_stationarity
+            if it >= soft_after
+                && stat <= self.opts.tol_stationarity
                 && prim <= self.opts.tol_feasibility
                 && comp <= self.opts.tol_complementarity
             {

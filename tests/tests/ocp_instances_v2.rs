@@ -7,9 +7,8 @@
 //! into `tests/ocp/<name>.json`. For every instance the generated solver,
 //! from the same cold start, reaches Ipopt's cost within 1e-6 (relative),
 //! passes the independent KKT check, lands on Ipopt's states and inputs and
-//! has Ipopt's strongly active constraints with its multipliers (on one
-//! listed instance, `OTHER_LOCAL_OPTIMUM`, the optimum Ipopt reaches from
-//! the same start with other options);
+//! has Ipopt's strongly active constraints with its multipliers (`keep_out`
+//! with `Options::soft_rows_after`, see `keep_out_soft_rows_after`);
 //! the stored costs are recomputed here through the generated model
 //! functions, so the script and the declaration agree on the model.
 #![allow(clippy::needless_range_loop)]
@@ -82,16 +81,6 @@ fn max_abs_diff<const M: usize>(a: &[[f64; M]], b: &[[f64; M]]) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// The instances on which the solver's cold start reaches another local
-/// optimum than Ipopt's with its default options, from the same initial
-/// guess: the one Ipopt reaches from that guess with other options (the
-/// file's `same_start`). The keep-out problem's route below the soft disc,
-/// 1.24e-3 above the route above it: Ipopt's barrier (mu_init = 0.1) creeps
-/// up from the straight line, while the first QP step, from the discs
-/// linearised at the origin, goes below (`keep_out_parts_at_the_first_step`);
-/// Ipopt with mu_init = 1e-6 or a limited-memory Hessian goes below too.
-const OTHER_LOCAL_OPTIMUM: &[(&str, u64)] = &[("keep_out", 0)];
-
 /// What the checks of a model allow and how its solver runs.
 #[derive(Clone, Copy)]
 struct Checks {
@@ -104,6 +93,9 @@ struct Checks {
     max_sqp: usize,
     /// The cold start's lifted steps (`Options::lifted_iterations`).
     lifted: usize,
+    /// The cold start's first QPs without the soft rows
+    /// (`Options::soft_rows_after`).
+    soft_rows_after: usize,
 }
 
 /// A local optimum of Ipopt's: its cost, inputs and states.
@@ -515,28 +507,16 @@ fn reaches_ipopts_optimum<
                 let mut options: Options = S::default_options();
                 options.max_sqp_iterations = checks.max_sqp;
                 options.lifted_iterations = checks.lifted;
+                options.soft_rows_after = checks.soft_rows_after;
                 let mut solver =
                     S::boxed_with_data(inst.params, S::ocp_data(&inst.params), options);
                 let report = solver.solve(&inst.x0, &inst.reference, &inst.stage);
                 assert_eq!(report.status, Status::Converged, "{name} {id}: {report:?}");
-                let gap = (report.cost - inst.cost) / inst.cost;
-                let pinned = OTHER_LOCAL_OPTIMUM.contains(&(name, id));
-                let (cost, u, x) = if pinned {
-                    // Still a worse local optimum (else drop the exception),
-                    // and one Ipopt reaches from the same start.
-                    assert!(gap > GAP, "{name} {id}: now reaches Ipopt's optimum (gap {gap:e})");
-                    inst.same_start
-                        .iter()
-                        .min_by(|a, b| (a.0 - report.cost).abs().total_cmp(&(b.0 - report.cost).abs()))
-                        .map(|(c, u, x)| (*c, u, x))
-                        .expect("Ipopt's optima from the same start with other options")
-                } else {
-                    (inst.cost, &inst.u, &inst.x)
-                };
+                let (cost, u, x) = (inst.cost, &inst.u, &inst.x);
                 let gap_to = (report.cost - cost) / cost;
                 println!(
-                    "{name} {id}: cost {:.12} Ipopt {:.12} (from the cold start {:.12}) gap {gap_to:.2e}, {} QPs",
-                    report.cost, cost, inst.cost, report.sqp_iterations
+                    "{name} {id}: cost {:.12} Ipopt {:.12} gap {gap_to:.2e}, {} QPs, {} QP iterations",
+                    report.cost, cost, report.sqp_iterations, report.qp_iterations
                 );
                 assert!(gap_to <= GAP, "{name} {id}: cost {} against Ipopt's {cost} (gap {gap_to:e})", report.cost);
                 let (st, fe, co) = common::kkt_check(&*solver, &inst.x0, &inst.reference, &inst.stage, &inst.params);
@@ -553,9 +533,7 @@ fn reaches_ipopts_optimum<
                 let dx = max_abs_diff(solver.states(), x);
                 println!("{name} {id}: max |u - u*| {du:.2e}, |x - x*| {dx:.2e}");
                 assert!(du <= checks.trajectory && dx <= checks.trajectory, "{name} {id}: |u - u*| {du:e}, |x - x*| {dx:e}");
-                if !pinned {
-                    active_sets_agree(&*solver, &inst, name);
-                }
+                active_sets_agree(&*solver, &inst, name);
             }
         })
         .expect("thread")
@@ -682,7 +660,8 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
-        lifted: 0
+        lifted: 0,
+        soft_rows_after: 3
     }
 );
 instance_file!(
@@ -691,7 +670,8 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
-        lifted: 0
+        lifted: 0,
+        soft_rows_after: 0
     }
 );
 instance_file!(
@@ -700,7 +680,8 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 300,
-        lifted: 30
+        lifted: 30,
+        soft_rows_after: 0
     }
 );
 instance_file!(
@@ -709,7 +690,8 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
-        lifted: 0
+        lifted: 0,
+        soft_rows_after: 0
     }
 );
 instance_file!(
@@ -718,19 +700,25 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 300,
-        lifted: 30
+        lifted: 30,
+        soft_rows_after: 0
     }
 );
 
-/// `keep_out` instance 0 (`OTHER_LOCAL_OPTIMUM`): Ipopt and the solver start
-/// from the same point (u = 0 and its rollout, at rest at the origin; the
-/// lifted phase is single shooting here, the dynamics being linear) and
-/// part at the first step. Every Ipopt iterate (the file's `iterates_u`,
-/// mu_init = 0.1) keeps the point mass on or above the x axis; the solver's
-/// first QP, with both discs linearised at the origin, already takes it
-/// below, where it stays.
+/// `Options::soft_rows_after` on `keep_out` instance 0. Ipopt and the solver
+/// start from the same point (u = 0 and its rollout, at rest at the origin;
+/// the dynamics are linear, so there is no lifted phase). Every Ipopt iterate
+/// (the file's `iterates_u`, mu_init = 0.1) keeps the point mass on or above
+/// the x axis, to 223.020251. The plain cold start's first QP, both discs
+/// linearised at the origin, takes it below the axis (the soft disc's centre
+/// is above it), where it stays: Ipopt's mu_init = 1e-6 optimum, 223.296333
+/// (the file's `same_start`). Without the soft rows in its first QPs the
+/// route is the hard disc's (its centre is below the axis: above it), and
+/// the solve ends at Ipopt's default optimum. Both ends pass the KKT check;
+/// a warm solve is the same with and without the option; the declared
+/// penalties are back after a solve that stops while they are off.
 #[test]
-fn keep_out_parts_at_the_first_step() {
+fn keep_out_soft_rows_after() {
     use models::keep_out::{N, NIC, NSB, NSP, NU, NX, NY};
     type S = models::keep_out::Solver;
     const N1: usize = N + 1;
@@ -739,11 +727,7 @@ fn keep_out_parts_at_the_first_step() {
         .spawn(|| {
             let (doc, _) = files("keep_out");
             let inst = &instances::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(&doc)[0];
-            assert!(OTHER_LOCAL_OPTIMUM.contains(&("keep_out", inst.id)));
             assert!(inst.guess.iter().all(|u| *u == [0.0; NU]), "the cold start");
-            let iterates = doc["instances"][0]["solution"]["iterates_u"]
-                .as_array()
-                .expect("Ipopt's iterates");
             let lowest = |u: &[[f64; NU]]| {
                 let mut x = inst.x0;
                 let mut py = f64::INFINITY;
@@ -753,27 +737,100 @@ fn keep_out_parts_at_the_first_step() {
                 }
                 py
             };
+            let iterates = doc["instances"][0]["solution"]["iterates_u"]
+                .as_array()
+                .expect("Ipopt's iterates");
             for (i, u) in iterates.iter().enumerate() {
                 let py = lowest(&rows::<NU>(u));
                 assert!(py >= -1e-9, "Ipopt's iterate {i} goes below the axis: {py}");
             }
-            assert_eq!(
-                lowest(rows::<NU>(iterates.last().expect("some")).as_slice()),
-                lowest(&inst.u)
-            );
-            for (its, below) in [(1, -0.2), (200, -0.5)] {
+            let solver = |after: usize, its: usize| {
                 let mut options = S::default_options();
                 options.max_sqp_iterations = its;
+                options.soft_rows_after = after;
                 let mut solver =
                     S::boxed_with_data(inst.params, S::ocp_data(&inst.params), options);
-                solver.solve(&inst.x0, &inst.reference, &inst.stage);
-                let py = lowest(solver.inputs());
-                println!("keep_out 0: after {its} SQP iterations the lowest y is {py:.4}");
+                let report = solver.solve(&inst.x0, &inst.reference, &inst.stage);
+                (solver, report)
+            };
+            let kkt = |s: &S| {
+                let (st, fe, co) =
+                    common::kkt_check(s, &inst.x0, &inst.reference, &inst.stage, &inst.params);
                 assert!(
-                    py < below,
-                    "after {its} SQP iterations the lowest y is {py}"
+                    st <= 1e-6 && fe <= 1e-8 && co <= 1e-8,
+                    "KKT {st:e} {fe:e} {co:e}"
                 );
+            };
+            let below = inst
+                .same_start
+                .first()
+                .expect("Ipopt from the same start, mu_init = 1e-6")
+                .0;
+            for after in [0, 3] {
+                let (first, _) = solver(after, after.max(1));
+                let py_first = lowest(first.inputs());
+                let (s, report) = solver(after, 200);
+                assert_eq!(report.status, Status::Converged, "{report:?}");
+                let py = lowest(s.inputs());
+                println!(
+                    "keep_out 0, soft_rows_after {after}: lowest y {py_first:.4} after {} QPs, \
+                     {py:.4} at the end; cost {:.9} in {} QPs, {} QP iterations",
+                    after.max(1),
+                    report.cost,
+                    report.sqp_iterations,
+                    report.qp_iterations
+                );
+                kkt(&*s);
+                if after == 0 {
+                    assert!(
+                        py_first < -0.2 && py < -0.5,
+                        "below the axis: {py_first} {py}"
+                    );
+                    assert!(
+                        (report.cost - below).abs() <= 1e-9 * below,
+                        "{} against {below}",
+                        report.cost
+                    );
+                } else {
+                    assert!(
+                        py_first >= -1e-9 && py >= -1e-9,
+                        "above the axis: {py_first} {py}"
+                    );
+                    assert!(
+                        (report.cost - inst.cost).abs() <= GAP * inst.cost,
+                        "{} against {}",
+                        report.cost,
+                        inst.cost
+                    );
+                    assert!(below - report.cost > 1e-3 * inst.cost);
+                    // A warm solve (the shifted solution) is not a cold one:
+                    // the same with the option off.
+                    let mut on = s.clone();
+                    let mut off = s.clone();
+                    let mut o = *s.options();
+                    o.soft_rows_after = 0;
+                    off.set_options(o);
+                    let (a, b) = (
+                        on.solve(&inst.x0, &inst.reference, &inst.stage),
+                        off.solve(&inst.x0, &inst.reference, &inst.stage),
+                    );
+                    assert_eq!(
+                        (a.cost.to_bits(), a.sqp_iterations, a.qp_iterations),
+                        (b.cost.to_bits(), b.sqp_iterations, b.qp_iterations)
+                    );
+                    assert_eq!(on.inputs(), off.inputs());
+                }
             }
+            // A solve stopped (at its iteration limit) while the soft rows are
+            // off leaves the declared penalties in the data.
+            let (s, report) = solver(3, 1);
+            assert_eq!(report.status, Status::MaxIterations);
+            let declared = S::ocp_data(&inst.params);
+            assert_eq!(
+                (s.data().soft_l1, s.data().soft_l2),
+                (declared.soft_l1, declared.soft_l2)
+            );
+            assert!(declared.soft_l1.iter().any(|c| *c > 0.0));
         })
         .expect("thread")
         .join()
