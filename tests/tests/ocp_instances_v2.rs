@@ -780,7 +780,7 @@ fn keep_out_soft_rows_after() {
                     report.sqp_iterations,
                     report.qp_iterations
                 );
-                kkt(&*s);
+                kkt(&s);
                 if after == 0 {
                     assert!(
                         py_first < -0.2 && py < -0.5,
