@@ -124,8 +124,9 @@ pub struct Options {
     /// A cold solve in single shooting (no lifted phase; Converged mode)
     /// takes its first this many QPs with the soft rows' penalties at zero,
     /// then puts them back: the cost and the hard constraints set the route
-    /// (see `docs/solver.md`). No convergence is declared before. Default 0,
-    /// off.
+    /// (see `docs/solver.md`). No convergence is declared before; a solve
+    /// that fails before reports its cost without the soft penalties.
+    /// Models without soft rows ignore it. Default 0, off.
     pub soft_rows_after: usize,
 }
 

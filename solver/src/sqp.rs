@@ -141,8 +141,9 @@ impl_solver! {
         let mut qp_total = lifted.1;
         let mut report = SolveReport::failed(Status::MaxIterations);
         // A cold single-shooting start's first QPs without the soft rows.
-        let soft_after = if cold && !realtime && !after_lifted { self.opts.soft_rows_after } else { 0 };
-        let declared = (soft_after > 0 && NSB > 0).then(|| self.soft_rows_off());
+        let any_soft = self.data.soft.iter().any(|s| *s);
+        let soft_after = if cold && !realtime && !after_lifted && any_soft { self.opts.soft_rows_after } else { 0 };
+        let declared = (soft_after > 0).then(|| self.soft_rows_off());
         for it in 0..max_it {
             if it == soft_after {
                 if let Some(d) = &declared {
@@ -264,6 +265,15 @@ impl_solver! {
             {
                 report.status = Status::Converged;
                 break;
+            }
+        }
+        if max_it <= soft_after {
+            // Stopped with the soft rows off: the report's cost with them.
+            if let Some(d) = &declared {
+                self.soft_rows_back(d);
+                let r = self.finish_report(report.status, reference, stage);
+                report.cost = r.cost;
+                report.slack_penalty = r.slack_penalty;
             }
         }
         self.start = WarmStart::Solution;

@@ -825,6 +825,20 @@ fn keep_out_soft_rows_after() {
             // off leaves the declared penalties in the data.
             let (s, report) = solver(3, 1);
             assert_eq!(report.status, Status::MaxIterations);
+            // Its cost is the declared one, soft penalties included.
+            let u = *s.inputs();
+            let (_, j) = objective::<S, NX, NU, NY, NSP, NSB, NIC, N, N1>(
+                &inst.params,
+                &inst.x0,
+                &u,
+                &inst.reference,
+                &inst.stage,
+            );
+            assert!(
+                report.slack_penalty > 0.0 && (report.cost - j).abs() <= 1e-9 * j,
+                "{} against {j}",
+                report.cost
+            );
             let declared = S::ocp_data(&inst.params);
             assert_eq!(
                 (s.data().soft_l1, s.data().soft_l2),
