@@ -483,7 +483,12 @@ fn bad_options_get_a_one_line_error() {
     expect(&["cnmpc_f.q_psi=nan"], "cnmpc-f", "cnmpc_f.q_psi", "NaN");
     expect(&["yaw_hold.kp=-1"], "dnmpc", "yaw_hold.kp", "0 to 10000");
     expect(&["yaw_hold.kd=nan"], "cnmpc-r", "yaw_hold.kd", "0 to 1000");
-    expect(&["yaw_hold.q_psi=-1"], "cnmpc-f", "yaw_hold.q_psi", "0 to 10000");
+    expect(
+        &["yaw_hold.q_psi=-1"],
+        "cnmpc-f",
+        "yaw_hold.q_psi",
+        "0 to 10000",
+    );
     expect(&["yaw_hold.enabled=2"], "mpc-pid", "yaw_hold.enabled", "");
     expect(
         &["cnmpc_f.gyroscopic_sign=odd"],
@@ -737,17 +742,28 @@ fn the_heading_hold_keeps_the_heading_under_an_inertia_asymmetry() {
         // The yaw weight is a cost beside the tracking, not a loop of its own.
         let bound = if name == "cnmpc-f" { 0.1 } else { 0.05 };
         assert!(!h.diverged && h.max_abs_psi < bound, "{name} with: {h:?}");
-        eprintln!("{name}: max |psi| {:.3} without, {:.3} with", f.max_abs_psi, h.max_abs_psi);
+        eprintln!(
+            "{name}: max |psi| {:.3} without, {:.3} with",
+            f.max_abs_psi, h.max_abs_psi
+        );
         assert!(held.trace.iter().any(|r| r.wrench[3] != 0.0));
     }
     // A yaw weight of CNMPC-F's own is kept.
     let mut sets = ASYMMETRIC.to_vec();
     sets.extend(["yaw_hold.enabled=true", "yaw_hold.q_psi=0"]);
     let free = fly("cnmpc-f", "infinity", &sets);
-    assert!(free.metrics.health.max_abs_psi > 0.5, "{:?}", free.metrics.health);
+    assert!(
+        free.metrics.health.max_abs_psi > 0.5,
+        "{:?}",
+        free.metrics.health
+    );
     sets.push("cnmpc_f.q_psi=10");
     let own = fly("cnmpc-f", "infinity", &sets);
-    assert!(own.metrics.health.max_abs_psi < 0.1, "{:?}", own.metrics.health);
+    assert!(
+        own.metrics.health.max_abs_psi < 0.1,
+        "{:?}",
+        own.metrics.health
+    );
 }
 
 #[test]

@@ -18,6 +18,22 @@ impl_solver! {
         reference: &[[f64; NY]; N1],
         stage: &[[f64; NSP]; N],
     ) -> SolveReport {
+        // The declared soft penalties, whatever path the solve returns by
+        // (`Options::soft_rows_after` sets them to zero for a while).
+        let declared = (self.data.soft_l1, self.data.soft_l2);
+        let report = self.sqp_solve(x0, reference, stage);
+        self.data.soft_l1 = declared.0;
+        self.data.soft_l2 = declared.1;
+        report
+    }
+
+    /// `solve`'s iterations (the soft penalties put back by the caller).
+    fn sqp_solve(
+        &mut self,
+        x0: &[f64; NX],
+        reference: &[[f64; NY]; N1],
+        stage: &[[f64; NSP]; N],
+    ) -> SolveReport {
         // --- 0. validate the inputs and data: any NaN is a numerical failure ---
         let finite_in = x0.iter().all(|v| v.is_finite())
             && reference[..if NYE == NY { N1 } else { N }].iter().all(|r| r.iter().all(|v| v.is_finite()))
@@ -124,7 +140,16 @@ impl_solver! {
         let mut small_step;
         let mut qp_total = lifted.1;
         let mut report = SolveReport::failed(Status::MaxIterations);
+        // A cold single-shooting start's first QPs without the soft rows.
+        let any_soft = self.data.soft.iter().any(|s| *s);
+        let soft_after = if cold && !realtime && !after_lifted && any_soft { self.opts.soft_rows_after } else { 0 };
+        let declared = (soft_after > 0).then(|| self.soft_rows_off());
         for it in 0..max_it {
+            if it == soft_after {
+                if let Some(d) = &declared {
+                    self.soft_rows_back(d);
+                }
+            }
             // --- 3. condensed QP at the current iterate and its solution ---
             self.prepare_qp(stage);
             if self.hfac.state.is_stale() && !(it > 0 && reuse_factor) {
@@ -228,7 +253,9 @@ impl_solver! {
                 }
             }
             let (stat, prim, comp) = self.kkt_residuals(realtime);
-            let converged = stat <= self.opts.tol_stationarity
+            // Not while the soft rows are off (`Options::soft_rows_after`).
+            let converged = it >= soft_after
+                && stat <= self.opts.tol_stationarity
                 && prim <= self.opts.tol_feasibility
                 && comp <= self.opts.tol_complementarity;
             // The report (cost, slacks, signed multipliers) only where the
@@ -251,6 +278,15 @@ impl_solver! {
             if converged {
                 report.status = Status::Converged;
                 break;
+            }
+        }
+        if max_it <= soft_after {
+            // Stopped with the soft rows off: the report's cost with them.
+            if let Some(d) = &declared {
+                self.soft_rows_back(d);
+                let r = self.finish_report(report.status, reference, stage);
+                report.cost = r.cost;
+                report.slack_penalty = r.slack_penalty;
             }
         }
         self.start = WarmStart::Solution;
