@@ -316,13 +316,7 @@ fn random_qps_with<
             ..S::default_options()
         };
         let mut s = S::boxed_with_data(params, data, options);
-        let mut guess = [[0.0; NU]; N];
-        for k in 0..N {
-            for i in 0..NU {
-                guess[k][i] = rng.uniform(data.u_lb[i], data.u_ub[i]);
-            }
-        }
-        s.set_initial_guess(&guess);
+        s.set_initial_guess(&random_guess(&mut rng, &data.u_lb, &data.u_ub));
         let rep = s.solve(&x0, &reference, &stage);
         assert!(
             matches!(
@@ -562,12 +556,7 @@ fn linear_one_qp<
     for inst in 0..count {
         let (data, x0, reference, stage) = make(&mut rng);
         let mut s = S::boxed_with_data(S::Params::default(), data, S::default_options());
-        let mut guess = [[0.0; NU]; N];
-        for k in 0..N {
-            for i in 0..NU {
-                guess[k][i] = rng.uniform(data.u_lb[i], data.u_ub[i]);
-            }
-        }
+        let guess = random_guess(&mut rng, &data.u_lb, &data.u_ub);
         s.set_initial_guess(&guess);
         let rep = s.solve(&x0, &reference, &stage);
         assert_eq!(rep.status, Status::Converged, "{name} #{inst}: {rep:?}");
@@ -746,4 +735,19 @@ fn duplicated_row() {
             s,
         );
     }
+}
+
+/// Inputs drawn uniformly within the input box, stage by stage.
+fn random_guess<const NU: usize, const N: usize>(
+    rng: &mut Rng,
+    lb: &[f64; NU],
+    ub: &[f64; NU],
+) -> [[f64; NU]; N] {
+    let mut guess = [[0.0; NU]; N];
+    for g in guess.iter_mut() {
+        for i in 0..NU {
+            g[i] = rng.uniform(lb[i], ub[i]);
+        }
+    }
+    guess
 }
