@@ -775,14 +775,12 @@ impl_solver! {
                     Sweep::Rows => break,
                     Sweep::Hessian => {
                         let row = &mut self.lin.h[v];
-                        row[..ncol].fill(0.0);
-                        comb_rows(&kc, src, &mut row[..ncol]);
+                        comb_rows_set(&kc, src, &mut row[..ncol]);
                         row[ncol..=v].copy_from_slice(&self.lin.hd[k][c][..=c]);
                     }
                     Sweep::Factor => {
                         let row = &mut self.hfac.l[v];
-                        row[..ncol].fill(0.0);
-                        comb_rows(&kc, src, &mut row[..ncol]);
+                        comb_rows_set(&kc, src, &mut row[..ncol]);
                         row[ncol..v].copy_from_slice(&self.lin.hd[k][c][..c]);
                         let dinv = self.lin.hd[k][c][c];
                         self.hfac.dinv[v] = dinv;
@@ -1074,10 +1072,7 @@ fn propagate_sensitivities<const NX: usize, const NU: usize, const NV: usize>(
 ) {
     for r in 0..NX {
         let drow = &mut dst[r];
-        for c in drow[..ncol].iter_mut() {
-            *c = 0.0;
-        }
-        comb_rows(&a[r], src, &mut drow[..ncol]);
+        comb_rows_set(&a[r], src, &mut drow[..ncol]);
         drow[ncol..ncol + NU].copy_from_slice(&b[r]);
     }
 }

@@ -82,6 +82,27 @@ pub(crate) fn comb_rows<const R: usize, const NV: usize>(
     x: &[[f64; NV]; R],
     y: &mut [f64],
 ) {
+    comb_rows_impl::<false, R, NV>(f, x, y);
+}
+
+/// y = sum_r f_r x_r[..y.len()]: `comb_rows` into a zeroed y, bit for bit,
+/// without the pass that zeroes it (the first pass starts from 0).
+#[inline]
+pub(crate) fn comb_rows_set<const R: usize, const NV: usize>(
+    f: &[f64; R],
+    x: &[[f64; NV]; R],
+    y: &mut [f64],
+) {
+    comb_rows_impl::<true, R, NV>(f, x, y);
+}
+
+/// `comb_rows` (SET false) or `comb_rows_set` (SET true).
+#[inline(always)]
+fn comb_rows_impl<const SET: bool, const R: usize, const NV: usize>(
+    f: &[f64; R],
+    x: &[[f64; NV]; R],
+    y: &mut [f64],
+) {
     let n = y.len();
     let mut idx = [0usize; R];
     let mut m = 0;
@@ -91,6 +112,12 @@ pub(crate) fn comb_rows<const R: usize, const NV: usize>(
             m += 1;
         }
     }
+    if SET && m == 0 {
+        y.fill(0.0);
+        return;
+    }
+    // The first pass reads y unless it sets it.
+    let start = |yi: &f64, j: usize| if SET && j == 0 { 0.0 } else { *yi };
     let mut j = 0;
     while j + 4 <= m {
         let (a0, a1, a2, a3) = (f[idx[j]], f[idx[j + 1]], f[idx[j + 2]], f[idx[j + 3]]);
@@ -99,7 +126,7 @@ pub(crate) fn comb_rows<const R: usize, const NV: usize>(
         let x2 = &x[idx[j + 2]][..n];
         let x3 = &x[idx[j + 3]][..n];
         for ((((yi, v0), v1), v2), v3) in y.iter_mut().zip(x0).zip(x1).zip(x2).zip(x3) {
-            *yi = (((*yi + a0 * v0) + a1 * v1) + a2 * v2) + a3 * v3;
+            *yi = (((start(yi, j) + a0 * v0) + a1 * v1) + a2 * v2) + a3 * v3;
         }
         j += 4;
     }
@@ -109,17 +136,20 @@ pub(crate) fn comb_rows<const R: usize, const NV: usize>(
         let x1 = &x[idx[j + 1]][..n];
         let x2 = &x[idx[j + 2]][..n];
         for (((yi, v0), v1), v2) in y.iter_mut().zip(x0).zip(x1).zip(x2) {
-            *yi = ((*yi + a0 * v0) + a1 * v1) + a2 * v2;
+            *yi = ((start(yi, j) + a0 * v0) + a1 * v1) + a2 * v2;
         }
     } else if m - j == 2 {
         let (a0, a1) = (f[idx[j]], f[idx[j + 1]]);
         let x0 = &x[idx[j]][..n];
         let x1 = &x[idx[j + 1]][..n];
         for ((yi, v0), v1) in y.iter_mut().zip(x0).zip(x1) {
-            *yi = (*yi + a0 * v0) + a1 * v1;
+            *yi = (start(yi, j) + a0 * v0) + a1 * v1;
         }
     } else if m - j == 1 {
-        axpy(f[idx[j]], &x[idx[j]][..n], y);
+        let a0 = f[idx[j]];
+        for (yi, v0) in y.iter_mut().zip(&x[idx[j]][..n]) {
+            *yi = start(yi, j) + a0 * v0;
+        }
     }
 }
 
@@ -456,6 +486,41 @@ mod tests {
             }
         }
         a
+    }
+
+    #[test]
+    fn comb_rows_set_is_comb_rows_into_zeros_bit_for_bit() {
+        // Every count of nonzero coefficients (0 to 9 of 9 rows: the passes
+        // of four, three, two and one), negative zeros among the products.
+        let mut rng = XorShiftRng::seed_from_u64(5);
+        for nonzero in 0..=9 {
+            for _ in 0..20 {
+                let mut f = [0.0; 9];
+                for v in f.iter_mut().take(nonzero) {
+                    *v = rng.random_range(-2.0..2.0);
+                }
+                f.swap(0, rng.random_range(0..9));
+                let mut x = [[0.0; M]; 9];
+                for row in x.iter_mut() {
+                    for v in row.iter_mut() {
+                        *v = if rng.random_range(0.0..1.0) < 0.2 {
+                            -0.0
+                        } else {
+                            rng.random_range(-1.0..1.0)
+                        };
+                    }
+                }
+                let n = rng.random_range(0..=M);
+                let mut want = [7.0; M];
+                want[..n].fill(0.0);
+                comb_rows(&f, &x, &mut want[..n]);
+                let mut got = [7.0; M];
+                comb_rows_set(&f, &x, &mut got[..n]);
+                for (g, w) in got.iter().zip(&want) {
+                    assert_eq!(g.to_bits(), w.to_bits(), "{nonzero} nonzero, n = {n}");
+                }
+            }
+        }
     }
 
     #[test]
