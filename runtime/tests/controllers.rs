@@ -603,6 +603,39 @@ fn a_control_step_allocates_nothing() {
     }
 }
 
+/// What DNMPC's worker hand-off relies on (`dnmpc.threads`): a thread's
+/// first blocking receive on a channel allocates (its wait context and the
+/// channel's waiter list), later ones do not, so the worker's set-up blocks
+/// once. Each case on a fresh thread, the worker replying after 20 ms so
+/// that the receive blocks.
+#[test]
+fn a_blocking_receive_allocates_only_the_first_time() {
+    use std::sync::mpsc::sync_channel;
+    use std::time::Duration;
+    let first_wait = |warm: bool| {
+        std::thread::spawn(move || {
+            let (tx, rx) = sync_channel::<u64>(1);
+            if warm {
+                let _ = rx.recv_timeout(Duration::from_millis(1));
+            }
+            let replier = std::thread::spawn(move || {
+                std::thread::sleep(Duration::from_millis(20));
+                let _ = tx.send(1);
+            });
+            let before = allocations();
+            let v = rx.recv();
+            let counted = allocations() - before;
+            replier.join().expect("replier");
+            assert_eq!(v, Ok(1));
+            counted
+        })
+        .join()
+        .expect("thread")
+    };
+    assert!(first_wait(false) > 0, "the first wait should allocate");
+    assert_eq!(first_wait(true), 0, "a wait after the warm-up allocated");
+}
+
 /// A failed solve is a status, not a panic: from a non-finite state every
 /// configuration reports a numerical error and applies its previous plan
 /// shifted by one stage (finite, inside the input box).

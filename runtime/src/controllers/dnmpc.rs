@@ -195,6 +195,10 @@ impl Worker {
                     }
                 }
             })?;
+        // The first blocking receive of a thread allocates the channel's
+        // wait context and its waiter list, once: block here, at set-up, so
+        // that no later step's first wait for the worker allocates.
+        let _ = reply_rx.recv_timeout(std::time::Duration::from_millis(1));
         Ok(Worker {
             jobs: Some(job_tx),
             replies: reply_rx,
