@@ -818,6 +818,7 @@ pub fn render(ocp: &Ocp) -> Result<String, RenderError> {
     ctx.insert("lifted_iterations", &ocp.lifted_iterations);
     ctx.insert("has_anderson", &ocp.anderson_depth.is_some());
     ctx.insert("anderson_depth", &ocp.anderson_depth.unwrap_or(0));
+    ctx.insert("soft_rows_after", &ocp.soft_rows_after);
     ctx.insert(
         "param_fields",
         &join(&mut ocp.params.iter().map(|p| format!("self.{p}"))),

@@ -212,6 +212,10 @@ pub struct Ocp {
     /// the default of the generated `Options::anderson_depth`; `None` keeps
     /// the solver's.
     pub anderson_depth: Option<usize>,
+    /// The QPs a cold single-shooting solve runs with the soft rows'
+    /// penalties off (`soft_rows_after: n`, optional; 0, off, by default):
+    /// the default of the generated `Options::soft_rows_after`.
+    pub soft_rows_after: usize,
     /// Indices of the output states (`states.len()` for an output that is
     /// an expression).
     pub outputs: Vec<usize>,

@@ -20,6 +20,7 @@
 //! exact_hessian_after: 3,                             // optional; default 10
 //! cold_start: lifted(30),                             // optional; or single_shooting (default)
 //! anderson: 0,                                         // optional; the solver's default otherwise
+//! soft_rows_after: 3,                                 // optional, needs a soft row; default 0 (off)
 //! outputs: [z],
 //! cost: { q: [qz], r: [rt], p: [pz], u_ref: [0.0] },  // u_ref optional
 //! bounds: {                                           // optional
@@ -114,6 +115,7 @@ const MODULE_ITEMS: &[&str] = &[
     "EXACT_HESSIAN_AFTER",
     "LIFTED_ITERATIONS",
     "ANDERSON_DEPTH",
+    "SOFT_ROWS_AFTER",
     "SOLVER_BYTES",
     "CondensedQp",
     "Problem",
@@ -302,6 +304,7 @@ struct RawDecl {
     exact_hessian_after: Option<usize>,
     anderson: Option<usize>,
     lifted_iterations: usize,
+    soft_rows_after: Option<(usize, Span)>,
     stage_weights: bool,
     outputs: Option<(Vec<RawOutput>, Span)>,
     terminal: Option<RawTerminal>,
@@ -373,6 +376,10 @@ fn parse_outputs(input: ParseStream) -> syn::Result<(Vec<RawOutput>, Span)> {
 /// The deepest Anderson acceleration a declaration may ask for (the solver
 /// library's `AA_MAX`).
 const ANDERSON_DEPTH_MAX: usize = 4;
+
+/// The most QPs a declaration may run with its soft rows off
+/// (`soft_rows_after:`), as for the runtime's lifted iterations.
+const SOFT_ROWS_AFTER_MAX: usize = 1000;
 
 /// `cold_start: single_shooting` (0) or `lifted(n)`, n >= 1: the lifted
 /// Gauss-Newton iterations a cold solve starts with (`Options::lifted_iterations`).
@@ -776,6 +783,20 @@ impl Parse for RawDecl {
                     }
                     decl.anderson = Some(m);
                 }
+                "soft_rows_after" => {
+                    let lit: LitInt = input.parse()?;
+                    let n = lit.base10_parse::<usize>()?;
+                    if !(1..=SOFT_ROWS_AFTER_MAX).contains(&n) {
+                        return Err(syn::Error::new(
+                            lit.span(),
+                            format!(
+                                "`soft_rows_after` takes 1 to {SOFT_ROWS_AFTER_MAX} QPs; \
+                                 leave it out for none"
+                            ),
+                        ));
+                    }
+                    decl.soft_rows_after = Some((n, lit.span()));
+                }
                 "outputs" => decl.outputs = Some(parse_outputs(input)?),
                 "terminal" => decl.terminal = Some(parse_terminal(input)?),
                 "cost" => decl.cost = Some(parse_cost(input)?),
@@ -787,7 +808,8 @@ impl Parse for RawDecl {
                         format!(
                         "unknown field `{other}`; expected one of name, states, inputs, params, \
                              stage_params, dynamics, discretization, horizon, hessian, \
-                             exact_hessian_after, cold_start, anderson, outputs, terminal, cost, \
+                             exact_hessian_after, cold_start, anderson, soft_rows_after, outputs, \
+                             terminal, cost, \
                              stage_weights, \
                              bounds, constraints"
                     ),
@@ -1395,6 +1417,16 @@ impl RawDecl {
             horizon,
         )?;
 
+        // The solver ignores the field without a soft row; say so instead.
+        let any_soft = state_bounds.iter().any(|b| b.soft.is_some())
+            || path_constraints.iter().any(|c| c.soft.is_some());
+        if let (Some((_, span)), false) = (self.soft_rows_after, any_soft) {
+            return Err(syn::Error::new(
+                span,
+                "`soft_rows_after` needs a soft bound or soft constraint to switch off",
+            ));
+        }
+
         let texts = |v: &[Name]| v.iter().map(|n| n.text.clone()).collect::<Vec<_>>();
         Ok(Ocp {
             module: snake_case(&name.text),
@@ -1414,6 +1446,7 @@ impl RawDecl {
                 .unwrap_or(DEFAULT_EXACT_HESSIAN_AFTER),
             lifted_iterations: self.lifted_iterations,
             anderson_depth: self.anderson,
+            soft_rows_after: self.soft_rows_after.map_or(0, |(n, _)| n),
             outputs: output_index,
             stage_weights: self.stage_weights,
             state_outputs: !expression_outputs,
@@ -1760,6 +1793,32 @@ mod tests {
         assert!(e.contains("unknown cold start `homotopy`"), "{e}");
         let e = error_of(&with("lifted"));
         assert!(e.contains("parenthes"), "{e}");
+    }
+
+    #[test]
+    fn soft_rows_after_is_optional_and_needs_a_soft_row() {
+        assert_eq!(parse_str(Z).expect("parses").soft_rows_after, 0);
+        let soft = Z.replace(
+            "bounds: { T: [t_min, t_max] },",
+            "bounds: { T: [t_min, t_max], z: soft [t_min, t_max] penalty(qz, pz) },",
+        );
+        let with = |src: &str, v: &str| {
+            src.replace(
+                "horizon: 40,",
+                &format!("horizon: 40, soft_rows_after: {v},"),
+            )
+        };
+        assert_eq!(parse_str(&soft).expect("parses").soft_rows_after, 0);
+        for n in [1, 3, 1000] {
+            let ocp = parse_str(&with(&soft, &n.to_string())).expect("parses");
+            assert_eq!(ocp.soft_rows_after, n);
+        }
+        for v in ["0", "1001"] {
+            let e = error_of(&with(&soft, v));
+            assert!(e.contains("takes 1 to 1000 QPs"), "{v}: {e}");
+        }
+        let e = error_of(&with(Z, "3"));
+        assert!(e.contains("needs a soft bound or soft constraint"), "{e}");
     }
 
     fn error_of(src: &str) -> String {

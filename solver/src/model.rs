@@ -81,6 +81,9 @@ pub trait Model<
     /// The declared Anderson acceleration depth (`anderson: m`), if any: the
     /// default of `Options::anderson_depth`.
     const ANDERSON_DEPTH: Option<usize> = None;
+    /// The declared QPs a cold single-shooting solve runs with the soft
+    /// rows' penalties off (`soft_rows_after: n`; 0, off, if not declared).
+    const SOFT_ROWS_AFTER: usize = 0;
 
     /// The discrete dynamics `x_{k+1} = F(x_k, u_k, sp_k)`.
     fn discrete(x: &[f64; NX], u: &[f64; NU], sp: &[f64; NSP], p: &Self::Params) -> [f64; NX];

@@ -126,7 +126,8 @@ pub struct Options {
     /// then puts them back: the cost and the hard constraints set the route
     /// (see `docs/solver.md`). No convergence is declared before; a solve
     /// that fails before reports its cost without the soft penalties.
-    /// Models without soft rows ignore it. Default 0, off.
+    /// Models without soft rows ignore it. Default 0, off; a declaration's
+    /// default options carry its `soft_rows_after: n`.
     pub soft_rows_after: usize,
 }
 

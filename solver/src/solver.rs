@@ -319,6 +319,7 @@ impl_solver! {
     pub const fn default_options() -> Options {
         let mut o = Options::for_declaration(M::HESSIAN_EXACT, M::EXACT_HESSIAN_AFTER, Self::ACF);
         o.lifted_iterations = M::LIFTED_ITERATIONS;
+        o.soft_rows_after = M::SOFT_ROWS_AFTER;
         if let Some(m) = M::ANDERSON_DEPTH {
             o.anderson_depth = m;
         }

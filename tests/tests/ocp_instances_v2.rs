@@ -8,7 +8,7 @@
 //! from the same cold start, reaches Ipopt's cost within 1e-6 (relative),
 //! passes the independent KKT check, lands on Ipopt's states and inputs and
 //! has Ipopt's strongly active constraints with its multipliers (`keep_out`
-//! with `Options::soft_rows_after`, see `keep_out_soft_rows_after`);
+//! with its declared `soft_rows_after: 3`, see `keep_out_soft_rows_after`);
 //! the stored costs are recomputed here through the generated model
 //! functions, so the script and the declaration agree on the model.
 #![allow(clippy::needless_range_loop)]
@@ -93,9 +93,6 @@ struct Checks {
     max_sqp: usize,
     /// The cold start's lifted steps (`Options::lifted_iterations`).
     lifted: usize,
-    /// The cold start's first QPs without the soft rows
-    /// (`Options::soft_rows_after`).
-    soft_rows_after: usize,
 }
 
 /// A local optimum of Ipopt's: its cost, inputs and states.
@@ -507,7 +504,6 @@ fn reaches_ipopts_optimum<
                 let mut options: Options = S::default_options();
                 options.max_sqp_iterations = checks.max_sqp;
                 options.lifted_iterations = checks.lifted;
-                options.soft_rows_after = checks.soft_rows_after;
                 let mut solver =
                     S::boxed_with_data(inst.params, S::ocp_data(&inst.params), options);
                 let report = solver.solve(&inst.x0, &inst.reference, &inst.stage);
@@ -660,8 +656,7 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
-        lifted: 0,
-        soft_rows_after: 3
+        lifted: 0
     }
 );
 instance_file!(
@@ -670,8 +665,7 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
-        lifted: 0,
-        soft_rows_after: 0
+        lifted: 0
     }
 );
 instance_file!(
@@ -680,8 +674,7 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 300,
-        lifted: 30,
-        soft_rows_after: 0
+        lifted: 30
     }
 );
 instance_file!(
@@ -690,8 +683,7 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 200,
-        lifted: 0,
-        soft_rows_after: 0
+        lifted: 0
     }
 );
 instance_file!(
@@ -700,23 +692,23 @@ instance_file!(
         trajectory: 1e-6,
         kkt: (1e-6, 1e-8, 1e-8),
         max_sqp: 300,
-        lifted: 30,
-        soft_rows_after: 0
+        lifted: 30
     }
 );
 
-/// `Options::soft_rows_after` on `keep_out` instance 0. Ipopt and the solver
-/// start from the same point (u = 0 and its rollout, at rest at the origin;
-/// the dynamics are linear, so there is no lifted phase). Every Ipopt iterate
-/// (the file's `iterates_u`, mu_init = 0.1) keeps the point mass on or above
-/// the x axis, to 223.020251. The plain cold start's first QP, both discs
-/// linearised at the origin, takes it below the axis (the soft disc's centre
-/// is above it), where it stays: Ipopt's mu_init = 1e-6 optimum, 223.296333
-/// (the file's `same_start`). Without the soft rows in its first QPs the
-/// route is the hard disc's (its centre is below the axis: above it), and
-/// the solve ends at Ipopt's default optimum. Both ends pass the KKT check;
-/// a warm solve is the same with and without the option; the declared
-/// penalties are back after a solve that stops while they are off.
+/// `Options::soft_rows_after` on `keep_out` instance 0: off (0) and the
+/// declaration's `soft_rows_after: 3`, its default options' value. Ipopt and
+/// the solver start from the same point (u = 0 and its rollout, at rest at
+/// the origin; the dynamics are linear, so there is no lifted phase). Every
+/// Ipopt iterate (the file's `iterates_u`, mu_init = 0.1) keeps the point
+/// mass on or above the x axis, to 223.020251. The plain cold start's first
+/// QP, both discs linearised at the origin, takes it below the axis (the soft
+/// disc's centre is above it), where it stays: Ipopt's mu_init = 1e-6
+/// optimum, 223.296333 (the file's `same_start`). Without the soft rows in
+/// its first QPs the route is the hard disc's (its centre is below the axis:
+/// above it), and the solve ends at Ipopt's default optimum. Both ends pass
+/// the KKT check; a warm solve is the same with and without the option; the
+/// declared penalties are back after a solve that stops while they are off.
 #[test]
 fn keep_out_soft_rows_after() {
     use models::keep_out::{N, NIC, NSB, NSP, NU, NX, NY};
@@ -744,6 +736,14 @@ fn keep_out_soft_rows_after() {
                 let py = lowest(&rows::<NU>(u));
                 assert!(py >= -1e-9, "Ipopt's iterate {i} goes below the axis: {py}");
             }
+            let declared = models::keep_out::SOFT_ROWS_AFTER;
+            assert_eq!(declared, 3);
+            assert_eq!(S::default_options().soft_rows_after, declared);
+            // A declaration without the field keeps the option off.
+            assert_eq!(
+                models::planar_quadrotor::Solver::default_options().soft_rows_after,
+                0
+            );
             let solver = |after: usize, its: usize| {
                 let mut options = S::default_options();
                 options.max_sqp_iterations = its;
@@ -766,7 +766,7 @@ fn keep_out_soft_rows_after() {
                 .first()
                 .expect("Ipopt from the same start, mu_init = 1e-6")
                 .0;
-            for after in [0, 3] {
+            for after in [0, declared] {
                 let (first, _) = solver(after, after.max(1));
                 let py_first = lowest(first.inputs());
                 let (s, report) = solver(after, 200);
@@ -823,7 +823,7 @@ fn keep_out_soft_rows_after() {
             }
             // A solve stopped (at its iteration limit) while the soft rows are
             // off leaves the declared penalties in the data.
-            let (s, report) = solver(3, 1);
+            let (s, report) = solver(declared, 1);
             assert_eq!(report.status, Status::MaxIterations);
             // Its cost is the declared one, soft penalties included.
             let u = *s.inputs();
