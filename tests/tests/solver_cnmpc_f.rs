@@ -346,6 +346,14 @@ struct Twin {
     without: SolveReport,
 }
 
+/// `f` summed over the runs' reports: [with, without].
+fn twin_sum(runs: &[Twin], f: impl Fn(&SolveReport) -> usize) -> [usize; 2] {
+    [
+        runs.iter().map(|r| f(&r.with)).sum(),
+        runs.iter().map(|r| f(&r.without)).sum(),
+    ]
+}
+
 /// The infinity scenario's first `steps` closed-loop problems from the
 /// ground, flown with `options`; each is also solved by a clone of the
 /// solver (the same warm start) with `without`. Every converged solution
@@ -413,16 +421,8 @@ fn working_set_augmentation_saves_iterations_on_the_climb() {
             ..options
         };
         let runs = twin_solves(options, without, 40);
-        let with_its: usize = runs.iter().map(|r| r.with.sqp_iterations).sum();
-        let without_its: usize = runs.iter().map(|r| r.without.sqp_iterations).sum();
-        let converged = [
-            runs.iter()
-                .filter(|r| r.with.status == Status::Converged)
-                .count(),
-            runs.iter()
-                .filter(|r| r.without.status == Status::Converged)
-                .count(),
-        ];
+        let [with_its, without_its] = twin_sum(&runs, |r| r.sqp_iterations);
+        let converged = twin_sum(&runs, |r| usize::from(r.status == Status::Converged));
         let both = runs
             .iter()
             .filter(|r| r.with.status == Status::Converged && r.without.status == Status::Converged)
@@ -459,18 +459,8 @@ fn face_hot_start_on_the_climb() {
             ..options
         };
         let runs = twin_solves(options, without, 40);
-        let qp = [
-            runs.iter().map(|r| r.with.qp_iterations).sum::<usize>(),
-            runs.iter().map(|r| r.without.qp_iterations).sum::<usize>(),
-        ];
-        let converged = [
-            runs.iter()
-                .filter(|r| r.with.status == Status::Converged)
-                .count(),
-            runs.iter()
-                .filter(|r| r.without.status == Status::Converged)
-                .count(),
-        ];
+        let qp = twin_sum(&runs, |r| r.qp_iterations);
+        let converged = twin_sum(&runs, |r| usize::from(r.status == Status::Converged));
         println!(
             "climb, 40 solves: QP iterations with the face hot start {}, dual only {}; \
              converged {} / {}",
@@ -498,14 +488,7 @@ fn damping_takes_the_take_off_off_the_iteration_limit() {
             ..options
         };
         let runs = twin_solves(options, without, 20);
-        let at_limit = [
-            runs.iter()
-                .filter(|r| r.with.status == Status::MaxIterations)
-                .count(),
-            runs.iter()
-                .filter(|r| r.without.status == Status::MaxIterations)
-                .count(),
-        ];
+        let at_limit = twin_sum(&runs, |r| usize::from(r.status == Status::MaxIterations));
         println!(
             "take-off, 20 solves at the iteration limit: {} with the damping, {} without",
             at_limit[0], at_limit[1]
@@ -530,18 +513,8 @@ fn iterated_corrections_and_nonmonotone_test_on_the_climb() {
         ..options
     };
     let runs = twin_solves(options, without, 40);
-    let its = [
-        runs.iter().map(|r| r.with.sqp_iterations).sum::<usize>(),
-        runs.iter().map(|r| r.without.sqp_iterations).sum::<usize>(),
-    ];
-    let at_limit = [
-        runs.iter()
-            .filter(|r| r.with.status == Status::MaxIterations)
-            .count(),
-        runs.iter()
-            .filter(|r| r.without.status == Status::MaxIterations)
-            .count(),
-    ];
+    let its = twin_sum(&runs, |r| r.sqp_iterations);
+    let at_limit = twin_sum(&runs, |r| usize::from(r.status == Status::MaxIterations));
     println!(
         "climb, 40 solves: SQP iterations {} with, {} without; at the iteration limit {} / {}",
         its[0], its[1], at_limit[0], at_limit[1]
@@ -567,18 +540,8 @@ fn anderson_acceleration_reaches_the_same_optima_on_the_climb() {
         .iter()
         .filter(|r| r.with.status == Status::Converged && r.without.status == Status::Converged)
         .count();
-    let converged = [
-        runs.iter()
-            .filter(|r| r.with.status == Status::Converged)
-            .count(),
-        runs.iter()
-            .filter(|r| r.without.status == Status::Converged)
-            .count(),
-    ];
-    let its = [
-        runs.iter().map(|r| r.with.sqp_iterations).sum::<usize>(),
-        runs.iter().map(|r| r.without.sqp_iterations).sum::<usize>(),
-    ];
+    let converged = twin_sum(&runs, |r| usize::from(r.status == Status::Converged));
+    let its = twin_sum(&runs, |r| r.sqp_iterations);
     println!(
         "climb, 40 solves: converged {} with Anderson depth 3, {} without; {both} compared; SQP iterations {} / {}",
         converged[0], converged[1], its[0], its[1]
