@@ -754,6 +754,45 @@ fn per_rotor_set_holds_every_rotor_without_clipping() {
     }
 }
 
+/// CNMPC-F with the per-rotor input set through the first rectangle of the
+/// rectangles scenario (take-off and four corners, each held as in the
+/// default three-rectangle run): every solve converges. With the yaw moment
+/// at Table 2's weight 0.01 (`cnmpc_f.r_mpsi_per_rotor = 0.01`) and the old
+/// widened box, 90 of its 174 solves failed (SQP stalls while the free
+/// heading spins, and QPs at the iteration limit).
+#[test]
+fn per_rotor_set_flies_a_rectangle_without_a_failed_solve() {
+    let run = fly(
+        "cnmpc-f",
+        "rectangles",
+        &[
+            "constraints.input_set=per-rotor",
+            "scenario.rectangles.count=1",
+            "scenario.rectangles.duration=8.6666667",
+        ],
+    );
+    let m = &run.metrics;
+    assert!(!m.health.diverged);
+    assert_eq!(run.trace.len(), 174);
+    assert_eq!(m.health.failed_solves, 0, "{:?}", m.health);
+    // the weight is what keeps the solves converging: at 0.01 they fail
+    let cheap = fly(
+        "cnmpc-f",
+        "rectangles",
+        &[
+            "constraints.input_set=per-rotor",
+            "scenario.rectangles.count=1",
+            "scenario.rectangles.duration=8.6666667",
+            "cnmpc_f.r_mpsi_per_rotor=0.01",
+        ],
+    );
+    assert!(
+        cheap.metrics.health.failed_solves > 10,
+        "{:?}",
+        cheap.metrics.health
+    );
+}
+
 /// The infinity shape, short, on a plant with `Ixx != Iyy`: `(Ixx - Iyy) P Q`
 /// drives the heading of the configurations without yaw control.
 const ASYMMETRIC: [&str; 2] = [

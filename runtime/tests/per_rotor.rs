@@ -14,12 +14,12 @@ fn settings() -> Settings {
 }
 
 /// Parameter values by name: the paper's plant, SPEC's weights of the
-/// configurations, the literal box widened by 5 % (as the controllers do).
+/// configurations, the literal box (the set's bounding box, as the
+/// controllers use it).
 fn lookup(name: &str) -> f64 {
     let s = settings();
     let d = s.derived();
     let q = &s.quadrotor;
-    let w = 0.05 * d.input_max[0];
     match name {
         "g" => q.g,
         "m" => q.m,
@@ -35,10 +35,10 @@ fn lookup(name: &str) -> f64 {
         "gyro_q" => 1.0,
         "ts" => s.mpc.ts,
         "T_ref" | "q_psi" | "p_psi" => 0.0,
-        "T_min" => -w,
-        "T_max" => d.input_max[0] + w,
-        "M_max" => 1.1 * d.input_max[1],
-        "Mpsi_max" => 1.1 * d.input_max[3],
+        "T_min" => d.input_min[0],
+        "T_max" => d.input_max[0],
+        "M_max" => d.input_max[1],
+        "Mpsi_max" => d.input_max[3],
         "tilt_max" => s.constraints.max_tilt,
         "c1" => s.constraints.slack_c1,
         "c2" => s.constraints.slack_c2,

@@ -16,6 +16,11 @@
 //! `generated/models/cnmpc_f.ocp`) are on, with the bounds of the plant's
 //! [`crate::plant::PerRotorSet`]; the input box is then the literal box,
 //! the set's bounding box (see [`MpcSetup::per_rotor`]).
+//! The yaw moment's weight is then `cnmpc_f.r_mpsi_per_rotor` instead of
+//! `r[3]`: on the set's faces `Mpsi` moves thrust between the rotor pairs
+//! (1, 3) and (2, 4), and at Table 2's 0.01 the optimiser spends it on roll
+//! and pitch authority, spinning the free heading, and the SQP stalls
+//! (docs/benchmarks.md, "Failed solves with the per-rotor input set").
 //!
 //! With `mpc.offset_free` the stage parameters `d_U, d_V, d_W` of (4)'s
 //! translational rows are the disturbance estimate
@@ -106,7 +111,11 @@ impl CnmpcF {
             r_T: c.r[0],
             r_Mphi: c.r[1],
             r_Mtheta: c.r[2],
-            r_Mpsi: c.r[3],
+            r_Mpsi: if setup.per_rotor.is_some() {
+                c.r_mpsi_per_rotor
+            } else {
+                c.r[3]
+            },
             T_ref: setup.t_ref,
             T_min: t_min,
             T_max: t_max,

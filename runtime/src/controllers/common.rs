@@ -20,11 +20,6 @@ use crate::settings::{
 /// `generated/models` declares `horizon: 40`, Table 4 / SPEC).
 pub const N: usize = 40;
 
-/// With the per-rotor input set, the solvers' input box is the set's bounding
-/// box widened by this fraction of its width on each side (see
-/// [`MpcSetup::per_rotor`]).
-pub const PER_ROTOR_BOX_MARGIN: f64 = 0.05;
-
 /// The options every MPC configuration reads, with SPEC's defaults.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MpcSetup {
@@ -57,18 +52,12 @@ pub struct MpcSetup {
     /// `constraints.input_set = "per-rotor"`: the exact set
     /// `0 <= w_i^2 <= w_max^2` on the wrench (the plant's inverse of (5)),
     /// which the centralised configurations hold as input-constraint rows.
-    /// The solvers' input box is then widened to what the rows imply (the
-    /// literal box of `derived`, the set's bounding box) plus
-    /// [`PER_ROTOR_BOX_MARGIN`] of its width: the rows alone are the input
-    /// set, and the box can never be active. At exactly the bounding box it
-    /// would be active together with the rows at the set's corners (full
-    /// thrust: `T_max = b sum w_max^2` with every rotor at `w_max`), a
-    /// linearly dependent working set. The QP solves such working sets
-    /// (`tests/tests/solver_clarabel.rs`, the corner cases), but CNMPC-F's
-    /// SQP fails more solves with the box there than with the margin
-    /// (docs/benchmarks.md), so the margin stays. A finite box still keeps
-    /// the SQP's iterates (clamped into it) bounded. The output is clamped
-    /// to `derived`'s box, as always.
+    /// The solvers' input box is then what the rows imply (the literal box
+    /// of `derived`, the set's bounding box), active together with the rows
+    /// at the set's corners (full thrust: every rotor at `w_max`), a
+    /// linearly dependent working set that the QP handles
+    /// (`tests/tests/solver_clarabel.rs`, the corner cases). A finite box
+    /// keeps the SQP's iterates (clamped into it) bounded.
     pub per_rotor: Option<PerRotorSet>,
     /// `mpc.lifted_iterations`: the lifted Gauss-Newton iterations of a
     /// cold solve (`Options::lifted_iterations`; the run's first solve).
@@ -139,30 +128,19 @@ impl MpcSetup {
         Ok(())
     }
 
-    /// Relative widening of the solvers' input box (see [`Self::per_rotor`]).
-    fn box_margin(&self) -> f64 {
-        if self.per_rotor.is_some() {
-            PER_ROTOR_BOX_MARGIN
-        } else {
-            0.0
-        }
-    }
-
     /// Thrust bounds `[T_min, T_max]` (N) of the solvers' input box.
     pub fn thrust_bounds(&self) -> (f64, f64) {
-        let (lo, hi) = (self.derived.input_min[0], self.derived.input_max[0]);
-        let w = self.box_margin() * (hi - lo);
-        (lo - w, hi + w)
+        (self.derived.input_min[0], self.derived.input_max[0])
     }
 
     /// Bound of `|Mphi|` and `|Mtheta|` (N m) of the solvers' input box.
     pub fn moment_max(&self) -> f64 {
-        self.derived.input_max[1] * (1.0 + 2.0 * self.box_margin())
+        self.derived.input_max[1]
     }
 
     /// Bound of `|Mpsi|` (N m) of the solvers' input box.
     pub fn yaw_moment_max(&self) -> f64 {
-        self.derived.input_max[3] * (1.0 + 2.0 * self.box_margin())
+        self.derived.input_max[3]
     }
 }
 

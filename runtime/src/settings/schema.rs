@@ -385,6 +385,10 @@ section! {
         pub r: [f64; 4] = [0.5, 8.0, 8.0, 0.01],
         /// yaw weight on psi in Q and P (1/rad^2), cost (13); 0 as printed (no yaw control); >= 0
         pub q_psi: f64 = 0.0,
+        /// input weight on Mpsi (1/(N m)^2) in place of r[3] with constraints.input_set = "per-rotor",
+        /// where the yaw moment moves thrust between the rotor pairs and buys roll and pitch
+        /// authority at the set's faces (docs/benchmarks.md); > 0
+        pub r_mpsi_per_rotor: f64 = 1.0,
         /// gyroscopic term of the prediction model (4): "plant" (as plant.gyroscopic_sign),
         /// "standard" (gyro_p = -1, gyro_q = +1) or "printed" (-1, -1)
         pub gyroscopic_sign: GyroscopicModel = GyroscopicModel::Plant,

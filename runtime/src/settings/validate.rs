@@ -361,6 +361,7 @@ impl Settings {
         weights("cnmpc_f.p", &f.p, 3)?;
         weights("cnmpc_f.r", &f.r, 0)?;
         non_negative("cnmpc_f.q_psi", f.q_psi)?;
+        positive("cnmpc_f.r_mpsi_per_rotor", f.r_mpsi_per_rotor)?;
         let r = &self.cnmpc_r;
         weights("cnmpc_r.q", &r.q, 3)?;
         weights("cnmpc_r.p", &r.p, 3)?;
