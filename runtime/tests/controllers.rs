@@ -757,9 +757,10 @@ fn per_rotor_set_holds_every_rotor_without_clipping() {
 /// CNMPC-F with the per-rotor input set through the first rectangle of the
 /// rectangles scenario (take-off and four corners, each held as in the
 /// default three-rectangle run): every solve converges. With the yaw moment
-/// at Table 2's weight 0.01 (`cnmpc_f.r_mpsi_per_rotor = 0.01`) and the old
-/// widened box, 90 of its 174 solves failed (SQP stalls while the free
-/// heading spins, and QPs at the iteration limit).
+/// at Table 2's weight 0.01 (`cnmpc_f.r_mpsi_per_rotor = 0.01`) 69 solves
+/// fail and the flight diverges after 7.1 s; on 54fdee9 (weight 0.01, the
+/// box widened by 5 %) 90 of the 174 failed (SQP stalls while the free
+/// heading spins, QPs at the iteration limit; docs/benchmarks.md).
 #[test]
 fn per_rotor_set_flies_a_rectangle_without_a_failed_solve() {
     let run = fly(
@@ -776,6 +777,7 @@ fn per_rotor_set_flies_a_rectangle_without_a_failed_solve() {
     assert_eq!(run.trace.len(), 174);
     assert_eq!(m.health.failed_solves, 0, "{:?}", m.health);
     // the weight is what keeps the solves converging: at 0.01 they fail
+    // (the flight may diverge before its end)
     let cheap = fly(
         "cnmpc-f",
         "rectangles",

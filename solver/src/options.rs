@@ -93,7 +93,8 @@ pub struct Options {
     /// Default 3.
     pub nonmonotone_memory: usize,
     /// Where the unprojected exact Hessian is indefinite, first try it
-    /// augmented on the last QP's working set W (boxes, hard state rows):
+    /// augmented on the last QP's working set W (boxes, hard state rows,
+    /// input-constraint rows):
     /// H + sum_W rho_i a_i a_i', rho_i = this * max_v H_vv / |a_i|^2, with
     /// the matching linear term. Default 1; 0 disables.
     pub working_set_augmentation: f64,

@@ -226,12 +226,11 @@ impl_solver! {
                 continue;
             }
             let (kind, idx, _) = Self::con_info(id);
+            // Input-constraint rows too: a face pinned by them (the rotor
+            // set's corners) is otherwise left to the projection, whose
+            // SQP converges only linearly there (docs/benchmarks.md).
             let nn = match kind {
                 Kind::Box => 1.0,
-                // State-bound rows only: the input-constraint rows (rotor
-                // sets) stay out, their feasibility to round-off matters
-                // (the plant clips a rotor beyond 1e-9 w_max^2).
-                Kind::Row if idx >= NRB => continue,
                 Kind::Row => {
                     let (a, b) = Self::row_cols(idx);
                     dot(&self.qp.rows[idx][a..b], &self.qp.rows[idx][a..b])
