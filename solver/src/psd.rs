@@ -10,23 +10,18 @@ use crate::tol::{JACOBI_OFFDIAG_TOL, PSD_PIVOT_MIN};
 /// attitude-thrust block and the body-rate block of a rigid body) and each
 /// block is taken on its own: as it is when it is positive definite (an
 /// LDL' factor with positive pivots exists), otherwise by its
-/// eigen-decomposition (cyclic Jacobi rotations:
+/// eigen-decomposition (cyclic Jacobi rotations from V = I:
 /// theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)),
-/// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J, V <- V J; the roots by
-/// `crate::math::rsqrt_fast`, orthogonal to a few ulp).
+/// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J on the rows and columns p, q
+/// only (a_pp -= t a_pq, a_qq += t a_pq, a_pq = 0), V <- V J; the roots by
+/// `crate::math::rsqrt_fast`, orthogonal to a few ulp). A rotation whose
+/// a_pq^2 is below its share of the stopping test is skipped.
 ///
-/// The rotations start from `basis`, the eigenvectors of the last call
-/// with the same blocks (`basis_label`; the same stage one SQP iteration
-/// earlier, where W_k moved little): re-orthonormalised (Gram-Schmidt),
-/// A <- V0' A V0 is nearly diagonal and one or two sweeps finish it.
-/// Both are updated.
+/// Starting from V = I costs no more sweeps than starting from the last
+/// SQP iteration's eigenvectors on CNMPC-F's 3 x 3 and 4 x 4 blocks, and
+/// saves their re-orthonormalisation and V0' A V0 (docs/benchmarks.md).
 #[allow(clippy::needless_range_loop)]
-pub(crate) fn psd_part<const NZ: usize>(
-    w: &[[f64; NZ]; NZ],
-    out: &mut [[f64; NZ]; NZ],
-    basis: &mut [[f64; NZ]; NZ],
-    basis_label: &mut [usize; NZ],
-) {
+pub(crate) fn psd_part<const NZ: usize>(w: &[[f64; NZ]; NZ], out: &mut [[f64; NZ]; NZ]) {
     *out = [[0.0; NZ]; NZ];
     // Block labels: rows with a nonzero entry, joined when they couple.
     let mut label = [usize::MAX; NZ];
@@ -53,8 +48,8 @@ pub(crate) fn psd_part<const NZ: usize>(
         }
         nblocks += 1;
     }
-    let warm = *basis_label == label;
-    *basis_label = label;
+    let mut a = [[0.0; NZ]; NZ];
+    let mut v = [[0.0; NZ]; NZ];
     for blk in 0..nblocks {
         let mut idx = [0usize; NZ];
         let mut n = 0;
@@ -64,98 +59,39 @@ pub(crate) fn psd_part<const NZ: usize>(
                 n += 1;
             }
         }
-        let mut a = [[0.0; NZ]; NZ];
+        // Positive definite (LDL' with positive pivots): block = L D L'.
         for p in 0..n {
-            for q in 0..n {
+            for q in 0..=p {
                 a[p][q] = w[idx[p]][idx[q]];
             }
         }
-        // Positive definite (LDL' with positive pivots): block = L D L'.
-        let mut f = a;
         let mut pd = true;
         for j in 0..n {
-            let d = f[j][j];
-            if d.is_nan() || d <= PSD_PIVOT_MIN * fabs(a[j][j]) || d <= 0.0 {
+            let d = a[j][j];
+            if d.is_nan() || d <= PSD_PIVOT_MIN * fabs(w[idx[j]][idx[j]]) || d <= 0.0 {
                 pd = false;
                 break;
             }
             for i in (j + 1)..n {
-                let l = f[i][j] / d;
+                let l = a[i][j] / d;
                 for k in (j + 1)..=i {
-                    f[i][k] -= l * f[k][j];
+                    a[i][k] -= l * a[k][j];
                 }
             }
         }
         if pd {
             for p in 0..n {
                 for q in 0..n {
-                    out[idx[p]][idx[q]] = a[p][q];
+                    out[idx[p]][idx[q]] = w[idx[p]][idx[q]];
                 }
             }
             continue;
         }
-        let mut v = [[0.0; NZ]; NZ];
-        let mut from_basis = warm;
-        if warm {
-            for p in 0..n {
-                for q in 0..n {
-                    v[p][q] = basis[idx[p]][idx[q]];
-                }
-            }
-            // Modified Gram-Schmidt on the columns; 1/sqrt(s) near s = 1 by
-            // Newton steps from 1 (error e -> 1.5 e^2).
-            for e in 0..n {
-                for f in 0..e {
-                    let mut d = 0.0;
-                    for i in 0..n {
-                        d += v[i][e] * v[i][f];
-                    }
-                    for i in 0..n {
-                        v[i][e] -= d * v[i][f];
-                    }
-                }
-                let mut s2 = 0.0;
-                for i in 0..n {
-                    s2 += v[i][e] * v[i][e];
-                }
-                if !(s2 > 0.5 && s2 < 1.5) {
-                    from_basis = false;
-                    break;
-                }
-                let mut y = 1.0;
-                for _ in 0..4 {
-                    y *= 1.5 - 0.5 * s2 * y * y;
-                }
-                for i in 0..n {
-                    v[i][e] *= y;
-                }
-            }
-        }
-        if from_basis {
-            // A <- V0' A V0.
-            let mut t = [[0.0; NZ]; NZ];
-            for p in 0..n {
-                for q in 0..n {
-                    let mut s = 0.0;
-                    for i in 0..n {
-                        s += a[p][i] * v[i][q];
-                    }
-                    t[p][q] = s;
-                }
-            }
-            for p in 0..n {
-                for q in 0..n {
-                    let mut s = 0.0;
-                    for i in 0..n {
-                        s += v[i][p] * t[i][q];
-                    }
-                    a[p][q] = s;
-                }
-            }
-        } else {
-            v = [[0.0; NZ]; NZ];
-            for i in 0..n {
-                v[i][i] = 1.0;
+        // The LDL' overwrote a's lower triangle: the block again, V = I.
+        for p in 0..n {
+            for q in 0..n {
+                a[p][q] = w[idx[p]][idx[q]];
+                v[p][q] = if p == q { 1.0 } else { 0.0 };
             }
         }
         for _sweep in 0..50 {
@@ -171,10 +107,12 @@ pub(crate) fn psd_part<const NZ: usize>(
             if off <= JACOBI_OFFDIAG_TOL * diag || off == 0.0 {
                 break;
             }
+            let skip = JACOBI_OFFDIAG_TOL * diag / (n * n) as f64;
             for p in 0..n {
                 for q in (p + 1)..n {
                     let apq = a[p][q];
-                    if apq == 0.0 {
+                    // Below its share of the stopping test: left as it is.
+                    if apq * apq <= skip {
                         continue;
                     }
                     let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
@@ -193,15 +131,19 @@ pub(crate) fn psd_part<const NZ: usize>(
                     };
                     let c = crate::math::rsqrt_fast(t * t + 1.0);
                     let sn = t * c;
+                    a[p][p] -= t * apq;
+                    a[q][q] += t * apq;
+                    a[p][q] = 0.0;
+                    a[q][p] = 0.0;
                     for k in 0..n {
-                        let (akp, akq) = (a[k][p], a[k][q]);
-                        a[k][p] = c * akp - sn * akq;
-                        a[k][q] = sn * akp + c * akq;
-                    }
-                    for k in 0..n {
-                        let (apk, aqk) = (a[p][k], a[q][k]);
-                        a[p][k] = c * apk - sn * aqk;
-                        a[q][k] = sn * apk + c * aqk;
+                        if k != p && k != q {
+                            let (akp, akq) = (a[k][p], a[k][q]);
+                            let (np, nq) = (c * akp - sn * akq, sn * akp + c * akq);
+                            a[k][p] = np;
+                            a[p][k] = np;
+                            a[k][q] = nq;
+                            a[q][k] = nq;
+                        }
                     }
                     for k in 0..n {
                         let (vkp, vkq) = (v[k][p], v[k][q]);
@@ -211,20 +153,152 @@ pub(crate) fn psd_part<const NZ: usize>(
                 }
             }
         }
-        for p in 0..n {
-            for q in 0..n {
-                basis[idx[p]][idx[q]] = v[p][q];
-            }
-        }
+        // The lower triangle, mirrored (exactly symmetric).
         for e in 0..n {
             let l = a[e][e];
             if l > 0.0 {
                 for p in 0..n {
                     let lv = l * v[p][e];
-                    for q in 0..n {
+                    for q in 0..=p {
                         out[idx[p]][idx[q]] += lv * v[q][e];
                     }
                 }
+            }
+        }
+        for p in 0..n {
+            for q in 0..p {
+                out[idx[q]][idx[p]] = out[idx[p]][idx[q]];
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+    use rand_xorshift::XorShiftRng;
+
+    const M: usize = 16;
+
+    /// A random orthogonal n x n matrix (modified Gram-Schmidt, twice, of
+    /// a random one).
+    fn orthogonal(rng: &mut XorShiftRng, n: usize) -> [[f64; M]; M] {
+        let mut q = [[0.0; M]; M];
+        for row in q.iter_mut().take(n) {
+            for x in row.iter_mut().take(n) {
+                *x = rng.random_range(-1.0..1.0);
+            }
+        }
+        for e in 0..n {
+            for _ in 0..2 {
+                for f in 0..e {
+                    let d: f64 = (0..n).map(|i| q[i][e] * q[i][f]).sum();
+                    for i in 0..n {
+                        q[i][e] -= d * q[i][f];
+                    }
+                }
+            }
+            let s = crate::math::sqrt((0..n).map(|i| q[i][e] * q[i][e]).sum());
+            for i in 0..n {
+                q[i][e] /= s;
+            }
+        }
+        q
+    }
+
+    /// Eigenvalues of one of the cases: distinct, repeated, with zeros,
+    /// definite, negative definite, widely scaled.
+    fn eigenvalues(rng: &mut XorShiftRng, n: usize, case: usize) -> [f64; M] {
+        let mut l = [0.0; M];
+        let distinct = [-3.0, -0.5, 0.0, 0.25, 2.0];
+        for (i, x) in l.iter_mut().take(n).enumerate() {
+            *x = match case {
+                0 => rng.random_range(-1.0..1.0),
+                1 => distinct[rng.random_range(0..distinct.len())],
+                2 if i % 3 == 0 => 0.0,
+                2 => rng.random_range(-1.0..1.0),
+                3 => rng.random_range(0.1..1.0),
+                4 => -rng.random_range(0.0..1.0),
+                _ => rng.random_range(-1.0..1.0) * [1e4, 1.0, 1e-3][i % 3],
+            };
+        }
+        l
+    }
+
+    #[test]
+    fn positive_part_of_every_block_size_matches_its_decomposition() {
+        let mut rng = XorShiftRng::seed_from_u64(14);
+        for n in 1..=M {
+            for case in 0..6 {
+                for _ in 0..4 {
+                    // W = Q L Q' on n of the 16 rows (in random order), the
+                    // rest a second block (a diagonal one) or zero.
+                    let q = orthogonal(&mut rng, n);
+                    let l = eigenvalues(&mut rng, n, case);
+                    let mut rows = [0usize; M];
+                    for (i, r) in rows.iter_mut().enumerate() {
+                        *r = i;
+                    }
+                    for i in (1..M).rev() {
+                        rows.swap(i, rng.random_range(0..=i));
+                    }
+                    let mut w = [[0.0; M]; M];
+                    let mut expect = [[0.0; M]; M];
+                    for p in 0..n {
+                        for r in 0..=p {
+                            for e in 0..n {
+                                w[rows[p]][rows[r]] += q[p][e] * l[e] * q[r][e];
+                                expect[rows[p]][rows[r]] += q[p][e] * l[e].max(0.0) * q[r][e];
+                            }
+                            w[rows[r]][rows[p]] = w[rows[p]][rows[r]];
+                            expect[rows[r]][rows[p]] = expect[rows[p]][rows[r]];
+                        }
+                    }
+                    for &r in rows.iter().skip(n).step_by(2) {
+                        w[r][r] = rng.random_range(-1.0..1.0);
+                        expect[r][r] = w[r][r].max(0.0);
+                    }
+                    let scale = l.iter().fold(0.0f64, |m, x| m.max(x.abs())).max(1.0);
+                    let mut out = [[f64::NAN; M]; M];
+                    psd_part(&w, &mut out);
+                    for i in 0..M {
+                        for j in 0..M {
+                            let err = (out[i][j] - expect[i][j]).abs();
+                            assert!(
+                                err <= 1e-10 * scale,
+                                "n {n}, case {case}: ({i},{j}) off by {err:e}"
+                            );
+                            assert_eq!(out[i][j], out[j][i], "n {n}, case {case}: not symmetric");
+                        }
+                    }
+                    if case == 3 {
+                        // A definite block is kept as it is.
+                        for p in 0..n {
+                            for r in 0..n {
+                                assert_eq!(out[rows[p]][rows[r]], w[rows[p]][rows[r]], "n {n}");
+                            }
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn zero_and_diagonal_matrices_are_their_positive_parts() {
+        let mut out = [[1.0; M]; M];
+        psd_part(&[[0.0; M]; M], &mut out);
+        assert!(out.iter().flatten().all(|&x| x == 0.0));
+        let mut w = [[0.0; M]; M];
+        for (i, row) in w.iter_mut().enumerate() {
+            row[i] = i as f64 - 7.5;
+        }
+        psd_part(&w, &mut out);
+        for i in 0..M {
+            for j in 0..M {
+                let expect = if i == j { w[i][i].max(0.0) } else { 0.0 };
+                assert_eq!(out[i][j], expect, "({i},{j})");
             }
         }
     }

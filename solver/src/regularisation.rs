@@ -33,10 +33,6 @@ pub(crate) struct ExactHessian<const NZ: usize, const N: usize> {
     projection: Validity,
     /// The last SQP step was small enough to try the unprojected Hessian.
     try_unprojected: bool,
-    /// Eigenvectors of the last W_k (`psd_part`).
-    pub(crate) basis: [[[f64; NZ]; NZ]; N],
-    /// Block labels of the last W_k (`psd_part`).
-    pub(crate) label: [[usize; NZ]; N],
     /// The unprojected exact Hessian was indefinite at an iterate of this solve.
     indefinite: bool,
     /// The current linearisation uses the exact Hessian.
@@ -146,7 +142,7 @@ impl_solver! {
     /// H_GN + sum S~_k' W_k+ S~_k is positive definite (acados' `PROJECT`).
     pub(crate) fn project_stages(&mut self) {
         for k in 0..N {
-            psd_part(&self.exact.w[k], &mut self.exact.w_pos[k], &mut self.exact.basis[k], &mut self.exact.label[k]);
+            psd_part(&self.exact.w[k], &mut self.exact.w_pos[k]);
         }
         self.exact.projection.mark_current();
     }

@@ -368,9 +368,6 @@ impl_solver! {
             (&raw mut (*p).ic).write(M::input_constraints(&params));
             slot.assume_init_mut()
         };
-        for labels in s.exact.label.iter_mut() {
-            labels.fill(usize::MAX - 1);
-        }
         s.ls_merit = f64::NAN;
         s.hfac.state.hessian_changed();
         s.sw.fill(&data);

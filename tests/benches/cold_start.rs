@@ -136,7 +136,7 @@ fn main() {
                 b.iter(|| black_box(solve(&mut solver)))
             });
             // The table's iterations from a new solver (a reset one keeps
-            // warm data such as the eigenvectors of `psd_part`).
+            // warm data).
             let r = solve(&mut cp::CartPoleSwingUp::boxed(p, opts));
             let mut times: Vec<f64> = (0..21)
                 .map(|_| {
