@@ -25,7 +25,7 @@
 //! stage params  s = [wT, d_U, d_V, d_W]
 //! outputs       y = [x, y, z, psi]
 //! horizon       N = 40
-//! memory        2797920 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        2710872 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(y)/dt = V    (15)

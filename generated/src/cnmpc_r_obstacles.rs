@@ -17,7 +17,7 @@
 //! stage params  s = [d_U, d_V, d_W]
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
-//! memory        2940312 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        2882064 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m + d_U    (15)

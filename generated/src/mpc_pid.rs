@@ -15,7 +15,7 @@
 //! stage params  s = [d_U, d_V, d_W]
 //! outputs       y = [x, y, z]
 //! horizon       N = 40
-//! memory        794224 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        765416 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (15)
 //! d(U)/dt = (sin(theta_d)*T - Ax*U)/m + d_U    (15)

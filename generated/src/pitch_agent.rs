@@ -12,7 +12,7 @@
 //! stage params  s = []
 //! outputs       y = [theta]
 //! horizon       N = 40
-//! memory        204240 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        200392 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(theta)/dt = Q    (16j)
 //! d(Q)/dt = Mtheta/Iyy - Ar*Q    (16j)

@@ -16,7 +16,7 @@
 //! stage params  s = []
 //! outputs       y = [phi]
 //! horizon       N = 40
-//! memory        204240 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        200392 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(phi)/dt = P    (16h)
 //! d(P)/dt = Mphi/Ixx - Ar*P    (16h)

@@ -19,7 +19,7 @@
 //! stage params  s = [T, d_U]
 //! outputs       y = [x]
 //! horizon       N = 40
-//! memory        125760 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        121912 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(x)/dt = U    (16d)
 //! d(U)/dt = (sin(theta)*T - Ax*U)/m + d_U    (16d)

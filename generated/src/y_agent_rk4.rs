@@ -19,7 +19,7 @@
 //! stage params  s = [T, d_V]
 //! outputs       y = [y]
 //! horizon       N = 40
-//! memory        125760 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        121912 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(y)/dt = V    (16f)
 //! d(V)/dt = (-sin(phi)*T - Ay*V)/m + d_V    (16f)

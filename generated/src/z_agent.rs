@@ -14,7 +14,7 @@
 //! stage params  s = [d_W]
 //! outputs       y = [z]
 //! horizon       N = 40
-//! memory        111384 bytes (SOLVER_BYTES, on a 64-bit target)
+//! memory        107536 bytes (SOLVER_BYTES, on a 64-bit target)
 //!
 //! d(z)/dt = W    (16b)
 //! d(W)/dt = -g + (T - Az*W)/m + d_W    (16b)

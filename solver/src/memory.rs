@@ -210,8 +210,6 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .f64s(n * nz * nz)
         .bytes(1)
         .bytes(1)
-        .f64s(n * nz * nz)
-        .usizes(n * nz)
         .bytes(1)
         .bytes(1);
     // `regularisation::Augmentation`
