@@ -52,6 +52,23 @@ const TWO_OVER_PI: [u64; 21] = [
 /// floor(pi/2 * 2^126).
 const PIO2_FIXED: u128 = 0x6487_ed51_10b4_611a_6263_3145_c06e_0e68;
 
+/// `sqrt(x)` for finite `x >= 1`, within a few ulp: on x86_64 the
+/// processor's correctly rounded `sqrtsd` (SSE2, in its baseline; a shorter
+/// dependency chain than four Newton steps), elsewhere `x * rsqrt_fast(x)`.
+#[inline]
+pub fn sqrt_fast(x: f64) -> f64 {
+    #[cfg(target_arch = "x86_64")]
+    {
+        use core::arch::x86_64::{_mm_cvtsd_f64, _mm_set_sd, _mm_sqrt_pd};
+        // SAFETY: SSE2 is part of every x86_64 target's baseline features.
+        unsafe { _mm_cvtsd_f64(_mm_sqrt_pd(_mm_set_sd(x))) }
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    {
+        x * rsqrt_fast(x)
+    }
+}
+
 /// `1 / sqrt(x)` for finite `x >= 1`, within a few ulp (not correctly
 /// rounded): for rotations and scalings where `sqrt`'s exact rounding buys
 /// nothing. An initial guess from the exponent bits (`0x5FE6EB50C7B537A9`,

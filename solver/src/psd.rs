@@ -14,7 +14,7 @@ use crate::tol::{JACOBI_OFFDIAG_TOL, PSD_PIVOT_MIN};
 /// theta = (a_qq - a_pp) / (2 a_pq), t = sgn(theta) / (|theta| + sqrt(theta^2 + 1)),
 /// c = 1 / sqrt(t^2 + 1), s = t c, A <- J' A J on the rows and columns p, q
 /// only (a_pp -= t a_pq, a_qq += t a_pq, a_pq = 0), V <- V J; the roots by
-/// `crate::math::rsqrt_fast`, orthogonal to a few ulp). A rotation whose
+/// `crate::math::sqrt_fast`, orthogonal to a few ulp). A rotation whose
 /// a_pq^2 is below its share of the stopping test is skipped.
 ///
 /// Starting from V = I costs no more sweeps than starting from the last
@@ -116,20 +116,19 @@ pub(crate) fn psd_part<const NZ: usize>(w: &[[f64; NZ]; NZ], out: &mut [[f64; NZ
                         continue;
                     }
                     let theta = (a[q][q] - a[p][p]) / (2.0 * apq);
-                    // sqrt(r) = r / sqrt(r) with the fast reciprocal root.
                     let at = fabs(theta);
                     let t = if at > 1e150 {
                         0.5 / theta
                     } else {
                         let r = at * at + 1.0;
-                        let tt = 1.0 / (at + r * crate::math::rsqrt_fast(r));
+                        let tt = 1.0 / (at + crate::math::sqrt_fast(r));
                         if theta >= 0.0 {
                             tt
                         } else {
                             -tt
                         }
                     };
-                    let c = crate::math::rsqrt_fast(t * t + 1.0);
+                    let c = 1.0 / crate::math::sqrt_fast(t * t + 1.0);
                     let sn = t * c;
                     a[p][p] -= t * apq;
                     a[q][q] += t * apq;

@@ -186,6 +186,19 @@ fn rsqrt_fast_within_four_ulp_on_its_range() {
 }
 
 #[test]
+fn sqrt_fast_within_four_ulp_on_its_range() {
+    // Its range: finite x >= 1 (the Jacobi rotations' 1 + theta^2, 1 + t^2).
+    let mut rng = Rng::new(4);
+    let mut v: Vec<f64> = vec![1.0, 1.0 + f64::EPSILON, 2.0, 4.0, 1e300, f64::MAX];
+    for _ in 0..200_000 {
+        v.push(1.0 + rng.unit());
+        v.push(rng.log_uniform(0.0, 300.0).abs());
+    }
+    let worst = check("sqrt_fast", math::sqrt_fast, f64::sqrt, &v, 4);
+    assert!(worst <= 4);
+}
+
+#[test]
 fn sin_cos_tan_within_one_ulp() {
     let v = trig_points();
     check("sin", math::sin, f64::sin, &v, 1);
