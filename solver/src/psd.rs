@@ -17,7 +17,7 @@ use crate::tol::{JACOBI_OFFDIAG_TOL, PSD_PIVOT_MIN};
 /// `crate::math::sqrt_fast`, orthogonal to a few ulp). A rotation whose
 /// a_pq^2 is below its share of the stopping test is skipped.
 ///
-/// Starting from V = I costs no more sweeps than starting from the last
+/// Starting from V = I costs about as many sweeps as starting from the last
 /// SQP iteration's eigenvectors on CNMPC-F's 3 x 3 and 4 x 4 blocks, and
 /// saves their re-orthonormalisation and V0' A V0 (docs/benchmarks.md).
 #[allow(clippy::needless_range_loop)]
