@@ -1,6 +1,7 @@
 //! Condensing: the states eliminated into a dense QP in the input
 //! increments (general, constant-A and linear models), and its factor.
 
+use crate::augmentation::StageTerms;
 use crate::linalg::*;
 use crate::state::{AcfFactor, FactorState, Validity};
 use crate::tol::HESSIAN_PIVOT_MIN;
@@ -519,7 +520,7 @@ impl_solver! {
     ///   H_kk = D_k,  H_ki = K_k' X_k^(i)  (i < k),  X_k^(i) = dx_k/du_i
     /// (`form_hessian` forms it along the forward sweep of the sensitivities).
     pub(crate) fn stage_hessians(&mut self, exact: bool) {
-        let _ = self.stage_recursion(exact, None);
+        let _ = self.stage_recursion(exact, None, None);
     }
 
     /// The recursion of `stage_hessians`; with `riccati = Some(shift)` the
@@ -529,8 +530,14 @@ impl_solver! {
     ///   M_k = d_k^{-1} L_k'^{-1} K~_k',  P_k <- P_k - K~_k D~_k^{-1} K~_k',
     /// K~_k, D~_k those of this P; M_k' into `hk`, L_k and 1/d_k into `hd`.
     /// False if a pivot of D~_k is not positive: H + shift I is not
-    /// positive definite.
-    pub(crate) fn stage_recursion(&mut self, exact: bool, riccati: Option<f64>) -> bool {
+    /// positive definite. `aug`: the working-set augmentation's terms added
+    /// to the stage blocks (`augment_stage`), H + sum_W rho_i a_i a_i' in place of H.
+    pub(crate) fn stage_recursion(
+        &mut self,
+        exact: bool,
+        riccati: Option<f64>,
+        aug: Option<&StageTerms<NU, NSB, N, N1>>,
+    ) -> bool {
         let mut p = [[0.0; NX]; NX];
         if M::STATE_OUTPUTS {
             for i in 0..NY {
@@ -567,6 +574,9 @@ impl_solver! {
                     }
                 }
             }
+        }
+        if let Some(t) = aug {
+            self.augment_terminal(t, &mut p);
         }
         for k in (0..N).rev() {
             let a = &self.lin.a[k];
@@ -651,6 +661,9 @@ impl_solver! {
                     let o = M::OUTPUT_INDEX[i];
                     np[o][o] += 2.0 * self.wq(k, i);
                 }
+            }
+            if let Some(t) = aug {
+                self.augment_stage(t, k, &mut np, &mut kk, &mut dd);
             }
             if let Some(shift) = riccati {
                 // A pivot that is not positive fails here; the relative test
@@ -833,10 +846,16 @@ impl_solver! {
     /// same factor as `ldl_factor_rev` of H (an L' D L factor is unique),
     /// with the same pivot test, against H_vv = (L' D L)_vv - shift.
     pub(crate) fn riccati_factor(&mut self) -> bool {
+        self.riccati_factor_with(None)
+    }
+
+    /// `riccati_factor` of H + sum_W rho_i a_i a_i' with `aug` the
+    /// working-set augmentation's stage terms (`stage_terms`), of H without.
+    pub(crate) fn riccati_factor_with(&mut self, aug: Option<&StageTerms<NU, NSB, N, N1>>) -> bool {
         self.hfac.state.discard();
         self.face.invalidate_factor();
         let shift = self.lm.now;
-        if !self.stage_recursion(self.lin.h_exact, Some(shift)) {
+        if !self.stage_recursion(self.lin.h_exact, Some(shift), aug) {
             return false;
         }
         let rows = !self.lin.rows.is_current();

@@ -76,6 +76,7 @@ macro_rules! impl_solver {
 }
 
 mod anderson;
+mod augmentation;
 mod cold;
 mod condensed;
 mod condensing;
@@ -97,6 +98,7 @@ mod sqp;
 mod state;
 pub mod tol;
 
+pub use augmentation::{AugmentedFactors, FactorSolve};
 pub use condensed::CondensedQp;
 pub use memory::{solver_bytes, MemorySizes};
 pub use model::{InputConstraints, Model, OcpData};

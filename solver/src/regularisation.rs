@@ -12,7 +12,7 @@ use crate::state::Validity;
 #[repr(C)]
 pub(crate) struct Augmentation<const NACT: usize> {
     /// The factored Hessian carries it.
-    on: bool,
+    pub(crate) on: bool,
     /// Members augmented.
     pub(crate) len: usize,
     /// Their constraint ids.
@@ -205,27 +205,53 @@ impl_solver! {
         }
     }
 
-    /// `Options::working_set_augmentation`: adds sum_W rho_i a_i a_i' to the
-    /// (indefinite, unprojected) `hess`, formed here on the general path
-    /// (`form_hessian`), and factors it densely; true if positive definite.
-    /// On failure `hess` is left augmented: the caller rebuilds it.
+    /// `Options::working_set_augmentation`: factors the (indefinite,
+    /// unprojected) Hessian plus sum_W rho_i a_i a_i', by the Riccati
+    /// recursion with the terms in its stage blocks (`riccati_augmented_factor`)
+    /// or, on the constant-A path, densely; true if positive definite.
+    /// On failure the constant-A path's `hess` is left augmented: the caller
+    /// rebuilds it.
     pub(crate) fn augment_on_working_set(&mut self) -> bool {
         let sigma = self.opts.working_set_augmentation;
         if sigma.is_nan() || sigma <= 0.0 {
             return false;
         }
-        if !(Self::ACF && self.acf.is_active()) {
-            self.form_hessian();
+        self.select_augmentation(sigma);
+        if self.aug.len == 0 {
+            // Nothing to augment: the exact Hessian itself.
+            return self.factor_hessian();
+        }
+        self.aug.on = if Self::ACF && self.acf.is_active() {
+            self.dense_augmented_factor()
+        } else {
+            self.riccati_augmented_factor()
+        };
+        self.aug.is_on()
+    }
+
+    /// The augmentation's members (`aug`): the last QP's active boxes and
+    /// hard-mode state-bound rows, rho_i = sigma max_v |H_vv| / |a_i|^2.
+    pub(crate) fn select_augmentation(&mut self, sigma: f64) {
+        let member = |s: &Self, p: usize| {
+            let id = s.ws.id[p];
+            // Soft-mode rows have a free slack: not a face of the QP.
+            id < NCON && !s.ws.soft[p] && s.con_enabled(id)
+        };
+        // A row's |a_i|^2 needs the state-bound rows of this linearisation.
+        let state_row = |s: &Self, p: usize| {
+            let (kind, idx, _) = Self::con_info(s.ws.id[p]);
+            member(s, p) && kind == Kind::Row && idx < NRB
+        };
+        if (0..self.ws.len).any(|p| state_row(self, p)) {
+            self.ensure_rows();
         }
         let hmax = self.hess_diag_max();
         self.aug.len = 0;
         for p in 0..self.ws.len {
-            let id = self.ws.id[p];
-            // Soft-mode rows have a free slack: not a face of the QP.
-            if id >= NCON || self.ws.soft[p] || !self.con_enabled(id) {
+            if !member(self, p) {
                 continue;
             }
-            let (kind, idx, _) = Self::con_info(id);
+            let (kind, idx, _) = Self::con_info(self.ws.id[p]);
             let nn = match kind {
                 Kind::Box => 1.0,
                 // State-bound rows only: the input-constraint rows (rotor
@@ -240,35 +266,10 @@ impl_solver! {
             if nn.is_nan() || nn <= 0.0 {
                 continue;
             }
-            self.aug.id[self.aug.len] = id;
+            self.aug.id[self.aug.len] = self.ws.id[p];
             self.aug.rho[self.aug.len] = sigma * hmax / nn;
             self.aug.len += 1;
         }
-        if self.aug.len == 0 {
-            // Nothing to augment: the exact Hessian itself.
-            return self.factor_hessian();
-        }
-        // hess += rho a a' (lower triangle, then mirrored); a row's a is zero
-        // outside `row_cols`.
-        for q in 0..self.aug.len {
-            let (kind, idx, _) = Self::con_info(self.aug.id[q]);
-            let rho = self.aug.rho[q];
-            match kind {
-                Kind::Box => self.lin.h[idx][idx] += rho,
-                Kind::Row => {
-                    let (a, b) = Self::row_cols(idx);
-                    for i in a..b {
-                        let f = rho * self.qp.rows[idx][i];
-                        if f != 0.0 {
-                            axpy(f, &self.qp.rows[idx][a..=i], &mut self.lin.h[i][a..=i]);
-                        }
-                    }
-                }
-            }
-        }
-        self.mirror_hessian();
-        self.aug.on = self.ldl_factor();
-        self.aug.is_on()
     }
 
     /// max_v |H_vv| of the QP's Hessian: the scale of the augmentation and
