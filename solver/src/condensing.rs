@@ -106,8 +106,8 @@ pub(crate) struct Linearisation<
     /// The QP at this linearisation has the second-order terms (what
     /// `riccati_factor` factors, set by `condense`).
     pub(crate) h_exact: bool,
-    /// `h` holds the Hessian of the factor in store (the constant-A path's,
-    /// the working-set augmentation's); the general path forms no `h`.
+    /// `h` holds the Hessian of the factor in store (the constant-A path's);
+    /// the general path forms `h` only from its factor (`condensed_qp`).
     pub(crate) h_formed: bool,
     /// The state-bound rows of the QP (`qp.rows`) are those of this
     /// linearisation (formed along the factor's sweep, or `ensure_rows`).
@@ -711,8 +711,8 @@ impl_solver! {
     /// (`exact`) or without. On the general path nothing is formed here:
     /// the factor's sweep (`riccati_factor`) forms the sensitivities, the
     /// state-bound rows and the rows of L in one pass, `ensure_rows` the rows
-    /// alone where the factor in store is kept, and `form_hessian` H itself
-    /// where it is read (the working-set augmentation, `condensed_qp`).
+    /// alone where the factor in store is kept; `condensed_qp` forms H from
+    /// the factor.
     pub(crate) fn condense(&mut self, exact: bool) {
         self.lin.h_exact = exact;
         self.lin.h_formed = false;
@@ -724,7 +724,8 @@ impl_solver! {
 
     /// The condensed Hessian H of the current linearisation (lower triangle,
     /// mirrored) from the open-loop stage blocks (`stage_hessians`), with
-    /// the state-bound rows along the same sweep.
+    /// the state-bound rows along the same sweep (`augmented_factors`'
+    /// dense comparison).
     pub(crate) fn form_hessian(&mut self) {
         self.stage_hessians(self.lin.h_exact);
         let _ = self.sweep(Sweep::Hessian, true);
