@@ -213,6 +213,7 @@ pub const fn solver_bytes(s: &MemorySizes) -> usize {
         .f64s(n * nz * nz)
         .usizes(n * nz)
         .bytes(1)
+        .bytes(1)
         .bytes(1);
     // `regularisation::Augmentation`
     let aug = Layout::new().bytes(1).usizes(1).usizes(nact).f64s(nact);

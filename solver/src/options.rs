@@ -83,9 +83,10 @@ pub struct Options {
     pub unprojected_step: f64,
     /// When the merit rejects a full step (Converged mode, nonlinear models
     /// with state bounds), re-solve the QP up to this many times with the
-    /// rows' bounds shifted by their linearisation error at the trial (grown
-    /// by each corrected step's own error) before backtracking. Default 3;
-    /// 0 disables.
+    /// rows' bounds shifted by their linearisation error at the trial and,
+    /// where the outputs are states and no input-constraint row is on, the
+    /// gradient corrected by the outputs' (each grown by the corrected
+    /// step's own error) before backtracking. Default 3; 0 disables.
     pub second_order_corrections: usize,
     /// The Armijo test compares a trial's merit with the largest merit of
     /// this many last iterates (1: monotone; at most `MERIT_MEMORY_MAX`),

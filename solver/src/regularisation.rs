@@ -41,6 +41,9 @@ pub(crate) struct ExactHessian<const NZ: usize, const N: usize> {
     indefinite: bool,
     /// The current linearisation uses the exact Hessian.
     now: bool,
+    /// The last factorisation projected W_k after the exact Hessian (and its
+    /// working-set augmentation) failed to factor: negative curvature.
+    negative: bool,
 }
 
 /// The Levenberg-Marquardt damping (`Options::damping`).
@@ -83,6 +86,13 @@ impl<const NZ: usize, const N: usize> ExactHessian<NZ, N> {
         self.now = in_use;
         self.indefinite = false;
         self.try_unprojected = false;
+        self.negative = false;
+    }
+
+    /// The QP's Hessian is the projected one because the exact one had
+    /// negative curvature on the working set's face (not because of a long step).
+    pub(crate) fn negative_curvature(&self) -> bool {
+        self.negative
     }
 
     /// Whether the next linearisation uses the exact Hessian.
@@ -165,6 +175,7 @@ impl_solver! {
             self.lm.now = self.lm.lambda * self.hess_diag_max();
         }
         let exact = self.exact.in_use() && !Self::LINEAR;
+        self.exact.negative = false;
         // The augmented Hessian dominates the exact one (H + rho A'A >= H):
         // once the exact one was indefinite in this solve, the augmented one
         // is tried first, which saves the factorisation that would fail.
@@ -184,6 +195,7 @@ impl_solver! {
             return;
         }
         if !self.exact.is_projected() && self.opts.projection != Projection::Never {
+            self.exact.negative = true;
             self.project_stages();
             self.rebuild_hessian(true);
             if self.factor_hessian() {

@@ -21,6 +21,9 @@ pub const ARMIJO: f64 = 1e-4;
 /// A predicted merit decrease below this, relative to 1 + |merit|, leaves
 /// nothing to search along.
 pub const MIN_PREDICTED_DECREASE: f64 = 1e-12;
+/// Doublings of a full step at most, where the projected exact Hessian
+/// missed negative curvature (`expand_step`).
+pub const MAX_STEP_EXPANSIONS: usize = 10;
 /// Ridge added to Anderson's normal equations, relative to their trace.
 pub const ANDERSON_RIDGE: f64 = 1e-12;
 /// Smallest pivot with which a block counts as positive definite in the
