@@ -97,7 +97,7 @@ impl_solver! {
     /// Hessian (and its working-set augmentation) failed to factor and its
     /// W_k were projected: the projection drops the negative curvature, so the
     /// model's step is too short along it (CNMPC-F's free yaw, whose iterates
-    /// otherwise creep along the flat heading direction by steps of 1e-4).
+    /// otherwise creep along the flat heading direction).
     fn expand_step(
         &mut self,
         phi1: f64,
