@@ -9,8 +9,6 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
-use rayon::prelude::*;
-
 use super::draw::Draw;
 use super::store::{self, Record};
 use super::{Key, DEFAULT_CONFIGS, DEFAULT_SCENARIOS};
@@ -284,8 +282,12 @@ pub fn execute(plan: &Plan, out: &Path, progress: bool) -> anyhow::Result<Outcom
         .stack_size(8 << 20)
         .build()?;
     let start = Instant::now();
-    pool.install(|| {
-        pending.par_iter().for_each(|key| {
+    // Each thread takes the next pending run, longest first (greedy list
+    // scheduling); a parallel iterator's halving split would leave one
+    // thread with the expensive front of the list.
+    let next = AtomicUsize::new(0);
+    pool.broadcast(|_| {
+        while let Some(key) = pending.get(next.fetch_add(1, Ordering::SeqCst)) {
             if stop.load(Ordering::SeqCst) {
                 return;
             }
@@ -310,7 +312,7 @@ pub fn execute(plan: &Plan, out: &Path, progress: bool) -> anyhow::Result<Outcom
                     failure.lock().expect("failure lock").get_or_insert(e);
                 }
             }
-        });
+        }
     });
     let wall_time_s = start.elapsed().as_secs_f64();
     bar.finish_and_clear();
