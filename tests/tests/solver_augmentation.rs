@@ -134,46 +134,8 @@ fn agree<const NV: usize>(f: &AugmentedFactors<NV>, seen: &mut Seen, tol: f64, w
 #[test]
 fn cnmpc_f_augmented_factor_by_stages_is_the_dense_one() {
     use dnmpc_generated::cnmpc_f::*;
-    let p = Params {
-        g: 9.806,
-        m: 0.65,
-        Ax: 1e-14,
-        Ay: 1e-14,
-        Az: 1e-14,
-        Ar: 1e-14,
-        Jr: 4e-4,
-        Ixx: 7.5e-3,
-        Iyy: 7.5e-3,
-        Izz: 1.3e-2,
-        gyro_p: -1.0,
-        gyro_q: 1.0,
-        ts: 0.05,
-        q_x: 15.0,
-        q_y: 15.0,
-        q_z: 150.0,
-        q_psi: 0.0,
-        p_x: 15.0,
-        p_y: 15.0,
-        p_z: 150.0,
-        p_psi: 0.0,
-        r_T: 0.5,
-        r_Mphi: 8.0,
-        r_Mtheta: 8.0,
-        r_Mpsi: 0.01,
-        T_ref: 0.0,
-        T_min: 3.18695,
-        T_max: 9.56085,
-        M_max: 0.295749,
-        Mpsi_max: 0.041720,
-        tilt_max: 0.2618,
-        c1: 1e4,
-        c2: 1e4,
-        // the rotor rows (SPEC.md's b, l, d, w_max^2; off unless turned on)
-        b: 1.131035e-4,
-        l: 0.232,
-        d_m: 7.403140e-6,
-        w2_max: 167.861 * 167.861,
-    };
+    // The runtime's defaults, the rotor rows' constants included (off until set).
+    let p = common::cnmpc_f_params();
     let mut rng = Rng::new(14);
     let mut seen = Seen::default();
     let mut rotor_seen = Seen::default();

@@ -321,6 +321,54 @@ pub struct Paper {
     pub slack: [f64; 2],
 }
 
+/// CNMPC-F's generated `Params` at the runtime's defaults (Table 1, Table 2's
+/// weights, the default input box, the soft tilt bound) with the per-rotor
+/// rows' constants b, l, d and w_max^2 (rows off unless their bounds are set).
+pub fn cnmpc_f_params() -> dnmpc_generated::cnmpc_f::Params {
+    let s = dnmpc_runtime::settings::Settings::default();
+    let d = s.derived();
+    let (q, p) = (&s.quadrotor, paper());
+    dnmpc_generated::cnmpc_f::Params {
+        g: p.g,
+        m: p.mass,
+        Ax: q.ax,
+        Ay: q.ay,
+        Az: q.az,
+        Ar: q.ar,
+        Jr: q.jr,
+        Ixx: q.ixx,
+        Iyy: q.iyy,
+        Izz: q.izz,
+        gyro_p: -1.0,
+        gyro_q: 1.0,
+        ts: p.ts,
+        q_x: 15.0,
+        q_y: 15.0,
+        q_z: 150.0,
+        q_psi: 0.0,
+        p_x: 15.0,
+        p_y: 15.0,
+        p_z: 150.0,
+        p_psi: 0.0,
+        r_T: 0.5,
+        r_Mphi: 8.0,
+        r_Mtheta: 8.0,
+        r_Mpsi: 0.01,
+        T_ref: 0.0,
+        T_min: p.thrust[0],
+        T_max: p.thrust[1],
+        M_max: p.moment,
+        Mpsi_max: d.input_max[3],
+        tilt_max: p.tilt,
+        c1: p.slack[0],
+        c2: p.slack[1],
+        b: d.b,
+        l: q.l,
+        d_m: d.d,
+        w2_max: d.w_max * d.w_max,
+    }
+}
+
 /// [`Paper`], computed once.
 pub fn paper() -> &'static Paper {
     static PAPER: std::sync::LazyLock<Paper> = std::sync::LazyLock::new(|| {
